@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.20)
+project(smamid VERSION 0.1.0 DESCRIPTION "MEMS accelerometer inclinometer library" LANGUAGES C)
+
+# GNUInstallDirs must come before any target so install paths are known.
+include(GNUInstallDirs)
+
+option(SMAMID_BUILD_TESTS "Build the cmocka tests" ON)
+option(SMAMID_BUILD_BENCH "Build the benchmark programs" ON)
+option(SMAMID_BUILD_EXAMPLES "Build the example programs" ON)
+# The multi-position fit uses double; bare-metal builds leave it out so the
+# library never needs soft-float helpers on a part without an FPU.
+option(SMAMID_HOST_FIT "Build the host-only multi-position fit (needs double)" ON)
+option(SMAMID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SMAMID_WERROR "Treat warnings as errors" OFF)
+
+if(CMAKE_CROSSCOMPILING)
+    set(SMAMID_BUILD_TESTS OFF CACHE BOOL "" FORCE)
+    set(SMAMID_BUILD_BENCH OFF CACHE BOOL "" FORCE)
+    set(SMAMID_BUILD_EXAMPLES OFF CACHE BOOL "" FORCE)
+endif()
+
+# Warnings live in an INTERFACE target linked privately, so consumers of the
+# installed library never inherit our flags.
+add_library(smamid_warnings INTERFACE)
+target_compile_options(smamid_warnings INTERFACE
+    -Wall -Wextra -Wshadow -Wconversion -Wno-sign-conversion
+    -Wstrict-prototypes -Wmissing-prototypes
+    $<$<BOOL:${SMAMID_WERROR}>:-Werror>)
+
+if(SMAMID_SANITIZE)
+    add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                        -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(libsmamid)
+
+if(SMAMID_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+endif()
+if(SMAMID_BUILD_BENCH)
+    add_subdirectory(bench)
+endif()
+if(SMAMID_BUILD_EXAMPLES)
+    add_subdirectory(examples)
+endif()

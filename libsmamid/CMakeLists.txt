@@ -1,0 +1,63 @@
+configure_file(${PROJECT_SOURCE_DIR}/include/smamid/version.h.in
+               ${PROJECT_BINARY_DIR}/include/smamid/version.h @ONLY)
+
+add_library(smamid
+    angle.c
+    calib.c
+    convert.c
+    crc.c
+    error.c
+    internal.c
+    static.c
+    stats.c
+    tilt.c)
+if(SMAMID_HOST_FIT)
+    target_sources(smamid PRIVATE multipos.c)
+    target_compile_definitions(smamid PUBLIC SMAMID_HAVE_MULTIPOS=1)
+    target_link_libraries(smamid PRIVATE m)
+endif()
+add_library(smamid::smamid ALIAS smamid)
+
+target_include_directories(smamid PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(smamid PUBLIC c_std_99)
+set_target_properties(smamid PROPERTIES
+    C_EXTENSIONS OFF
+    VERSION ${PROJECT_VERSION}
+    SOVERSION ${PROJECT_VERSION_MAJOR}
+    EXPORT_NAME smamid)
+target_link_libraries(smamid PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
+
+# --- install: headers, library, CMake package, pkg-config -------------------
+include(CMakePackageConfigHelpers)
+install(TARGETS smamid EXPORT smamidTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/smamid
+    DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+    FILES_MATCHING PATTERN "*.h")
+install(FILES ${PROJECT_BINARY_DIR}/include/smamid/version.h
+    DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smamid)
+install(EXPORT smamidTargets
+    NAMESPACE smamid::
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/smamid)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/smamidConfig.cmake.in
+    ${PROJECT_BINARY_DIR}/smamidConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/smamid)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/smamidConfigVersion.cmake
+    COMPATIBILITY SameMajorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/smamidConfig.cmake
+              ${PROJECT_BINARY_DIR}/smamidConfigVersion.cmake
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/smamid)
+
+if(SMAMID_HOST_FIT)
+    set(SMAMID_PC_CFLAGS "-DSMAMID_HAVE_MULTIPOS=1")
+    set(SMAMID_PC_LIBS_PRIVATE "-lm")
+endif()
+# pkg-config's prefix is relative to the .pc file, so an installed tree can move.
+file(RELATIVE_PATH SMAMID_PC_PREFIX_REL "/p/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/p")
+configure_file(${PROJECT_SOURCE_DIR}/cmake/smamid.pc.in ${PROJECT_BINARY_DIR}/smamid.pc @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/smamid.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -1,0 +1,190 @@
+/* SPDX-License-Identifier: MIT */
+#include "smamid/angle.h"
+
+#include "angle_core.h"
+#include "internal.h"
+#include "smamid/error.h"
+
+#define CORDIC_STEPS 32
+
+/* atan(2^-i) in µgon Q24 (1 µgon == 2^24), rounded to nearest: made by
+ * llroundl(atanl(ldexpl(1, -i)) * 2e8L / pi * 2^24) with long double. With 32
+ * steps the vectoring residual is below atan(2^-31) = 0.03 µgon, and the
+ * table's rounding adds at most 32 · 2^-25 µgon. */
+static const int64_t atan_tab_ugon_q24[CORDIC_STEPS] = {
+    INT64_C(838860800000000), INT64_C(495208446276546), INT64_C(261654542766657),
+    INT64_C(132819931432285), INT64_C(66667704775062),  INT64_C(33366352105817),
+    INT64_C(16687247437481),  INT64_C(8344132921320),   INT64_C(4172130119723),
+    INT64_C(2086073017518),   INT64_C(1043037503474),   INT64_C(521518876077),
+    INT64_C(260759453581),    INT64_C(130379728733),    INT64_C(65189864609),
+    INT64_C(32594932335),     INT64_C(16297466171),     INT64_C(8148733086),
+    INT64_C(4074366543),      INT64_C(2037183272),      INT64_C(1018591636),
+    INT64_C(509295818),       INT64_C(254647909),       INT64_C(127323954),
+    INT64_C(63661977),        INT64_C(31830989),        INT64_C(15915494),
+    INT64_C(7957747),         INT64_C(3978874),         INT64_C(1989437),
+    INT64_C(994718),          INT64_C(497359),
+};
+
+/* Floor shift of a signed value; C99 leaves >> of a negative value to the
+ * implementation, so do it on the one's complement. */
+static int64_t asr64(int64_t v, unsigned n)
+{
+    return v >= 0 ? (int64_t)((uint64_t)v >> n) : ~(int64_t)((uint64_t)~v >> n);
+}
+
+/* atan(y / x) in µgon Q24, for 0 < y < x. */
+static int64_t atan_octant_q24(uint64_t y, uint64_t x)
+{
+    unsigned len = smamid__bitlen64(x);
+    int64_t xi, yi, z = 0;
+    unsigned i;
+
+    assert(y > 0 && y < x);
+    /* x in [2^59, 2^60): the CORDIC gain (1.65) times √2 stays below 2^62. */
+    if (len > 60) {
+        x >>= len - 60;
+        y >>= len - 60;
+    } else {
+        x <<= 60 - len;
+        y <<= 60 - len;
+    }
+    xi = (int64_t)x;
+    yi = (int64_t)y;
+    for (i = 0; i < CORDIC_STEPS; i++) {
+        int64_t xs = asr64(xi, i);
+        int64_t ys = asr64(yi, i);
+
+        if (yi > 0) {
+            xi += ys;
+            yi -= xs;
+            z += atan_tab_ugon_q24[i];
+        } else {
+            xi -= ys;
+            yi += xs;
+            z -= atan_tab_ugon_q24[i];
+        }
+    }
+    return z;
+}
+
+int32_t smamid__atan2_quadrant(uint64_t y, uint64_t x)
+{
+    int64_t z;
+
+    assert(x != 0 || y != 0);
+    if (y == 0)
+        return 0;
+    if (x == 0)
+        return SMAMID_UGON_RIGHT;
+    if (y == x)
+        return SMAMID_UGON_RIGHT / 2;
+    if (y < x) {
+        z = atan_octant_q24(y, x);
+        return (int32_t)smamid__div_round(z, INT64_C(1) << 24);
+    }
+    z = atan_octant_q24(x, y);
+    return SMAMID_UGON_RIGHT - (int32_t)smamid__div_round(z, INT64_C(1) << 24);
+}
+
+static uint64_t mag32(int32_t v)
+{
+    return v < 0 ? (uint64_t)(-(int64_t)v) : (uint64_t)v;
+}
+
+int smamid_atan2_ugon(int32_t y, int32_t x, int32_t *ret_ugon)
+{
+    int32_t a;
+
+    if (ret_ugon == NULL)
+        return SMAMID_ENULL;
+    if (x == 0 && y == 0)
+        return SMAMID_EDOMAIN;
+    a = smamid__atan2_quadrant(mag32(y), mag32(x));
+    if (x < 0)
+        a = SMAMID_UGON_HALF - a;
+    if (y < 0)
+        a = -a;
+    *ret_ugon = a;
+    return SMAMID_OK;
+}
+
+void smamid__root_leg(uint64_t u, uint64_t n, uint64_t *ret_n, uint64_t *ret_root)
+{
+    unsigned m;
+
+    assert(n <= UINT32_MAX);
+    if (u == 0) {
+        *ret_n = n;
+        *ret_root = 0;
+        return;
+    }
+    /* Scale by 2^m so the root keeps 31 or more significant bits: an
+     * unscaled isqrt would be off by up to 1 µg, 64 µgon at 1 g. */
+    m = (64u - smamid__bitlen64(u)) / 2u;
+    *ret_n = n << m;
+    *ret_root = smamid__isqrt64(u << (2u * m));
+}
+
+static void asin_legs(uint64_t n, uint64_t d, uint64_t *ret_opp, uint64_t *ret_adj)
+{
+    /* d ≤ 2^31 so (d − n)(d + n) < 2^63, exact */
+    smamid__root_leg((d - n) * (d + n), n, ret_opp, ret_adj);
+}
+
+int smamid_asin_ugon(int32_t num, int32_t den, int32_t *ret_ugon)
+{
+    uint64_t opp, adj;
+    int32_t a;
+
+    if (ret_ugon == NULL)
+        return SMAMID_ENULL;
+    if (den <= 0 || mag32(num) > (uint64_t)den)
+        return SMAMID_EDOMAIN;
+    asin_legs(mag32(num), (uint64_t)den, &opp, &adj);
+    a = smamid__atan2_quadrant(opp, adj);
+    *ret_ugon = num < 0 ? -a : a;
+    return SMAMID_OK;
+}
+
+int smamid_acos_ugon(int32_t num, int32_t den, int32_t *ret_ugon)
+{
+    uint64_t opp, adj;
+    int32_t a;
+
+    if (ret_ugon == NULL)
+        return SMAMID_ENULL;
+    if (den <= 0 || mag32(num) > (uint64_t)den)
+        return SMAMID_EDOMAIN;
+    asin_legs(mag32(num), (uint64_t)den, &opp, &adj);
+    /* acos(c) = atan2(√(1 − c²), c) */
+    a = smamid__atan2_quadrant(adj, opp);
+    *ret_ugon = num < 0 ? SMAMID_UGON_HALF - a : a;
+    return SMAMID_OK;
+}
+
+int32_t smamid_ugon_to_udeg(int32_t ugon)
+{
+    return (int32_t)smamid__div_round((int64_t)ugon * 9, 10);
+}
+
+int32_t smamid_udeg_to_ugon(int32_t udeg)
+{
+    int64_t v = smamid__div_round((int64_t)udeg * 10, 9);
+
+    if (v > INT32_MAX)
+        return INT32_MAX;
+    if (v < INT32_MIN)
+        return INT32_MIN;
+    return (int32_t)v;
+}
+
+int32_t smamid_ugon_wrap(int64_t ugon)
+{
+    int64_t v = ugon % SMAMID_UGON_TURN;
+
+    if (v > SMAMID_UGON_HALF)
+        v -= SMAMID_UGON_TURN;
+    else if (v <= -SMAMID_UGON_HALF)
+        v += SMAMID_UGON_TURN;
+    return (int32_t)v;
+}

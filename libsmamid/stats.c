@@ -1,0 +1,160 @@
+/* SPDX-License-Identifier: MIT */
+#include "smamid/stats.h"
+
+#include "internal.h"
+#include "smamid/error.h"
+
+int smamid_stats_reset(struct smamid_stats *st)
+{
+    if (st == NULL)
+        return SMAMID_ENULL;
+    st->count = 0;
+    st->shift_ug = 0;
+    st->sum_ug = 0;
+    st->sumsq_hi = 0;
+    st->sumsq_lo = 0;
+    return SMAMID_OK;
+}
+
+static uint64_t mag64(int64_t v)
+{
+    return v < 0 ? 0u - (uint64_t)v : (uint64_t)v;
+}
+
+int smamid_stats_add(struct smamid_stats *st, int32_t x_ug)
+{
+    int64_t d;
+    uint64_t sq;
+
+    if (st == NULL)
+        return SMAMID_ENULL;
+    if (st->count >= SMAMID_STATS_MAX_COUNT)
+        return SMAMID_EOVERFLOW;
+    if (st->count == 0)
+        st->shift_ug = x_ug;
+    d = (int64_t)x_ug - st->shift_ug;
+    sq = mag64(d) * mag64(d); /* |d| < 2^32 */
+    st->sum_ug += d;
+    st->sumsq_lo += sq;
+    if (st->sumsq_lo < sq)
+        st->sumsq_hi++;
+    st->count++;
+    return SMAMID_OK;
+}
+
+int smamid_stats_merge(struct smamid_stats *a, const struct smamid_stats *b)
+{
+    struct smamid_u128 sq, cross, nn;
+    int64_t delta, sum;
+
+    if (a == NULL || b == NULL)
+        return SMAMID_ENULL;
+    if (b->count == 0)
+        return SMAMID_OK;
+    if (a->count == 0) {
+        *a = *b;
+        return SMAMID_OK;
+    }
+    if ((uint64_t)a->count + b->count > SMAMID_STATS_MAX_COUNT)
+        return SMAMID_EOVERFLOW;
+
+    /* Re-base b's sums on a's shift: with δ = x₀b − x₀a,
+     * Σ(x − x₀a) = Σ(x − x₀b) + nδ and
+     * Σ(x − x₀a)² = Σ(x − x₀b)² + 2δΣ(x − x₀b) + nδ². */
+    delta = (int64_t)b->shift_ug - a->shift_ug;
+    sum = b->sum_ug + (int64_t)b->count * delta;
+    sq.hi = b->sumsq_hi;
+    sq.lo = b->sumsq_lo;
+    nn = smamid__u128_mul64((uint64_t)b->count * mag64(delta), mag64(delta));
+    sq = smamid__u128_add(sq, nn);
+    cross = smamid__u128_mul64(2u * mag64(delta), mag64(b->sum_ug));
+    if ((delta < 0) != (b->sum_ug < 0))
+        sq = smamid__u128_sub(sq, cross);
+    else
+        sq = smamid__u128_add(sq, cross);
+
+    {
+        struct smamid_u128 acc = {a->sumsq_hi, a->sumsq_lo};
+
+        acc = smamid__u128_add(acc, sq);
+        a->sumsq_hi = acc.hi;
+        a->sumsq_lo = acc.lo;
+    }
+    a->sum_ug += sum;
+    a->count += b->count;
+    return SMAMID_OK;
+}
+
+void smamid__stats_moments(const struct smamid_stats *st, int64_t *ret_mean_q16,
+                           uint64_t *ret_var_q16)
+{
+    uint64_t var;
+
+    smamid__stats_moments3(st, ret_mean_q16, ret_var_q16, &var);
+}
+
+void smamid__stats_moments3(const struct smamid_stats *st, int64_t *ret_mean_q16,
+                            uint64_t *ret_var_q16, uint64_t *ret_var)
+{
+    struct smamid_u128 s2, s1sq, num, q, qq;
+    uint64_t n = st->count, den, rem;
+    uint64_t m = mag64(st->sum_ug);
+
+    assert(n >= 1);
+    /* mean − x₀ = Σd / n, in Q16 with 128-bit headroom (|Σd| < 2^63). */
+    qq.hi = m >> 48;
+    qq.lo = (m << 16) + n / 2u;
+    if (qq.lo < n / 2u)
+        qq.hi++;
+    qq = smamid__u128_div64(qq, n, NULL);
+    *ret_mean_q16 = ((int64_t)st->shift_ug << 16) +
+                    (st->sum_ug < 0 ? -(int64_t)qq.lo : (int64_t)qq.lo);
+
+    *ret_var_q16 = 0;
+    *ret_var = 0;
+    if (n < 2)
+        return;
+    /* var = (n·Σd² − (Σd)²) / (n(n − 1)), exactly, in 128 bits. */
+    s2.hi = st->sumsq_hi;
+    s2.lo = st->sumsq_lo;
+    num = smamid__u128_mul64(s2.lo, n);
+    num.hi += s2.hi * n; /* Σd² < 2^95, n < 2^31: the product < 2^126 */
+    s1sq = smamid__u128_mul64(m, m);
+    num = smamid__u128_sub(num, s1sq);
+    den = n * (n - 1u);
+    q = smamid__u128_div64(num, den, &rem);
+    *ret_var = q.hi != 0 ? UINT64_MAX : q.lo;
+    if (q.hi != 0 || (q.lo >> 48) != 0) {
+        *ret_var_q16 = UINT64_MAX;
+        return;
+    }
+    /* integer part << 16 plus 16 bits of the remainder */
+    qq.hi = rem >> 48;
+    qq.lo = rem << 16;
+    qq = smamid__u128_div64(qq, den, NULL);
+    *ret_var_q16 = (q.lo << 16) + qq.lo;
+}
+
+int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *ret)
+{
+    struct smamid_stats_result r;
+    int64_t mean_q16;
+    uint64_t var_q16, var, sd, se;
+
+    if (st == NULL || ret == NULL)
+        return SMAMID_ENULL;
+    if (st->count == 0)
+        return SMAMID_ETOOFEW;
+
+    smamid__stats_moments3(st, &mean_q16, &var_q16, &var);
+    r.count = st->count;
+    /* From the exact sums, not from mean_q16: one rounding, not two. */
+    r.mean_ug = (int32_t)(st->shift_ug + smamid__div_round(st->sum_ug, (int64_t)st->count));
+    r.var_ug2 = var;
+    sd = smamid__isqrt64(var_q16); /* √(var·2^16) = std·2^8 */
+    se = smamid__isqrt64(var_q16 / st->count);
+    r.std_ug_q8 = sd > UINT32_MAX ? UINT32_MAX : (uint32_t)sd;
+    r.sem_ug_q8 = se > UINT32_MAX ? UINT32_MAX : (uint32_t)se;
+    *ret = r;
+    return SMAMID_OK;
+}

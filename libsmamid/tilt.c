@@ -1,0 +1,356 @@
+/* SPDX-License-Identifier: MIT */
+#include "smamid/tilt.h"
+
+#include "angle_core.h"
+#include "internal.h"
+#include "smamid/angle.h"
+#include "smamid/error.h"
+
+/* µgon per radian, 2e8/π, as an xf: 273426110230572636 = round(2e8/π · 2^32)
+ * from long double. */
+#define UGON_PER_RAD_X2_32 UINT64_C(273426110230572636)
+
+struct frame {
+    int64_t h1, h2, v;
+    struct smamid_xf s1, s2, sv; /* standard uncertainties in µg */
+};
+
+typedef struct smamid_xf xf;
+
+static uint64_t mag(int64_t v)
+{
+    return v < 0 ? 0u - (uint64_t)v : (uint64_t)v;
+}
+
+static xf X(int64_t v)
+{
+    return smamid__xf_from_u64(mag(v));
+}
+
+static xf sq(xf a)
+{
+    return smamid__xf_mul(a, a);
+}
+
+int smamid_mount_check(const struct smamid_mount *mount)
+{
+    if (mount == NULL)
+        return SMAMID_ENULL;
+    if (mount->vertical_axis > SMAMID_AXIS_Z ||
+        (mount->vertical_sign != 1 && mount->vertical_sign != -1))
+        return SMAMID_EINVAL;
+    return SMAMID_OK;
+}
+
+static void to_frame(const struct smamid_mount *mount, const struct smamid_acc3 *acc,
+                     struct frame *f)
+{
+    unsigned va = mount->vertical_axis;
+    unsigned a1 = (va + 1u) % 3u, a2 = (va + 2u) % 3u;
+    int64_t s = mount->vertical_sign;
+
+    /* A 180° turn about h1 flips v and h2 together, keeping the frame right-handed. */
+    f->h1 = acc->ug[a1];
+    f->h2 = s * acc->ug[a2];
+    f->v = s * acc->ug[va];
+    f->s1 = smamid__xf_shl(smamid__xf_from_u64(acc->sigma_ug_q8[a1]), -8);
+    f->s2 = smamid__xf_shl(smamid__xf_from_u64(acc->sigma_ug_q8[a2]), -8);
+    f->sv = smamid__xf_shl(smamid__xf_from_u64(acc->sigma_ug_q8[va]), -8);
+}
+
+static int32_t atan2_64(int64_t y, int64_t x)
+{
+    int32_t a = smamid__atan2_quadrant(mag(y), mag(x));
+
+    if (x < 0)
+        a = SMAMID_UGON_HALF - a;
+    return y < 0 ? -a : a;
+}
+
+/* atan2(n, √u) at full precision, n signed. */
+static int32_t atan2_root(int64_t n, uint64_t u)
+{
+    uint64_t ns, root;
+
+    smamid__root_leg(u, mag(n), &ns, &root);
+    return n < 0 ? -smamid__atan2_quadrant(ns, root) : smamid__atan2_quadrant(ns, root);
+}
+
+static uint64_t sumsq2(int64_t a, int64_t b)
+{
+    /* |a|, |b| ≤ 2^31 so the sum ≤ 2^63 */
+    return mag(a) * mag(a) + mag(b) * mag(b);
+}
+
+/* σ of asin(a/g) or acos(a/g): σa / √(g² − a²). */
+static xf sigma_uni(int64_t a, xf sa)
+{
+    uint64_t g = SMAMID_G_UG, m = mag(a);
+    xf den;
+
+    if (m >= g)
+        return smamid__xf_from_u64(UINT64_MAX);
+    den = smamid__xf_sqrt(smamid__xf_from_u64((g - m) * (g + m)));
+    return smamid__xf_div(sa, den);
+}
+
+/* σ of atan2(h, v): √(v²σh² + h²σv²) / (h² + v²). */
+static xf sigma_bi(int64_t h, int64_t v, xf sh, xf sv)
+{
+    xf num = smamid__xf_add(smamid__xf_mul(sq(X(v)), sq(sh)), smamid__xf_mul(sq(X(h)), sq(sv)));
+    xf den = smamid__xf_add(sq(X(h)), sq(X(v)));
+
+    return smamid__xf_div(smamid__xf_sqrt(num), den);
+}
+
+/* σ of atan2(a, √(b² + c²)):
+ * σ² = [ρ²σa² + (a²/ρ²)(b²σb² + c²σc²)] / r⁴, ρ² = b² + c², r² = a² + ρ². */
+static xf sigma_tri(int64_t a, int64_t b, int64_t c, xf sa, xf sb, xf sc)
+{
+    xf rho2 = smamid__xf_add(sq(X(b)), sq(X(c)));
+    xf r2 = smamid__xf_add(sq(X(a)), rho2);
+    xf num;
+
+    if (smamid__xf_is_zero(rho2)) {
+        /* a along gravity: only the magnitude of (b, c) moves the angle. */
+        return smamid__xf_div(smamid__xf_sqrt(smamid__xf_add(sq(sb), sq(sc))), X(a));
+    }
+    num = smamid__xf_add(smamid__xf_mul(sq(X(b)), sq(sb)), smamid__xf_mul(sq(X(c)), sq(sc)));
+    num = smamid__xf_div(smamid__xf_mul(sq(X(a)), num), rho2);
+    num = smamid__xf_add(smamid__xf_mul(rho2, sq(sa)), num);
+    return smamid__xf_div(smamid__xf_sqrt(num), r2);
+}
+
+/* σ of atan2(√(a² + b²), c):
+ * σ² = [(c²/ρ²)(a²σa² + b²σb²) + ρ²σc²] / r⁴, ρ² = a² + b². */
+static xf sigma_incl(int64_t a, int64_t b, int64_t c, xf sa, xf sb, xf sc)
+{
+    xf rho2 = smamid__xf_add(sq(X(a)), sq(X(b)));
+    xf r2 = smamid__xf_add(sq(X(c)), rho2);
+    xf num;
+
+    if (smamid__xf_is_zero(rho2)) {
+        /* Exactly vertical: the RMS of the two horizontal sigmas over |c|. */
+        return smamid__xf_div(smamid__xf_sqrt(smamid__xf_shl(smamid__xf_add(sq(sa), sq(sb)), -1)),
+                              X(c));
+    }
+    num = smamid__xf_add(smamid__xf_mul(sq(X(a)), sq(sa)), smamid__xf_mul(sq(X(b)), sq(sb)));
+    num = smamid__xf_div(smamid__xf_mul(sq(X(c)), num), rho2);
+    num = smamid__xf_add(num, smamid__xf_mul(rho2, sq(sc)));
+    return smamid__xf_div(smamid__xf_sqrt(num), r2);
+}
+
+static int tilt_frame(const struct frame *f, enum smamid_tilt_method method, int32_t *ret_ugon,
+                      xf *ret_sigma_rad)
+{
+    int32_t a;
+    xf s = {0, 0};
+    int rc;
+
+    if (f->h1 == 0 && f->h2 == 0 && f->v == 0)
+        return SMAMID_EDOMAIN;
+    switch (method) {
+    case SMAMID_TILT_UNI_H1:
+    case SMAMID_TILT_UNI_H2: {
+        int64_t h = method == SMAMID_TILT_UNI_H1 ? f->h1 : f->h2;
+
+        if (mag(h) > SMAMID_G_UG)
+            return SMAMID_EDOMAIN;
+        rc = smamid_asin_ugon((int32_t)h, SMAMID_G_UG, &a);
+        if (rc != SMAMID_OK)
+            return rc;
+        if (ret_sigma_rad != NULL)
+            s = sigma_uni(h, method == SMAMID_TILT_UNI_H1 ? f->s1 : f->s2);
+        break;
+    }
+    case SMAMID_TILT_UNI_V:
+        if (mag(f->v) > SMAMID_G_UG)
+            return SMAMID_EDOMAIN;
+        rc = smamid_acos_ugon((int32_t)f->v, SMAMID_G_UG, &a);
+        if (rc != SMAMID_OK)
+            return rc;
+        if (f->h1 < 0)
+            a = -a;
+        if (ret_sigma_rad != NULL)
+            s = sigma_uni(f->v, f->sv);
+        break;
+    case SMAMID_TILT_BI_H1:
+    case SMAMID_TILT_BI_H2: {
+        int64_t h = method == SMAMID_TILT_BI_H1 ? f->h1 : f->h2;
+
+        if (h == 0 && f->v == 0)
+            return SMAMID_EDOMAIN;
+        a = atan2_64(h, f->v);
+        if (ret_sigma_rad != NULL)
+            s = sigma_bi(h, f->v, method == SMAMID_TILT_BI_H1 ? f->s1 : f->s2, f->sv);
+        break;
+    }
+    case SMAMID_TILT_PITCH:
+        a = atan2_root(f->h1, sumsq2(f->h2, f->v));
+        if (ret_sigma_rad != NULL)
+            s = sigma_tri(f->h1, f->h2, f->v, f->s1, f->s2, f->sv);
+        break;
+    case SMAMID_TILT_TRI_H2:
+        a = atan2_root(f->h2, sumsq2(f->h1, f->v));
+        if (ret_sigma_rad != NULL)
+            s = sigma_tri(f->h2, f->h1, f->v, f->s2, f->s1, f->sv);
+        break;
+    case SMAMID_TILT_INCLINATION: {
+        uint64_t vs, root;
+
+        smamid__root_leg(sumsq2(f->h1, f->h2), mag(f->v), &vs, &root);
+        a = smamid__atan2_quadrant(root, vs);
+        if (f->v < 0)
+            a = SMAMID_UGON_HALF - a;
+        if (ret_sigma_rad != NULL)
+            s = sigma_incl(f->h1, f->h2, f->v, f->s1, f->s2, f->sv);
+        break;
+    }
+    default:
+        return SMAMID_EINVAL;
+    }
+    *ret_ugon = a;
+    if (ret_sigma_rad != NULL)
+        *ret_sigma_rad = s;
+    return SMAMID_OK;
+}
+
+static uint32_t rad_to_ugon(xf s)
+{
+    xf k = smamid__xf_shl(smamid__xf_from_u64(UGON_PER_RAD_X2_32), -32);
+
+    return smamid__xf_to_u32(smamid__xf_mul(s, k));
+}
+
+static int check_args(const struct smamid_mount *mount, const struct smamid_acc3 *acc,
+                      const int32_t *ret_ugon)
+{
+    if (mount == NULL || acc == NULL || ret_ugon == NULL)
+        return SMAMID_ENULL;
+    return smamid_mount_check(mount);
+}
+
+int smamid_tilt(const struct smamid_mount *mount, enum smamid_tilt_method method,
+                const struct smamid_acc3 *acc, int32_t *ret_ugon, uint32_t *ret_sigma_ugon)
+{
+    struct frame f;
+    int32_t a;
+    xf s;
+    int rc = check_args(mount, acc, ret_ugon);
+
+    if (rc != SMAMID_OK)
+        return rc;
+    to_frame(mount, acc, &f);
+    rc = tilt_frame(&f, method, &a, ret_sigma_ugon != NULL ? &s : NULL);
+    if (rc != SMAMID_OK)
+        return rc;
+    *ret_ugon = a;
+    if (ret_sigma_ugon != NULL)
+        *ret_sigma_ugon = rad_to_ugon(s);
+    return SMAMID_OK;
+}
+
+int smamid_tilt_auto(const struct smamid_mount *mount, enum smamid_tilt_axis axis,
+                     const struct smamid_acc3 *acc, enum smamid_tilt_method *ret_method,
+                     int32_t *ret_ugon, uint32_t *ret_sigma_ugon)
+{
+    static const enum smamid_tilt_method about_h1[] = {SMAMID_TILT_UNI_H1, SMAMID_TILT_UNI_V,
+                                                      SMAMID_TILT_BI_H1, SMAMID_TILT_PITCH};
+    static const enum smamid_tilt_method about_h2[] = {SMAMID_TILT_UNI_H2, SMAMID_TILT_BI_H2,
+                                                      SMAMID_TILT_TRI_H2};
+    const enum smamid_tilt_method *cand;
+    unsigned n, i;
+    struct frame f;
+    int found = 0;
+    enum smamid_tilt_method best_m = SMAMID_TILT_UNI_H1;
+    int32_t best_a = 0;
+    uint32_t best_s = 0;
+    int rc = check_args(mount, acc, ret_ugon);
+
+    if (rc != SMAMID_OK)
+        return rc;
+    if (ret_method == NULL)
+        return SMAMID_ENULL;
+    if (axis == SMAMID_TILT_ABOUT_H1) {
+        cand = about_h1;
+        n = sizeof(about_h1) / sizeof(about_h1[0]);
+    } else if (axis == SMAMID_TILT_ABOUT_H2) {
+        cand = about_h2;
+        n = sizeof(about_h2) / sizeof(about_h2[0]);
+    } else {
+        return SMAMID_EINVAL;
+    }
+    to_frame(mount, acc, &f);
+    for (i = 0; i < n; i++) {
+        int32_t a;
+        xf s;
+        uint32_t su;
+
+        if (tilt_frame(&f, cand[i], &a, &s) != SMAMID_OK)
+            continue;
+        su = rad_to_ugon(s);
+        if (!found || su < best_s) {
+            found = 1;
+            best_m = cand[i];
+            best_a = a;
+            best_s = su;
+        }
+    }
+    if (!found)
+        return SMAMID_EDOMAIN;
+    *ret_method = best_m;
+    *ret_ugon = best_a;
+    if (ret_sigma_ugon != NULL)
+        *ret_sigma_ugon = best_s;
+    return SMAMID_OK;
+}
+
+static uint32_t rss_u32(uint32_t a, uint32_t b)
+{
+    /* √(a² + b²) without overflowing 64 bits */
+    return smamid__xf_to_u32(smamid__xf_sqrt(smamid__xf_add(sq(smamid__xf_from_u64(a)),
+                                                            sq(smamid__xf_from_u64(b)))));
+}
+
+int smamid_tilt_change(const struct smamid_mount *mount, enum smamid_tilt_method method,
+                       enum smamid_ref_mode mode, const struct smamid_acc3 *ref,
+                       const struct smamid_acc3 *cur, int32_t *ret_dugon,
+                       uint32_t *ret_sigma_ugon)
+{
+    int rc = check_args(mount, cur, ret_dugon);
+    uint32_t s_cur = 0, s_ref = 0;
+    int32_t a_cur, a_ref;
+
+    if (rc != SMAMID_OK)
+        return rc;
+    if (ref == NULL)
+        return SMAMID_ENULL;
+
+    if (mode == SMAMID_REF_ANGLE) {
+        rc = smamid_tilt(mount, method, cur, &a_cur, ret_sigma_ugon != NULL ? &s_cur : NULL);
+        if (rc == SMAMID_OK)
+            rc = smamid_tilt(mount, method, ref, &a_ref, ret_sigma_ugon != NULL ? &s_ref : NULL);
+        if (rc != SMAMID_OK)
+            return rc;
+        *ret_dugon = smamid_ugon_wrap((int64_t)a_cur - a_ref);
+        if (ret_sigma_ugon != NULL)
+            *ret_sigma_ugon = rss_u32(s_cur, s_ref);
+        return SMAMID_OK;
+    }
+    if (mode == SMAMID_REF_OFFSET) {
+        struct smamid_acc3 c;
+        int i;
+
+        for (i = 0; i < 3; i++) {
+            int64_t level = i == mount->vertical_axis ? (int64_t)mount->vertical_sign * SMAMID_G_UG : 0;
+            int64_t v = (int64_t)cur->ug[i] - ref->ug[i] + level;
+
+            if (v > INT32_MAX || v < INT32_MIN)
+                return SMAMID_EDOMAIN;
+            c.ug[i] = (int32_t)v;
+            c.sigma_ug_q8[i] = rss_u32(cur->sigma_ug_q8[i], ref->sigma_ug_q8[i]);
+        }
+        return smamid_tilt(mount, method, &c, ret_dugon, ret_sigma_ugon);
+    }
+    return SMAMID_EINVAL;
+}

@@ -1,0 +1,36 @@
+find_package(PkgConfig REQUIRED)
+# Debian's cmocka ships a config file that defines no target: use its .pc.
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+
+# Real recordings made outside the project live beside the repository.
+get_filename_component(SMAMID_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+function(smamid_test name)
+    add_executable(test_${name} test_${name}.c)
+    target_link_libraries(test_${name} PRIVATE smamid::smamid PkgConfig::CMOCKA m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    # Tests call internal helpers' effects only through the public API, but
+    # they may use long double references and assert-free release builds.
+    target_compile_definitions(test_${name} PRIVATE
+        SMAMID_SHARED_DATA_DIR="${SMAMID_SHARED_DATA_DIR}")
+    add_test(NAME ${name} COMMAND test_${name})
+    set_tests_properties(${name} PROPERTIES LABELS "unit" TIMEOUT 300)
+endfunction()
+
+foreach(t angle convert crc error stats)
+    smamid_test(${t})
+endforeach()
+if(SMAMID_HOST_FIT)
+    #smamid_test(multipos)
+endif()
+
+# The installed package must be usable by a consumer with find_package and
+# with pkg-config, from a prefix that is not the build tree.
+add_test(NAME install_consumer
+    COMMAND ${CMAKE_COMMAND}
+        -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+        -DBUILD_DIR=${PROJECT_BINARY_DIR}
+        -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_consumer
+        -DGENERATOR=${CMAKE_GENERATOR}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
+set_tests_properties(install_consumer PROPERTIES LABELS "install" TIMEOUT 300)

@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.20)
+project(smamid_consumer C)
+find_package(smamid 0.1 REQUIRED)
+add_executable(consumer consumer.c)
+target_link_libraries(consumer PRIVATE smamid::smamid)

@@ -1,0 +1,214 @@
+/* SPDX-License-Identifier: MIT */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "smamid/convert.h"
+#include "smamid/error.h"
+#include "smamid/stats.h"
+
+static uint32_t lcg(uint32_t *s)
+{
+    *s = *s * 1664525u + 1013904223u; /* Numerical Recipes' LCG */
+    return *s;
+}
+
+/* Reference mean and sample variance by two passes in long double. */
+static void reference(const int32_t *x, size_t n, long double *mean, long double *var)
+{
+    long double m = 0, v = 0;
+    size_t i;
+
+    for (i = 0; i < n; i++)
+        m += x[i];
+    m /= (long double)n;
+    for (i = 0; i < n; i++)
+        v += (x[i] - m) * (x[i] - m);
+    *mean = m;
+    *var = n > 1 ? v / (long double)(n - 1) : 0;
+}
+
+static void check_against_reference(const int32_t *x, size_t n)
+{
+    struct smamid_stats st;
+    struct smamid_stats_result r;
+    long double mean, var;
+    size_t i;
+
+    reference(x, n, &mean, &var);
+    assert_int_equal(smamid_stats_reset(&st), 0);
+    for (i = 0; i < n; i++)
+        assert_int_equal(smamid_stats_add(&st, x[i]), 0);
+    assert_int_equal(smamid_stats_get(&st, &r), 0);
+    assert_int_equal(r.count, n);
+    assert_true(fabsl(r.mean_ug - mean) <= 0.5L);
+    assert_true(fabsl((long double)r.var_ug2 - var) <= 1.0L + var * 1e-15L);
+    assert_true(fabsl(r.std_ug_q8 / 256.0L - sqrtl(var)) <= 1.0L / 256 + sqrtl(var) * 1e-12L);
+    assert_true(fabsl(r.sem_ug_q8 / 256.0L - sqrtl(var / n)) <= 1.0L / 256 + 1e-12L);
+}
+
+static void test_stats_small_worked_example(void **state)
+{
+    /* 1, 2, 3, 4: mean 2.5 (half: rounds away from zero to 3), var 5/3 */
+    static const int32_t x[] = {1, 2, 3, 4};
+    struct smamid_stats st;
+    struct smamid_stats_result r;
+    size_t i;
+
+    (void)state;
+    smamid_stats_reset(&st);
+    for (i = 0; i < 4; i++)
+        smamid_stats_add(&st, x[i]);
+    assert_int_equal(smamid_stats_get(&st, &r), 0);
+    assert_int_equal(r.mean_ug, 3);
+    assert_int_equal(r.var_ug2, 1);
+    /* floor(√(5/3 · 2^16) ) = floor(330.49) */
+    assert_int_equal(r.std_ug_q8, 330);
+    check_against_reference(x, 4);
+}
+
+static void test_stats_2pow24_noisy_samples_near_1g(void **state)
+{
+    const size_t n = (size_t)1 << 24;
+    int32_t *x = test_malloc(n * sizeof(*x));
+    uint32_t s = 1;
+    size_t i;
+
+    (void)state;
+    for (i = 0; i < n; i++)
+        x[i] = 1000000 + (int32_t)(lcg(&s) % 200001u) - 100000;
+    check_against_reference(x, n);
+    test_free(x);
+}
+
+static void test_stats_2pow24_samples_at_int32_extremes(void **state)
+{
+    const size_t n = (size_t)1 << 24;
+    int32_t *x = test_malloc(n * sizeof(*x));
+    struct smamid_stats st;
+    struct smamid_stats_result r;
+    size_t i;
+
+    (void)state;
+    for (i = 0; i < n; i++)
+        x[i] = (i & 1) ? INT32_MIN : INT32_MAX;
+    smamid_stats_reset(&st);
+    for (i = 0; i < n; i++)
+        assert_int_equal(smamid_stats_add(&st, x[i]), 0);
+    assert_int_equal(smamid_stats_get(&st, &r), 0);
+    /* mean −0.5: half, away from zero */
+    assert_int_equal(r.mean_ug, -1);
+    /* var = (2^32 − 1)² / 4 · n / (n − 1), exactly representable in long double */
+    {
+        long double v = (4294967295.0L * 4294967295.0L / 4) * n / (n - 1);
+
+        assert_true(fabsl((long double)r.var_ug2 - v) <= 1.0L);
+    }
+    /* std ≈ 2^31 µg: saturates the Q24.8 field */
+    assert_int_equal(r.std_ug_q8, UINT32_MAX);
+    test_free(x);
+}
+
+static void test_stats_mean_keeps_sub_lsb_precision(void **state)
+{
+    /* A constant 0.3 LSb signal plus uniform dither of ±1 LSb, quantized to
+     * 12-bit counts: the mean of the quantized µg recovers 0.3 LSb (293 µg)
+     * to within a few µg, far below the 977 µg of one LSb. */
+    struct smamid_conv conv;
+    struct smamid_stats st;
+    struct smamid_stats_result r;
+    uint32_t s = 7;
+    long double truth = 0.3L * 1e6L / 1024;
+    int i;
+
+    (void)state;
+    smamid_conv_init(&conv, 1024);
+    smamid_stats_reset(&st);
+    for (i = 0; i < 200000; i++) {
+        long double u = (lcg(&s) / 4294967296.0L) * 2 - 1; /* ±1 LSb */
+        int32_t c = (int32_t)floorl(0.3L + u + 0.5L), ug;
+
+        smamid_counts_to_ug(&conv, c, &ug);
+        smamid_stats_add(&st, ug);
+    }
+    smamid_stats_get(&st, &r);
+    /* σ of the mean: ~0.6 LSb / √200000 ≈ 1.3 µg; allow 5σ */
+    assert_true(fabsl(r.mean_ug - truth) < 7);
+}
+
+static void test_stats_merge_equals_single_pass(void **state)
+{
+    struct smamid_stats all, a, b, empty;
+    struct smamid_stats_result ra, rb;
+    uint32_t s = 42;
+    int i;
+
+    (void)state;
+    smamid_stats_reset(&all);
+    smamid_stats_reset(&a);
+    smamid_stats_reset(&b);
+    smamid_stats_reset(&empty);
+    for (i = 0; i < 100000; i++) {
+        /* the two halves sit at different levels, so the shifts differ */
+        int32_t v = (i < 30000 ? -900000 : 1000000) + (int32_t)(lcg(&s) % 2001u) - 1000;
+
+        smamid_stats_add(&all, v);
+        smamid_stats_add(i < 30000 ? &a : &b, v);
+    }
+    assert_int_equal(smamid_stats_merge(&a, &b), 0);
+    assert_int_equal(smamid_stats_merge(&a, &empty), 0);
+    smamid_stats_get(&all, &ra);
+    smamid_stats_get(&a, &rb);
+    assert_int_equal(ra.count, rb.count);
+    assert_int_equal(ra.mean_ug, rb.mean_ug);
+    assert_true(ra.var_ug2 == rb.var_ug2);
+    assert_int_equal(ra.std_ug_q8, rb.std_ug_q8);
+    assert_int_equal(ra.sem_ug_q8, rb.sem_ug_q8);
+
+    /* merging into an empty accumulator copies */
+    assert_int_equal(smamid_stats_merge(&empty, &all), 0);
+    smamid_stats_get(&empty, &rb);
+    assert_int_equal(ra.mean_ug, rb.mean_ug);
+}
+
+static void test_stats_errors(void **state)
+{
+    struct smamid_stats st, full;
+    struct smamid_stats_result r = {.count = 77};
+
+    (void)state;
+    smamid_stats_reset(&st);
+    assert_int_equal(smamid_stats_get(&st, &r), SMAMID_ETOOFEW);
+    assert_int_equal(r.count, 77);
+    assert_int_equal(smamid_stats_reset(NULL), SMAMID_ENULL);
+    assert_int_equal(smamid_stats_add(NULL, 1), SMAMID_ENULL);
+    assert_int_equal(smamid_stats_get(NULL, &r), SMAMID_ENULL);
+    assert_int_equal(smamid_stats_get(&st, NULL), SMAMID_ENULL);
+    assert_int_equal(smamid_stats_merge(NULL, &st), SMAMID_ENULL);
+
+    smamid_stats_reset(&full);
+    smamid_stats_add(&full, 5);
+    full.count = SMAMID_STATS_MAX_COUNT;
+    assert_int_equal(smamid_stats_add(&full, 5), SMAMID_EOVERFLOW);
+    assert_int_equal(full.count, SMAMID_STATS_MAX_COUNT);
+    smamid_stats_add(&st, 1);
+    assert_int_equal(smamid_stats_merge(&full, &st), SMAMID_EOVERFLOW);
+    assert_int_equal(full.count, SMAMID_STATS_MAX_COUNT);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_stats_small_worked_example),
+        cmocka_unit_test(test_stats_2pow24_noisy_samples_near_1g),
+        cmocka_unit_test(test_stats_2pow24_samples_at_int32_extremes),
+        cmocka_unit_test(test_stats_mean_keeps_sub_lsb_precision),
+        cmocka_unit_test(test_stats_merge_equals_single_pass),
+        cmocka_unit_test(test_stats_errors),
+    };
+
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
