@@ -1,0 +1,289 @@
+/* SPDX-License-Identifier: MIT */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "smamid/error.h"
+#include "smamid/tilt.h"
+
+#define PI_L 3.141592653589793238462643383279502884L
+#define UGON_PER_RAD (2e8L / PI_L)
+
+static const struct smamid_mount level_z = {SMAMID_AXIS_Z, 1};
+
+/* Long-double reference of every method, in the mount frame (h1, h2, v). */
+static long double ref_angle(enum smamid_tilt_method m, const long double f[3])
+{
+    long double h1 = f[0], h2 = f[1], v = f[2], g = 1e6L;
+
+    switch (m) {
+    case SMAMID_TILT_UNI_H1:
+        return asinl(h1 / g);
+    case SMAMID_TILT_UNI_H2:
+        return asinl(h2 / g);
+    case SMAMID_TILT_UNI_V:
+        return h1 < 0 ? -acosl(v / g) : acosl(v / g);
+    case SMAMID_TILT_BI_H1:
+        return atan2l(h1, v);
+    case SMAMID_TILT_BI_H2:
+        return atan2l(h2, v);
+    case SMAMID_TILT_PITCH:
+        return atan2l(h1, sqrtl(h2 * h2 + v * v));
+    case SMAMID_TILT_TRI_H2:
+        return atan2l(h2, sqrtl(h1 * h1 + v * v));
+    case SMAMID_TILT_INCLINATION:
+        return atan2l(sqrtl(h1 * h1 + h2 * h2), v);
+    default:
+        return NAN;
+    }
+}
+
+/* First-order uncertainty by central differences of the reference: an
+ * independent check of the closed forms inside the library. */
+static long double ref_sigma(enum smamid_tilt_method m, const long double f[3],
+                             const long double s[3])
+{
+    long double var = 0;
+    int i;
+
+    for (i = 0; i < 3; i++) {
+        long double p[3] = {f[0], f[1], f[2]}, q[3] = {f[0], f[1], f[2]}, d;
+        const long double h = 0.01L; /* µg */
+
+        p[i] += h;
+        q[i] -= h;
+        d = (ref_angle(m, p) - ref_angle(m, q)) / (2 * h);
+        var += d * d * s[i] * s[i];
+    }
+    return sqrtl(var) * UGON_PER_RAD;
+}
+
+static void frame_of(const struct smamid_mount *mt, const int32_t ug[3], long double f[3])
+{
+    unsigned va = mt->vertical_axis;
+    long double s = mt->vertical_sign;
+
+    f[0] = ug[(va + 1) % 3];
+    f[1] = s * ug[(va + 2) % 3];
+    f[2] = s * ug[va];
+}
+
+static void check_all_methods(const struct smamid_mount *mt, const struct smamid_acc3 *acc)
+{
+    long double f[3], s[3];
+    int m, i;
+
+    frame_of(mt, acc->ug, f);
+    {
+        unsigned va = mt->vertical_axis;
+
+        s[0] = acc->sigma_ug_q8[(va + 1) % 3] / 256.0L;
+        s[1] = acc->sigma_ug_q8[(va + 2) % 3] / 256.0L;
+        s[2] = acc->sigma_ug_q8[va] / 256.0L;
+    }
+    for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
+        int32_t a;
+        uint32_t sg;
+        long double r = ref_angle((enum smamid_tilt_method)m, f);
+        int rc = smamid_tilt(mt, (enum smamid_tilt_method)m, acc, &a, &sg);
+
+        if (isnan(r)) {
+            assert_int_equal(rc, SMAMID_EDOMAIN);
+            continue;
+        }
+        assert_int_equal(rc, SMAMID_OK);
+        if (fabsl(a - r * UGON_PER_RAD) > 2.0L)
+            fail_msg("method %d: %d vs %.2Lf ugon", m, a, r * UGON_PER_RAD);
+        {
+            long double rs = ref_sigma((enum smamid_tilt_method)m, f, s);
+
+            if (rs < 1e9L && fabsl(sg - rs) > 0.01L * rs + 1)
+                fail_msg("method %d sigma: %u vs %.1Lf ugon", m, sg, rs);
+        }
+    }
+    (void)i;
+}
+
+static void test_tilt_every_method_against_long_double(void **state)
+{
+    uint32_t seed = 5;
+    int k;
+
+    (void)state;
+    for (k = 0; k < 3000; k++) {
+        struct smamid_acc3 acc;
+        long double th, ph;
+        int i;
+
+        seed = seed * 1664525u + 1013904223u;
+        th = (seed / 4294967296.0L) * PI_L; /* inclination 0..180° */
+        seed = seed * 1664525u + 1013904223u;
+        ph = (seed / 4294967296.0L) * 2 * PI_L;
+        acc.ug[0] = (int32_t)lroundl(1e6L * sinl(th) * cosl(ph));
+        acc.ug[1] = (int32_t)lroundl(1e6L * sinl(th) * sinl(ph));
+        acc.ug[2] = (int32_t)lroundl(1e6L * cosl(th));
+        for (i = 0; i < 3; i++)
+            acc.sigma_ug_q8[i] = (uint32_t)(256 * (5 + i * 3)); /* 5, 8, 11 µg */
+        check_all_methods(&level_z, &acc);
+    }
+}
+
+static void test_tilt_mounts_see_the_same_attitude(void **state)
+{
+    /* A unit tilted 10 gon about its h1 axis, fixed in each of the six ways:
+     * in the mount frame the vector is the same, so every angle is too. */
+    static const struct smamid_mount mounts[] = {
+        {SMAMID_AXIS_Z, 1}, {SMAMID_AXIS_Z, -1}, {SMAMID_AXIS_X, 1},
+        {SMAMID_AXIS_X, -1}, {SMAMID_AXIS_Y, 1}, {SMAMID_AXIS_Y, -1},
+    };
+    const int32_t frame[3] = {156434, 0, 987688}; /* sin, cos of 10 gon, in µg */
+    size_t k;
+
+    (void)state;
+    for (k = 0; k < sizeof(mounts) / sizeof(mounts[0]); k++) {
+        const struct smamid_mount *mt = &mounts[k];
+        unsigned va = mt->vertical_axis;
+        struct smamid_acc3 acc = {{0, 0, 0}, {256, 256, 256}};
+        int32_t a;
+
+        acc.ug[(va + 1) % 3] = frame[0];
+        acc.ug[(va + 2) % 3] = mt->vertical_sign * frame[1];
+        acc.ug[va] = mt->vertical_sign * frame[2];
+        assert_int_equal(smamid_tilt(mt, SMAMID_TILT_BI_H1, &acc, &a, NULL), 0);
+        assert_true(9999000 <= a && a <= 10001000);
+        check_all_methods(mt, &acc);
+    }
+}
+
+static void test_tilt_auto_picks_smallest_uncertainty(void **state)
+{
+    /* Near level the z axis sees nothing (the paper: nothing below 5-6 gon)
+     * and the x axis is best; near 100 gon it is the other way round. */
+    struct smamid_acc3 level = {{15620, 0, 999878}, {2560, 2560, 2560}};
+    struct smamid_acc3 steep = {{999878, 0, 15620}, {2560, 2560, 2560}};
+    enum smamid_tilt_method m;
+    int32_t a;
+    uint32_t s, s_each;
+    int k;
+
+    (void)state;
+    assert_int_equal(smamid_tilt_auto(&level_z, SMAMID_TILT_ABOUT_H1, &level, &m, &a, &s), 0);
+    assert_true(m == SMAMID_TILT_UNI_H1 || m == SMAMID_TILT_BI_H1 || m == SMAMID_TILT_PITCH);
+    for (k = 0; k < SMAMID_TILT_METHOD_COUNT; k++) {
+        if (k == SMAMID_TILT_UNI_H2 || k == SMAMID_TILT_BI_H2 || k == SMAMID_TILT_TRI_H2 ||
+            k == SMAMID_TILT_INCLINATION)
+            continue;
+        assert_int_equal(smamid_tilt(&level_z, (enum smamid_tilt_method)k, &level, &a, &s_each), 0);
+        assert_true(s <= s_each);
+    }
+    assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_UNI_V, &level, &a, &s_each), 0);
+    assert_true(s_each > 50 * s); /* acos near level is useless */
+
+    assert_int_equal(smamid_tilt_auto(&level_z, SMAMID_TILT_ABOUT_H1, &steep, &m, &a, &s), 0);
+    assert_true(m != SMAMID_TILT_UNI_H1);
+    /* 100 gon − asin(0.01562) = 99.0056 gon */
+    assert_true(fabsl(a - atan2l(999878, 15620) * UGON_PER_RAD) < 1000);
+    assert_int_equal(smamid_tilt_auto(&level_z, SMAMID_TILT_ABOUT_H2, &level, &m, &a, &s), 0);
+    assert_true(m == SMAMID_TILT_UNI_H2 || m == SMAMID_TILT_BI_H2 || m == SMAMID_TILT_TRI_H2);
+}
+
+static void test_tilt_change_paper_offset_method(void **state)
+{
+    /* Paper eq. 5-7: the reference plateau (300 gon) carries the offset; the
+     * next plateau (299 gon) less the reference is the gravity component.
+     * A unit with bias (+3000, −2000, +1500) µg, turned by 1 gon about y. */
+    const long double t = PI_L / 200; /* 1 gon */
+    const int32_t bias[3] = {3000, -2000, 1500};
+    struct smamid_acc3 ref = {{bias[0], bias[1], 1000000 + bias[2]}, {1280, 1280, 1280}};
+    struct smamid_acc3 cur = {{(int32_t)lroundl(1e6L * sinl(t)) + bias[0], bias[1],
+                               (int32_t)lroundl(1e6L * cosl(t)) + bias[2]},
+                              {1280, 1280, 1280}};
+    int32_t d;
+    uint32_t s;
+
+    (void)state;
+    assert_int_equal(smamid_tilt_change(&level_z, SMAMID_TILT_UNI_H1, SMAMID_REF_OFFSET, &ref,
+                                         &cur, &d, &s),
+                     0);
+    assert_true(999900 <= d && d <= 1000100);
+    /* σ = √2 · 5 µg / 1 g in rad */
+    assert_true(fabsl(s - sqrtl(2) * 5e-6L * UGON_PER_RAD) < 0.02L * s);
+    assert_int_equal(smamid_tilt_change(&level_z, SMAMID_TILT_BI_H1, SMAMID_REF_OFFSET, &ref,
+                                         &cur, &d, NULL),
+                     0);
+    assert_true(999900 <= d && d <= 1000100);
+}
+
+static void test_tilt_change_angle_mode(void **state)
+{
+    /* Angle differences need no level reference: from 20 gon to 25 gon. */
+    const long double a0 = 20 * PI_L / 200, a1 = 25 * PI_L / 200;
+    struct smamid_acc3 ref = {{(int32_t)lroundl(1e6L * sinl(a0)), 0,
+                               (int32_t)lroundl(1e6L * cosl(a0))},
+                              {256, 256, 256}};
+    struct smamid_acc3 cur = {{(int32_t)lroundl(1e6L * sinl(a1)), 0,
+                               (int32_t)lroundl(1e6L * cosl(a1))},
+                              {256, 256, 256}};
+    int32_t d;
+    uint32_t s;
+
+    (void)state;
+    assert_int_equal(smamid_tilt_change(&level_z, SMAMID_TILT_PITCH, SMAMID_REF_ANGLE, &ref, &cur,
+                                         &d, &s),
+                     0);
+    assert_true(4999950 <= d && d <= 5000050);
+    assert_true(s > 0);
+}
+
+static void test_tilt_errors_leave_outputs_untouched(void **state)
+{
+    struct smamid_acc3 acc = {{1200000, 0, 0}, {0, 0, 0}};
+    struct smamid_acc3 zero = {{0, 0, 0}, {0, 0, 0}};
+    struct smamid_acc3 over_v = {{0, 0, -1000001}, {0, 0, 0}};
+    const struct smamid_mount bad_axis = {3, 1}, bad_sign = {SMAMID_AXIS_Z, 0};
+    enum smamid_tilt_method m = SMAMID_TILT_ROLL;
+    int32_t a = 42;
+    uint32_t s = 43;
+
+    (void)state;
+    assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_UNI_H1, &acc, &a, &s), SMAMID_EDOMAIN);
+    assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_UNI_V, &over_v, &a, &s), SMAMID_EDOMAIN);
+    assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_PITCH, &zero, &a, &s), SMAMID_EDOMAIN);
+    assert_int_equal(smamid_tilt(&level_z, (enum smamid_tilt_method)99, &acc, &a, &s),
+                     SMAMID_EINVAL);
+    assert_int_equal(smamid_tilt(&bad_axis, SMAMID_TILT_PITCH, &acc, &a, &s), SMAMID_EINVAL);
+    assert_int_equal(smamid_tilt(&bad_sign, SMAMID_TILT_PITCH, &acc, &a, &s), SMAMID_EINVAL);
+    assert_int_equal(smamid_tilt(NULL, SMAMID_TILT_PITCH, &acc, &a, &s), SMAMID_ENULL);
+    assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_PITCH, NULL, &a, &s), SMAMID_ENULL);
+    assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_PITCH, &acc, NULL, &s), SMAMID_ENULL);
+    assert_int_equal(smamid_tilt_auto(&level_z, SMAMID_TILT_ABOUT_H1, &zero, &m, &a, &s),
+                     SMAMID_EDOMAIN);
+    assert_int_equal(smamid_tilt_auto(&level_z, (enum smamid_tilt_axis)5, &acc, &m, &a, &s),
+                     SMAMID_EINVAL);
+    assert_int_equal(smamid_tilt_change(&level_z, SMAMID_TILT_PITCH, (enum smamid_ref_mode)7,
+                                         &acc, &acc, &a, &s),
+                     SMAMID_EINVAL);
+    assert_int_equal(smamid_tilt_change(&level_z, SMAMID_TILT_PITCH, SMAMID_REF_ANGLE, NULL,
+                                         &acc, &a, &s),
+                     SMAMID_ENULL);
+    assert_int_equal(a, 42);
+    assert_int_equal(s, 43);
+    assert_int_equal(m, SMAMID_TILT_ROLL);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_tilt_every_method_against_long_double),
+        cmocka_unit_test(test_tilt_mounts_see_the_same_attitude),
+        cmocka_unit_test(test_tilt_auto_picks_smallest_uncertainty),
+        cmocka_unit_test(test_tilt_change_paper_offset_method),
+        cmocka_unit_test(test_tilt_change_angle_mode),
+        cmocka_unit_test(test_tilt_errors_leave_outputs_untouched),
+    };
+
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
