@@ -291,14 +291,18 @@ int smamid_multipos_fit(const double (*x)[3], size_t n, double g,
     if (!converged)
         return SMAMID_EDEGENERATE;
 
-    /* Identifiability: the normal matrix with its columns scaled to unit
-     * diagonal; a huge condition means some direction is not constrained. */
+    /* Identifiability: the normal matrix in physical units, each parameter
+     * scaled by its own size (misalignments as they are, K relative to
+     * itself, B in counts per g of its axis), so that a direction the
+     * orientations leave free shows as a tiny eigenvalue. Normalising the
+     * columns to unit length instead would blow measurement noise on a free
+     * axis up into a seemingly well-constrained direction. */
     normal_equations(p, x, n, g, A, b);
     for (i = 0; i < NP; i++)
-        d[i] = A[i][i] > 0 ? 1.0 / sqrt(A[i][i]) : 0.0;
+        d[i] = i < 3 ? 1.0 : (i < 6 ? p[i] : g / p[i - 3]);
     for (i = 0; i < NP; i++)
         for (j = 0; j < NP; j++)
-            S[i][j] = A[i][j] * d[i] * d[j];
+            S[i][j] = A[i][j] * d[i] * d[j] / (g * g);
     {
         double cond = condition_number(S);
 

@@ -17,11 +17,11 @@ function(smamid_test name)
     set_tests_properties(${name} PROPERTIES LABELS "unit" TIMEOUT 300)
 endfunction()
 
-foreach(t angle calib convert crc error stats tilt)
+foreach(t angle calib convert crc error static stats tilt)
     smamid_test(${t})
 endforeach()
 if(SMAMID_HOST_FIT)
-    #smamid_test(multipos)
+    smamid_test(multipos)
 endif()
 
 # The installed package must be usable by a consumer with find_package and

@@ -26,9 +26,10 @@
 extern "C" {
 #endif
 
-/** Largest condition number of the (column-scaled) normal matrix accepted. */
+/** Largest condition number accepted of the normal matrix in physical units
+ *  (each parameter scaled by its own size; about 300 for a good session). */
 #ifndef SMAMID_MULTIPOS_MAX_COND
-#define SMAMID_MULTIPOS_MAX_COND 1e12
+#define SMAMID_MULTIPOS_MAX_COND 1e8
 #endif
 
 struct smamid_multipos_model {
