@@ -80,10 +80,10 @@ int32_t smamid__atan2_quadrant(uint64_t y, uint64_t x)
         return SMAMID_UGON_RIGHT / 2;
     if (y < x) {
         z = atan_octant_q24(y, x);
-        return (int32_t)smamid__div_round(z, INT64_C(1) << 24);
+        return (int32_t)smamid__round_shift(z, 24);
     }
     z = atan_octant_q24(x, y);
-    return SMAMID_UGON_RIGHT - (int32_t)smamid__div_round(z, INT64_C(1) << 24);
+    return SMAMID_UGON_RIGHT - (int32_t)smamid__round_shift(z, 24);
 }
 
 static uint64_t mag32(int32_t v)

@@ -96,9 +96,9 @@ int smamid_cal_prepare(const struct smamid_cal *cal, int32_t temp_mdegc,
     for (i = 0; i < 3; i++) {
         const struct smamid_cal_axis *ax = &cal->axis[i];
 
-        /* ng/°C · m°C = 1e-6 µg */
-        p.bias_ug[i] = sat32(ax->bias_ug + smamid__muldiv(ax->bias_tc_ng_per_degc, dt, 1000000));
-        s[i] = ax->scale_ppb + smamid__muldiv(ax->scale_tc_ppb_per_degc, dt, 1000);
+        /* ng/°C · m°C = 1e-6 µg; |tc · dt| < 2^31 · 2^19, so 64 bits suffice */
+        p.bias_ug[i] = sat32(ax->bias_ug + smamid__div_round(ax->bias_tc_ng_per_degc * dt, 1000000));
+        s[i] = ax->scale_ppb + smamid__div_round(ax->scale_tc_ppb_per_degc * dt, 1000);
         if (s[i] <= SCALE_MIN_PPB || s[i] >= SCALE_MAX_PPB)
             return SMAMID_EINVAL;
     }
@@ -106,7 +106,8 @@ int smamid_cal_prepare(const struct smamid_cal *cal, int32_t temp_mdegc,
         int64_t row = 0;
 
         for (j = 0; j < 3; j++) {
-            int64_t g = smamid__muldiv(cal->cross_q30[i][j], PPB, PPB + s[j]);
+            /* |M| < 2^31 and 10^9 < 2^30: the product fits 64 bits */
+            int64_t g = smamid__div_round(cal->cross_q30[i][j] * PPB, PPB + s[j]);
 
             if (g > INT32_MAX || g < INT32_MIN)
                 return SMAMID_EINVAL;
@@ -309,7 +310,7 @@ int smamid_sixpos_solve(const struct smamid_stats up[3], const struct smamid_sta
             span = md - mu;
         }
         /* eq. 3 */
-        r.bias_ug[i] = (int32_t)smamid__div_round(mu + md, INT64_C(1) << 17);
+        r.bias_ug[i] = (int32_t)smamid__round_shift(mu + md, 17);
         r.scale_ppb[i] = (int32_t)smamid__muldiv(span - two_g_q16, PPB, two_g_q16);
 
         /* eq. 4: the residuals about each face's model value are the samples

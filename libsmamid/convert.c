@@ -3,6 +3,7 @@
 
 #include <stddef.h>
 
+#include "internal.h"
 #include "smamid/error.h"
 
 int smamid_raw_decode(uint16_t reg, enum smamid_raw_format fmt, int32_t *ret_counts,
@@ -60,7 +61,7 @@ int smamid_conv_init(struct smamid_conv *ret_conv, uint32_t sens_lsb_per_g)
      * product is off by < 4e-6 µg, less than the 1/(2·65535) µg by which a
      * non-halfway exact value can come near a rounding boundary. */
     num = (uint64_t)1000000u << 32;
-    ret_conv->gain_ug_q32 = (num + sens_lsb_per_g / 2u) / sens_lsb_per_g;
+    ret_conv->gain_ug_q32 = smamid__udiv64(num + sens_lsb_per_g / 2u, sens_lsb_per_g);
     ret_conv->sens_lsb_per_g = sens_lsb_per_g;
     return SMAMID_OK;
 }

@@ -99,12 +99,44 @@ unsigned smamid__bitlen64(uint64_t v)
     return n;
 }
 
+uint64_t smamid__udiv64(uint64_t n, uint64_t d)
+{
+    /* Shift-subtract: smaller on Cortex-M0+ than libgcc's 64-bit division,
+     * and only used outside the per-sample path. */
+    uint64_t q = 0, r = 0;
+    int i;
+
+    assert(d != 0);
+    for (i = 63; i >= 0; i--) {
+        bool carry = (r >> 63) != 0;
+
+        r = (r << 1) | ((n >> i) & 1u);
+        if (carry || r >= d) {
+            r -= d;
+            q |= (uint64_t)1 << i;
+        }
+    }
+    return q;
+}
+
 int64_t smamid__div_round(int64_t n, int64_t d)
 {
+    uint64_t m = n < 0 ? 0u - (uint64_t)n : (uint64_t)n;
+    uint64_t q;
+
     assert(d > 0);
-    if (n >= 0)
-        return (n + d / 2) / d;
-    return -((-n + d / 2) / d);
+    q = smamid__udiv64(m + (uint64_t)d / 2u, (uint64_t)d);
+    return n < 0 ? -(int64_t)q : (int64_t)q;
+}
+
+int64_t smamid__round_shift(int64_t v, unsigned s)
+{
+    /* halves away from zero, like smamid__div_round(v, 2^s) */
+    uint64_t m = v < 0 ? 0u - (uint64_t)v : (uint64_t)v;
+    uint64_t q = (m + ((uint64_t)1 << (s - 1))) >> s;
+
+    assert(s >= 1 && s < 63);
+    return v < 0 ? -(int64_t)q : (int64_t)q;
 }
 
 static struct smamid_xf xf_norm64(uint64_t m, int32_t e)
@@ -148,7 +180,7 @@ struct smamid_xf smamid__xf_div(struct smamid_xf a, struct smamid_xf b)
 {
     assert(b.m != 0);
     /* a.m < 2^32 so a.m << 31 fits; the quotient has at least 31 bits. */
-    return xf_norm64(((uint64_t)a.m << 31) / b.m, a.e - b.e - 31);
+    return xf_norm64(smamid__udiv64((uint64_t)a.m << 31, b.m), a.e - b.e - 31);
 }
 
 struct smamid_xf smamid__xf_add(struct smamid_xf a, struct smamid_xf b)

@@ -29,6 +29,10 @@ uint64_t smamid__isqrt64(uint64_t v);
 unsigned smamid__bitlen64(uint64_t v);
 /* Round-half-away-from-zero division of a signed value by d > 0. */
 int64_t smamid__div_round(int64_t n, int64_t d);
+/* The same by 2^s, 1 ≤ s < 63, with a shift. */
+int64_t smamid__round_shift(int64_t v, unsigned s);
+/* n / d, d != 0, without libgcc's 64-bit division. */
+uint64_t smamid__udiv64(uint64_t n, uint64_t d);
 
 /*
  * Unsigned value m · 2^e with m normalized to [2^31, 2^32) (or m == 0):

@@ -152,7 +152,7 @@ int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *
     r.mean_ug = (int32_t)(st->shift_ug + smamid__div_round(st->sum_ug, (int64_t)st->count));
     r.var_ug2 = var;
     sd = smamid__isqrt64(var_q16); /* √(var·2^16) = std·2^8 */
-    se = smamid__isqrt64(var_q16 / st->count);
+    se = smamid__isqrt64(smamid__udiv64(var_q16, st->count));
     r.std_ug_q8 = sd > UINT32_MAX ? UINT32_MAX : (uint32_t)sd;
     r.sem_ug_q8 = se > UINT32_MAX ? UINT32_MAX : (uint32_t)se;
     *ret = r;

@@ -42,20 +42,36 @@ int smamid_mount_check(const struct smamid_mount *mount)
     return SMAMID_OK;
 }
 
-static void to_frame(const struct smamid_mount *mount, const struct smamid_acc3 *acc,
+/* Kept apart from to_frame() so the angle-only path does not link it. */
+static void sigmas_to_frame(const uint32_t *sigma_ug_q8, unsigned va, unsigned a1, unsigned a2,
+                            struct frame *f)
+{
+    f->s1 = smamid__xf_shl(smamid__xf_from_u64(sigma_ug_q8[a1]), -8);
+    f->s2 = smamid__xf_shl(smamid__xf_from_u64(sigma_ug_q8[a2]), -8);
+    f->sv = smamid__xf_shl(smamid__xf_from_u64(sigma_ug_q8[va]), -8);
+}
+
+/* acc->sigma_ug_q8 may be NULL: the frame's sigmas are then left unset. */
+struct acc_view {
+    const int32_t *ug;
+    const uint32_t *sigma_ug_q8;
+};
+
+static void to_frame(const struct smamid_mount *mount, const struct acc_view *acc,
                      struct frame *f)
 {
+    /* (va + 1) mod 3 and (va + 2) mod 3 by table: no division on a part without one */
+    static const uint8_t next[3] = {1, 2, 0}, after[3] = {2, 0, 1};
     unsigned va = mount->vertical_axis;
-    unsigned a1 = (va + 1u) % 3u, a2 = (va + 2u) % 3u;
+    unsigned a1 = next[va], a2 = after[va];
     int64_t s = mount->vertical_sign;
 
     /* A 180° turn about h1 flips v and h2 together, keeping the frame right-handed. */
     f->h1 = acc->ug[a1];
     f->h2 = s * acc->ug[a2];
     f->v = s * acc->ug[va];
-    f->s1 = smamid__xf_shl(smamid__xf_from_u64(acc->sigma_ug_q8[a1]), -8);
-    f->s2 = smamid__xf_shl(smamid__xf_from_u64(acc->sigma_ug_q8[a2]), -8);
-    f->sv = smamid__xf_shl(smamid__xf_from_u64(acc->sigma_ug_q8[va]), -8);
+    if (acc->sigma_ug_q8 != NULL)
+        sigmas_to_frame(acc->sigma_ug_q8, va, a1, a2, f);
 }
 
 static int32_t atan2_64(int64_t y, int64_t x)
@@ -140,11 +156,9 @@ static xf sigma_incl(int64_t a, int64_t b, int64_t c, xf sa, xf sb, xf sc)
     return smamid__xf_div(smamid__xf_sqrt(num), r2);
 }
 
-static int tilt_frame(const struct frame *f, enum smamid_tilt_method method, int32_t *ret_ugon,
-                      xf *ret_sigma_rad)
+static int angle_frame(const struct frame *f, enum smamid_tilt_method method, int32_t *ret_ugon)
 {
     int32_t a;
-    xf s = {0, 0};
     int rc;
 
     if (f->h1 == 0 && f->h2 == 0 && f->v == 0)
@@ -159,8 +173,6 @@ static int tilt_frame(const struct frame *f, enum smamid_tilt_method method, int
         rc = smamid_asin_ugon((int32_t)h, SMAMID_G_UG, &a);
         if (rc != SMAMID_OK)
             return rc;
-        if (ret_sigma_rad != NULL)
-            s = sigma_uni(h, method == SMAMID_TILT_UNI_H1 ? f->s1 : f->s2);
         break;
     }
     case SMAMID_TILT_UNI_V:
@@ -171,8 +183,6 @@ static int tilt_frame(const struct frame *f, enum smamid_tilt_method method, int
             return rc;
         if (f->h1 < 0)
             a = -a;
-        if (ret_sigma_rad != NULL)
-            s = sigma_uni(f->v, f->sv);
         break;
     case SMAMID_TILT_BI_H1:
     case SMAMID_TILT_BI_H2: {
@@ -181,19 +191,13 @@ static int tilt_frame(const struct frame *f, enum smamid_tilt_method method, int
         if (h == 0 && f->v == 0)
             return SMAMID_EDOMAIN;
         a = atan2_64(h, f->v);
-        if (ret_sigma_rad != NULL)
-            s = sigma_bi(h, f->v, method == SMAMID_TILT_BI_H1 ? f->s1 : f->s2, f->sv);
         break;
     }
     case SMAMID_TILT_PITCH:
         a = atan2_root(f->h1, sumsq2(f->h2, f->v));
-        if (ret_sigma_rad != NULL)
-            s = sigma_tri(f->h1, f->h2, f->v, f->s1, f->s2, f->sv);
         break;
     case SMAMID_TILT_TRI_H2:
         a = atan2_root(f->h2, sumsq2(f->h1, f->v));
-        if (ret_sigma_rad != NULL)
-            s = sigma_tri(f->h2, f->h1, f->v, f->s2, f->s1, f->sv);
         break;
     case SMAMID_TILT_INCLINATION: {
         uint64_t vs, root;
@@ -202,17 +206,46 @@ static int tilt_frame(const struct frame *f, enum smamid_tilt_method method, int
         a = smamid__atan2_quadrant(root, vs);
         if (f->v < 0)
             a = SMAMID_UGON_HALF - a;
-        if (ret_sigma_rad != NULL)
-            s = sigma_incl(f->h1, f->h2, f->v, f->s1, f->s2, f->sv);
         break;
     }
     default:
         return SMAMID_EINVAL;
     }
     *ret_ugon = a;
-    if (ret_sigma_rad != NULL)
-        *ret_sigma_rad = s;
     return SMAMID_OK;
+}
+
+/* The predicted σ in rad; method and frame already validated by angle_frame(). */
+static xf sigma_frame(const struct frame *f, enum smamid_tilt_method method)
+{
+    switch (method) {
+    case SMAMID_TILT_UNI_H1:
+        return sigma_uni(f->h1, f->s1);
+    case SMAMID_TILT_UNI_H2:
+        return sigma_uni(f->h2, f->s2);
+    case SMAMID_TILT_UNI_V:
+        return sigma_uni(f->v, f->sv);
+    case SMAMID_TILT_BI_H1:
+        return sigma_bi(f->h1, f->v, f->s1, f->sv);
+    case SMAMID_TILT_BI_H2:
+        return sigma_bi(f->h2, f->v, f->s2, f->sv);
+    case SMAMID_TILT_PITCH:
+        return sigma_tri(f->h1, f->h2, f->v, f->s1, f->s2, f->sv);
+    case SMAMID_TILT_TRI_H2:
+        return sigma_tri(f->h2, f->h1, f->v, f->s2, f->s1, f->sv);
+    default:
+        return sigma_incl(f->h1, f->h2, f->v, f->s1, f->s2, f->sv);
+    }
+}
+
+static int tilt_frame(const struct frame *f, enum smamid_tilt_method method, int32_t *ret_ugon,
+                      xf *ret_sigma_rad)
+{
+    int rc = angle_frame(f, method, ret_ugon);
+
+    if (rc == SMAMID_OK && ret_sigma_rad != NULL)
+        *ret_sigma_rad = sigma_frame(f, method);
+    return rc;
 }
 
 static uint32_t rad_to_ugon(xf s)
@@ -230,9 +263,26 @@ static int check_args(const struct smamid_mount *mount, const struct smamid_acc3
     return smamid_mount_check(mount);
 }
 
+int smamid_tilt_angle(const struct smamid_mount *mount, enum smamid_tilt_method method,
+                      const int32_t ug[3], int32_t *ret_ugon)
+{
+    struct acc_view v = {ug, NULL};
+    struct frame f;
+    int rc;
+
+    if (mount == NULL || ug == NULL || ret_ugon == NULL)
+        return SMAMID_ENULL;
+    rc = smamid_mount_check(mount);
+    if (rc != SMAMID_OK)
+        return rc;
+    to_frame(mount, &v, &f);
+    return angle_frame(&f, method, ret_ugon);
+}
+
 int smamid_tilt(const struct smamid_mount *mount, enum smamid_tilt_method method,
                 const struct smamid_acc3 *acc, int32_t *ret_ugon, uint32_t *ret_sigma_ugon)
 {
+    struct acc_view view;
     struct frame f;
     int32_t a;
     xf s;
@@ -240,7 +290,9 @@ int smamid_tilt(const struct smamid_mount *mount, enum smamid_tilt_method method
 
     if (rc != SMAMID_OK)
         return rc;
-    to_frame(mount, acc, &f);
+    view.ug = acc->ug;
+    view.sigma_ug_q8 = acc->sigma_ug_q8;
+    to_frame(mount, &view, &f);
     rc = tilt_frame(&f, method, &a, ret_sigma_ugon != NULL ? &s : NULL);
     if (rc != SMAMID_OK)
         return rc;
@@ -280,7 +332,11 @@ int smamid_tilt_auto(const struct smamid_mount *mount, enum smamid_tilt_axis axi
     } else {
         return SMAMID_EINVAL;
     }
-    to_frame(mount, acc, &f);
+    {
+        struct acc_view view = {acc->ug, acc->sigma_ug_q8};
+
+        to_frame(mount, &view, &f);
+    }
     for (i = 0; i < n; i++) {
         int32_t a;
         xf s;

@@ -86,6 +86,15 @@ int smamid_tilt(const struct smamid_mount *mount, enum smamid_tilt_method method
                 const struct smamid_acc3 *acc, int32_t *ret_ugon, uint32_t *ret_sigma_ugon);
 
 /**
+ * @brief One angle by one method, without its uncertainty: the per-sample
+ *        call of a firmware (it links none of the propagation code).
+ * @param[in] ug acceleration per unit axis, µg
+ * @return as smamid_tilt()
+ */
+int smamid_tilt_angle(const struct smamid_mount *mount, enum smamid_tilt_method method,
+                      const int32_t ug[3], int32_t *ret_ugon);
+
+/**
  * @brief The method with the smallest predicted uncertainty for a rotation
  *        about one horizontal axis (h1: UNI_H1, UNI_V, BI_H1, PITCH; h2:
  *        UNI_H2, BI_H2, TRI_H2); ties go to the earlier in that list.
