@@ -1,1 +1,3 @@
-
+add_executable(smamid-variometric-demo variometric_demo.c)
+target_link_libraries(smamid-variometric-demo PRIVATE smamid::smamid m
+                      $<BUILD_INTERFACE:smamid_warnings>)
