@@ -107,7 +107,7 @@ void smamid__stats_moments3(const struct smamid_stats *st, int64_t *ret_mean_q16
     if (qq.lo < n / 2u)
         qq.hi++;
     qq = smamid__u128_div64(qq, n, NULL);
-    *ret_mean_q16 = ((int64_t)st->shift_ug << 16) +
+    *ret_mean_q16 = (int64_t)st->shift_ug * 65536 +
                     (st->sum_ug < 0 ? -(int64_t)qq.lo : (int64_t)qq.lo);
 
     *ret_var_q16 = 0;

@@ -26,6 +26,7 @@ endif()
 
 # The installed package must be usable by a consumer with find_package and
 # with pkg-config, from a prefix that is not the build tree.
+if(NOT SMAMID_SANITIZE) # the consumer is built without the sanitizer runtime
 add_test(NAME install_consumer
     COMMAND ${CMAKE_COMMAND}
         -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
@@ -34,3 +35,4 @@ add_test(NAME install_consumer
         -DGENERATOR=${CMAKE_GENERATOR}
         -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
 set_tests_properties(install_consumer PROPERTIES LABELS "install" TIMEOUT 300)
+endif()
