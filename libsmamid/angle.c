@@ -125,41 +125,38 @@ void smamid__root_leg(uint64_t u, uint64_t n, uint64_t *ret_n, uint64_t *ret_roo
     *ret_root = smamid__isqrt64(u << (2u * m));
 }
 
-static void asin_legs(uint64_t n, uint64_t d, uint64_t *ret_opp, uint64_t *ret_adj)
+/* asin (want_acos = 0) or acos of num/den: both are an atan2 of the legs
+ * (num, √(den² − num²)), taken one way round or the other. */
+static int asin_acos(int32_t num, int32_t den, int want_acos, int32_t *ret_ugon)
 {
-    /* d ≤ 2^31 so (d − n)(d + n) < 2^63, exact */
-    smamid__root_leg((d - n) * (d + n), n, ret_opp, ret_adj);
+    uint64_t n = mag32(num), opp, adj;
+    int32_t a;
+
+    if (ret_ugon == NULL)
+        return SMAMID_ENULL;
+    if (den <= 0 || n > (uint64_t)den)
+        return SMAMID_EDOMAIN;
+    /* den ≤ 2^31 so (den − n)(den + n) < 2^63, exact */
+    smamid__root_leg(((uint64_t)den - n) * ((uint64_t)den + n), n, &opp, &adj);
+    if (want_acos) {
+        /* acos(c) = atan2(√(1 − c²), c) */
+        a = smamid__atan2_quadrant(adj, opp);
+        *ret_ugon = num < 0 ? SMAMID_UGON_HALF - a : a;
+    } else {
+        a = smamid__atan2_quadrant(opp, adj);
+        *ret_ugon = num < 0 ? -a : a;
+    }
+    return SMAMID_OK;
 }
 
 int smamid_asin_ugon(int32_t num, int32_t den, int32_t *ret_ugon)
 {
-    uint64_t opp, adj;
-    int32_t a;
-
-    if (ret_ugon == NULL)
-        return SMAMID_ENULL;
-    if (den <= 0 || mag32(num) > (uint64_t)den)
-        return SMAMID_EDOMAIN;
-    asin_legs(mag32(num), (uint64_t)den, &opp, &adj);
-    a = smamid__atan2_quadrant(opp, adj);
-    *ret_ugon = num < 0 ? -a : a;
-    return SMAMID_OK;
+    return asin_acos(num, den, 0, ret_ugon);
 }
 
 int smamid_acos_ugon(int32_t num, int32_t den, int32_t *ret_ugon)
 {
-    uint64_t opp, adj;
-    int32_t a;
-
-    if (ret_ugon == NULL)
-        return SMAMID_ENULL;
-    if (den <= 0 || mag32(num) > (uint64_t)den)
-        return SMAMID_EDOMAIN;
-    asin_legs(mag32(num), (uint64_t)den, &opp, &adj);
-    /* acos(c) = atan2(√(1 − c²), c) */
-    a = smamid__atan2_quadrant(adj, opp);
-    *ret_ugon = num < 0 ? SMAMID_UGON_HALF - a : a;
-    return SMAMID_OK;
+    return asin_acos(num, den, 1, ret_ugon);
 }
 
 int32_t smamid_ugon_to_udeg(int32_t ugon)

@@ -128,7 +128,7 @@ static void test_multipos_xsens_reproduces_imu_tk(void **state)
     struct smamid_static_cfg cfg = {101, 0, 100, 0};
     struct smamid_multipos_result r;
     struct smamid_cal cal;
-    size_t i, j, n_init, count, n = 0;
+    size_t i, j, count, n = 0;
     int a;
 
     (void)state;
@@ -136,17 +136,8 @@ static void test_multipos_xsens_reproduces_imu_tk(void **state)
         print_message("skipped: %s not found\n", XSENS_CSV);
         skip();
     }
-    q8 = calloc(x->n, sizeof(*q8));
+    q8 = xsens_q8(x, ref);
     assert_non_null(q8);
-    for (i = 0; i < x->n; i++)
-        for (a = 0; a < 3; a++)
-            q8[i][a] = (x->raw[i][a] - 32768) * 256;
-    n_init = xsens_init_samples(x);
-    for (a = 0; a < 3; a++) {
-        smamid_stats_reset(&ref[a]);
-        for (i = 0; i < n_init; i++)
-            smamid_stats_add(&ref[a], q8[i][a]);
-    }
     assert_int_equal(smamid_static_threshold(ref, 6 * 256, &cfg.threshold_q16), 0);
     assert_int_equal(smamid_static_find((const int32_t(*)[3])q8, x->n, &cfg, ring, 101, iv, 64,
                                         &count),

@@ -180,27 +180,16 @@ static void test_static_xsens_interval_counts_match_imu_tk(void **state)
     struct xsens *x = xsens_load();
     int32_t(*q8)[3];
     struct smamid_stats ref[3];
-    size_t i, n_init, count;
+    size_t count;
     uint32_t k;
-    int a;
 
     (void)state;
     if (x == NULL) {
         print_message("skipped: %s not found\n", XSENS_CSV);
         skip();
     }
-    /* counts · 256: the same intervals as in counts, with sub-count variances */
-    q8 = calloc(x->n, sizeof(*q8));
+    q8 = xsens_q8(x, ref);
     assert_non_null(q8);
-    for (i = 0; i < x->n; i++)
-        for (a = 0; a < 3; a++)
-            q8[i][a] = (x->raw[i][a] - 32768) * 256;
-    n_init = xsens_init_samples(x);
-    for (a = 0; a < 3; a++) {
-        smamid_stats_reset(&ref[a]);
-        for (i = 0; i < n_init; i++)
-            smamid_stats_add(&ref[a], q8[i][a]);
-    }
     for (k = 2; k <= 10; k++) {
         struct smamid_static_cfg cfg = {101, 0, 100, 0};
 

@@ -7,6 +7,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "smamid/stats.h"
+
 #define XSENS_CSV SMAMID_SHARED_DATA_DIR "/imu_tk_xsens/xsens_acc.csv"
 #define XSENS_MAX_ROWS 60000
 
@@ -55,6 +57,27 @@ static size_t xsens_init_samples(const struct xsens *x)
     while (i < x->n && x->t[i] - x->t[0] < 50.0)
         i++;
     return i;
+}
+
+/* The recording as counts · 256 (what the detector gets: sub-count variances)
+ * and the accumulators of its first 50 s, for the threshold. The caller frees. */
+static int32_t (*xsens_q8(const struct xsens *x, struct smamid_stats ref[3]))[3]
+{
+    int32_t(*q8)[3] = calloc(x->n, sizeof(*q8));
+    size_t i, n_init = xsens_init_samples(x);
+    int a;
+
+    if (q8 == NULL)
+        return NULL;
+    for (i = 0; i < x->n; i++)
+        for (a = 0; a < 3; a++)
+            q8[i][a] = (x->raw[i][a] - 32768) * 256;
+    for (a = 0; a < 3; a++) {
+        smamid_stats_reset(&ref[a]);
+        for (i = 0; i < n_init; i++)
+            smamid_stats_add(&ref[a], q8[i][a]);
+    }
+    return q8;
 }
 
 #endif
