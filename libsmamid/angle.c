@@ -7,22 +7,22 @@
 
 #define CORDIC_STEPS 32
 
-/* atan(2^-i) in µgon Q24 (1 µgon == 2^24), rounded to nearest: made by
- * llroundl(atanl(ldexpl(1, -i)) * 2e8L / pi * 2^24) with long double. With 32
- * steps the vectoring residual is below atan(2^-31) = 0.03 µgon, and the
- * table's rounding adds at most 32 · 2^-25 µgon. */
-static const int64_t atan_tab_ugon_q24[CORDIC_STEPS] = {
+/* atan(2^-i) in µgon Q24 (1 µgon == 2^24), rounded to nearest, for the
+ * first TABLE_STEPS steps: made by llroundl(atanl(ldexpl(1, -i)) * 2e8L / pi
+ * * 2^24) with long double. From step 18 on, atan(2^-i) = 2^-i (1 − 2^-2i/3 …)
+ * differs from 2^-i by less than 0.02 of a Q24 unit, so those entries are the
+ * µgon-per-radian constant shifted down (floor: within one Q24 unit, 6e-8 µgon)
+ * and need no flash. With 32 steps the
+ * vectoring residual is below atan(2^-31) = 0.03 µgon. */
+#define TABLE_STEPS 18
+#define UGON_PER_RAD_Q24 INT64_C(1068070743088174) /* 2e8/π · 2^24 */
+static const int64_t atan_tab_ugon_q24[TABLE_STEPS] = {
     INT64_C(838860800000000), INT64_C(495208446276546), INT64_C(261654542766657),
     INT64_C(132819931432285), INT64_C(66667704775062),  INT64_C(33366352105817),
     INT64_C(16687247437481),  INT64_C(8344132921320),   INT64_C(4172130119723),
     INT64_C(2086073017518),   INT64_C(1043037503474),   INT64_C(521518876077),
     INT64_C(260759453581),    INT64_C(130379728733),    INT64_C(65189864609),
     INT64_C(32594932335),     INT64_C(16297466171),     INT64_C(8148733086),
-    INT64_C(4074366543),      INT64_C(2037183272),      INT64_C(1018591636),
-    INT64_C(509295818),       INT64_C(254647909),       INT64_C(127323954),
-    INT64_C(63661977),        INT64_C(31830989),        INT64_C(15915494),
-    INT64_C(7957747),         INT64_C(3978874),         INT64_C(1989437),
-    INT64_C(994718),          INT64_C(497359),
 };
 
 /* Floor shift of a signed value; C99 leaves >> of a negative value to the
@@ -32,11 +32,28 @@ static int64_t asr64(int64_t v, unsigned n)
     return v >= 0 ? (int64_t)((uint64_t)v >> n) : ~(int64_t)((uint64_t)~v >> n);
 }
 
+/* One vectoring step: turn (x, y) by ∓atan(2^-i) towards y = 0; true when
+ * the turn was clockwise (the angle accumulator then grows). */
+static int rotate(int64_t *x, int64_t *y, unsigned i)
+{
+    int64_t xs = asr64(*x, i);
+    int64_t ys = asr64(*y, i);
+
+    if (*y > 0) {
+        *x += ys;
+        *y -= xs;
+        return 1;
+    }
+    *x -= ys;
+    *y += xs;
+    return 0;
+}
+
 /* atan(y / x) in µgon Q24, for 0 < y < x. */
 static int64_t atan_octant_q24(uint64_t y, uint64_t x)
 {
     unsigned len = smamid__bitlen64(x);
-    int64_t xi, yi, z = 0;
+    int64_t xi, yi, z = 0, tail = UGON_PER_RAD_Q24 >> TABLE_STEPS;
     unsigned i;
 
     assert(y > 0 && y < x);
@@ -50,20 +67,11 @@ static int64_t atan_octant_q24(uint64_t y, uint64_t x)
     }
     xi = (int64_t)x;
     yi = (int64_t)y;
-    for (i = 0; i < CORDIC_STEPS; i++) {
-        int64_t xs = asr64(xi, i);
-        int64_t ys = asr64(yi, i);
-
-        if (yi > 0) {
-            xi += ys;
-            yi -= xs;
-            z += atan_tab_ugon_q24[i];
-        } else {
-            xi -= ys;
-            yi += xs;
-            z -= atan_tab_ugon_q24[i];
-        }
-    }
+    for (i = 0; i < TABLE_STEPS; i++)
+        z += rotate(&xi, &yi, i) ? atan_tab_ugon_q24[i] : -atan_tab_ugon_q24[i];
+    /* halving K >> i step by step gives floor(K / 2^i) exactly */
+    for (; i < CORDIC_STEPS; i++, tail >>= 1)
+        z += rotate(&xi, &yi, i) ? tail : -tail;
     return z;
 }
 

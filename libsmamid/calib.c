@@ -150,13 +150,15 @@ int smamid_cal_apply(const struct smamid_cal_prep *prep, const int32_t raw_ug[3]
 
         d[i] = v > lim ? lim : (v < -lim ? -lim : v);
     }
-    if (prep->flags & SMAMID_CAL_PREP_DIAGONAL) {
-        for (i = 0; i < 3; i++)
-            out[i] = round_q30(d[i] * prep->gain_q30[i][i]);
-    } else {
-        for (i = 0; i < 3; i++)
-            out[i] = round_q30(d[0] * prep->gain_q30[i][0] + d[1] * prep->gain_q30[i][1] +
-                               d[2] * prep->gain_q30[i][2]);
+    for (i = 0; i < 3; i++) {
+        int64_t acc = 0;
+        int j;
+
+        /* without cross-axis terms only the diagonal is multiplied */
+        for (j = 0; j < 3; j++)
+            if (j == i || !(prep->flags & SMAMID_CAL_PREP_DIAGONAL))
+                acc += d[j] * prep->gain_q30[i][j];
+        out[i] = round_q30(acc);
     }
     for (i = 0; i < 3; i++)
         ret_ug[i] = out[i];

@@ -43,22 +43,18 @@ int smamid_mount_check(const struct smamid_mount *mount)
 }
 
 /* Kept apart from to_frame() so the angle-only path does not link it. */
-static void sigmas_to_frame(const uint32_t *sigma_ug_q8, unsigned va, unsigned a1, unsigned a2,
+static void sigmas_to_frame(const struct smamid_mount *mount, const uint32_t *sigma_ug_q8,
                             struct frame *f)
 {
+    static const uint8_t next[3] = {1, 2, 0}, after[3] = {2, 0, 1};
+    unsigned va = mount->vertical_axis, a1 = next[va], a2 = after[va];
+
     f->s1 = smamid__xf_shl(smamid__xf_from_u64(sigma_ug_q8[a1]), -8);
     f->s2 = smamid__xf_shl(smamid__xf_from_u64(sigma_ug_q8[a2]), -8);
     f->sv = smamid__xf_shl(smamid__xf_from_u64(sigma_ug_q8[va]), -8);
 }
 
-/* acc->sigma_ug_q8 may be NULL: the frame's sigmas are then left unset. */
-struct acc_view {
-    const int32_t *ug;
-    const uint32_t *sigma_ug_q8;
-};
-
-static void to_frame(const struct smamid_mount *mount, const struct acc_view *acc,
-                     struct frame *f)
+static void to_frame(const struct smamid_mount *mount, const int32_t ug[3], struct frame *f)
 {
     /* (va + 1) mod 3 and (va + 2) mod 3 by table: no division on a part without one */
     static const uint8_t next[3] = {1, 2, 0}, after[3] = {2, 0, 1};
@@ -67,11 +63,9 @@ static void to_frame(const struct smamid_mount *mount, const struct acc_view *ac
     int64_t s = mount->vertical_sign;
 
     /* A 180° turn about h1 flips v and h2 together, keeping the frame right-handed. */
-    f->h1 = acc->ug[a1];
-    f->h2 = s * acc->ug[a2];
-    f->v = s * acc->ug[va];
-    if (acc->sigma_ug_q8 != NULL)
-        sigmas_to_frame(acc->sigma_ug_q8, va, a1, a2, f);
+    f->h1 = ug[a1];
+    f->h2 = s * ug[a2];
+    f->v = s * ug[va];
 }
 
 static int32_t atan2_64(int64_t y, int64_t x)
@@ -81,15 +75,6 @@ static int32_t atan2_64(int64_t y, int64_t x)
     if (x < 0)
         a = SMAMID_UGON_HALF - a;
     return y < 0 ? -a : a;
-}
-
-/* atan2(n, √u) at full precision, n signed. */
-static int32_t atan2_root(int64_t n, uint64_t u)
-{
-    uint64_t ns, root;
-
-    smamid__root_leg(u, mag(n), &ns, &root);
-    return n < 0 ? -smamid__atan2_quadrant(ns, root) : smamid__atan2_quadrant(ns, root);
 }
 
 static uint64_t sumsq2(int64_t a, int64_t b)
@@ -156,33 +141,28 @@ static xf sigma_incl(int64_t a, int64_t b, int64_t c, xf sa, xf sb, xf sc)
     return smamid__xf_div(smamid__xf_sqrt(num), r2);
 }
 
+/* Every method is an atan2 of one component n against the root of a sum of
+ * squares u (or the other way round), or a plain atan2 (bi-axial); one path
+ * serves them all, which keeps a firmware that links one method small. */
 static int angle_frame(const struct frame *f, enum smamid_tilt_method method, int32_t *ret_ugon)
 {
+    const uint64_t g = SMAMID_G_UG;
+    uint64_t u, ns, root;
+    int64_t n;
+    int root_over_n = 0;
     int32_t a;
-    int rc;
 
     if (f->h1 == 0 && f->h2 == 0 && f->v == 0)
         return SMAMID_EDOMAIN;
     switch (method) {
-    case SMAMID_TILT_UNI_H1:
-    case SMAMID_TILT_UNI_H2: {
-        int64_t h = method == SMAMID_TILT_UNI_H1 ? f->h1 : f->h2;
-
-        if (mag(h) > SMAMID_G_UG)
+    case SMAMID_TILT_UNI_H1: /* asin(n / g) = atan2(n, √(g² − n²)) */
+    case SMAMID_TILT_UNI_H2:
+    case SMAMID_TILT_UNI_V:  /* acos(v / g) = atan2(√(g² − v²), v) */
+        n = method == SMAMID_TILT_UNI_H1 ? f->h1 : (method == SMAMID_TILT_UNI_H2 ? f->h2 : f->v);
+        if (mag(n) > g)
             return SMAMID_EDOMAIN;
-        rc = smamid_asin_ugon((int32_t)h, SMAMID_G_UG, &a);
-        if (rc != SMAMID_OK)
-            return rc;
-        break;
-    }
-    case SMAMID_TILT_UNI_V:
-        if (mag(f->v) > SMAMID_G_UG)
-            return SMAMID_EDOMAIN;
-        rc = smamid_acos_ugon((int32_t)f->v, SMAMID_G_UG, &a);
-        if (rc != SMAMID_OK)
-            return rc;
-        if (f->h1 < 0)
-            a = -a;
+        u = (g - mag(n)) * (g + mag(n));
+        root_over_n = method == SMAMID_TILT_UNI_V;
         break;
     case SMAMID_TILT_BI_H1:
     case SMAMID_TILT_BI_H2: {
@@ -190,26 +170,36 @@ static int angle_frame(const struct frame *f, enum smamid_tilt_method method, in
 
         if (h == 0 && f->v == 0)
             return SMAMID_EDOMAIN;
-        a = atan2_64(h, f->v);
-        break;
+        *ret_ugon = atan2_64(h, f->v);
+        return SMAMID_OK;
     }
     case SMAMID_TILT_PITCH:
-        a = atan2_root(f->h1, sumsq2(f->h2, f->v));
+        n = f->h1;
+        u = sumsq2(f->h2, f->v);
         break;
     case SMAMID_TILT_TRI_H2:
-        a = atan2_root(f->h2, sumsq2(f->h1, f->v));
+        n = f->h2;
+        u = sumsq2(f->h1, f->v);
         break;
-    case SMAMID_TILT_INCLINATION: {
-        uint64_t vs, root;
-
-        smamid__root_leg(sumsq2(f->h1, f->h2), mag(f->v), &vs, &root);
-        a = smamid__atan2_quadrant(root, vs);
-        if (f->v < 0)
-            a = SMAMID_UGON_HALF - a;
+    case SMAMID_TILT_INCLINATION:
+        n = f->v;
+        u = sumsq2(f->h1, f->h2);
+        root_over_n = 1;
         break;
-    }
     default:
         return SMAMID_EINVAL;
+    }
+    smamid__root_leg(u, mag(n), &ns, &root);
+    if (root_over_n) {
+        a = smamid__atan2_quadrant(root, ns);
+        if (n < 0)
+            a = SMAMID_UGON_HALF - a;
+        if (method == SMAMID_TILT_UNI_V && f->h1 < 0)
+            a = -a;
+    } else {
+        a = smamid__atan2_quadrant(ns, root);
+        if (n < 0)
+            a = -a;
     }
     *ret_ugon = a;
     return SMAMID_OK;
@@ -266,7 +256,6 @@ static int check_args(const struct smamid_mount *mount, const struct smamid_acc3
 int smamid_tilt_angle(const struct smamid_mount *mount, enum smamid_tilt_method method,
                       const int32_t ug[3], int32_t *ret_ugon)
 {
-    struct acc_view v = {ug, NULL};
     struct frame f;
     int rc;
 
@@ -275,14 +264,13 @@ int smamid_tilt_angle(const struct smamid_mount *mount, enum smamid_tilt_method 
     rc = smamid_mount_check(mount);
     if (rc != SMAMID_OK)
         return rc;
-    to_frame(mount, &v, &f);
+    to_frame(mount, ug, &f);
     return angle_frame(&f, method, ret_ugon);
 }
 
 int smamid_tilt(const struct smamid_mount *mount, enum smamid_tilt_method method,
                 const struct smamid_acc3 *acc, int32_t *ret_ugon, uint32_t *ret_sigma_ugon)
 {
-    struct acc_view view;
     struct frame f;
     int32_t a;
     xf s;
@@ -290,9 +278,9 @@ int smamid_tilt(const struct smamid_mount *mount, enum smamid_tilt_method method
 
     if (rc != SMAMID_OK)
         return rc;
-    view.ug = acc->ug;
-    view.sigma_ug_q8 = acc->sigma_ug_q8;
-    to_frame(mount, &view, &f);
+    to_frame(mount, acc->ug, &f);
+    if (ret_sigma_ugon != NULL)
+        sigmas_to_frame(mount, acc->sigma_ug_q8, &f);
     rc = tilt_frame(&f, method, &a, ret_sigma_ugon != NULL ? &s : NULL);
     if (rc != SMAMID_OK)
         return rc;
@@ -332,11 +320,8 @@ int smamid_tilt_auto(const struct smamid_mount *mount, enum smamid_tilt_axis axi
     } else {
         return SMAMID_EINVAL;
     }
-    {
-        struct acc_view view = {acc->ug, acc->sigma_ug_q8};
-
-        to_frame(mount, &view, &f);
-    }
+    to_frame(mount, acc->ug, &f);
+    sigmas_to_frame(mount, acc->sigma_ug_q8, &f);
     for (i = 0; i < n; i++) {
         int32_t a;
         xf s;

@@ -54,7 +54,6 @@ int main(void)
 
     for (i = 0; i < 3; i++) {
         smamid_conv_init(&conv[i], 1024);
-        blob[0] = 0;
     }
     for (i = 0; i < (int)SMAMID_CAL_BLOB_SIZE; i++)
         blob[i] = (uint8_t)sensor[0x100 + i];
