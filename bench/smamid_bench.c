@@ -4,16 +4,20 @@
  * scripts/bench reads with valgrind --tool=callgrind (instruction counts are
  * repeatable; wall time on a shared machine is not).
  *
+ *   smamid-bench            every figure: accuracy, then instructions per call
+ *                           (it runs itself under valgrind --tool=callgrind)
  *   smamid-bench accuracy   one "name: value" line per accuracy figure
  *   smamid-bench kernels    runs every kernel KERNEL_CALLS times, for callgrind
  *
  * Each kernel_* function does the same work with libsmamid, with libm double
  * and with libm float, so their counts divide into ratios.
  */
+#define _POSIX_C_SOURCE 200809L /* popen, mkstemp */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "smamid/smamid.h"
 
@@ -347,9 +351,83 @@ static void accuracy(void)
     printf("counts_to_ug_max_err_ug: %.4Lf\n", e_conv);
 }
 
+/* Instructions per call of every kernel: run this program's kernels under
+ * callgrind, read the inclusive counts back with callgrind_annotate, and print
+ * each smamid kernel beside its libm double and float twins, with ratios. */
+static int instructions(const char *self)
+{
+    static const char *const ops[] = {"convert3", "calapply", "atan2", "asin",
+                                      "acos",     "pitch",    "pipeline"};
+    static const char *const kinds[] = {"smamid", "double", "float"};
+    double ir[7][3] = {{0}};
+    char out[] = "/tmp/smamid-bench.XXXXXX";
+    char cmd[1024], line[1024];
+    FILE *p;
+    int fd = mkstemp(out), rc;
+    size_t o, k;
+
+    if (fd < 0) {
+        perror("smamid-bench: mkstemp");
+        return 1;
+    }
+    close(fd);
+    snprintf(cmd, sizeof(cmd),
+             "valgrind --tool=callgrind --callgrind-out-file=%s '%s' kernels >/dev/null 2>&1 && "
+             "callgrind_annotate --inclusive=yes --threshold=100 %s 2>/dev/null",
+             out, self, out);
+    p = popen(cmd, "r");
+    if (p == NULL) {
+        perror("smamid-bench: popen");
+        return 1;
+    }
+    while (fgets(line, sizeof(line), p) != NULL) {
+        char *at = strstr(line, "kernel_"), *c, digits[64];
+        size_t nd = 0;
+
+        if (at == NULL)
+            continue;
+        for (c = line; c < at && nd + 1 < sizeof(digits); c++)
+            if (*c >= '0' && *c <= '9')
+                digits[nd++] = *c;
+            else if (*c != ',' && nd > 0)
+                break;
+        digits[nd] = '\0';
+        for (o = 0; o < 7; o++)
+            for (k = 0; k < 3; k++) {
+                char name[64];
+
+                snprintf(name, sizeof(name), "kernel_%s_%s", ops[o], kinds[k]);
+                if (strncmp(at, name, strlen(name)) == 0 &&
+                    (at[strlen(name)] == ' ' || at[strlen(name)] == '\n' ||
+                     at[strlen(name)] == '\'' || at[strlen(name)] == '('))
+                    ir[o][k] = strtod(digits, NULL) / KERNEL_CALLS;
+            }
+    }
+    rc = pclose(p);
+    remove(out);
+    if (rc != 0 || ir[0][0] == 0) {
+        fprintf(stderr, "smamid-bench: valgrind --tool=callgrind did not run\n");
+        return 1;
+    }
+    for (o = 0; o < 7; o++) {
+        printf("instr_per_call_%s_smamid: %.0f\n", ops[o], ir[o][0]);
+        printf("instr_per_call_%s_libm_double: %.0f\n", ops[o], ir[o][1]);
+        printf("instr_per_call_%s_libm_float: %.0f\n", ops[o], ir[o][2]);
+        if (ir[o][1] > 0)
+            printf("ratio_%s_smamid_over_double: %.2f\n", ops[o], ir[o][0] / ir[o][1]);
+        if (ir[o][2] > 0)
+            printf("ratio_%s_smamid_over_float: %.2f\n", ops[o], ir[o][0] / ir[o][2]);
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     setup();
+    if (argc == 1) {
+        accuracy();
+        return instructions(argv[0]);
+    }
     if (argc == 2 && strcmp(argv[1], "accuracy") == 0) {
         accuracy();
         return 0;
@@ -359,6 +437,6 @@ int main(int argc, char **argv)
         printf("kernel_calls: %d\n", KERNEL_CALLS);
         return 0;
     }
-    fprintf(stderr, "usage: smamid-bench accuracy|kernels\n");
+    fprintf(stderr, "usage: smamid-bench [accuracy|kernels]\n");
     return 2;
 }
