@@ -8,6 +8,7 @@ add_library(smamid
     crc.c
     error.c
     internal.c
+    regmap.c
     static.c
     stats.c
     tilt.c)

@@ -32,6 +32,10 @@ const char *smamid_strerror(int err)
         return "unit was moving";
     case SMAMID_EWRONGFACE:
         return "unit is on the wrong face";
+    case SMAMID_EMAGIC:
+        return "not a smamid unit (wrong magic word)";
+    case SMAMID_EMAPVERSION:
+        return "unsupported register map version";
     default:
         return "unknown error";
     }

@@ -28,8 +28,13 @@ enum smamid_error {
     SMAMID_EOVERFLOW = -10,     /**< an accumulator is full */
     SMAMID_EDOMAIN = -11,       /**< a ratio outside [-1, 1], or atan2(0, 0) */
     SMAMID_EMOVING = -12,       /**< the data show motion where stillness was required */
-    SMAMID_EWRONGFACE = -13     /**< a face of the six-position test is not the one expected */
+    SMAMID_EWRONGFACE = -13,    /**< a face of the six-position test is not the one expected */
+    SMAMID_EMAGIC = -14,        /**< registers that do not start with the smamid magic word */
+    SMAMID_EMAPVERSION = -15    /**< a register map version this library does not speak */
 };
+
+/** The most negative code in use (tests walk every code down to it). */
+#define SMAMID_ERROR_MIN SMAMID_EMAPVERSION
 
 /**
  * @brief A short English description of an error code.
