@@ -97,8 +97,8 @@ int smamid_reg_window_encode(const struct smamid_reg_window *w, uint16_t *regs, 
     }
     put32(regs + 14, w->count);
     put32(regs + 16, (uint32_t)w->temp_mdegc);
-    regs[18] = w->flags;
-    put32(regs + 19, w->end_uptime_ms);
+    put32(regs + 18, w->flags);
+    put32(regs + 20, w->end_uptime_ms);
     return SMAMID_OK;
 }
 
@@ -118,8 +118,8 @@ int smamid_reg_window_decode(const uint16_t *regs, size_t n, struct smamid_reg_w
     }
     w.count = get32(regs + 14);
     w.temp_mdegc = s32(get32(regs + 16));
-    w.flags = regs[18];
-    w.end_uptime_ms = get32(regs + 19);
+    w.flags = (uint16_t)get32(regs + 18);
+    w.end_uptime_ms = get32(regs + 20);
     *ret = w;
     return SMAMID_OK;
 }

@@ -36,3 +36,15 @@ add_test(NAME install_consumer
         -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
 set_tests_properties(install_consumer PROPERTIES LABELS "install" TIMEOUT 300)
 endif()
+
+# The simulated unit on a real pseudo-terminal line, read with libmodbus and mbpoll.
+if(SMAMID_BUILD_EXAMPLES)
+    pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
+    add_executable(test_unit_sim test_unit_sim.c)
+    target_link_libraries(test_unit_sim PRIVATE smamid::smamid PkgConfig::CMOCKA
+                          PkgConfig::LIBMODBUS m)
+    target_compile_definitions(test_unit_sim PRIVATE
+        SMAMID_UNIT_SIM="$<TARGET_FILE:smamid-unit-sim>")
+    add_test(NAME unit_sim COMMAND test_unit_sim)
+    set_tests_properties(unit_sim PROPERTIES LABELS "integration" TIMEOUT 300)
+endif()

@@ -74,8 +74,11 @@ static void test_window_round_trip_signed_values(void **state)
     /* −1 000 000 µg = 0xFFF0BDC0, high word first */
     assert_int_equal(r[2], 0xFFF0);
     assert_int_equal(r[3], 0xBDC0);
-    assert_int_equal(r[18], SMAMID_WIN_CALIBRATED);
-    assert_int_equal(r[21], 0);
+    /* every value 32-bit aligned, so a master reading 11 32-bit integers gets them all */
+    assert_int_equal(r[18], 0);
+    assert_int_equal(r[19], SMAMID_WIN_CALIBRATED);
+    assert_int_equal(r[20], 86400000u >> 16);
+    assert_int_equal(r[21], 86400000u & 0xFFFF);
     assert_int_equal(smamid_reg_window_decode(r, SMAMID_IREG_WINDOW_COUNT, &back), 0);
     assert_memory_equal(&w, &back, sizeof(w));
     memset(&back, 1, sizeof(back));

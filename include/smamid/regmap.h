@@ -74,7 +74,7 @@ struct smamid_reg_identity {
     uint32_t serial;
 };
 
-/** Window flags (register 18 of the block). */
+/** Window flags (registers 18-19 of the block, a 32-bit value whose high word is 0). */
 enum smamid_reg_window_flags {
     SMAMID_WIN_SATURATED = 1u << 0,    /**< a sample of the window sat at a rail */
     SMAMID_WIN_CALIBRATED = 1u << 1,   /**< means are after the on-unit calibration */

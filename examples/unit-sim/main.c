@@ -1,0 +1,471 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * smamid-unit-sim: simulated smamid units on one serial line (a real device or
+ * a pseudo-terminal), answering Modbus RTU for one or several slave
+ * addresses. The units' firmware is libsmamid; the port and the replies are
+ * libmodbus. See docs/unit-sim.md.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <modbus.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/select.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "scenario.h"
+#include "unit.h"
+
+static volatile sig_atomic_t stop_requested;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    stop_requested = 1;
+}
+
+struct bus {
+    modbus_t *ctx;
+    modbus_mapping_t *map;
+    int fd, baud, verbose;
+    double factor, t0;
+    struct scenario sc;
+    struct sim_unit unit[SIM_MAX_UNITS];
+    int nunits;
+};
+
+static double mono(void)
+{
+    struct timespec ts;
+
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
+}
+
+static double sim_time(const struct bus *b)
+{
+    return (mono() - b->t0) * b->factor;
+}
+
+static void sleep_s(double s)
+{
+    struct timespec ts;
+
+    if (s <= 0)
+        return;
+    ts.tv_sec = (time_t)s;
+    ts.tv_nsec = (long)((s - (double)ts.tv_sec) * 1e9);
+    while (nanosleep(&ts, &ts) != 0 && errno == EINTR && !stop_requested)
+        ;
+}
+
+static void logmsg(const struct bus *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+static void logmsg(const struct bus *b, const char *fmt, ...)
+{
+    va_list ap;
+
+    if (!b->verbose)
+        return;
+    va_start(ap, fmt);
+    fprintf(stderr, "smamid-unit-sim: [%9.3f] ", sim_time(b));
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+}
+
+/* A pseudo-terminal moves bytes at once: wait what the request and the
+ * reply would take on a real line (11-bit characters, 3.5-character gaps,
+ * at least 1.75 ms above 19200 baud) so the bus behaves like one. */
+static void wire_wait(const struct bus *b, int req_len, int rsp_len)
+{
+    double ch = 11.0 / b->baud, gap = b->baud > 19200 ? 1.75e-3 : 3.5 * ch;
+
+    sleep_s((req_len + rsp_len) * ch + 2 * gap);
+}
+
+static struct sim_unit *unit_at(struct bus *b, int addr)
+{
+    int i;
+
+    for (i = 0; i < b->nunits; i++)
+        if (b->unit[i].address == addr)
+            return &b->unit[i];
+    return NULL;
+}
+
+static int in_block(unsigned start, unsigned count, unsigned bstart, unsigned bcount)
+{
+    return start >= bstart && start + count <= bstart + bcount;
+}
+
+static void reply_exception(struct bus *b, const uint8_t *req, int len, int code)
+{
+    wire_wait(b, len, 5);
+    modbus_reply_exception(b->ctx, req, (unsigned)code);
+}
+
+/* A read reply built by hand, for the faults libmodbus would never send. */
+static void reply_faulty_read(struct bus *b, const uint8_t *req, int len, const uint16_t *regs,
+                              unsigned count, int bad_crc, int wrong_address)
+{
+    uint8_t rsp[5 + 2 * 125];
+    unsigned i, n = 0;
+    uint16_t crc;
+
+    rsp[n++] = (uint8_t)(wrong_address ? req[0] % 247 + 1 : req[0]);
+    rsp[n++] = req[1];
+    rsp[n++] = (uint8_t)(2 * count);
+    for (i = 0; i < count; i++) {
+        rsp[n++] = (uint8_t)(regs[i] >> 8);
+        rsp[n++] = (uint8_t)regs[i];
+    }
+    crc = smamid_crc16_modbus(rsp, n);
+    if (bad_crc)
+        crc ^= 0xFFFFu;
+    rsp[n++] = (uint8_t)crc;
+    rsp[n++] = (uint8_t)(crc >> 8);
+    wire_wait(b, len, (int)n);
+    if (write(b->fd, rsp, n) != (ssize_t)n)
+        fprintf(stderr, "smamid-unit-sim: write: %s\n", strerror(errno));
+}
+
+static void handle(struct bus *b, const uint8_t *req, int len)
+{
+    int addr = req[0], fc = req[1], restart = 0, rc;
+    unsigned start = ((unsigned)req[2] << 8) | req[3];
+    unsigned count = ((unsigned)req[4] << 8) | req[5];
+    double t = sim_time(b);
+    const struct fault *late;
+    struct sim_unit *u;
+    int i;
+
+    if (addr == MODBUS_BROADCAST_ADDRESS) {
+        /* broadcast writes reach every unit and are never answered */
+        for (i = 0; i < b->nunits; i++) {
+            uint16_t v[123];
+            unsigned k, n = fc == 6 ? 1 : count;
+
+            if (fc != 6 && fc != 16)
+                return;
+            for (k = 0; k < n && k < 123; k++)
+                v[k] = fc == 6 ? (uint16_t)count
+                               : (uint16_t)((req[7 + 2 * k] << 8) | req[8 + 2 * k]);
+            if (unit_write(&b->unit[i], start, v, n, t, &restart) == 0 && restart)
+                unit_restart(&b->unit[i], t);
+        }
+        return;
+    }
+    u = unit_at(b, addr);
+    if (u == NULL)
+        return;
+    unit_advance(u, t);
+    if (scenario_fault(u->spec, FAULT_DEAD, t) != NULL) {
+        logmsg(b, "unit %d: dead, no reply", addr);
+        return;
+    }
+    modbus_set_slave(b->ctx, addr);
+    {
+        const struct fault *ex = scenario_fault(u->spec, FAULT_EXCEPTION, t);
+
+        if (ex != NULL) {
+            logmsg(b, "unit %d: exception %d", addr, (int)ex->param);
+            reply_exception(b, req, len, (int)ex->param);
+            return;
+        }
+    }
+    late = scenario_fault(u->spec, FAULT_LATE, t);
+    if (late != NULL) {
+        logmsg(b, "unit %d: replying %d ms late", addr, (int)late->param);
+        sleep_s(late->param / 1000);
+    }
+
+    switch (fc) {
+    case 3:
+    case 4: {
+        const uint16_t *regs;
+
+        if (count < 1 || count > 125) {
+            reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE);
+            return;
+        }
+        /* a read must stay inside one block: a block is one consistent snapshot */
+        if (fc == 4 ? !(in_block(start, count, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT) ||
+                        in_block(start, count, SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT) ||
+                        in_block(start, count, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT))
+                    : !(in_block(start, count, SMAMID_HREG_CONFIG, SMAMID_HREG_CONFIG_COUNT + 1) ||
+                        in_block(start, count, SMAMID_HREG_CAL, SMAMID_HREG_CAL_COUNT))) {
+            reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS);
+            return;
+        }
+        if (fc == 4) {
+            unit_inputs(u, t, b->map->tab_input_registers);
+            regs = b->map->tab_input_registers + start;
+        } else {
+            unit_holding(u, b->map->tab_registers);
+            regs = b->map->tab_registers + start;
+        }
+        if (scenario_fault(u->spec, FAULT_CRC, t) != NULL ||
+            scenario_fault(u->spec, FAULT_WRONG_ADDRESS, t) != NULL) {
+            logmsg(b, "unit %d: corrupted reply", addr);
+            reply_faulty_read(b, req, len, regs, count,
+                              scenario_fault(u->spec, FAULT_CRC, t) != NULL,
+                              scenario_fault(u->spec, FAULT_WRONG_ADDRESS, t) != NULL);
+            return;
+        }
+        wire_wait(b, len, 5 + 2 * (int)count);
+        modbus_reply(b->ctx, req, len, b->map);
+        return;
+    }
+    case 6:
+    case 16: {
+        uint16_t v[123];
+        unsigned k, n = fc == 6 ? 1 : count;
+
+        if (fc == 16 && (count < 1 || count > 123 || req[6] != 2 * count)) {
+            reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE);
+            return;
+        }
+        for (k = 0; k < n; k++)
+            v[k] = fc == 6 ? (uint16_t)count : (uint16_t)((req[7 + 2 * k] << 8) | req[8 + 2 * k]);
+        rc = unit_write(u, start, v, n, t, &restart);
+        if (rc != 0) {
+            logmsg(b, "unit %d: write of %u at %u refused (exception %d)", addr, n, start, rc);
+            reply_exception(b, req, len, rc);
+            return;
+        }
+        unit_holding(u, b->map->tab_registers);
+        wire_wait(b, len, 8);
+        /* libmodbus writes the same values into the map and sends the echo */
+        modbus_reply(b->ctx, req, len, b->map);
+        if (restart) {
+            logmsg(b, "unit %d: restarting", addr);
+            unit_restart(u, t);
+        }
+        return;
+    }
+    default:
+        reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
+    }
+}
+
+/* Expected length of the request in buf, 0 if not known yet, -1 for a
+ * function this unit does not implement (its frame ends at the next gap). */
+static int frame_length(const uint8_t *buf, int len)
+{
+    if (len < 2)
+        return 0;
+    switch (buf[1]) {
+    case 3:
+    case 4:
+    case 6:
+        return 8;
+    case 16:
+        return len < 7 ? 0 : 9 + buf[6];
+    default:
+        return -1;
+    }
+}
+
+static int crc_ok(const uint8_t *f, int n)
+{
+    uint16_t crc = smamid_crc16_modbus(f, (size_t)(n - 2));
+
+    return f[n - 2] == (uint8_t)crc && f[n - 1] == (uint8_t)(crc >> 8);
+}
+
+/* Read frames ourselves rather than with modbus_receive(): libmodbus's RTU
+ * slave drops a request for another address and can then take the next
+ * frame for the wrong one, and we answer for several addresses. */
+static void serve(struct bus *b)
+{
+    uint8_t buf[512];
+    int len = 0, i;
+    double last_byte = 0, gap = b->baud > 19200 ? 1.75e-3 : 3.5 * 11.0 / b->baud;
+
+    while (!stop_requested) {
+        fd_set rd;
+        struct timeval tv = {0, 5000};
+        double t = sim_time(b);
+        int n;
+
+        for (i = 0; i < b->nunits; i++)
+            unit_advance(&b->unit[i], t);
+        FD_ZERO(&rd);
+        FD_SET(b->fd, &rd);
+        n = select(b->fd + 1, &rd, NULL, NULL, &tv);
+        if (n < 0 && errno != EINTR) {
+            fprintf(stderr, "smamid-unit-sim: select: %s\n", strerror(errno));
+            return;
+        }
+        if (n > 0) {
+            ssize_t r = read(b->fd, buf + len, sizeof(buf) - (size_t)len);
+
+            if (r > 0) {
+                len += (int)r;
+                last_byte = mono();
+            } else if (r < 0 && errno != EAGAIN && errno != EINTR) {
+                /* the other end of a pseudo-terminal went away: wait for it */
+                sleep_s(0.05);
+            }
+        }
+        while (len > 0) {
+            int need = frame_length(buf, len);
+
+            if (need == 0 || (need > 0 && len < need)) {
+                if (mono() - last_byte > gap + 0.05) {
+                    logmsg(b, "dropped %d bytes of an incomplete frame", len);
+                    len = 0;
+                }
+                break;
+            }
+            if (need < 0) {
+                /* unknown function: the frame is whatever came before the gap */
+                if (mono() - last_byte <= gap + 0.01)
+                    break;
+                if (len >= 4 && crc_ok(buf, len) && unit_at(b, buf[0]) != NULL)
+                    reply_exception(b, buf, len, MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
+                len = 0;
+                break;
+            }
+            if (crc_ok(buf, need)) {
+                handle(b, buf, need);
+                memmove(buf, buf + need, (size_t)(len - need));
+                len -= need;
+            } else {
+                /* a garbled frame is ignored, as on a real line */
+                logmsg(b, "dropped a frame with a bad CRC");
+                len = 0;
+            }
+        }
+        if (len == (int)sizeof(buf))
+            len = 0;
+    }
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: smamid-unit-sim [options] SCENARIO\n"
+            "Simulated smamid units answering Modbus RTU on one serial line.\n\n"
+            "  -d, --device PATH       serial device or pseudo-terminal (required to run)\n"
+            "  -b, --baud N            baud rate (default 19200)\n"
+            "  -p, --parity E|O|N      parity (default E; N uses 2 stop bits)\n"
+            "  -t, --time-factor F     run the scenario F times faster (default 1)\n"
+            "  -c, --check             check the scenario file and exit\n"
+            "  -v, --verbose           log every fault and refused request\n"
+            "  -h, --help              this help\n\n"
+            "The scenario format is in docs/unit-sim.md. Exit status: 0 stopped by a\n"
+            "signal or --check passed, 1 run-time error, 2 bad usage or scenario.\n");
+}
+
+int main(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"device", required_argument, NULL, 'd'}, {"baud", required_argument, NULL, 'b'},
+        {"parity", required_argument, NULL, 'p'}, {"time-factor", required_argument, NULL, 't'},
+        {"check", no_argument, NULL, 'c'},        {"verbose", no_argument, NULL, 'v'},
+        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
+    static struct bus b;
+    const char *device = NULL;
+    char parity = 'E', err[512], *end;
+    int c, check = 0, i;
+    struct sigaction sa;
+
+    b.baud = 19200;
+    b.factor = 1;
+    while ((c = getopt_long(argc, argv, "d:b:p:t:cvh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'd':
+            device = optarg;
+            break;
+        case 'b':
+            errno = 0;
+            b.baud = (int)strtol(optarg, &end, 10);
+            if (errno != 0 || *end != '\0' || b.baud < 1200 || b.baud > 921600) {
+                fprintf(stderr, "smamid-unit-sim: --baud %s: expected 1200..921600\n", optarg);
+                return 2;
+            }
+            break;
+        case 'p':
+            if (strlen(optarg) != 1 || strchr("EON", optarg[0]) == NULL) {
+                fprintf(stderr, "smamid-unit-sim: --parity %s: expected E, O or N\n", optarg);
+                return 2;
+            }
+            parity = optarg[0];
+            break;
+        case 't':
+            errno = 0;
+            b.factor = strtod(optarg, &end);
+            if (errno != 0 || *end != '\0' || !(b.factor >= 0.01 && b.factor <= 10000)) {
+                fprintf(stderr, "smamid-unit-sim: --time-factor %s: expected 0.01..10000\n",
+                        optarg);
+                return 2;
+            }
+            break;
+        case 'c':
+            check = 1;
+            break;
+        case 'v':
+            b.verbose = 1;
+            break;
+        case 'h':
+            usage(stdout);
+            return 0;
+        default:
+            usage(stderr);
+            return 2;
+        }
+    }
+    if (optind != argc - 1) {
+        usage(stderr);
+        return 2;
+    }
+    if (scenario_load(argv[optind], &b.sc, err, sizeof(err)) != 0) {
+        fprintf(stderr, "smamid-unit-sim: %s\n", err);
+        return 2;
+    }
+    if (check) {
+        printf("%s: %d unit(s), valid\n", argv[optind], b.sc.nunits);
+        return 0;
+    }
+    if (device == NULL) {
+        fprintf(stderr, "smamid-unit-sim: --device is required\n");
+        return 2;
+    }
+
+    b.ctx = modbus_new_rtu(device, b.baud, parity, 8, parity == 'N' ? 2 : 1);
+    if (b.ctx == NULL || modbus_connect(b.ctx) != 0) {
+        fprintf(stderr, "smamid-unit-sim: %s: %s\n", device, modbus_strerror(errno));
+        return 1;
+    }
+    b.fd = modbus_get_socket(b.ctx);
+    b.map = modbus_mapping_new(0, 0, SIM_HREG_SIZE, SIM_IREG_SIZE);
+    if (b.map == NULL) {
+        fprintf(stderr, "smamid-unit-sim: %s\n", modbus_strerror(errno));
+        return 1;
+    }
+    memset(&sa, 0, sizeof(sa));
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    b.t0 = mono();
+    b.nunits = b.sc.nunits;
+    for (i = 0; i < b.nunits; i++)
+        unit_init(&b.unit[i], &b.sc.unit[i], 0);
+    fprintf(stderr, "smamid-unit-sim: %d unit(s) on %s at %d baud, parity %c, time x%g\n",
+            b.nunits, device, b.baud, parity, b.factor);
+    serve(&b);
+
+    modbus_mapping_free(b.map);
+    modbus_close(b.ctx);
+    modbus_free(b.ctx);
+    return 0;
+}

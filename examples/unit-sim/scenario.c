@@ -1,0 +1,434 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "scenario.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <ini.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+struct parse {
+    struct scenario *sc;
+    struct unit_spec *cur;
+    FILE *f;
+    const char *path;
+    int line;
+    char *err;
+    size_t errlen;
+    int failed;
+};
+
+/* inih gives the handler no line number; reading through this counter does. */
+static char *reader(char *str, int num, void *stream)
+{
+    struct parse *p = stream;
+    char *r = fgets(str, num, p->f);
+
+    if (r != NULL)
+        p->line++;
+    return r;
+}
+
+static int fail(struct parse *p, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* Keep the first error only, as "FILE:LINE: message"; returns 0 for inih. */
+static int fail(struct parse *p, const char *fmt, ...)
+{
+    if (!p->failed) {
+        char msg[256];
+        va_list ap;
+
+        va_start(ap, fmt);
+        vsnprintf(msg, sizeof(msg), fmt, ap);
+        va_end(ap);
+        snprintf(p->err, p->errlen, "%s:%d: %s", p->path, p->line, msg);
+        p->failed = 1;
+    }
+    return 0;
+}
+
+/* Parse exactly n numbers (n_opt more optional); "-" stands for a negative value
+ * where allowed. Returns how many were read, or -1. */
+static int numbers(const char *s, double *out, int n, int n_opt)
+{
+    int k = 0;
+    char *end;
+
+    while (*s != '\0') {
+        while (*s == ' ' || *s == '\t')
+            s++;
+        if (*s == '\0')
+            break;
+        if (k == n + n_opt)
+            return -1;
+        if (s[0] == '-' && (s[1] == '\0' || s[1] == ' ' || s[1] == '\t')) {
+            out[k++] = -1; /* "until the end" */
+            s++;
+            continue;
+        }
+        errno = 0;
+        out[k] = strtod(s, &end);
+        if (end == s || errno != 0 || !isfinite(out[k]))
+            return -1;
+        if (*end != '\0' && *end != ' ' && *end != '\t')
+            return -1;
+        k++;
+        s = end;
+    }
+    return k >= n ? k : -1;
+}
+
+static int in_range(double v, double lo, double hi)
+{
+    return v >= lo && v <= hi;
+}
+
+static void unit_defaults(struct unit_spec *u, int address)
+{
+    int i;
+
+    memset(u, 0, sizeof(*u));
+    u->address = address;
+    snprintf(u->name, sizeof(u->name), "unit%d", address);
+    u->serial = 0x534D0000u + (uint32_t)address;
+    for (i = 0; i < 3; i++) {
+        /* the paper's unit: bias and scale about 1e-3, scale −0.045 %/°C */
+        u->bias_mg[i] = 1.0;
+        u->scale_ppm[i] = 1000;
+        u->scale_tc_ppm_per_c[i] = -450;
+        u->sens_lsb_per_g[i] = 1024;
+    }
+    u->temp_ref_c = 20;
+    u->noise_mg = 0.1;
+    u->sample_rate_hz = 40;
+    u->full_scale_g = 2;
+    u->window_samples = 40;
+}
+
+static int orientation_ok(struct parse *p, double pitch, double roll, const char *name)
+{
+    if (!in_range(pitch, -100, 100))
+        return fail(p, "%s: pitch %g gon is not an orientation (allowed −100..100)", name, pitch);
+    if (!in_range(roll, -400, 400))
+        return fail(p, "%s: roll %g gon out of range (−400..400)", name, roll);
+    return 1;
+}
+
+static int handler(void *user, const char *section, const char *name, const char *value)
+{
+    struct parse *p = user;
+    struct unit_spec *u;
+    double v[8];
+    int i, n;
+
+    if (strncmp(section, "unit ", 5) != 0)
+        return fail(p, "section [%s]: expected [unit ADDRESS]", section);
+    {
+        char *end;
+        long addr = strtol(section + 5, &end, 10);
+
+        if (*end != '\0' || addr < 1 || addr > 247)
+            return fail(p, "section [%s]: the address must be 1..247", section);
+        if (p->cur == NULL || p->cur->address != addr) {
+            for (i = 0; i < p->sc->nunits; i++)
+                if (p->sc->unit[i].address == addr)
+                    return fail(p, "section [%s] appears twice", section);
+            if (p->sc->nunits == SIM_MAX_UNITS)
+                return fail(p, "more than %d units", SIM_MAX_UNITS);
+            p->cur = &p->sc->unit[p->sc->nunits++];
+            unit_defaults(p->cur, (int)addr);
+        }
+    }
+    u = p->cur;
+
+#define VEC3(key, field, lo, hi)                                                                 \
+    if (strcmp(name, key) == 0) {                                                                \
+        if (numbers(value, v, 3, 0) != 3 || !in_range(v[0], lo, hi) || !in_range(v[1], lo, hi) || \
+            !in_range(v[2], lo, hi))                                                             \
+            return fail(p, "%s = %s: expected three numbers within " #lo ".." #hi, name, value); \
+        for (i = 0; i < 3; i++)                                                                  \
+            u->field[i] = v[i];                                                                  \
+        return 1;                                                                                \
+    }
+    VEC3("bias_mg", bias_mg, -500, 500)
+    VEC3("scale_ppm", scale_ppm, -100000, 100000)
+    VEC3("bias_tc_mg_per_c", bias_tc_mg_per_c, -50, 50)
+    VEC3("scale_tc_ppm_per_c", scale_tc_ppm_per_c, -10000, 10000)
+    if (strcmp(name, "sensitivity") == 0) {
+        if (numbers(value, v, 3, 0) != 3)
+            return fail(p, "%s = %s: expected three sensitivities in LSb/g", name, value);
+        for (i = 0; i < 3; i++) {
+            if (!in_range(v[i], 974, 1074) || v[i] != floor(v[i]))
+                return fail(p, "%s = %s: each must be an integer 974..1074 (LSb/g at ±2 g)", name,
+                            value);
+            u->sens_lsb_per_g[i] = (uint16_t)v[i];
+        }
+        return 1;
+    }
+    if (strcmp(name, "name") == 0) {
+        if (strlen(value) == 0 || strlen(value) >= sizeof(u->name))
+            return fail(p, "name = %s: 1..31 characters", value);
+        snprintf(u->name, sizeof(u->name), "%s", value);
+        return 1;
+    }
+    if (strcmp(name, "noise_mg") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || !in_range(v[0], 0, 100))
+            return fail(p, "noise_mg = %s: expected 0..100", value);
+        u->noise_mg = v[0];
+        return 1;
+    }
+    if (strcmp(name, "temp_ref_c") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || !in_range(v[0], -40, 85))
+            return fail(p, "temp_ref_c = %s: expected −40..85 °C", value);
+        u->temp_ref_c = v[0];
+        return 1;
+    }
+    if (strcmp(name, "sample_rate_hz") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || (v[0] != 40 && v[0] != 160 && v[0] != 640))
+            return fail(p, "sample_rate_hz = %s: expected 40, 160 or 640", value);
+        u->sample_rate_hz = (uint16_t)v[0];
+        return 1;
+    }
+    if (strcmp(name, "full_scale_g") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || (v[0] != 2 && v[0] != 6))
+            return fail(p, "full_scale_g = %s: expected 2 or 6", value);
+        u->full_scale_g = (uint16_t)v[0];
+        return 1;
+    }
+    if (strcmp(name, "window_samples") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || !in_range(v[0], 2, 65535) || v[0] != floor(v[0]))
+            return fail(p, "window_samples = %s: expected an integer 2..65535", value);
+        u->window_samples = (uint16_t)v[0];
+        return 1;
+    }
+    if (strcmp(name, "start") == 0) {
+        if (numbers(value, v, 2, 0) != 2)
+            return fail(p, "start = %s: expected PITCH ROLL in gon", value);
+        if (!orientation_ok(p, v[0], v[1], name))
+            return 0;
+        u->start_pitch_gon = v[0];
+        u->start_roll_gon = v[1];
+        return 1;
+    }
+    if (strcmp(name, "loop") == 0) {
+        if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
+            return fail(p, "loop = %s: expected yes or no", value);
+        u->loop = strcmp(value, "yes") == 0;
+        return 1;
+    }
+    if (strcmp(name, "hold") == 0 || strcmp(name, "turn") == 0 || strcmp(name, "creep") == 0) {
+        struct segment *s;
+
+        if (u->nseg == SIM_MAX_SEGMENTS)
+            return fail(p, "more than %d schedule entries", SIM_MAX_SEGMENTS);
+        s = &u->seg[u->nseg];
+        memset(s, 0, sizeof(*s));
+        if (strcmp(name, "hold") == 0) {
+            if (numbers(value, v, 1, 0) != 1 || !(v[0] > 0))
+                return fail(p, "hold = %s: expected SECONDS > 0", value);
+            s->kind = SEG_HOLD;
+        } else if (strcmp(name, "turn") == 0) {
+            n = numbers(value, v, 3, 1);
+            if (n < 0 || !(v[0] > 0))
+                return fail(p, "turn = %s: expected SECONDS PITCH ROLL [KNOCK_MG]", value);
+            if (!orientation_ok(p, v[1], v[2], name))
+                return 0;
+            s->kind = SEG_TURN;
+            s->pitch_gon = v[1];
+            s->roll_gon = v[2];
+            s->knock_mg = n == 4 ? v[3] : 0;
+            if (!in_range(s->knock_mg, 0, 2000))
+                return fail(p, "turn = %s: knock 0..2000 mg", value);
+        } else {
+            if (numbers(value, v, 3, 0) != 3 || !(v[0] > 0) || !in_range(v[1], -1000, 1000) ||
+                !in_range(v[2], -1000, 1000))
+                return fail(p, "creep = %s: expected SECONDS PITCH_GON_PER_H ROLL_GON_PER_H",
+                            value);
+            s->kind = SEG_CREEP;
+            s->pitch_gon = v[1];
+            s->roll_gon = v[2];
+        }
+        s->duration_s = v[0];
+        u->nseg++;
+        return 1;
+    }
+    if (strcmp(name, "temperature") == 0) {
+        /* T:C pairs, times increasing */
+        const char *q = value;
+
+        while (*q != '\0') {
+            double t, c;
+            char *end;
+
+            while (*q == ' ')
+                q++;
+            if (*q == '\0')
+                break;
+            t = strtod(q, &end);
+            if (end == q || *end != ':')
+                return fail(p, "temperature = %s: expected SECONDS:CELSIUS pairs", value);
+            q = end + 1;
+            c = strtod(q, &end);
+            if (end == q || !in_range(c, -40, 85) || !(t >= 0))
+                return fail(p, "temperature = %s: times ≥ 0 s, temperatures −40..85 °C", value);
+            q = end;
+            if (u->ntemp == SIM_MAX_TEMPS)
+                return fail(p, "more than %d temperature points", SIM_MAX_TEMPS);
+            if (u->ntemp > 0 && !(t > u->temp[u->ntemp - 1].t_s))
+                return fail(p, "temperature = %s: times must increase", value);
+            u->temp[u->ntemp].t_s = t;
+            u->temp[u->ntemp].temp_c = c;
+            u->ntemp++;
+        }
+        return 1;
+    }
+    if (strcmp(name, "fault") == 0) {
+        static const char *const kinds[] = {"dead",      "late",  "crc",        "wrong_address",
+                                            "exception", "stuck", "saturation", "restart"};
+        char kind[32];
+        const char *rest = value;
+        struct fault *fl;
+        size_t k;
+
+        for (k = 0; rest[k] != '\0' && rest[k] != ' ' && k + 1 < sizeof(kind); k++)
+            kind[k] = rest[k];
+        kind[k] = '\0';
+        rest += k;
+        if (u->nfault == SIM_MAX_FAULTS)
+            return fail(p, "more than %d faults", SIM_MAX_FAULTS);
+        fl = &u->fault[u->nfault];
+        for (k = 0; k < sizeof(kinds) / sizeof(kinds[0]); k++)
+            if (strcmp(kind, kinds[k]) == 0)
+                break;
+        if (k == sizeof(kinds) / sizeof(kinds[0]))
+            return fail(p, "fault = %s: unknown kind (dead, late, crc, wrong_address, exception, "
+                           "stuck, saturation, restart)",
+                        value);
+        fl->kind = (enum fault_kind)k;
+        n = numbers(rest, v, fl->kind == FAULT_RESTART ? 1 : 2, 1);
+        if (n < 0 || !(v[0] >= 0))
+            return fail(p, "fault = %s: expected KIND START_S END_S|- [PARAM] (restart: START_S)",
+                        value);
+        fl->start_s = v[0];
+        fl->end_s = fl->kind == FAULT_RESTART ? v[0] : v[1];
+        fl->param = n == 3 ? v[2] : (fl->kind == FAULT_EXCEPTION ? 6 : (fl->kind == FAULT_LATE ? 300 : 0));
+        if (fl->end_s >= 0 && fl->end_s < fl->start_s)
+            return fail(p, "fault = %s: ends before it starts", value);
+        if ((fl->kind == FAULT_EXCEPTION && !in_range(fl->param, 1, 11)) ||
+            (fl->kind == FAULT_LATE && !in_range(fl->param, 1, 60000)))
+            return fail(p, "fault = %s: parameter out of range (exception 1..11, late 1..60000 ms)",
+                        value);
+        u->nfault++;
+        return 1;
+    }
+    return fail(p, "unknown key \"%s\" in [%s]", name, section);
+}
+
+int scenario_load(const char *path, struct scenario *sc, char *err, size_t errlen)
+{
+    struct parse p;
+    int rc;
+
+    memset(sc, 0, sizeof(*sc));
+    memset(&p, 0, sizeof(p));
+    p.sc = sc;
+    p.path = path;
+    p.err = err;
+    p.errlen = errlen;
+    p.f = fopen(path, "r");
+    if (p.f == NULL) {
+        snprintf(err, errlen, "%s: %s", path, strerror(errno));
+        return -1;
+    }
+    rc = ini_parse_stream(reader, &p, handler, &p);
+    fclose(p.f);
+    if (p.failed)
+        return -1;
+    if (rc != 0) {
+        snprintf(err, errlen, "%s:%d: not a key = value line or a [section]", path, rc);
+        return -1;
+    }
+    if (sc->nunits == 0) {
+        snprintf(err, errlen, "%s: no [unit ADDRESS] section", path);
+        return -1;
+    }
+    return 0;
+}
+
+/* Where the schedule is at t: start orientation of the segment and its index. */
+void scenario_attitude(const struct unit_spec *u, double t_s, double *pitch_gon, double *roll_gon,
+                       double *knock_g)
+{
+    double p = u->start_pitch_gon, r = u->start_roll_gon, t0 = 0, total = 0;
+    int i;
+
+    *knock_g = 0;
+    for (i = 0; i < u->nseg; i++)
+        total += u->seg[i].duration_s;
+    if (u->loop && total > 0)
+        t_s = fmod(t_s, total);
+    for (i = 0; i < u->nseg; i++) {
+        const struct segment *s = &u->seg[i];
+        double f = (t_s - t0) / s->duration_s;
+
+        if (t_s < t0 + s->duration_s) {
+            if (s->kind == SEG_TURN) {
+                *pitch_gon = p + (s->pitch_gon - p) * f;
+                *roll_gon = r + (s->roll_gon - r) * f;
+                if (t_s - t0 < 0.5)
+                    *knock_g = s->knock_mg / 1000;
+            } else if (s->kind == SEG_CREEP) {
+                *pitch_gon = p + s->pitch_gon * (t_s - t0) / 3600;
+                *roll_gon = r + s->roll_gon * (t_s - t0) / 3600;
+            } else {
+                *pitch_gon = p;
+                *roll_gon = r;
+            }
+            return;
+        }
+        if (s->kind == SEG_TURN) {
+            p = s->pitch_gon;
+            r = s->roll_gon;
+        } else if (s->kind == SEG_CREEP) {
+            p += s->pitch_gon * s->duration_s / 3600;
+            r += s->roll_gon * s->duration_s / 3600;
+        }
+        t0 += s->duration_s;
+    }
+    *pitch_gon = p;
+    *roll_gon = r;
+}
+
+double scenario_temperature(const struct unit_spec *u, double t_s)
+{
+    int i;
+
+    if (u->ntemp == 0)
+        return u->temp_ref_c;
+    if (t_s <= u->temp[0].t_s)
+        return u->temp[0].temp_c;
+    for (i = 1; i < u->ntemp; i++) {
+        const struct temp_point *a = &u->temp[i - 1], *b = &u->temp[i];
+
+        if (t_s < b->t_s)
+            return a->temp_c + (b->temp_c - a->temp_c) * (t_s - a->t_s) / (b->t_s - a->t_s);
+    }
+    return u->temp[u->ntemp - 1].temp_c;
+}
+
+const struct fault *scenario_fault(const struct unit_spec *u, enum fault_kind kind, double t_s)
+{
+    int i;
+
+    for (i = 0; i < u->nfault; i++) {
+        const struct fault *f = &u->fault[i];
+
+        if (f->kind == kind && t_s >= f->start_s && (f->end_s < 0 || t_s < f->end_s))
+            return f;
+    }
+    return NULL;
+}
