@@ -136,6 +136,19 @@ static void reply_faulty_read(struct bus *b, const uint8_t *req, int len, const 
         fprintf(stderr, "smamid-unit-sim: write: %s\n", strerror(errno));
 }
 
+/* The values a write request carries (FC06: one; FC16: count). */
+static unsigned write_values(const uint8_t *req, int fc, unsigned count, uint16_t v[123])
+{
+    unsigned k, n = fc == 6 ? 1 : count;
+
+    for (k = 0; k < n && k < 123; k++) {
+        unsigned hi = fc == 6 ? req[4] : req[7 + 2 * k], lo = fc == 6 ? req[5] : req[8 + 2 * k];
+
+        v[k] = (uint16_t)((hi << 8) | lo);
+    }
+    return k;
+}
+
 static void handle(struct bus *b, const uint8_t *req, int len)
 {
     int addr = req[0], fc = req[1], restart = 0, rc;
@@ -150,13 +163,11 @@ static void handle(struct bus *b, const uint8_t *req, int len)
         /* broadcast writes reach every unit and are never answered */
         for (i = 0; i < b->nunits; i++) {
             uint16_t v[123];
-            unsigned k, n = fc == 6 ? 1 : count;
+            unsigned n;
 
             if (fc != 6 && fc != 16)
                 return;
-            for (k = 0; k < n && k < 123; k++)
-                v[k] = fc == 6 ? (uint16_t)count
-                               : (uint16_t)((req[7 + 2 * k] << 8) | req[8 + 2 * k]);
+            n = write_values(req, fc, count, v);
             if (unit_write(&b->unit[i], start, v, n, t, &restart) == 0 && restart)
                 unit_restart(&b->unit[i], t);
         }
@@ -226,14 +237,13 @@ static void handle(struct bus *b, const uint8_t *req, int len)
     case 6:
     case 16: {
         uint16_t v[123];
-        unsigned k, n = fc == 6 ? 1 : count;
+        unsigned n;
 
         if (fc == 16 && (count < 1 || count > 123 || req[6] != 2 * count)) {
             reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE);
             return;
         }
-        for (k = 0; k < n; k++)
-            v[k] = fc == 6 ? (uint16_t)count : (uint16_t)((req[7 + 2 * k] << 8) | req[8 + 2 * k]);
+        n = write_values(req, fc, count, v);
         rc = unit_write(u, start, v, n, t, &restart);
         if (rc != 0) {
             logmsg(b, "unit %d: write of %u at %u refused (exception %d)", addr, n, start, rc);
