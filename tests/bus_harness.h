@@ -27,6 +27,7 @@ struct bus_harness {
     char dir[64];
     char sim_dev[96], master_dev[96], scenario[96], log[96];
     pid_t socat, sim;
+    double started; /* when the simulator was started (harness_now()) */
 };
 
 static double harness_now(void)
@@ -125,6 +126,7 @@ static int harness_start(struct bus_harness *h, const char *sim_path, const char
         char *argv[] = {(char *)sim_path, "-d", h->sim_dev, "-t", (char *)time_factor, "-v",
                         h->scenario, NULL};
 
+        h->started = harness_now();
         if (harness_spawn(&h->sim, argv, h->log) != 0) {
             fprintf(stderr, "harness: cannot run %s\n", sim_path);
             return -1;

@@ -36,7 +36,8 @@ static const char scenario[] =
     "\n[unit 6]\nfault = exception 0 -\n"
     "\n[unit 7]\nnoise_mg = 2\nfault = stuck 3 -\n"
     "\n[unit 8]\nfault = saturation 0 -\n"
-    "\n[unit 9]\nfault = restart 16\n";
+    "\n[unit 9]\nfault = restart 16\n"
+    "\n[unit 11]\nname = warming\nnoise_mg = 2\ntemperature = 0:10 100:30\n";
 
 static struct bus_harness bus;
 /* The master of the running test; freed by its teardown even when it fails,
@@ -390,34 +391,65 @@ static void test_fault_saturation(void **state)
 
 static void test_fault_restart(void **state)
 {
-    /* Unit 9 restarts at 16 s simulated: its uptime and sequence numbers start again. */
+    /* Unit 9 restarts at 16 s simulated: from then on its uptime counts from
+     * the restart, not from the start of the simulator, and its window
+     * sequence numbers started again. The clock runs 2x. */
     struct smamid_reg_identity id;
     struct smamid_reg_window w;
-    uint32_t before_uptime = 0, before_seq = 0;
-    double t0 = harness_now();
-    int restarted = 0;
+    double sim_now;
 
     (void)state;
     ctx = harness_master(&bus, 9, 1.0);
     assert_non_null(ctx);
-    while (harness_now() - t0 < 12 && !restarted) {
-        read_identity(ctx, &id);
-        read_window(ctx, &w);
-        /* the restart may fall between the two reads: keep the largest seen */
-        if (id.uptime_s < before_uptime) {
-            restarted = 1;
-        } else {
-            before_uptime = id.uptime_s;
-            if (w.seq > before_seq)
-                before_seq = w.seq;
-        }
-        harness_sleep(0.05);
-    }
-    print_message("unit 9: uptime %u s, window %u before the restart; now %u s, %u\n",
-                  before_uptime, before_seq, id.uptime_s, w.seq);
-    assert_true(restarted);
-    assert_true(before_uptime >= 12);
-    assert_true(w.seq < before_seq);
+    while ((harness_now() - bus.started) * 2 < 20)
+        harness_sleep(0.1);
+    read_identity(ctx, &id);
+    read_window(ctx, &w);
+    sim_now = (harness_now() - bus.started) * 2;
+    print_message("unit 9: uptime %u s and window %u at %.1f s simulated\n", id.uptime_s, w.seq,
+                  sim_now);
+    assert_true(fabs(id.uptime_s - (sim_now - 16)) < 2.5);
+    assert_true(w.seq <= id.uptime_s + 1);
+    assert_true(w.seq + 10 < sim_now);
+}
+
+static void test_trigger_mode_acquires_only_on_threshold(void **state)
+{
+    /* A still unit in triggered mode (|a| − 1 g beyond 50 mg) acquires nothing. */
+    struct smamid_reg_window w, later;
+    struct smamid_reg_identity id;
+
+    (void)state;
+    ctx = harness_master(&bus, 1, 1.0);
+    assert_non_null(ctx);
+    assert_int_equal(modbus_write_register(ctx, 6, 1), 1);
+    read_window(ctx, &w);
+    harness_sleep(1.5); /* three windows' worth of samples */
+    read_window(ctx, &later);
+    read_identity(ctx, &id);
+    assert_int_equal(later.seq, w.seq);
+    assert_false(id.status & SMAMID_STATUS_TRIGGERED);
+    /* back to continuous: windows come again */
+    assert_int_equal(modbus_write_register(ctx, 6, 0), 1);
+    next_window(ctx, w.seq, &later);
+}
+
+static void test_temperature_follows_the_profile(void **state)
+{
+    /* Unit 11 warms from 10 to 30 °C over 100 s: each window's mean
+     * temperature is the profile at the window, so it rises from one to the next. */
+    struct smamid_reg_window a, b;
+    double tmid;
+
+    (void)state;
+    ctx = harness_master(&bus, 11, 1.0);
+    assert_non_null(ctx);
+    next_window(ctx, 0, &a);
+    next_window(ctx, a.seq + 1, &b);
+    assert_true(b.temp_mdegc > a.temp_mdegc);
+    /* the window's middle is half a second before its end: 10 °C + 0.2 °C/s · t */
+    tmid = b.end_uptime_ms / 1000.0 - 0.5;
+    assert_true(fabs(b.temp_mdegc - (10000 + 200 * tmid)) < 30);
 }
 
 static void test_mbpoll_reads_identity_and_window(void **state)
@@ -506,6 +538,8 @@ int main(void)
         cmocka_unit_test_teardown(test_fault_exception_busy, free_master),
         cmocka_unit_test_teardown(test_fault_stuck_values, free_master),
         cmocka_unit_test_teardown(test_fault_saturation, free_master),
+        cmocka_unit_test_teardown(test_trigger_mode_acquires_only_on_threshold, free_master),
+        cmocka_unit_test_teardown(test_temperature_follows_the_profile, free_master),
         cmocka_unit_test(test_mbpoll_reads_identity_and_window),
         cmocka_unit_test_teardown(test_fault_restart, free_master),
         cmocka_unit_test(test_bad_scenarios_name_file_and_line),
