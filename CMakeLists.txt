@@ -7,6 +7,7 @@ include(GNUInstallDirs)
 option(SMAMID_BUILD_TESTS "Build the cmocka tests" ON)
 option(SMAMID_BUILD_BENCH "Build the benchmark programs" ON)
 option(SMAMID_BUILD_EXAMPLES "Build the example programs" ON)
+option(SMAMID_BUILD_GATEWAY "Build smamid-gateway (needs libmodbus, paho-mqtt-c, SQLite, inih, cJSON)" ON)
 # The multi-position fit uses double; bare-metal builds leave it out so the
 # library never needs soft-float helpers on a part without an FPU.
 option(SMAMID_HOST_FIT "Build the host-only multi-position fit (needs double)" ON)
@@ -17,6 +18,7 @@ if(CMAKE_CROSSCOMPILING)
     set(SMAMID_BUILD_TESTS OFF CACHE BOOL "" FORCE)
     set(SMAMID_BUILD_BENCH OFF CACHE BOOL "" FORCE)
     set(SMAMID_BUILD_EXAMPLES OFF CACHE BOOL "" FORCE)
+    set(SMAMID_BUILD_GATEWAY OFF CACHE BOOL "" FORCE)
 endif()
 
 # Warnings live in an INTERFACE target linked privately, so consumers of the
@@ -35,6 +37,9 @@ endif()
 
 add_subdirectory(libsmamid)
 
+if(SMAMID_BUILD_GATEWAY)
+    add_subdirectory(gateway)
+endif()
 if(SMAMID_BUILD_TESTS)
     enable_testing()
     add_subdirectory(tests)

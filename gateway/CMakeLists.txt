@@ -1,0 +1,26 @@
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+# paho's exported SSL target names OpenSSL::SSL without finding it: find it first.
+find_package(OpenSSL REQUIRED)
+find_package(eclipse-paho-mqtt-c REQUIRED)
+pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
+pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
+
+# Everything but main, so the field tool and the tests can link the same code.
+add_library(smamid_gw STATIC
+    gw_calfile.c gw_config.c gw_ini.c gw_log.c gw_modbus.c gw_mqtt.c gw_poll.c gw_result.c
+    gw_store.c)
+target_include_directories(smamid_gw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(smamid_gw PUBLIC smamid::smamid PkgConfig::LIBMODBUS PkgConfig::INIH
+    PkgConfig::CJSON PkgConfig::SQLITE eclipse-paho-mqtt-c::paho-mqtt3as Threads::Threads m
+    PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
+
+add_executable(smamid-gateway smamid_gateway.c)
+target_link_libraries(smamid-gateway PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
+
+add_executable(smamid-watch smamid_watch.c)
+target_link_libraries(smamid-watch PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
+
+install(TARGETS smamid-gateway smamid-watch RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,170 @@
+/* SPDX-License-Identifier: MIT */
+/* The calibration text file (docs/calibration-file.md): what the field tool
+ * writes and the gateway reads. */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "gw_config.h"
+#include "gw_ini.h"
+
+struct calparse {
+    struct smamid_cal cal;
+    int have_format, have_bias, have_scale;
+};
+
+static int vec3_i32(struct gw_ini *ini, const char *name, const char *value, int32_t out[3])
+{
+    double v[3];
+    int i;
+
+    if (gw_parse_doubles(value, v, 3) != 0)
+        return gw_ini_fail(ini, "%s = %s: three numbers", name, value);
+    for (i = 0; i < 3; i++) {
+        if (!(fabs(v[i]) < 2e9) || v[i] != floor(v[i]))
+            return gw_ini_fail(ini, "%s = %s: three integers within ±2e9", name, value);
+        out[i] = (int32_t)v[i];
+    }
+    return 1;
+}
+
+/* One of the four per-axis fields, for x, y and z. */
+static int axis_field(struct gw_ini *ini, struct smamid_cal *c, int field, const char *name,
+                      const char *value)
+{
+    int32_t v[3];
+    int i;
+
+    if (!vec3_i32(ini, name, value, v))
+        return 0;
+    for (i = 0; i < 3; i++) {
+        struct smamid_cal_axis *a = &c->axis[i];
+
+        if (field == 0)
+            a->bias_ug = v[i];
+        else if (field == 1)
+            a->scale_ppb = v[i];
+        else if (field == 2)
+            a->bias_tc_ng_per_degc = v[i];
+        else
+            a->scale_tc_ppb_per_degc = v[i];
+    }
+    return 1;
+}
+
+static int handler(struct gw_ini *ini, const char *section, const char *name, const char *value)
+{
+    struct calparse *p = ini->user;
+    struct smamid_cal *c = &p->cal;
+    double v[9];
+    int i, j;
+
+    if (strcmp(section, "calibration") != 0)
+        return gw_ini_fail(ini, "[%s]: expected [calibration]", section);
+    if (strcmp(name, "format") == 0) {
+        if (strcmp(value, "1") != 0)
+            return gw_ini_fail(ini, "format = %s: this gateway reads format 1", value);
+        p->have_format = 1;
+        return 1;
+    }
+    if (strcmp(name, "unit") == 0 || strcmp(name, "created") == 0 || strcmp(name, "method") == 0)
+        return 1; /* informative */
+    if (strcmp(name, "ref_temp_c") == 0) {
+        if (gw_parse_double(value, -200, 200, &v[0]) != 0)
+            return gw_ini_fail(ini, "ref_temp_c = %s: °C, −200..200", value);
+        c->ref_temp_mdegc = (int32_t)lround(v[0] * 1000);
+        return 1;
+    }
+    if (strcmp(name, "temp_range_c") == 0) {
+        if (gw_parse_doubles(value, v, 2) != 0 || !(v[0] <= v[1]) || fabs(v[0]) > 200 ||
+            fabs(v[1]) > 200)
+            return gw_ini_fail(ini, "temp_range_c = %s: MIN MAX in °C, MIN ≤ MAX", value);
+        c->temp_min_mdegc = (int32_t)lround(v[0] * 1000);
+        c->temp_max_mdegc = (int32_t)lround(v[1] * 1000);
+        return 1;
+    }
+    if (strcmp(name, "bias_ug") == 0) {
+        p->have_bias = 1;
+        return axis_field(ini, c, 0, name, value);
+    }
+    if (strcmp(name, "scale_ppb") == 0) {
+        p->have_scale = 1;
+        return axis_field(ini, c, 1, name, value);
+    }
+    if (strcmp(name, "bias_tc_ng_per_c") == 0) {
+        c->flags |= SMAMID_CAL_HAS_THERMAL;
+        return axis_field(ini, c, 2, name, value);
+    }
+    if (strcmp(name, "scale_tc_ppb_per_c") == 0) {
+        c->flags |= SMAMID_CAL_HAS_THERMAL;
+        return axis_field(ini, c, 3, name, value);
+    }
+    if (strcmp(name, "cross") == 0) {
+        if (gw_parse_doubles(value, v, 9) != 0)
+            return gw_ini_fail(ini, "cross = %s: nine numbers, row-major", value);
+        for (i = 0; i < 3; i++)
+            for (j = 0; j < 3; j++) {
+                if (!(fabs(v[3 * i + j]) < 1.9))
+                    return gw_ini_fail(ini, "cross = %s: entries within ±1.9", value);
+                c->cross_q30[i][j] = (int32_t)lround(v[3 * i + j] * SMAMID_Q30_ONE);
+            }
+        c->flags |= SMAMID_CAL_HAS_CROSS;
+        return 1;
+    }
+    return gw_ini_fail(ini,
+                       "unknown key \"%s\" (format, unit, ref_temp_c, temp_range_c, bias_ug, "
+                       "scale_ppb, bias_tc_ng_per_c, scale_tc_ppb_per_c, cross)",
+                       name);
+}
+
+int gw_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t errlen)
+{
+    struct calparse p;
+    int rc;
+
+    memset(&p, 0, sizeof(p));
+    smamid_cal_identity(&p.cal);
+    if (gw_ini_parse(path, handler, &p, err, errlen) != 0)
+        return -1;
+    if (!p.have_format || !p.have_bias || !p.have_scale) {
+        snprintf(err, errlen, "%s: format, bias_ug and scale_ppb are required", path);
+        return -1;
+    }
+    rc = smamid_cal_check(&p.cal);
+    if (rc != SMAMID_OK) {
+        snprintf(err, errlen, "%s: %s (scale above −5e8 ppb, cross diagonal 0.5..1.5, "
+                              "off-diagonal ±0.25, ref_temp within temp_range_c)",
+                 path, smamid_strerror(rc));
+        return -1;
+    }
+    *cal = p.cal;
+    return 0;
+}
+
+int gw_calfile_write(const char *path, const struct smamid_cal *c, const char *unit_name)
+{
+    FILE *f = fopen(path, "w");
+    int i;
+
+    if (f == NULL)
+        return -1;
+    fprintf(f, "# smamid calibration file (docs/calibration-file.md)\n[calibration]\nformat = 1\n");
+    fprintf(f, "unit = %s\n", unit_name);
+    fprintf(f, "ref_temp_c = %.3f\n", c->ref_temp_mdegc / 1000.0);
+    fprintf(f, "temp_range_c = %.3f %.3f\n", c->temp_min_mdegc / 1000.0, c->temp_max_mdegc / 1000.0);
+    fprintf(f, "bias_ug = %ld %ld %ld\n", (long)c->axis[0].bias_ug, (long)c->axis[1].bias_ug,
+            (long)c->axis[2].bias_ug);
+    fprintf(f, "scale_ppb = %ld %ld %ld\n", (long)c->axis[0].scale_ppb, (long)c->axis[1].scale_ppb,
+            (long)c->axis[2].scale_ppb);
+    fprintf(f, "bias_tc_ng_per_c = %ld %ld %ld\n", (long)c->axis[0].bias_tc_ng_per_degc,
+            (long)c->axis[1].bias_tc_ng_per_degc, (long)c->axis[2].bias_tc_ng_per_degc);
+    fprintf(f, "scale_tc_ppb_per_c = %ld %ld %ld\n", (long)c->axis[0].scale_tc_ppb_per_degc,
+            (long)c->axis[1].scale_tc_ppb_per_degc, (long)c->axis[2].scale_tc_ppb_per_degc);
+    fprintf(f, "cross =");
+    for (i = 0; i < 9; i++)
+        fprintf(f, " %.9f", c->cross_q30[i / 3][i % 3] / (double)SMAMID_Q30_ONE);
+    fprintf(f, "\n");
+    return fclose(f) == 0 ? 0 : -1;
+}

@@ -1,0 +1,394 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "gw_config.h"
+
+#include <stdio.h>
+#include <string.h>
+#include <strings.h>
+#include <syslog.h>
+
+#include "gw_ini.h"
+
+static int copy(struct gw_ini *ini, char *dst, size_t n, const char *section, const char *name,
+                const char *value)
+{
+    if (strlen(value) == 0 || strlen(value) >= n)
+        return gw_ini_fail(ini, "[%s] %s: 1..%zu characters", section, name, n - 1);
+    snprintf(dst, n, "%s", value);
+    return 1;
+}
+
+static int name_ok(const char *s)
+{
+    /* names go into MQTT topics: no wildcards, separators or spaces */
+    for (; *s != '\0'; s++)
+        if (!((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || (*s >= '0' && *s <= '9') ||
+              *s == '-' || *s == '_' || *s == '.'))
+            return 0;
+    return 1;
+}
+
+static int topic_name(struct gw_ini *ini, char *dst, size_t n, const char *section,
+                      const char *name, const char *value)
+{
+    if (!copy(ini, dst, n, section, name, value))
+        return 0;
+    if (!name_ok(value))
+        return gw_ini_fail(ini, "[%s] %s = %s: letters, digits, '-', '_' and '.' only", section,
+                           name, value);
+    return 1;
+}
+
+#define LONG_KEY(key, lo, hi, dst)                                                               \
+    if (strcmp(name, key) == 0) {                                                                \
+        long v_;                                                                                 \
+        if (gw_parse_long(value, lo, hi, &v_) != 0)                                              \
+            return gw_ini_fail(ini, "[%s] %s = %s: an integer %ld..%ld", section, name, value,   \
+                               (long)(lo), (long)(hi));                                          \
+        dst = (int)v_;                                                                           \
+        return 1;                                                                                \
+    }
+
+static int gateway_key(struct gw_ini *ini, struct gw_config *c, const char *section,
+                       const char *name, const char *value)
+{
+    if (strcmp(name, "site") == 0)
+        return topic_name(ini, c->site, sizeof(c->site), section, name, value);
+    if (strcmp(name, "id") == 0)
+        return topic_name(ini, c->id, sizeof(c->id), section, name, value);
+    if (strcmp(name, "log") == 0) {
+        if (strcmp(value, "stderr") != 0 && strcmp(value, "syslog") != 0)
+            return gw_ini_fail(ini, "[%s] log = %s: stderr or syslog", section, value);
+        c->use_syslog = strcmp(value, "syslog") == 0;
+        return 1;
+    }
+    if (strcmp(name, "log_level") == 0) {
+        static const char *const lv[] = {"error", "warning", "notice", "info", "debug"};
+        static const int lvn[] = {LOG_ERR, LOG_WARNING, LOG_NOTICE, LOG_INFO, LOG_DEBUG};
+        size_t i;
+
+        for (i = 0; i < 5; i++)
+            if (strcmp(value, lv[i]) == 0) {
+                c->log_level = lvn[i];
+                return 1;
+            }
+        return gw_ini_fail(ini, "[%s] log_level = %s: error, warning, notice, info or debug",
+                           section, value);
+    }
+    if (strcmp(name, "poll_interval_s") == 0) {
+        if (gw_parse_double(value, 0.05, 3600, &c->poll_interval_s) != 0)
+            return gw_ini_fail(ini, "[%s] %s = %s: seconds, 0.05..3600", section, name, value);
+        return 1;
+    }
+    return gw_ini_fail(ini, "[%s] unknown key \"%s\" (site, id, log, log_level, poll_interval_s)",
+                       section, name);
+}
+
+static int mqtt_key(struct gw_ini *ini, struct gw_config *c, const char *section, const char *name,
+                    const char *value)
+{
+    if (strcmp(name, "uri") == 0) {
+        static const char *const schemes[] = {"tcp://", "mqtt://", "ssl://", "mqtts://"};
+        size_t i;
+
+        for (i = 0; i < 4; i++)
+            if (strncmp(value, schemes[i], strlen(schemes[i])) == 0)
+                return copy(ini, c->mqtt_uri, sizeof(c->mqtt_uri), section, name, value);
+        return gw_ini_fail(ini, "[%s] uri = %s: tcp://, mqtt://, ssl:// or mqtts://HOST:PORT",
+                           section, value);
+    }
+    if (strcmp(name, "client_id") == 0)
+        return topic_name(ini, c->client_id, sizeof(c->client_id), section, name, value);
+    if (strcmp(name, "ca_file") == 0)
+        return copy(ini, c->ca_file, sizeof(c->ca_file), section, name, value);
+    if (strcmp(name, "cert_file") == 0)
+        return copy(ini, c->cert_file, sizeof(c->cert_file), section, name, value);
+    if (strcmp(name, "key_file") == 0)
+        return copy(ini, c->key_file, sizeof(c->key_file), section, name, value);
+    if (strcmp(name, "username") == 0)
+        return copy(ini, c->username, sizeof(c->username), section, name, value);
+    if (strcmp(name, "password_file") == 0)
+        return copy(ini, c->password_file, sizeof(c->password_file), section, name, value);
+    if (strcmp(name, "password") == 0)
+        return gw_ini_fail(ini, "[%s] password: not in the config file; use password_file",
+                           section);
+    LONG_KEY("keepalive_s", 5, 30, c->keepalive_s)
+    LONG_KEY("qos", 0, 1, c->qos)
+    return gw_ini_fail(ini,
+                       "[%s] unknown key \"%s\" (uri, client_id, ca_file, cert_file, key_file, "
+                       "username, password_file, keepalive_s, qos)",
+                       section, name);
+}
+
+static int store_key(struct gw_ini *ini, struct gw_config *c, const char *section,
+                     const char *name, const char *value)
+{
+    if (strcmp(name, "path") == 0)
+        return copy(ini, c->store_path, sizeof(c->store_path), section, name, value);
+    if (strcmp(name, "max_mb") == 0) {
+        if (gw_parse_long(value, 1, 1048576, &c->store_max_mb) != 0)
+            return gw_ini_fail(ini, "[%s] max_mb = %s: an integer 1..1048576", section, value);
+        return 1;
+    }
+    LONG_KEY("retention_days", 1, 3650, c->retention_days)
+    return gw_ini_fail(ini, "[%s] unknown key \"%s\" (path, max_mb, retention_days)", section,
+                       name);
+}
+
+static struct gw_bus_cfg *bus_of(struct gw_ini *ini, struct gw_config *c, const char *bname)
+{
+    int i;
+
+    for (i = 0; i < c->nbus; i++)
+        if (strcmp(c->bus[i].name, bname) == 0)
+            return &c->bus[i];
+    if (c->nbus == GW_MAX_BUSES) {
+        gw_ini_fail(ini, "more than %d buses", GW_MAX_BUSES);
+        return NULL;
+    }
+    {
+        struct gw_bus_cfg *b = &c->bus[c->nbus++];
+
+        memset(b, 0, sizeof(*b));
+        snprintf(b->name, sizeof(b->name), "%s", bname);
+        b->baud = 19200;
+        b->parity = 'E';
+        b->stop_bits = 1;
+        b->response_timeout_ms = 300;
+        b->frame_delay_ms = 2;
+        b->line = ini->line;
+        return b;
+    }
+}
+
+static int bus_key(struct gw_ini *ini, struct gw_bus_cfg *b, const char *section,
+                   const char *name, const char *value)
+{
+    if (strcmp(name, "device") == 0)
+        return copy(ini, b->device, sizeof(b->device), section, name, value);
+    if (strcmp(name, "baud") == 0) {
+        static const long bauds[] = {1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200};
+        long v;
+        size_t i;
+
+        if (gw_parse_long(value, 1, 1000000, &v) == 0)
+            for (i = 0; i < sizeof(bauds) / sizeof(bauds[0]); i++)
+                if (v == bauds[i]) {
+                    b->baud = (int)v;
+                    return 1;
+                }
+        return gw_ini_fail(ini, "[%s] baud = %s: 1200, 2400, 4800, 9600, 19200, 38400, 57600 "
+                                "or 115200",
+                           section, value);
+    }
+    if (strcmp(name, "parity") == 0) {
+        if (strcmp(value, "none") == 0 || strcmp(value, "N") == 0)
+            b->parity = 'N';
+        else if (strcmp(value, "even") == 0 || strcmp(value, "E") == 0)
+            b->parity = 'E';
+        else if (strcmp(value, "odd") == 0 || strcmp(value, "O") == 0)
+            b->parity = 'O';
+        else
+            return gw_ini_fail(ini, "[%s] parity = %s: none, even or odd", section, value);
+        return 1;
+    }
+    LONG_KEY("stop_bits", 1, 2, b->stop_bits)
+    if (strcmp(name, "rs485") == 0) {
+        if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
+            return gw_ini_fail(ini, "[%s] rs485 = %s: yes or no", section, value);
+        b->rs485 = strcmp(value, "yes") == 0;
+        return 1;
+    }
+    LONG_KEY("response_timeout_ms", 10, 10000, b->response_timeout_ms)
+    LONG_KEY("frame_delay_ms", 0, 1000, b->frame_delay_ms)
+    return gw_ini_fail(ini,
+                       "[%s] unknown key \"%s\" (device, baud, parity, stop_bits, rs485, "
+                       "response_timeout_ms, frame_delay_ms)",
+                       section, name);
+}
+
+static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg *u,
+                    const char *section, const char *name, const char *value)
+{
+    if (strcmp(name, "bus") == 0) {
+        int i;
+
+        for (i = 0; i < c->nbus; i++)
+            if (strcmp(c->bus[i].name, value) == 0) {
+                u->bus = i;
+                return 1;
+            }
+        return gw_ini_fail(ini, "[%s] bus = %s: no [bus %s] section above", section, value, value);
+    }
+    LONG_KEY("address", 1, 247, u->address)
+    if (strcmp(name, "calibration") == 0) {
+        char err[512];
+
+        if (!copy(ini, u->calibration, sizeof(u->calibration), section, name, value))
+            return 0;
+        if (gw_calfile_load(value, &u->cal, err, sizeof(err)) != 0)
+            return gw_ini_fail(ini, "[%s] calibration: %s", section, err);
+        u->has_cal = 1;
+        return 1;
+    }
+    if (strcmp(name, "mounting") == 0) {
+        /* the unit axis that is vertical when level, and its sign: z+, x-, ... */
+        if (strlen(value) != 2 || strchr("xyz", value[0]) == NULL || strchr("+-", value[1]) == NULL)
+            return gw_ini_fail(ini, "[%s] mounting = %s: x+, x-, y+, y-, z+ or z-", section, value);
+        u->mount.vertical_axis = (uint8_t)(value[0] - 'x');
+        u->mount.vertical_sign = (int8_t)(value[1] == '+' ? 1 : -1);
+        return 1;
+    }
+    if (strcmp(name, "method") == 0) {
+        static const char *const m[] = {"auto", "x", "y", "z", "biaxial", "triaxial"};
+        int i;
+
+        for (i = 0; i < 6; i++)
+            if (strcmp(value, m[i]) == 0) {
+                u->method = (enum gw_method)i;
+                if (u->method == GW_METHOD_Y)
+                    u->axis = 1;
+                return 1;
+            }
+        return gw_ini_fail(ini, "[%s] method = %s: auto, x, y, z, biaxial or triaxial", section,
+                           value);
+    }
+    if (strcmp(name, "axis") == 0) {
+        if (strcmp(value, "x") != 0 && strcmp(value, "y") != 0)
+            return gw_ini_fail(ini, "[%s] axis = %s: x or y (the horizontal axis the slope tilts)",
+                               section, value);
+        u->axis = value[0] == 'y';
+        return 1;
+    }
+    LONG_KEY("average", 1, 3600, u->average)
+    if (strcmp(name, "baseline_gon") == 0) {
+        if (gw_parse_double(value, -200, 200, &u->baseline_gon) != 0)
+            return gw_ini_fail(ini, "[%s] baseline_gon = %s: −200..200 gon", section, value);
+        u->baseline_set = 1;
+        return 1;
+    }
+    return gw_ini_fail(ini,
+                       "[%s] unknown key \"%s\" (bus, address, calibration, mounting, method, "
+                       "axis, average, baseline_gon)",
+                       section, name);
+}
+
+static int handler(struct gw_ini *ini, const char *section, const char *name, const char *value)
+{
+    struct gw_config *c = ini->user;
+
+    if (strcmp(section, "gateway") == 0)
+        return gateway_key(ini, c, section, name, value);
+    if (strcmp(section, "mqtt") == 0)
+        return mqtt_key(ini, c, section, name, value);
+    if (strcmp(section, "store") == 0)
+        return store_key(ini, c, section, name, value);
+    if (strncmp(section, "bus ", 4) == 0) {
+        struct gw_bus_cfg *b;
+
+        if (!name_ok(section + 4) || strlen(section + 4) == 0 ||
+            strlen(section + 4) >= GW_NAME_MAX)
+            return gw_ini_fail(ini, "[%s]: a bus name of letters, digits, '-', '_', '.'", section);
+        b = bus_of(ini, c, section + 4);
+        return b == NULL ? 0 : bus_key(ini, b, section, name, value);
+    }
+    if (strncmp(section, "unit ", 5) == 0) {
+        const char *uname = section + 5;
+        struct gw_unit_cfg *u = c->nunits > 0 ? &c->unit[c->nunits - 1] : NULL;
+
+        if (u == NULL || strcmp(u->name, uname) != 0) {
+            int i;
+
+            if (!name_ok(uname) || strlen(uname) == 0 || strlen(uname) >= GW_NAME_MAX)
+                return gw_ini_fail(ini, "[%s]: a unit name of letters, digits, '-', '_', '.'",
+                                   section);
+            for (i = 0; i < c->nunits; i++)
+                if (strcmp(c->unit[i].name, uname) == 0)
+                    return gw_ini_fail(ini, "[%s]: a second section for this unit", section);
+            if (c->nunits == GW_MAX_UNITS)
+                return gw_ini_fail(ini, "more than %d units", GW_MAX_UNITS);
+            u = &c->unit[c->nunits++];
+            memset(u, 0, sizeof(*u));
+            snprintf(u->name, sizeof(u->name), "%s", uname);
+            u->bus = -1;
+            smamid_cal_identity(&u->cal);
+            u->mount.vertical_axis = SMAMID_AXIS_Z;
+            u->mount.vertical_sign = 1;
+            u->average = 1;
+            u->line = ini->line;
+        }
+        return unit_key(ini, c, u, section, name, value);
+    }
+    return gw_ini_fail(ini, "[%s]: unknown section (gateway, mqtt, store, bus NAME, unit NAME)",
+                       section);
+}
+
+int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t errlen)
+{
+    int i, j;
+
+    memset(cfg, 0, sizeof(*cfg));
+    snprintf(cfg->path, sizeof(cfg->path), "%s", path);
+    snprintf(cfg->site, sizeof(cfg->site), "site");
+    snprintf(cfg->id, sizeof(cfg->id), "gateway");
+    cfg->log_level = LOG_INFO;
+    cfg->poll_interval_s = 1.0;
+    snprintf(cfg->mqtt_uri, sizeof(cfg->mqtt_uri), "tcp://127.0.0.1:1883");
+    cfg->keepalive_s = 20;
+    cfg->qos = 1;
+    snprintf(cfg->store_path, sizeof(cfg->store_path), "/var/lib/smamid/outbox.sqlite");
+    cfg->store_max_mb = 1024;
+    cfg->retention_days = 30;
+
+    if (gw_ini_parse(path, handler, cfg, err, errlen) != 0)
+        return -1;
+    if (cfg->client_id[0] == '\0')
+        snprintf(cfg->client_id, sizeof(cfg->client_id), "smamid-%s-%s", cfg->site, cfg->id);
+    for (i = 0; i < cfg->nbus; i++)
+        if (cfg->bus[i].device[0] == '\0') {
+            snprintf(err, errlen, "%s:%d: [bus %s]: device is required", path, cfg->bus[i].line,
+                     cfg->bus[i].name);
+            return -1;
+        }
+    if (cfg->nunits == 0) {
+        snprintf(err, errlen, "%s: no [unit NAME] section: nothing to poll", path);
+        return -1;
+    }
+    for (i = 0; i < cfg->nunits; i++) {
+        struct gw_unit_cfg *u = &cfg->unit[i];
+
+        if (u->bus < 0 || u->address == 0) {
+            snprintf(err, errlen, "%s:%d: [unit %s]: bus and address are required", path, u->line,
+                     u->name);
+            return -1;
+        }
+        for (j = 0; j < i; j++)
+            if (cfg->unit[j].bus == u->bus && cfg->unit[j].address == u->address) {
+                snprintf(err, errlen, "%s:%d: [unit %s]: address %d on bus %s is unit %s's", path,
+                         u->line, u->name, u->address, cfg->bus[u->bus].name, cfg->unit[j].name);
+                return -1;
+            }
+    }
+    if ((strncmp(cfg->mqtt_uri, "ssl://", 6) == 0 || strncmp(cfg->mqtt_uri, "mqtts://", 8) == 0) &&
+        cfg->ca_file[0] == '\0') {
+        snprintf(err, errlen, "%s: [mqtt] uri %s needs ca_file to verify the broker", path,
+                 cfg->mqtt_uri);
+        return -1;
+    }
+    return 0;
+}
+
+unsigned long gw_config_hash(const char *path)
+{
+    /* FNV-1a: stable across runs and machines */
+    unsigned long h = 2166136261ul;
+    FILE *f = fopen(path, "rb");
+    int ch;
+
+    if (f == NULL)
+        return 0;
+    while ((ch = fgetc(f)) != EOF)
+        h = ((h ^ (unsigned long)ch) * 16777619ul) & 0xFFFFFFFFul;
+    fclose(f);
+    return h;
+}

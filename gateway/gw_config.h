@@ -1,0 +1,82 @@
+/* SPDX-License-Identifier: MIT */
+/* The gateway's configuration: one INI file, every key in docs/gateway.md. */
+#ifndef GW_CONFIG_H
+#define GW_CONFIG_H
+
+#include <stddef.h>
+
+#include "smamid/smamid.h"
+
+#define GW_MAX_BUSES 8
+#define GW_MAX_UNITS 247
+#define GW_NAME_MAX 32
+#define GW_PATH_MAX 256
+
+struct gw_bus_cfg {
+    char name[GW_NAME_MAX];
+    char device[GW_PATH_MAX];
+    int baud;
+    char parity; /* 'N', 'E', 'O' */
+    int stop_bits;
+    int rs485;
+    int response_timeout_ms;
+    int frame_delay_ms;
+    int line;
+};
+
+enum gw_method {
+    GW_METHOD_AUTO,
+    GW_METHOD_X,       /* uni-axial on the horizontal axis (paper eq. 6) */
+    GW_METHOD_Y,
+    GW_METHOD_Z,       /* uni-axial on the vertical axis (paper eq. 8) */
+    GW_METHOD_BIAXIAL, /* paper eq. 9 */
+    GW_METHOD_TRIAXIAL /* pitch / tri-axial */
+};
+
+struct gw_unit_cfg {
+    char name[GW_NAME_MAX];
+    int bus;     /* index into buses */
+    int address; /* 1..247 */
+    char calibration[GW_PATH_MAX];
+    struct smamid_cal cal; /* identity when no file */
+    int has_cal;
+    struct smamid_mount mount;
+    enum gw_method method;
+    int axis; /* 0: about h1 (x), 1: about h2 (y) */
+    int average;           /* unit windows merged per result */
+    int baseline_set;      /* baseline given in the config */
+    double baseline_gon;
+    int line;
+};
+
+struct gw_config {
+    char path[GW_PATH_MAX];
+    char site[GW_NAME_MAX], id[GW_NAME_MAX];
+    int use_syslog, log_level;
+    double poll_interval_s;
+    char mqtt_uri[GW_PATH_MAX], client_id[80];
+    char ca_file[GW_PATH_MAX], cert_file[GW_PATH_MAX], key_file[GW_PATH_MAX];
+    char username[64], password_file[GW_PATH_MAX];
+    int keepalive_s, qos;
+    char store_path[GW_PATH_MAX];
+    long store_max_mb;
+    int retention_days;
+    struct gw_bus_cfg bus[GW_MAX_BUSES];
+    int nbus;
+    struct gw_unit_cfg unit[GW_MAX_UNITS];
+    int nunits;
+};
+
+/* Load and check the whole file (and every unit's calibration file).
+ * Returns 0, or -1 with "FILE:LINE: [section] key: what is allowed" in err. */
+int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t errlen);
+
+/* A short stable hash of the file's bytes, for the birth message. */
+unsigned long gw_config_hash(const char *path);
+
+/* Calibration text file (docs/calibration-file.md) → struct smamid_cal. */
+int gw_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t errlen);
+/* Write one (the field tool's output); returns 0 or -1 with errno. */
+int gw_calfile_write(const char *path, const struct smamid_cal *cal, const char *unit_name);
+
+#endif

@@ -1,0 +1,59 @@
+/* SPDX-License-Identifier: MIT */
+/* The running gateway: per-bus poll threads and the per-unit state they own. */
+#ifndef GW_GATEWAY_H
+#define GW_GATEWAY_H
+
+#include <pthread.h>
+#include <signal.h>
+#include <stdint.h>
+
+#include "gw_config.h"
+#include "gw_store.h"
+
+enum gw_unit_status { GW_UNIT_UNKNOWN, GW_UNIT_ONLINE, GW_UNIT_OFFLINE, GW_UNIT_FAULT };
+
+struct gw_unit_rt {
+    const struct gw_config *cfg;
+    const struct gw_unit_cfg *ucfg;
+    enum gw_unit_status status;
+    char reason[96];
+    unsigned long requests, timeouts, crc_errors, exceptions, other_errors;
+    unsigned long windows, missed_windows, restarts;
+    int failures;
+    double backoff_s, next_try;
+    uint32_t last_window_seq;
+    int have_last, identity_ok;
+    struct gw_unit_persist persist;
+    /* windows merged for `average` */
+    int avg_n;
+    double avg_sum[3], avg_sumsq[3], avg_temp;
+    uint32_t avg_count, avg_first_seq;
+    uint16_t avg_flags;
+    volatile int reset_baseline; /* set by the main thread, read by the poll thread */
+};
+
+struct gw_bus_rt {
+    const struct gw_config *cfg;
+    const struct gw_bus_cfg *bcfg;
+    struct gw_unit_rt *units[GW_MAX_UNITS];
+    int nunits;
+    pthread_t thread;
+    volatile sig_atomic_t *stop;
+    struct gw_store *store;
+    char store_path[GW_PATH_MAX];
+};
+
+/* The poll thread of one bus. */
+void *gw_poll_thread(void *arg);
+
+/* Build and store the tilt result of a window (gw_result.c); 0 or -1. */
+struct smamid_reg_window;
+int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_window *w,
+                    int64_t now_ms);
+/* Store the unit's retained status message. */
+int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
+
+int64_t gw_now_ms(void);
+double gw_mono(void);
+
+#endif

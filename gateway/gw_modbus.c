@@ -1,0 +1,96 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "gw_modbus.h"
+
+#include <errno.h>
+#include <modbus.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+struct gw_port {
+    modbus_t *ctx;
+    int frame_delay_ms;
+};
+
+struct gw_port *gw_port_open(const struct gw_bus_cfg *b, char *err, size_t errlen)
+{
+    struct gw_port *p = calloc(1, sizeof(*p));
+
+    if (p == NULL) {
+        snprintf(err, errlen, "out of memory");
+        return NULL;
+    }
+    p->ctx = modbus_new_rtu(b->device, b->baud, b->parity, 8, b->stop_bits);
+    if (p->ctx == NULL) {
+        snprintf(err, errlen, "%s: %s", b->device, modbus_strerror(errno));
+        free(p);
+        return NULL;
+    }
+    if (modbus_connect(p->ctx) != 0) {
+        snprintf(err, errlen, "%s: %s%s", b->device, modbus_strerror(errno),
+                 errno == EACCES ? " (join the dialout group)" : "");
+        modbus_free(p->ctx);
+        free(p);
+        return NULL;
+    }
+    if (b->rs485 && modbus_rtu_set_serial_mode(p->ctx, MODBUS_RTU_RS485) != 0) {
+        snprintf(err, errlen, "%s: RS485 mode: %s", b->device, modbus_strerror(errno));
+        gw_port_close(p);
+        return NULL;
+    }
+    modbus_set_response_timeout(p->ctx, (uint32_t)(b->response_timeout_ms / 1000),
+                                (uint32_t)(b->response_timeout_ms % 1000) * 1000);
+    p->frame_delay_ms = b->frame_delay_ms;
+    return p;
+}
+
+void gw_port_close(struct gw_port *p)
+{
+    if (p == NULL)
+        return;
+    modbus_close(p->ctx);
+    modbus_free(p->ctx);
+    free(p);
+}
+
+enum gw_io_result gw_port_read_input(struct gw_port *p, int address, int start, int n,
+                                     uint16_t *regs, int *detail)
+{
+    int rc;
+
+    if (p->frame_delay_ms > 0) {
+        struct timespec ts = {0, (long)p->frame_delay_ms * 1000000L};
+
+        nanosleep(&ts, NULL);
+    }
+    modbus_set_slave(p->ctx, address);
+    rc = modbus_read_input_registers(p->ctx, start, n, regs);
+    *detail = errno;
+    if (rc == n)
+        return GW_IO_OK;
+    if (rc >= 0)
+        return GW_IO_PROTOCOL;
+    /* after any error, drop what may still arrive so the next reply is not misread */
+    modbus_flush(p->ctx);
+    if (errno == ETIMEDOUT)
+        return GW_IO_TIMEOUT;
+    if (errno == EMBBADCRC)
+        return GW_IO_CRC;
+    if (errno > MODBUS_ENOBASE && errno < MODBUS_ENOBASE + MODBUS_EXCEPTION_MAX) {
+        *detail = errno - MODBUS_ENOBASE;
+        return GW_IO_EXCEPTION;
+    }
+    if (errno == EMBBADSLAVE || errno == EMBBADDATA || errno == EMBMDATA || errno == EMBBADEXC ||
+        errno == EMBUNKEXC)
+        return GW_IO_PROTOCOL;
+    return GW_IO_PORT;
+}
+
+const char *gw_io_name(enum gw_io_result r)
+{
+    static const char *const n[] = {"ok", "timeout", "bad CRC", "exception", "protocol error",
+                                    "port error"};
+
+    return n[r];
+}

@@ -1,0 +1,271 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "gw_mqtt.h"
+
+#include <MQTTAsync.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "gw_log.h"
+
+#define ACKQ 4096
+#define CMDQ 8
+
+struct pub {
+    struct gw_mqtt *m;
+    int64_t id;
+};
+
+struct gw_mqtt {
+    MQTTAsync client;
+    struct gw_mqtt_cfg cfg;
+    pthread_mutex_t lock;
+    int connected;
+    unsigned generation;
+    int64_t acks[ACKQ];
+    int nacks;
+    char cmd[CMDQ][512];
+    int ncmd;
+};
+
+static void on_connected(void *context, char *cause)
+{
+    struct gw_mqtt *m = context;
+    MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
+
+    (void)cause;
+    pthread_mutex_lock(&m->lock);
+    m->connected = 1;
+    m->generation++;
+    pthread_mutex_unlock(&m->lock);
+    gw_log(LOG_NOTICE, "mqtt: connected to %s", m->cfg.uri);
+    if (m->cfg.command_topic != NULL)
+        MQTTAsync_subscribe(m->client, m->cfg.command_topic, 1, &ro);
+}
+
+static void on_lost(void *context, char *cause)
+{
+    struct gw_mqtt *m = context;
+
+    pthread_mutex_lock(&m->lock);
+    m->connected = 0;
+    pthread_mutex_unlock(&m->lock);
+    gw_log(LOG_WARNING, "mqtt: connection to %s lost (%s); reconnecting", m->cfg.uri,
+           cause ? cause : "no reason given");
+}
+
+static int on_message(void *context, char *topic, int topic_len, MQTTAsync_message *msg)
+{
+    struct gw_mqtt *m = context;
+
+    (void)topic_len;
+    pthread_mutex_lock(&m->lock);
+    if (m->ncmd < CMDQ && msg->payloadlen < 511) {
+        memcpy(m->cmd[m->ncmd], msg->payload, (size_t)msg->payloadlen);
+        m->cmd[m->ncmd][msg->payloadlen] = '\0';
+        m->ncmd++;
+    } else {
+        gw_log(LOG_WARNING, "mqtt: command on %s dropped (too long or too many)", topic);
+    }
+    pthread_mutex_unlock(&m->lock);
+    MQTTAsync_freeMessage(&msg);
+    MQTTAsync_free(topic);
+    return 1;
+}
+
+static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
+{
+    struct gw_mqtt *m = context;
+
+    gw_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (will retry)", m->cfg.uri,
+           resp && resp->message ? resp->message : MQTTAsync_strerror(resp ? resp->code : -1));
+}
+
+static void on_pub_ok(void *context, MQTTAsync_successData *resp)
+{
+    struct pub *p = context;
+    struct gw_mqtt *m = p->m;
+
+    (void)resp;
+    pthread_mutex_lock(&m->lock);
+    if (m->nacks < ACKQ)
+        m->acks[m->nacks++] = p->id;
+    pthread_mutex_unlock(&m->lock);
+    free(p);
+}
+
+static void on_pub_fail(void *context, MQTTAsync_failureData *resp)
+{
+    struct pub *p = context;
+
+    /* the message stays in the outbox and goes again after the reconnect */
+    gw_log(LOG_DEBUG, "mqtt: message %lld not acknowledged (%d)", (long long)p->id,
+           resp ? resp->code : 0);
+    free(p);
+}
+
+int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
+{
+    struct gw_mqtt *m = calloc(1, sizeof(*m));
+    MQTTAsync_createOptions co = MQTTAsync_createOptions_initializer;
+    MQTTAsync_connectOptions opts = MQTTAsync_connectOptions_initializer;
+    MQTTAsync_willOptions will = MQTTAsync_willOptions_initializer;
+    MQTTAsync_SSLOptions ssl = MQTTAsync_SSLOptions_initializer;
+    int rc;
+
+    if (m == NULL)
+        return -1;
+    m->cfg = *cfg;
+    pthread_mutex_init(&m->lock, NULL);
+    /* The outbox is the persistence: paho's own file store has no fsync and
+     * drops in-flight QoS 1 messages on a clean session. */
+    co.sendWhileDisconnected = 0;
+    rc = MQTTAsync_createWithOptions(&m->client, cfg->uri, cfg->client_id,
+                                     MQTTCLIENT_PERSISTENCE_NONE, NULL, &co);
+    if (rc != MQTTASYNC_SUCCESS) {
+        gw_log(LOG_ERR, "mqtt: %s: %s", cfg->uri, MQTTAsync_strerror(rc));
+        free(m);
+        return -1;
+    }
+    MQTTAsync_setCallbacks(m->client, m, on_lost, on_message, NULL);
+    MQTTAsync_setConnected(m->client, m, on_connected);
+
+    opts.keepAliveInterval = cfg->keepalive_s;
+    opts.cleansession = 1;
+    opts.automaticReconnect = 1;
+    opts.minRetryInterval = 1;
+    opts.maxRetryInterval = 30;
+    opts.connectTimeout = 10;
+    opts.onFailure = on_connect_failure;
+    opts.context = m;
+    opts.username = cfg->username;
+    opts.password = cfg->password;
+    will.topicName = cfg->will_topic;
+    will.message = cfg->will_payload;
+    will.retained = 1;
+    will.qos = 1;
+    opts.will = &will;
+    if (strncmp(cfg->uri, "ssl://", 6) == 0 || strncmp(cfg->uri, "mqtts://", 8) == 0) {
+        ssl.trustStore = cfg->ca_file;
+        ssl.keyStore = cfg->cert_file;
+        ssl.privateKey = cfg->key_file;
+        ssl.enableServerCertAuth = 1;
+        ssl.verify = 1;
+        opts.ssl = &ssl;
+    }
+    rc = MQTTAsync_connect(m->client, &opts);
+    if (rc != MQTTASYNC_SUCCESS) {
+        gw_log(LOG_ERR, "mqtt: connect %s: %s", cfg->uri, MQTTAsync_strerror(rc));
+        MQTTAsync_destroy(&m->client);
+        free(m);
+        return -1;
+    }
+    *ret = m;
+    return 0;
+}
+
+int gw_mqtt_publish(struct gw_mqtt *m, const char *topic, const char *payload, size_t len, int qos,
+                    int retain, int64_t id)
+{
+    MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
+    struct pub *p;
+    int rc;
+
+    if (!gw_mqtt_connected(m, NULL))
+        return -1;
+    p = malloc(sizeof(*p));
+    if (p == NULL)
+        return -1;
+    p->m = m;
+    p->id = id;
+    ro.onSuccess = on_pub_ok;
+    ro.onFailure = on_pub_fail;
+    ro.context = p;
+    rc = MQTTAsync_send(m->client, topic, (int)len, payload, qos, retain, &ro);
+    if (rc != MQTTASYNC_SUCCESS) {
+        gw_log(LOG_DEBUG, "mqtt: send %s: %s", topic, MQTTAsync_strerror(rc));
+        free(p);
+        return -1;
+    }
+    return 0;
+}
+
+int gw_mqtt_acks(struct gw_mqtt *m, int64_t *ids, int max)
+{
+    int n;
+
+    pthread_mutex_lock(&m->lock);
+    n = m->nacks < max ? m->nacks : max;
+    memcpy(ids, m->acks, (size_t)n * sizeof(*ids));
+    memmove(m->acks, m->acks + n, (size_t)(m->nacks - n) * sizeof(*ids));
+    m->nacks -= n;
+    pthread_mutex_unlock(&m->lock);
+    return n;
+}
+
+int gw_mqtt_connected(struct gw_mqtt *m, unsigned *generation)
+{
+    int c;
+
+    pthread_mutex_lock(&m->lock);
+    c = m->connected && MQTTAsync_isConnected(m->client);
+    if (generation != NULL)
+        *generation = m->generation;
+    pthread_mutex_unlock(&m->lock);
+    return c;
+}
+
+void gw_mqtt_reconnect(struct gw_mqtt *m)
+{
+    pthread_mutex_lock(&m->lock);
+    m->connected = 0;
+    pthread_mutex_unlock(&m->lock);
+    gw_log(LOG_WARNING, "mqtt: no acknowledgement for too long: reconnecting");
+    MQTTAsync_reconnect(m->client);
+}
+
+int gw_mqtt_command(struct gw_mqtt *m, char *buf, size_t len)
+{
+    int got = 0;
+
+    pthread_mutex_lock(&m->lock);
+    if (m->ncmd > 0) {
+        snprintf(buf, len, "%s", m->cmd[0]);
+        memmove(m->cmd[0], m->cmd[1], (size_t)(m->ncmd - 1) * sizeof(m->cmd[0]));
+        m->ncmd--;
+        got = 1;
+    }
+    pthread_mutex_unlock(&m->lock);
+    return got;
+}
+
+void gw_mqtt_stop(struct gw_mqtt *m, const char *offline_payload)
+{
+    MQTTAsync_disconnectOptions d = MQTTAsync_disconnectOptions_initializer;
+    int i;
+
+    if (m == NULL)
+        return;
+    if (gw_mqtt_connected(m, NULL) && offline_payload != NULL) {
+        MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
+        MQTTAsync_token tok;
+
+        if (MQTTAsync_send(m->client, m->cfg.will_topic, (int)strlen(offline_payload),
+                           offline_payload, 1, 1, &ro) == MQTTASYNC_SUCCESS) {
+            tok = ro.token;
+            MQTTAsync_waitForCompletion(m->client, tok, 2000);
+        }
+    }
+    d.timeout = 2000;
+    MQTTAsync_disconnect(m->client, &d);
+    for (i = 0; i < 40 && MQTTAsync_isConnected(m->client); i++) {
+        struct timespec ts = {0, 50000000};
+
+        nanosleep(&ts, NULL);
+    }
+    MQTTAsync_destroy(&m->client);
+    pthread_mutex_destroy(&m->lock);
+    free(m);
+}

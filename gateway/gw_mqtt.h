@@ -1,0 +1,38 @@
+/* SPDX-License-Identifier: MIT */
+/* paho-mqtt-c (async API) behind one small interface: connect with a last
+ * will, reconnect by itself, publish, and report PUBACKs by message id. */
+#ifndef GW_MQTT_H
+#define GW_MQTT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+struct gw_mqtt;
+
+struct gw_mqtt_cfg {
+    const char *uri, *client_id;
+    const char *username, *password; /* password read from a file, never logged */
+    const char *ca_file, *cert_file, *key_file;
+    int keepalive_s;
+    const char *will_topic, *will_payload; /* retained */
+    const char *command_topic;             /* subscribed; may be NULL */
+};
+
+int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret);
+/* Publish; on PUBACK (or at once for QoS 0) `id` shows up in gw_mqtt_acks().
+ * Returns 0, or -1 when not connected or the client refuses. */
+int gw_mqtt_publish(struct gw_mqtt *m, const char *topic, const char *payload, size_t len, int qos,
+                    int retain, int64_t id);
+/* Acknowledged ids since the last call (up to max). */
+int gw_mqtt_acks(struct gw_mqtt *m, int64_t *ids, int max);
+/* 1 if connected. *generation counts (re)connections, so a caller can tell
+ * a new connection from the old one and resend what was in flight. */
+int gw_mqtt_connected(struct gw_mqtt *m, unsigned *generation);
+/* Drop the connection and make a new one (a half-open link). */
+void gw_mqtt_reconnect(struct gw_mqtt *m);
+/* A command received on the command topic, or 0 if none (buf NUL-terminated). */
+int gw_mqtt_command(struct gw_mqtt *m, char *buf, size_t len);
+/* Publish `offline` (retained) on the will topic, disconnect and free. */
+void gw_mqtt_stop(struct gw_mqtt *m, const char *offline_payload);
+
+#endif

@@ -1,0 +1,260 @@
+/* SPDX-License-Identifier: MIT */
+/* One thread per bus: each cycle, one block read per unit; a unit that does
+ * not answer costs one timeout and one retry, then is backed off alone. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#include "gw_gateway.h"
+#include "gw_log.h"
+#include "gw_modbus.h"
+
+#define BACKOFF_MAX_S 600.0
+
+static void sleep_until(double t, volatile sig_atomic_t *stop)
+{
+    while (!*stop) {
+        double left = t - gw_mono();
+        struct timespec ts;
+
+        if (left <= 0)
+            return;
+        if (left > 0.1)
+            left = 0.1;
+        ts.tv_sec = 0;
+        ts.tv_nsec = (long)(left * 1e9);
+        nanosleep(&ts, NULL);
+    }
+}
+
+static void set_status(struct gw_bus_rt *bus, struct gw_unit_rt *u, enum gw_unit_status s,
+                       const char *reason)
+{
+    if (u->status == s && strcmp(u->reason, reason) == 0)
+        return;
+    if (s == GW_UNIT_ONLINE)
+        gw_log(LOG_NOTICE, "unit %s (bus %s, address %d): online", u->ucfg->name, bus->bcfg->name,
+               u->ucfg->address);
+    else
+        gw_log(LOG_WARNING, "unit %s (bus %s, address %d): %s: %s", u->ucfg->name,
+               bus->bcfg->name, u->ucfg->address, s == GW_UNIT_FAULT ? "fault" : "offline", reason);
+    u->status = s;
+    snprintf(u->reason, sizeof(u->reason), "%s", reason);
+    gw_status_store(bus, u, gw_now_ms());
+}
+
+static void count_failure(struct gw_unit_rt *u, enum gw_io_result r)
+{
+    switch (r) {
+    case GW_IO_TIMEOUT:
+        u->timeouts++;
+        break;
+    case GW_IO_CRC:
+        u->crc_errors++;
+        break;
+    case GW_IO_EXCEPTION:
+        u->exceptions++;
+        break;
+    default:
+        u->other_errors++;
+    }
+}
+
+/* A failed cycle: offline at once, then exponential backoff of this unit only. */
+static void unit_failed(struct gw_bus_rt *bus, struct gw_unit_rt *u, enum gw_io_result r,
+                        int detail)
+{
+    char reason[96];
+    double interval = bus->cfg->poll_interval_s;
+
+    u->failures++;
+    u->backoff_s = u->failures == 1 ? interval : u->backoff_s * 2;
+    if (u->backoff_s > BACKOFF_MAX_S)
+        u->backoff_s = BACKOFF_MAX_S;
+    u->next_try = gw_mono() + u->backoff_s;
+    if (r == GW_IO_EXCEPTION)
+        snprintf(reason, sizeof(reason), "Modbus exception %d", detail);
+    else
+        snprintf(reason, sizeof(reason), "%s", gw_io_name(r));
+    set_status(bus, u, GW_UNIT_OFFLINE, reason);
+}
+
+/* Merge `average` windows into one (exact pooled mean and variance). */
+static int average(struct gw_unit_rt *u, const struct smamid_reg_window *w,
+                   struct smamid_reg_window *out)
+{
+    int i;
+
+    if (u->ucfg->average <= 1) {
+        *out = *w;
+        return 1;
+    }
+    if (u->avg_n == 0) {
+        memset(u->avg_sum, 0, sizeof(u->avg_sum));
+        memset(u->avg_sumsq, 0, sizeof(u->avg_sumsq));
+        u->avg_temp = 0;
+        u->avg_count = 0;
+        u->avg_flags = 0;
+        u->avg_first_seq = w->seq;
+    }
+    for (i = 0; i < 3; i++) {
+        double m = w->mean_ug[i], s = w->std_ug_q8[i] / 256.0;
+
+        u->avg_sum[i] += m * w->count;
+        u->avg_sumsq[i] += (w->count - 1) * s * s + w->count * m * m;
+    }
+    u->avg_temp += (double)w->temp_mdegc * w->count;
+    u->avg_count += w->count;
+    u->avg_flags |= w->flags;
+    if (++u->avg_n < u->ucfg->average)
+        return 0;
+    *out = *w;
+    for (i = 0; i < 3; i++) {
+        double mean = u->avg_sum[i] / u->avg_count;
+        double var = (u->avg_sumsq[i] - u->avg_count * mean * mean) / (u->avg_count - 1);
+
+        out->mean_ug[i] = (int32_t)lround(mean);
+        out->std_ug_q8[i] = (uint32_t)lround(sqrt(var > 0 ? var : 0) * 256);
+    }
+    out->count = u->avg_count;
+    out->temp_mdegc = (int32_t)lround(u->avg_temp / u->avg_count);
+    out->flags = u->avg_flags;
+    u->avg_n = 0;
+    return 1;
+}
+
+static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_unit_rt *u,
+                      int *port_failed)
+{
+    uint16_t regs[SMAMID_IREG_IDENTITY_COUNT + SMAMID_IREG_WINDOW_COUNT];
+    struct smamid_reg_window w, merged;
+    enum gw_io_result r;
+    int detail, attempt;
+
+    if (!u->identity_ok) {
+        struct smamid_reg_identity id;
+        int rc;
+
+        u->requests++;
+        r = gw_port_read_input(port, u->ucfg->address, SMAMID_IREG_IDENTITY,
+                               SMAMID_IREG_IDENTITY_COUNT, regs, &detail);
+        if (r != GW_IO_OK) {
+            count_failure(u, r);
+            if (r == GW_IO_PORT)
+                *port_failed = 1;
+            unit_failed(bus, u, r, detail);
+            return;
+        }
+        rc = smamid_reg_identity_decode(regs, SMAMID_IREG_IDENTITY_COUNT, &id);
+        if (rc != SMAMID_OK) {
+            char reason[96];
+
+            snprintf(reason, sizeof(reason), "%s (register 0 = 0x%04X, 1 = %u)",
+                     smamid_strerror(rc), regs[0], regs[1]);
+            u->failures = 10; /* not ours: look again only now and then */
+            u->backoff_s = BACKOFF_MAX_S / 4;
+            u->next_try = gw_mono() + u->backoff_s;
+            set_status(bus, u, GW_UNIT_FAULT, reason);
+            return;
+        }
+        u->identity_ok = 1;
+    }
+
+    /* one timeout, at most one retry */
+    for (attempt = 0; attempt < 2; attempt++) {
+        u->requests++;
+        r = gw_port_read_input(port, u->ucfg->address, SMAMID_IREG_WINDOW,
+                               SMAMID_IREG_WINDOW_COUNT, regs, &detail);
+        if (r == GW_IO_OK)
+            break;
+        count_failure(u, r);
+        if (r == GW_IO_PORT) {
+            *port_failed = 1;
+            break;
+        }
+        if (r == GW_IO_EXCEPTION)
+            break; /* the unit answered; asking again at once will not help */
+    }
+    if (r != GW_IO_OK) {
+        unit_failed(bus, u, r, detail);
+        return;
+    }
+    u->failures = 0;
+    u->backoff_s = 0;
+    u->next_try = 0;
+    set_status(bus, u, GW_UNIT_ONLINE, "");
+
+    smamid_reg_window_decode(regs, SMAMID_IREG_WINDOW_COUNT, &w);
+    if (w.seq == 0)
+        return; /* no window since the unit started */
+    if (u->have_last && w.seq == u->last_window_seq)
+        return; /* de-duplicated: the same window */
+    if (u->have_last && w.seq < u->last_window_seq) {
+        u->restarts++;
+        gw_log(LOG_WARNING, "unit %s restarted (window %u after %u)", u->ucfg->name, w.seq,
+               u->last_window_seq);
+    } else if (u->have_last && w.seq > u->last_window_seq + 1) {
+        u->missed_windows += w.seq - u->last_window_seq - 1;
+    }
+    u->last_window_seq = w.seq;
+    u->have_last = 1;
+    u->windows++;
+    if (average(u, &w, &merged))
+        gw_result_store(bus, u, &merged, gw_now_ms());
+}
+
+void *gw_poll_thread(void *arg)
+{
+    struct gw_bus_rt *bus = arg;
+    struct gw_port *port = NULL;
+    double next_cycle = gw_mono(), next_open = 0;
+    char err[512], last_err[512] = "";
+    int i;
+
+    while (!*bus->stop) {
+        int port_failed = 0;
+        double now = gw_mono();
+
+        if (port == NULL) {
+            if (now < next_open) {
+                sleep_until(next_open, bus->stop);
+                continue;
+            }
+            port = gw_port_open(bus->bcfg, err, sizeof(err));
+            if (port == NULL) {
+                /* say it once, not every two seconds */
+                if (strcmp(err, last_err) != 0)
+                    gw_log(LOG_ERR, "bus %s: %s; retrying every 2 s", bus->bcfg->name, err);
+                snprintf(last_err, sizeof(last_err), "%s", err);
+                next_open = now + 2;
+                continue;
+            }
+            if (last_err[0] != '\0')
+                gw_log(LOG_NOTICE, "bus %s: %s open again", bus->bcfg->name, bus->bcfg->device);
+            last_err[0] = '\0';
+        }
+        for (i = 0; i < bus->nunits && !*bus->stop && !port_failed; i++) {
+            struct gw_unit_rt *u = bus->units[i];
+
+            if (gw_mono() < u->next_try)
+                continue;
+            poll_unit(bus, port, u, &port_failed);
+        }
+        if (port_failed) {
+            gw_log(LOG_ERR, "bus %s: port error on %s: reopening", bus->bcfg->name,
+                   bus->bcfg->device);
+            gw_port_close(port);
+            port = NULL;
+            next_open = gw_mono() + 1;
+            continue;
+        }
+        next_cycle += bus->cfg->poll_interval_s;
+        if (next_cycle < gw_mono())
+            next_cycle = gw_mono(); /* a slow cycle: do not try to catch up */
+        sleep_until(next_cycle, bus->stop);
+    }
+    gw_port_close(port);
+    return NULL;
+}

@@ -1,0 +1,255 @@
+/* SPDX-License-Identifier: MIT */
+/* From an averaged window to the JSON a monitoring centre receives:
+ * calibration, tilt with its predicted uncertainty, change since the
+ * baseline, quality flags (docs/gateway.md, docs/schemas/). */
+#define _POSIX_C_SOURCE 200809L
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "gw_gateway.h"
+#include "gw_log.h"
+
+/* A window whose axes move more than this is not a still plateau. */
+#define STILL_STD_UG 2000.0
+
+int64_t gw_now_ms(void)
+{
+    struct timespec ts;
+
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
+}
+
+double gw_mono(void)
+{
+    struct timespec ts;
+
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
+}
+
+static void iso8601(int64_t ms, char *buf, size_t n)
+{
+    time_t s = (time_t)(ms / 1000);
+    struct tm tm;
+    char t[32];
+
+    gmtime_r(&s, &tm);
+    strftime(t, sizeof(t), "%Y-%m-%dT%H:%M:%S", &tm);
+    snprintf(buf, n, "%s.%03dZ", t, (int)(ms % 1000));
+}
+
+static const char *const method_names[] = {"x", "y", "z", "biaxial", "biaxial", "triaxial",
+                                           "triaxial", "inclination"};
+
+static enum smamid_tilt_method fixed_method(const struct gw_unit_cfg *c)
+{
+    int h2 = c->axis == 1;
+
+    switch (c->method) {
+    case GW_METHOD_X:
+        return h2 ? SMAMID_TILT_UNI_H2 : SMAMID_TILT_UNI_H1;
+    case GW_METHOD_Y:
+        return SMAMID_TILT_UNI_H2;
+    case GW_METHOD_Z:
+        return SMAMID_TILT_UNI_V;
+    case GW_METHOD_BIAXIAL:
+        return h2 ? SMAMID_TILT_BI_H2 : SMAMID_TILT_BI_H1;
+    default:
+        return h2 ? SMAMID_TILT_TRI_H2 : SMAMID_TILT_PITCH;
+    }
+}
+
+/* Standard uncertainty of a window mean, µg Q8: std/√n, with a floor for
+ * the 12-bit quantization. Noise well below one LSb does not dither the
+ * converter, so averaging cannot remove the rounding (up to ½ LSb): then the
+ * floor is LSb/√12 for the mean itself. */
+static uint32_t mean_sigma_q8(double std_ug, uint32_t n, double lsb_ug)
+{
+    double q2 = lsb_ug * lsb_ug / 12.0;
+    double var = std_ug * std_ug / n + (std_ug < lsb_ug ? q2 : q2 / n);
+
+    return (uint32_t)lround(sqrt(var) * 256);
+}
+
+static int add_vec(cJSON *o, const char *name, const double v[3])
+{
+    cJSON *a = cJSON_AddObjectToObject(o, name);
+
+    return a != NULL && cJSON_AddNumberToObject(a, "x", v[0]) &&
+           cJSON_AddNumberToObject(a, "y", v[1]) && cJSON_AddNumberToObject(a, "z", v[2]);
+}
+
+static int add_angle(cJSON *o, const char *name, int32_t ugon, uint32_t sigma_ugon)
+{
+    cJSON *a = cJSON_AddObjectToObject(o, name);
+
+    return a != NULL && cJSON_AddNumberToObject(a, "gon", ugon / 1e6) &&
+           cJSON_AddNumberToObject(a, "deg", smamid_ugon_to_udeg(ugon) / 1e6) &&
+           cJSON_AddNumberToObject(a, "sigma_gon", sigma_ugon / 1e6);
+}
+
+static void topic(const struct gw_config *c, const char *unit, const char *leaf, char *buf,
+                  size_t n)
+{
+    snprintf(buf, n, "smamid/v1/%s/%s/%s", c->site, unit, leaf);
+}
+
+int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_window *w,
+                    int64_t now_ms)
+{
+    const struct gw_unit_cfg *c = u->ucfg;
+    struct smamid_cal_prep prep;
+    struct smamid_acc3 acc;
+    enum smamid_tilt_method m;
+    int32_t raw[3], cal[3], angle, change;
+    uint32_t sigma, sigma_change;
+    double lsb = 1e6 / 1024.0, mean_g[3], std_g[3], max_std = 0;
+    char when[40], tp[256], *json;
+    cJSON *o, *q;
+    int i, rc, still;
+
+    for (i = 0; i < 3; i++)
+        raw[i] = w->mean_ug[i];
+    /* the unit's own calibration file, at the window's temperature */
+    if (smamid_cal_prepare(&c->cal, w->temp_mdegc, &prep) != SMAMID_OK ||
+        smamid_cal_apply(&prep, raw, cal) != SMAMID_OK) {
+        gw_log(LOG_ERR, "unit %s: calibration cannot be applied", c->name);
+        return -1;
+    }
+    for (i = 0; i < 3; i++) {
+        double std = w->std_ug_q8[i] / 256.0;
+
+        acc.ug[i] = cal[i];
+        acc.sigma_ug_q8[i] = mean_sigma_q8(std, w->count, lsb);
+        mean_g[i] = cal[i] / 1e6;
+        std_g[i] = std / 1e6;
+        if (std > max_std)
+            max_std = std;
+    }
+    still = max_std < STILL_STD_UG;
+
+    if (c->method == GW_METHOD_AUTO)
+        rc = smamid_tilt_auto(&c->mount, c->axis ? SMAMID_TILT_ABOUT_H2 : SMAMID_TILT_ABOUT_H1,
+                              &acc, &m, &angle, &sigma);
+    else {
+        m = fixed_method(c);
+        rc = smamid_tilt(&c->mount, m, &acc, &angle, &sigma);
+    }
+    if (rc != SMAMID_OK) {
+        gw_log(LOG_WARNING, "unit %s: no angle from window %u: %s", c->name, w->seq,
+               smamid_strerror(rc));
+        return -1;
+    }
+
+    /* the baseline: the config's, or the first still window (kept in the store) */
+    if (u->reset_baseline) {
+        u->persist.have_baseline = 0;
+        u->reset_baseline = 0;
+        gw_log(LOG_NOTICE, "unit %s: baseline reset on command", c->name);
+    }
+    if (!c->baseline_set && !u->persist.have_baseline && still) {
+        memcpy(u->persist.base_ug, acc.ug, sizeof(acc.ug));
+        memcpy(u->persist.base_sigma_ug_q8, acc.sigma_ug_q8, sizeof(acc.sigma_ug_q8));
+        u->persist.have_baseline = 1;
+        gw_log(LOG_INFO, "unit %s: baseline from window %u", c->name, w->seq);
+    }
+    if (c->baseline_set) {
+        change = smamid_ugon_wrap((int64_t)angle - llround(c->baseline_gon * 1e6));
+        sigma_change = sigma;
+    } else if (u->persist.have_baseline) {
+        struct smamid_acc3 base;
+
+        memcpy(base.ug, u->persist.base_ug, sizeof(base.ug));
+        memcpy(base.sigma_ug_q8, u->persist.base_sigma_ug_q8, sizeof(base.sigma_ug_q8));
+        if (smamid_tilt_change(&c->mount, m, SMAMID_REF_ANGLE, &base, &acc, &change,
+                               &sigma_change) != SMAMID_OK) {
+            change = 0;
+            sigma_change = UINT32_MAX;
+        }
+    } else {
+        change = 0;
+        sigma_change = UINT32_MAX;
+    }
+
+    u->persist.seq++;
+    o = cJSON_CreateObject();
+    iso8601(now_ms, when, sizeof(when));
+    if (o == NULL || !cJSON_AddStringToObject(o, "schema", "smamid/v1/tilt") ||
+        !cJSON_AddStringToObject(o, "site", u->cfg->site) ||
+        !cJSON_AddStringToObject(o, "gateway", u->cfg->id) ||
+        !cJSON_AddStringToObject(o, "unit", c->name) ||
+        !cJSON_AddNumberToObject(o, "seq", (double)u->persist.seq) ||
+        !cJSON_AddNumberToObject(o, "unit_window_seq", w->seq) ||
+        !cJSON_AddNumberToObject(o, "time_ms", (double)now_ms) ||
+        !cJSON_AddStringToObject(o, "time", when) || !add_vec(o, "acc_g", mean_g) ||
+        !add_vec(o, "std_g", std_g) || !cJSON_AddNumberToObject(o, "samples", w->count) ||
+        !cJSON_AddNumberToObject(o, "temperature_c", w->temp_mdegc / 1000.0) ||
+        !cJSON_AddStringToObject(o, "method", method_names[m]) ||
+        !add_angle(o, "angle", angle, sigma) ||
+        (u->persist.have_baseline || c->baseline_set
+             ? !add_angle(o, "change", change, sigma_change)
+             : !cJSON_AddNullToObject(o, "change"))) {
+        cJSON_Delete(o);
+        return -1;
+    }
+    q = cJSON_AddObjectToObject(o, "quality");
+    cJSON_AddBoolToObject(q, "still", still);
+    cJSON_AddBoolToObject(q, "saturated", (w->flags & SMAMID_WIN_SATURATED) != 0);
+    cJSON_AddBoolToObject(q, "calibrated", u->ucfg->has_cal || (w->flags & SMAMID_WIN_CALIBRATED));
+    cJSON_AddBoolToObject(q, "temp_clamped", (prep.flags & SMAMID_CAL_PREP_CLAMPED) != 0);
+    cJSON_AddNumberToObject(q, "missed_windows", (double)u->missed_windows);
+    json = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    if (json == NULL)
+        return -1;
+    topic(u->cfg, c->name, "tilt", tp, sizeof(tp));
+    rc = gw_store_put(bus->store, GW_KIND_RESULT, tp, json, strlen(json), u->cfg->qos, 0, now_ms,
+                      c->name, &u->persist);
+    if (rc != 0)
+        u->persist.seq--; /* not stored: the number is used again */
+    free(json);
+    return rc;
+}
+
+int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
+{
+    static const char *const st[] = {"unknown", "online", "offline", "fault"};
+    char tp[256], when[40], *json;
+    cJSON *o = cJSON_CreateObject(), *cnt;
+    int rc;
+
+    if (o == NULL)
+        return -1;
+    iso8601(now_ms, when, sizeof(when));
+    cJSON_AddStringToObject(o, "schema", "smamid/v1/unit-status");
+    cJSON_AddStringToObject(o, "unit", u->ucfg->name);
+    cJSON_AddStringToObject(o, "gateway", u->cfg->id);
+    cJSON_AddStringToObject(o, "bus", bus->bcfg->name);
+    cJSON_AddNumberToObject(o, "address", u->ucfg->address);
+    cJSON_AddStringToObject(o, "status", st[u->status]);
+    cJSON_AddStringToObject(o, "reason", u->reason);
+    cJSON_AddNumberToObject(o, "time_ms", (double)now_ms);
+    cJSON_AddStringToObject(o, "time", when);
+    cnt = cJSON_AddObjectToObject(o, "counters");
+    cJSON_AddNumberToObject(cnt, "requests", (double)u->requests);
+    cJSON_AddNumberToObject(cnt, "timeouts", (double)u->timeouts);
+    cJSON_AddNumberToObject(cnt, "crc_errors", (double)u->crc_errors);
+    cJSON_AddNumberToObject(cnt, "exceptions", (double)u->exceptions);
+    cJSON_AddNumberToObject(cnt, "other_errors", (double)u->other_errors);
+    cJSON_AddNumberToObject(cnt, "windows", (double)u->windows);
+    cJSON_AddNumberToObject(cnt, "missed_windows", (double)u->missed_windows);
+    cJSON_AddNumberToObject(cnt, "unit_restarts", (double)u->restarts);
+    json = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    if (json == NULL)
+        return -1;
+    topic(u->cfg, u->ucfg->name, "status", tp, sizeof(tp));
+    rc = gw_store_put(bus->store, GW_KIND_STATUS, tp, json, strlen(json), 1, 1, now_ms, NULL, NULL);
+    free(json);
+    return rc;
+}

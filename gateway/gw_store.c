@@ -1,0 +1,297 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "gw_store.h"
+
+#include <sqlite3.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "gw_log.h"
+
+struct gw_store {
+    sqlite3 *db;
+    long max_mb;
+    sqlite3_stmt *put, *fetch_live, *fetch_old, *del, *unit_put, *unit_get;
+};
+
+static const char schema[] =
+    "PRAGMA journal_mode=WAL;"
+    "PRAGMA synchronous=FULL;"
+    "CREATE TABLE IF NOT EXISTS outbox ("
+    "  id INTEGER PRIMARY KEY AUTOINCREMENT,"
+    "  kind INTEGER NOT NULL, qos INTEGER NOT NULL, retain INTEGER NOT NULL,"
+    "  created_ms INTEGER NOT NULL, topic TEXT NOT NULL, payload BLOB NOT NULL);"
+    "CREATE INDEX IF NOT EXISTS outbox_created ON outbox(created_ms);"
+    "CREATE TABLE IF NOT EXISTS unit_state ("
+    "  unit TEXT PRIMARY KEY, seq INTEGER NOT NULL, have_baseline INTEGER NOT NULL,"
+    "  bx INTEGER, by INTEGER, bz INTEGER, sx INTEGER, sy INTEGER, sz INTEGER);";
+
+static int prepare(struct gw_store *s, sqlite3_stmt **st, const char *sql)
+{
+    return sqlite3_prepare_v2(s->db, sql, -1, st, NULL);
+}
+
+static int open_db(const char *path, sqlite3 **db)
+{
+    int rc = sqlite3_open_v2(path, db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE |
+                                           SQLITE_OPEN_FULLMUTEX, NULL);
+
+    if (rc == SQLITE_OK)
+        sqlite3_busy_timeout(*db, 10000);
+    return rc;
+}
+
+/* quick_check reads every page: a torn or foreign file shows here. */
+static int healthy(sqlite3 *db)
+{
+    sqlite3_stmt *st;
+    int ok = 0;
+
+    if (sqlite3_prepare_v2(db, "PRAGMA quick_check", -1, &st, NULL) != SQLITE_OK)
+        return 0;
+    if (sqlite3_step(st) == SQLITE_ROW)
+        ok = strcmp((const char *)sqlite3_column_text(st, 0), "ok") == 0;
+    sqlite3_finalize(st);
+    return ok;
+}
+
+int gw_store_open(const char *path, long max_mb, struct gw_store **ret, char *err, size_t errlen)
+{
+    struct gw_store *s = calloc(1, sizeof(*s));
+    char *msg = NULL;
+
+    if (s == NULL) {
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    s->max_mb = max_mb;
+    if (open_db(path, &s->db) != SQLITE_OK || !healthy(s->db)) {
+        char aside[600];
+
+        sqlite3_close(s->db);
+        s->db = NULL;
+        snprintf(aside, sizeof(aside), "%s.corrupt-%ld", path, (long)time(NULL));
+        if (rename(path, aside) == 0) {
+            gw_log(LOG_ERR, "store %s is unreadable or corrupt: kept as %s, starting a new one",
+                   path, aside);
+            {
+                char side[620];
+
+                /* the WAL and shared-memory files belong to the old one */
+                snprintf(side, sizeof(side), "%s-wal", path);
+                snprintf(aside, sizeof(aside), "%s.corrupt-%ld-wal", path, (long)time(NULL));
+                rename(side, aside);
+                snprintf(side, sizeof(side), "%s-shm", path);
+                remove(side);
+            }
+        }
+        if (open_db(path, &s->db) != SQLITE_OK) {
+            snprintf(err, errlen, "store %s: %s", path, s->db ? sqlite3_errmsg(s->db) : "cannot open");
+            gw_store_close(s);
+            return -1;
+        }
+    }
+    if (sqlite3_exec(s->db, schema, NULL, NULL, &msg) != SQLITE_OK) {
+        snprintf(err, errlen, "store %s: %s", path, msg ? msg : sqlite3_errmsg(s->db));
+        sqlite3_free(msg);
+        gw_store_close(s);
+        return -1;
+    }
+    if (prepare(s, &s->put, "INSERT INTO outbox(kind, qos, retain, created_ms, topic, payload) "
+                            "VALUES(?,?,?,?,?,?)") ||
+        prepare(s, &s->fetch_live, "SELECT id, kind, qos, retain, created_ms, topic, payload "
+                                   "FROM outbox WHERE id > ? AND created_ms >= ? ORDER BY id LIMIT ?") ||
+        prepare(s, &s->fetch_old, "SELECT id, kind, qos, retain, created_ms, topic, payload "
+                                  "FROM outbox WHERE id > ? AND created_ms < ? ORDER BY id LIMIT ?") ||
+        prepare(s, &s->del, "DELETE FROM outbox WHERE id = ?") ||
+        prepare(s, &s->unit_put, "INSERT OR REPLACE INTO unit_state VALUES(?,?,?,?,?,?,?,?,?)") ||
+        prepare(s, &s->unit_get, "SELECT seq, have_baseline, bx, by, bz, sx, sy, sz "
+                                 "FROM unit_state WHERE unit = ?")) {
+        snprintf(err, errlen, "store %s: %s", path, sqlite3_errmsg(s->db));
+        gw_store_close(s);
+        return -1;
+    }
+    *ret = s;
+    return 0;
+}
+
+void gw_store_close(struct gw_store *s)
+{
+    if (s == NULL)
+        return;
+    sqlite3_finalize(s->put);
+    sqlite3_finalize(s->fetch_live);
+    sqlite3_finalize(s->fetch_old);
+    sqlite3_finalize(s->del);
+    sqlite3_finalize(s->unit_put);
+    sqlite3_finalize(s->unit_get);
+    sqlite3_close(s->db);
+    free(s);
+}
+
+static int exec(struct gw_store *s, const char *sql)
+{
+    return sqlite3_exec(s->db, sql, NULL, NULL, NULL) == SQLITE_OK ? 0 : -1;
+}
+
+int gw_store_put(struct gw_store *s, int kind, const char *topic, const char *payload, size_t len,
+                 int qos, int retain, int64_t created_ms, const char *unit,
+                 const struct gw_unit_persist *state)
+{
+    int ok;
+
+    if (exec(s, "BEGIN IMMEDIATE") != 0) {
+        gw_log(LOG_ERR, "store: begin: %s", sqlite3_errmsg(s->db));
+        return -1;
+    }
+    sqlite3_bind_int(s->put, 1, kind);
+    sqlite3_bind_int(s->put, 2, qos);
+    sqlite3_bind_int(s->put, 3, retain);
+    sqlite3_bind_int64(s->put, 4, created_ms);
+    sqlite3_bind_text(s->put, 5, topic, -1, SQLITE_STATIC);
+    sqlite3_bind_blob(s->put, 6, payload, (int)len, SQLITE_STATIC);
+    ok = sqlite3_step(s->put) == SQLITE_DONE;
+    sqlite3_reset(s->put);
+    if (ok && unit != NULL) {
+        int i;
+
+        sqlite3_bind_text(s->unit_put, 1, unit, -1, SQLITE_STATIC);
+        sqlite3_bind_int64(s->unit_put, 2, (sqlite3_int64)state->seq);
+        sqlite3_bind_int(s->unit_put, 3, state->have_baseline);
+        for (i = 0; i < 3; i++) {
+            sqlite3_bind_int(s->unit_put, 4 + i, state->base_ug[i]);
+            sqlite3_bind_int64(s->unit_put, 7 + i, state->base_sigma_ug_q8[i]);
+        }
+        ok = sqlite3_step(s->unit_put) == SQLITE_DONE;
+        sqlite3_reset(s->unit_put);
+    }
+    if (!ok || exec(s, "COMMIT") != 0) {
+        gw_log(LOG_ERR, "store: cannot store a message for %s: %s", topic, sqlite3_errmsg(s->db));
+        exec(s, "ROLLBACK");
+        return -1;
+    }
+    return 0;
+}
+
+int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_persist *st)
+{
+    int rc, i;
+
+    memset(st, 0, sizeof(*st));
+    sqlite3_bind_text(s->unit_get, 1, unit, -1, SQLITE_STATIC);
+    rc = sqlite3_step(s->unit_get);
+    if (rc == SQLITE_ROW) {
+        st->seq = (uint64_t)sqlite3_column_int64(s->unit_get, 0);
+        st->have_baseline = sqlite3_column_int(s->unit_get, 1);
+        for (i = 0; i < 3; i++) {
+            st->base_ug[i] = sqlite3_column_int(s->unit_get, 2 + i);
+            st->base_sigma_ug_q8[i] = (uint32_t)sqlite3_column_int64(s->unit_get, 5 + i);
+        }
+    }
+    sqlite3_reset(s->unit_get);
+    return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : -1;
+}
+
+int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, struct gw_msg *out,
+                   int max)
+{
+    sqlite3_stmt *st = live_since_ms >= 0 ? s->fetch_live : s->fetch_old;
+    int n = 0, rc;
+
+    sqlite3_bind_int64(st, 1, after_id);
+    sqlite3_bind_int64(st, 2, live_since_ms >= 0 ? live_since_ms : -live_since_ms);
+    sqlite3_bind_int(st, 3, max);
+    while (n < max && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+        struct gw_msg *m = &out[n];
+        const void *p = sqlite3_column_blob(st, 6);
+        int len = sqlite3_column_bytes(st, 6);
+
+        m->id = sqlite3_column_int64(st, 0);
+        m->kind = sqlite3_column_int(st, 1);
+        m->qos = sqlite3_column_int(st, 2);
+        m->retain = sqlite3_column_int(st, 3);
+        m->created_ms = sqlite3_column_int64(st, 4);
+        snprintf(m->topic, sizeof(m->topic), "%s", (const char *)sqlite3_column_text(st, 5));
+        m->payload = malloc((size_t)len + 1);
+        if (m->payload == NULL)
+            break;
+        if (len > 0)
+            memcpy(m->payload, p, (size_t)len);
+        m->payload[len] = '\0';
+        m->len = (size_t)len;
+        n++;
+    }
+    sqlite3_reset(st);
+    return n;
+}
+
+int gw_store_delete(struct gw_store *s, const int64_t *ids, int n)
+{
+    int i, ok = 1;
+
+    if (n == 0)
+        return 0;
+    if (exec(s, "BEGIN IMMEDIATE") != 0)
+        return -1;
+    for (i = 0; i < n && ok; i++) {
+        sqlite3_bind_int64(s->del, 1, ids[i]);
+        ok = sqlite3_step(s->del) == SQLITE_DONE;
+        sqlite3_reset(s->del);
+    }
+    if (!ok || exec(s, "COMMIT") != 0) {
+        exec(s, "ROLLBACK");
+        return -1;
+    }
+    return 0;
+}
+
+static long scalar(struct gw_store *s, const char *sql)
+{
+    sqlite3_stmt *st;
+    long v = -1;
+
+    if (sqlite3_prepare_v2(s->db, sql, -1, &st, NULL) != SQLITE_OK)
+        return -1;
+    if (sqlite3_step(st) == SQLITE_ROW)
+        v = (long)sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+    return v;
+}
+
+long gw_store_count(struct gw_store *s)
+{
+    return scalar(s, "SELECT count(*) FROM outbox");
+}
+
+long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
+{
+    char sql[256];
+    long before = gw_store_count(s), after;
+    int kind;
+
+    /* retention: what nobody could receive in time any more (alarms are kept) */
+    snprintf(sql, sizeof(sql), "DELETE FROM outbox WHERE kind != %d AND created_ms < %lld",
+             GW_KIND_ALARM, (long long)(now_ms - (int64_t)retention_days * 86400000));
+    exec(s, sql);
+    /* the cap: live bytes = pages in use; raw goes first, then status, then
+     * results, oldest first, a thousand rows at a time; alarms never */
+    for (kind = GW_KIND_RAW; kind >= GW_KIND_RESULT; kind--) {
+        while (scalar(s, "SELECT (page_count - freelist_count) * page_size FROM "
+                         "pragma_page_count, pragma_freelist_count, pragma_page_size") >
+               s->max_mb * 1024 * 1024) {
+            snprintf(sql, sizeof(sql),
+                     "DELETE FROM outbox WHERE id IN (SELECT id FROM outbox WHERE kind = %d "
+                     "ORDER BY id LIMIT 1000)",
+                     kind);
+            if (exec(s, sql) != 0 || sqlite3_changes(s->db) == 0)
+                break;
+        }
+    }
+    after = gw_store_count(s);
+    if (after < before)
+        gw_log(LOG_WARNING, "store: trimmed %ld messages (retention %d days, cap %ld MB)",
+               before - after, retention_days, s->max_mb);
+    return before - after;
+}

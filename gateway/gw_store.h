@@ -1,0 +1,57 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * The durable outbox (SQLite, WAL, synchronous=FULL): every message is
+ * stored before it is published and deleted only after the broker's PUBACK.
+ * Also the per-unit state that must survive a restart (sequence numbers,
+ * baselines). Each thread opens its own handle on the same file.
+ */
+#ifndef GW_STORE_H
+#define GW_STORE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+/* Kinds, in the order the size cap spares them (raw data goes first). */
+enum gw_kind { GW_KIND_ALARM = 0, GW_KIND_RESULT = 1, GW_KIND_STATUS = 2, GW_KIND_RAW = 3 };
+
+struct gw_store;
+
+struct gw_msg {
+    int64_t id;
+    int kind, qos, retain;
+    int64_t created_ms;
+    char topic[256];
+    char *payload; /* owned by the caller of gw_store_fetch: free() it */
+    size_t len;
+};
+
+struct gw_unit_persist {
+    uint64_t seq;           /* last per-unit sequence number used */
+    int have_baseline;
+    int32_t base_ug[3];
+    uint32_t base_sigma_ug_q8[3];
+};
+
+/* Open (creating if needed). A file that fails SQLite's integrity check is
+ * renamed aside (path.corrupt-TIMESTAMP), reported, and a new one created. */
+int gw_store_open(const char *path, long max_mb, struct gw_store **ret, char *err, size_t errlen);
+void gw_store_close(struct gw_store *s);
+
+/* Store a message; with `unit` non-NULL also store that unit's state, in the
+ * same transaction (so a crash never splits the two). */
+int gw_store_put(struct gw_store *s, int kind, const char *topic, const char *payload, size_t len,
+                 int qos, int retain, int64_t created_ms, const char *unit,
+                 const struct gw_unit_persist *state);
+int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_persist *st);
+
+/* Up to max messages with id > after_id, oldest first; live_since_ms ≥ 0
+ * restricts to messages created since then, < 0 to those created before
+ * -live_since_ms (the backlog). Returns how many, or -1. */
+int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, struct gw_msg *out,
+                   int max);
+int gw_store_delete(struct gw_store *s, const int64_t *ids, int n);
+long gw_store_count(struct gw_store *s);
+/* Apply the size cap and the retention; returns rows deleted. */
+long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms);
+
+#endif

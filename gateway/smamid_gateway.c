@@ -1,0 +1,418 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * smamid-gateway: polls smamid units on RS485 (Modbus RTU), turns their
+ * averaged windows into calibrated tilts with uncertainties, and delivers
+ * every result to MQTT through a durable SQLite outbox. docs/gateway.md.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <cjson/cJSON.h>
+#include <errno.h>
+#include <getopt.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "gw_config.h"
+#include "gw_gateway.h"
+#include "gw_log.h"
+#include "gw_mqtt.h"
+#include "gw_store.h"
+
+#define GW_VERSION SMAMID_VERSION_STRING
+#define MAX_INFLIGHT 64
+#define LIVE_WINDOW_MS 10000
+
+static volatile sig_atomic_t stop_requested, reload_requested;
+
+static void on_signal(int sig)
+{
+    if (sig == SIGHUP)
+        reload_requested = 1;
+    else
+        stop_requested = 1;
+}
+
+struct inflight {
+    int64_t id;
+    double sent;
+};
+
+struct daemon {
+    struct gw_config *cfg;
+    struct gw_unit_rt units[GW_MAX_UNITS];
+    struct gw_bus_rt buses[GW_MAX_BUSES];
+    volatile sig_atomic_t poll_stop;
+    struct gw_store *store;
+    struct gw_mqtt *mqtt;
+    char status_topic[256], command_topic[256];
+    struct inflight fl[MAX_INFLIGHT];
+    int nfl;
+    int64_t cursor_live, cursor_old;
+    unsigned generation;
+};
+
+static void sleep_ms(long ms)
+{
+    struct timespec ts = {ms / 1000, (ms % 1000) * 1000000L};
+
+    nanosleep(&ts, NULL);
+}
+
+static char *status_json(const struct gw_config *c, const char *state)
+{
+    cJSON *o = cJSON_CreateObject();
+    char hash[16], *s;
+
+    snprintf(hash, sizeof(hash), "%08lx", gw_config_hash(c->path));
+    cJSON_AddStringToObject(o, "schema", "smamid/v1/gateway-status");
+    cJSON_AddStringToObject(o, "gateway", c->id);
+    cJSON_AddStringToObject(o, "site", c->site);
+    cJSON_AddStringToObject(o, "status", state);
+    cJSON_AddStringToObject(o, "version", GW_VERSION);
+    cJSON_AddStringToObject(o, "config_hash", hash);
+    cJSON_AddNumberToObject(o, "units", c->nunits);
+    cJSON_AddNumberToObject(o, "time_ms", (double)gw_now_ms());
+    s = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    return s;
+}
+
+static int start_polling(struct daemon *d)
+{
+    int b, i;
+
+    d->poll_stop = 0;
+    memset(d->buses, 0, sizeof(d->buses));
+    for (i = 0; i < d->cfg->nunits; i++) {
+        struct gw_unit_rt *u = &d->units[i];
+        struct gw_bus_rt *bus = &d->buses[d->cfg->unit[i].bus];
+
+        memset(u, 0, sizeof(*u));
+        u->cfg = d->cfg;
+        u->ucfg = &d->cfg->unit[i];
+        gw_store_unit_load(d->store, u->ucfg->name, &u->persist);
+        bus->units[bus->nunits++] = u;
+    }
+    for (b = 0; b < d->cfg->nbus; b++) {
+        struct gw_bus_rt *bus = &d->buses[b];
+        char err[512];
+
+        bus->cfg = d->cfg;
+        bus->bcfg = &d->cfg->bus[b];
+        bus->stop = &d->poll_stop;
+        if (bus->nunits == 0)
+            continue;
+        /* each thread its own SQLite connection on the same file */
+        if (gw_store_open(d->cfg->store_path, d->cfg->store_max_mb, &bus->store, err,
+                          sizeof(err)) != 0) {
+            gw_log(LOG_ERR, "%s", err);
+            return -1;
+        }
+        if (pthread_create(&bus->thread, NULL, gw_poll_thread, bus) != 0) {
+            gw_log(LOG_ERR, "bus %s: cannot start its thread", bus->bcfg->name);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static void stop_polling(struct daemon *d)
+{
+    int b;
+
+    d->poll_stop = 1;
+    for (b = 0; b < d->cfg->nbus; b++) {
+        if (d->buses[b].nunits == 0 || d->buses[b].store == NULL)
+            continue;
+        pthread_join(d->buses[b].thread, NULL);
+        gw_store_close(d->buses[b].store);
+        d->buses[b].store = NULL;
+    }
+}
+
+static int in_flight(const struct daemon *d, int64_t id)
+{
+    int i;
+
+    for (i = 0; i < d->nfl; i++)
+        if (d->fl[i].id == id)
+            return 1;
+    return 0;
+}
+
+/* Send what the outbox holds: what was stored in the last seconds first, then
+ * the backlog, oldest first, at most MAX_INFLIGHT unacknowledged. */
+static void publish_some(struct daemon *d)
+{
+    struct gw_msg msgs[MAX_INFLIGHT];
+    int pass;
+
+    for (pass = 0; pass < 2 && d->nfl < MAX_INFLIGHT; pass++) {
+        int64_t since = gw_now_ms() - LIVE_WINDOW_MS;
+        int64_t *cursor = pass == 0 ? &d->cursor_live : &d->cursor_old;
+        int n = gw_store_fetch(d->store, *cursor, pass == 0 ? since : -since, msgs,
+                               MAX_INFLIGHT - d->nfl), i;
+
+        if (n == 0 && d->nfl == 0)
+            *cursor = 0; /* look again from the start: something may have failed quietly */
+        for (i = 0; i < n; i++) {
+            if (msgs[i].id > *cursor)
+                *cursor = msgs[i].id;
+            if (!in_flight(d, msgs[i].id) && d->nfl < MAX_INFLIGHT &&
+                gw_mqtt_publish(d->mqtt, msgs[i].topic, msgs[i].payload, msgs[i].len, msgs[i].qos,
+                                msgs[i].retain, msgs[i].id) == 0) {
+                d->fl[d->nfl].id = msgs[i].id;
+                d->fl[d->nfl].sent = gw_mono();
+                d->nfl++;
+            }
+            free(msgs[i].payload);
+        }
+    }
+}
+
+static void handle_acks(struct daemon *d)
+{
+    int64_t ids[256];
+    int n, i, j;
+
+    while ((n = gw_mqtt_acks(d->mqtt, ids, 256)) > 0) {
+        if (gw_store_delete(d->store, ids, n) != 0)
+            gw_log(LOG_ERR, "store: cannot delete acknowledged messages");
+        for (i = 0; i < n; i++)
+            for (j = 0; j < d->nfl; j++)
+                if (d->fl[j].id == ids[i]) {
+                    d->fl[j] = d->fl[--d->nfl];
+                    break;
+                }
+    }
+}
+
+static void handle_command(struct daemon *d, const char *text)
+{
+    cJSON *o = cJSON_Parse(text), *unit, *action;
+    int i;
+
+    unit = cJSON_GetObjectItemCaseSensitive(o, "unit");
+    action = cJSON_GetObjectItemCaseSensitive(o, "action");
+    if (!cJSON_IsString(unit) || !cJSON_IsString(action) ||
+        strcmp(action->valuestring, "reset_baseline") != 0) {
+        gw_log(LOG_WARNING, "command ignored: expected {\"unit\": NAME, \"action\": "
+                            "\"reset_baseline\"}");
+        cJSON_Delete(o);
+        return;
+    }
+    for (i = 0; i < d->cfg->nunits; i++)
+        if (strcmp(d->cfg->unit[i].name, unit->valuestring) == 0 ||
+            strcmp(unit->valuestring, "*") == 0)
+            d->units[i].reset_baseline = 1;
+    cJSON_Delete(o);
+}
+
+static void publisher_step(struct daemon *d)
+{
+    unsigned gen;
+    char cmd[512];
+
+    handle_acks(d);
+    if (!gw_mqtt_connected(d->mqtt, &gen))
+        return;
+    if (gen != d->generation) {
+        /* a new connection: what was in flight is lost with the old one */
+        char *birth = status_json(d->cfg, "online");
+
+        d->generation = gen;
+        d->nfl = 0;
+        d->cursor_live = d->cursor_old = 0;
+        if (birth != NULL) {
+            gw_store_put(d->store, GW_KIND_STATUS, d->status_topic, birth, strlen(birth), 1, 1,
+                         gw_now_ms(), NULL, NULL);
+            free(birth);
+        }
+    }
+    while (gw_mqtt_command(d->mqtt, cmd, sizeof(cmd)))
+        handle_command(d, cmd);
+    /* a half-open link: nothing acknowledged in twice the keepalive */
+    if (d->nfl > 0) {
+        double oldest = d->fl[0].sent;
+        int i;
+
+        for (i = 1; i < d->nfl; i++)
+            if (d->fl[i].sent < oldest)
+                oldest = d->fl[i].sent;
+        if (gw_mono() - oldest > 2.0 * d->cfg->keepalive_s) {
+            gw_mqtt_reconnect(d->mqtt);
+            d->nfl = 0;
+            return;
+        }
+    }
+    publish_some(d);
+}
+
+static int read_password(const char *path, char *buf, size_t n)
+{
+    FILE *f = fopen(path, "r");
+    size_t len;
+
+    if (f == NULL || fgets(buf, (int)n, f) == NULL) {
+        if (f != NULL)
+            fclose(f);
+        return -1;
+    }
+    fclose(f);
+    len = strlen(buf);
+    while (len > 0 && (buf[len - 1] == '\n' || buf[len - 1] == '\r'))
+        buf[--len] = '\0';
+    return 0;
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: smamid-gateway [-c FILE] [--check-config] [--foreground]\n"
+               "Polls smamid units on RS485 and publishes their tilts over MQTT.\n\n"
+               "  -c, --config FILE   configuration (default /etc/smamid/gateway.ini)\n"
+               "      --check-config  check the configuration and exit (0 valid, 2 invalid)\n"
+               "  -f, --foreground    run in the foreground (the only mode; for systemd)\n"
+               "  -V, --version       print the version\n"
+               "  -h, --help          this help\n\n"
+               "Signals: SIGTERM/SIGINT finish the cycle, flush, publish offline, exit 0;\n"
+               "SIGHUP reloads the configuration (an invalid one is reported and the old kept).\n"
+               "Exit status: 0 stopped, 1 run-time failure, 2 bad usage or configuration.\n");
+}
+
+int main(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"config", required_argument, NULL, 'c'}, {"check-config", no_argument, NULL, 'k'},
+        {"foreground", no_argument, NULL, 'f'},   {"version", no_argument, NULL, 'V'},
+        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
+    static struct daemon d;
+    static struct gw_config cfg_a, cfg_b;
+    const char *path = "/etc/smamid/gateway.ini";
+    char err[1024], password[256] = "", *offline;
+    struct gw_mqtt_cfg mc;
+    struct sigaction sa;
+    int c, check = 0;
+    double last_trim = 0;
+
+    while ((c = getopt_long(argc, argv, "c:fVh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'c':
+            path = optarg;
+            break;
+        case 'k':
+            check = 1;
+            break;
+        case 'f':
+            break;
+        case 'V':
+            printf("smamid-gateway %s\n", GW_VERSION);
+            return 0;
+        case 'h':
+            usage(stdout);
+            return 0;
+        default:
+            usage(stderr);
+            return 2;
+        }
+    }
+    if (optind != argc) {
+        usage(stderr);
+        return 2;
+    }
+    if (gw_config_load(path, &cfg_a, err, sizeof(err)) != 0) {
+        fprintf(stderr, "smamid-gateway: %s\n", err);
+        return 2;
+    }
+    if (check) {
+        printf("%s: valid: %d bus(es), %d unit(s), site %s, gateway %s\n", path, cfg_a.nbus,
+               cfg_a.nunits, cfg_a.site, cfg_a.id);
+        return 0;
+    }
+    d.cfg = &cfg_a;
+    gw_log_open("smamid-gateway", d.cfg->use_syslog, d.cfg->log_level);
+    if (d.cfg->password_file[0] != '\0' &&
+        read_password(d.cfg->password_file, password, sizeof(password)) != 0) {
+        gw_log(LOG_ERR, "[mqtt] password_file %s: %s", d.cfg->password_file, strerror(errno));
+        return 2;
+    }
+    if (gw_store_open(d.cfg->store_path, d.cfg->store_max_mb, &d.store, err, sizeof(err)) != 0) {
+        gw_log(LOG_ERR, "%s", err);
+        return 1;
+    }
+    snprintf(d.status_topic, sizeof(d.status_topic), "smamid/v1/%s/gateway/%s/status",
+             d.cfg->site, d.cfg->id);
+    snprintf(d.command_topic, sizeof(d.command_topic), "smamid/v1/%s/gateway/%s/command",
+             d.cfg->site, d.cfg->id);
+    offline = status_json(d.cfg, "offline");
+    memset(&mc, 0, sizeof(mc));
+    mc.uri = d.cfg->mqtt_uri;
+    mc.client_id = d.cfg->client_id;
+    mc.username = d.cfg->username[0] ? d.cfg->username : NULL;
+    mc.password = password[0] ? password : NULL;
+    mc.ca_file = d.cfg->ca_file[0] ? d.cfg->ca_file : NULL;
+    mc.cert_file = d.cfg->cert_file[0] ? d.cfg->cert_file : NULL;
+    mc.key_file = d.cfg->key_file[0] ? d.cfg->key_file : NULL;
+    mc.keepalive_s = d.cfg->keepalive_s;
+    mc.will_topic = d.status_topic;
+    mc.will_payload = offline;
+    mc.command_topic = d.command_topic;
+    if (gw_mqtt_start(&mc, &d.mqtt) != 0)
+        return 1;
+
+    memset(&sa, 0, sizeof(sa));
+    sa.sa_handler = on_signal;
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
+    signal(SIGPIPE, SIG_IGN);
+
+    gw_log(LOG_NOTICE, "smamid-gateway %s: site %s, gateway %s, %d unit(s) on %d bus(es), "
+                       "outbox %s (%ld waiting)",
+           GW_VERSION, d.cfg->site, d.cfg->id, d.cfg->nunits, d.cfg->nbus, d.cfg->store_path,
+           gw_store_count(d.store));
+    if (start_polling(&d) != 0) {
+        stop_polling(&d);
+        return 1;
+    }
+
+    while (!stop_requested) {
+        if (reload_requested) {
+            struct gw_config *next = d.cfg == &cfg_a ? &cfg_b : &cfg_a;
+
+            reload_requested = 0;
+            if (gw_config_load(path, next, err, sizeof(err)) != 0) {
+                gw_log(LOG_ERR, "reload refused, keeping the running configuration: %s", err);
+            } else {
+                gw_log(LOG_NOTICE, "reloading %s", path);
+                stop_polling(&d);
+                d.cfg = next;
+                if (start_polling(&d) != 0)
+                    gw_log(LOG_ERR, "reload: polling did not restart");
+            }
+        }
+        publisher_step(&d);
+        if (gw_mono() - last_trim > 60) {
+            gw_store_trim(d.store, d.cfg->retention_days, gw_now_ms());
+            last_trim = gw_mono();
+        }
+        sleep_ms(20);
+    }
+
+    gw_log(LOG_NOTICE, "stopping: finishing the cycle and flushing the outbox");
+    stop_polling(&d);
+    {
+        double t0 = gw_mono();
+
+        while (gw_mono() - t0 < 5 && gw_store_count(d.store) > 0) {
+            publisher_step(&d);
+            sleep_ms(20);
+        }
+    }
+    gw_log(LOG_NOTICE, "stopped with %ld message(s) kept in the outbox", gw_store_count(d.store));
+    gw_mqtt_stop(d.mqtt, offline);
+    gw_store_close(d.store);
+    free(offline);
+    return 0;
+}

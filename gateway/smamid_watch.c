@@ -1,0 +1,105 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * smamid-watch: a subscriber that prints each tilt as it arrives: unit,
+ * angle in gon, change since the baseline, uncertainty.
+ *   smamid-watch [-u tcp://127.0.0.1:1883] [-s SITE]
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <MQTTAsync.h>
+#include <cjson/cJSON.h>
+#include <getopt.h>
+#include <signal.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+static volatile sig_atomic_t stop;
+static char topic_filter[256];
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    stop = 1;
+}
+
+static double num(const cJSON *o, const char *a, const char *b)
+{
+    const cJSON *x = cJSON_GetObjectItemCaseSensitive(o, a);
+
+    if (b != NULL)
+        x = cJSON_GetObjectItemCaseSensitive(x, b);
+    return cJSON_IsNumber(x) ? x->valuedouble : 0.0 / 0.0;
+}
+
+static int on_message(void *ctx, char *topic, int topic_len, MQTTAsync_message *m)
+{
+    cJSON *o = cJSON_ParseWithLength(m->payload, (size_t)m->payloadlen);
+    const cJSON *unit = cJSON_GetObjectItemCaseSensitive(o, "unit");
+    const cJSON *method = cJSON_GetObjectItemCaseSensitive(o, "method");
+    const cJSON *time = cJSON_GetObjectItemCaseSensitive(o, "time");
+
+    (void)ctx;
+    (void)topic_len;
+    if (cJSON_IsString(unit)) {
+        printf("%s  %-10s seq %6.0f  %-8s angle %9.4f gon  change %+8.4f gon  ± %.4f gon\n",
+               cJSON_IsString(time) ? time->valuestring : "?", unit->valuestring,
+               num(o, "seq", NULL), cJSON_IsString(method) ? method->valuestring : "?",
+               num(o, "angle", "gon"), num(o, "change", "gon"), num(o, "change", "sigma_gon"));
+        fflush(stdout);
+    }
+    cJSON_Delete(o);
+    MQTTAsync_freeMessage(&m);
+    MQTTAsync_free(topic);
+    return 1;
+}
+
+static void on_connected(void *ctx, char *cause)
+{
+    MQTTAsync client = ctx;
+    MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
+
+    (void)cause;
+    MQTTAsync_subscribe(client, topic_filter, 1, &ro);
+}
+
+int main(int argc, char **argv)
+{
+    const char *uri = "tcp://127.0.0.1:1883", *site = "+";
+    MQTTAsync client;
+    MQTTAsync_connectOptions co = MQTTAsync_connectOptions_initializer;
+    char id[64];
+    int c;
+
+    while ((c = getopt(argc, argv, "u:s:h")) != -1) {
+        if (c == 'u')
+            uri = optarg;
+        else if (c == 's')
+            site = optarg;
+        else {
+            fprintf(c == 'h' ? stdout : stderr,
+                    "usage: smamid-watch [-u URI] [-s SITE]\nPrints each tilt as it arrives.\n");
+            return c == 'h' ? 0 : 2;
+        }
+    }
+    snprintf(topic_filter, sizeof(topic_filter), "smamid/v1/%s/+/tilt", site);
+    snprintf(id, sizeof(id), "smamid-watch-%ld", (long)time(NULL));
+    if (MQTTAsync_create(&client, uri, id, MQTTCLIENT_PERSISTENCE_NONE, NULL) != MQTTASYNC_SUCCESS)
+        return 1;
+    MQTTAsync_setCallbacks(client, client, NULL, on_message, NULL);
+    MQTTAsync_setConnected(client, client, on_connected);
+    co.automaticReconnect = 1;
+    co.keepAliveInterval = 20;
+    if (MQTTAsync_connect(client, &co) != MQTTASYNC_SUCCESS) {
+        fprintf(stderr, "smamid-watch: cannot connect to %s\n", uri);
+        return 1;
+    }
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    while (!stop) {
+        struct timespec ts = {0, 100000000};
+
+        nanosleep(&ts, NULL);
+    }
+    MQTTAsync_destroy(&client);
+    return 0;
+}
