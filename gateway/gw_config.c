@@ -220,6 +220,8 @@ static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg 
             }
         return gw_ini_fail(ini, "[%s] bus = %s: no [bus %s] section above", section, value, value);
     }
+    if (strcmp(name, "address") == 0)
+        u->address_line = ini->line;
     LONG_KEY("address", 1, 247, u->address)
     if (strcmp(name, "calibration") == 0) {
         char err[512];
@@ -365,7 +367,7 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
         for (j = 0; j < i; j++)
             if (cfg->unit[j].bus == u->bus && cfg->unit[j].address == u->address) {
                 snprintf(err, errlen, "%s:%d: [unit %s]: address %d on bus %s is unit %s's", path,
-                         u->line, u->name, u->address, cfg->bus[u->bus].name, cfg->unit[j].name);
+                         u->address_line, u->name, u->address, cfg->bus[u->bus].name, cfg->unit[j].name);
                 return -1;
             }
     }

@@ -46,7 +46,8 @@ struct gw_unit_cfg {
     int average;           /* unit windows merged per result */
     int baseline_set;      /* baseline given in the config */
     double baseline_gon;
-    int line;
+    int line;         /* first key of the section */
+    int address_line; /* the address key */
 };
 
 struct gw_config {

@@ -21,8 +21,12 @@ struct pub {
 struct gw_mqtt {
     MQTTAsync client;
     struct gw_mqtt_cfg cfg;
+    MQTTAsync_connectOptions opts;
+    MQTTAsync_willOptions will;
+    MQTTAsync_SSLOptions ssl;
     pthread_mutex_t lock;
-    int connected;
+    int connected, connecting;
+    double retry_at, retry_s; /* our own backoff: 1 s doubling to 30 s */
     unsigned generation;
     int64_t acks[ACKQ];
     int nacks;
@@ -30,14 +34,33 @@ struct gw_mqtt {
     int ncmd;
 };
 
-static void on_connected(void *context, char *cause)
+static double mono(void)
+{
+    struct timespec ts;
+
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
+}
+
+/* The next attempt after a failure or a loss: 1 s, doubling, at most 30 s. */
+static void schedule_retry(struct gw_mqtt *m)
+{
+    m->connected = 0;
+    m->connecting = 0;
+    m->retry_at = mono() + m->retry_s;
+    m->retry_s = m->retry_s * 2 > 30 ? 30 : m->retry_s * 2;
+}
+
+static void on_connected(void *context, MQTTAsync_successData *resp)
 {
     struct gw_mqtt *m = context;
     MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
 
-    (void)cause;
+    (void)resp;
     pthread_mutex_lock(&m->lock);
     m->connected = 1;
+    m->connecting = 0;
+    m->retry_s = 1;
     m->generation++;
     pthread_mutex_unlock(&m->lock);
     gw_log(LOG_NOTICE, "mqtt: connected to %s", m->cfg.uri);
@@ -50,7 +73,8 @@ static void on_lost(void *context, char *cause)
     struct gw_mqtt *m = context;
 
     pthread_mutex_lock(&m->lock);
-    m->connected = 0;
+    m->retry_s = 1;
+    schedule_retry(m);
     pthread_mutex_unlock(&m->lock);
     gw_log(LOG_WARNING, "mqtt: connection to %s lost (%s); reconnecting", m->cfg.uri,
            cause ? cause : "no reason given");
@@ -78,9 +102,14 @@ static int on_message(void *context, char *topic, int topic_len, MQTTAsync_messa
 static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
 {
     struct gw_mqtt *m = context;
+    double in;
 
-    gw_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (will retry)", m->cfg.uri,
-           resp && resp->message ? resp->message : MQTTAsync_strerror(resp ? resp->code : -1));
+    pthread_mutex_lock(&m->lock);
+    in = m->retry_s;
+    schedule_retry(m);
+    pthread_mutex_unlock(&m->lock);
+    gw_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (again in %.0f s)", m->cfg.uri,
+           resp && resp->message ? resp->message : MQTTAsync_strerror(resp ? resp->code : -1), in);
 }
 
 static void on_pub_ok(void *context, MQTTAsync_successData *resp)
@@ -130,40 +159,59 @@ int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
         return -1;
     }
     MQTTAsync_setCallbacks(m->client, m, on_lost, on_message, NULL);
-    MQTTAsync_setConnected(m->client, m, on_connected);
 
-    opts.keepAliveInterval = cfg->keepalive_s;
-    opts.cleansession = 1;
-    opts.automaticReconnect = 1;
-    opts.minRetryInterval = 1;
-    opts.maxRetryInterval = 30;
-    opts.connectTimeout = 10;
-    opts.onFailure = on_connect_failure;
-    opts.context = m;
-    opts.username = cfg->username;
-    opts.password = cfg->password;
-    will.topicName = cfg->will_topic;
-    will.message = cfg->will_payload;
-    will.retained = 1;
-    will.qos = 1;
-    opts.will = &will;
+    m->opts = opts;
+    m->will = will;
+    m->ssl = ssl;
+    /* Reconnecting is ours (gw_mqtt_tick): paho's automatic reconnect was seen
+     * to wait far longer than its retry interval after a broker restart. */
+    m->opts.keepAliveInterval = cfg->keepalive_s;
+    m->opts.cleansession = 1;
+    m->opts.automaticReconnect = 0;
+    m->opts.connectTimeout = 10;
+    m->opts.onSuccess = on_connected;
+    m->opts.onFailure = on_connect_failure;
+    m->opts.context = m;
+    m->opts.username = cfg->username;
+    m->opts.password = cfg->password;
+    m->will.topicName = cfg->will_topic;
+    m->will.message = cfg->will_payload;
+    m->will.retained = 1;
+    m->will.qos = 1;
+    m->opts.will = &m->will;
     if (strncmp(cfg->uri, "ssl://", 6) == 0 || strncmp(cfg->uri, "mqtts://", 8) == 0) {
-        ssl.trustStore = cfg->ca_file;
-        ssl.keyStore = cfg->cert_file;
-        ssl.privateKey = cfg->key_file;
-        ssl.enableServerCertAuth = 1;
-        ssl.verify = 1;
-        opts.ssl = &ssl;
+        m->ssl.trustStore = cfg->ca_file;
+        m->ssl.keyStore = cfg->cert_file;
+        m->ssl.privateKey = cfg->key_file;
+        m->ssl.enableServerCertAuth = 1;
+        m->ssl.verify = 1;
+        m->opts.ssl = &m->ssl;
     }
-    rc = MQTTAsync_connect(m->client, &opts);
-    if (rc != MQTTASYNC_SUCCESS) {
-        gw_log(LOG_ERR, "mqtt: connect %s: %s", cfg->uri, MQTTAsync_strerror(rc));
-        MQTTAsync_destroy(&m->client);
-        free(m);
-        return -1;
-    }
+    m->retry_s = 1;
+    m->retry_at = 0;
     *ret = m;
+    gw_mqtt_tick(m);
     return 0;
+}
+
+void gw_mqtt_tick(struct gw_mqtt *m)
+{
+    int go, rc;
+
+    pthread_mutex_lock(&m->lock);
+    go = !m->connected && !m->connecting && mono() >= m->retry_at;
+    if (go)
+        m->connecting = 1;
+    pthread_mutex_unlock(&m->lock);
+    if (!go)
+        return;
+    rc = MQTTAsync_connect(m->client, &m->opts);
+    if (rc != MQTTASYNC_SUCCESS) {
+        gw_log(LOG_WARNING, "mqtt: connect %s: %s", m->cfg.uri, MQTTAsync_strerror(rc));
+        pthread_mutex_lock(&m->lock);
+        schedule_retry(m);
+        pthread_mutex_unlock(&m->lock);
+    }
 }
 
 int gw_mqtt_publish(struct gw_mqtt *m, const char *topic, const char *payload, size_t len, int qos,
@@ -210,20 +258,27 @@ int gw_mqtt_connected(struct gw_mqtt *m, unsigned *generation)
     int c;
 
     pthread_mutex_lock(&m->lock);
-    c = m->connected && MQTTAsync_isConnected(m->client);
+    c = m->connected;
     if (generation != NULL)
         *generation = m->generation;
     pthread_mutex_unlock(&m->lock);
-    return c;
+    /* Never call into paho holding our lock: paho calls our callbacks holding
+     * its own, and the two orders would deadlock. */
+    return c && MQTTAsync_isConnected(m->client);
 }
 
 void gw_mqtt_reconnect(struct gw_mqtt *m)
 {
+    MQTTAsync_disconnectOptions d = MQTTAsync_disconnectOptions_initializer;
+
+    gw_log(LOG_WARNING, "mqtt: no acknowledgement for too long: reconnecting");
+    d.timeout = 0;
+    MQTTAsync_disconnect(m->client, &d);
     pthread_mutex_lock(&m->lock);
     m->connected = 0;
+    m->connecting = 0;
+    m->retry_at = 0;
     pthread_mutex_unlock(&m->lock);
-    gw_log(LOG_WARNING, "mqtt: no acknowledgement for too long: reconnecting");
-    MQTTAsync_reconnect(m->client);
 }
 
 int gw_mqtt_command(struct gw_mqtt *m, char *buf, size_t len)

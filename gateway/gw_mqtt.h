@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* paho-mqtt-c (async API) behind one small interface: connect with a last
- * will, reconnect by itself, publish, and report PUBACKs by message id. */
+ * will, reconnect with backoff, publish, and report PUBACKs by message id. */
 #ifndef GW_MQTT_H
 #define GW_MQTT_H
 
@@ -28,6 +28,8 @@ int gw_mqtt_acks(struct gw_mqtt *m, int64_t *ids, int max);
 /* 1 if connected. *generation counts (re)connections, so a caller can tell
  * a new connection from the old one and resend what was in flight. */
 int gw_mqtt_connected(struct gw_mqtt *m, unsigned *generation);
+/* Call often from the main loop: (re)connects when it is time to. */
+void gw_mqtt_tick(struct gw_mqtt *m);
 /* Drop the connection and make a new one (a half-open link). */
 void gw_mqtt_reconnect(struct gw_mqtt *m);
 /* A command received on the command topic, or 0 if none (buf NUL-terminated). */

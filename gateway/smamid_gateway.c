@@ -216,6 +216,7 @@ static void publisher_step(struct daemon *d)
     char cmd[512];
 
     handle_acks(d);
+    gw_mqtt_tick(d->mqtt);
     if (!gw_mqtt_connected(d->mqtt, &gen))
         return;
     if (gen != d->generation) {

@@ -48,3 +48,14 @@ if(SMAMID_BUILD_EXAMPLES)
     add_test(NAME unit_sim COMMAND test_unit_sim)
     set_tests_properties(unit_sim PROPERTIES LABELS "integration" TIMEOUT 300)
 endif()
+
+# The gateway end to end: Mosquitto, socat, the simulated units, the gateway and
+# mosquitto_sub, orchestrated by Python (Debian's /usr/bin/python3, stdlib only).
+if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
+    foreach(case BadConfigs Paper Durability Faults)
+        add_test(NAME gateway_${case}
+            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_gateway_e2e.py
+                    ${PROJECT_BINARY_DIR} ${case})
+        set_tests_properties(gateway_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
+    endforeach()
+endif()

@@ -1,0 +1,169 @@
+# SPDX-License-Identifier: MIT
+"""The whole system on this machine, for end-to-end tests: a real Mosquitto
+broker on 127.0.0.1, a socat pseudo-terminal pair as the RS485 line, the
+simulated units on it, smamid-gateway, and mosquitto_sub as the subscriber.
+Each test makes its own in a temporary directory and stops it afterwards."""
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class System:
+    def __init__(self, build, scenario, units, factor=2.0, poll_interval=0.2, extra_units=""):
+        self.build = build
+        self.dir = tempfile.mkdtemp(prefix="smamid-e2e.")
+        self.port = free_port()
+        self.factor = factor
+        self.procs = {}
+        self.sim_started = None
+        with open(self.path("scenario.scn"), "w") as f:
+            f.write(scenario)
+        with open(self.path("mosquitto.conf"), "w") as f:
+            # persistence keeps the subscriber's session over a broker restart
+            f.write(f"listener {self.port} 127.0.0.1\nallow_anonymous true\n"
+                    f"persistence true\npersistence_location {self.dir}/\nuser root\n")
+        lines = ["[gateway]", "site = e2e", "id = gw1", f"poll_interval_s = {poll_interval}",
+                 "[mqtt]", f"uri = tcp://127.0.0.1:{self.port}", "keepalive_s = 10",
+                 "[store]", f"path = {self.path('outbox.sqlite')}",
+                 "[bus line]", f"device = {self.path('master')}", "response_timeout_ms = 200",
+                 # Linux pseudo-terminals drop PARENB: libmodbus then refuses to reopen one
+                 # that a killed process left configured for even parity. 8N2 is the
+                 # Modbus serial-line alternative to 8E1 and works on both.
+                 "parity = none", "stop_bits = 2"]
+        for name, address, extra in units:
+            lines += [f"[unit {name}]", "bus = line", f"address = {address}"] + extra
+        with open(self.path("gateway.ini"), "w") as f:
+            f.write("\n".join(lines) + "\n" + extra_units)
+
+    def path(self, name):
+        return os.path.join(self.dir, name)
+
+    def _spawn(self, name, argv, log):
+        with open(self.path(log), "ab") as out:
+            self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT)
+
+    def wait_for(self, cond, timeout, what):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            if cond():
+                return
+            time.sleep(0.05)
+        raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+    def start_broker(self):
+        self._spawn("broker", ["mosquitto", "-c", self.path("mosquitto.conf")], "broker.log")
+        self.wait_for(self._broker_up, 10, "the broker")
+
+    def _broker_up(self):
+        with socket.socket() as s:
+            return s.connect_ex(("127.0.0.1", self.port)) == 0
+
+    def stop(self, name, sig=signal.SIGTERM, timeout=15):
+        p = self.procs.pop(name, None)
+        if p is None:
+            return None
+        if p.poll() is None:
+            p.send_signal(sig)
+            try:
+                p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        return p.returncode
+
+    def start_line(self):
+        self._spawn("socat", ["socat", f"pty,raw,echo=0,link={self.path('unit')}",
+                              f"pty,raw,echo=0,link={self.path('master')}"], "socat.log")
+        self.wait_for(lambda: os.path.exists(self.path("unit")) and
+                      os.path.exists(self.path("master")), 10, "the pseudo-terminals")
+
+    def start_units(self):
+        self.sim_started = time.monotonic()
+        self.sim_started_wall = time.time()
+        self._spawn("sim", [os.path.join(self.build, "examples", "smamid-unit-sim"),
+                            "-d", self.path("unit"), "-p", "N", "-t", str(self.factor), "-v",
+                            self.path("scenario.scn")], "sim.log")
+
+    def sim_time(self):
+        return (time.monotonic() - self.sim_started) * self.factor
+
+    def start_gateway(self):
+        self._spawn("gateway", [os.path.join(self.build, "gateway", "smamid-gateway"),
+                                "-c", self.path("gateway.ini")], "gateway.log")
+
+    def start_subscriber(self):
+        # a persistent QoS 1 session: what arrives while it is away is kept for it
+        self._spawn("sub", ["mosquitto_sub", "-h", "127.0.0.1", "-p", str(self.port),
+                            "-t", "smamid/v1/#", "-v", "-q", "1", "-c", "-i", "e2e-sub"],
+                    "messages.txt")
+
+    def start(self):
+        self.start_broker()
+        self.start_subscriber()
+        self.start_line()
+        self.start_units()
+        self.start_gateway()
+
+    def messages(self):
+        """(topic, payload) of every message so far."""
+        out = []
+        try:
+            with open(self.path("messages.txt"), encoding="utf-8", errors="replace") as f:
+                for line in f:
+                    topic, _, payload = line.rstrip("\n").partition(" ")
+                    try:
+                        out.append((topic, json.loads(payload)))
+                    except ValueError:
+                        pass
+        except FileNotFoundError:
+            pass
+        return out
+
+    def tilts(self, unit=None):
+        return [m for t, m in self.messages()
+                if t.endswith("/tilt") and (unit is None or m["unit"] == unit)]
+
+    def statuses(self, unit):
+        return [m for t, m in self.messages() if t == f"smamid/v1/e2e/{unit}/status"]
+
+    def outbox_count(self):
+        import sqlite3
+        try:
+            db = sqlite3.connect(self.path("outbox.sqlite"), timeout=5)
+            n = db.execute("SELECT count(*) FROM outbox").fetchone()[0]
+            db.close()
+            return n
+        except Exception:
+            return -1
+
+    def log(self, name):
+        with open(self.path(name), errors="replace") as f:
+            return f.read()
+
+    def close(self):
+        for name in ["gateway", "sim", "sub", "socat", "broker"]:
+            self.stop(name)
+        if os.environ.get("SMAMID_KEEP_E2E"):
+            print("kept", self.dir)
+        else:
+            shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def calibration_file(path, bias_mg, scale_ppm):
+    """The calibration that undoes a simulated unit's bias and scale."""
+    with open(path, "w") as f:
+        f.write("[calibration]\nformat = 1\nref_temp_c = 20\n"
+                f"bias_ug = {' '.join(str(round(b * 1000)) for b in bias_mg)}\n"
+                f"scale_ppb = {' '.join(str(round(s * 1000)) for s in scale_ppm)}\n")

@@ -1,0 +1,230 @@
+# SPDX-License-Identifier: MIT
+"""smamid-gateway end to end, with a real broker, a real pseudo-terminal bus,
+the simulated units and a real subscriber (mosquitto_sub).
+
+usage: test_gateway_e2e.py BUILD_DIR [unittest args, e.g. Paper]"""
+
+import collections
+import os
+import signal
+import sys
+import time
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "e2e"))
+from system import System, calibration_file  # noqa: E402
+
+BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
+SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples", "scenarios")
+
+
+def seq_report(tilts):
+    """Per-unit sequence numbers: what is missing between 1 and the highest, and duplicates."""
+    seen = collections.defaultdict(list)
+    for m in tilts:
+        seen[m["unit"]].append(m["seq"])
+    report = {}
+    for unit, seqs in seen.items():
+        top = max(seqs)
+        missing = sorted(set(range(1, top + 1)) - set(seqs))
+        dups = len(seqs) - len(set(seqs))
+        report[unit] = (top, missing, dups)
+    return report
+
+
+class Paper(unittest.TestCase):
+    """The paper's variometric test through the whole system."""
+
+    UNITS = {  # as in examples/scenarios/paper-test.scn
+        "FU28": (1, (1.2, -0.8, 1.5), (1100, 900, -1000)),
+        "FU29": (2, (-1.0, 1.1, -0.9), (800, -1200, 1200)),
+        "FU30": (3, (0.9, 1.3, 1.1), (-900, 1000, 900)),
+    }
+
+    def test_angles_within_uncertainty_and_mean_deviation(self):
+        with open(os.path.join(SCENARIOS, "paper-test.scn")) as f:
+            scenario = f.read()
+        units = []
+        sysm = System(BUILD, scenario, [], factor=5, poll_interval=0.05)
+        try:
+            for name, (addr, bias, scale) in self.UNITS.items():
+                cal = sysm.path(f"{name}.cal")
+                calibration_file(cal, bias, scale)
+                units.append((name, addr, ["method = x", f"calibration = {cal}"]))
+            with open(sysm.path("gateway.ini"), "a") as f:
+                for name, addr, extra in units:
+                    f.write("\n".join([f"[unit {name}]", "bus = line", f"address = {addr}"] +
+                                      extra) + "\n")
+            sysm.start()
+            # 17 plateaus of 15 s: 255 s simulated, 51 s at 5x
+            sysm.wait_for(lambda: sysm.sim_time() > 256, 120, "the end of the scenario")
+            time.sleep(1)
+            devs = collections.defaultdict(list)
+            outside = 0
+            checked = 0
+            for m in sysm.tilts():
+                k = m["unit_window_seq"]
+                # window k spans [k-1, k) s; plateau j holds from 15 j to 15 j + 12 s
+                j = (k - 1) // 15
+                if not (k - 1 >= 15 * j and k <= 15 * j + 12) or j > 16 or m["change"] is None:
+                    continue
+                dev = m["change"]["gon"] - j
+                checked += 1
+                if abs(dev) > 3 * m["change"]["sigma_gon"]:
+                    outside += 1
+                devs[(m["unit"], j)].append(dev)
+            plateau_dev = [abs(sum(v) / len(v)) for (u, j), v in devs.items() if j > 0]
+            mean_dev = sum(plateau_dev) / len(plateau_dev)
+            print(f"{checked} still windows, {outside} outside 3 sigma; "
+                  f"uni-axial mean deviation {mean_dev:.4f} gon over {len(plateau_dev)} "
+                  f"plateaus (paper: 0.05)")
+            self.assertGreater(checked, 3 * 17 * 9)
+            self.assertEqual(len(plateau_dev), 3 * 16)
+            self.assertLessEqual(outside, checked // 100)
+            self.assertLessEqual(mean_dev, 0.05)
+        finally:
+            sysm.close()
+
+
+STILL3 = "".join(f"\n[unit {a}]\nnoise_mg = 1\nstart = 5 0\n" for a in (1, 2, 3))
+
+
+class Durability(unittest.TestCase):
+    """Nothing lost through a broker outage and through a SIGKILL of the gateway."""
+
+    def test_broker_outage_and_gateway_kill(self):
+        sysm = System(BUILD, STILL3, [("A", 1, []), ("B", 2, []), ("C", 3, [])], factor=4,
+                      poll_interval=0.1)
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: len(sysm.tilts()) > 30, 30, "the first results")
+            sysm.stop("broker")
+            stored_during = sysm.outbox_count()
+            time.sleep(30)
+            backlog = sysm.outbox_count()
+            print(f"broker down 30 s: outbox {stored_during} -> {backlog} messages")
+            self.assertGreater(backlog, stored_during + 100)
+            sysm.start_broker()
+            time.sleep(8)
+            sysm.stop("gateway", signal.SIGKILL)
+            time.sleep(2)
+            sysm.start_gateway()
+            time.sleep(8)
+            sysm.stop("sim")  # no more windows: let the outbox drain
+            sysm.wait_for(lambda: sysm.outbox_count() == 0, 60, "the outbox to drain")
+            time.sleep(2)
+            rep = seq_report(sysm.tilts())
+            for unit, (top, missing, dups) in sorted(rep.items()):
+                print(f"unit {unit}: sequence 1..{top}, {len(missing)} missing, "
+                      f"{dups} duplicates")
+                self.assertEqual(missing, [], f"unit {unit} lost results")
+                self.assertGreater(top, 100)
+            self.assertEqual(set(rep), {"A", "B", "C"})
+            self.assertEqual(sysm.stop("gateway"), 0)
+        finally:
+            sysm.close()
+
+
+class Faults(unittest.TestCase):
+    """A dead unit stalls nobody; garbled frames and exceptions are survived."""
+
+    SCENARIO = ("\n[unit 1]\nnoise_mg = 1\n"
+                "\n[unit 2]\nnoise_mg = 1\nfault = dead 10 30\n"
+                "\n[unit 3]\nnoise_mg = 1\nfault = crc 8 14\nfault = exception 16 20\n")
+
+    def test_dead_unit_and_bad_frames(self):
+        sysm = System(BUILD, self.SCENARIO, [("A", 1, []), ("D", 2, []), ("G", 3, [])],
+                      factor=2, poll_interval=0.2)
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: sysm.sim_time() > 50, 60, "50 s simulated")
+            tilts = sysm.tilts()
+            # unit A: one window per simulated second; count those from 12 s to 28 s,
+            # while unit D is dead
+            a = {m["unit_window_seq"] for m in tilts if m["unit"] == "A"}
+            rate = len([k for k in a if 12 <= k < 28]) / 16.0
+            print(f"unit A kept {100 * rate:.0f} % of its windows while D was dead")
+            self.assertGreaterEqual(rate, 0.95)
+
+            st = sysm.statuses("D")
+            off = [m for m in st if m["status"] == "offline"]
+            on_after = [m for m in st if m["status"] == "online" and off and
+                        m["time_ms"] > off[0]["time_ms"]]
+            self.assertTrue(off, "D never reported offline")
+            self.assertTrue(on_after, "D never reported online again")
+            # offline within two cycles of the fault's start (10 s simulated, 5 s of wall
+            # time): two cycles of 0.2 s plus the timeout and its retry (2 x 0.2 s)
+            late_s = off[0]["time_ms"] / 1000.0 - (sysm.sim_started_wall + 10 / sysm.factor)
+            print(f"D offline {late_s:.2f} s after it died; counters {off[-1]['counters']}")
+            self.assertLess(late_s, 2 * 0.2 + 2 * 0.2 + 0.2)
+
+            g = sysm.statuses("G")
+            last = g[-1]
+            print(f"G: {last['status']}, counters {last['counters']}")
+            self.assertGreater(last["counters"]["crc_errors"], 0)
+            self.assertGreater(last["counters"]["exceptions"], 0)
+            self.assertEqual(last["status"], "online")
+            g_windows = {m["unit_window_seq"] for m in tilts if m["unit"] == "G"}
+            self.assertTrue(any(k > 25 for k in g_windows), "G's results did not resume")
+            self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
+        finally:
+            sysm.close()
+
+
+class BadConfigs(unittest.TestCase):
+    """Each bad configuration is refused with FILE:LINE and a non-zero exit."""
+
+    GOOD = "[bus a]\ndevice = /dev/null\n[unit u1]\nbus = a\naddress = 1\n"
+    CASES = [
+        ("[gateway]\nsite = my site\n" + GOOD, 2, "letters, digits"),
+        ("[gateway]\nwibble = 1\n" + GOOD, 2, "unknown key"),
+        ("[mqtt]\nuri = http://x\n" + GOOD, 2, "tcp://"),
+        ("[mqtt]\nkeepalive_s = 90\n" + GOOD, 2, "5..30"),
+        ("[mqtt]\npassword = secret\n" + GOOD, 2, "password_file"),
+        ("[bus a]\ndevice = /dev/null\nbaud = 12345\n[unit u1]\nbus = a\naddress = 1\n", 3,
+         "19200"),
+        ("[bus a]\ndevice = /dev/null\nparity = maybe\n[unit u1]\nbus = a\naddress = 1\n", 3,
+         "none, even or odd"),
+        ("[bus a]\ndevice = /dev/null\n[unit u1]\nbus = b\naddress = 1\n", 4, "no [bus b]"),
+        ("[bus a]\ndevice = /dev/null\n[unit u1]\nbus = a\naddress = 300\n", 5, "1..247"),
+        ("[bus a]\ndevice = /dev/null\n[unit u1]\nbus = a\naddress = 1\nmethod = magic\n", 6,
+         "auto, x, y, z"),
+        ("[bus a]\ndevice = /dev/null\n[unit u1]\nbus = a\naddress = 1\nmounting = w+\n", 6,
+         "x+, x-"),
+        ("[bus a]\ndevice = /dev/null\n[unit u1]\nbus = a\naddress = 1\n"
+         "[unit u2]\nbus = a\naddress = 1\n", 8, "address 1 on bus a"),
+        ("[bus a]\n[unit u1]\nbus = a\naddress = 1\n", 3, "no [bus a]"),
+        ("[bus a]\nbaud = 9600\n[unit u1]\nbus = a\naddress = 1\n", 2, "device is required"),
+        ("[store]\nmax_mb = -3\n" + GOOD, 2, "max_mb"),
+        ("[bus a]\ndevice = /dev/null\n[unit u1]\naddress = 1\n", 4,
+         "bus and address are required"),
+        ("[bus a]\ndevice = /dev/null\n[unit u1]\nbus = a\naddress = 1\n"
+         "calibration = /nonexistent.cal\n", 6, "nonexistent"),
+        ("this is not ini\n" + GOOD, 1, "key = value"),
+    ]
+
+    def test_table(self):
+        import subprocess
+        import tempfile
+        gw = os.path.join(BUILD, "gateway", "smamid-gateway")
+        with tempfile.TemporaryDirectory() as d:
+            for i, (text, line, what) in enumerate(self.CASES):
+                path = os.path.join(d, f"bad{i}.ini")
+                with open(path, "w") as f:
+                    f.write(text)
+                r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True,
+                                   text=True)
+                with self.subTest(case=i, expect=what):
+                    self.assertEqual(r.returncode, 2, r.stderr)
+                    self.assertIn(f"{path}:{line}", r.stderr)
+                    self.assertIn(what, r.stderr)
+            path = os.path.join(d, "good.ini")
+            with open(path, "w") as f:
+                f.write(self.GOOD)
+            r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+        print(f"{len(self.CASES)} bad configurations refused with file:line")
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
