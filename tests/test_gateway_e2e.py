@@ -82,8 +82,32 @@ class Paper(unittest.TestCase):
             self.assertEqual(len(plateau_dev), 3 * 16)
             self.assertLessEqual(outside, checked // 100)
             self.assertLessEqual(mean_dev, 0.05)
+            self.validate_against_schemas(sysm.messages())
         finally:
             sysm.close()
+
+    def validate_against_schemas(self, messages):
+        """Every message a monitoring centre got validates against docs/schemas/."""
+        import json
+        import jsonschema
+        docs = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "schemas")
+        validators = {}
+        for name in ("tilt", "unit-status", "gateway-status"):
+            with open(os.path.join(docs, f"{name}.schema.json")) as f:
+                schema = json.load(f)
+            jsonschema.Draft202012Validator.check_schema(schema)
+            validators[name] = jsonschema.Draft202012Validator(
+                schema, format_checker=jsonschema.FormatChecker())
+        counts = collections.Counter()
+        for topic, m in messages:
+            kind = ("gateway-status" if "/gateway/" in topic else
+                    "tilt" if topic.endswith("/tilt") else "unit-status")
+            validators[kind].validate(m)
+            counts[kind] += 1
+        print(f"validated against the JSON schemas: {dict(counts)}")
+        self.assertGreater(counts["tilt"], 0)
+        self.assertGreater(counts["unit-status"], 0)
+        self.assertGreater(counts["gateway-status"], 0)
 
 
 STILL3 = "".join(f"\n[unit {a}]\nnoise_mg = 1\nstart = 5 0\n" for a in (1, 2, 3))
