@@ -2,6 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "gw_store.h"
 
+#include <pthread.h>
 #include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -9,6 +10,21 @@
 #include <time.h>
 
 #include "gw_log.h"
+
+/* How many messages any handle has stored: the publisher looks at the outbox
+ * only when this moves (or a PUBACK frees room), not on every tick. */
+static pthread_mutex_t puts_lock = PTHREAD_MUTEX_INITIALIZER;
+static unsigned long stored_total;
+
+unsigned long gw_store_puts(void)
+{
+    unsigned long n;
+
+    pthread_mutex_lock(&puts_lock);
+    n = stored_total;
+    pthread_mutex_unlock(&puts_lock);
+    return n;
+}
 
 struct gw_store {
     sqlite3 *db;
@@ -172,6 +188,9 @@ int gw_store_put(struct gw_store *s, int kind, const char *topic, const char *pa
         exec(s, "ROLLBACK");
         return -1;
     }
+    pthread_mutex_lock(&puts_lock);
+    stored_total++;
+    pthread_mutex_unlock(&puts_lock);
     return 0;
 }
 
@@ -276,14 +295,15 @@ long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
              GW_KIND_ALARM, (long long)(now_ms - (int64_t)retention_days * 86400000));
     exec(s, sql);
     /* the cap: live bytes = pages in use; raw goes first, then status, then
-     * results, oldest first, a thousand rows at a time; alarms never */
+     * results, oldest first, a small bite at a time (1 % of the rows, at least
+     * 50) so no more goes than the cap needs; alarms never */
     for (kind = GW_KIND_RAW; kind >= GW_KIND_RESULT; kind--) {
         while (scalar(s, "SELECT (page_count - freelist_count) * page_size FROM "
                          "pragma_page_count, pragma_freelist_count, pragma_page_size") >
                s->max_mb * 1024 * 1024) {
             snprintf(sql, sizeof(sql),
                      "DELETE FROM outbox WHERE id IN (SELECT id FROM outbox WHERE kind = %d "
-                     "ORDER BY id LIMIT 1000)",
+                     "ORDER BY id LIMIT (SELECT count(*) / 100 + 50 FROM outbox))",
                      kind);
             if (exec(s, sql) != 0 || sqlite3_changes(s->db) == 0)
                 break;

@@ -42,6 +42,8 @@ void gw_store_close(struct gw_store *s);
 int gw_store_put(struct gw_store *s, int kind, const char *topic, const char *payload, size_t len,
                  int qos, int retain, int64_t created_ms, const char *unit,
                  const struct gw_unit_persist *state);
+/* Messages stored so far by every handle of this process. */
+unsigned long gw_store_puts(void);
 int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_persist *st);
 
 /* Up to max messages with id > after_id, oldest first; live_since_ms ≥ 0

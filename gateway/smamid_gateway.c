@@ -51,6 +51,8 @@ struct daemon {
     int nfl;
     int64_t cursor_live, cursor_old;
     unsigned generation;
+    unsigned long seen_puts; /* gw_store_puts() when the outbox was last looked at */
+    double last_look;
 };
 
 static void sleep_ms(long ms)
@@ -172,12 +174,14 @@ static void publish_some(struct daemon *d)
     }
 }
 
-static void handle_acks(struct daemon *d)
+/* Returns how many acknowledgements there were. */
+static int handle_acks(struct daemon *d)
 {
     int64_t ids[256];
-    int n, i, j;
+    int n, i, j, total = 0;
 
     while ((n = gw_mqtt_acks(d->mqtt, ids, 256)) > 0) {
+        total += n;
         if (gw_store_delete(d->store, ids, n) != 0)
             gw_log(LOG_ERR, "store: cannot delete acknowledged messages");
         for (i = 0; i < n; i++)
@@ -187,6 +191,7 @@ static void handle_acks(struct daemon *d)
                     break;
                 }
     }
+    return total;
 }
 
 static void handle_command(struct daemon *d, const char *text)
@@ -214,8 +219,9 @@ static void publisher_step(struct daemon *d)
 {
     unsigned gen;
     char cmd[512];
+    int acked = handle_acks(d);
+    unsigned long puts = gw_store_puts();
 
-    handle_acks(d);
     gw_mqtt_tick(d->mqtt);
     if (!gw_mqtt_connected(d->mqtt, &gen))
         return;
@@ -225,6 +231,7 @@ static void publisher_step(struct daemon *d)
 
         d->generation = gen;
         d->nfl = 0;
+        d->last_look = 0;
         d->cursor_live = d->cursor_old = 0;
         if (birth != NULL) {
             gw_store_put(d->store, GW_KIND_STATUS, d->status_topic, birth, strlen(birth), 1, 1,
@@ -248,7 +255,13 @@ static void publisher_step(struct daemon *d)
             return;
         }
     }
-    publish_some(d);
+    /* look at the outbox when something was stored or acknowledged, and once a
+     * second in any case (a send that failed quietly) */
+    if (puts != d->seen_puts || acked > 0 || gw_mono() - d->last_look > 1.0) {
+        d->seen_puts = puts;
+        d->last_look = gw_mono();
+        publish_some(d);
+    }
 }
 
 static int read_password(const char *path, char *buf, size_t n)

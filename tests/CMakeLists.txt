@@ -49,10 +49,17 @@ if(SMAMID_BUILD_EXAMPLES)
     set_tests_properties(unit_sim PROPERTIES LABELS "integration" TIMEOUT 300)
 endif()
 
+if(SMAMID_BUILD_GATEWAY)
+    add_executable(test_gw_store test_gw_store.c)
+    target_link_libraries(test_gw_store PRIVATE smamid_gw PkgConfig::CMOCKA)
+    add_test(NAME gw_store COMMAND test_gw_store)
+    set_tests_properties(gw_store PROPERTIES LABELS "unit" TIMEOUT 120)
+endif()
+
 # The gateway end to end: Mosquitto, socat, the simulated units, the gateway and
 # mosquitto_sub, orchestrated by Python (Debian's /usr/bin/python3, stdlib only).
 if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
-    foreach(case BadConfigs Paper Durability Faults)
+    foreach(case BadConfigs Operation Paper Durability Faults)
         add_test(NAME gateway_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_gateway_e2e.py
                     ${PROJECT_BINARY_DIR} ${case})

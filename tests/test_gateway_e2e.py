@@ -195,6 +195,44 @@ class Faults(unittest.TestCase):
             sysm.close()
 
 
+class Operation(unittest.TestCase):
+    """SIGHUP reloads (an invalid file is refused, the old one kept); SIGTERM
+    flushes, publishes offline and exits 0."""
+
+    def test_reload_and_stop(self):
+        sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\nstart = 5 0\n", [("A", 1, ["method = x"])],
+                      factor=2, poll_interval=0.2)
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: len(sysm.tilts("A")) >= 3, 20, "results")
+            with open(sysm.path("gateway.ini")) as f:
+                good = f.read()
+            with open(sysm.path("gateway.ini"), "w") as f:
+                f.write(good.replace("[gateway]", "[gateway]\nwibble = 1"))
+            sysm.procs["gateway"].send_signal(signal.SIGHUP)
+            sysm.wait_for(lambda: "reload refused" in sysm.log("gateway.log"), 10, "the refusal")
+            n = len(sysm.tilts("A"))
+            sysm.wait_for(lambda: len(sysm.tilts("A")) > n + 2, 10, "results after the refusal")
+            self.assertIn("gateway.ini:2", sysm.log("gateway.log"))
+
+            with open(sysm.path("gateway.ini"), "w") as f:
+                f.write(good.replace("method = x", "method = triaxial"))
+            sysm.procs["gateway"].send_signal(signal.SIGHUP)
+            sysm.wait_for(lambda: any(m["method"] == "triaxial" for m in sysm.tilts("A")), 15,
+                          "results by the reloaded method")
+            seqs = [m["seq"] for m in sysm.tilts("A")]
+            self.assertEqual(sorted(set(seqs)), list(range(1, max(seqs) + 1)))
+
+            self.assertEqual(sysm.stop("gateway"), 0)
+            time.sleep(1)
+            gw = [m for t, m in sysm.messages() if t == "smamid/v1/e2e/gateway/gw1/status"]
+            self.assertEqual(gw[-1]["status"], "offline")
+            print(f"reload refused then applied; {max(seqs)} results in sequence; "
+                  f"offline on SIGTERM")
+        finally:
+            sysm.close()
+
+
 class BadConfigs(unittest.TestCase):
     """Each bad configuration is refused with FILE:LINE and a non-zero exit."""
 

@@ -35,6 +35,7 @@ struct bus {
     modbus_mapping_t *map;
     int fd, baud, verbose;
     double factor, t0;
+    unsigned long long bytes_in, bytes_out, replies; /* what crossed the line */
     struct scenario sc;
     struct sim_unit unit[SIM_MAX_UNITS];
     int nunits;
@@ -83,10 +84,12 @@ static void logmsg(const struct bus *b, const char *fmt, ...)
 /* A pseudo-terminal moves bytes at once: wait what the request and the
  * reply would take on a real line (11-bit characters, 3.5-character gaps,
  * at least 1.75 ms above 19200 baud) so the bus behaves like one. */
-static void wire_wait(const struct bus *b, int req_len, int rsp_len)
+static void wire_wait(struct bus *b, int req_len, int rsp_len)
 {
     double ch = 11.0 / b->baud, gap = b->baud > 19200 ? 1.75e-3 : 3.5 * ch;
 
+    b->bytes_out += (unsigned long long)rsp_len;
+    b->replies++;
     sleep_s((req_len + rsp_len) * ch + 2 * gap);
 }
 
@@ -319,6 +322,7 @@ static void serve(struct bus *b)
 
             if (r > 0) {
                 len += (int)r;
+                b->bytes_in += (unsigned long long)r;
                 last_byte = mono();
             } else if (r < 0 && errno != EAGAIN && errno != EINTR) {
                 /* the other end of a pseudo-terminal went away: wait for it */
@@ -473,6 +477,8 @@ int main(int argc, char **argv)
     fprintf(stderr, "smamid-unit-sim: %d unit(s) on %s at %d baud, parity %c, time x%g\n",
             b.nunits, device, b.baud, parity, b.factor);
     serve(&b);
+    fprintf(stderr, "smamid-unit-sim: wire: %llu bytes received, %llu bytes sent, %llu replies\n",
+            b.bytes_in, b.bytes_out, b.replies);
 
     modbus_mapping_free(b.map);
     modbus_close(b.ctx);

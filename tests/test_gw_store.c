@@ -1,0 +1,202 @@
+/* SPDX-License-Identifier: MIT */
+/* The gateway's outbox on a real SQLite file: order, acknowledgement, the
+ * per-unit state in the same transaction, the size cap's policy, and a
+ * corrupt file set aside, never deleted. */
+#define _POSIX_C_SOURCE 200809L
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <dirent.h>
+#include <unistd.h>
+#include <cmocka.h>
+
+#include "gw_log.h"
+#include "gw_store.h"
+
+static char dir[64], path[128];
+
+static int setup(void **state)
+{
+    (void)state;
+    snprintf(dir, sizeof(dir), "/tmp/smamid-store.XXXXXX");
+    if (mkdtemp(dir) == NULL)
+        return -1;
+    snprintf(path, sizeof(path), "%s/outbox.sqlite", dir);
+    gw_log_open("test", 0, LOG_ERR);
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    char cmd[160];
+
+    (void)state;
+    snprintf(cmd, sizeof(cmd), "rm -rf %s", dir);
+    return system(cmd) == 0 ? 0 : -1;
+}
+
+static struct gw_store *open_store(long max_mb)
+{
+    struct gw_store *s = NULL;
+    char err[256];
+
+    assert_int_equal(gw_store_open(path, max_mb, &s, err, sizeof(err)), 0);
+    return s;
+}
+
+static void put(struct gw_store *s, int kind, int64_t created, size_t len)
+{
+    char *payload = malloc(len + 1);
+
+    assert_non_null(payload);
+    memset(payload, 'x', len);
+    payload[len] = '\0';
+    assert_int_equal(gw_store_put(s, kind, "smamid/v1/t/u/tilt", payload, len, 1, 0, created, NULL,
+                                  NULL),
+                     0);
+    free(payload);
+}
+
+static void test_store_survives_reopen_and_fetches_in_order(void **state)
+{
+    struct gw_store *s = open_store(100);
+    struct gw_msg m[10];
+    struct gw_unit_persist st = {41, 1, {1, 2, 3}, {4, 5, 6}}, back;
+    int64_t ids[2];
+    int n, i;
+
+    (void)state;
+    for (i = 0; i < 5; i++)
+        put(s, GW_KIND_RESULT, 1000 + i, 10);
+    assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{}", 2, 1, 0, 2000, "FU28", &st), 0);
+    gw_store_close(s);
+
+    /* what was committed is there after a reopen, with the unit's state */
+    s = open_store(100);
+    assert_int_equal(gw_store_count(s), 6);
+    assert_int_equal(gw_store_unit_load(s, "FU28", &back), 0);
+    assert_int_equal(back.seq, 41);
+    assert_int_equal(back.have_baseline, 1);
+    assert_memory_equal(st.base_ug, back.base_ug, sizeof(st.base_ug));
+    assert_memory_equal(st.base_sigma_ug_q8, back.base_sigma_ug_q8, sizeof(st.base_sigma_ug_q8));
+    assert_int_equal(gw_store_unit_load(s, "nobody", &back), 0);
+    assert_int_equal(back.seq, 0);
+
+    /* the backlog (created before 1500) oldest first; the live part separately */
+    n = gw_store_fetch(s, 0, -1500, m, 10);
+    assert_int_equal(n, 5);
+    for (i = 1; i < n; i++)
+        assert_true(m[i].id > m[i - 1].id);
+    ids[0] = m[0].id;
+    ids[1] = m[1].id;
+    for (i = 0; i < n; i++)
+        free(m[i].payload);
+    n = gw_store_fetch(s, 0, 1500, m, 10);
+    assert_int_equal(n, 1);
+    assert_string_equal(m[0].payload, "{}");
+    free(m[0].payload);
+
+    /* acknowledged messages leave */
+    assert_int_equal(gw_store_delete(s, ids, 2), 0);
+    assert_int_equal(gw_store_count(s), 4);
+    gw_store_close(s);
+}
+
+static void test_store_cap_drops_raw_first_and_never_alarms(void **state)
+{
+    struct gw_store *s = open_store(1); /* 1 MB */
+    struct gw_msg m[600];
+    int i, n, alarms = 0, results = 0, raw = 0;
+
+    (void)state;
+    unlink(path);
+    gw_store_close(s);
+    s = open_store(1);
+    /* 0.4 MB of alarms, 0.8 MB of results, 0.8 MB of raw data */
+    for (i = 0; i < 100; i++)
+        put(s, GW_KIND_ALARM, 1000 + i, 4000);
+    for (i = 0; i < 200; i++)
+        put(s, GW_KIND_RESULT, 2000 + i, 4000);
+    for (i = 0; i < 200; i++)
+        put(s, GW_KIND_RAW, 3000 + i, 4000);
+    assert_true(gw_store_trim(s, 3650, 5000) > 0);
+    n = gw_store_fetch(s, 0, 0, m, 600);
+    for (i = 0; i < n; i++) {
+        alarms += m[i].kind == GW_KIND_ALARM;
+        results += m[i].kind == GW_KIND_RESULT;
+        raw += m[i].kind == GW_KIND_RAW;
+        free(m[i].payload);
+    }
+    print_message("after the cap: %d alarms, %d results, %d raw\n", alarms, results, raw);
+    assert_int_equal(alarms, 100);  /* never dropped */
+    assert_int_equal(raw, 0);       /* dropped before any result */
+    assert_true(results > 0 && results < 200);
+    gw_store_close(s);
+}
+
+static void test_store_retention_keeps_alarms(void **state)
+{
+    struct gw_store *s;
+    int64_t day = 86400000;
+
+    (void)state;
+    unlink(path);
+    s = open_store(100);
+    put(s, GW_KIND_ALARM, 0, 10);
+    put(s, GW_KIND_RESULT, 0, 10);
+    put(s, GW_KIND_RESULT, 40 * day, 10);
+    gw_store_trim(s, 30, 41 * day);
+    assert_int_equal(gw_store_count(s), 2);
+    gw_store_close(s);
+}
+
+static void test_store_corrupt_file_is_set_aside(void **state)
+{
+    struct gw_store *s;
+    FILE *f;
+    DIR *d;
+    struct dirent *e;
+    int aside = 0;
+
+    (void)state;
+    unlink(path);
+    f = fopen(path, "w");
+    assert_non_null(f);
+    fputs("this is not a database, and it was never one; 0123456789 0123456789 0123456789\n", f);
+    fclose(f);
+    s = open_store(100);
+    assert_int_equal(gw_store_count(s), 0);
+    put(s, GW_KIND_RESULT, 1, 10);
+    gw_store_close(s);
+    d = opendir(dir);
+    while ((e = readdir(d)) != NULL)
+        if (strstr(e->d_name, "outbox.sqlite.corrupt-") != NULL) {
+            char p[400], buf[64];
+
+            snprintf(p, sizeof(p), "%s/%s", dir, e->d_name);
+            f = fopen(p, "r");
+            assert_non_null(f);
+            assert_non_null(fgets(buf, sizeof(buf), f));
+            fclose(f);
+            assert_memory_equal(buf, "this is not a database", 22);
+            aside++;
+        }
+    closedir(d);
+    assert_int_equal(aside, 1);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_store_survives_reopen_and_fetches_in_order),
+        cmocka_unit_test(test_store_cap_drops_raw_first_and_never_alarms),
+        cmocka_unit_test(test_store_retention_keeps_alarms),
+        cmocka_unit_test(test_store_corrupt_file_is_set_aside),
+    };
+
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
