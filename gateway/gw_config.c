@@ -263,6 +263,12 @@ static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg 
         return 1;
     }
     LONG_KEY("average", 1, 3600, u->average)
+    if (strcmp(name, "raw") == 0) {
+        if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
+            return gw_ini_fail(ini, "[%s] raw = %s: yes or no", section, value);
+        u->raw = strcmp(value, "yes") == 0;
+        return 1;
+    }
     if (strcmp(name, "baseline_gon") == 0) {
         if (gw_parse_double(value, -200, 200, &u->baseline_gon) != 0)
             return gw_ini_fail(ini, "[%s] baseline_gon = %s: −200..200 gon", section, value);
@@ -271,7 +277,7 @@ static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg 
     }
     return gw_ini_fail(ini,
                        "[%s] unknown key \"%s\" (bus, address, calibration, mounting, method, "
-                       "axis, average, baseline_gon)",
+                       "axis, average, raw, baseline_gon)",
                        section, name);
 }
 

@@ -30,6 +30,9 @@ struct gw_unit_rt {
     uint32_t avg_count, avg_first_seq;
     uint16_t avg_flags;
     volatile int reset_baseline; /* set by the main thread, read by the poll thread */
+    uint32_t next_raw_seq;       /* first raw sample not yet stored */
+    int have_raw;
+    unsigned long raw_lost;      /* samples that left the ring before a read */
 };
 
 struct gw_bus_rt {
@@ -50,6 +53,11 @@ void *gw_poll_thread(void *arg);
 struct smamid_reg_window;
 int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_window *w,
                     int64_t now_ms);
+/* Store the raw samples of a ring read not stored before (de-duplicated by
+ * sample sequence number). */
+struct smamid_reg_ring_header;
+int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_ring_header *h,
+                 const int16_t (*samples)[3], int64_t now_ms);
 /* Store the unit's retained status message. */
 int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
 

@@ -205,6 +205,30 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
         gw_result_store(bus, u, &merged, gw_now_ms());
 }
 
+/* The raw ring, where configured: one 125-register read; the same samples
+ * read twice are stored once. */
+static void poll_raw(struct gw_bus_rt *bus, struct gw_port *port, struct gw_unit_rt *u,
+                     int *port_failed)
+{
+    uint16_t regs[SMAMID_IREG_RING_COUNT];
+    int16_t samples[SMAMID_RING_SAMPLES][3];
+    struct smamid_reg_ring_header h;
+    enum gw_io_result r;
+    int detail;
+
+    u->requests++;
+    r = gw_port_read_input(port, u->ucfg->address, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT, regs,
+                           &detail);
+    if (r != GW_IO_OK) {
+        count_failure(u, r);
+        if (r == GW_IO_PORT)
+            *port_failed = 1;
+        return; /* the next cycle asks again: the ring is idempotent */
+    }
+    if (smamid_reg_ring_decode(regs, SMAMID_IREG_RING_COUNT, &h, samples) == SMAMID_OK)
+        gw_raw_store(bus, u, &h, (const int16_t(*)[3])samples, gw_now_ms());
+}
+
 void *gw_poll_thread(void *arg)
 {
     struct gw_bus_rt *bus = arg;
@@ -241,6 +265,8 @@ void *gw_poll_thread(void *arg)
             if (gw_mono() < u->next_try)
                 continue;
             poll_unit(bus, port, u, &port_failed);
+            if (u->ucfg->raw && u->status == GW_UNIT_ONLINE && !port_failed)
+                poll_raw(bus, port, u, &port_failed);
         }
         if (port_failed) {
             gw_log(LOG_ERR, "bus %s: port error on %s: reopening", bus->bcfg->name,

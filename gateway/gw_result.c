@@ -216,6 +216,61 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     return rc;
 }
 
+int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_ring_header *h,
+                 const int16_t (*samples)[3], int64_t now_ms)
+{
+    uint32_t first = h->first_seq, skip = 0, i;
+    char tp[256], *json;
+    cJSON *o, *arr;
+    int rc;
+
+    if (h->count == 0)
+        return 0;
+    if (u->have_raw) {
+        uint32_t end = first + h->count;
+
+        /* the ring only moves forward; an end behind ours means the unit restarted
+         * (its sample numbers start again at 0): take the whole ring */
+        if (end == u->next_raw_seq)
+            return 0; /* nothing new */
+        if (end > u->next_raw_seq) {
+            if (first <= u->next_raw_seq)
+                skip = u->next_raw_seq - first; /* already stored */
+            else
+                u->raw_lost += first - u->next_raw_seq; /* gone before we asked */
+        }
+    }
+    o = cJSON_CreateObject();
+    if (o == NULL)
+        return -1;
+    cJSON_AddStringToObject(o, "schema", "smamid/v1/raw");
+    cJSON_AddStringToObject(o, "unit", u->ucfg->name);
+    cJSON_AddNumberToObject(o, "first_seq", first + skip);
+    cJSON_AddNumberToObject(o, "count", h->count - skip);
+    cJSON_AddNumberToObject(o, "time_ms", (double)now_ms);
+    cJSON_AddNumberToObject(o, "temperature_c", h->temp_mdegc / 1000.0);
+    cJSON_AddNumberToObject(o, "lost_samples", (double)u->raw_lost);
+    arr = cJSON_AddArrayToObject(o, "counts");
+    for (i = skip; i < h->count; i++) {
+        const int v[3] = {samples[i][0], samples[i][1], samples[i][2]};
+
+        cJSON_AddItemToArray(arr, cJSON_CreateIntArray(v, 3));
+    }
+    json = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    if (json == NULL)
+        return -1;
+    topic(u->cfg, u->ucfg->name, "raw", tp, sizeof(tp));
+    rc = gw_store_put(bus->store, GW_KIND_RAW, tp, json, strlen(json), u->cfg->qos, 0, now_ms,
+                      NULL, NULL);
+    free(json);
+    if (rc == 0) {
+        u->next_raw_seq = first + h->count;
+        u->have_raw = 1;
+    }
+    return rc;
+}
+
 int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
 {
     static const char *const st[] = {"unknown", "online", "offline", "fault"};

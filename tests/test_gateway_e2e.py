@@ -233,6 +233,111 @@ class Operation(unittest.TestCase):
             sysm.close()
 
 
+def make_ca(d, name):
+    """A CA and a certificate for 127.0.0.1 signed by it (openssl CLI)."""
+    import subprocess
+    run = lambda *a: subprocess.run(a, check=True, capture_output=True)  # noqa: E731
+    ca, key = os.path.join(d, f"{name}-ca.pem"), os.path.join(d, f"{name}-ca.key")
+    run("openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2",
+        "-subj", f"/CN={name} test CA", "-keyout", key, "-out", ca)
+    skey, csr, crt = (os.path.join(d, f"{name}-server{x}") for x in (".key", ".csr", ".pem"))
+    run("openssl", "req", "-newkey", "rsa:2048", "-nodes", "-subj", "/CN=127.0.0.1",
+        "-keyout", skey, "-out", csr)
+    ext = os.path.join(d, f"{name}.ext")
+    with open(ext, "w") as f:
+        f.write("subjectAltName = IP:127.0.0.1\n")
+    run("openssl", "x509", "-req", "-in", csr, "-CA", ca, "-CAkey", key, "-CAcreateserial",
+        "-days", "2", "-extfile", ext, "-out", crt)
+    return ca, crt, skey
+
+
+class Links(unittest.TestCase):
+    """TLS with certificate verification, and a half-open link."""
+
+    def test_tls_verifies_the_broker(self):
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            ca, crt, key = make_ca(d, "good")
+            other_ca, _, _ = make_ca(d, "other")
+            tls_port = __import__("system").free_port()
+            broker = (f"listener {tls_port} 127.0.0.1\ncafile {ca}\ncertfile {crt}\n"
+                      f"keyfile {key}\n")
+            for trusted, expect in ((ca, True), (other_ca, False)):
+                sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\n", [("T", 1, [])], factor=2,
+                              mqtt_uri=f"ssl://127.0.0.1:{tls_port}",
+                              mqtt_extra=[f"ca_file = {trusted}"], broker_extra=broker)
+                try:
+                    sysm.start()
+                    time.sleep(6)
+                    got = len(sysm.tilts("T"))
+                    log = sysm.log("gateway.log")
+                    if expect:
+                        self.assertGreater(got, 3, log)
+                    else:
+                        # a broker whose certificate the CA did not sign: no connection
+                        self.assertEqual(got, 0, log)
+                        self.assertIn("cannot connect", log)
+                        self.assertGreater(sysm.outbox_count(), 3)
+                    print(f"TLS with {'its' if expect else 'another'} CA: {got} results")
+                finally:
+                    sysm.close()
+
+    def test_half_open_link_is_dropped_and_remade(self):
+        from system import FreezingProxy
+        sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\n", [("H", 1, [])], factor=2,
+                      keepalive=5)
+        proxy = None
+        try:
+            sysm.start_broker()
+            proxy = FreezingProxy(sysm.port)
+            sysm.set_mqtt_uri(f"tcp://127.0.0.1:{proxy.port}")
+            sysm.start_subscriber()
+            sysm.start_line()
+            sysm.start_units()
+            sysm.start_gateway()
+            sysm.wait_for(lambda: len(sysm.tilts("H")) > 3, 20, "results")
+            proxy.freeze_all()  # the TCP connection stays up; nothing passes
+            t0 = time.monotonic()
+            n = len(sysm.tilts("H"))
+            sysm.wait_for(lambda: len(sysm.tilts("H")) > n + 3, 60, "results after the freeze")
+            took = time.monotonic() - t0
+            seqs = [m["seq"] for m in sysm.tilts("H")]
+            print(f"half-open link replaced after {took:.1f} s (keepalive 5 s); "
+                  f"{max(seqs)} results, none missing")
+            self.assertLess(took, 4 * 5 + 5)
+            self.assertEqual(sorted(set(seqs)), list(range(1, max(seqs) + 1)))
+        finally:
+            if proxy is not None:
+                proxy.close()
+            sysm.close()
+
+
+class Raw(unittest.TestCase):
+    """raw = yes: the ring's samples, each stored and delivered once, none lost."""
+
+    def test_raw_samples_contiguous(self):
+        sysm = System(BUILD, "[unit 1]\nnoise_mg = 3\nstart = 10 0\n", [("R", 1, ["raw = yes"])],
+                      factor=1, poll_interval=0.25)
+        try:
+            sysm.start()
+            time.sleep(8)
+            raws = [m for t, m in sysm.messages() if t == "smamid/v1/e2e/R/raw"]
+            self.assertGreater(len(raws), 10)
+            covered = []
+            for m in raws:
+                self.assertEqual(len(m["counts"]), m["count"])
+                covered.extend(range(m["first_seq"], m["first_seq"] + m["count"]))
+            # every sample from the first to the last, once, in order
+            self.assertEqual(covered, list(range(covered[0], covered[-1] + 1)))
+            self.assertEqual(raws[-1]["lost_samples"], 0)
+            xs = [c[0] for m in raws for c in m["counts"]]
+            # x sees sin(10 gon) = 0.156 g: 160 counts at 1024 LSb/g
+            self.assertLess(abs(sum(xs) / len(xs) - 160), 3)
+            print(f"{len(raws)} raw messages, samples {covered[0]}..{covered[-1]} contiguous")
+        finally:
+            sysm.close()
+
+
 class BadConfigs(unittest.TestCase):
     """Each bad configuration is refused with FILE:LINE and a non-zero exit."""
 

@@ -21,7 +21,8 @@ def free_port():
 
 
 class System:
-    def __init__(self, build, scenario, units, factor=2.0, poll_interval=0.2, extra_units=""):
+    def __init__(self, build, scenario, units, factor=2.0, poll_interval=0.2, extra_units="",
+                 mqtt_uri=None, mqtt_extra=(), keepalive=10, broker_extra=""):
         self.build = build
         self.dir = tempfile.mkdtemp(prefix="smamid-e2e.")
         self.port = free_port()
@@ -33,9 +34,11 @@ class System:
         with open(self.path("mosquitto.conf"), "w") as f:
             # persistence keeps the subscriber's session over a broker restart
             f.write(f"listener {self.port} 127.0.0.1\nallow_anonymous true\n"
-                    f"persistence true\npersistence_location {self.dir}/\nuser root\n")
+                    f"persistence true\npersistence_location {self.dir}/\nuser root\n"
+                    + broker_extra)
         lines = ["[gateway]", "site = e2e", "id = gw1", f"poll_interval_s = {poll_interval}",
-                 "[mqtt]", f"uri = tcp://127.0.0.1:{self.port}", "keepalive_s = 10",
+                 "[mqtt]", f"uri = {mqtt_uri or f'tcp://127.0.0.1:{self.port}'}",
+                 f"keepalive_s = {keepalive}", *mqtt_extra,
                  "[store]", f"path = {self.path('outbox.sqlite')}",
                  "[bus line]", f"device = {self.path('master')}", "response_timeout_ms = 200",
                  # Linux pseudo-terminals drop PARENB: libmodbus then refuses to reopen one
@@ -46,6 +49,13 @@ class System:
             lines += [f"[unit {name}]", "bus = line", f"address = {address}"] + extra
         with open(self.path("gateway.ini"), "w") as f:
             f.write("\n".join(lines) + "\n" + extra_units)
+
+    def set_mqtt_uri(self, uri):
+        with open(self.path("gateway.ini")) as f:
+            lines = f.read().split("\n")
+        lines = [f"uri = {uri}" if line.startswith("uri = ") else line for line in lines]
+        with open(self.path("gateway.ini"), "w") as f:
+            f.write("\n".join(lines))
 
     def path(self, name):
         return os.path.join(self.dir, name)
@@ -167,3 +177,63 @@ def calibration_file(path, bias_mg, scale_ppm):
         f.write("[calibration]\nformat = 1\nref_temp_c = 20\n"
                 f"bias_ug = {' '.join(str(round(b * 1000)) for b in bias_mg)}\n"
                 f"scale_ppb = {' '.join(str(round(s * 1000)) for s in scale_ppm)}\n")
+
+
+class FreezingProxy:
+    """A TCP proxy from 127.0.0.1:port to the broker that can freeze the
+    connections it carries (stop forwarding both ways, keep them open): a
+    half-open link. New connections after a freeze are forwarded normally."""
+
+    def __init__(self, target_port):
+        import threading
+        self.target = target_port
+        self.sock = socket.socket()
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(8)
+        self.port = self.sock.getsockname()[1]
+        self.frozen = set()
+        self.conns = []
+        self.lock = threading.Lock()
+        self.running = True
+        threading.Thread(target=self._accept, daemon=True).start()
+
+    def _accept(self):
+        import threading
+        while self.running:
+            try:
+                c, _ = self.sock.accept()
+            except OSError:
+                return
+            s = socket.create_connection(("127.0.0.1", self.target))
+            cid = len(self.conns)
+            with self.lock:
+                self.conns.append((c, s))
+            for a, b in ((c, s), (s, c)):
+                threading.Thread(target=self._pump, args=(cid, a, b), daemon=True).start()
+
+    def _pump(self, cid, a, b):
+        while self.running:
+            try:
+                data = a.recv(65536)
+            except OSError:
+                return
+            if not data:
+                return
+            while cid in self.frozen and self.running:
+                time.sleep(0.05)  # hold the bytes: nothing gets through
+            try:
+                b.sendall(data)
+            except OSError:
+                return
+
+    def freeze_all(self):
+        with self.lock:
+            self.frozen.update(range(len(self.conns)))
+
+    def close(self):
+        self.running = False
+        self.sock.close()
+        for c, s in self.conns:
+            c.close()
+            s.close()
