@@ -263,6 +263,12 @@ static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg 
         return 1;
     }
     LONG_KEY("average", 1, 3600, u->average)
+    if (strcmp(name, "publish_interval_s") == 0) {
+        if (gw_parse_double(value, 0, 86400, &u->publish_interval_s) != 0)
+            return gw_ini_fail(ini, "[%s] %s = %s: seconds, 0..86400 (0: every result)", section,
+                               name, value);
+        return 1;
+    }
     if (strcmp(name, "raw") == 0) {
         if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
             return gw_ini_fail(ini, "[%s] raw = %s: yes or no", section, value);
@@ -277,7 +283,7 @@ static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg 
     }
     return gw_ini_fail(ini,
                        "[%s] unknown key \"%s\" (bus, address, calibration, mounting, method, "
-                       "axis, average, raw, baseline_gon)",
+                       "axis, average, publish_interval_s, raw, baseline_gon)",
                        section, name);
 }
 

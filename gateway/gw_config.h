@@ -44,6 +44,7 @@ struct gw_unit_cfg {
     enum gw_method method;
     int axis; /* 0: about h1 (x), 1: about h2 (y) */
     int average;           /* unit windows merged per result */
+    double publish_interval_s; /* at most one result per interval: windows merged (0: off) */
     int raw;               /* also poll the raw ring and publish its samples */
     int baseline_set;      /* baseline given in the config */
     double baseline_gon;

@@ -28,6 +28,7 @@ struct gw_unit_rt {
     int avg_n;
     double avg_sum[3], avg_sumsq[3], avg_temp;
     uint32_t avg_count, avg_first_seq;
+    double avg_started; /* when the first merged window arrived (gw_mono) */
     uint16_t avg_flags;
     volatile int reset_baseline; /* set by the main thread, read by the poll thread */
     uint32_t next_raw_seq;       /* first raw sample not yet stored */

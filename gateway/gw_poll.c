@@ -81,17 +81,19 @@ static void unit_failed(struct gw_bus_rt *bus, struct gw_unit_rt *u, enum gw_io_
     set_status(bus, u, GW_UNIT_OFFLINE, reason);
 }
 
-/* Merge `average` windows into one (exact pooled mean and variance). */
+/* Merge windows into one result (pooled mean and variance): `average` of
+ * them, or as many as arrive in `publish_interval_s`, whichever comes first. */
 static int average(struct gw_unit_rt *u, const struct smamid_reg_window *w,
                    struct smamid_reg_window *out)
 {
-    int i;
+    int i, enough;
 
-    if (u->ucfg->average <= 1) {
+    if (u->ucfg->average <= 1 && u->ucfg->publish_interval_s <= 0) {
         *out = *w;
         return 1;
     }
     if (u->avg_n == 0) {
+        u->avg_started = gw_mono();
         memset(u->avg_sum, 0, sizeof(u->avg_sum));
         memset(u->avg_sumsq, 0, sizeof(u->avg_sumsq));
         u->avg_temp = 0;
@@ -108,12 +110,19 @@ static int average(struct gw_unit_rt *u, const struct smamid_reg_window *w,
     u->avg_temp += (double)w->temp_mdegc * w->count;
     u->avg_count += w->count;
     u->avg_flags |= w->flags;
-    if (++u->avg_n < u->ucfg->average)
+    ++u->avg_n;
+    enough = u->ucfg->publish_interval_s > 0
+                 ? gw_mono() - u->avg_started >= u->ucfg->publish_interval_s ||
+                       (u->ucfg->average > 1 && u->avg_n >= u->ucfg->average)
+                 : u->avg_n >= u->ucfg->average;
+    if (!enough)
         return 0;
     *out = *w;
     for (i = 0; i < 3; i++) {
         double mean = u->avg_sum[i] / u->avg_count;
-        double var = (u->avg_sumsq[i] - u->avg_count * mean * mean) / (u->avg_count - 1);
+        double var = u->avg_count > 1
+                         ? (u->avg_sumsq[i] - u->avg_count * mean * mean) / (u->avg_count - 1)
+                         : 0;
 
         out->mean_ug[i] = (int32_t)lround(mean);
         out->std_ug_q8[i] = (uint32_t)lround(sqrt(var > 0 ? var : 0) * 256);

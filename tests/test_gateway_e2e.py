@@ -312,6 +312,46 @@ class Links(unittest.TestCase):
             sysm.close()
 
 
+class Polling(unittest.TestCase):
+    """publish_interval_s merges windows; an unplugged adapter is reopened by itself."""
+
+    def test_publish_interval_merges_windows(self):
+        sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\n", [("P", 1, ["publish_interval_s = 2"])],
+                      factor=2, poll_interval=0.2)
+        try:
+            sysm.start()
+            time.sleep(9)
+            tilts = sysm.tilts("P")
+            # windows of 40 samples every 0.5 s; a result every 2 s merges about four
+            print(f"{len(tilts)} results in 9 s, samples {[m['samples'] for m in tilts]}")
+            self.assertTrue(3 <= len(tilts) <= 5)
+            self.assertTrue(all(m["samples"] >= 120 for m in tilts[1:]))
+        finally:
+            sysm.close()
+
+    def test_unplugged_adapter_comes_back(self):
+        sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\n", [("U", 1, [])], factor=2,
+                      poll_interval=0.2)
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: len(sysm.tilts("U")) > 3, 20, "results")
+            # the USB adapter goes: the line and everything on it
+            sysm.stop("sim")
+            sysm.stop("socat")
+            sysm.wait_for(lambda: "reopening" in sysm.log("gateway.log"), 10, "a port error")
+            time.sleep(3)
+            n = len(sysm.tilts("U"))
+            sysm.start_line()
+            sysm.start_units()
+            sysm.wait_for(lambda: len(sysm.tilts("U")) > n + 3, 30, "results after the replug")
+            self.assertIn("open again", sysm.log("gateway.log"))
+            seqs = [m["seq"] for m in sysm.tilts("U")]
+            self.assertEqual(sorted(set(seqs)), list(range(1, max(seqs) + 1)))
+            print(f"port reopened by itself; {max(seqs)} results in sequence")
+        finally:
+            sysm.close()
+
+
 class Raw(unittest.TestCase):
     """raw = yes: the ring's samples, each stored and delivered once, none lost."""
 
