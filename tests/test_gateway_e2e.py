@@ -152,9 +152,10 @@ class Durability(unittest.TestCase):
 class Faults(unittest.TestCase):
     """A dead unit stalls nobody; garbled frames and exceptions are survived."""
 
+    # three units, D dead from 10 s to 30 s; G garbles its replies later
     SCENARIO = ("\n[unit 1]\nnoise_mg = 1\n"
                 "\n[unit 2]\nnoise_mg = 1\nfault = dead 10 30\n"
-                "\n[unit 3]\nnoise_mg = 1\nfault = crc 8 14\nfault = exception 16 20\n")
+                "\n[unit 3]\nnoise_mg = 1\nfault = crc 32 36\nfault = exception 38 42\n")
 
     def test_dead_unit_and_bad_frames(self):
         sysm = System(BUILD, self.SCENARIO, [("A", 1, []), ("D", 2, []), ("G", 3, [])],
@@ -163,12 +164,13 @@ class Faults(unittest.TestCase):
             sysm.start()
             sysm.wait_for(lambda: sysm.sim_time() > 50, 60, "50 s simulated")
             tilts = sysm.tilts()
-            # unit A: one window per simulated second; count those from 12 s to 28 s,
-            # while unit D is dead
-            a = {m["unit_window_seq"] for m in tilts if m["unit"] == "A"}
-            rate = len([k for k in a if 12 <= k < 28]) / 16.0
-            print(f"unit A kept {100 * rate:.0f} % of its windows while D was dead")
-            self.assertGreaterEqual(rate, 0.95)
+            # the other two: one window per simulated second each; count those from
+            # 12 s to 28 s, while D is dead
+            for other in ("A", "G"):
+                got = {m["unit_window_seq"] for m in tilts if m["unit"] == other}
+                rate = len([k for k in got if 12 <= k < 28]) / 16.0
+                print(f"unit {other} kept {100 * rate:.0f} % of its windows while D was dead")
+                self.assertGreaterEqual(rate, 0.95)
 
             st = sysm.statuses("D")
             off = [m for m in st if m["status"] == "offline"]
@@ -189,7 +191,7 @@ class Faults(unittest.TestCase):
             self.assertGreater(last["counters"]["exceptions"], 0)
             self.assertEqual(last["status"], "online")
             g_windows = {m["unit_window_seq"] for m in tilts if m["unit"] == "G"}
-            self.assertTrue(any(k > 25 for k in g_windows), "G's results did not resume")
+            self.assertTrue(any(k > 44 for k in g_windows), "G's results did not resume")
             self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
         finally:
             sysm.close()
