@@ -171,7 +171,8 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
         u->identity_ok = 1;
     }
 
-    /* one timeout, at most one retry */
+    /* At most one retry, and not after a timeout: a unit that does not answer
+     * costs one timeout per cycle, no more; a garbled reply is worth asking again. */
     for (attempt = 0; attempt < 2; attempt++) {
         u->requests++;
         r = gw_port_read_input(port, u->ucfg->address, SMAMID_IREG_WINDOW,
@@ -183,8 +184,8 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
             *port_failed = 1;
             break;
         }
-        if (r == GW_IO_EXCEPTION)
-            break; /* the unit answered; asking again at once will not help */
+        if (r == GW_IO_EXCEPTION || r == GW_IO_TIMEOUT)
+            break; /* asking again at once will not help */
     }
     if (r != GW_IO_OK) {
         unit_failed(bus, u, r, detail);

@@ -179,7 +179,7 @@ class Faults(unittest.TestCase):
             self.assertTrue(off, "D never reported offline")
             self.assertTrue(on_after, "D never reported online again")
             # offline within two cycles of the fault's start (10 s simulated, 5 s of wall
-            # time): two cycles of 0.2 s plus the timeout and its retry (2 x 0.2 s)
+            # time): two cycles of 0.2 s plus the timeout of 0.2 s (and a margin)
             late_s = off[0]["time_ms"] / 1000.0 - (sysm.sim_started_wall + 10 / sysm.factor)
             print(f"D offline {late_s:.2f} s after it died; counters {off[-1]['counters']}")
             self.assertLess(late_s, 2 * 0.2 + 2 * 0.2 + 0.2)
@@ -311,6 +311,33 @@ class Links(unittest.TestCase):
         finally:
             if proxy is not None:
                 proxy.close()
+            sysm.close()
+
+
+class Baseline(unittest.TestCase):
+    """The baseline is the first still window, and a command on the command
+    topic takes a new one."""
+
+    def test_reset_baseline_command(self):
+        import subprocess
+        sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\nhold = 6\nturn = 2 10 0\n",
+                      [("B", 1, ["method = triaxial"])], factor=2, poll_interval=0.2)
+        try:
+            sysm.start()
+            # after the turn (8 s simulated) the change is the turn: 10 gon
+            sysm.wait_for(lambda: sysm.sim_time() > 12, 20, "the turn")
+            last = sysm.tilts("B")[-1]
+            self.assertLess(abs(last["change"]["gon"] - 10), 0.1)
+            subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port), "-q", "1",
+                            "-t", "smamid/v1/e2e/gateway/gw1/command",
+                            "-m", '{"unit": "B", "action": "reset_baseline"}'], check=True)
+            time.sleep(2)
+            last = sysm.tilts("B")[-1]
+            print(f"after reset_baseline: angle {last['angle']['gon']:.3f} gon, "
+                  f"change {last['change']['gon']:+.4f} gon")
+            self.assertLess(abs(last["change"]["gon"]), 0.1)
+            self.assertIn("baseline reset on command", sysm.log("gateway.log"))
+        finally:
             sysm.close()
 
 
