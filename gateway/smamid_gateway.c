@@ -160,15 +160,25 @@ static void publish_some(struct daemon *d)
         if (n == 0 && d->nfl == 0)
             *cursor = 0; /* look again from the start: something may have failed quietly */
         for (i = 0; i < n; i++) {
-            if (msgs[i].id > *cursor)
-                *cursor = msgs[i].id;
-            if (!in_flight(d, msgs[i].id) && d->nfl < MAX_INFLIGHT &&
-                gw_mqtt_publish(d->mqtt, msgs[i].topic, msgs[i].payload, msgs[i].len, msgs[i].qos,
-                                msgs[i].retain, msgs[i].id) == 0) {
+            int skip = in_flight(d, msgs[i].id);
+
+            /* The cursor passes a message only once it is in flight: one that
+             * could not be sent (the link just dropped) is taken again next time,
+             * not left for the backlog pass to find seconds later. */
+            if (!skip && (d->nfl >= MAX_INFLIGHT ||
+                          gw_mqtt_publish(d->mqtt, msgs[i].topic, msgs[i].payload, msgs[i].len,
+                                          msgs[i].qos, msgs[i].retain, msgs[i].id) != 0)) {
+                for (; i < n; i++)
+                    free(msgs[i].payload);
+                return;
+            }
+            if (!skip) {
                 d->fl[d->nfl].id = msgs[i].id;
                 d->fl[d->nfl].sent = gw_mono();
                 d->nfl++;
             }
+            if (msgs[i].id > *cursor)
+                *cursor = msgs[i].id;
             free(msgs[i].payload);
         }
     }

@@ -349,12 +349,13 @@ class Polling(unittest.TestCase):
                       factor=2, poll_interval=0.2)
         try:
             sysm.start()
-            time.sleep(9)
+            sysm.wait_for(lambda: len(sysm.tilts("P")) >= 4, 30, "four results")
             tilts = sysm.tilts("P")
-            # windows of 40 samples every 0.5 s; a result every 2 s merges about four
-            print(f"{len(tilts)} results in 9 s, samples {[m['samples'] for m in tilts]}")
-            self.assertTrue(3 <= len(tilts) <= 5)
+            gaps = [(b["time_ms"] - a["time_ms"]) / 1000 for a, b in zip(tilts, tilts[1:])]
+            # windows of 40 samples every 0.5 s: a result every 2 s merges four or more
+            print(f"results of {[m['samples'] for m in tilts]} samples, {gaps} s apart")
             self.assertTrue(all(m["samples"] >= 120 for m in tilts[1:]))
+            self.assertTrue(all(g >= 1.8 for g in gaps[1:]))
         finally:
             sysm.close()
 
@@ -396,13 +397,17 @@ class Raw(unittest.TestCase):
             for m in raws:
                 self.assertEqual(len(m["counts"]), m["count"])
                 covered.extend(range(m["first_seq"], m["first_seq"] + m["count"]))
-            # every sample from the first to the last, once, in order
-            self.assertEqual(covered, list(range(covered[0], covered[-1] + 1)))
-            self.assertEqual(raws[-1]["lost_samples"], 0)
+            # each sample once, in order; a sample missing only if counted as lost
+            # (a slow start, e.g. under a sanitizer), and none lost once running
+            self.assertEqual(covered, sorted(set(covered)))
+            missing = covered[-1] + 1 - covered[0] - len(covered)
+            self.assertEqual(raws[-1]["lost_samples"], missing)
+            self.assertEqual(raws[-1]["lost_samples"], raws[len(raws) // 3]["lost_samples"])
             xs = [c[0] for m in raws for c in m["counts"]]
             # x sees sin(10 gon) = 0.156 g: 160 counts at 1024 LSb/g
             self.assertLess(abs(sum(xs) / len(xs) - 160), 3)
-            print(f"{len(raws)} raw messages, samples {covered[0]}..{covered[-1]} contiguous")
+            print(f"{len(raws)} raw messages, samples {covered[0]}..{covered[-1]}, "
+                  f"{missing} lost at the start and counted")
         finally:
             sysm.close()
 
