@@ -108,6 +108,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     enum smamid_tilt_method m;
     int32_t raw[3], cal[3], angle, change;
     uint32_t sigma, sigma_change;
+    uint64_t seq;
     double lsb = 1e6 / 1024.0, mean_g[3], std_g[3], max_std = 0;
     char when[40], tp[256], *json;
     cJSON *o, *q;
@@ -176,14 +177,15 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         sigma_change = UINT32_MAX;
     }
 
-    u->persist.seq++;
+    /* the next sequence number is taken only if the message is stored */
+    seq = u->persist.seq + 1;
     o = cJSON_CreateObject();
     iso8601(now_ms, when, sizeof(when));
     if (o == NULL || !cJSON_AddStringToObject(o, "schema", "smamid/v1/tilt") ||
         !cJSON_AddStringToObject(o, "site", u->cfg->site) ||
         !cJSON_AddStringToObject(o, "gateway", u->cfg->id) ||
         !cJSON_AddStringToObject(o, "unit", c->name) ||
-        !cJSON_AddNumberToObject(o, "seq", (double)u->persist.seq) ||
+        !cJSON_AddNumberToObject(o, "seq", (double)seq) ||
         !cJSON_AddNumberToObject(o, "unit_window_seq", w->seq) ||
         !cJSON_AddNumberToObject(o, "time_ms", (double)now_ms) ||
         !cJSON_AddStringToObject(o, "time", when) || !add_vec(o, "acc_g", mean_g) ||
@@ -208,10 +210,11 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     if (json == NULL)
         return -1;
     topic(u->cfg, c->name, "tilt", tp, sizeof(tp));
+    u->persist.seq = seq;
     rc = gw_store_put(bus->store, GW_KIND_RESULT, tp, json, strlen(json), u->cfg->qos, 0, now_ms,
                       c->name, &u->persist);
     if (rc != 0)
-        u->persist.seq--; /* not stored: the number is used again */
+        u->persist.seq = seq - 1; /* not stored: the number is used again */
     free(json);
     return rc;
 }
