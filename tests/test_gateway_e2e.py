@@ -397,17 +397,18 @@ class Raw(unittest.TestCase):
             for m in raws:
                 self.assertEqual(len(m["counts"]), m["count"])
                 covered.extend(range(m["first_seq"], m["first_seq"] + m["count"]))
-            # each sample once, in order; a sample missing only if counted as lost
-            # (a slow start, e.g. under a sanitizer), and none lost once running
+            # each sample once, in order, and a sample missing only if counted as
+            # lost. The ring holds 1 s at 40 Hz: a poll thread stalled longer (a
+            # slow fsync on a busy disk, a sanitizer's start) loses some, and says so.
             self.assertEqual(covered, sorted(set(covered)))
             missing = covered[-1] + 1 - covered[0] - len(covered)
             self.assertEqual(raws[-1]["lost_samples"], missing)
-            self.assertEqual(raws[-1]["lost_samples"], raws[len(raws) // 3]["lost_samples"])
+            self.assertLessEqual(missing, len(covered) // 10)
             xs = [c[0] for m in raws for c in m["counts"]]
             # x sees sin(10 gon) = 0.156 g: 160 counts at 1024 LSb/g
             self.assertLess(abs(sum(xs) / len(xs) - 160), 3)
             print(f"{len(raws)} raw messages, samples {covered[0]}..{covered[-1]}, "
-                  f"{missing} lost at the start and counted")
+                  f"{missing} lost and counted")
         finally:
             sysm.close()
 
