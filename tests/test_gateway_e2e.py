@@ -386,13 +386,16 @@ class Raw(unittest.TestCase):
     """raw = yes: the ring's samples, each stored and delivered once, none lost."""
 
     def test_raw_samples_contiguous(self):
+        # half speed: 20 samples a second, so the 40-sample ring spans 2 s of polling
         sysm = System(BUILD, "[unit 1]\nnoise_mg = 3\nstart = 10 0\n", [("R", 1, ["raw = yes"])],
-                      factor=1, poll_interval=0.25)
+                      factor=0.5, poll_interval=0.25)
         try:
             sysm.start()
-            time.sleep(8)
-            raws = [m for t, m in sysm.messages() if t == "smamid/v1/e2e/R/raw"]
-            self.assertGreater(len(raws), 10)
+
+            def raws_now():
+                return [m for t, m in sysm.messages() if t == "smamid/v1/e2e/R/raw"]
+            sysm.wait_for(lambda: len(raws_now()) > 24, 40, "raw messages")
+            raws = raws_now()
             covered = []
             for m in raws:
                 self.assertEqual(len(m["counts"]), m["count"])

@@ -124,6 +124,9 @@ class System:
         self.start_subscriber()
         self.start_line()
         self.start_units()
+        # a gateway that finds no unit backs it off (rightly): start it once the
+        # units answer, or a slow start (a sanitizer) costs the test seconds
+        self.wait_for(lambda: "unit(s) on" in self.log("sim.log"), 20, "the simulated units")
         self.start_gateway()
 
     def messages(self):
