@@ -142,29 +142,3 @@ int gw_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t 
     *cal = p.cal;
     return 0;
 }
-
-int gw_calfile_write(const char *path, const struct smamid_cal *c, const char *unit_name)
-{
-    FILE *f = fopen(path, "w");
-    int i;
-
-    if (f == NULL)
-        return -1;
-    fprintf(f, "# smamid calibration file (docs/calibration-file.md)\n[calibration]\nformat = 1\n");
-    fprintf(f, "unit = %s\n", unit_name);
-    fprintf(f, "ref_temp_c = %.3f\n", c->ref_temp_mdegc / 1000.0);
-    fprintf(f, "temp_range_c = %.3f %.3f\n", c->temp_min_mdegc / 1000.0, c->temp_max_mdegc / 1000.0);
-    fprintf(f, "bias_ug = %ld %ld %ld\n", (long)c->axis[0].bias_ug, (long)c->axis[1].bias_ug,
-            (long)c->axis[2].bias_ug);
-    fprintf(f, "scale_ppb = %ld %ld %ld\n", (long)c->axis[0].scale_ppb, (long)c->axis[1].scale_ppb,
-            (long)c->axis[2].scale_ppb);
-    fprintf(f, "bias_tc_ng_per_c = %ld %ld %ld\n", (long)c->axis[0].bias_tc_ng_per_degc,
-            (long)c->axis[1].bias_tc_ng_per_degc, (long)c->axis[2].bias_tc_ng_per_degc);
-    fprintf(f, "scale_tc_ppb_per_c = %ld %ld %ld\n", (long)c->axis[0].scale_tc_ppb_per_degc,
-            (long)c->axis[1].scale_tc_ppb_per_degc, (long)c->axis[2].scale_tc_ppb_per_degc);
-    fprintf(f, "cross =");
-    for (i = 0; i < 9; i++)
-        fprintf(f, " %.9f", c->cross_q30[i / 3][i % 3] / (double)SMAMID_Q30_ONE);
-    fprintf(f, "\n");
-    return fclose(f) == 0 ? 0 : -1;
-}

@@ -79,7 +79,5 @@ unsigned long gw_config_hash(const char *path);
 
 /* Calibration text file (docs/calibration-file.md) → struct smamid_cal. */
 int gw_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t errlen);
-/* Write one (the field tool's output); returns 0 or -1 with errno. */
-int gw_calfile_write(const char *path, const struct smamid_cal *cal, const char *unit_name);
 
 #endif

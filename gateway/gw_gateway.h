@@ -44,7 +44,6 @@ struct gw_bus_rt {
     pthread_t thread;
     volatile sig_atomic_t *stop;
     struct gw_store *store;
-    char store_path[GW_PATH_MAX];
 };
 
 /* The poll thread of one bus. */

@@ -116,7 +116,7 @@ static int close_run(struct smamid_static *det, uint32_t end_centre,
     int i, ok = 0;
 
     det->still = 0;
-    if (det->acc[0].count >= det->cfg.min_samples && det->acc[0].count > 0) {
+    if (det->acc[0].count >= det->cfg.min_samples) { /* min_samples ≥ 1 */
         r.start = det->start + trim;
         r.end = end_centre - trim;
         for (i = 0; i < 3; i++)

@@ -74,7 +74,7 @@ static void frame_of(const struct smamid_mount *mt, const int32_t ug[3], long do
 static void check_all_methods(const struct smamid_mount *mt, const struct smamid_acc3 *acc)
 {
     long double f[3], s[3];
-    int m, i;
+    int m;
 
     frame_of(mt, acc->ug, f);
     {
@@ -104,7 +104,6 @@ static void check_all_methods(const struct smamid_mount *mt, const struct smamid
                 fail_msg("method %d sigma: %u vs %.1Lf ugon", m, sg, rs);
         }
     }
-    (void)i;
 }
 
 static void test_tilt_every_method_against_long_double(void **state)
