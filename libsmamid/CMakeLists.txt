@@ -11,7 +11,8 @@ add_library(smamid
     regmap.c
     static.c
     stats.c
-    tilt.c)
+    tilt.c
+    alarm.c)
 if(SMAMID_HOST_FIT)
     target_sources(smamid PRIVATE multipos.c)
     target_compile_definitions(smamid PUBLIC SMAMID_HAVE_MULTIPOS=1)

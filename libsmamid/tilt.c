@@ -395,3 +395,40 @@ int smamid_tilt_change(const struct smamid_mount *mount, enum smamid_tilt_method
     }
     return SMAMID_EINVAL;
 }
+
+int smamid_tilt_between(const int32_t ref_ug[3], const int32_t cur_ug[3], int32_t *ret_ugon)
+{
+    int64_t r[3], c[3], cross[3], dot = 0;
+    uint64_t top;
+    unsigned i, sh;
+
+    if (ref_ug == NULL || cur_ug == NULL || ret_ugon == NULL)
+        return SMAMID_ENULL;
+    for (i = 0; i < 3; i++) {
+        r[i] = ref_ug[i];
+        c[i] = cur_ug[i];
+        if (mag(r[i]) > (1u << 28) || mag(c[i]) > (1u << 28))
+            return SMAMID_EINVAL;
+        dot += r[i] * c[i];
+    }
+    if ((r[0] | r[1] | r[2]) == 0 || (c[0] | c[1] | c[2]) == 0)
+        return SMAMID_EDOMAIN;
+    /* products below 2^57: scale all four down together below 2^30, which
+     * keeps the sum of the squares of the cross product within 64 bits */
+    cross[0] = r[1] * c[2] - r[2] * c[1];
+    cross[1] = r[2] * c[0] - r[0] * c[2];
+    cross[2] = r[0] * c[1] - r[1] * c[0];
+    top = mag(dot);
+    for (i = 0; i < 3; i++)
+        top = mag(cross[i]) > top ? mag(cross[i]) : top;
+    sh = smamid__bitlen64(top) > 30 ? smamid__bitlen64(top) - 30 : 0;
+    if (sh > 0) {
+        dot = smamid__round_shift(dot, sh);
+        for (i = 0; i < 3; i++)
+            cross[i] = smamid__round_shift(cross[i], sh);
+    }
+    top = mag(cross[0]) * mag(cross[0]) + mag(cross[1]) * mag(cross[1]) +
+          mag(cross[2]) * mag(cross[2]);
+    *ret_ugon = atan2_64((int64_t)smamid__isqrt64(top), dot);
+    return SMAMID_OK;
+}

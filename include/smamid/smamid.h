@@ -10,6 +10,7 @@
 #ifndef SMAMID_SMAMID_H
 #define SMAMID_SMAMID_H
 
+#include "smamid/alarm.h"
 #include "smamid/angle.h"
 #include "smamid/calib.h"
 #include "smamid/convert.h"

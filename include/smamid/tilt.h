@@ -117,6 +117,16 @@ int smamid_tilt_change(const struct smamid_mount *mount, enum smamid_tilt_method
                        const struct smamid_acc3 *cur, int32_t *ret_dugon,
                        uint32_t *ret_sigma_ugon);
 
+/**
+ * @brief The total change of tilt: the angle between two gravity vectors,
+ *        atan2(|ref × cur|, ref · cur), whatever the axis of the rotation
+ *        (and independent of the mount).
+ * @param[in] ref_ug,cur_ug acceleration per unit axis, µg, each |component| ≤ 2^28
+ * @param[out] ret_ugon the angle, 0 .. 200 gon
+ * @return 0, SMAMID_ENULL, SMAMID_EINVAL (a component too large), SMAMID_EDOMAIN (a zero vector)
+ */
+int smamid_tilt_between(const int32_t ref_ug[3], const int32_t cur_ug[3], int32_t *ret_ugon);
+
 #ifdef __cplusplus
 }
 #endif
