@@ -10,8 +10,8 @@ pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 
 # Everything but main, so the field tool and the tests can link the same code.
 add_library(smamid_gw STATIC
-    gw_calfile.c gw_config.c gw_ini.c gw_log.c gw_modbus.c gw_mqtt.c gw_poll.c gw_result.c
-    gw_store.c)
+    gw_action.c gw_alarm.c gw_calfile.c gw_config.c gw_ini.c gw_log.c gw_modbus.c gw_mqtt.c
+    gw_poll.c gw_result.c gw_store.c)
 target_include_directories(smamid_gw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(smamid_gw PUBLIC smamid::smamid PkgConfig::LIBMODBUS PkgConfig::INIH
     PkgConfig::CJSON PkgConfig::SQLITE eclipse-paho-mqtt-c::paho-mqtt3as Threads::Threads m

@@ -2,6 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "gw_config.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 #include <strings.h>
@@ -207,6 +208,332 @@ static int bus_key(struct gw_ini *ini, struct gw_bus_cfg *b, const char *section
                        section, name);
 }
 
+/* --- alarms ---------------------------------------------------------------- */
+
+static const char *const alarm_key_names[GW_AK_COUNT] = {
+    "change_x", "change_y", "change_total", "rate", "raise_hold_s", "clear_hold_s",
+    "rate_window_s", "rate_of", "offline_s", "saturation", "norm_mg", "temperature_c",
+    "forecast", "forecast_min_rate", "forecast_window_s"};
+
+#define MAX_HOLD_S (7 * 86400.0)
+
+/* "T[/H[/RAISE_HOLD[/CLEAR_HOLD]]] ..." separated by blanks or commas. */
+static int level_spec(struct gw_ini *ini, struct gw_level_spec *sp, const char *section,
+                      const char *name, const char *value, const char *unit, double max)
+{
+    char buf[256], *save = NULL, *tok;
+
+    memset(sp, 0, sizeof(*sp));
+    snprintf(buf, sizeof(buf), "%s", value);
+    for (tok = strtok_r(buf, " \t,", &save); tok != NULL; tok = strtok_r(NULL, " \t,", &save)) {
+        char *part[4] = {NULL, NULL, NULL, NULL}, *p = tok;
+        double v[4] = {0, -1, -1, -1};
+        int k, np = 0;
+
+        if (sp->n == SMAMID_ALARM_MAX_LEVELS)
+            return gw_ini_fail(ini, "[%s] %s: at most %d levels", section, name,
+                               SMAMID_ALARM_MAX_LEVELS);
+        while (np < 4 && p != NULL) {
+            part[np++] = p;
+            p = strchr(p, '/');
+            if (p != NULL)
+                *p++ = '\0';
+        }
+        if (p != NULL)
+            np = 5;
+        for (k = 0; k < np && np <= 4; k++)
+            if (gw_parse_double(part[k], 0, k < 2 ? max : MAX_HOLD_S, &v[k]) != 0)
+                np = 5;
+        if (np > 4 || v[0] <= 0 || v[1] >= v[0])
+            return gw_ini_fail(ini,
+                               "[%s] %s = %s: up to %d levels THRESHOLD[/HYSTERESIS[/RAISE_HOLD_S"
+                               "[/CLEAR_HOLD_S]]], %s, 0 < hysteresis < threshold ≤ %g",
+                               section, name, value, SMAMID_ALARM_MAX_LEVELS, unit, max);
+        if (sp->n > 0 && v[0] <= sp->raise[sp->n - 1])
+            return gw_ini_fail(ini, "[%s] %s = %s: thresholds must rise from level to level",
+                               section, name, value);
+        sp->raise[sp->n] = v[0];
+        sp->hyst[sp->n] = v[1];
+        sp->raise_hold_s[sp->n] = v[2];
+        sp->clear_hold_s[sp->n] = v[3];
+        sp->n++;
+    }
+    if (sp->n == 0)
+        return gw_ini_fail(ini, "[%s] %s: at least one threshold", section, name);
+    return 1;
+}
+
+static int yes_no(struct gw_ini *ini, int *dst, const char *section, const char *name,
+                  const char *value)
+{
+    if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
+        return gw_ini_fail(ini, "[%s] %s = %s: yes or no", section, name, value);
+    *dst = strcmp(value, "yes") == 0;
+    return 1;
+}
+
+static int seconds(struct gw_ini *ini, double *dst, const char *section, const char *name,
+                   const char *value, double lo, double hi)
+{
+    if (gw_parse_double(value, lo, hi, dst) != 0)
+        return gw_ini_fail(ini, "[%s] %s = %s: seconds, %g..%g", section, name, value, lo, hi);
+    return 1;
+}
+
+/* One alarm key (without the unit's "alarm_" prefix); 1 ok, 0 error, -1 not an alarm key. */
+static int alarm_key(struct gw_ini *ini, struct gw_alarm_keys *k, const char *section,
+                     const char *name, const char *value)
+{
+    int i, ok;
+
+    for (i = 0; i < GW_AK_COUNT; i++)
+        if (strcmp(name, alarm_key_names[i]) == 0)
+            break;
+    switch (i) {
+    case GW_AK_CHANGE_X:
+    case GW_AK_CHANGE_Y:
+    case GW_AK_CHANGE_TOTAL:
+        ok = level_spec(ini, &k->change[i - GW_AK_CHANGE_X], section, name, value, "gon", 200);
+        break;
+    case GW_AK_RATE:
+        ok = level_spec(ini, &k->rate, section, name, value, "gon/h", 10000);
+        break;
+    case GW_AK_NORM:
+        ok = level_spec(ini, &k->norm, section, name, value, "mg", 2000);
+        break;
+    case GW_AK_RAISE_HOLD:
+        ok = seconds(ini, &k->raise_hold_s, section, name, value, 0, MAX_HOLD_S);
+        break;
+    case GW_AK_CLEAR_HOLD:
+        ok = seconds(ini, &k->clear_hold_s, section, name, value, 0, MAX_HOLD_S);
+        break;
+    case GW_AK_RATE_WINDOW:
+        ok = seconds(ini, &k->rate_window_s, section, name, value, 10, 7 * 86400);
+        break;
+    case GW_AK_OFFLINE:
+        ok = seconds(ini, &k->offline_s, section, name, value, 0, MAX_HOLD_S);
+        break;
+    case GW_AK_FORECAST_WINDOW:
+        ok = seconds(ini, &k->forecast_window_s, section, name, value, 60, 24 * 86400);
+        break;
+    case GW_AK_RATE_OF:
+        k->rate_of = strcmp(value, "x") == 0 ? 0 : strcmp(value, "y") == 0 ? 1
+                   : strcmp(value, "total") == 0 ? 2 : -1;
+        ok = k->rate_of >= 0 ? 1
+                             : gw_ini_fail(ini, "[%s] %s = %s: x, y or total", section, name,
+                                           value);
+        break;
+    case GW_AK_SATURATION:
+        ok = yes_no(ini, &k->saturation, section, name, value);
+        break;
+    case GW_AK_FORECAST:
+        ok = yes_no(ini, &k->forecast, section, name, value);
+        break;
+    case GW_AK_FORECAST_MIN_RATE:
+        if (gw_parse_double(value, 0.0001, 10000, &k->forecast_min_rate) != 0)
+            return gw_ini_fail(ini, "[%s] %s = %s: gon/h, 0.0001..10000", section, name, value);
+        ok = 1;
+        break;
+    case GW_AK_TEMPERATURE:
+        k->temp_from_cal = strcmp(value, "calibration") == 0;
+        if (!k->temp_from_cal &&
+            (gw_parse_doubles(value, k->temp_c, 2) != 0 || k->temp_c[0] >= k->temp_c[1] ||
+             k->temp_c[0] < -100 || k->temp_c[1] > 200))
+            return gw_ini_fail(ini, "[%s] %s = %s: MIN MAX in °C (−100..200, MIN < MAX) or "
+                                    "calibration (the calibration file's range)",
+                               section, name, value);
+        ok = 1;
+        break;
+    default:
+        return -1;
+    }
+    if (ok)
+        k->set |= 1u << i;
+    return ok;
+}
+
+static int alarms_section_key(struct gw_ini *ini, struct gw_config *c, const char *section,
+                              const char *name, const char *value)
+{
+    int rc = alarm_key(ini, &c->alarm_keys, section, name, value);
+
+    if (c->alarms_line == 0)
+        c->alarms_line = ini->line;
+    if (rc >= 0)
+        return rc;
+    if (strcmp(name, "levels") == 0) {
+        char buf[256], *save = NULL, *tok;
+        int n = 0;
+
+        snprintf(buf, sizeof(buf), "%s", value);
+        for (tok = strtok_r(buf, " \t,", &save); tok != NULL; tok = strtok_r(NULL, " \t,", &save)) {
+            if (n == SMAMID_ALARM_MAX_LEVELS || !name_ok(tok) ||
+                strlen(tok) >= sizeof(c->level_name[0]))
+                return gw_ini_fail(ini, "[%s] levels = %s: up to %d names (letters, digits, "
+                                        "'-', '_', '.'), lowest first",
+                                   section, value, SMAMID_ALARM_MAX_LEVELS);
+            snprintf(c->level_name[++n], sizeof(c->level_name[0]), "%s", tok);
+        }
+        return n > 0 ? 1 : gw_ini_fail(ini, "[%s] levels: at least one name", section);
+    }
+    if (strcmp(name, "action") == 0) {
+        char buf[GW_PATH_MAX], *argv[GW_ACTION_MAX_ARGS + 1];
+
+        if (!copy(ini, c->action, sizeof(c->action), section, name, value))
+            return 0;
+        if (gw_action_argv(c->action, buf, sizeof(buf), argv, GW_ACTION_MAX_ARGS) < 0 ||
+            argv[0][0] != '/')
+            return gw_ini_fail(ini, "[%s] action = %s: an absolute program path and up to %d "
+                                    "arguments, separated by blanks (no shell, no quoting)",
+                               section, value, GW_ACTION_MAX_ARGS - 1);
+        return 1;
+    }
+    if (strcmp(name, "action_timeout_s") == 0)
+        return seconds(ini, &c->action_timeout_s, section, name, value, 0.1, 3600);
+    LONG_KEY("action_min_level", 1, SMAMID_ALARM_MAX_LEVELS, c->action_min_level)
+    return gw_ini_fail(ini,
+                       "[%s] unknown key \"%s\" (change_x, change_y, change_total, rate, "
+                       "raise_hold_s, clear_hold_s, rate_window_s, rate_of, offline_s, "
+                       "saturation, norm_mg, temperature_c, forecast, forecast_min_rate, "
+                       "forecast_window_s, levels, action, action_timeout_s, action_min_level)",
+                       section, name);
+}
+
+int gw_action_argv(const char *action, char *buf, size_t buflen, char **argv, int max)
+{
+    char *save = NULL, *tok;
+    int n = 0;
+
+    if (strlen(action) >= buflen)
+        return -1;
+    snprintf(buf, buflen, "%s", action);
+    for (tok = strtok_r(buf, " \t", &save); tok != NULL; tok = strtok_r(NULL, " \t", &save)) {
+        if (n == max)
+            return -1;
+        argv[n++] = tok;
+    }
+    argv[n] = NULL;
+    return n > 0 ? n : -1;
+}
+
+static void levels_to_cfg(const struct gw_level_spec *sp, double scale, double hold_r,
+                          double hold_c, struct smamid_alarm_cfg *q)
+{
+    int k;
+
+    memset(q, 0, sizeof(*q));
+    q->nlevels = (uint8_t)sp->n;
+    q->flags = SMAMID_ALARM_ABS;
+    for (k = 0; k < sp->n; k++) {
+        /* hysteresis by default a tenth of the threshold */
+        double h = sp->hyst[k] >= 0 ? sp->hyst[k] : sp->raise[k] / 10;
+
+        q->level[k].raise = (int32_t)llround(sp->raise[k] * scale);
+        q->level[k].clear = (int32_t)llround((sp->raise[k] - h) * scale);
+        q->level[k].raise_hold_ms =
+            (uint32_t)llround((sp->raise_hold_s[k] >= 0 ? sp->raise_hold_s[k] : hold_r) * 1000);
+        q->level[k].clear_hold_ms =
+            (uint32_t)llround((sp->clear_hold_s[k] >= 0 ? sp->clear_hold_s[k] : hold_c) * 1000);
+    }
+}
+
+static void one_level(struct smamid_alarm_cfg *q, int32_t raise, int32_t clear, double hold_s)
+{
+    memset(q, 0, sizeof(*q));
+    q->nlevels = 1;
+    q->level[0].raise = raise;
+    q->level[0].clear = clear;
+    q->level[0].raise_hold_ms = (uint32_t)llround(hold_s * 1000);
+}
+
+/* The unit's keys over [alarms], then into the library's units. */
+static int unit_alarms(const struct gw_config *c, struct gw_unit_cfg *u, char *err, size_t errlen)
+{
+    struct gw_alarm_keys k = c->alarm_keys;
+    const struct gw_alarm_keys *uk = &u->alarm_keys;
+    struct smamid_unit_alarm_cfg *a = &u->alarm;
+    int i, q;
+
+    for (i = 0; i < GW_AK_COUNT; i++) {
+        if ((uk->set & (1u << i)) == 0)
+            continue;
+        switch (i) {
+        case GW_AK_CHANGE_X:
+        case GW_AK_CHANGE_Y:
+        case GW_AK_CHANGE_TOTAL:
+            k.change[i] = uk->change[i];
+            break;
+        case GW_AK_RATE: k.rate = uk->rate; break;
+        case GW_AK_NORM: k.norm = uk->norm; break;
+        case GW_AK_RAISE_HOLD: k.raise_hold_s = uk->raise_hold_s; break;
+        case GW_AK_CLEAR_HOLD: k.clear_hold_s = uk->clear_hold_s; break;
+        case GW_AK_RATE_WINDOW: k.rate_window_s = uk->rate_window_s; break;
+        case GW_AK_RATE_OF: k.rate_of = uk->rate_of; break;
+        case GW_AK_OFFLINE: k.offline_s = uk->offline_s; break;
+        case GW_AK_SATURATION: k.saturation = uk->saturation; break;
+        case GW_AK_TEMPERATURE:
+            k.temp_from_cal = uk->temp_from_cal;
+            k.temp_c[0] = uk->temp_c[0];
+            k.temp_c[1] = uk->temp_c[1];
+            break;
+        case GW_AK_FORECAST: k.forecast = uk->forecast; break;
+        case GW_AK_FORECAST_MIN_RATE: k.forecast_min_rate = uk->forecast_min_rate; break;
+        default: k.forecast_window_s = uk->forecast_window_s; break;
+        }
+        k.set |= 1u << i;
+    }
+    memset(a, 0, sizeof(*a));
+    for (q = 0; q < 3; q++)
+        if (k.set & (1u << (GW_AK_CHANGE_X + q)))
+            levels_to_cfg(&k.change[q], 1e6, k.raise_hold_s, k.clear_hold_s, &a->q[q]);
+    if (k.set & (1u << GW_AK_RATE))
+        levels_to_cfg(&k.rate, 1e6, k.raise_hold_s, k.clear_hold_s, &a->q[SMAMID_AQ_RATE]);
+    if (k.set & (1u << GW_AK_NORM))
+        levels_to_cfg(&k.norm, 1e3, 0, 0, &a->q[SMAMID_AQ_NORM]);
+    if (k.offline_s > 0)
+        one_level(&a->q[SMAMID_AQ_OFFLINE], 1, 1, k.offline_s);
+    if (k.saturation)
+        one_level(&a->q[SMAMID_AQ_SATURATION], 1, 1, 0);
+    if (k.set & (1u << GW_AK_TEMPERATURE)) {
+        /* raised half a degree outside the range, cleared back inside */
+        one_level(&a->q[SMAMID_AQ_TEMPERATURE], 500, 1, 0);
+        if (k.temp_from_cal) {
+            a->temp_min_mdegc = u->cal.temp_min_mdegc;
+            a->temp_max_mdegc = u->cal.temp_max_mdegc;
+        } else {
+            a->temp_min_mdegc = (int32_t)llround(k.temp_c[0] * 1000);
+            a->temp_max_mdegc = (int32_t)llround(k.temp_c[1] * 1000);
+        }
+    }
+    a->rate_of = (uint8_t)(k.set & (1u << GW_AK_RATE_OF) ? k.rate_of : u->axis);
+    a->rate_window_ms = (uint32_t)llround(k.rate_window_s * 1000);
+    a->rate_min_span_ms = a->rate_window_ms / 2;
+    if (k.forecast) {
+        a->forecast_min_rate_ugon_h = (int32_t)llround(k.forecast_min_rate * 1e6);
+        a->forecast_min_points = 8;
+        a->forecast_window_ms = (uint32_t)llround(k.forecast_window_s * 1000);
+    }
+    u->alarms = k.forecast != 0;
+    for (q = 0; q < SMAMID_AQ_COUNT; q++)
+        if (a->q[q].nlevels > 0)
+            u->alarms = 1;
+    for (q = 0; q < SMAMID_AQ_COUNT; q++)
+        for (i = 1; i < a->q[q].nlevels; i++)
+            if (a->q[q].level[i].clear <= a->q[q].level[i - 1].raise) {
+                snprintf(err, errlen,
+                         "%s:%d: [unit %s]: alarm level %d clears at or below level %d's "
+                         "threshold: give it a smaller hysteresis",
+                         c->path, u->line, u->name, i + 1, i);
+                return -1;
+            }
+    if (u->alarms && smamid_unit_alarm_check(a) != SMAMID_OK) {
+        snprintf(err, errlen, "%s:%d: [unit %s]: inconsistent alarm limits", c->path, u->line,
+                 u->name);
+        return -1;
+    }
+    return 0;
+}
+
 static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg *u,
                     const char *section, const char *name, const char *value)
 {
@@ -275,6 +602,12 @@ static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg 
         u->raw = strcmp(value, "yes") == 0;
         return 1;
     }
+    if (strncmp(name, "alarm_", 6) == 0) {
+        int rc = alarm_key(ini, &u->alarm_keys, section, name + 6, value);
+
+        if (rc >= 0)
+            return rc;
+    }
     if (strcmp(name, "baseline_gon") == 0) {
         if (gw_parse_double(value, -200, 200, &u->baseline_gon) != 0)
             return gw_ini_fail(ini, "[%s] baseline_gon = %s: −200..200 gon", section, value);
@@ -283,7 +616,8 @@ static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg 
     }
     return gw_ini_fail(ini,
                        "[%s] unknown key \"%s\" (bus, address, calibration, mounting, method, "
-                       "axis, average, publish_interval_s, raw, baseline_gon)",
+                       "axis, average, publish_interval_s, raw, baseline_gon, alarm_KEY with a "
+                       "key of [alarms])",
                        section, name);
 }
 
@@ -297,6 +631,8 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
         return mqtt_key(ini, c, section, name, value);
     if (strcmp(section, "store") == 0)
         return store_key(ini, c, section, name, value);
+    if (strcmp(section, "alarms") == 0)
+        return alarms_section_key(ini, c, section, name, value);
     if (strncmp(section, "bus ", 4) == 0) {
         struct gw_bus_cfg *b;
 
@@ -333,7 +669,7 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
         }
         return unit_key(ini, c, u, section, name, value);
     }
-    return gw_ini_fail(ini, "[%s]: unknown section (gateway, mqtt, store, bus NAME, unit NAME)",
+    return gw_ini_fail(ini, "[%s]: unknown section (gateway, mqtt, store, alarms, bus NAME, unit NAME)",
                        section);
 }
 
@@ -353,6 +689,18 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
     snprintf(cfg->store_path, sizeof(cfg->store_path), "/var/lib/smamid/outbox.sqlite");
     cfg->store_max_mb = 1024;
     cfg->retention_days = 30;
+    {
+        static const char *const names[] = {"normal", "attention", "pre-alarm", "alarm",
+                                            "emergency"};
+
+        for (i = 0; i <= SMAMID_ALARM_MAX_LEVELS; i++)
+            snprintf(cfg->level_name[i], sizeof(cfg->level_name[i]), "%s", names[i]);
+    }
+    cfg->alarm_keys.rate_window_s = 1800;
+    cfg->alarm_keys.forecast_min_rate = 0.05;
+    cfg->alarm_keys.forecast_window_s = 12 * 3600;
+    cfg->action_timeout_s = 10;
+    cfg->action_min_level = 1;
 
     if (gw_ini_parse(path, handler, cfg, err, errlen) != 0)
         return -1;
@@ -383,6 +731,9 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
                 return -1;
             }
     }
+    for (i = 0; i < cfg->nunits; i++)
+        if (unit_alarms(cfg, &cfg->unit[i], err, errlen) != 0)
+            return -1;
     if ((strncmp(cfg->mqtt_uri, "ssl://", 6) == 0 || strncmp(cfg->mqtt_uri, "mqtts://", 8) == 0) &&
         cfg->ca_file[0] == '\0') {
         snprintf(err, errlen, "%s: [mqtt] uri %s needs ca_file to verify the broker", path,

@@ -33,6 +33,31 @@ enum gw_method {
     GW_METHOD_TRIAXIAL /* pitch / tri-axial */
 };
 
+/* Alarm limits as written: in [alarms] (every unit) or as a unit's alarm_*
+ * keys (that unit, key by key); docs/gateway.md. A negative part of a level
+ * takes the default. */
+struct gw_level_spec {
+    int n;
+    double raise[SMAMID_ALARM_MAX_LEVELS], hyst[SMAMID_ALARM_MAX_LEVELS];
+    double raise_hold_s[SMAMID_ALARM_MAX_LEVELS], clear_hold_s[SMAMID_ALARM_MAX_LEVELS];
+};
+
+enum gw_alarm_key {
+    GW_AK_CHANGE_X, GW_AK_CHANGE_Y, GW_AK_CHANGE_TOTAL, GW_AK_RATE, GW_AK_RAISE_HOLD,
+    GW_AK_CLEAR_HOLD, GW_AK_RATE_WINDOW, GW_AK_RATE_OF, GW_AK_OFFLINE, GW_AK_SATURATION,
+    GW_AK_NORM, GW_AK_TEMPERATURE, GW_AK_FORECAST, GW_AK_FORECAST_MIN_RATE,
+    GW_AK_FORECAST_WINDOW, GW_AK_COUNT
+};
+
+struct gw_alarm_keys {
+    unsigned set; /* bit per enum gw_alarm_key given */
+    struct gw_level_spec change[3], rate;
+    struct gw_level_spec norm; /* mg */
+    double raise_hold_s, clear_hold_s, rate_window_s, offline_s;
+    int rate_of, saturation, forecast, temp_from_cal; /* rate_of: 0 x, 1 y, 2 total */
+    double temp_c[2], forecast_min_rate, forecast_window_s;
+};
+
 struct gw_unit_cfg {
     char name[GW_NAME_MAX];
     int bus;     /* index into buses */
@@ -48,6 +73,9 @@ struct gw_unit_cfg {
     int raw;               /* also poll the raw ring and publish its samples */
     int baseline_set;      /* baseline given in the config */
     double baseline_gon;
+    struct gw_alarm_keys alarm_keys; /* this unit's alarm_* keys */
+    int alarms;                      /* anything watched */
+    struct smamid_unit_alarm_cfg alarm; /* the merged limits, in library units */
     int line;         /* first key of the section */
     int address_line; /* the address key */
 };
@@ -68,7 +96,18 @@ struct gw_config {
     int nbus;
     struct gw_unit_cfg unit[GW_MAX_UNITS];
     int nunits;
+    /* [alarms] */
+    struct gw_alarm_keys alarm_keys;
+    char level_name[SMAMID_ALARM_MAX_LEVELS + 1][24]; /* [0] is "normal" */
+    char action[GW_PATH_MAX];        /* program and arguments, split on blanks, no shell */
+    double action_timeout_s;
+    int action_min_level;
+    int alarms_line;
 };
+
+#define GW_ACTION_MAX_ARGS 16
+/* Split cfg->action into argv (NULL-terminated, pointing into buf). */
+int gw_action_argv(const char *action, char *buf, size_t buflen, char **argv, int max);
 
 /* Load and check the whole file (and every unit's calibration file).
  * Returns 0, or -1 with "FILE:LINE: [section] key: what is allowed" in err. */

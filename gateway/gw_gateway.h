@@ -34,6 +34,7 @@ struct gw_unit_rt {
     uint32_t next_raw_seq;       /* first raw sample not yet stored */
     int have_raw;
     unsigned long raw_lost;      /* samples that left the ring before a read */
+    struct gw_alarm_rt *alarm;   /* NULL when nothing is watched (gw_alarm.c) */
 };
 
 struct gw_bus_rt {
@@ -60,6 +61,12 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smami
                  const int16_t (*samples)[3], int64_t now_ms);
 /* Store the unit's retained status message. */
 int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
+
+/* "2026-12-12T08:01:15.800Z" */
+void gw_iso8601(int64_t ms, char *buf, size_t n);
+/* A message's common head: schema, site, gateway, unit, time_ms, time. */
+struct cJSON;
+struct cJSON *gw_json_head(const char *schema, const struct gw_unit_rt *u, int64_t now_ms);
 
 int64_t gw_now_ms(void);
 double gw_mono(void);

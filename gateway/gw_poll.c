@@ -7,6 +7,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "gw_alarm.h"
 #include "gw_gateway.h"
 #include "gw_log.h"
 #include "gw_modbus.h"
@@ -272,9 +273,13 @@ void *gw_poll_thread(void *arg)
         for (i = 0; i < bus->nunits && !*bus->stop && !port_failed; i++) {
             struct gw_unit_rt *u = bus->units[i];
 
-            if (gw_mono() < u->next_try)
+            if (gw_mono() < u->next_try) {
+                gw_alarm_no_data(bus, u, gw_now_ms());
                 continue;
+            }
             poll_unit(bus, port, u, &port_failed);
+            if (u->status != GW_UNIT_ONLINE)
+                gw_alarm_no_data(bus, u, gw_now_ms());
             if (u->ucfg->raw && u->status == GW_UNIT_ONLINE && !port_failed)
                 poll_raw(bus, port, u, &port_failed);
         }

@@ -10,6 +10,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "gw_alarm.h"
 #include "gw_gateway.h"
 #include "gw_log.h"
 
@@ -32,7 +33,7 @@ double gw_mono(void)
     return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
 }
 
-static void iso8601(int64_t ms, char *buf, size_t n)
+void gw_iso8601(int64_t ms, char *buf, size_t n)
 {
     time_t s = (time_t)(ms / 1000);
     struct tm tm;
@@ -41,6 +42,21 @@ static void iso8601(int64_t ms, char *buf, size_t n)
     gmtime_r(&s, &tm);
     strftime(t, sizeof(t), "%Y-%m-%dT%H:%M:%S", &tm);
     snprintf(buf, n, "%s.%03dZ", t, (int)(ms % 1000));
+}
+
+cJSON *gw_json_head(const char *schema, const struct gw_unit_rt *u, int64_t now_ms)
+{
+    cJSON *o = cJSON_CreateObject();
+    char when[40];
+
+    gw_iso8601(now_ms, when, sizeof(when));
+    cJSON_AddStringToObject(o, "schema", schema);
+    cJSON_AddStringToObject(o, "site", u->cfg->site);
+    cJSON_AddStringToObject(o, "gateway", u->cfg->id);
+    cJSON_AddStringToObject(o, "unit", u->ucfg->name);
+    cJSON_AddNumberToObject(o, "time_ms", (double)now_ms);
+    cJSON_AddStringToObject(o, "time", when);
+    return o;
 }
 
 static const char *const method_names[] = {"x", "y", "z", "biaxial", "biaxial", "triaxial",
@@ -99,6 +115,44 @@ static void topic(const struct gw_config *c, const char *unit, const char *leaf,
     snprintf(buf, n, "smamid/v1/%s/%s/%s", c->site, unit, leaf);
 }
 
+/* The changes the alarms watch: about x (h1) and y (h2), each by the unit's
+ * method when it is the unit's axis and tri-axially otherwise, and the
+ * total (the angle between the baseline's and today's gravity). A baseline
+ * given in the config is an angle only: then only the unit's axis is known. */
+static void alarm_obs(const struct gw_unit_rt *u, const struct smamid_acc3 *acc, int32_t change,
+                      const struct smamid_reg_window *w, struct gw_alarm_obs *obs)
+{
+    const struct gw_unit_cfg *c = u->ucfg;
+    static const enum smamid_tilt_method other[2] = {SMAMID_TILT_PITCH, SMAMID_TILT_TRI_H2};
+    int k;
+
+    memset(obs, 0, sizeof(*obs));
+    obs->have_change = c->baseline_set || u->persist.have_baseline;
+    for (k = 0; k < 2 && obs->have_change; k++) {
+        struct smamid_acc3 base;
+
+        if (k == c->axis) {
+            obs->change_ugon[k] = change;
+            continue;
+        }
+        if (!u->persist.have_baseline)
+            continue;
+        memcpy(base.ug, u->persist.base_ug, sizeof(base.ug));
+        memset(base.sigma_ug_q8, 0, sizeof(base.sigma_ug_q8));
+        if (smamid_tilt_change(&c->mount, other[k], SMAMID_REF_ANGLE, &base, acc,
+                               &obs->change_ugon[k], NULL) != SMAMID_OK)
+            obs->change_ugon[k] = 0;
+    }
+    if (u->persist.have_baseline && !c->baseline_set &&
+        smamid_tilt_between(u->persist.base_ug, acc->ug, &obs->change_ugon[2]) != SMAMID_OK)
+        obs->change_ugon[2] = 0;
+    memcpy(obs->acc_ug, acc->ug, sizeof(obs->acc_ug));
+    obs->temp_mdegc = w->temp_mdegc;
+    obs->saturated = (w->flags & SMAMID_WIN_SATURATED) != 0;
+    obs->window_seq = w->seq;
+    obs->end_uptime_ms = w->end_uptime_ms;
+}
+
 int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_window *w,
                     int64_t now_ms)
 {
@@ -111,6 +165,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     uint64_t seq;
     double lsb = 1e6 / 1024.0, mean_g[3], std_g[3], max_std = 0;
     char when[40], tp[256], *json;
+    struct gw_alarm_obs obs;
     cJSON *o, *q;
     int i, rc, still;
 
@@ -176,11 +231,12 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         change = 0;
         sigma_change = UINT32_MAX;
     }
+    alarm_obs(u, &acc, change, w, &obs);
 
     /* the next sequence number is taken only if the message is stored */
     seq = u->persist.seq + 1;
     o = cJSON_CreateObject();
-    iso8601(now_ms, when, sizeof(when));
+    gw_iso8601(now_ms, when, sizeof(when));
     if (o == NULL || !cJSON_AddStringToObject(o, "schema", "smamid/v1/tilt") ||
         !cJSON_AddStringToObject(o, "site", u->cfg->site) ||
         !cJSON_AddStringToObject(o, "gateway", u->cfg->id) ||
@@ -205,6 +261,8 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     cJSON_AddBoolToObject(q, "calibrated", u->ucfg->has_cal || (w->flags & SMAMID_WIN_CALIBRATED));
     cJSON_AddBoolToObject(q, "temp_clamped", (prep.flags & SMAMID_CAL_PREP_CLAMPED) != 0);
     cJSON_AddNumberToObject(q, "missed_windows", (double)u->missed_windows);
+    cJSON_AddNumberToObject(o, "unit_uptime_s", w->end_uptime_ms / 1000.0);
+    gw_alarm_window(u, &obs, o);
     json = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
     if (json == NULL)
@@ -216,6 +274,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     if (rc != 0)
         u->persist.seq = seq - 1; /* not stored: the number is used again */
     free(json);
+    gw_alarm_commit(bus, u, now_ms);
     return rc;
 }
 
@@ -283,7 +342,7 @@ int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
 
     if (o == NULL)
         return -1;
-    iso8601(now_ms, when, sizeof(when));
+    gw_iso8601(now_ms, when, sizeof(when));
     cJSON_AddStringToObject(o, "schema", "smamid/v1/unit-status");
     cJSON_AddStringToObject(o, "unit", u->ucfg->name);
     cJSON_AddStringToObject(o, "gateway", u->cfg->id);
@@ -302,6 +361,7 @@ int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
     cJSON_AddNumberToObject(cnt, "windows", (double)u->windows);
     cJSON_AddNumberToObject(cnt, "missed_windows", (double)u->missed_windows);
     cJSON_AddNumberToObject(cnt, "unit_restarts", (double)u->restarts);
+    gw_alarm_status(u, o);
     json = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
     if (json == NULL)

@@ -29,7 +29,8 @@ unsigned long gw_store_puts(void)
 struct gw_store {
     sqlite3 *db;
     long max_mb;
-    sqlite3_stmt *put, *fetch_live, *fetch_old, *del, *unit_put, *unit_get;
+    sqlite3_stmt *put, *supersede, *fetch_live, *fetch_old, *fetch_alarm, *del, *unit_put,
+        *unit_get;
 };
 
 static const char schema[] =
@@ -40,9 +41,17 @@ static const char schema[] =
     "  kind INTEGER NOT NULL, qos INTEGER NOT NULL, retain INTEGER NOT NULL,"
     "  created_ms INTEGER NOT NULL, topic TEXT NOT NULL, payload BLOB NOT NULL);"
     "CREATE INDEX IF NOT EXISTS outbox_created ON outbox(created_ms);"
+    "CREATE INDEX IF NOT EXISTS outbox_retained ON outbox(topic) WHERE retain = 1;"
+    "CREATE INDEX IF NOT EXISTS outbox_alarm ON outbox(id) WHERE kind = 0;"
     "CREATE TABLE IF NOT EXISTS unit_state ("
     "  unit TEXT PRIMARY KEY, seq INTEGER NOT NULL, have_baseline INTEGER NOT NULL,"
     "  bx INTEGER, by INTEGER, bz INTEGER, sx INTEGER, sy INTEGER, sz INTEGER);";
+
+/* Columns added after the first release: a store made before gets them here
+ * (the error for a column that exists already is expected and ignored). */
+static const char *const migrations[] = {
+    "ALTER TABLE unit_state ADD COLUMN alarm_seq INTEGER NOT NULL DEFAULT 0",
+    "ALTER TABLE unit_state ADD COLUMN alarms TEXT NOT NULL DEFAULT ''"};
 
 static int prepare(struct gw_store *s, sqlite3_stmt **st, const char *sql)
 {
@@ -115,16 +124,27 @@ int gw_store_open(const char *path, long max_mb, struct gw_store **ret, char *er
         gw_store_close(s);
         return -1;
     }
+    {
+        size_t i;
+
+        for (i = 0; i < sizeof(migrations) / sizeof(migrations[0]); i++)
+            sqlite3_exec(s->db, migrations[i], NULL, NULL, NULL);
+    }
     if (prepare(s, &s->put, "INSERT INTO outbox(kind, qos, retain, created_ms, topic, payload) "
                             "VALUES(?,?,?,?,?,?)") ||
+        prepare(s, &s->supersede, "DELETE FROM outbox WHERE retain = 1 AND topic = ?") ||
+        prepare(s, &s->fetch_alarm, "SELECT id, kind, qos, retain, created_ms, topic, payload "
+                                    "FROM outbox WHERE id > ? AND kind = 0 ORDER BY id LIMIT ?") ||
         prepare(s, &s->fetch_live, "SELECT id, kind, qos, retain, created_ms, topic, payload "
                                    "FROM outbox WHERE id > ? AND created_ms >= ? ORDER BY id LIMIT ?") ||
         prepare(s, &s->fetch_old, "SELECT id, kind, qos, retain, created_ms, topic, payload "
                                   "FROM outbox WHERE id > ? AND created_ms < ? ORDER BY id LIMIT ?") ||
         prepare(s, &s->del, "DELETE FROM outbox WHERE id = ?") ||
-        prepare(s, &s->unit_put, "INSERT OR REPLACE INTO unit_state VALUES(?,?,?,?,?,?,?,?,?)") ||
-        prepare(s, &s->unit_get, "SELECT seq, have_baseline, bx, by, bz, sx, sy, sz "
-                                 "FROM unit_state WHERE unit = ?")) {
+        prepare(s, &s->unit_put, "INSERT OR REPLACE INTO unit_state(unit, seq, have_baseline, "
+                                 "bx, by, bz, sx, sy, sz, alarm_seq, alarms) "
+                                 "VALUES(?,?,?,?,?,?,?,?,?,?,?)") ||
+        prepare(s, &s->unit_get, "SELECT seq, have_baseline, bx, by, bz, sx, sy, sz, alarm_seq, "
+                                 "alarms FROM unit_state WHERE unit = ?")) {
         snprintf(err, errlen, "store %s: %s", path, sqlite3_errmsg(s->db));
         gw_store_close(s);
         return -1;
@@ -138,6 +158,8 @@ void gw_store_close(struct gw_store *s)
     if (s == NULL)
         return;
     sqlite3_finalize(s->put);
+    sqlite3_finalize(s->supersede);
+    sqlite3_finalize(s->fetch_alarm);
     sqlite3_finalize(s->fetch_live);
     sqlite3_finalize(s->fetch_old);
     sqlite3_finalize(s->del);
@@ -152,46 +174,80 @@ static int exec(struct gw_store *s, const char *sql)
     return sqlite3_exec(s->db, sql, NULL, NULL, NULL) == SQLITE_OK ? 0 : -1;
 }
 
-int gw_store_put(struct gw_store *s, int kind, const char *topic, const char *payload, size_t len,
-                 int qos, int retain, int64_t created_ms, const char *unit,
-                 const struct gw_unit_persist *state)
+static int put_one(struct gw_store *s, const struct gw_put *m)
 {
-    int ok;
+    int ok = 1;
+
+    if (m->retain) {
+        sqlite3_bind_text(s->supersede, 1, m->topic, -1, SQLITE_STATIC);
+        ok = sqlite3_step(s->supersede) == SQLITE_DONE;
+        sqlite3_reset(s->supersede);
+    }
+    sqlite3_bind_int(s->put, 1, m->kind);
+    sqlite3_bind_int(s->put, 2, m->qos);
+    sqlite3_bind_int(s->put, 3, m->retain);
+    sqlite3_bind_int64(s->put, 4, m->created_ms);
+    sqlite3_bind_text(s->put, 5, m->topic, -1, SQLITE_STATIC);
+    sqlite3_bind_blob(s->put, 6, m->payload, (int)m->len, SQLITE_STATIC);
+    ok = ok && sqlite3_step(s->put) == SQLITE_DONE;
+    sqlite3_reset(s->put);
+    return ok;
+}
+
+static int put_unit(struct gw_store *s, const char *unit, const struct gw_unit_persist *state)
+{
+    char levels[GW_ALARM_QUANTITIES + 1];
+    int i, ok;
+
+    for (i = 0; i < GW_ALARM_QUANTITIES; i++)
+        levels[i] = (char)('0' + (state->alarm_level[i] % 10));
+    levels[GW_ALARM_QUANTITIES] = '\0';
+    sqlite3_bind_text(s->unit_put, 1, unit, -1, SQLITE_STATIC);
+    sqlite3_bind_int64(s->unit_put, 2, (sqlite3_int64)state->seq);
+    sqlite3_bind_int(s->unit_put, 3, state->have_baseline);
+    for (i = 0; i < 3; i++) {
+        sqlite3_bind_int(s->unit_put, 4 + i, state->base_ug[i]);
+        sqlite3_bind_int64(s->unit_put, 7 + i, state->base_sigma_ug_q8[i]);
+    }
+    sqlite3_bind_int64(s->unit_put, 10, (sqlite3_int64)state->alarm_seq);
+    sqlite3_bind_text(s->unit_put, 11, levels, -1, SQLITE_TRANSIENT);
+    ok = sqlite3_step(s->unit_put) == SQLITE_DONE;
+    sqlite3_reset(s->unit_put);
+    return ok;
+}
+
+int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
+                      const struct gw_unit_persist *state)
+{
+    int ok = 1, i;
 
     if (exec(s, "BEGIN IMMEDIATE") != 0) {
         gw_log(LOG_ERR, "store: begin: %s", sqlite3_errmsg(s->db));
         return -1;
     }
-    sqlite3_bind_int(s->put, 1, kind);
-    sqlite3_bind_int(s->put, 2, qos);
-    sqlite3_bind_int(s->put, 3, retain);
-    sqlite3_bind_int64(s->put, 4, created_ms);
-    sqlite3_bind_text(s->put, 5, topic, -1, SQLITE_STATIC);
-    sqlite3_bind_blob(s->put, 6, payload, (int)len, SQLITE_STATIC);
-    ok = sqlite3_step(s->put) == SQLITE_DONE;
-    sqlite3_reset(s->put);
-    if (ok && unit != NULL) {
-        int i;
-
-        sqlite3_bind_text(s->unit_put, 1, unit, -1, SQLITE_STATIC);
-        sqlite3_bind_int64(s->unit_put, 2, (sqlite3_int64)state->seq);
-        sqlite3_bind_int(s->unit_put, 3, state->have_baseline);
-        for (i = 0; i < 3; i++) {
-            sqlite3_bind_int(s->unit_put, 4 + i, state->base_ug[i]);
-            sqlite3_bind_int64(s->unit_put, 7 + i, state->base_sigma_ug_q8[i]);
-        }
-        ok = sqlite3_step(s->unit_put) == SQLITE_DONE;
-        sqlite3_reset(s->unit_put);
-    }
+    for (i = 0; i < n && ok; i++)
+        ok = put_one(s, &msgs[i]);
+    if (ok && unit != NULL)
+        ok = put_unit(s, unit, state);
     if (!ok || exec(s, "COMMIT") != 0) {
-        gw_log(LOG_ERR, "store: cannot store a message for %s: %s", topic, sqlite3_errmsg(s->db));
+        gw_log(LOG_ERR, "store: cannot store %d message(s) for %s: %s", n,
+               n > 0 ? msgs[0].topic : unit, sqlite3_errmsg(s->db));
         exec(s, "ROLLBACK");
         return -1;
     }
     pthread_mutex_lock(&puts_lock);
-    stored_total++;
+    stored_total += (unsigned long)n;
     pthread_mutex_unlock(&puts_lock);
     return 0;
+}
+
+int gw_store_put(struct gw_store *s, int kind, const char *topic, const char *payload, size_t len,
+                 int qos, int retain, int64_t created_ms, const char *unit,
+                 const struct gw_unit_persist *state)
+{
+    const struct gw_put m = {kind, qos, retain, topic, payload, len, created_ms};
+
+    return gw_store_put_many(s, &m, 1, unit, state);
 }
 
 int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_persist *st)
@@ -208,21 +264,23 @@ int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_pers
             st->base_ug[i] = sqlite3_column_int(s->unit_get, 2 + i);
             st->base_sigma_ug_q8[i] = (uint32_t)sqlite3_column_int64(s->unit_get, 5 + i);
         }
+        st->alarm_seq = (uint64_t)sqlite3_column_int64(s->unit_get, 8);
+        {
+            const char *lv = (const char *)sqlite3_column_text(s->unit_get, 9);
+
+            for (i = 0; lv != NULL && i < GW_ALARM_QUANTITIES && lv[i] >= '0' && lv[i] <= '9'; i++)
+                st->alarm_level[i] = (uint8_t)(lv[i] - '0');
+        }
     }
     sqlite3_reset(s->unit_get);
     return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : -1;
 }
 
-int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, struct gw_msg *out,
-                   int max)
+static int fetch_rows(sqlite3_stmt *st, struct gw_msg *out, int max)
 {
-    sqlite3_stmt *st = live_since_ms >= 0 ? s->fetch_live : s->fetch_old;
-    int n = 0, rc;
+    int n = 0;
 
-    sqlite3_bind_int64(st, 1, after_id);
-    sqlite3_bind_int64(st, 2, live_since_ms >= 0 ? live_since_ms : -live_since_ms);
-    sqlite3_bind_int(st, 3, max);
-    while (n < max && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+    while (n < max && sqlite3_step(st) == SQLITE_ROW) {
         struct gw_msg *m = &out[n];
         const void *p = sqlite3_column_blob(st, 6);
         int len = sqlite3_column_bytes(st, 6);
@@ -244,6 +302,24 @@ int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, 
     }
     sqlite3_reset(st);
     return n;
+}
+
+int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, struct gw_msg *out,
+                   int max)
+{
+    sqlite3_stmt *st = live_since_ms >= 0 ? s->fetch_live : s->fetch_old;
+
+    sqlite3_bind_int64(st, 1, after_id);
+    sqlite3_bind_int64(st, 2, live_since_ms >= 0 ? live_since_ms : -live_since_ms);
+    sqlite3_bind_int(st, 3, max);
+    return fetch_rows(st, out, max);
+}
+
+int gw_store_fetch_alarms(struct gw_store *s, int64_t after_id, struct gw_msg *out, int max)
+{
+    sqlite3_bind_int64(s->fetch_alarm, 1, after_id);
+    sqlite3_bind_int(s->fetch_alarm, 2, max);
+    return fetch_rows(s->fetch_alarm, out, max);
 }
 
 int gw_store_delete(struct gw_store *s, const int64_t *ids, int n)

@@ -25,11 +25,26 @@ struct gw_msg {
     size_t len;
 };
 
+#define GW_ALARM_QUANTITIES 8 /* SMAMID_AQ_COUNT */
+
 struct gw_unit_persist {
     uint64_t seq;           /* last per-unit sequence number used */
     int have_baseline;
     int32_t base_ug[3];
     uint32_t base_sigma_ug_q8[3];
+    uint64_t alarm_seq;     /* last alarm event number used */
+    uint8_t alarm_level[GW_ALARM_QUANTITIES]; /* current level per quantity */
+};
+
+/* One message to store. A retained one replaces any retained message on the
+ * same topic not yet sent: only the newest state may reach the broker, and
+ * live-first sending must not let an older one overwrite it. */
+struct gw_put {
+    int kind, qos, retain;
+    const char *topic;
+    const char *payload;
+    size_t len;
+    int64_t created_ms;
 };
 
 /* Open (creating if needed). A file that fails SQLite's integrity check is
@@ -42,6 +57,10 @@ void gw_store_close(struct gw_store *s);
 int gw_store_put(struct gw_store *s, int kind, const char *topic, const char *payload, size_t len,
                  int qos, int retain, int64_t created_ms, const char *unit,
                  const struct gw_unit_persist *state);
+/* Several messages and the unit's state in one transaction: a crash keeps
+ * all or none (an alarm event and the level it moved to stay together). */
+int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
+                      const struct gw_unit_persist *state);
 /* Messages stored so far by every handle of this process. */
 unsigned long gw_store_puts(void);
 int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_persist *st);
@@ -51,6 +70,8 @@ int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_pers
  * -live_since_ms (the backlog). Returns how many, or -1. */
 int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, struct gw_msg *out,
                    int max);
+/* Alarm messages only, id > after_id, oldest first: they go before anything else. */
+int gw_store_fetch_alarms(struct gw_store *s, int64_t after_id, struct gw_msg *out, int max);
 int gw_store_delete(struct gw_store *s, const int64_t *ids, int n);
 long gw_store_count(struct gw_store *s);
 /* Apply the size cap and the retention; returns rows deleted. */

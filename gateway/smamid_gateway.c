@@ -14,6 +14,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "gw_alarm.h"
 #include "gw_config.h"
 #include "gw_gateway.h"
 #include "gw_log.h"
@@ -49,7 +50,7 @@ struct daemon {
     char status_topic[256], command_topic[256];
     struct inflight fl[MAX_INFLIGHT];
     int nfl;
-    int64_t cursor_live, cursor_old;
+    int64_t cursor_alarm, cursor_live, cursor_old;
     unsigned generation;
     unsigned long seen_puts; /* gw_store_puts() when the outbox was last looked at */
     double last_look;
@@ -95,6 +96,10 @@ static int start_polling(struct daemon *d)
         u->cfg = d->cfg;
         u->ucfg = &d->cfg->unit[i];
         gw_store_unit_load(d->store, u->ucfg->name, &u->persist);
+        if (gw_alarm_start(u) != 0) {
+            gw_log(LOG_ERR, "unit %s: cannot set up its alarms", u->ucfg->name);
+            return -1;
+        }
         bus->units[bus->nunits++] = u;
     }
     for (b = 0; b < d->cfg->nbus; b++) {
@@ -122,7 +127,7 @@ static int start_polling(struct daemon *d)
 
 static void stop_polling(struct daemon *d)
 {
-    int b;
+    int b, i;
 
     d->poll_stop = 1;
     for (b = 0; b < d->cfg->nbus; b++) {
@@ -132,6 +137,8 @@ static void stop_polling(struct daemon *d)
         gw_store_close(d->buses[b].store);
         d->buses[b].store = NULL;
     }
+    for (i = 0; i < d->cfg->nunits; i++)
+        gw_alarm_stop(&d->units[i]);
 }
 
 static int in_flight(const struct daemon *d, int64_t id)
@@ -144,18 +151,21 @@ static int in_flight(const struct daemon *d, int64_t id)
     return 0;
 }
 
-/* Send what the outbox holds: what was stored in the last seconds first, then
- * the backlog, oldest first, at most MAX_INFLIGHT unacknowledged. */
+/* Send what the outbox holds: alarms first, in the order they happened; then
+ * what was stored in the last seconds; then the backlog, oldest first; at
+ * most MAX_INFLIGHT unacknowledged. */
 static void publish_some(struct daemon *d)
 {
     struct gw_msg msgs[MAX_INFLIGHT];
     int pass;
 
-    for (pass = 0; pass < 2 && d->nfl < MAX_INFLIGHT; pass++) {
+    for (pass = 0; pass < 3 && d->nfl < MAX_INFLIGHT; pass++) {
         int64_t since = gw_now_ms() - LIVE_WINDOW_MS;
-        int64_t *cursor = pass == 0 ? &d->cursor_live : &d->cursor_old;
-        int n = gw_store_fetch(d->store, *cursor, pass == 0 ? since : -since, msgs,
-                               MAX_INFLIGHT - d->nfl), i;
+        int64_t *cursor = pass == 0 ? &d->cursor_alarm : pass == 1 ? &d->cursor_live : &d->cursor_old;
+        int n = pass == 0 ? gw_store_fetch_alarms(d->store, *cursor, msgs, MAX_INFLIGHT - d->nfl)
+                          : gw_store_fetch(d->store, *cursor, pass == 1 ? since : -since, msgs,
+                                           MAX_INFLIGHT - d->nfl),
+            i;
 
         if (n == 0 && d->nfl == 0)
             *cursor = 0; /* look again from the start: something may have failed quietly */
@@ -242,7 +252,7 @@ static void publisher_step(struct daemon *d)
         d->generation = gen;
         d->nfl = 0;
         d->last_look = 0;
-        d->cursor_live = d->cursor_old = 0;
+        d->cursor_alarm = d->cursor_live = d->cursor_old = 0;
         if (birth != NULL) {
             gw_store_put(d->store, GW_KIND_STATUS, d->status_topic, birth, strlen(birth), 1, 1,
                          gw_now_ms(), NULL, NULL);
@@ -396,8 +406,9 @@ int main(int argc, char **argv)
                        "outbox %s (%ld waiting)",
            GW_VERSION, d.cfg->site, d.cfg->id, d.cfg->nunits, d.cfg->nbus, d.cfg->store_path,
            gw_store_count(d.store));
-    if (start_polling(&d) != 0) {
+    if (gw_action_start() != 0 || start_polling(&d) != 0) {
         stop_polling(&d);
+        gw_action_stop();
         return 1;
     }
 
@@ -434,6 +445,7 @@ int main(int argc, char **argv)
             sleep_ms(20);
         }
     }
+    gw_action_stop();
     gw_log(LOG_NOTICE, "stopped with %ld message(s) kept in the outbox", gw_store_count(d.store));
     gw_mqtt_stop(d.mqtt, offline);
     gw_store_close(d.store);

@@ -1,0 +1,279 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * Alarm actions: a siren relay, an SMS modem script. Each event is run as
+ * `program args...` (split on blanks when the config was read; no shell, so
+ * nothing in an event can become a command) with the event's JSON on its
+ * standard input. One thread owns every child: the poll threads only queue,
+ * so a program that hangs never holds up polling; it is killed, with its
+ * process group, after the timeout.
+ */
+#define _GNU_SOURCE /* posix_spawn_file_actions_addclosefrom_np */
+#include <errno.h>
+#include <fcntl.h>
+#include <pthread.h>
+#include <signal.h>
+#include <spawn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "gw_alarm.h"
+#include "gw_config.h"
+#include "gw_gateway.h"
+#include "gw_log.h"
+
+extern char **environ;
+
+#define QUEUE_MAX 64
+#define RUNNING_MAX 4
+
+struct job {
+    char action[GW_PATH_MAX];
+    char unit[GW_NAME_MAX];
+    char *json;
+    double timeout_s;
+};
+
+struct child {
+    pid_t pid;
+    double started, deadline;
+    int killed;
+    char unit[GW_NAME_MAX], program[GW_PATH_MAX];
+};
+
+static struct {
+    pthread_t thread;
+    int running, stop;
+    struct job queue[QUEUE_MAX];
+    int head, n;
+    unsigned long started, failed;
+} R;
+static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+static pthread_cond_t wake = PTHREAD_COND_INITIALIZER;
+
+void gw_action_counts(unsigned long *started, unsigned long *failed)
+{
+    pthread_mutex_lock(&lock);
+    *started = R.started;
+    *failed = R.failed;
+    pthread_mutex_unlock(&lock);
+}
+
+static void count_failure(void)
+{
+    pthread_mutex_lock(&lock);
+    R.failed++;
+    pthread_mutex_unlock(&lock);
+}
+
+void gw_action_submit(const struct gw_config *cfg, const char *unit, const char *json)
+{
+    struct job *j;
+
+    pthread_mutex_lock(&lock);
+    if (!R.running || R.n == QUEUE_MAX) {
+        R.failed++;
+        pthread_mutex_unlock(&lock);
+        gw_log(LOG_ERR, "unit %s: alarm action not run: %s", unit,
+               R.running ? "64 actions already waiting" : "actions are not running");
+        return;
+    }
+    j = &R.queue[(R.head + R.n) % QUEUE_MAX];
+    snprintf(j->action, sizeof(j->action), "%s", cfg->action);
+    snprintf(j->unit, sizeof(j->unit), "%s", unit);
+    j->json = strdup(json);
+    j->timeout_s = cfg->action_timeout_s;
+    if (j->json == NULL) {
+        R.failed++;
+        pthread_mutex_unlock(&lock);
+        gw_log(LOG_ERR, "unit %s: alarm action not run: out of memory", unit);
+        return;
+    }
+    R.n++;
+    pthread_cond_signal(&wake);
+    pthread_mutex_unlock(&lock);
+}
+
+static double mono(void)
+{
+    struct timespec ts;
+
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
+}
+
+/* Start one: 0 with *c filled, or -1 (reported). */
+static int spawn(const struct job *j, struct child *c)
+{
+    char buf[GW_PATH_MAX], *argv[GW_ACTION_MAX_ARGS + 1];
+    posix_spawn_file_actions_t fa;
+    posix_spawnattr_t attr;
+    sigset_t none, dflt;
+    int fd[2], rc;
+
+    if (gw_action_argv(j->action, buf, sizeof(buf), argv, GW_ACTION_MAX_ARGS) < 0)
+        return -1; /* checked when the config was read */
+    if (pipe(fd) != 0) {
+        gw_log(LOG_ERR, "unit %s: alarm action %s: pipe: %s", j->unit, argv[0], strerror(errno));
+        return -1;
+    }
+    fcntl(fd[1], F_SETFD, FD_CLOEXEC);
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, fd[0], 0);
+    /* none of the gateway's ports, sockets or database handles */
+    posix_spawn_file_actions_addclosefrom_np(&fa, 3);
+    posix_spawnattr_init(&attr);
+    sigemptyset(&none);
+    sigemptyset(&dflt);
+    sigaddset(&dflt, SIGPIPE); /* ignored here; the child should see it */
+    sigaddset(&dflt, SIGTERM);
+    sigaddset(&dflt, SIGHUP);
+    sigaddset(&dflt, SIGINT);
+    posix_spawnattr_setsigmask(&attr, &none);
+    posix_spawnattr_setsigdefault(&attr, &dflt);
+    /* its own process group, so a timeout kills what it started too */
+    posix_spawnattr_setpgroup(&attr, 0);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGMASK |
+                                        POSIX_SPAWN_SETSIGDEF);
+    rc = posix_spawn(&c->pid, argv[0], &fa, &attr, argv, environ);
+    posix_spawn_file_actions_destroy(&fa);
+    posix_spawnattr_destroy(&attr);
+    close(fd[0]);
+    if (rc != 0) {
+        close(fd[1]);
+        gw_log(LOG_ERR, "unit %s: alarm action %s cannot start: %s", j->unit, argv[0],
+               strerror(rc));
+        return -1;
+    }
+    /* an event is far smaller than a pipe's buffer: this never waits, and a
+     * program that does not read its input only loses the input */
+    fcntl(fd[1], F_SETFL, O_NONBLOCK);
+    if (write(fd[1], j->json, strlen(j->json)) < 0 || write(fd[1], "\n", 1) < 0)
+        gw_log(LOG_WARNING, "unit %s: alarm action %s: its input: %s", j->unit, argv[0],
+               strerror(errno));
+    close(fd[1]);
+    c->started = mono();
+    c->deadline = c->started + j->timeout_s;
+    c->killed = 0;
+    snprintf(c->unit, sizeof(c->unit), "%s", j->unit);
+    snprintf(c->program, sizeof(c->program), "%s", argv[0]);
+    gw_log(LOG_INFO, "unit %s: alarm action %s started (pid %ld)", c->unit, c->program,
+           (long)c->pid);
+    return 0;
+}
+
+/* 1 when the child is gone (reaped and reported). */
+static int reap(struct child *c)
+{
+    int status;
+    pid_t r = waitpid(c->pid, &status, WNOHANG);
+
+    if (r == 0) {
+        if (!c->killed && mono() > c->deadline) {
+            kill(-c->pid, SIGKILL);
+            c->killed = 1;
+            count_failure();
+            gw_log(LOG_ERR, "unit %s: alarm action %s did not finish in %.1f s: killed",
+                   c->unit, c->program, c->deadline - c->started);
+        }
+        return 0;
+    }
+    if (r < 0 && errno == EINTR)
+        return 0;
+    if (c->killed)
+        return 1;
+    if (r > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+        gw_log(LOG_INFO, "unit %s: alarm action %s done in %.2f s", c->unit, c->program,
+               mono() - c->started);
+    } else {
+        count_failure();
+        if (r > 0 && WIFEXITED(status))
+            gw_log(LOG_ERR, "unit %s: alarm action %s failed: exit status %d", c->unit,
+                   c->program, WEXITSTATUS(status));
+        else if (r > 0 && WIFSIGNALED(status))
+            gw_log(LOG_ERR, "unit %s: alarm action %s failed: killed by signal %d", c->unit,
+                   c->program, WTERMSIG(status));
+        else
+            gw_log(LOG_ERR, "unit %s: alarm action %s: lost track of it: %s", c->unit,
+                   c->program, strerror(errno));
+    }
+    return 1;
+}
+
+static void *runner(void *arg)
+{
+    struct child kids[RUNNING_MAX];
+    int nk = 0, i;
+
+    (void)arg;
+    for (;;) {
+        struct job j;
+        int have = 0;
+
+        pthread_mutex_lock(&lock);
+        while (R.n == 0 && nk == 0 && !R.stop)
+            pthread_cond_wait(&wake, &lock);
+        if (R.n > 0 && nk < RUNNING_MAX) {
+            j = R.queue[R.head];
+            R.head = (R.head + 1) % QUEUE_MAX;
+            R.n--;
+            R.started++;
+            have = 1;
+        } else if (R.stop && R.n == 0 && nk == 0) {
+            pthread_mutex_unlock(&lock);
+            return NULL;
+        }
+        pthread_mutex_unlock(&lock);
+        if (have) {
+            if (spawn(&j, &kids[nk]) == 0)
+                nk++;
+            else
+                count_failure();
+            free(j.json);
+            continue;
+        }
+        for (i = 0; i < nk;) {
+            if (reap(&kids[i]))
+                kids[i] = kids[--nk];
+            else
+                i++;
+        }
+        if (nk > 0) {
+            struct timespec ts = {0, 20000000L};
+
+            nanosleep(&ts, NULL);
+        }
+    }
+}
+
+int gw_action_start(void)
+{
+    pthread_mutex_lock(&lock);
+    R.stop = 0;
+    R.running = 1;
+    pthread_mutex_unlock(&lock);
+    if (pthread_create(&R.thread, NULL, runner, NULL) != 0) {
+        R.running = 0;
+        gw_log(LOG_ERR, "alarm actions: cannot start their thread");
+        return -1;
+    }
+    return 0;
+}
+
+/* Lets the queued and running actions finish (each within its timeout). */
+void gw_action_stop(void)
+{
+    pthread_mutex_lock(&lock);
+    if (!R.running) {
+        pthread_mutex_unlock(&lock);
+        return;
+    }
+    R.stop = 1;
+    R.running = 0;
+    pthread_cond_signal(&wake);
+    pthread_mutex_unlock(&lock);
+    pthread_join(R.thread, NULL);
+}

@@ -1,0 +1,393 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "gw_alarm.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gw_gateway.h"
+#include "gw_log.h"
+
+/* gw_store.h keeps one level per quantity without including libsmamid */
+typedef char gw_alarm_quantities_match[GW_ALARM_QUANTITIES == SMAMID_AQ_COUNT ? 1 : -1];
+
+/* the velocity's window: one point per result, at most the library's limit */
+#define RATE_POINTS SMAMID_SERIES_MAX_POINTS
+/* the forecast's: one point per half velocity window */
+#define INV_POINTS 512
+
+struct gw_alarm_rt {
+    struct smamid_unit_alarms ua;
+    struct smamid_series_point *rate_buf, *inv_buf;
+    int64_t clock_ms;     /* the alarm clock: last time fed */
+    int64_t win_clock_ms; /* its value at the last window */
+    uint32_t last_uptime_ms;
+    int have_uptime;
+    unsigned long restarts_seen;
+    double last_mono; /* gw_mono() at the last window */
+    /* the last evaluation's transitions, until committed */
+    struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
+    int nev;
+    struct smamid_alarm saved[SMAMID_AQ_COUNT]; /* the states before them */
+    uint32_t window_seq;
+    int have_window;
+};
+
+static const struct {
+    const char *name, *units;
+    double scale; /* library value per unit */
+} quantity[SMAMID_AQ_COUNT] = {
+    {"change_x", "gon", 1e6},    {"change_y", "gon", 1e6},   {"change_total", "gon", 1e6},
+    {"rate", "gon/h", 1e6},      {"offline", "", 1},         {"saturation", "", 1},
+    {"norm", "mg", 1e3},         {"temperature", "degC", 1e3}};
+
+static int is_quality(int q)
+{
+    return q >= SMAMID_AQ_OFFLINE;
+}
+
+static const char *level_name(const struct gw_config *c, int q, int level)
+{
+    if (level == 0)
+        return c->level_name[0];
+    return is_quality(q) ? "fault" : c->level_name[level];
+}
+
+int gw_alarm_start(struct gw_unit_rt *u)
+{
+    const struct gw_unit_cfg *c = u->ucfg;
+    struct gw_alarm_rt *a;
+    int q, watched_rate = c->alarm.q[SMAMID_AQ_RATE].nlevels > 0 ||
+                          c->alarm.forecast_min_rate_ugon_h > 0;
+
+    u->alarm = NULL;
+    if (!c->alarms)
+        return 0;
+    a = calloc(1, sizeof(*a));
+    if (a == NULL)
+        return -1;
+    /* calloc: pages of the rings are touched only as the window fills */
+    if (watched_rate && (a->rate_buf = calloc(RATE_POINTS, sizeof(*a->rate_buf))) == NULL) {
+        free(a);
+        return -1;
+    }
+    if (c->alarm.forecast_min_rate_ugon_h > 0 &&
+        (a->inv_buf = calloc(INV_POINTS, sizeof(*a->inv_buf))) == NULL) {
+        free(a->rate_buf);
+        free(a);
+        return -1;
+    }
+    if (smamid_unit_alarms_init(&a->ua, &c->alarm, a->rate_buf, a->rate_buf ? RATE_POINTS : 0,
+                                a->inv_buf, a->inv_buf ? INV_POINTS : 0) != SMAMID_OK) {
+        gw_log(LOG_ERR, "unit %s: alarm limits refused by libsmamid", c->name);
+        free(a->rate_buf);
+        free(a->inv_buf);
+        free(a);
+        return -1;
+    }
+    /* resume where the last run left off: no second raise, and a clear
+     * later is an event like any other */
+    for (q = 0; q < SMAMID_AQ_COUNT; q++) {
+        uint8_t lv = u->persist.alarm_level[q];
+
+        if (lv > c->alarm.q[q].nlevels)
+            lv = c->alarm.q[q].nlevels; /* fewer levels since the last run */
+        smamid_alarm_restore(&c->alarm.q[q], &a->ua.st[q], lv);
+        u->persist.alarm_level[q] = lv;
+        if (lv > 0)
+            gw_log(LOG_NOTICE, "unit %s: alarm %s resumes at level %d (%s)", c->name,
+                   quantity[q].name, lv, level_name(u->cfg, q, lv));
+    }
+    a->last_mono = gw_mono();
+    a->restarts_seen = u->restarts;
+    u->alarm = a;
+    return 0;
+}
+
+void gw_alarm_stop(struct gw_unit_rt *u)
+{
+    if (u->alarm == NULL)
+        return;
+    free(u->alarm->rate_buf);
+    free(u->alarm->inv_buf);
+    free(u->alarm);
+    u->alarm = NULL;
+}
+
+/* The unit's own time: its uptime at the end of each window, so a run
+ * faster or slower than the wall (a simulator, a late poll) keeps the
+ * physics' time; the gateway's clock bridges restarts and silences. */
+static int64_t clock_at_window(struct gw_alarm_rt *a, const struct gw_unit_rt *u, uint32_t uptime)
+{
+    double now = gw_mono();
+    int64_t t;
+
+    if (a->have_uptime && u->restarts == a->restarts_seen &&
+        (int32_t)(uptime - a->last_uptime_ms) >= 0)
+        t = a->win_clock_ms + (uint32_t)(uptime - a->last_uptime_ms);
+    else
+        t = a->win_clock_ms + (int64_t)((now - a->last_mono) * 1000);
+    if (t < a->clock_ms)
+        t = a->clock_ms;
+    a->clock_ms = a->win_clock_ms = t;
+    a->last_uptime_ms = uptime;
+    a->have_uptime = 1;
+    a->restarts_seen = u->restarts;
+    a->last_mono = now;
+    return t;
+}
+
+static int64_t clock_now(struct gw_alarm_rt *a)
+{
+    int64_t t = a->win_clock_ms + (int64_t)((gw_mono() - a->last_mono) * 1000);
+
+    if (t < a->clock_ms)
+        t = a->clock_ms;
+    a->clock_ms = t;
+    return t;
+}
+
+static void evaluate(struct gw_unit_rt *u, const struct smamid_alarm_input *in)
+{
+    struct gw_alarm_rt *a = u->alarm;
+    int n;
+
+    memcpy(a->saved, a->ua.st, sizeof(a->saved));
+    n = smamid_unit_alarms_update(&a->ua, &u->ucfg->alarm, in, a->ev, SMAMID_AQ_COUNT);
+    if (n < 0) {
+        gw_log(LOG_ERR, "unit %s: alarms not evaluated: %s", u->ucfg->name, smamid_strerror(n));
+        n = 0;
+    }
+    a->nev = n;
+}
+
+static int top_level(const struct smamid_unit_alarms *ua)
+{
+    int q, top = 0;
+
+    for (q = 0; q < SMAMID_AQ_COUNT; q++)
+        if (!is_quality(q) && ua->st[q].level > top)
+            top = ua->st[q].level;
+    return top;
+}
+
+static void add_velocity_and_forecast(const struct gw_alarm_rt *a, cJSON *o)
+{
+    if (a->ua.have_rate) {
+        cJSON *v = cJSON_AddObjectToObject(o, "velocity");
+
+        cJSON_AddNumberToObject(v, "gon_h", a->ua.rate_fit.slope_per_h / 1e6);
+        cJSON_AddNumberToObject(v, "sigma_gon_h", a->ua.rate_fit.sigma_slope_per_h / 1e6);
+        cJSON_AddNumberToObject(v, "window_s", a->ua.rate_fit.span_ms / 1000.0);
+    } else {
+        cJSON_AddNullToObject(o, "velocity");
+    }
+    if (a->ua.have_forecast) {
+        cJSON *f = cJSON_AddObjectToObject(o, "forecast");
+
+        /* on the unit's clock: hours from now is what a reader can use */
+        cJSON_AddNumberToObject(f, "hours_to_failure",
+                                (double)(a->ua.forecast.failure_ms - a->clock_ms) / 3.6e6);
+        cJSON_AddNumberToObject(f, "r2", a->ua.forecast.r2_q16 / 65536.0);
+        cJSON_AddNumberToObject(f, "points", a->ua.forecast.points);
+        cJSON_AddNumberToObject(f, "inverse_velocity_h_per_gon",
+                                a->ua.forecast.inv_velocity / 1e6);
+        cJSON_AddStringToObject(f, "method", "inverse velocity (Fukuzono 1985)");
+    } else {
+        cJSON_AddNullToObject(o, "forecast");
+    }
+}
+
+void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON *result)
+{
+    struct gw_alarm_rt *a = u->alarm;
+    struct smamid_alarm_input in;
+    cJSON *al;
+    int top;
+
+    if (a == NULL)
+        return;
+    memset(&in, 0, sizeof(in));
+    in.time_ms = clock_at_window(a, u, obs->end_uptime_ms);
+    in.online = 1;
+    in.have_change = obs->have_change != 0;
+    memcpy(in.change_ugon, obs->change_ugon, sizeof(in.change_ugon));
+    memcpy(in.acc_ug, obs->acc_ug, sizeof(in.acc_ug));
+    in.temp_mdegc = obs->temp_mdegc;
+    in.saturated = obs->saturated != 0;
+    a->window_seq = obs->window_seq;
+    a->have_window = 1;
+    evaluate(u, &in);
+    top = top_level(&a->ua);
+    al = cJSON_AddObjectToObject(result, "alarm");
+    cJSON_AddNumberToObject(al, "level", top);
+    cJSON_AddStringToObject(al, "name", u->cfg->level_name[top]);
+    add_velocity_and_forecast(a, result);
+}
+
+void gw_alarm_no_data(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
+{
+    struct smamid_alarm_input in;
+
+    if (u->alarm == NULL || u->ucfg->alarm.q[SMAMID_AQ_OFFLINE].nlevels == 0)
+        return;
+    memset(&in, 0, sizeof(in));
+    in.time_ms = clock_now(u->alarm);
+    in.online = 0;
+    u->alarm->have_window = 0;
+    evaluate(u, &in);
+    gw_alarm_commit(bus, u, now_ms);
+}
+
+static cJSON *level_json(const struct gw_config *c, int q, int level)
+{
+    cJSON *o = cJSON_CreateObject();
+
+    cJSON_AddNumberToObject(o, "level", level);
+    cJSON_AddStringToObject(o, "name", level_name(c, q, level));
+    return o;
+}
+
+static cJSON *event_json(const struct gw_unit_rt *u, const struct smamid_alarm_event *ev,
+                         uint64_t seq, int64_t now_ms)
+{
+    const struct gw_alarm_rt *a = u->alarm;
+    int q = ev->quantity;
+    cJSON *o = gw_json_head("smamid/v1/alarm-event", u, now_ms);
+
+    cJSON_AddNumberToObject(o, "seq", (double)seq);
+    if (a->have_window) {
+        cJSON_AddNumberToObject(o, "unit_window_seq", a->window_seq);
+        cJSON_AddNumberToObject(o, "unit_uptime_s", a->last_uptime_ms / 1000.0);
+    } else {
+        /* no data: the event is on the gateway's clock only */
+        cJSON_AddNullToObject(o, "unit_window_seq");
+        cJSON_AddNullToObject(o, "unit_uptime_s");
+    }
+    cJSON_AddStringToObject(o, "quantity", quantity[q].name);
+    cJSON_AddStringToObject(o, "kind", ev->to > ev->from ? "raise" : "clear");
+    cJSON_AddItemToObject(o, "from", level_json(u->cfg, q, ev->from));
+    cJSON_AddItemToObject(o, "to", level_json(u->cfg, q, ev->to));
+    if (quantity[q].units[0] != '\0') {
+        cJSON_AddNumberToObject(o, "value", ev->value / quantity[q].scale);
+        cJSON_AddNumberToObject(o, "threshold", ev->threshold / quantity[q].scale);
+        cJSON_AddStringToObject(o, "units", quantity[q].units);
+    } else {
+        cJSON_AddBoolToObject(o, "value", ev->value != 0);
+        cJSON_AddNullToObject(o, "threshold");
+        cJSON_AddStringToObject(o, "units", "");
+    }
+    return o;
+}
+
+/* What is raised now, for the retained state and the unit's status. */
+static void add_summary(const struct gw_unit_rt *u, cJSON *o)
+{
+    const struct gw_alarm_rt *a = u->alarm;
+    cJSON *qs, *faults;
+    int q, top = top_level(&a->ua);
+
+    cJSON_AddNumberToObject(o, "level", top);
+    cJSON_AddStringToObject(o, "name", u->cfg->level_name[top]);
+    faults = cJSON_AddArrayToObject(o, "faults");
+    qs = cJSON_AddObjectToObject(o, "quantities");
+    for (q = 0; q < SMAMID_AQ_COUNT; q++) {
+        if (u->ucfg->alarm.q[q].nlevels == 0)
+            continue;
+        cJSON_AddItemToObject(qs, quantity[q].name, level_json(u->cfg, q, a->ua.st[q].level));
+        if (is_quality(q) && a->ua.st[q].level > 0)
+            cJSON_AddItemToArray(faults, cJSON_CreateString(quantity[q].name));
+    }
+}
+
+void gw_alarm_status(const struct gw_unit_rt *u, cJSON *status)
+{
+    if (u->alarm != NULL)
+        add_summary(u, cJSON_AddObjectToObject(status, "alarm"));
+}
+
+static char *state_json(const struct gw_unit_rt *u, cJSON *last_event, int64_t now_ms)
+{
+    cJSON *o = gw_json_head("smamid/v1/alarm-state", u, now_ms);
+    char *s;
+
+    add_summary(u, o);
+    add_velocity_and_forecast(u->alarm, o);
+    cJSON_AddItemToObject(o, "last_event", last_event);
+    s = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    return s;
+}
+
+static int wants_action(const struct gw_config *c, const struct smamid_alarm_event *ev)
+{
+    int top = ev->to > ev->from ? ev->to : ev->from;
+
+    return c->action[0] != '\0' && top >= c->action_min_level;
+}
+
+void gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
+{
+    struct gw_alarm_rt *a = u->alarm;
+    struct gw_put puts[SMAMID_AQ_COUNT + 1];
+    char *json[SMAMID_AQ_COUNT + 1], ev_topic[256], state_topic[256];
+    struct gw_unit_persist next;
+    cJSON *last = NULL;
+    int i, n, ok = 1;
+
+    if (a == NULL || a->nev == 0)
+        return;
+    n = a->nev;
+    a->nev = 0;
+    next = u->persist;
+    snprintf(ev_topic, sizeof(ev_topic), "smamid/v1/%s/%s/alarm/event", u->cfg->site,
+             u->ucfg->name);
+    snprintf(state_topic, sizeof(state_topic), "smamid/v1/%s/%s/alarm", u->cfg->site,
+             u->ucfg->name);
+    for (i = 0; i < n; i++) {
+        cJSON *e = event_json(u, &a->ev[i], ++next.alarm_seq, now_ms);
+
+        json[i] = cJSON_PrintUnformatted(e);
+        if (i == n - 1)
+            last = e;
+        else
+            cJSON_Delete(e);
+        ok = ok && json[i] != NULL;
+        next.alarm_level[a->ev[i].quantity] = a->ev[i].to;
+    }
+    json[n] = ok ? state_json(u, last, now_ms) : (cJSON_Delete(last), NULL);
+    ok = ok && json[n] != NULL;
+    for (i = 0; i <= n; i++) {
+        puts[i].kind = GW_KIND_ALARM;
+        puts[i].qos = 1;
+        puts[i].retain = i == n;
+        puts[i].topic = i == n ? state_topic : ev_topic;
+        puts[i].payload = json[i];
+        puts[i].len = json[i] != NULL ? strlen(json[i]) : 0;
+        puts[i].created_ms = now_ms;
+    }
+    if (ok && gw_store_put_many(bus->store, puts, n + 1, u->ucfg->name, &next) == 0) {
+        u->persist = next;
+        for (i = 0; i < n; i++) {
+            const struct smamid_alarm_event *ev = &a->ev[i];
+
+            gw_log(ev->to > ev->from ? LOG_WARNING : LOG_NOTICE,
+                   "unit %s: alarm %s %s: %s -> %s (value %g %s)", u->ucfg->name,
+                   quantity[ev->quantity].name, ev->to > ev->from ? "raised" : "cleared",
+                   level_name(u->cfg, ev->quantity, ev->from),
+                   level_name(u->cfg, ev->quantity, ev->to), ev->value / quantity[ev->quantity].scale,
+                   quantity[ev->quantity].units);
+            if (wants_action(u->cfg, ev))
+                gw_action_submit(u->cfg, u->ucfg->name, json[i]);
+        }
+        gw_status_store(bus, u, now_ms);
+    } else {
+        /* not stored: back to the levels before, so it happens again */
+        memcpy(a->ua.st, a->saved, sizeof(a->saved));
+        gw_log(LOG_ERR, "unit %s: %d alarm transition(s) not stored; evaluated again next time",
+               u->ucfg->name, n);
+    }
+    for (i = 0; i <= n; i++)
+        free(json[i]);
+}

@@ -1,0 +1,53 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * A unit's alarms in the gateway: libsmamid evaluates them; this keeps the
+ * unit's clock, restores the levels saved in the store, turns transitions
+ * into messages (an event stream and a retained state, kind ALARM: sent
+ * first, never dropped) and hands each event to the configured action.
+ */
+#ifndef GW_ALARM_H
+#define GW_ALARM_H
+
+#include <cjson/cJSON.h>
+#include <stdint.h>
+
+struct gw_bus_rt;
+struct gw_unit_rt;
+struct gw_config;
+
+/* What one result says, for the alarms. */
+struct gw_alarm_obs {
+    int have_change;
+    int32_t change_ugon[3]; /* about x (h1), about y (h2), total */
+    int32_t acc_ug[3];
+    int32_t temp_mdegc;
+    int saturated;
+    uint32_t window_seq, end_uptime_ms;
+};
+
+/* Set up (or not, when nothing is watched) and resume the saved levels. */
+int gw_alarm_start(struct gw_unit_rt *u);
+void gw_alarm_stop(struct gw_unit_rt *u);
+
+/* Evaluate one result; the transitions wait for gw_alarm_commit(). Adds the
+ * alarm level, the velocity and the forecast to the result's JSON. */
+void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON *result);
+/* Store the pending transitions (with the levels, in one transaction) and
+ * start their actions. A failed store puts the levels back, so the
+ * transitions happen again at the next result instead of being lost. */
+void gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
+/* A poll cycle in which the unit gave no data. */
+void gw_alarm_no_data(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
+/* The unit's alarm summary, for its status message. */
+void gw_alarm_status(const struct gw_unit_rt *u, cJSON *status);
+
+/* The actions: one thread running the configured program per event, the
+ * event's JSON on its standard input, killed after the timeout. */
+int gw_action_start(void);
+void gw_action_stop(void);
+/* Queue one run (never blocks: a full queue drops it, reported). */
+void gw_action_submit(const struct gw_config *cfg, const char *unit, const char *json);
+/* Runs so far: started, failed (non-zero exit, signal, timeout or spawn error). */
+void gw_action_counts(unsigned long *started, unsigned long *failed);
+
+#endif
