@@ -252,6 +252,12 @@ static int level_spec(struct gw_ini *ini, struct gw_level_spec *sp, const char *
         if (sp->n > 0 && v[0] <= sp->raise[sp->n - 1])
             return gw_ini_fail(ini, "[%s] %s = %s: thresholds must rise from level to level",
                                section, name, value);
+        /* hysteresis by default a tenth of the threshold */
+        if (sp->n > 0 && v[0] - (v[1] >= 0 ? v[1] : v[0] / 10) <= sp->raise[sp->n - 1])
+            return gw_ini_fail(ini,
+                               "[%s] %s = %s: level %d clears at or below level %d's threshold: "
+                               "give it a smaller hysteresis",
+                               section, name, value, sp->n + 1, sp->n);
         sp->raise[sp->n] = v[0];
         sp->hyst[sp->n] = v[1];
         sp->raise_hold_s[sp->n] = v[2];
@@ -425,7 +431,6 @@ static void levels_to_cfg(const struct gw_level_spec *sp, double scale, double h
     q->nlevels = (uint8_t)sp->n;
     q->flags = SMAMID_ALARM_ABS;
     for (k = 0; k < sp->n; k++) {
-        /* hysteresis by default a tenth of the threshold */
         double h = sp->hyst[k] >= 0 ? sp->hyst[k] : sp->raise[k] / 10;
 
         q->level[k].raise = (int32_t)llround(sp->raise[k] * scale);
@@ -517,15 +522,6 @@ static int unit_alarms(const struct gw_config *c, struct gw_unit_cfg *u, char *e
     for (q = 0; q < SMAMID_AQ_COUNT; q++)
         if (a->q[q].nlevels > 0)
             u->alarms = 1;
-    for (q = 0; q < SMAMID_AQ_COUNT; q++)
-        for (i = 1; i < a->q[q].nlevels; i++)
-            if (a->q[q].level[i].clear <= a->q[q].level[i - 1].raise) {
-                snprintf(err, errlen,
-                         "%s:%d: [unit %s]: alarm level %d clears at or below level %d's "
-                         "threshold: give it a smaller hysteresis",
-                         c->path, u->line, u->name, i + 1, i);
-                return -1;
-            }
     if (u->alarms && smamid_unit_alarm_check(a) != SMAMID_OK) {
         snprintf(err, errlen, "%s:%d: [unit %s]: inconsistent alarm limits", c->path, u->line,
                  u->name);

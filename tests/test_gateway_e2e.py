@@ -12,7 +12,7 @@ import time
 import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "e2e"))
-from system import System, calibration_file  # noqa: E402
+from system import System, calibration_file, validate_messages  # noqa: E402
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
 SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples", "scenarios")
@@ -88,22 +88,7 @@ class Paper(unittest.TestCase):
 
     def validate_against_schemas(self, messages):
         """Every message a monitoring centre got validates against docs/schemas/."""
-        import json
-        import jsonschema
-        docs = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "schemas")
-        validators = {}
-        for name in ("tilt", "unit-status", "gateway-status"):
-            with open(os.path.join(docs, f"{name}.schema.json")) as f:
-                schema = json.load(f)
-            jsonschema.Draft202012Validator.check_schema(schema)
-            validators[name] = jsonschema.Draft202012Validator(
-                schema, format_checker=jsonschema.FormatChecker())
-        counts = collections.Counter()
-        for topic, m in messages:
-            kind = ("gateway-status" if "/gateway/" in topic else
-                    "tilt" if topic.endswith("/tilt") else "unit-status")
-            validators[kind].validate(m)
-            counts[kind] += 1
+        counts = validate_messages(messages)
         print(f"validated against the JSON schemas: {dict(counts)}")
         self.assertGreater(counts["tilt"], 0)
         self.assertGreater(counts["unit-status"], 0)
@@ -446,6 +431,15 @@ class BadConfigs(unittest.TestCase):
         ("[bus a]\ndevice = /dev/null\n[unit u1]\nbus = a\naddress = 1\n"
          "calibration = /nonexistent.cal\n", 6, "nonexistent"),
         ("this is not ini\n" + GOOD, 1, "key = value"),
+        ("[alarms]\nchange_x = 0.3 0.2\n" + GOOD, 2, "must rise"),
+        ("[alarms]\nchange_x = 0.3/0.4\n" + GOOD, 2, "hysteresis < threshold"),
+        ("[alarms]\nrate_of = z\n" + GOOD, 2, "x, y or total"),
+        ("[alarms]\naction = siren.sh\n" + GOOD, 2, "absolute program path"),
+        ("[alarms]\nlevels = a b c d e\n" + GOOD, 2, "up to 4 names"),
+        ("[alarms]\ntemperature_c = 40 10\n" + GOOD, 2, "MIN < MAX"),
+        ("[alarms]\nwibble = 1\n" + GOOD, 2, "unknown key"),
+        (GOOD + "alarm_rate = fast\n", 6, "THRESHOLD[/HYSTERESIS"),
+        (GOOD + "alarm_change_y = 0.3/0.05 0.31/0.05\n", 6, "clears at or below level 1"),
     ]
 
     def test_table(self):

@@ -174,6 +174,45 @@ class System:
             shutil.rmtree(self.dir, ignore_errors=True)
 
 
+SCHEMAS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs", "schemas")
+KINDS = ("tilt", "unit-status", "gateway-status", "alarm-event", "alarm-state")
+
+
+def schema_kind(topic):
+    if "/gateway/" in topic:
+        return "gateway-status"
+    for leaf, kind in (("/tilt", "tilt"), ("/alarm/event", "alarm-event"), ("/alarm", "alarm-state"),
+                       ("/status", "unit-status")):
+        if topic.endswith(leaf):
+            return kind
+    return None
+
+
+def validate_messages(messages):
+    """Validate every message against docs/schemas/ (the schemas refer to each
+    other by their urn: ids); returns how many of each kind."""
+    import collections
+    import jsonschema
+    schemas = {}
+    for name in KINDS:
+        with open(os.path.join(SCHEMAS, f"{name}.schema.json")) as f:
+            schemas[name] = json.load(f)
+        jsonschema.Draft202012Validator.check_schema(schemas[name])
+    store = {s["$id"]: s for s in schemas.values()}
+    validators = {
+        name: jsonschema.Draft202012Validator(
+            s, format_checker=jsonschema.FormatChecker(),
+            resolver=jsonschema.RefResolver.from_schema(s, store=store))
+        for name, s in schemas.items()}
+    counts = collections.Counter()
+    for topic, m in messages:
+        kind = schema_kind(topic)
+        if kind is not None:
+            validators[kind].validate(m)
+            counts[kind] += 1
+    return counts
+
+
 def calibration_file(path, bias_mg, scale_ppm):
     """The calibration that undoes a simulated unit's bias and scale."""
     with open(path, "w") as f:

@@ -1,0 +1,230 @@
+# SPDX-License-Identifier: MIT
+"""Alarms end to end: a real broker, a real pseudo-terminal bus, the simulated
+unit creeping as the physics says, smamid-gateway and a real subscriber.
+
+The unit's windows are 1200 samples at 40 Hz (30 s of the unit's clock), and
+the runs go 200 times faster than real time; every time below is the unit's.
+The creep is about the unit's y axis, which tilts x (the paper's x method):
+the gateway's change_x. Its rate is 0.5 gon/h = 1/7200 gon/s.
+
+usage: test_alarms_e2e.py BUILD_DIR [unittest args, e.g. Creep]"""
+
+import glob
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "e2e"))
+from system import System, validate_messages  # noqa: E402
+
+BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
+WINDOW_S = 30.0
+GON_PER_S = 0.5 / 3600
+
+
+def scenario(up_s, down_s):
+    return ("[unit 1]\nname = slope-A\nnoise_mg = 0.5\nwindow_samples = 1200\nstart = 0 0\n"
+            f"hold = 60\ncreep = {up_s} 0.5 0\ncreep = {down_s} -0.5 0\n")
+
+
+def pitch(t, up_s, down_s):
+    """The imposed tilt at unit time t (gon): level, up, down, level."""
+    if t < 60:
+        return 0.0
+    if t < 60 + up_s:
+        return (t - 60) * GON_PER_S
+    top = up_s * GON_PER_S
+    return max(top - (t - 60 - up_s) * GON_PER_S, top - down_s * GON_PER_S)
+
+
+def window_pitch(end_s, up_s, down_s):
+    """A window's mean tilt: the mean over its 30 s (the creep is linear in it
+    except at a turn, where this integral is still exact)."""
+    n = 60
+    return sum(pitch(end_s - WINDOW_S + WINDOW_S * (i + 0.5) / n, up_s, down_s)
+               for i in range(n)) / n
+
+
+def crossing(level_gon, base, up_s, down_s, rising):
+    """The first window end at which the windows' change since the baseline
+    passes level_gon: the physics' time of the transition."""
+    t = WINDOW_S
+    while t < 60 + up_s + down_s + 600:
+        d = window_pitch(t, up_s, down_s) - base
+        if (rising and d >= level_gon) or (not rising and t > 60 + up_s and d < level_gon):
+            return t
+        t += 1.0
+    raise AssertionError("the physics never crosses %g gon" % level_gon)
+
+
+def events(sysm, quantity=None):
+    return [m for t, m in sysm.messages()
+            if t.endswith("/alarm/event") and (quantity is None or m["quantity"] == quantity)]
+
+
+def retained(sysm, topic):
+    r = subprocess.run(["mosquitto_sub", "-h", "127.0.0.1", "-p", str(sysm.port), "-t", topic,
+                        "-C", "1", "-W", "5"], capture_output=True, text=True)
+    return json.loads(r.stdout) if r.stdout.strip() else None
+
+
+def baseline(sysm):
+    """The unit time of the window the gateway took as its baseline, and the
+    physics' tilt then."""
+    first = [m for m in sysm.tilts() if m["change"] is not None]
+    return first[0]["unit_uptime_s"] if first else None
+
+
+class Creep(unittest.TestCase):
+    """Each level raised within one window of the physics' time, and cleared
+    with hysteresis when the creep reverses; the velocity and its alarm; an
+    action per event with the event on its standard input."""
+
+    UP, DOWN = 3600, 3600
+    LEVELS = [(0.1, 0.02), (0.2, 0.02), (0.3, 0.02)]
+
+    def test_levels_follow_the_physics(self):
+        sysm = System(BUILD, scenario(self.UP, self.DOWN), [("slope-A", 1, [])], factor=200,
+                      poll_interval=0.05,
+                      extra_units="[alarms]\n"
+                      "change_x = " + " ".join(f"{t}/{h}" for t, h in self.LEVELS) + "\n"
+                      "rate = 0.3/0.1\nrate_window_s = 600\n"
+                      "action = " + os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                                 "e2e", "capture-action") + " {dir}\n")
+        try:
+            os.mkdir(sysm.path("actions"))
+            with open(sysm.path("gateway.ini")) as f:
+                text = f.read().replace("{dir}", sysm.path("actions"))
+            with open(sysm.path("gateway.ini"), "w") as f:
+                f.write(text)
+            sysm.start()
+            end = 60 + self.UP + self.DOWN + 700
+            sysm.wait_for(lambda: sysm.sim_time() > end, 120, "the end of the creep")
+            time.sleep(1)
+            t_b = baseline(sysm)
+            self.assertIsNotNone(t_b, "no baseline")
+            base = window_pitch(t_b, self.UP, self.DOWN)
+
+            ev = events(sysm, "change_x")
+            got = [(e["kind"], e["from"]["level"], e["to"]["level"]) for e in ev]
+            # up through each level, then down through each, nothing else (no chatter)
+            self.assertEqual(got, [("raise", 0, 1), ("raise", 1, 2), ("raise", 2, 3),
+                                   ("clear", 3, 2), ("clear", 2, 1), ("clear", 1, 0)])
+            for e in ev:
+                k = max(e["from"]["level"], e["to"]["level"]) - 1
+                t, h = self.LEVELS[k]
+                rising = e["kind"] == "raise"
+                expect = crossing(t if rising else t - h, base, self.UP, self.DOWN, rising)
+                late = e["unit_uptime_s"] - expect
+                print(f"change_x {e['kind']} level {k + 1} at {e['unit_uptime_s']:.0f} s; "
+                      f"physics {expect:.0f} s ({late:+.0f} s); value {e['value']:.4f} gon")
+                # the window's noise is 16 µg (1 mgon, 7 s of creep): within one window
+                self.assertLessEqual(abs(late), WINDOW_S)
+                self.assertEqual(e["threshold"], round(t if rising else t - h, 6))
+
+            # the velocity over a window inside the steady creep is the imposed 0.5 gon/h
+            steady = [m["velocity"] for m in sysm.tilts()
+                      if m.get("velocity") and t_b + 600 < m["unit_uptime_s"] - 600 and
+                      m["unit_uptime_s"] < 60 + self.UP]
+            self.assertGreater(len(steady), 20)
+            worst = max(abs(v["gon_h"] - 0.5) / v["sigma_gon_h"] for v in steady)
+            print(f"velocity over {len(steady)} steady windows: worst {worst:.1f} sigma from "
+                  f"0.5 gon/h (sigma {steady[0]['sigma_gon_h']:.4f} gon/h)")
+            self.assertLess(worst, 4.5)
+            rate = [(e["kind"], e["unit_uptime_s"]) for e in events(sysm, "rate")]
+            print("rate events:", rate)
+            # up, through zero at the turn, down, then still
+            self.assertEqual([k for k, _ in rate], ["raise", "clear", "raise", "clear"])
+            self.assertLess(rate[0][1], max(t_b, 60) + 600 + WINDOW_S)
+            self.assertTrue(60 + self.UP < rate[1][1] < 60 + self.UP + 600 + WINDOW_S)
+            self.assertTrue(60 + self.UP < rate[2][1] < 60 + self.UP + 600 + WINDOW_S)
+            self.assertTrue(60 + self.UP + self.DOWN < rate[3][1] <
+                            60 + self.UP + self.DOWN + 600 + WINDOW_S)
+
+            # one action per event, given that event
+            every = events(sysm)
+            ran = []
+            for path in glob.glob(os.path.join(sysm.path("actions"), "*.json")):
+                with open(path) as f:
+                    ran.append(json.load(f))
+            self.assertEqual(sorted(e["seq"] for e in ran), sorted(e["seq"] for e in every))
+            self.assertEqual(sorted(e["seq"] for e in every), list(range(1, len(every) + 1)))
+
+            state = retained(sysm, "smamid/v1/e2e/slope-A/alarm")
+            self.assertEqual(state["level"], 0)
+            self.assertEqual(state["last_event"]["seq"], len(every))
+            counts = validate_messages(sysm.messages())
+            print(f"validated against the JSON schemas: {dict(counts)}")
+            self.assertEqual(counts["alarm-event"], len(every))
+        finally:
+            sysm.close()
+
+
+class Outage(unittest.TestCase):
+    """An alarm raised while the broker is down reaches the subscriber after
+    the reconnection; the gateway killed during the alarm resumes it without
+    a second raise and delivers the clear; a hanging action is killed and
+    never holds up polling."""
+
+    UP, DOWN = 1800, 1800
+
+    def test_broker_down_then_gateway_killed(self):
+        sysm = System(BUILD, scenario(self.UP, self.DOWN), [("slope-A", 1, [])], factor=200,
+                      poll_interval=0.05,
+                      extra_units="[alarms]\nchange_x = 0.1/0.02\n"
+                      "action = /bin/sleep 60\naction_timeout_s = 1\n")
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: baseline(sysm) is not None, 30, "the baseline")
+            sysm.stop("broker")
+            t_b = baseline(sysm)
+            base = window_pitch(t_b, self.UP, self.DOWN)
+            sysm.wait_for(lambda: "alarm change_x raised" in sysm.log("gateway.log"), 60,
+                          "the raise while the broker is down")
+            self.assertEqual(events(sysm), [])
+            time.sleep(1)
+            sysm.start_broker()
+            sysm.wait_for(lambda: len(events(sysm)) >= 1, 30, "the raise after the reconnection")
+            sysm.wait_for(lambda: "killed" in sysm.log("gateway.log"), 10, "the hung action killed")
+            sysm.stop("gateway", signal.SIGKILL)
+            sysm.start_gateway()
+            sysm.wait_for(lambda: "resumes at level 1" in sysm.log("gateway.log"), 20,
+                          "the restart at level 1")
+            sysm.wait_for(lambda: len(events(sysm)) >= 2, 60, "the clear")
+            sysm.wait_for(lambda: "killed" in sysm.log("gateway.log").split("resumes")[-1], 10,
+                          "the second hung action killed")
+            sysm.stop("sim")
+            sysm.wait_for(lambda: sysm.outbox_count() == 0, 30, "the outbox to drain")
+            time.sleep(1)
+            # QoS 1 is at least once: the kill may come before the PUBACK of the
+            # raise, which is then sent again with its number; a second raise
+            # would carry a new number
+            received = events(sysm)
+            ev = list({e["seq"]: e for e in received}.values())
+            for e in received:
+                self.assertEqual(e, ev[e["seq"] - 1])
+            got = [(e["seq"], e["kind"], e["to"]["level"]) for e in ev]
+            print(f"alarm events: {got} ({len(received) - len(ev)} delivered twice)")
+            self.assertEqual(got, [(1, "raise", 1), (2, "clear", 0)])
+            for e, level, rising in ((ev[0], 0.1, True), (ev[1], 0.08, False)):
+                expect = crossing(level, base, self.UP, self.DOWN, rising)
+                print(f"{e['kind']} at {e['unit_uptime_s']:.0f} s, physics {expect:.0f} s")
+                self.assertLessEqual(abs(e["unit_uptime_s"] - expect), WINDOW_S)
+            state = retained(sysm, "smamid/v1/e2e/slope-A/alarm")
+            self.assertEqual((state["level"], state["last_event"]["seq"]), (0, 2))
+            # polling went on while the actions hung: every result, in order
+            seqs = [m["seq"] for m in sysm.tilts()]
+            self.assertEqual(sorted(set(seqs)), list(range(1, max(seqs) + 1)))
+            status = [m for m in sysm.statuses("slope-A") if "alarm" in m]
+            self.assertEqual(status[-1]["alarm"]["level"], 0)
+            validate_messages(sysm.messages())
+        finally:
+            sysm.close()
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
