@@ -13,6 +13,7 @@
 #include <dirent.h>
 #include <unistd.h>
 #include <cmocka.h>
+#include <sqlite3.h>
 
 #include "gw_log.h"
 #include "gw_store.h"
@@ -46,6 +47,19 @@ static struct gw_store *open_store(long max_mb)
 
     assert_int_equal(gw_store_open(path, max_mb, &s, err, sizeof(err)), 0);
     return s;
+}
+
+/* A new, empty store file (the tests share one directory). */
+static struct gw_store *fresh_store(void)
+{
+    char side[160];
+
+    unlink(path);
+    snprintf(side, sizeof(side), "%s-wal", path);
+    unlink(side);
+    snprintf(side, sizeof(side), "%s-shm", path);
+    unlink(side);
+    return open_store(100);
 }
 
 static void put(struct gw_store *s, int kind, int64_t created, size_t len)
@@ -189,6 +203,100 @@ static void test_store_corrupt_file_is_set_aside(void **state)
     assert_int_equal(aside, 1);
 }
 
+/* A retained message replaces an unsent retained one on its topic: a backlog
+ * sent after newer live data must not put an old state back on the broker.
+ * Messages that are not retained are all kept. */
+static void test_store_retained_supersedes_unsent_state(void **state)
+{
+    struct gw_store *s = fresh_store();
+    struct gw_msg m[10];
+    int n, i;
+
+    (void)state;
+    assert_int_equal(gw_store_put(s, GW_KIND_STATUS, "u/status", "offline", 7, 1, 1, 1, NULL, NULL), 0);
+    assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "u/alarm/event", "e1", 2, 1, 0, 2, NULL, NULL), 0);
+    assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "u/alarm/event", "e2", 2, 1, 0, 3, NULL, NULL), 0);
+    assert_int_equal(gw_store_put(s, GW_KIND_STATUS, "v/status", "online", 6, 1, 1, 4, NULL, NULL), 0);
+    assert_int_equal(gw_store_put(s, GW_KIND_STATUS, "u/status", "online", 6, 1, 1, 5, NULL, NULL), 0);
+    n = gw_store_fetch(s, 0, 0, m, 10);
+    assert_int_equal(n, 4);
+    assert_string_equal(m[0].payload, "e1");
+    assert_string_equal(m[1].payload, "e2");
+    assert_string_equal(m[2].topic, "v/status");
+    assert_string_equal(m[3].topic, "u/status");
+    assert_string_equal(m[3].payload, "online");
+    for (i = 0; i < n; i++)
+        free(m[i].payload);
+    gw_store_close(s);
+}
+
+/* Alarms come out on their own, oldest first, whatever else is waiting. */
+static void test_store_fetches_alarms_apart(void **state)
+{
+    struct gw_store *s = fresh_store();
+    struct gw_msg m[10];
+    int n, i;
+
+    (void)state;
+    put(s, GW_KIND_RESULT, 1, 10);
+    assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "a", "1", 1, 1, 0, 2, NULL, NULL), 0);
+    put(s, GW_KIND_RAW, 3, 10);
+    assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "a", "2", 1, 1, 0, 4, NULL, NULL), 0);
+    n = gw_store_fetch_alarms(s, 0, m, 10);
+    assert_int_equal(n, 2);
+    assert_string_equal(m[0].payload, "1");
+    assert_string_equal(m[1].payload, "2");
+    assert_int_equal(gw_store_fetch_alarms(s, m[1].id, m + 2, 8), 0);
+    for (i = 0; i < n; i++)
+        free(m[i].payload);
+    gw_store_close(s);
+}
+
+/* The alarm levels and event number travel with the messages that move
+ * them, all or nothing, and a store made before they existed gains them. */
+static void test_store_alarm_state_and_old_schema(void **state)
+{
+    struct gw_store *s;
+    struct gw_unit_persist st, back;
+    const struct gw_put msgs[2] = {{GW_KIND_ALARM, 1, 0, "u/alarm/event", "{}", 2, 7},
+                                   {GW_KIND_ALARM, 1, 1, "u/alarm", "{}", 2, 7}};
+    sqlite3 *db;
+
+    (void)state;
+    gw_store_close(fresh_store());
+    unlink(path);
+    /* the first release's unit_state, without the alarm columns */
+    assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+    assert_int_equal(sqlite3_exec(db,
+                                  "CREATE TABLE unit_state (unit TEXT PRIMARY KEY, seq INTEGER "
+                                  "NOT NULL, have_baseline INTEGER NOT NULL, bx INTEGER, by "
+                                  "INTEGER, bz INTEGER, sx INTEGER, sy INTEGER, sz INTEGER);"
+                                  "INSERT INTO unit_state VALUES('old', 9, 0, 0, 0, 0, 0, 0, 0);",
+                                  NULL, NULL, NULL),
+                     SQLITE_OK);
+    sqlite3_close(db);
+    s = open_store(100);
+    assert_int_equal(gw_store_unit_load(s, "old", &back), 0);
+    assert_int_equal(back.seq, 9);
+    assert_int_equal(back.alarm_seq, 0);
+    assert_int_equal(back.alarm_level[0], 0);
+
+    memset(&st, 0, sizeof(st));
+    st.seq = 12;
+    st.alarm_seq = 3;
+    st.alarm_level[0] = 2;
+    st.alarm_level[4] = 1;
+    assert_int_equal(gw_store_put_many(s, msgs, 2, "FU28", &st), 0);
+    gw_store_close(s);
+    s = open_store(100);
+    assert_int_equal(gw_store_unit_load(s, "FU28", &back), 0);
+    assert_int_equal(back.seq, 12);
+    assert_int_equal(back.alarm_seq, 3);
+    assert_memory_equal(back.alarm_level, st.alarm_level, sizeof(st.alarm_level));
+    assert_int_equal(gw_store_count(s), 2);
+    gw_store_close(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -196,6 +304,9 @@ int main(void)
         cmocka_unit_test(test_store_cap_drops_raw_first_and_never_alarms),
         cmocka_unit_test(test_store_retention_keeps_alarms),
         cmocka_unit_test(test_store_corrupt_file_is_set_aside),
+        cmocka_unit_test(test_store_retained_supersedes_unsent_state),
+        cmocka_unit_test(test_store_fetches_alarms_apart),
+        cmocka_unit_test(test_store_alarm_state_and_old_schema),
     };
 
     return cmocka_run_group_tests(tests, setup, teardown);
