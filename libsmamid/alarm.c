@@ -447,6 +447,9 @@ static void forecast_step(struct smamid_unit_alarms *ua, const struct smamid_uni
         smamid_series_clear(&ua->inv); /* not accelerating from here: start again */
         return;
     }
+    /* a velocity from a window not yet full mixes the time before the onset in */
+    if (ua->rate_fit.span_ms < cfg->rate_window_ms / 4u * 3u)
+        return;
     /* µh/gon = 10^12 / (µgon/h) */
     inv = smamid__udiv64(UINT64_C(1000000000000), v);
     if (inv > (uint64_t)INT32_MAX)

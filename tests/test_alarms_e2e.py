@@ -164,6 +164,54 @@ class Creep(unittest.TestCase):
             sysm.close()
 
 
+class Forecast(unittest.TestCase):
+    """Tertiary creep to failure (Fukuzono 1985): v = v0 T / (T − τ), so 1/v
+    falls on a line that reaches 0 at the failure. From half-way on, the
+    forecast in every result names the time of failure within 10 % of the
+    time left; before the acceleration there is none."""
+
+    T_F = 6000.0   # s after the creep starts (at 60 s)
+    RUN = 5400.0   # the unit is followed until 600 s before the failure
+    V0 = 0.4       # gon/h at the start; 4 gon/h at the end
+
+    def test_time_of_failure(self):
+        scn = ("[unit 1]\nname = slope-A\nnoise_mg = 0.5\nwindow_samples = 1200\nstart = 0 0\n"
+               f"hold = 60\nfailure = {self.RUN:.0f} {self.T_F:.0f} {self.V0} 0\n")
+        sysm = System(BUILD, scn, [("slope-A", 1, [])], factor=200, poll_interval=0.05,
+                      extra_units="[alarms]\nforecast = yes\nforecast_min_rate = 0.2\n"
+                      "rate_window_s = 300\nforecast_window_s = 1800\n")
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: sysm.sim_time() > 60 + self.RUN + 60, 120, "the failure run")
+            time.sleep(1)
+            failure = 60 + self.T_F
+            # while the creep accelerates (after it the unit holds still and does not fail)
+            with_fc = [m for m in sysm.tilts()
+                       if m.get("forecast") and m["unit_uptime_s"] <= 60 + self.RUN]
+            self.assertGreater(len(with_fc), 20)
+            first = with_fc[0]["unit_uptime_s"]
+            worst = 0
+            for m in with_fc:
+                t = m["unit_uptime_s"]
+                predicted = t + m["forecast"]["hours_to_failure"] * 3600
+                if t >= 60 + self.T_F / 2:
+                    worst = max(worst, abs(predicted - failure) / (failure - t))
+            last = with_fc[-1]
+            print(f"{len(with_fc)} results with a forecast, the first at {first:.0f} s; "
+                  f"worst error from half-way {100 * worst:.1f} % of the time left; last: "
+                  f"{last['unit_uptime_s'] + last['forecast']['hours_to_failure'] * 3600:.0f} s "
+                  f"(truth {failure:.0f} s), r2 {last['forecast']['r2']:.4f}, "
+                  f"{last['forecast']['points']} points")
+            self.assertLess(worst, 0.10)
+            self.assertLess(first, 60 + self.T_F / 2)
+            # before the velocity reaches the onset (0.2 gon/h at once here) nothing
+            # is forecast until enough points have been fitted: not in the first 20 minutes
+            self.assertGreater(first, 60 + 1200)
+            validate_messages(sysm.messages())
+        finally:
+            sysm.close()
+
+
 class Outage(unittest.TestCase):
     """An alarm raised while the broker is down reaches the subscriber after
     the reconnection; the gateway killed during the alarm resumes it without

@@ -220,7 +220,8 @@ static int handler(void *user, const char *section, const char *name, const char
         u->loop = strcmp(value, "yes") == 0;
         return 1;
     }
-    if (strcmp(name, "hold") == 0 || strcmp(name, "turn") == 0 || strcmp(name, "creep") == 0) {
+    if (strcmp(name, "hold") == 0 || strcmp(name, "turn") == 0 || strcmp(name, "creep") == 0 ||
+        strcmp(name, "failure") == 0) {
         struct segment *s;
 
         if (u->nseg == SIM_MAX_SEGMENTS)
@@ -243,6 +244,16 @@ static int handler(void *user, const char *section, const char *name, const char
             s->knock_mg = n == 4 ? v[3] : 0;
             if (!in_range(s->knock_mg, 0, 2000))
                 return fail(p, "turn = %s: knock 0..2000 mg", value);
+        } else if (strcmp(name, "failure") == 0) {
+            if (numbers(value, v, 4, 0) != 4 || !(v[0] > 0) || !(v[1] > v[0]) ||
+                !in_range(v[2], -1000, 1000) || !in_range(v[3], -1000, 1000))
+                return fail(p, "failure = %s: expected SECONDS TIME_TO_FAILURE_S (> SECONDS) "
+                               "PITCH_GON_PER_H ROLL_GON_PER_H",
+                            value);
+            s->kind = SEG_FAILURE;
+            s->ttf_s = v[1];
+            s->pitch_gon = v[2];
+            s->roll_gon = v[3];
         } else {
             if (numbers(value, v, 3, 0) != 3 || !(v[0] > 0) || !in_range(v[1], -1000, 1000) ||
                 !in_range(v[2], -1000, 1000))
@@ -359,6 +370,16 @@ int scenario_load(const char *path, struct scenario *sc, char *err, size_t errle
     return 0;
 }
 
+/* How far a segment has moved the unit τ s into it, in hours at its (initial)
+ * rate: τ/3600 for a steady creep; for tertiary creep to failure at T,
+ * v = v0 T / (T − τ) (Fukuzono 1985), so T/3600 · ln(T / (T − τ)). */
+static double creep_hours(const struct segment *s, double tau)
+{
+    if (s->kind == SEG_FAILURE)
+        return s->ttf_s / 3600 * log(s->ttf_s / (s->ttf_s - tau));
+    return tau / 3600;
+}
+
 /* Where the schedule is at t: start orientation of the segment and its index. */
 void scenario_attitude(const struct unit_spec *u, double t_s, double *pitch_gon, double *roll_gon,
                        double *knock_g)
@@ -381,9 +402,9 @@ void scenario_attitude(const struct unit_spec *u, double t_s, double *pitch_gon,
                 *roll_gon = r + (s->roll_gon - r) * f;
                 if (t_s - t0 < 0.5)
                     *knock_g = s->knock_mg / 1000;
-            } else if (s->kind == SEG_CREEP) {
-                *pitch_gon = p + s->pitch_gon * (t_s - t0) / 3600;
-                *roll_gon = r + s->roll_gon * (t_s - t0) / 3600;
+            } else if (s->kind == SEG_CREEP || s->kind == SEG_FAILURE) {
+                *pitch_gon = p + s->pitch_gon * creep_hours(s, t_s - t0);
+                *roll_gon = r + s->roll_gon * creep_hours(s, t_s - t0);
             } else {
                 *pitch_gon = p;
                 *roll_gon = r;
@@ -393,9 +414,9 @@ void scenario_attitude(const struct unit_spec *u, double t_s, double *pitch_gon,
         if (s->kind == SEG_TURN) {
             p = s->pitch_gon;
             r = s->roll_gon;
-        } else if (s->kind == SEG_CREEP) {
-            p += s->pitch_gon * s->duration_s / 3600;
-            r += s->roll_gon * s->duration_s / 3600;
+        } else if (s->kind == SEG_CREEP || s->kind == SEG_FAILURE) {
+            p += s->pitch_gon * creep_hours(s, s->duration_s);
+            r += s->roll_gon * creep_hours(s, s->duration_s);
         }
         t0 += s->duration_s;
     }

@@ -12,12 +12,14 @@
 #define SIM_MAX_TEMPS 64
 #define SIM_MAX_FAULTS 16
 
-enum seg_kind { SEG_HOLD, SEG_TURN, SEG_CREEP };
+enum seg_kind { SEG_HOLD, SEG_TURN, SEG_CREEP, SEG_FAILURE };
 
 struct segment {
     enum seg_kind kind;
     double duration_s;
-    double pitch_gon, roll_gon; /* SEG_TURN: target; SEG_CREEP: rates in gon per hour */
+    double pitch_gon, roll_gon; /* SEG_TURN: target; SEG_CREEP, SEG_FAILURE: (initial) rates,
+                                   gon per hour */
+    double ttf_s;               /* SEG_FAILURE: time to failure from the segment's start */
     double knock_mg;            /* SEG_TURN: shaking during its first half second */
 };
 
