@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * smamid-watch: a subscriber that prints each tilt as it arrives: unit,
- * angle in gon, change since the baseline, uncertainty.
+ * smamid-watch: a subscriber that prints each tilt as it arrives (unit,
+ * angle in gon, change since the baseline, uncertainty) and each alarm event.
  *   smamid-watch [-u tcp://127.0.0.1:1883] [-s SITE]
  */
 #define _POSIX_C_SOURCE 200809L
@@ -14,7 +14,7 @@
 #include <time.h>
 
 static volatile sig_atomic_t stop;
-static char topic_filter[256];
+static char tilt_filter[256], alarm_filter[256];
 
 static void on_signal(int sig)
 {
@@ -31,16 +31,42 @@ static double num(const cJSON *o, const char *a, const char *b)
     return cJSON_IsNumber(x) ? x->valuedouble : 0.0 / 0.0;
 }
 
+static const char *str(const cJSON *o, const char *a, const char *b)
+{
+    const cJSON *x = cJSON_GetObjectItemCaseSensitive(o, a);
+
+    if (b != NULL)
+        x = cJSON_GetObjectItemCaseSensitive(x, b);
+    return cJSON_IsString(x) ? x->valuestring : "?";
+}
+
+static void print_alarm(const cJSON *o)
+{
+    const cJSON *value = cJSON_GetObjectItemCaseSensitive(o, "value");
+
+    printf("%s  %-10s ALARM %-5s %-12s %s -> %s", str(o, "time", NULL), str(o, "unit", NULL),
+           str(o, "kind", NULL), str(o, "quantity", NULL), str(o, "from", "name"),
+           str(o, "to", "name"));
+    if (cJSON_IsNumber(value))
+        printf("  (%.4f %s, threshold %.4f)", value->valuedouble, str(o, "units", NULL),
+               num(o, "threshold", NULL));
+    printf("\n");
+}
+
 static int on_message(void *ctx, char *topic, int topic_len, MQTTAsync_message *m)
 {
     cJSON *o = cJSON_ParseWithLength(m->payload, (size_t)m->payloadlen);
     const cJSON *unit = cJSON_GetObjectItemCaseSensitive(o, "unit");
     const cJSON *method = cJSON_GetObjectItemCaseSensitive(o, "method");
     const cJSON *time = cJSON_GetObjectItemCaseSensitive(o, "time");
+    size_t tl = strlen(topic);
 
     (void)ctx;
     (void)topic_len;
-    if (cJSON_IsString(unit)) {
+    if (cJSON_IsString(unit) && tl > 12 && strcmp(topic + tl - 12, "/alarm/event") == 0) {
+        print_alarm(o);
+        fflush(stdout);
+    } else if (cJSON_IsString(unit)) {
         printf("%s  %-10s seq %6.0f  %-8s angle %9.4f gon  change %+8.4f gon  ± %.4f gon\n",
                cJSON_IsString(time) ? time->valuestring : "?", unit->valuestring,
                num(o, "seq", NULL), cJSON_IsString(method) ? method->valuestring : "?",
@@ -57,9 +83,11 @@ static void on_connected(void *ctx, char *cause)
 {
     MQTTAsync client = ctx;
     MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
+    char *const filters[2] = {tilt_filter, alarm_filter};
+    int qos[2] = {1, 1};
 
     (void)cause;
-    MQTTAsync_subscribe(client, topic_filter, 1, &ro);
+    MQTTAsync_subscribeMany(client, 2, filters, qos, &ro);
 }
 
 int main(int argc, char **argv)
@@ -77,11 +105,13 @@ int main(int argc, char **argv)
             site = optarg;
         else {
             fprintf(c == 'h' ? stdout : stderr,
-                    "usage: smamid-watch [-u URI] [-s SITE]\nPrints each tilt as it arrives.\n");
+                    "usage: smamid-watch [-u URI] [-s SITE]\n"
+                    "Prints each tilt and each alarm event as it arrives.\n");
             return c == 'h' ? 0 : 2;
         }
     }
-    snprintf(topic_filter, sizeof(topic_filter), "smamid/v1/%s/+/tilt", site);
+    snprintf(tilt_filter, sizeof(tilt_filter), "smamid/v1/%s/+/tilt", site);
+    snprintf(alarm_filter, sizeof(alarm_filter), "smamid/v1/%s/+/alarm/event", site);
     snprintf(id, sizeof(id), "smamid-watch-%ld", (long)time(NULL));
     if (MQTTAsync_create(&client, uri, id, MQTTCLIENT_PERSISTENCE_NONE, NULL) != MQTTASYNC_SUCCESS)
         return 1;
