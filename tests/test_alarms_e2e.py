@@ -49,16 +49,20 @@ def window_pitch(end_s, up_s, down_s):
                for i in range(n)) / n
 
 
-def crossing(level_gon, base, up_s, down_s, rising):
-    """The first window end at which the windows' change since the baseline
-    passes level_gon: the physics' time of the transition."""
-    t = WINDOW_S
-    while t < 60 + up_s + down_s + 600:
+def crossing(level_gon, base, up_s, down_s, rising, windows):
+    """The first of the windows (their end times, in order) whose change since
+    the baseline, as the physics makes it, passes level_gon: the window in
+    which the transition belongs (a window the gateway never saw cannot
+    carry it)."""
+    for t in windows:
         d = window_pitch(t, up_s, down_s) - base
         if (rising and d >= level_gon) or (not rising and t > 60 + up_s and d < level_gon):
             return t
-        t += 1.0
     raise AssertionError("the physics never crosses %g gon" % level_gon)
+
+
+def window_ends(sysm):
+    return sorted(m["unit_uptime_s"] for m in sysm.tilts())
 
 
 def events(sysm, quantity=None):
@@ -84,8 +88,8 @@ class Creep(unittest.TestCase):
     with hysteresis when the creep reverses; the velocity and its alarm; an
     action per event with the event on its standard input."""
 
-    UP, DOWN = 3600, 3600
-    LEVELS = [(0.1, 0.02), (0.2, 0.02), (0.3, 0.02)]
+    UP, DOWN = 1800, 1800
+    LEVELS = [(0.05, 0.01), (0.1, 0.01), (0.15, 0.01)]
 
     def test_levels_follow_the_physics(self):
         sysm = System(BUILD, scenario(self.UP, self.DOWN), [("slope-A", 1, [])], factor=200,
@@ -118,7 +122,8 @@ class Creep(unittest.TestCase):
                 k = max(e["from"]["level"], e["to"]["level"]) - 1
                 t, h = self.LEVELS[k]
                 rising = e["kind"] == "raise"
-                expect = crossing(t if rising else t - h, base, self.UP, self.DOWN, rising)
+                expect = crossing(t if rising else t - h, base, self.UP, self.DOWN, rising,
+                                  window_ends(sysm))
                 late = e["unit_uptime_s"] - expect
                 print(f"change_x {e['kind']} level {k + 1} at {e['unit_uptime_s']:.0f} s; "
                       f"physics {expect:.0f} s ({late:+.0f} s); value {e['value']:.4f} gon")
@@ -212,6 +217,55 @@ class Forecast(unittest.TestCase):
             sysm.close()
 
 
+class Quality(unittest.TestCase):
+    """The data-quality alarms: a unit that dies is reported offline after
+    offline_s and cleared by its first window back; a saturated stretch
+    raises saturation and | |a| - 1 g | for exactly its windows."""
+
+    def test_dead_and_saturated(self):
+        factor = 8
+        scn = ("[unit 1]\nname = slope-A\nnoise_mg = 0.5\nwindow_samples = 40\nstart = 0 0\n"
+               "hold = 1000\nfault = dead 30 60\nfault = saturation 90 100\n")
+        sysm = System(BUILD, scn, [("slope-A", 1, [])], factor=factor, poll_interval=0.1,
+                      extra_units="[alarms]\noffline_s = 1\nsaturation = yes\nnorm_mg = 50\n")
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: sysm.sim_time() > 110, 60, "the faults")
+            time.sleep(2)
+            ev = {(e["quantity"], e["kind"]): e for e in events(sysm)}
+            print("events:", sorted((q, k, e["unit_window_seq"]) for (q, k), e in ev.items()))
+            self.assertEqual(len(events(sysm)), 6)
+            # on the gateway's clock: the unit died at 30 s of its time
+            died = sysm.sim_started_wall + 30 / factor
+            back = sysm.sim_started_wall + 60 / factor
+            raised = ev[("offline", "raise")]["time_ms"] / 1000 - died
+            cleared = ev[("offline", "clear")]["time_ms"] / 1000 - back
+            print(f"offline raised {raised:.1f} s after the unit died (offline_s 1), cleared "
+                  f"{cleared:.1f} s after it came back (backoff)")
+            self.assertIsNone(ev[("offline", "raise")]["unit_window_seq"])
+            # the hold starts at the first poll without an answer (a timeout later)
+            self.assertTrue(1 <= raised <= 2.5)
+            # backed off, doubling: the last wait before it came back is at most the
+            # time it was dead (3.75 s here), plus a poll
+            self.assertTrue(0 <= cleared <= 30 / factor + 2)
+            # window k holds the samples of [k - 1, k) s: saturated from 91 to 100; the
+            # alarms follow the first and the last saturated window the gateway saw
+            sat = [m["unit_window_seq"] for m in sysm.tilts() if m["quality"]["saturated"]]
+            after = [m["unit_window_seq"] for m in sysm.tilts()
+                     if not m["quality"]["saturated"] and m["unit_window_seq"] > max(sat)]
+            self.assertTrue(91 <= min(sat) and max(sat) <= 100, sat)
+            for q in ("saturation", "norm"):
+                self.assertEqual(ev[(q, "raise")]["unit_window_seq"], min(sat), q)
+                self.assertEqual(ev[(q, "clear")]["unit_window_seq"], min(after), q)
+            self.assertGreater(ev[("norm", "raise")]["value"], 1000)  # mg: every axis at a rail
+            faults = [m["alarm"]["faults"] for m in sysm.statuses("slope-A") if "alarm" in m]
+            self.assertIn(["offline"], faults)
+            self.assertEqual(faults[-1], [])
+            validate_messages(sysm.messages())
+        finally:
+            sysm.close()
+
+
 class Outage(unittest.TestCase):
     """An alarm raised while the broker is down reaches the subscriber after
     the reconnection; the gateway killed during the alarm resumes it without
@@ -259,7 +313,7 @@ class Outage(unittest.TestCase):
             print(f"alarm events: {got} ({len(received) - len(ev)} delivered twice)")
             self.assertEqual(got, [(1, "raise", 1), (2, "clear", 0)])
             for e, level, rising in ((ev[0], 0.1, True), (ev[1], 0.08, False)):
-                expect = crossing(level, base, self.UP, self.DOWN, rising)
+                expect = crossing(level, base, self.UP, self.DOWN, rising, window_ends(sysm))
                 print(f"{e['kind']} at {e['unit_uptime_s']:.0f} s, physics {expect:.0f} s")
                 self.assertLessEqual(abs(e["unit_uptime_s"] - expect), WINDOW_S)
             state = retained(sysm, "smamid/v1/e2e/slope-A/alarm")
