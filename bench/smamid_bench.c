@@ -281,6 +281,124 @@ static NOINLINE void kernel_pipeline_float(void)
     }
 }
 
+/* --- one unit's alarms on one result ------------------------------------------- */
+/* A change level alarm and the velocity over one hour of results every 10 s
+ * (360 points, refitted on every result), against the same least squares
+ * and threshold test in libm double and float. */
+#define ALARM_POINTS 360
+#define ALARM_STEP_MS 10000
+
+static struct smamid_unit_alarm_cfg alarm_cfg;
+static struct smamid_unit_alarms alarms;
+static struct smamid_series_point alarm_buf[ALARM_POINTS + 1];
+static double ring_d[ALARM_POINTS][2];
+static float ring_f[ALARM_POINTS][2];
+
+static void alarm_setup(void)
+{
+    struct smamid_alarm_input in;
+    int i;
+
+    memset(&alarm_cfg, 0, sizeof(alarm_cfg));
+    alarm_cfg.q[SMAMID_AQ_CHANGE_H1].nlevels = 1;
+    alarm_cfg.q[SMAMID_AQ_CHANGE_H1].flags = SMAMID_ALARM_ABS;
+    alarm_cfg.q[SMAMID_AQ_CHANGE_H1].level[0].raise = 300000;
+    alarm_cfg.q[SMAMID_AQ_CHANGE_H1].level[0].clear = 270000;
+    alarm_cfg.q[SMAMID_AQ_RATE] = alarm_cfg.q[SMAMID_AQ_CHANGE_H1];
+    alarm_cfg.rate_window_ms = (ALARM_POINTS - 1) * ALARM_STEP_MS;
+    alarm_cfg.rate_min_span_ms = alarm_cfg.rate_window_ms / 2;
+    smamid_unit_alarms_init(&alarms, &alarm_cfg, alarm_buf, ALARM_POINTS + 1, NULL, 0);
+    memset(&in, 0, sizeof(in));
+    in.online = in.have_change = 1;
+    for (i = 0; i < ALARM_POINTS; i++) {
+        in.time_ms = (int64_t)i * ALARM_STEP_MS;
+        in.change_ugon[0] = i * 1389 + (int32_t)(counts_in[i][0] % 600);
+        smamid_unit_alarms_update(&alarms, &alarm_cfg, &in, NULL, 0);
+        ring_d[i][0] = ring_f[i][0] = (float)(in.time_ms / 1000);
+        ring_d[i][1] = in.change_ugon[0];
+        ring_f[i][1] = (float)in.change_ugon[0];
+    }
+}
+
+static NOINLINE void kernel_alarm_smamid(void)
+{
+    struct smamid_alarm_input in;
+    struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
+    int i;
+
+    memset(&in, 0, sizeof(in));
+    in.online = in.have_change = 1;
+    for (i = 0; i < KERNEL_CALLS; i++) {
+        in.time_ms = (int64_t)(ALARM_POINTS + i) * ALARM_STEP_MS;
+        in.change_ugon[0] = (ALARM_POINTS + i) * 1389 + (int32_t)(counts_in[i][0] % 600);
+        sink_i = smamid_unit_alarms_update(&alarms, &alarm_cfg, &in, ev, SMAMID_AQ_COUNT);
+    }
+}
+
+/* The double twin: the same centred least squares with its residuals, and
+ * both threshold tests. */
+static NOINLINE void kernel_alarm_double(void)
+{
+    int i, k, head = 0;
+
+    for (i = 0; i < KERNEL_CALLS; i++) {
+        double mt = 0, mv = 0, sxx = 0, sxy = 0, rss = 0, b;
+
+        ring_d[head][0] = (ALARM_POINTS + i) * 10.0;
+        ring_d[head][1] = (ALARM_POINTS + i) * 1389.0 + counts_in[i][0] % 600;
+        head = (head + 1) % ALARM_POINTS;
+        for (k = 0; k < ALARM_POINTS; k++) {
+            mt += ring_d[k][0];
+            mv += ring_d[k][1];
+        }
+        mt /= ALARM_POINTS;
+        mv /= ALARM_POINTS;
+        for (k = 0; k < ALARM_POINTS; k++) {
+            sxx += (ring_d[k][0] - mt) * (ring_d[k][0] - mt);
+            sxy += (ring_d[k][0] - mt) * (ring_d[k][1] - mv);
+        }
+        b = sxy / sxx;
+        for (k = 0; k < ALARM_POINTS; k++) {
+            double r = ring_d[k][1] - mv - b * (ring_d[k][0] - mt);
+
+            rss += r * r;
+        }
+        sink_d = sqrt(rss / (ALARM_POINTS - 2) / sxx);
+        sink_i = fabs(b * 3600) >= 300000 || fabs(ring_d[(head + ALARM_POINTS - 1) % ALARM_POINTS][1]) >= 300000;
+    }
+}
+
+static NOINLINE void kernel_alarm_float(void)
+{
+    int i, k, head = 0;
+
+    for (i = 0; i < KERNEL_CALLS; i++) {
+        float mt = 0, mv = 0, sxx = 0, sxy = 0, rss = 0, b;
+
+        ring_f[head][0] = (float)(ALARM_POINTS + i) * 10.0f;
+        ring_f[head][1] = (float)((ALARM_POINTS + i) * 1389 + counts_in[i][0] % 600);
+        head = (head + 1) % ALARM_POINTS;
+        for (k = 0; k < ALARM_POINTS; k++) {
+            mt += ring_f[k][0];
+            mv += ring_f[k][1];
+        }
+        mt /= ALARM_POINTS;
+        mv /= ALARM_POINTS;
+        for (k = 0; k < ALARM_POINTS; k++) {
+            sxx += (ring_f[k][0] - mt) * (ring_f[k][0] - mt);
+            sxy += (ring_f[k][0] - mt) * (ring_f[k][1] - mv);
+        }
+        b = sxy / sxx;
+        for (k = 0; k < ALARM_POINTS; k++) {
+            float r = ring_f[k][1] - mv - b * (ring_f[k][0] - mt);
+
+            rss += r * r;
+        }
+        sink_f = sqrtf(rss / (ALARM_POINTS - 2) / sxx);
+        sink_i = fabsf(b * 3600) >= 300000 || fabsf(ring_f[(head + ALARM_POINTS - 1) % ALARM_POINTS][1]) >= 300000;
+    }
+}
+
 static void run_kernels(void)
 {
     kernel_convert3_smamid();
@@ -304,6 +422,9 @@ static void run_kernels(void)
     kernel_pipeline_smamid();
     kernel_pipeline_double();
     kernel_pipeline_float();
+    kernel_alarm_smamid();
+    kernel_alarm_double();
+    kernel_alarm_float();
 }
 
 /* --- accuracy ------------------------------------------------------------------ */
@@ -357,9 +478,9 @@ static void accuracy(void)
 static int instructions(const char *self)
 {
     static const char *const ops[] = {"convert3", "calapply", "atan2", "asin",
-                                      "acos",     "pitch",    "pipeline"};
+                                      "acos",     "pitch",    "pipeline", "alarm"};
     static const char *const kinds[] = {"smamid", "double", "float"};
-    double ir[7][3] = {{0}};
+    double ir[8][3] = {{0}};
     char out[] = "/tmp/smamid-bench.XXXXXX";
     char cmd[1024], line[1024];
     FILE *p;
@@ -392,7 +513,7 @@ static int instructions(const char *self)
             else if (*c != ',' && nd > 0)
                 break;
         digits[nd] = '\0';
-        for (o = 0; o < 7; o++)
+        for (o = 0; o < 8; o++)
             for (k = 0; k < 3; k++) {
                 char name[64];
 
@@ -409,7 +530,7 @@ static int instructions(const char *self)
         fprintf(stderr, "smamid-bench: valgrind --tool=callgrind did not run\n");
         return 1;
     }
-    for (o = 0; o < 7; o++) {
+    for (o = 0; o < 8; o++) {
         printf("instr_per_call_%s_smamid: %.0f\n", ops[o], ir[o][0]);
         printf("instr_per_call_%s_libm_double: %.0f\n", ops[o], ir[o][1]);
         printf("instr_per_call_%s_libm_float: %.0f\n", ops[o], ir[o][2]);
@@ -424,6 +545,7 @@ static int instructions(const char *self)
 int main(int argc, char **argv)
 {
     setup();
+    alarm_setup();
     if (argc == 1) {
         accuracy();
         return instructions(argv[0]);

@@ -94,6 +94,7 @@ int smamid_alarm_update(const struct smamid_alarm_cfg *cfg, struct smamid_alarm 
     st->last_ms = now_ms;
     st->started = 1;
     from = to = st->level > cfg->nlevels ? cfg->nlevels : st->level;
+    st->level = (uint8_t)from; /* a configuration with fewer levels than the state */
 
     /* every timer runs on every value, so a hold counts from when the
      * condition began, whatever the levels did meanwhile */
@@ -514,8 +515,9 @@ int smamid_unit_alarms_update(struct smamid_unit_alarms *ua,
         ua->have_rate = ua->have_forecast = 0;
     }
     rc |= feed(ua, cfg, SMAMID_AQ_SATURATION, t, in->saturated ? 1 : 0, events, max, &nev);
-    (void)smamid_norm_departure_ug(in->acc_ug, &v);
-    rc |= feed(ua, cfg, SMAMID_AQ_NORM, t, v, events, max, &nev);
+    /* the square root only when someone watches it */
+    if (cfg->q[SMAMID_AQ_NORM].nlevels > 0 && smamid_norm_departure_ug(in->acc_ug, &v) == 0)
+        rc |= feed(ua, cfg, SMAMID_AQ_NORM, t, v, events, max, &nev);
     if (smamid_temp_excursion_mdegc(in->temp_mdegc, cfg->temp_min_mdegc, cfg->temp_max_mdegc,
                                     &v) == SMAMID_OK)
         rc |= feed(ua, cfg, SMAMID_AQ_TEMPERATURE, t, v, events, max, &nev);
