@@ -2,11 +2,13 @@
 #define _POSIX_C_SOURCE 200809L
 #include "gw_config.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 #include <strings.h>
 #include <syslog.h>
+#include <unistd.h>
 
 #include "gw_ini.h"
 
@@ -392,6 +394,9 @@ static int alarms_section_key(struct gw_ini *ini, struct gw_config *c, const cha
             return gw_ini_fail(ini, "[%s] action = %s: an absolute program path and up to %d "
                                     "arguments, separated by blanks (no shell, no quoting)",
                                section, value, GW_ACTION_MAX_ARGS - 1);
+        if (access(argv[0], X_OK) != 0)
+            return gw_ini_fail(ini, "[%s] action = %s: %s: %s", section, value, argv[0],
+                               strerror(errno));
         return 1;
     }
     if (strcmp(name, "action_timeout_s") == 0)

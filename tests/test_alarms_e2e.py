@@ -220,14 +220,16 @@ class Forecast(unittest.TestCase):
 class Quality(unittest.TestCase):
     """The data-quality alarms: a unit that dies is reported offline after
     offline_s and cleared by its first window back; a saturated stretch
-    raises saturation and | |a| - 1 g | for exactly its windows."""
+    raises saturation and | |a| - 1 g | for exactly its windows. An action
+    that fails is reported."""
 
     def test_dead_and_saturated(self):
         factor = 8
         scn = ("[unit 1]\nname = slope-A\nnoise_mg = 0.5\nwindow_samples = 40\nstart = 0 0\n"
                "hold = 1000\nfault = dead 30 60\nfault = saturation 90 100\n")
         sysm = System(BUILD, scn, [("slope-A", 1, [])], factor=factor, poll_interval=0.1,
-                      extra_units="[alarms]\noffline_s = 1\nsaturation = yes\nnorm_mg = 50\n")
+                      extra_units="[alarms]\noffline_s = 1\nsaturation = yes\nnorm_mg = 50\n"
+                      "action = /bin/false\n")
         try:
             sysm.start()
             sysm.wait_for(lambda: sysm.sim_time() > 110, 60, "the faults")
@@ -258,6 +260,8 @@ class Quality(unittest.TestCase):
                 self.assertEqual(ev[(q, "raise")]["unit_window_seq"], min(sat), q)
                 self.assertEqual(ev[(q, "clear")]["unit_window_seq"], min(after), q)
             self.assertGreater(ev[("norm", "raise")]["value"], 1000)  # mg: every axis at a rail
+            # an action that fails is reported, once per event
+            self.assertEqual(sysm.log("gateway.log").count("/bin/false failed: exit status 1"), 6)
             faults = [m["alarm"]["faults"] for m in sysm.statuses("slope-A") if "alarm" in m]
             self.assertIn(["offline"], faults)
             self.assertEqual(faults[-1], [])

@@ -435,6 +435,7 @@ class BadConfigs(unittest.TestCase):
         ("[alarms]\nchange_x = 0.3/0.4\n" + GOOD, 2, "hysteresis < threshold"),
         ("[alarms]\nrate_of = z\n" + GOOD, 2, "x, y or total"),
         ("[alarms]\naction = siren.sh\n" + GOOD, 2, "absolute program path"),
+        ("[alarms]\naction = /nonexistent/siren --loud\n" + GOOD, 2, "No such file"),
         ("[alarms]\nlevels = a b c d e\n" + GOOD, 2, "up to 4 names"),
         ("[alarms]\ntemperature_c = 40 10\n" + GOOD, 2, "MIN < MAX"),
         ("[alarms]\nwibble = 1\n" + GOOD, 2, "unknown key"),
