@@ -20,7 +20,12 @@ target_link_libraries(smamid_gw PUBLIC smamid::smamid PkgConfig::LIBMODBUS PkgCo
 add_executable(smamid-gateway smamid_gateway.c)
 target_link_libraries(smamid-gateway PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
 
+# the field tool: the command is `smamid` (the target name is the library's)
+add_executable(smamid-tool smamid_tool.c tool_analyze.c tool_bus.c tool_calibrate.c)
+set_target_properties(smamid-tool PROPERTIES OUTPUT_NAME smamid)
+target_link_libraries(smamid-tool PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
+
 add_executable(smamid-watch smamid_watch.c)
 target_link_libraries(smamid-watch PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
 
-install(TARGETS smamid-gateway smamid-watch RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS smamid-tool smamid-gateway smamid-watch RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

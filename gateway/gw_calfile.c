@@ -6,6 +6,8 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "gw_config.h"
 #include "gw_ini.h"
@@ -140,5 +142,61 @@ int gw_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t 
         return -1;
     }
     *cal = p.cal;
+    return 0;
+}
+
+int gw_calfile_write(const char *path, const struct smamid_cal *cal, const char *unit,
+                     const char *method, char *err, size_t errlen)
+{
+    char tmp[GW_PATH_MAX + 8], when[32];
+    time_t now = time(NULL);
+    struct tm tm;
+    FILE *f;
+    int i, rc = smamid_cal_check(cal);
+
+    if (rc != SMAMID_OK) {
+        snprintf(err, errlen, "%s: the calibration fails its checks: %s", path,
+                 smamid_strerror(rc));
+        return -1;
+    }
+    gmtime_r(&now, &tm);
+    strftime(when, sizeof(when), "%Y-%m-%dT%H:%M:%SZ", &tm);
+    /* written aside and renamed: a reader never sees half a file */
+    snprintf(tmp, sizeof(tmp), "%s.tmp", path);
+    f = fopen(tmp, "w");
+    if (f == NULL) {
+        snprintf(err, errlen, "%s: %s", tmp, strerror(errno));
+        return -1;
+    }
+    fprintf(f, "# smamid calibration file (docs/calibration-file.md)\n[calibration]\nformat = 1\n");
+    if (unit != NULL)
+        fprintf(f, "unit = %s\n", unit);
+    fprintf(f, "created = %s\n", when);
+    if (method != NULL)
+        fprintf(f, "method = %s\n", method);
+    fprintf(f, "ref_temp_c = %.3f\ntemp_range_c = %.3f %.3f\n", cal->ref_temp_mdegc / 1000.0,
+            cal->temp_min_mdegc / 1000.0, cal->temp_max_mdegc / 1000.0);
+    fprintf(f, "bias_ug = %ld %ld %ld\n", (long)cal->axis[0].bias_ug, (long)cal->axis[1].bias_ug,
+            (long)cal->axis[2].bias_ug);
+    fprintf(f, "scale_ppb = %ld %ld %ld\n", (long)cal->axis[0].scale_ppb,
+            (long)cal->axis[1].scale_ppb, (long)cal->axis[2].scale_ppb);
+    if (cal->flags & SMAMID_CAL_HAS_THERMAL) {
+        fprintf(f, "bias_tc_ng_per_c = %ld %ld %ld\n", (long)cal->axis[0].bias_tc_ng_per_degc,
+                (long)cal->axis[1].bias_tc_ng_per_degc, (long)cal->axis[2].bias_tc_ng_per_degc);
+        fprintf(f, "scale_tc_ppb_per_c = %ld %ld %ld\n",
+                (long)cal->axis[0].scale_tc_ppb_per_degc, (long)cal->axis[1].scale_tc_ppb_per_degc,
+                (long)cal->axis[2].scale_tc_ppb_per_degc);
+    }
+    if (cal->flags & SMAMID_CAL_HAS_CROSS) {
+        fprintf(f, "cross =");
+        for (i = 0; i < 9; i++)
+            fprintf(f, " %.9f", cal->cross_q30[i / 3][i % 3] / (double)SMAMID_Q30_ONE);
+        fprintf(f, "\n");
+    }
+    if (fflush(f) != 0 || fsync(fileno(f)) != 0 || fclose(f) != 0 || rename(tmp, path) != 0) {
+        snprintf(err, errlen, "%s: %s", path, strerror(errno));
+        remove(tmp);
+        return -1;
+    }
     return 0;
 }

@@ -118,5 +118,9 @@ unsigned long gw_config_hash(const char *path);
 
 /* Calibration text file (docs/calibration-file.md) → struct smamid_cal. */
 int gw_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t errlen);
+/* ... and back (checked; written aside, fsynced and renamed into place). unit
+ * and method are informative, may be NULL. */
+int gw_calfile_write(const char *path, const struct smamid_cal *cal, const char *unit,
+                     const char *method, char *err, size_t errlen);
 
 #endif

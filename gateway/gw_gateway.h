@@ -68,6 +68,10 @@ void gw_iso8601(int64_t ms, char *buf, size_t n);
 struct cJSON;
 struct cJSON *gw_json_head(const char *schema, const struct gw_unit_rt *u, int64_t now_ms);
 
+/* Standard uncertainty of a window mean, µg Q8: std/√n with the 12-bit
+ * quantization floor (docs/gateway.md, Processing). */
+uint32_t gw_mean_sigma_q8(double std_ug, uint32_t n, double lsb_ug);
+
 int64_t gw_now_ms(void);
 double gw_mono(void);
 

@@ -54,18 +54,9 @@ void gw_port_close(struct gw_port *p)
     free(p);
 }
 
-enum gw_io_result gw_port_read_input(struct gw_port *p, int address, int start, int n,
-                                     uint16_t *regs, int *detail)
+/* What a libmodbus call that did not do its n registers means. */
+static enum gw_io_result outcome(struct gw_port *p, int rc, int n, int *detail)
 {
-    int rc;
-
-    if (p->frame_delay_ms > 0) {
-        struct timespec ts = {0, (long)p->frame_delay_ms * 1000000L};
-
-        nanosleep(&ts, NULL);
-    }
-    modbus_set_slave(p->ctx, address);
-    rc = modbus_read_input_registers(p->ctx, start, n, regs);
     *detail = errno;
     if (rc == n)
         return GW_IO_OK;
@@ -85,6 +76,37 @@ enum gw_io_result gw_port_read_input(struct gw_port *p, int address, int start, 
         errno == EMBUNKEXC)
         return GW_IO_PROTOCOL;
     return GW_IO_PORT;
+}
+
+static void before_request(struct gw_port *p, int address)
+{
+    if (p->frame_delay_ms > 0) {
+        struct timespec ts = {0, (long)p->frame_delay_ms * 1000000L};
+
+        nanosleep(&ts, NULL);
+    }
+    modbus_set_slave(p->ctx, address);
+}
+
+enum gw_io_result gw_port_read_input(struct gw_port *p, int address, int start, int n,
+                                     uint16_t *regs, int *detail)
+{
+    before_request(p, address);
+    return outcome(p, modbus_read_input_registers(p->ctx, start, n, regs), n, detail);
+}
+
+enum gw_io_result gw_port_read_holding(struct gw_port *p, int address, int start, int n,
+                                       uint16_t *regs, int *detail)
+{
+    before_request(p, address);
+    return outcome(p, modbus_read_registers(p->ctx, start, n, regs), n, detail);
+}
+
+enum gw_io_result gw_port_write_holding(struct gw_port *p, int address, int start, int n,
+                                        const uint16_t *regs, int *detail)
+{
+    before_request(p, address);
+    return outcome(p, modbus_write_registers(p->ctx, start, n, regs), n, detail);
 }
 
 const char *gw_io_name(enum gw_io_result r)

@@ -23,6 +23,12 @@ void gw_port_close(struct gw_port *p);
 /* Read n input registers of a unit; *detail gets the exception code or errno. */
 enum gw_io_result gw_port_read_input(struct gw_port *p, int address, int start, int n,
                                      uint16_t *regs, int *detail);
+/* Write n holding registers (function 16). */
+enum gw_io_result gw_port_write_holding(struct gw_port *p, int address, int start, int n,
+                                        const uint16_t *regs, int *detail);
+/* Read n holding registers (function 03). */
+enum gw_io_result gw_port_read_holding(struct gw_port *p, int address, int start, int n,
+                                       uint16_t *regs, int *detail);
 const char *gw_io_name(enum gw_io_result r);
 
 #endif

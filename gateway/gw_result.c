@@ -84,7 +84,7 @@ static enum smamid_tilt_method fixed_method(const struct gw_unit_cfg *c)
  * the 12-bit quantization. Noise well below one LSb does not dither the
  * converter, so averaging cannot remove the rounding (up to ½ LSb): then the
  * floor is LSb/√12 for the mean itself. */
-static uint32_t mean_sigma_q8(double std_ug, uint32_t n, double lsb_ug)
+uint32_t gw_mean_sigma_q8(double std_ug, uint32_t n, double lsb_ug)
 {
     double q2 = lsb_ug * lsb_ug / 12.0;
     double var = std_ug * std_ug / n + (std_ug < lsb_ug ? q2 : q2 / n);
@@ -181,7 +181,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         double std = w->std_ug_q8[i] / 256.0;
 
         acc.ug[i] = cal[i];
-        acc.sigma_ug_q8[i] = mean_sigma_q8(std, w->count, lsb);
+        acc.sigma_ug_q8[i] = gw_mean_sigma_q8(std, w->count, lsb);
         mean_g[i] = cal[i] / 1e6;
         std_g[i] = std / 1e6;
         if (std > max_std)

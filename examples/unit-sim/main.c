@@ -7,6 +7,7 @@
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
+#include <fcntl.h>
 #include <getopt.h>
 #include <math.h>
 #include <modbus.h>
@@ -34,6 +35,9 @@ struct bus {
     modbus_t *ctx;
     modbus_mapping_t *map;
     int fd, baud, verbose;
+    int control_fd; /* --control FIFO, or -1 */
+    char control_buf[256];
+    size_t control_len;
     double factor, t0;
     unsigned long long bytes_in, bytes_out, replies; /* what crossed the line */
     struct scenario sc;
@@ -293,6 +297,47 @@ static int crc_ok(const uint8_t *f, int n)
     return f[n - 2] == (uint8_t)crc && f[n - 1] == (uint8_t)(crc >> 8);
 }
 
+/* The control FIFO: a test (or a person) turns a unit by hand, as an
+ * operator turns a real one during a six-position test. One command a line:
+ *   turn ADDRESS PITCH_GON ROLL_GON */
+static void control_line(struct bus *b, const char *line)
+{
+    struct sim_unit *u;
+    double p, r;
+    int addr;
+
+    if (sscanf(line, "turn %d %lf %lf", &addr, &p, &r) != 3 || (u = unit_at(b, addr)) == NULL) {
+        fprintf(stderr, "smamid-unit-sim: control: ignored \"%s\" (expected: turn ADDRESS "
+                        "PITCH_GON ROLL_GON, a simulated address)\n", line);
+        return;
+    }
+    u->manual = 1;
+    u->manual_pitch_gon = p;
+    u->manual_roll_gon = r;
+    fprintf(stderr, "smamid-unit-sim: control: unit %d turned to pitch %g gon, roll %g gon\n",
+            addr, p, r);
+}
+
+static void control_read(struct bus *b)
+{
+    ssize_t r = read(b->control_fd, b->control_buf + b->control_len,
+                     sizeof(b->control_buf) - 1 - b->control_len);
+    char *nl;
+
+    if (r <= 0)
+        return;
+    b->control_len += (size_t)r;
+    b->control_buf[b->control_len] = '\0';
+    while ((nl = strchr(b->control_buf, '\n')) != NULL) {
+        *nl = '\0';
+        control_line(b, b->control_buf);
+        b->control_len -= (size_t)(nl + 1 - b->control_buf);
+        memmove(b->control_buf, nl + 1, b->control_len + 1);
+    }
+    if (b->control_len == sizeof(b->control_buf) - 1)
+        b->control_len = 0; /* a line too long: dropped */
+}
+
 /* Read frames ourselves rather than with modbus_receive(): libmodbus's RTU
  * slave drops a request for another address and can then take the next
  * frame for the wrong one, and we answer for several addresses. */
@@ -312,12 +357,16 @@ static void serve(struct bus *b)
             unit_advance(&b->unit[i], t);
         FD_ZERO(&rd);
         FD_SET(b->fd, &rd);
-        n = select(b->fd + 1, &rd, NULL, NULL, &tv);
+        if (b->control_fd >= 0)
+            FD_SET(b->control_fd, &rd);
+        n = select((b->control_fd > b->fd ? b->control_fd : b->fd) + 1, &rd, NULL, NULL, &tv);
         if (n < 0 && errno != EINTR) {
             fprintf(stderr, "smamid-unit-sim: select: %s\n", strerror(errno));
             return;
         }
-        if (n > 0) {
+        if (n > 0 && b->control_fd >= 0 && FD_ISSET(b->control_fd, &rd))
+            control_read(b);
+        if (n > 0 && FD_ISSET(b->fd, &rd)) {
             ssize_t r = read(b->fd, buf + len, sizeof(buf) - (size_t)len);
 
             if (r > 0) {
@@ -372,6 +421,8 @@ static void usage(FILE *f)
             "  -b, --baud N            baud rate (default 19200)\n"
             "  -p, --parity E|O|N      parity (default E; N uses 2 stop bits)\n"
             "  -t, --time-factor F     run the scenario F times faster (default 1)\n"
+            "  -C, --control FIFO      read \"turn ADDRESS PITCH_GON ROLL_GON\" lines from FIFO\n"
+            "                          (the unit then stays there, whatever its schedule)\n"
             "  -c, --check             check the scenario file and exit\n"
             "  -v, --verbose           log every fault and refused request\n"
             "  -h, --help              this help\n\n"
@@ -385,17 +436,21 @@ int main(int argc, char **argv)
         {"device", required_argument, NULL, 'd'}, {"baud", required_argument, NULL, 'b'},
         {"parity", required_argument, NULL, 'p'}, {"time-factor", required_argument, NULL, 't'},
         {"check", no_argument, NULL, 'c'},        {"verbose", no_argument, NULL, 'v'},
+        {"control", required_argument, NULL, 'C'},
         {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
     static struct bus b;
-    const char *device = NULL;
+    const char *device = NULL, *control = NULL;
     char parity = 'E', err[512], *end;
     int c, check = 0, i;
     struct sigaction sa;
 
     b.baud = 19200;
     b.factor = 1;
-    while ((c = getopt_long(argc, argv, "d:b:p:t:cvh", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "d:b:p:t:C:cvh", opts, NULL)) != -1) {
         switch (c) {
+        case 'C':
+            control = optarg;
+            break;
         case 'd':
             device = optarg;
             break;
@@ -454,6 +509,12 @@ int main(int argc, char **argv)
         return 2;
     }
 
+    b.control_fd = -1;
+    /* read and write: the FIFO never reports end of file when a writer leaves */
+    if (control != NULL && (b.control_fd = open(control, O_RDWR | O_NONBLOCK)) < 0) {
+        fprintf(stderr, "smamid-unit-sim: --control %s: %s\n", control, strerror(errno));
+        return 1;
+    }
     b.ctx = modbus_new_rtu(device, b.baud, parity, 8, parity == 'N' ? 2 : 1);
     if (b.ctx == NULL || modbus_connect(b.ctx) != 0) {
         fprintf(stderr, "smamid-unit-sim: %s: %s\n", device, modbus_strerror(errno));

@@ -95,7 +95,13 @@ static void sense(struct sim_unit *u, double t, int16_t counts[3], int32_t *temp
     int saturate = scenario_fault(s, FAULT_SATURATION, t) != NULL;
     int i;
 
-    scenario_attitude(s, t, &pitch, &roll, &knock);
+    if (u->manual) {
+        pitch = u->manual_pitch_gon;
+        roll = u->manual_roll_gon;
+        knock = 0;
+    } else {
+        scenario_attitude(s, t, &pitch, &roll, &knock);
+    }
     pitch *= PI / 200;
     roll *= PI / 200;
     f[0] = sin(pitch);

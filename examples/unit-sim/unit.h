@@ -43,6 +43,9 @@ struct sim_unit {
     uint16_t frozen[SIM_IREG_SIZE];  /* what a stuck unit keeps showing */
     int frozen_valid;
     uint64_t rng;
+    /* turned by hand through the control FIFO: the schedule no longer applies */
+    int manual;
+    double manual_pitch_gon, manual_roll_gon;
 };
 
 void unit_init(struct sim_unit *u, const struct unit_spec *spec, double t);

@@ -1,0 +1,366 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * smamid analyze: the paper's variometric analysis of a recording. Finds the
+ * still plateaus, averages them, computes the change of tilt of each against
+ * the first by each method and, given the imposed angles, the residuals and
+ * their mean and maximum per method; --plot draws the paper's figures with
+ * gnuplot (measured against imposed, residuals, and the time series with the
+ * plateaus shaded).
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gw_gateway.h"
+#include "gw_ini.h"
+#include "tool.h"
+
+#define MAX_PLATEAUS 1024
+#define MAX_METHODS 5
+
+static const struct {
+    const char *name, *label;
+    enum smamid_tilt_method m;
+    enum smamid_ref_mode mode;
+} method_table[] = {
+    /* the paper's offset method for its three; a difference of angles for the others */
+    {"x", "x (eq.6)", SMAMID_TILT_UNI_H1, SMAMID_REF_OFFSET},
+    {"z", "z (eq.8)", SMAMID_TILT_UNI_V, SMAMID_REF_OFFSET},
+    {"biaxial", "bi-axial (eq.9)", SMAMID_TILT_BI_H1, SMAMID_REF_OFFSET},
+    {"triaxial", "tri-axial", SMAMID_TILT_PITCH, SMAMID_REF_ANGLE},
+    {"y", "y", SMAMID_TILT_UNI_H2, SMAMID_REF_OFFSET},
+};
+
+struct analysis {
+    size_t n;                              /* plateaus */
+    struct smamid_static_interval iv[MAX_PLATEAUS];
+    int nm, method[MAX_METHODS];
+    double change[MAX_PLATEAUS][MAX_METHODS], sigma[MAX_PLATEAUS][MAX_METHODS];
+    int ok[MAX_PLATEAUS][MAX_METHODS];
+    int nexp;
+    double imposed[MAX_PLATEAUS];          /* change of plateau j, gon */
+};
+
+static int parse_methods(const char *s, struct analysis *a)
+{
+    char buf[128], *save = NULL, *tok;
+    size_t k;
+
+    snprintf(buf, sizeof(buf), "%s", s);
+    a->nm = 0;
+    for (tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
+        for (k = 0; k < sizeof(method_table) / sizeof(method_table[0]); k++)
+            if (strcmp(tok, method_table[k].name) == 0)
+                break;
+        if (k == sizeof(method_table) / sizeof(method_table[0]) || a->nm == MAX_METHODS) {
+            fprintf(stderr, "smamid analyze: --method %s: a list of x, y, z, biaxial, triaxial\n",
+                    s);
+            return -1;
+        }
+        a->method[a->nm++] = (int)k;
+    }
+    return a->nm > 0 ? 0 : -1;
+}
+
+/* "FIRST:LAST:STEP" (gon): the imposed angles of the plateaus, in order. */
+static int parse_expected(const char *s, int zenith, struct analysis *a)
+{
+    double first, last, step;
+    char tail;
+    int j;
+
+    if (sscanf(s, "%lf:%lf:%lf%c", &first, &last, &step, &tail) != 3 || step == 0 ||
+        (last - first) / step < 0 || (last - first) / step >= MAX_PLATEAUS) {
+        fprintf(stderr, "smamid analyze: --expected %s: FIRST:LAST:STEP in gon, e.g. 300:284:-1\n",
+                s);
+        return -1;
+    }
+    a->nexp = (int)floor((last - first) / step + 1e-9) + 1;
+    for (j = 0; j < a->nexp; j++) {
+        double angle = first + j * step;
+
+        /* a theodolite's zenith falls as the unit tilts towards +x */
+        a->imposed[j] = zenith ? first - angle : angle - first;
+    }
+    return 0;
+}
+
+static void acc_of(const struct smamid_static_interval *iv, double lsb, struct smamid_acc3 *acc)
+{
+    int i;
+
+    for (i = 0; i < 3; i++) {
+        acc->ug[i] = iv->axis[i].mean_ug;
+        acc->sigma_ug_q8[i] = gw_mean_sigma_q8(iv->axis[i].std_ug_q8 / 256.0, iv->axis[i].count,
+                                               lsb);
+    }
+}
+
+static void print_table(const struct analysis *a, const struct tool_rec *r)
+{
+    const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
+    double lsb = 1e6 / r->sens[0];
+    struct smamid_acc3 ref;
+    size_t j;
+    int k;
+
+    acc_of(&a->iv[0], lsb, &ref);
+    printf("plateau     t_s  %s", a->nexp ? "imposed |" : "");
+    for (k = 0; k < a->nm; k++)
+        printf(" %18s%s |", method_table[a->method[k]].label, a->nexp ? "   resid" : "");
+    printf("\n");
+    for (j = 0; j < a->n; j++) {
+        struct smamid_acc3 cur;
+        int have_exp = (int)j < a->nexp;
+
+        acc_of(&a->iv[j], lsb, &cur);
+        printf("%7zu %7.1f  ", j, (double)a->iv[j].start / r->sample_rate_hz);
+        if (a->nexp)
+            printf(have_exp ? "%7.3f |" : "        |", have_exp ? a->imposed[j] : 0.0);
+        for (k = 0; k < a->nm; k++) {
+            if (!a->ok[j][k]) {
+                printf(" %18s%s |", "-", a->nexp ? "        " : "");
+                continue;
+            }
+            printf(" %9.4f ± %6.4f", a->change[j][k], a->sigma[j][k]);
+            if (a->nexp)
+                printf(have_exp ? " %+7.4f" : "        ",
+                       have_exp ? a->change[j][k] - a->imposed[j] : 0.0);
+            printf(" |");
+        }
+        printf("\n");
+    }
+    (void)mount;
+}
+
+static void compute(struct analysis *a, const struct tool_rec *r)
+{
+    const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
+    double lsb = 1e6 / r->sens[0];
+    struct smamid_acc3 ref;
+    size_t j;
+    int k;
+
+    acc_of(&a->iv[0], lsb, &ref);
+    for (j = 0; j < a->n; j++) {
+        struct smamid_acc3 cur;
+
+        acc_of(&a->iv[j], lsb, &cur);
+        for (k = 0; k < a->nm; k++) {
+            int32_t d;
+            uint32_t s;
+
+            a->ok[j][k] = smamid_tilt_change(&mount, method_table[a->method[k]].m,
+                                             method_table[a->method[k]].mode, &ref, &cur, &d,
+                                             &s) == SMAMID_OK;
+            a->change[j][k] = d / 1e6;
+            a->sigma[j][k] = s == UINT32_MAX ? INFINITY : s / 1e6;
+        }
+    }
+}
+
+static void summary(const struct analysis *a)
+{
+    size_t j, n = a->n < (size_t)a->nexp ? a->n : (size_t)a->nexp;
+    int k;
+
+    if (a->nexp == 0)
+        return;
+    if (a->n != (size_t)a->nexp)
+        printf("\nnote: %zu plateaus found, %d imposed angles: the first %zu compared\n", a->n,
+               a->nexp, n);
+    printf("\nmean and maximum |measured - imposed| over plateaus 1..%zu (the first is the "
+           "reference)\n", n - 1);
+    for (k = 0; k < a->nm; k++) {
+        double sum = 0, max = 0;
+        int cnt = 0;
+
+        for (j = 1; j < n; j++) {
+            double d = fabs(a->change[j][k] - a->imposed[j]);
+
+            if (!a->ok[j][k])
+                continue;
+            sum += d;
+            max = d > max ? d : max;
+            cnt++;
+        }
+        printf("  %-18s mean %.4f gon  max %.4f gon  (%d angles)\n",
+               method_table[a->method[k]].label, cnt ? sum / cnt : NAN, max, cnt);
+    }
+}
+
+/* The paper's figures with gnuplot, the data inline, the script on its stdin
+ * (no shell sees a user's string: the path is checked and quoted for gnuplot). */
+static int plot(const struct analysis *a, const struct tool_rec *r, const int32_t (*ug)[3],
+                const char *out)
+{
+    FILE *g;
+    size_t j, step = r->n / 20000 + 1;
+    int k, rc;
+
+    if (strpbrk(out, "'\"\n\\") != NULL) {
+        fprintf(stderr, "smamid analyze: --plot %s: a path without quotes or backslashes\n", out);
+        return TOOL_USAGE;
+    }
+    g = popen("gnuplot", "w");
+    if (g == NULL) {
+        fprintf(stderr, "smamid analyze: cannot run gnuplot (apt-get install gnuplot-nox)\n");
+        return TOOL_FAILED;
+    }
+    fprintf(g, "$plateaus << EOD\n");
+    for (j = 0; j < a->n; j++) {
+        fprintf(g, "%zu %.4f", j, (int)j < a->nexp ? a->imposed[j] : NAN);
+        for (k = 0; k < a->nm; k++)
+            fprintf(g, " %.6f %.6f", a->ok[j][k] ? a->change[j][k] : NAN,
+                    a->ok[j][k] && (int)j < a->nexp ? a->change[j][k] - a->imposed[j] : NAN);
+        fprintf(g, "\n");
+    }
+    fprintf(g, "EOD\n$series << EOD\n");
+    for (j = 0; j < r->n; j += step)
+        fprintf(g, "%.3f %.6f %.6f %.6f\n", (double)j / r->sample_rate_hz, ug[j][0] / 1e6,
+                ug[j][1] / 1e6, ug[j][2] / 1e6);
+    fprintf(g, "EOD\n");
+    fprintf(g, "set terminal svg size 900,1200 dynamic enhanced font 'sans,11'\n"
+               "set output '%s'\nset datafile missing NaN\nset key outside right\n"
+               "set grid\nset multiplot layout 3,1\n", out);
+    if (a->nexp > 0) {
+        fprintf(g, "set title 'measured against imposed change of tilt'\n"
+                   "set xlabel 'imposed (gon)'\nset ylabel 'measured (gon)'\nplot x title "
+                   "'measured = imposed' lw 1 lc rgb '#999999'");
+        for (k = 0; k < a->nm; k++)
+            fprintf(g, ", $plateaus using 2:%d with linespoints pt %d title '%s'", 3 + 2 * k,
+                    5 + 2 * k, method_table[a->method[k]].label);
+        fprintf(g, "\nset title 'residuals'\nset ylabel 'measured - imposed (gon)'\n"
+                   "plot 0 notitle lc rgb '#999999'");
+        for (k = 0; k < a->nm; k++)
+            fprintf(g, ", $plateaus using 2:%d with linespoints pt %d title '%s'", 4 + 2 * k,
+                    5 + 2 * k, method_table[a->method[k]].label);
+        fprintf(g, "\n");
+    } else {
+        fprintf(g, "set title 'change of tilt of each plateau'\nset xlabel 'plateau'\n"
+                   "set ylabel 'gon'\nplot");
+        for (k = 0; k < a->nm; k++)
+            fprintf(g, "%s $plateaus using 1:%d with linespoints title '%s'", k ? "," : "",
+                    3 + 2 * k, method_table[a->method[k]].label);
+        fprintf(g, "\nset multiplot next\n");
+    }
+    for (j = 0; j < a->n; j++)
+        fprintf(g, "set object %zu rect from %.3f, graph 0 to %.3f, graph 1 fc rgb '#cfe3ff' "
+                   "fs solid 0.6 noborder behind\n",
+                j + 1, (double)a->iv[j].start / r->sample_rate_hz,
+                (double)a->iv[j].end / r->sample_rate_hz);
+    fprintf(g, "set title 'the recording, plateaus shaded'\nset xlabel 'time (s)'\n"
+               "set ylabel 'acceleration (g)'\n"
+               "plot $series using 1:2 with lines title 'x', '' using 1:3 with lines title 'y', "
+               "'' using 1:4 with lines title 'z'\nunset multiplot\n");
+    rc = pclose(g);
+    if (rc != 0) {
+        fprintf(stderr, "smamid analyze: gnuplot failed (status %d)%s\n", rc,
+                rc == 127 << 8 ? ": apt-get install gnuplot-nox" : "");
+        return TOOL_FAILED;
+    }
+    printf("\nwrote %s\n", out);
+    return TOOL_OK;
+}
+
+int tool_analyze(int argc, char **argv)
+{
+    static const struct option opts[] = {{"expected", required_argument, NULL, 'e'},
+                                         {"expected-tilt", required_argument, NULL, 't'},
+                                         {"method", required_argument, NULL, 'm'},
+                                         {"plot", required_argument, NULL, 'o'},
+                                         {"min-still-s", required_argument, NULL, 's'},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {NULL, 0, NULL, 0}};
+    static struct analysis a;
+    struct smamid_static_cfg cfg;
+    struct tool_rec rec;
+    const char *plot_out = NULL;
+    int32_t(*ug)[3], (*ring)[3];
+    double min_s = 5;
+    char err[512];
+    int c, rc, ex = TOOL_OK;
+
+    memset(&a, 0, sizeof(a));
+    parse_methods("x,z,biaxial,triaxial", &a);
+    while ((c = getopt_long(argc, argv, "e:t:m:o:s:h", opts, NULL)) != -1) {
+        switch (c) {
+        case 'e':
+        case 't':
+            if (parse_expected(optarg, c == 'e', &a) != 0)
+                return TOOL_USAGE;
+            break;
+        case 'm':
+            if (parse_methods(optarg, &a) != 0)
+                return TOOL_USAGE;
+            break;
+        case 'o':
+            plot_out = optarg;
+            break;
+        case 's':
+            if (gw_parse_double(optarg, 0.5, 86400, &min_s) != 0) {
+                fprintf(stderr, "smamid analyze: --min-still-s %s: 0.5..86400\n", optarg);
+                return TOOL_USAGE;
+            }
+            break;
+        case 'h':
+            printf("usage: smamid analyze FILE.csv [--expected 300:284:-1] [--method x,z,...]\n"
+                   "                      [--plot OUT.svg]\n"
+                   "The paper's variometric analysis of a recording (smamid record): finds the\n"
+                   "still plateaus, averages them, and computes the change of tilt of each\n"
+                   "against the first by each method, with its predicted uncertainty.\n\n"
+                   "  -e, --expected A:B:S      imposed zenith angles (gon) of the plateaus, in\n"
+                   "                            order: change j is A - angle j\n"
+                   "  -t, --expected-tilt A:B:S imposed tilt angles: change j is angle j - A\n"
+                   "  -m, --method LIST         x (eq.6), z (eq.8), biaxial (eq.9), triaxial, y\n"
+                   "                            (default x,z,biaxial,triaxial)\n"
+                   "  -o, --plot OUT.svg        the figures, drawn by gnuplot\n"
+                   "  -s, --min-still-s S       shortest plateau (default 5)\n");
+            return TOOL_OK;
+        default:
+            fprintf(stderr, "smamid analyze: see smamid analyze --help\n");
+            return TOOL_USAGE;
+        }
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "smamid analyze: one recording (FILE.csv) is required\n");
+        return TOOL_USAGE;
+    }
+    if (tool_rec_read(argv[optind], &rec, err, sizeof(err)) != 0) {
+        fprintf(stderr, "smamid analyze: %s\n", err);
+        return TOOL_USAGE;
+    }
+    ug = tool_rec_ug(&rec);
+    cfg.window = rec.sample_rate_hz | 1u;
+    /* below one LSb of noise a still plateau's variance is set by where it sits
+     * between two codes (up to LSb²/4 per axis): an absolute limit of (1 mg)²
+     * keeps every plateau and still rejects a turn */
+    cfg.threshold_q16 = (uint64_t)1000000 << 16;
+    cfg.min_samples = (uint32_t)(min_s * rec.sample_rate_hz);
+    cfg.trim = cfg.window / 2;
+    ring = malloc(cfg.window * sizeof(*ring));
+    rc = ug && ring ? smamid_static_find((const int32_t(*)[3])ug, rec.n, &cfg, ring, cfg.window,
+                                         a.iv, MAX_PLATEAUS, &a.n)
+                    : SMAMID_ENOSPACE;
+    free(ring);
+    if (rc != SMAMID_OK || a.n == 0) {
+        fprintf(stderr, "smamid analyze: %s: %s\n", argv[optind],
+                rc != SMAMID_OK ? smamid_strerror(rc) : "no still plateau");
+        free(ug);
+        tool_rec_free(&rec);
+        return TOOL_NO_RESULT;
+    }
+    printf("%s: %zu samples at %u Hz (%.1f s), %zu plateaus\n\n", argv[optind], rec.n,
+           rec.sample_rate_hz, (double)rec.n / rec.sample_rate_hz, a.n);
+    compute(&a, &rec);
+    print_table(&a, &rec);
+    summary(&a);
+    if (plot_out != NULL)
+        ex = plot(&a, &rec, (const int32_t(*)[3])ug, plot_out);
+    free(ug);
+    tool_rec_free(&rec);
+    return ex;
+}
