@@ -82,8 +82,8 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg)
         snprintf(b->cfg.device, sizeof(b->cfg.device), "%s", arg);
         return 1;
     case 'b':
-        if (gw_parse_long(arg, 1200, 115200, &v) != 0) {
-            fprintf(stderr, "smamid: --baud %s: 1200..115200\n", arg);
+        if (gw_parse_long(arg, 1200, 921600, &v) != 0) {
+            fprintf(stderr, "smamid: --baud %s: 1200..921600\n", arg);
             return -1;
         }
         b->cfg.baud = (int)v;
@@ -383,7 +383,10 @@ int32_t (*tool_rec_ug(const struct tool_rec *r))[3]
 void tool_ring_init(struct tool_ring *ring, const struct smamid_reg_identity *id)
 {
     memset(ring, 0, sizeof(*ring));
-    ring->poll_s = 0.5 * id->ring_samples / id->sample_rate_hz;
+    ring->ring_samples = id->ring_samples;
+    /* fast until the ring's real pace is measured (a simulated unit may run
+     * faster than its nominal rate) */
+    ring->poll_s = 0.05 * id->ring_samples / id->sample_rate_hz;
 }
 
 int tool_ring_poll(struct gw_port *port, int address, struct tool_ring *ring, struct tool_rec *rec)
@@ -422,6 +425,16 @@ int tool_ring_poll(struct gw_port *port, int address, struct tool_ring *ring, st
         if (tool_rec_push(rec, h.first_seq + i, samples[i], h.temp_mdegc) != 0)
             return TOOL_FAILED;
     ring->next = h.first_seq + h.count;
+    if (!ring->have) {
+        ring->t0 = tool_mono();
+        ring->seq0 = ring->next;
+    } else if (!ring->paced && tool_mono() - ring->t0 >= 0.5 && ring->next > ring->seq0) {
+        /* read the ring four times while it turns over once */
+        double rate = (ring->next - ring->seq0) / (tool_mono() - ring->t0);
+
+        ring->poll_s = 0.25 * ring->ring_samples / rate;
+        ring->paced = 1;
+    }
     ring->have = 1;
     return TOOL_OK;
 }

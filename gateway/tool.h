@@ -38,7 +38,7 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg);
 #define TOOL_BUS_SHORTOPTS "p:b:P:T:u:"
 #define TOOL_BUS_HELP                                                                            \
     "  -p, --port DEV       the serial port (USB-RS485 adapter), e.g. /dev/ttyUSB0\n"            \
-    "  -b, --baud N         1200..115200 (default 19200)\n"                                      \
+    "  -b, --baud N         1200..921600 (default 19200)\n"                                      \
     "  -P, --parity E|O|N   default E (N: 2 stop bits)\n"                                        \
     "  -T, --timeout-ms N   reply timeout (default 300)\n"
 
@@ -84,7 +84,11 @@ struct tool_ring {
     uint32_t next;
     int have;
     unsigned long lost;
-    double poll_s; /* how often to read: halved whenever samples were lost */
+    double poll_s; /* how often to read: set from the measured pace, halved on a loss */
+    unsigned ring_samples;
+    int paced;
+    double t0;
+    uint32_t seq0;
 };
 /* Start following: poll twice per ring length. */
 void tool_ring_init(struct tool_ring *ring, const struct smamid_reg_identity *id);

@@ -9,10 +9,12 @@
  */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
+#include <signal.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "gw_gateway.h"
 #include "gw_ini.h"
@@ -192,6 +194,22 @@ static void summary(const struct analysis *a)
     }
 }
 
+static int on_path(const char *prog)
+{
+    const char *path = getenv("PATH");
+    char dir[4096];
+
+    while (path != NULL && *path != '\0') {
+        size_t n = strcspn(path, ":");
+
+        snprintf(dir, sizeof(dir), "%.*s/%s", (int)n, path, prog);
+        if (access(dir, X_OK) == 0)
+            return 1;
+        path += n + (path[n] == ':');
+    }
+    return 0;
+}
+
 /* The paper's figures with gnuplot, the data inline, the script on its stdin
  * (no shell sees a user's string: the path is checked and quoted for gnuplot). */
 static int plot(const struct analysis *a, const struct tool_rec *r, const int32_t (*ug)[3],
@@ -205,6 +223,11 @@ static int plot(const struct analysis *a, const struct tool_rec *r, const int32_
         fprintf(stderr, "smamid analyze: --plot %s: a path without quotes or backslashes\n", out);
         return TOOL_USAGE;
     }
+    if (!on_path("gnuplot")) {
+        fprintf(stderr, "smamid analyze: --plot needs gnuplot (apt-get install gnuplot-nox)\n");
+        return TOOL_FAILED;
+    }
+    signal(SIGPIPE, SIG_IGN); /* a gnuplot that dies is reported by pclose */
     g = popen("gnuplot", "w");
     if (g == NULL) {
         fprintf(stderr, "smamid analyze: cannot run gnuplot (apt-get install gnuplot-nox)\n");

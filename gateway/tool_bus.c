@@ -24,12 +24,41 @@ static void print_identity(int address, const struct smamid_reg_identity *id)
            (id->status & SMAMID_STATUS_SATURATED) ? ", SATURATED" : "");
 }
 
+/* Probe one address: 1 a smamid unit (printed), 0 nothing, -1 garbled (a late
+ * reply, perhaps the previous address's), -2 the port failed. */
+static int probe(struct gw_port *port, struct tool_bus *b, int a)
+{
+    uint16_t regs[2];
+    struct smamid_reg_identity id;
+    int detail;
+    enum gw_io_result r = gw_port_read_input(port, a, SMAMID_IREG_IDENTITY, 2, regs, &detail);
+
+    if (r == GW_IO_PORT)
+        return -2;
+    if (r == GW_IO_TIMEOUT)
+        return 0;
+    if (r != GW_IO_OK)
+        return -1;
+    tool_progress_end();
+    if (tool_identity(port, b, a, &id, 1) == TOOL_OK) {
+        print_identity(a, &id);
+        return 1;
+    }
+    if (regs[0] == SMAMID_REG_MAGIC)
+        printf("%7d  a smamid unit with register map version %u (this tool: %u)\n", a, regs[1],
+               SMAMID_REG_MAP_VERSION);
+    else
+        printf("%7d  not a smamid unit (register 0 = 0x%04X)\n", a, regs[0]);
+    return 0;
+}
+
 /* One pass over the addresses at one baud rate; returns units found or -1. */
 static int scan_once(struct tool_bus *b, int first, int last, int timeout_ms, int *ret_exit)
 {
     struct gw_port *port;
     double t0 = tool_mono();
-    int a, found = 0;
+    int a, found = 0, rc = 0, nsus = 0;
+    int suspect[2 * 247];
 
     b->cfg.response_timeout_ms = timeout_ms;
     port = tool_open(b, ret_exit);
@@ -39,38 +68,41 @@ static int scan_once(struct tool_bus *b, int first, int last, int timeout_ms, in
            b->cfg.baud, b->cfg.parity, first, last, timeout_ms);
     printf("address      serial  firmware map  rate     range  window  status\n");
     for (a = first; a <= last && !tool_stop; a++) {
-        uint16_t regs[2];
-        struct smamid_reg_identity id;
-        int detail, rc;
-        enum gw_io_result r = gw_port_read_input(port, a, SMAMID_IREG_IDENTITY, 2, regs, &detail);
-
         tool_progress("scan", a - first + 1, last - first + 1, NULL);
-        if (r == GW_IO_PORT) {
-            tool_progress_end();
-            fprintf(stderr, "smamid: %s: port error during the scan\n", b->cfg.device);
-            gw_port_close(port);
-            *ret_exit = TOOL_FAILED;
-            return -1;
-        }
-        if (r == GW_IO_TIMEOUT)
-            continue;
-        tool_progress_end();
-        if (r != GW_IO_OK) {
-            printf("%7d  something answers, garbled (%s)\n", a, gw_io_name(r));
-            continue;
-        }
-        rc = tool_identity(port, b, a, &id, 1);
-        if (rc == TOOL_OK) {
-            print_identity(a, &id);
-            found++;
-        } else if (regs[0] == SMAMID_REG_MAGIC) {
-            printf("%7d  a smamid unit with register map version %u (this tool: %u)\n", a,
-                   regs[1], SMAMID_REG_MAP_VERSION);
-        } else {
-            printf("%7d  not a smamid unit (register 0 = 0x%04X)\n", a, regs[0]);
+        rc = probe(port, b, a);
+        if (rc == -2)
+            break;
+        found += rc > 0;
+        /* a garbled reply is most often the previous unit answering late: ask
+         * both again, patiently, at the end */
+        if (rc == -1) {
+            if (a > first && (nsus == 0 || suspect[nsus - 1] != a - 1))
+                suspect[nsus++] = a - 1;
+            suspect[nsus++] = a;
         }
     }
     tool_progress_end();
+    if (rc != -2 && nsus > 0) {
+        int i;
+
+        gw_port_close(port);
+        b->cfg.response_timeout_ms = 10 * timeout_ms;
+        port = tool_open(b, ret_exit);
+        for (i = 0; port != NULL && i < nsus; i++) {
+            rc = probe(port, b, suspect[i]);
+            if (rc == -2)
+                break;
+            if (rc == -1)
+                printf("%7d  something answers, garbled\n", suspect[i]);
+            found += rc > 0;
+        }
+    }
+    if (port == NULL || rc == -2) {
+        fprintf(stderr, "smamid: %s: port error during the scan\n", b->cfg.device);
+        gw_port_close(port);
+        *ret_exit = TOOL_FAILED;
+        return -1;
+    }
     gw_port_close(port);
     printf("%d unit(s) at %d baud, %.1f s\n", found, b->cfg.baud, tool_mono() - t0);
     return found;
@@ -110,7 +142,8 @@ int tool_scan(int argc, char **argv)
             printf("usage: smamid scan --port DEV [--baud N] [--all-bauds] [options]\n"
                    "Finds the smamid units on the bus: address, serial, firmware, map version,\n"
                    "sample rate, status. A silent address costs one short timeout.\n\n" TOOL_BUS_HELP
-                   "                       (default: the reply's wire time + 20 ms)\n"
+                   "                       (default: the reply's wire time + 20 ms; a USB\n"
+                   "                       adapter with a 16 ms latency timer wants 50)\n"
                    "  -a, --all-bauds      try 9600, 19200, 38400, 57600 and 115200\n"
                    "      --first N, --last N   the addresses to try (default 1-247)\n");
             return TOOL_OK;

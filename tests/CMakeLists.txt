@@ -65,6 +65,12 @@ if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
                     ${PROJECT_BINARY_DIR} ${case})
         set_tests_properties(gateway_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
     endforeach()
+    foreach(case Scan SixPosition Analyze)
+        add_test(NAME tool_${case}
+            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_tool_e2e.py
+                    ${PROJECT_BINARY_DIR} ${case})
+        set_tests_properties(tool_${case} PROPERTIES LABELS "e2e" TIMEOUT 300)
+    endforeach()
     foreach(case Creep Forecast Outage Quality)
         add_test(NAME alarms_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_alarms_e2e.py

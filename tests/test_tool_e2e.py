@@ -1,0 +1,267 @@
+# SPDX-License-Identifier: MIT
+"""The field tool `smamid` against the simulated unit on a real pseudo-terminal
+bus (socat), with real Modbus RTU frames: scan, the guided six-position test
+with a scripted operator, record, calibrate --from-csv, analyze with --plot.
+
+usage: test_tool_e2e.py BUILD_DIR [unittest args, e.g. Scan]"""
+
+import codecs
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
+TOOL = os.path.join(BUILD, "gateway", "smamid")
+SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples", "scenarios")
+# 460800 baud (an FTDI adapter's rate): at 8 times real time the unit's ring turns
+# every 125 ms, and one 125-register read must fit well within that
+BAUD = "460800"
+BUS = ["-p", None, "-b", BAUD, "-P", "N"]
+
+
+class Bus:
+    """socat's pseudo-terminal pair and the simulated units on one end, with
+    the control FIFO through which the test turns a unit by hand."""
+
+    def __init__(self, scenario, factor):
+        self.dir = tempfile.mkdtemp(prefix="smamid-tool.")
+        self.procs = []
+        with open(self.path("scenario.scn"), "w") as f:
+            f.write(scenario)
+        os.mkfifo(self.path("control"))
+        self.procs.append(subprocess.Popen(
+            ["socat", f"pty,raw,echo=0,link={self.path('unit')}",
+             f"pty,raw,echo=0,link={self.path('master')}"], stderr=subprocess.DEVNULL))
+        t0 = time.monotonic()
+        while not (os.path.exists(self.path("unit")) and os.path.exists(self.path("master"))):
+            if time.monotonic() - t0 > 10:
+                raise AssertionError("socat made no pseudo-terminals")
+            time.sleep(0.05)
+        self.log = open(self.path("sim.log"), "w")
+        self.procs.append(subprocess.Popen(
+            [os.path.join(BUILD, "examples", "smamid-unit-sim"), "-d", self.path("unit"), "-p", "N",
+             "-b", BAUD, "-t", str(factor), "-C", self.path("control"),
+             self.path("scenario.scn")], stderr=self.log))
+        self.started = time.monotonic()
+        self.factor = factor
+        while True:
+            with open(self.path("sim.log")) as f:
+                if "unit(s) on" in f.read():
+                    break
+            if time.monotonic() - t0 > 20:
+                raise AssertionError("the simulated units did not start")
+            time.sleep(0.05)
+        self.control = open(self.path("control"), "w")
+
+    def path(self, name):
+        return os.path.join(self.dir, name)
+
+    def bus(self):
+        return [a if a is not None else self.path("master") for a in BUS]
+
+    def sim_time(self):
+        return (time.monotonic() - self.started) * self.factor
+
+    def turn(self, address, pitch, roll):
+        self.control.write(f"turn {address} {pitch} {roll}\n")
+        self.control.flush()
+
+    def tool(self, *args, timeout=120):
+        return subprocess.run([TOOL, *args], capture_output=True, text=True, timeout=timeout)
+
+    def close(self):
+        self.control.close()
+        for p in reversed(self.procs):
+            p.terminate()
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        self.log.close()
+        if os.environ.get("SMAMID_KEEP_E2E"):
+            print("kept", self.dir)
+        else:
+            shutil.rmtree(self.dir, ignore_errors=True)
+
+
+class Scan(unittest.TestCase):
+    def test_finds_exactly_the_units(self):
+        with open(os.path.join(SCENARIOS, "paper-test.scn")) as f:
+            bus = Bus(f.read(), 1)
+        try:
+            t0 = time.monotonic()
+            r = bus.tool("scan", *bus.bus())
+            took = time.monotonic() - t0
+            print(r.stdout)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            found = [int(m) for m in re.findall(r"^\s+(\d+)\s+\d+\s", r.stdout, re.M)]
+            self.assertEqual(found, [1, 2, 3])
+            self.assertLess(took, 10)
+            # the errors a technician meets
+            r = bus.tool("read", *bus.bus(), "-u", "9", "--count", "1")
+            self.assertEqual(r.returncode, 4)
+            self.assertIn("no unit answers at address 9", r.stderr)
+            r = bus.tool("read", "-p", bus.path("nothing"), "-u", "1")
+            self.assertEqual(r.returncode, 3)
+            self.assertIn("no such port", r.stderr)
+            r = bus.tool("read", "--bogus")
+            self.assertEqual(r.returncode, 2)
+            for cmd in ("scan", "read", "record", "calibrate", "analyze"):
+                r = bus.tool(cmd, "--help")
+                self.assertEqual(r.returncode, 0, cmd)
+                self.assertIn("usage: smamid " + cmd, r.stdout)
+        finally:
+            bus.close()
+
+
+# the simulated unit's errors: what the calibration must find
+BIAS_MG = (1.2, -0.8, 1.5)
+SCALE_PPM = (1100, 900, -1000)
+SIX = ("[unit 1]\nname = six\nbias_mg = %s\nscale_ppm = %s\nnoise_mg = 0.5\n"
+       "temperature = 0:20\nstart = 0 0\nhold = 1000000\n" %
+       (" ".join(map(str, BIAS_MG)), " ".join(map(str, SCALE_PPM))))
+# pitch, roll (gon) that put each axis up: the sim's gravity is
+# (sin p, cos p sin r, cos p cos r)
+FACES = {"+Z": (0, 0), "-Z": (0, 200), "+X": (100, 0), "-X": (-100, 0), "+Y": (0, 100),
+         "-Y": (0, -100)}
+
+
+def parse_result(text):
+    """bias (mg), its sigma, scale (ppm), its sigma, per axis, from the table."""
+    rows = re.findall(r"^\s+([xyz])\s+([-+\d.]+)\s+([\d.]+)\s+([-+\d.]+)\s+([\d.]+)\s+([\d.]+)$",
+                      text, re.M)
+    return {a: tuple(map(float, v)) for a, *v in rows}
+
+
+class SixPosition(unittest.TestCase):
+    """The guided test with a scripted operator who once puts the unit the
+    wrong way up; the result against the simulated bias and scale, the
+    gateway reading the file, the unit storing it, and --from-csv on the same
+    samples giving the same answer."""
+
+    def test_guided_then_from_csv(self):
+        bus = Bus(SIX, 8)
+        try:
+            cal = bus.path("unit1.cal")
+            p = subprocess.Popen([TOOL, "calibrate", "six-position", *bus.bus(), "-u", "1",
+                                  "-o", cal, "--seconds", "10", "--write-unit",
+                                  "--save-csv", bus.path("faces.csv")],
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE)
+            dec = codecs.getincrementaldecoder("utf-8")()
+            out, buf, wrong_done, prompts = "", "", False, []
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 180:
+                ch = p.stdout.read(1)
+                if not ch:
+                    break
+                text = dec.decode(ch)
+                out += text
+                buf += text
+                if buf.endswith("press Enter "):
+                    face = re.findall(r"its (\S+) axis points up", buf)[-1]
+                    prompts.append(face)
+                    # the operator's one mistake: +Y up when +X was asked for
+                    if face == "+X" and not wrong_done:
+                        wrong_done = True
+                        bus.turn(1, *FACES["+Y"])
+                    else:
+                        bus.turn(1, *FACES[face])
+                    p.stdin.write(b"\n")
+                    p.stdin.flush()
+                    buf = ""
+            rc = p.wait(30)
+            errors = p.stderr.read().decode()
+            for f in (p.stdin, p.stdout, p.stderr):
+                f.close()
+            print(out)
+            self.assertEqual(rc, 0, errors)
+            self.assertEqual(prompts, ["+Z", "-Z", "+X", "+X", "-X", "+Y", "-Y"])
+            self.assertIn("that is face +Y, not +X up; face rejected", out)
+            live = parse_result(out)
+            self.assertEqual(sorted(live), ["x", "y", "z"])
+            for i, a in enumerate("xyz"):
+                bias, sb, scale, ss, noise = live[a]
+                # within 3 of the solver's predicted standard uncertainties, plus the
+                # 0.5 µg and 0.05 ppm of the table's rounding
+                self.assertLessEqual(abs(bias - BIAS_MG[i]), 3 * sb + 0.0005, a)
+                self.assertLessEqual(abs(scale - SCALE_PPM[i]), 3 * ss + 0.05, a)
+                # the sensor's 0.5 mg and the 12-bit rounding, LSb/√12 (LSb 1/1024 g)
+                self.assertAlmostEqual(noise, (0.5 ** 2 + (1000 / 1024) ** 2 / 12) ** 0.5,
+                                       delta=0.05)
+            self.assertIn("the unit applies and keeps the calibration", out)
+
+            # the gateway takes the file
+            ini = bus.path("gateway.ini")
+            with open(ini, "w") as f:
+                f.write(f"[bus a]\ndevice = {bus.path('master')}\n[unit u1]\nbus = a\n"
+                        f"address = 1\ncalibration = {cal}\n")
+            r = subprocess.run([os.path.join(BUILD, "gateway", "smamid-gateway"),
+                                "--check-config", "-c", ini], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            # and the unit reports it applied
+            r = bus.tool("scan", *bus.bus(), "--last", "3")
+            self.assertIn("calibrated", r.stdout)
+
+            # the same samples, from the file, without prompts
+            r = bus.tool("calibrate", "six-position", "--from-csv", bus.path("faces.csv"),
+                         "-o", bus.path("again.cal"), "--min-still-s", "5")
+            print(r.stdout)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            again = parse_result(r.stdout)
+            for a in "xyz":
+                # the file's stretches lose half a second at each end to the detector
+                self.assertLessEqual(abs(again[a][0] - live[a][0]), live[a][1], a)
+                self.assertLessEqual(abs(again[a][2] - live[a][2]), live[a][3], a)
+        finally:
+            bus.close()
+
+
+class Analyze(unittest.TestCase):
+    """The paper's test recorded with `record` and analyzed: the table, the
+    uni-axial mean deviation, and the figures."""
+
+    def test_paper_recording(self):
+        with open(os.path.join(SCENARIOS, "paper-test.scn")) as f:
+            bus = Bus(f.read(), 8)
+        try:
+            # the whole test, 17 plateaus of 15 s, from its start
+            csv = bus.path("fu28.csv")
+            r = bus.tool("record", *bus.bus(), "-u", "1", "--seconds", "254", "-o", csv,
+                         timeout=120)
+            print(r.stdout, r.stderr)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            # every sample in order, each once; at eight times real time the ring
+            # turns in 125 ms, and on a shared machine a stalled read may let a few
+            # leave it first: they are counted, and must stay rare
+            lost = int(re.search(r", (\d+) lost", r.stdout).group(1))
+            self.assertLessEqual(lost, 10160 // 100)
+            svg = bus.path("fu28.svg")
+            r = bus.tool("analyze", csv, "--expected", "300:284:-1", "--plot", svg)
+            print(r.stdout)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("17 plateaus", r.stdout)
+            m = re.search(r"x \(eq\.6\)\s+mean ([\d.]+) gon\s+max ([\d.]+) gon\s+\((\d+) angles\)",
+                          r.stdout)
+            self.assertIsNotNone(m)
+            self.assertEqual(int(m.group(3)), 16)
+            # the paper: 0.05 gon for the uni-axial x method
+            self.assertLessEqual(float(m.group(1)), 0.05)
+            with open(svg) as f:
+                figure = f.read()
+            self.assertIn("<svg", figure)
+            self.assertIn("residuals", figure)
+            self.assertIn("plateaus shaded", figure)
+            if os.environ.get("SMAMID_KEEP_PLOT"):
+                shutil.copy(svg, os.environ["SMAMID_KEEP_PLOT"])
+        finally:
+            bus.close()
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
