@@ -29,3 +29,6 @@ add_executable(smamid-watch smamid_watch.c)
 target_link_libraries(smamid-watch PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
 
 install(TARGETS smamid-tool smamid-gateway smamid-watch RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8
+        DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)

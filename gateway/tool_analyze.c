@@ -275,7 +275,7 @@ static int plot(const struct analysis *a, const struct tool_rec *r, const int32_
                    "fs solid 0.6 noborder behind\n",
                 j + 1, (double)a->iv[j].start / r->sample_rate_hz,
                 (double)a->iv[j].end / r->sample_rate_hz);
-    fprintf(g, "set title 'the recording, plateaus shaded'\nset xlabel 'time (s)'\n"
+    fprintf(g, "set title 'the recording, plateaus shaded'\nset xlabel 'time (s)'\nset autoscale xfix\n"
                "set ylabel 'acceleration (g)'\n"
                "plot $series using 1:2 with lines title 'x', '' using 1:3 with lines title 'y', "
                "'' using 1:4 with lines title 'z'\nunset multiplot\n");
