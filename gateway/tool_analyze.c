@@ -42,6 +42,7 @@ struct analysis {
     int nm, method[MAX_METHODS];
     double change[MAX_PLATEAUS][MAX_METHODS], sigma[MAX_PLATEAUS][MAX_METHODS];
     int ok[MAX_PLATEAUS][MAX_METHODS];
+    double pitch[MAX_PLATEAUS];            /* each plateau's own tri-axial pitch, gon */
     int nexp;
     double imposed[MAX_PLATEAUS];          /* change of plateau j, gon */
 };
@@ -110,7 +111,7 @@ static void print_table(const struct analysis *a, const struct tool_rec *r)
     int k;
 
     acc_of(&a->iv[0], lsb, &ref);
-    printf("plateau     t_s  %s", a->nexp ? "imposed |" : "");
+    printf("plateau     t_s     pitch  %s", a->nexp ? "imposed |" : "");
     for (k = 0; k < a->nm; k++)
         printf(" %18s%s |", method_table[a->method[k]].label, a->nexp ? "   resid" : "");
     printf("\n");
@@ -119,7 +120,7 @@ static void print_table(const struct analysis *a, const struct tool_rec *r)
         int have_exp = (int)j < a->nexp;
 
         acc_of(&a->iv[j], lsb, &cur);
-        printf("%7zu %7.1f  ", j, (double)a->iv[j].start / r->sample_rate_hz);
+        printf("%7zu %7.1f %9.4f  ", j, (double)a->iv[j].start / r->sample_rate_hz, a->pitch[j]);
         if (a->nexp)
             printf(have_exp ? "%7.3f |" : "        |", have_exp ? a->imposed[j] : 0.0);
         for (k = 0; k < a->nm; k++) {
@@ -151,6 +152,13 @@ static void compute(struct analysis *a, const struct tool_rec *r)
         struct smamid_acc3 cur;
 
         acc_of(&a->iv[j], lsb, &cur);
+        {
+            int32_t p;
+
+            a->pitch[j] = smamid_tilt(&mount, SMAMID_TILT_PITCH, &cur, &p, NULL) == SMAMID_OK
+                              ? p / 1e6
+                              : NAN;
+        }
         for (k = 0; k < a->nm; k++) {
             int32_t d;
             uint32_t s;
@@ -334,7 +342,8 @@ int tool_analyze(int argc, char **argv)
                    "                      [--plot OUT.svg]\n"
                    "The paper's variometric analysis of a recording (smamid record): finds the\n"
                    "still plateaus, averages them, and computes the change of tilt of each\n"
-                   "against the first by each method, with its predicted uncertainty.\n\n"
+                   "against the first by each method, with its predicted uncertainty (and\n"
+                   "each plateau's own tri-axial pitch, as smamid read shows it live).\n\n"
                    "  -e, --expected A:B:S      imposed zenith angles (gon) of the plateaus, in\n"
                    "                            order: change j is A - angle j\n"
                    "  -t, --expected-tilt A:B:S imposed tilt angles: change j is angle j - A\n"

@@ -3,7 +3,7 @@
 unit creeping as the physics says, smamid-gateway and a real subscriber.
 
 The unit's windows are 1200 samples at 40 Hz (30 s of the unit's clock), and
-the runs go 200 times faster than real time; every time below is the unit's.
+the runs go 200 or 300 times faster than real time; every time below is the unit's.
 The creep is about the unit's y axis, which tilts x (the paper's x method):
 the gateway's change_x. Its rate is 0.5 gon/h = 1/7200 gon/s.
 
@@ -92,7 +92,7 @@ class Creep(unittest.TestCase):
     LEVELS = [(0.05, 0.01), (0.1, 0.01), (0.15, 0.01)]
 
     def test_levels_follow_the_physics(self):
-        sysm = System(BUILD, scenario(self.UP, self.DOWN), [("slope-A", 1, [])], factor=200,
+        sysm = System(BUILD, scenario(self.UP, self.DOWN), [("slope-A", 1, [])], factor=300,
                       poll_interval=0.05,
                       extra_units="[alarms]\n"
                       "change_x = " + " ".join(f"{t}/{h}" for t, h in self.LEVELS) + "\n"
@@ -182,7 +182,7 @@ class Forecast(unittest.TestCase):
     def test_time_of_failure(self):
         scn = ("[unit 1]\nname = slope-A\nnoise_mg = 0.5\nwindow_samples = 1200\nstart = 0 0\n"
                f"hold = 60\nfailure = {self.RUN:.0f} {self.T_F:.0f} {self.V0} 0\n")
-        sysm = System(BUILD, scn, [("slope-A", 1, [])], factor=200, poll_interval=0.05,
+        sysm = System(BUILD, scn, [("slope-A", 1, [])], factor=300, poll_interval=0.05,
                       extra_units="[alarms]\nforecast = yes\nforecast_min_rate = 0.2\n"
                       "rate_window_s = 300\nforecast_window_s = 1800\n")
         try:

@@ -111,10 +111,48 @@ class Scan(unittest.TestCase):
             self.assertIn("no such port", r.stderr)
             r = bus.tool("read", "--bogus")
             self.assertEqual(r.returncode, 2)
+            self.permission_denied(bus)
             for cmd in ("scan", "read", "record", "calibrate", "analyze"):
                 r = bus.tool(cmd, "--help")
                 self.assertEqual(r.returncode, 0, cmd)
                 self.assertIn("usage: smamid " + cmd, r.stdout)
+        finally:
+            bus.close()
+
+
+    def permission_denied(self, bus):
+        """A technician not in the port's group is told which group to join."""
+        if os.geteuid() != 0 or shutil.which("runuser") is None:
+            print("skipped the permission test: it needs root and runuser")
+            return
+        port = bus.path("ttyS-locked")
+        with open(port, "w"):
+            pass
+        os.chown(port, 0, __import__("grp").getgrnam("dialout").gr_gid)
+        os.chmod(port, 0o660)
+        os.chmod(bus.dir, 0o755)
+        # a copy nobody can run whatever the checkout's permissions (it links no
+        # library of this tree dynamically)
+        tool = bus.path("smamid")
+        shutil.copy(TOOL, tool)
+        os.chmod(tool, 0o755)
+        r = subprocess.run(["runuser", "-u", "nobody", "--", tool, "read", "-p", port, "-u", "1"],
+                           capture_output=True, text=True)
+        print(r.stderr)
+        self.assertEqual(r.returncode, 3)
+        self.assertIn("permission denied", r.stderr)
+        self.assertIn("join the group dialout", r.stderr)
+
+
+class MapVersion(unittest.TestCase):
+    def test_another_map_version_is_named(self):
+        bus = Bus("[unit 7]\nmap_version = 2\n", 1)
+        try:
+            r = bus.tool("read", *bus.bus(), "-u", "7", "--count", "1")
+            self.assertEqual(r.returncode, 4)
+            self.assertIn("speaks register map version 2", r.stderr)
+            r = bus.tool("scan", *bus.bus(), "--first", "5", "--last", "9")
+            self.assertIn("register map version 2", r.stdout)
         finally:
             bus.close()
 
@@ -252,6 +290,17 @@ class Analyze(unittest.TestCase):
             self.assertEqual(int(m.group(3)), 16)
             # the paper: 0.05 gon for the uni-axial x method
             self.assertLessEqual(float(m.group(1)), 0.05)
+            # the live view agrees with the recording: the unit holds the last plateau
+            rows = re.findall(r"^\s+16\s+[\d.]+\s+([-\d.]+)\s", r.stdout, re.M)
+            self.assertEqual(len(rows), 1)
+            r = bus.tool("read", *bus.bus(), "-u", "1", "--count", "3")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            live = [(float(p), float(s)) for p, s in
+                    re.findall(r"pitch_gon=([-\d.]+) pitch_sigma_gon=([\d.]+)", r.stdout)]
+            self.assertEqual(len(live), 3)
+            for pitch, sigma in live:
+                print(f"live pitch {pitch:.4f} ± {sigma:.4f} gon, recorded {rows[0]} gon")
+                self.assertLessEqual(abs(pitch - float(rows[0])), 3 * sigma)
             with open(svg) as f:
                 figure = f.read()
             self.assertIn("<svg", figure)
@@ -261,6 +310,86 @@ class Analyze(unittest.TestCase):
                 shutil.copy(svg, os.environ["SMAMID_KEEP_PLOT"])
         finally:
             bus.close()
+
+
+class MultiPosition(unittest.TestCase):
+    """A recording of twelve orientations (the operator turns the unit while
+    `record` runs) and the 9-parameter fit: it recovers the simulated bias
+    and scale factor."""
+
+    # pitch, roll (gon): the six faces and six between them
+    TURNS = [(0, 0), (100, 0), (-100, 0), (0, 100), (0, -100), (0, 200), (50, 0), (-50, 100),
+             (50, -100), (0, 50), (-50, 150), (50, 250)]
+    HOLD_S = 6  # unit seconds in each
+
+    def test_fit_recovers_the_errors(self):
+        bus = Bus(SIX, 8)
+        try:
+            csv = bus.path("multi.csv")
+            seconds = len(self.TURNS) * self.HOLD_S
+            rec = subprocess.Popen([TOOL, "record", *bus.bus(), "-u", "1", "--seconds",
+                                    str(seconds), "-o", csv], stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True)
+            for pitch, roll in self.TURNS:
+                bus.turn(1, pitch, roll)
+                time.sleep(self.HOLD_S / bus.factor)
+            out, err = rec.communicate(timeout=60)
+            self.assertEqual(rec.returncode, 0, err)
+            cal = bus.path("multi.cal")
+            r = bus.tool("calibrate", "multi-position", "--from-csv", csv, "-o", cal,
+                         "--min-still-s", "3")
+            print(r.stdout, r.stderr)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("12 still orientations", r.stdout)
+            with open(cal) as f:
+                text = f.read()
+            bias = [int(v) for v in re.search(r"^bias_ug = (.*)$", text, re.M).group(1).split()]
+            scale = [int(v) for v in re.search(r"^scale_ppb = (.*)$", text, re.M).group(1).split()]
+            for i in range(3):
+                # each orientation's mean: about 5 s of 40 Hz at 0.57 mg (noise and
+                # rounding), 40 µg; the four to six orientations that weigh on an axis
+                # fix its bias and scale to about 40 µg/√3 = 23 µg and 23 ppm, a little
+                # more for the misalignments the fit also estimates: allow 4 to 6 of that
+                self.assertLessEqual(abs(bias[i] - 1000 * BIAS_MG[i]), 100, i)
+                self.assertLessEqual(abs(scale[i] - 1000 * SCALE_PPM[i]), 150000, i)
+        finally:
+            bus.close()
+
+
+class Thermal(unittest.TestCase):
+    """Two calibrations 20 °C apart give the straight line through them."""
+
+    def test_two_temperatures(self):
+        d = tempfile.mkdtemp(prefix="smamid-tool.")
+        try:
+            for name, t, b, s in (("cold", 10, (1000, -500, 200), (1000000, 0, -200000)),
+                                  ("warm", 30, (1400, -300, 200), (1200000, 100000, -200000))):
+                with open(os.path.join(d, name + ".cal"), "w") as f:
+                    f.write(f"[calibration]\nformat = 1\nref_temp_c = {t}\n"
+                            f"temp_range_c = {t} {t}\nbias_ug = {' '.join(map(str, b))}\n"
+                            f"scale_ppb = {' '.join(map(str, s))}\n")
+            out = os.path.join(d, "thermal.cal")
+            r = subprocess.run([TOOL, "calibrate", "thermal", os.path.join(d, "cold.cal"),
+                                os.path.join(d, "warm.cal"), "-o", out], capture_output=True,
+                               text=True)
+            print(r.stdout)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            with open(out) as f:
+                text = f.read()
+            # at the mean temperature, 20 °C, the mean of the two; the slopes per °C
+            self.assertIn("ref_temp_c = 20.000", text)
+            self.assertIn("temp_range_c = 10.000 30.000", text)
+            self.assertIn("bias_ug = 1200 -400 200", text)
+            self.assertIn("scale_ppb = 1100000 50000 -200000", text)
+            self.assertIn("bias_tc_ng_per_c = 20000 10000 0", text)
+            self.assertIn("scale_tc_ppb_per_c = 10000 5000 0", text)
+            r = subprocess.run([TOOL, "calibrate", "thermal", os.path.join(d, "cold.cal"),
+                                os.path.join(d, "cold.cal"), "-o", out], capture_output=True,
+                               text=True)
+            self.assertEqual(r.returncode, 5)
+            self.assertIn("all made at one temperature", r.stderr)
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
 
 
 if __name__ == "__main__":

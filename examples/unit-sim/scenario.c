@@ -181,6 +181,12 @@ static int handler(void *user, const char *section, const char *name, const char
         u->noise_mg = v[0];
         return 1;
     }
+    if (strcmp(name, "map_version") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || !in_range(v[0], 1, 65535) || v[0] != floor(v[0]))
+            return fail(p, "map_version = %s: expected 1..65535", value);
+        u->map_version = (uint16_t)v[0];
+        return 1;
+    }
     if (strcmp(name, "temp_ref_c") == 0) {
         if (numbers(value, v, 1, 0) != 1 || !in_range(v[0], -40, 85))
             return fail(p, "temp_ref_c = %s: expected −40..85 °C", value);

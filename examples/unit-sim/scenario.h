@@ -53,6 +53,7 @@ struct unit_spec {
     double temp_ref_c;
     uint16_t sens_lsb_per_g[3]; /* at ±2 g */
     double noise_mg;            /* at 40 Hz and ±2 g */
+    uint16_t map_version;       /* what register 1 says: another firmware's map (tests) */
     uint16_t sample_rate_hz, full_scale_g, window_samples;
     double start_pitch_gon, start_roll_gon;
     int loop;

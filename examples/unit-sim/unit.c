@@ -259,6 +259,8 @@ static void encode_inputs(const struct sim_unit *u, double t, uint16_t *ireg)
     id.window_samples = u->cfg.window_samples;
     id.serial = u->spec->serial;
     smamid_reg_identity_encode(&id, ireg + SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT);
+    if (u->spec->map_version != 0) /* a unit of another firmware generation */
+        ireg[SMAMID_IREG_IDENTITY + 1] = u->spec->map_version;
     smamid_reg_window_encode(&u->window, ireg + SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT);
 
     for (i = 0; i < u->ring_count; i++)
