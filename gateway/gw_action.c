@@ -49,25 +49,9 @@ static struct {
     int running, stop;
     struct job queue[QUEUE_MAX];
     int head, n;
-    unsigned long started, failed;
 } R;
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 static pthread_cond_t wake = PTHREAD_COND_INITIALIZER;
-
-void gw_action_counts(unsigned long *started, unsigned long *failed)
-{
-    pthread_mutex_lock(&lock);
-    *started = R.started;
-    *failed = R.failed;
-    pthread_mutex_unlock(&lock);
-}
-
-static void count_failure(void)
-{
-    pthread_mutex_lock(&lock);
-    R.failed++;
-    pthread_mutex_unlock(&lock);
-}
 
 void gw_action_submit(const struct gw_config *cfg, const char *unit, const char *json)
 {
@@ -75,7 +59,6 @@ void gw_action_submit(const struct gw_config *cfg, const char *unit, const char 
 
     pthread_mutex_lock(&lock);
     if (!R.running || R.n == QUEUE_MAX) {
-        R.failed++;
         pthread_mutex_unlock(&lock);
         gw_log(LOG_ERR, "unit %s: alarm action not run: %s", unit,
                R.running ? "64 actions already waiting" : "actions are not running");
@@ -87,7 +70,6 @@ void gw_action_submit(const struct gw_config *cfg, const char *unit, const char 
     j->json = strdup(json);
     j->timeout_s = cfg->action_timeout_s;
     if (j->json == NULL) {
-        R.failed++;
         pthread_mutex_unlock(&lock);
         gw_log(LOG_ERR, "unit %s: alarm action not run: out of memory", unit);
         return;
@@ -175,7 +157,6 @@ static int reap(struct child *c)
         if (!c->killed && mono() > c->deadline) {
             kill(-c->pid, SIGKILL);
             c->killed = 1;
-            count_failure();
             gw_log(LOG_ERR, "unit %s: alarm action %s did not finish in %.1f s: killed",
                    c->unit, c->program, c->deadline - c->started);
         }
@@ -189,7 +170,6 @@ static int reap(struct child *c)
         gw_log(LOG_INFO, "unit %s: alarm action %s done in %.2f s", c->unit, c->program,
                mono() - c->started);
     } else {
-        count_failure();
         if (r > 0 && WIFEXITED(status))
             gw_log(LOG_ERR, "unit %s: alarm action %s failed: exit status %d", c->unit,
                    c->program, WEXITSTATUS(status));
@@ -220,7 +200,6 @@ static void *runner(void *arg)
             j = R.queue[R.head];
             R.head = (R.head + 1) % QUEUE_MAX;
             R.n--;
-            R.started++;
             have = 1;
         } else if (R.stop && R.n == 0 && nk == 0) {
             pthread_mutex_unlock(&lock);
@@ -230,8 +209,6 @@ static void *runner(void *arg)
         if (have) {
             if (spawn(&j, &kids[nk]) == 0)
                 nk++;
-            else
-                count_failure();
             free(j.json);
             continue;
         }

@@ -45,9 +45,8 @@ void gw_alarm_status(const struct gw_unit_rt *u, cJSON *status);
  * event's JSON on its standard input, killed after the timeout. */
 int gw_action_start(void);
 void gw_action_stop(void);
-/* Queue one run (never blocks: a full queue drops it, reported). */
+/* Queue one run (never blocks: a full queue drops it, reported). Every
+ * failure (a non-zero exit, a signal, the timeout, a spawn error) is logged. */
 void gw_action_submit(const struct gw_config *cfg, const char *unit, const char *json);
-/* Runs so far: started, failed (non-zero exit, signal, timeout or spawn error). */
-void gw_action_counts(unsigned long *started, unsigned long *failed);
 
 #endif

@@ -353,8 +353,9 @@ int tool_rec_read(const char *path, struct tool_rec *r, char *err, size_t errlen
         have_header = -1;
     }
     if (have_header != 1) {
-        if (have_header == 0 && lineno == 0)
-            snprintf(err, errlen, "%s: empty file", path);
+        if (have_header == 0)
+            snprintf(err, errlen, "%s: %s", path,
+                     lineno == 0 ? "empty file" : "no header line seq,t_s,x,y,z,temp_c");
         tool_rec_free(r);
         return -1;
     }
