@@ -14,8 +14,8 @@ typedef char gw_alarm_quantities_match[GW_ALARM_QUANTITIES == SMAMID_AQ_COUNT ? 
 
 /* the velocity's window: one point per result, at most the library's limit */
 #define RATE_POINTS SMAMID_SERIES_MAX_POINTS
-/* the forecast's: one point per half velocity window */
-#define INV_POINTS 512
+/* the forecast's: one point per half velocity window (at most the library's limit too) */
+#define INV_POINTS SMAMID_SERIES_MAX_POINTS
 
 struct gw_alarm_rt {
     struct smamid_unit_alarms ua;

@@ -699,7 +699,7 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
     }
     cfg->alarm_keys.rate_window_s = 1800;
     cfg->alarm_keys.forecast_min_rate = 0.05;
-    cfg->alarm_keys.forecast_window_s = 12 * 3600;
+    cfg->alarm_keys.forecast_window_s = 6 * 3600; /* the onset leaves the fit within hours */
     cfg->action_timeout_s = 10;
     cfg->action_min_level = 1;
 
