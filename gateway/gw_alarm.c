@@ -212,6 +212,7 @@ void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON
     in.time_ms = clock_at_window(a, u, obs->end_uptime_ms);
     in.online = 1;
     in.have_change = obs->have_change != 0;
+    in.new_baseline = obs->new_baseline != 0;
     memcpy(in.change_ugon, obs->change_ugon, sizeof(in.change_ugon));
     memcpy(in.acc_ug, obs->acc_ug, sizeof(in.acc_ug));
     in.temp_mdegc = obs->temp_mdegc;

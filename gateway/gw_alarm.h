@@ -17,7 +17,8 @@ struct gw_config;
 
 /* What one result says, for the alarms. */
 struct gw_alarm_obs {
-    int have_change;
+    int have_change;  /* 0: hold the change and velocity alarms */
+    int new_baseline; /* the baseline was taken from this window */
     int32_t change_ugon[3]; /* about x (h1), about y (h2), total */
     int32_t acc_ug[3];
     int32_t temp_mdegc;

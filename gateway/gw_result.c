@@ -119,15 +119,15 @@ static void topic(const struct gw_config *c, const char *unit, const char *leaf,
  * method when it is the unit's axis and tri-axially otherwise, and the
  * total (the angle between the baseline's and today's gravity). A baseline
  * given in the config is an angle only: then only the unit's axis is known. */
-static void alarm_obs(const struct gw_unit_rt *u, const struct smamid_acc3 *acc, int32_t change,
-                      const struct smamid_reg_window *w, struct gw_alarm_obs *obs)
+static void alarm_obs(const struct gw_unit_rt *u, const struct smamid_acc3 *acc, int have_change,
+                      int32_t change, const struct smamid_reg_window *w, struct gw_alarm_obs *obs)
 {
     const struct gw_unit_cfg *c = u->ucfg;
     static const enum smamid_tilt_method other[2] = {SMAMID_TILT_PITCH, SMAMID_TILT_TRI_H2};
     int k;
 
     memset(obs, 0, sizeof(*obs));
-    obs->have_change = c->baseline_set || u->persist.have_baseline;
+    obs->have_change = have_change;
     for (k = 0; k < 2 && obs->have_change; k++) {
         struct smamid_acc3 base;
 
@@ -167,7 +167,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     char when[40], tp[256], *json;
     struct gw_alarm_obs obs;
     cJSON *o, *q;
-    int i, rc, still;
+    int i, rc, still, have_change, new_baseline;
 
     for (i = 0; i < 3; i++)
         raw[i] = w->mean_ug[i];
@@ -197,8 +197,17 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         rc = smamid_tilt(&c->mount, m, &acc, &angle, &sigma);
     }
     if (rc != SMAMID_OK) {
+        cJSON *none = cJSON_CreateObject();
+
         gw_log(LOG_WARNING, "unit %s: no angle from window %u: %s", c->name, w->seq,
                smamid_strerror(rc));
+        /* no result, but the data-quality alarms still see the window (a
+         * saturated one is often why there is no angle) */
+        alarm_obs(u, &acc, 0, 0, w, &obs);
+        if (none != NULL)
+            gw_alarm_window(u, &obs, none);
+        cJSON_Delete(none);
+        gw_alarm_commit(bus, u, now_ms);
         return -1;
     }
 
@@ -208,12 +217,14 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         u->reset_baseline = 0;
         gw_log(LOG_NOTICE, "unit %s: baseline reset on command", c->name);
     }
-    if (!c->baseline_set && !u->persist.have_baseline && still) {
+    new_baseline = !c->baseline_set && !u->persist.have_baseline && still;
+    if (new_baseline) {
         memcpy(u->persist.base_ug, acc.ug, sizeof(acc.ug));
         memcpy(u->persist.base_sigma_ug_q8, acc.sigma_ug_q8, sizeof(acc.sigma_ug_q8));
         u->persist.have_baseline = 1;
         gw_log(LOG_INFO, "unit %s: baseline from window %u", c->name, w->seq);
     }
+    have_change = c->baseline_set || u->persist.have_baseline;
     if (c->baseline_set) {
         change = smamid_ugon_wrap((int64_t)angle - llround(c->baseline_gon * 1e6));
         sigma_change = sigma;
@@ -226,12 +237,14 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
                                &sigma_change) != SMAMID_OK) {
             change = 0;
             sigma_change = UINT32_MAX;
+            have_change = 0; /* not a change of 0: none known */
         }
     } else {
         change = 0;
         sigma_change = UINT32_MAX;
     }
-    alarm_obs(u, &acc, change, w, &obs);
+    alarm_obs(u, &acc, have_change, change, w, &obs);
+    obs.new_baseline = new_baseline;
 
     /* the next sequence number is taken only if the message is stored */
     seq = u->persist.seq + 1;

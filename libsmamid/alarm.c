@@ -495,6 +495,11 @@ int smamid_unit_alarms_update(struct smamid_unit_alarms *ua,
     rc |= feed(ua, cfg, SMAMID_AQ_OFFLINE, t, in->online ? 0 : 1, events, max, &nev);
     if (!in->online)
         return rc != 0 ? rc : (nev > max ? SMAMID_ENOSPACE : (int)nev);
+    if (in->new_baseline) {
+        smamid_series_clear(&ua->rate);
+        smamid_series_clear(&ua->inv);
+        ua->have_rate = ua->have_forecast = 0;
+    }
     if (in->have_change) {
         for (q = SMAMID_AQ_CHANGE_H1; q <= SMAMID_AQ_CHANGE_TOTAL; q++)
             rc |= feed(ua, cfg, q, t, in->change_ugon[q], events, max, &nev);
@@ -508,11 +513,6 @@ int smamid_unit_alarms_update(struct smamid_unit_alarms *ua,
             if (ua->inv.buf != NULL)
                 forecast_step(ua, cfg);
         }
-    } else {
-        /* a new baseline: the old changes mean nothing for the velocity */
-        smamid_series_clear(&ua->rate);
-        smamid_series_clear(&ua->inv);
-        ua->have_rate = ua->have_forecast = 0;
     }
     rc |= feed(ua, cfg, SMAMID_AQ_SATURATION, t, in->saturated ? 1 : 0, events, max, &nev);
     /* the square root only when someone watches it */

@@ -559,6 +559,40 @@ static void unit_quality_alarms(void **state)
     assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, 2), SMAMID_EINVAL);
 }
 
+/* A window without a change (no angle from it) holds the change and velocity
+ * alarms; a new baseline starts the velocity again. */
+static void unit_hold_and_new_baseline(void **state)
+{
+    struct smamid_unit_alarm_cfg c = unit_cfg();
+    struct smamid_unit_alarms ua;
+    struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
+    struct smamid_alarm_input in;
+    int64_t t;
+
+    (void)state;
+    assert_int_equal(smamid_unit_alarms_init(&ua, &c, rate_buf, 720, NULL, 0), 0);
+    for (t = 0; t <= H_MS; t += 10000) {
+        in = still_input(t, (int32_t)(0.5e6 * (double)t / H_MS) + 400000);
+        assert_true(smamid_unit_alarms_update(&ua, &c, &in, ev, SMAMID_AQ_COUNT) >= 0);
+    }
+    assert_int_equal(ua.st[SMAMID_AQ_CHANGE_H1].level, 2);
+    assert_int_equal(ua.st[SMAMID_AQ_RATE].level, 1);
+    /* no change known: nothing clears, the velocity window keeps its points */
+    in = still_input(t, 0);
+    in.have_change = 0;
+    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, SMAMID_AQ_COUNT), 0);
+    assert_int_equal(ua.st[SMAMID_AQ_CHANGE_H1].level, 2);
+    assert_true(ua.have_rate);
+    assert_int_equal(ua.rate.n, 181);
+    /* a new baseline: the change is 0 again (and clears), the velocity starts over */
+    in = still_input(t + 10000, 0);
+    in.new_baseline = 1;
+    assert_true(smamid_unit_alarms_update(&ua, &c, &in, ev, SMAMID_AQ_COUNT) >= 1);
+    assert_int_equal(ua.st[SMAMID_AQ_CHANGE_H1].level, 0);
+    assert_int_equal(ua.rate.n, 1);
+    assert_false(ua.have_rate);
+}
+
 /*
  * Tertiary creep to failure at t_f (Fukuzono 1985, α = 2): v = 1 / (A (t_f − t)),
  * so 1/v = A (t_f − t) is a line reaching 0 at t_f, and the tilt is
@@ -657,6 +691,7 @@ int main(void)
         cmocka_unit_test(tilt_between_matches_long_double),
         cmocka_unit_test(unit_creep_raises_rate_and_levels),
         cmocka_unit_test(unit_quality_alarms),
+        cmocka_unit_test(unit_hold_and_new_baseline),
         cmocka_unit_test(fukuzono_finds_the_time_of_failure),
         cmocka_unit_test(fukuzono_silent_on_steady_creep),
     };

@@ -198,7 +198,10 @@ struct smamid_unit_alarm_cfg {
 struct smamid_alarm_input {
     int64_t time_ms;
     uint8_t online;      /**< 0: only OFFLINE is evaluated, every other level is held */
-    uint8_t have_change; /**< a baseline exists: change_ugon is meaningful */
+    uint8_t have_change; /**< change_ugon is meaningful; 0 holds the change and velocity
+                              alarms (no baseline yet, or no angle from this window) */
+    uint8_t new_baseline; /**< the baseline was (re)taken: the velocity and forecast
+                               series start again (older changes are against another) */
     int32_t change_ugon[3]; /**< about h1, about h2, total */
     uint8_t saturated;
     int32_t acc_ug[3];   /**< calibrated mean acceleration */
