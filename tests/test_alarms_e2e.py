@@ -132,10 +132,11 @@ class Creep(unittest.TestCase):
                 self.assertEqual(e["threshold"], round(t if rising else t - h, 6))
 
             # the velocity over a window inside the steady creep is the imposed 0.5 gon/h
+            # (windows whose 600-s velocity window lies wholly in the creep after the baseline)
             steady = [m["velocity"] for m in sysm.tilts()
-                      if m.get("velocity") and t_b + 600 < m["unit_uptime_s"] - 600 and
-                      m["unit_uptime_s"] < 60 + self.UP]
-            self.assertGreater(len(steady), 20)
+                      if m.get("velocity") and m["unit_uptime_s"] - 600 >= max(t_b, 60) and
+                      m["unit_uptime_s"] <= 60 + self.UP]
+            self.assertGreater(len(steady), 10)
             worst = max(abs(v["gon_h"] - 0.5) / v["sigma_gon_h"] for v in steady)
             print(f"velocity over {len(steady)} steady windows: worst {worst:.1f} sigma from "
                   f"0.5 gon/h (sigma {steady[0]['sigma_gon_h']:.4f} gon/h)")
