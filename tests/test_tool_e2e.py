@@ -225,10 +225,11 @@ class SixPosition(unittest.TestCase):
             self.assertEqual(sorted(live), ["x", "y", "z"])
             for i, a in enumerate("xyz"):
                 bias, sb, scale, ss, noise = live[a]
-                # within 3 of the solver's predicted standard uncertainties, plus the
+                # within 4 of the solver's predicted standard uncertainties (six
+                # comparisons: at 3 one run in sixty would fail by chance), plus the
                 # 0.5 µg and 0.05 ppm of the table's rounding
-                self.assertLessEqual(abs(bias - BIAS_MG[i]), 3 * sb + 0.0005, a)
-                self.assertLessEqual(abs(scale - SCALE_PPM[i]), 3 * ss + 0.05, a)
+                self.assertLessEqual(abs(bias - BIAS_MG[i]), 4 * sb + 0.0005, a)
+                self.assertLessEqual(abs(scale - SCALE_PPM[i]), 4 * ss + 0.05, a)
                 # the sensor's 0.5 mg and the 12-bit rounding, LSb/√12 (LSb 1/1024 g)
                 self.assertAlmostEqual(noise, (0.5 ** 2 + (1000 / 1024) ** 2 / 12) ** 0.5,
                                        delta=0.05)
@@ -253,9 +254,13 @@ class SixPosition(unittest.TestCase):
             self.assertEqual(r.returncode, 0, r.stderr)
             again = parse_result(r.stdout)
             for a in "xyz":
-                # the file's stretches lose half a second at each end to the detector
-                self.assertLessEqual(abs(again[a][0] - live[a][0]), live[a][1], a)
-                self.assertLessEqual(abs(again[a][2] - live[a][2]), live[a][3], a)
+                # the file's stretches are the live samples less about a second at
+                # each end (the detector's window and trim): an estimate from a subset
+                # differs from the whole by σ_diff = √(σ_subset² − σ_whole²); allow 4 of it
+                for k in (0, 2):
+                    diff = abs(again[a][k] - live[a][k])
+                    sigma = max(again[a][k + 1] ** 2 - live[a][k + 1] ** 2, 0) ** 0.5
+                    self.assertLessEqual(diff, 4 * sigma + 0.001, (a, k, diff, sigma))
         finally:
             bus.close()
 
@@ -300,7 +305,7 @@ class Analyze(unittest.TestCase):
             self.assertEqual(len(live), 3)
             for pitch, sigma in live:
                 print(f"live pitch {pitch:.4f} ± {sigma:.4f} gon, recorded {rows[0]} gon")
-                self.assertLessEqual(abs(pitch - float(rows[0])), 3 * sigma)
+                self.assertLessEqual(abs(pitch - float(rows[0])), 4 * sigma)
             with open(svg) as f:
                 figure = f.read()
             self.assertIn("<svg", figure)
