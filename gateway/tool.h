@@ -36,11 +36,12 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg);
         {"parity", required_argument, NULL, 'P'}, {"timeout-ms", required_argument, NULL, 'T'}, \
         {"unit", required_argument, NULL, 'u'}
 #define TOOL_BUS_SHORTOPTS "p:b:P:T:u:"
-#define TOOL_BUS_HELP                                                                            \
+/* scan has its own -T default, so the line options are listed apart */
+#define TOOL_LINE_HELP                                                                           \
     "  -p, --port DEV       the serial port (USB-RS485 adapter), e.g. /dev/ttyUSB0\n"            \
     "  -b, --baud N         1200..921600 (default 19200)\n"                                      \
-    "  -P, --parity E|O|N   default E (N: 2 stop bits)\n"                                        \
-    "  -T, --timeout-ms N   reply timeout (default 300)\n"
+    "  -P, --parity E|O|N   default E (N: 2 stop bits)\n"
+#define TOOL_BUS_HELP TOOL_LINE_HELP "  -T, --timeout-ms N   reply timeout (default 300)\n"
 
 /* Open the port; on failure say why in words a technician can act on. */
 struct gw_port *tool_open(const struct tool_bus *b, int *ret_exit);

@@ -141,9 +141,9 @@ int tool_scan(int argc, char **argv)
         } else if (c == 'h') {
             printf("usage: smamid scan --port DEV [--baud N] [--all-bauds] [options]\n"
                    "Finds the smamid units on the bus: address, serial, firmware, map version,\n"
-                   "sample rate, status. A silent address costs one short timeout.\n\n" TOOL_BUS_HELP
-                   "                       (default: the reply's wire time + 20 ms; a USB\n"
-                   "                       adapter with a 16 ms latency timer wants 50)\n"
+                   "sample rate, status. A silent address costs one short timeout.\n\n" TOOL_LINE_HELP
+                   "  -T, --timeout-ms N   reply timeout (default: the reply's wire time + 20 ms;\n"
+                   "                       a USB adapter with a 16 ms latency timer wants 50)\n"
                    "  -a, --all-bauds      try 9600, 19200, 38400, 57600 and 115200\n"
                    "      --first N, --last N   the addresses to try (default 1-247)\n");
             return TOOL_OK;

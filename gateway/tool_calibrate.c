@@ -610,16 +610,17 @@ int tool_calibrate(int argc, char **argv)
                 "for Enter and for the unit to be still, records each face (the paper: 15 min;\n"
                 "shorter allowed), rejects a face that moved or is the wrong way up, then\n"
                 "prints bias, scale factor and noise per axis and |g| on every face, and\n"
-                "writes the calibration file (docs/calibration-file.md).\n" TOOL_BUS_HELP
+                "writes the calibration file (docs/calibration-file.md).\n"
+                "multi-position: the still orientations of a recording, 9-parameter fit.\n"
+                "thermal: calibrations made at different temperatures -> thermal terms.\n\n"
+                "  -o, --output FILE    the calibration file to write\n" TOOL_BUS_HELP
                 "  -u, --unit N         its address\n"
                 "  -s, --seconds S      per face (default 900)\n"
                 "  -w, --write-unit     also store it in the unit (applied and saved)\n"
                 "  -S, --save-csv FILE  keep the faces' samples (for --from-csv)\n"
                 "  -F, --from-csv FILE  the same on a recording (the longest still stretch\n"
                 "                       of each face), without prompts\n"
-                "  -m, --min-still-s S  shortest still stretch of a recording (default 10)\n"
-                "multi-position: the still orientations of a recording, 9-parameter fit.\n"
-                "thermal: calibrations made at different temperatures -> thermal terms.\n");
+                "  -m, --min-still-s S  shortest still stretch of a recording (default 10)\n");
         return f == stdout ? TOOL_OK : TOOL_USAGE;
     }
     argc--;
