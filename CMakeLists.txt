@@ -37,6 +37,17 @@ endif()
 
 add_subdirectory(libsmamid)
 
+# The line-numbered config reader (inih plus FILE:LINE errors), shared by the
+# gateway and the simulated unit, which is built without the gateway too.
+if(SMAMID_BUILD_GATEWAY OR SMAMID_BUILD_EXAMPLES)
+    find_package(PkgConfig REQUIRED)
+    pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
+    add_library(smamid_ini STATIC gateway/gw_ini.c)
+    target_include_directories(smamid_ini PUBLIC ${PROJECT_SOURCE_DIR}/gateway)
+    target_link_libraries(smamid_ini PUBLIC PkgConfig::INIH m
+                          PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
+endif()
+
 if(SMAMID_BUILD_GATEWAY)
     add_subdirectory(gateway)
 endif()

@@ -4,16 +4,15 @@ find_package(Threads REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(eclipse-paho-mqtt-c REQUIRED)
 pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
-pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 
 # Everything but main, so the field tool and the tests can link the same code.
 add_library(smamid_gw STATIC
-    gw_action.c gw_alarm.c gw_calfile.c gw_config.c gw_ini.c gw_log.c gw_modbus.c gw_mqtt.c
+    gw_action.c gw_alarm.c gw_calfile.c gw_config.c gw_log.c gw_modbus.c gw_mqtt.c
     gw_poll.c gw_result.c gw_store.c)
 target_include_directories(smamid_gw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(smamid_gw PUBLIC smamid::smamid PkgConfig::LIBMODBUS PkgConfig::INIH
+target_link_libraries(smamid_gw PUBLIC smamid::smamid PkgConfig::LIBMODBUS smamid_ini
     PkgConfig::CJSON PkgConfig::SQLITE eclipse-paho-mqtt-c::paho-mqtt3as Threads::Threads m
     PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
 

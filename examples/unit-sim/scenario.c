@@ -2,9 +2,9 @@
 #define _POSIX_C_SOURCE 200809L
 #include "scenario.h"
 
+#include "gw_ini.h"
+
 #include <errno.h>
-#include <stdarg.h>
-#include <ini.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,42 +14,11 @@
 struct parse {
     struct scenario *sc;
     struct unit_spec *cur;
-    FILE *f;
-    const char *path;
-    int line;
-    char *err;
-    size_t errlen;
-    int failed;
+    struct gw_ini *ini;
 };
 
-/* inih gives the handler no line number; reading through this counter does. */
-static char *reader(char *str, int num, void *stream)
-{
-    struct parse *p = stream;
-    char *r = fgets(str, num, p->f);
-
-    if (r != NULL)
-        p->line++;
-    return r;
-}
-
-static int fail(struct parse *p, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-
-/* Keep the first error only, as "FILE:LINE: message"; returns 0 for inih. */
-static int fail(struct parse *p, const char *fmt, ...)
-{
-    if (!p->failed) {
-        char msg[256];
-        va_list ap;
-
-        va_start(ap, fmt);
-        vsnprintf(msg, sizeof(msg), fmt, ap);
-        va_end(ap);
-        snprintf(p->err, p->errlen, "%s:%d: %s", p->path, p->line, msg);
-        p->failed = 1;
-    }
-    return 0;
-}
+/* the first error only, as "FILE:LINE: message"; 0 for inih */
+#define fail(p, ...) gw_ini_fail((p)->ini, __VA_ARGS__)
 
 /* Parse exactly n numbers (n_opt more optional); "-" stands for a negative value
  * where allowed. Returns how many were read, or -1. */
@@ -118,13 +87,14 @@ static int orientation_ok(struct parse *p, double pitch, double roll, const char
     return 1;
 }
 
-static int handler(void *user, const char *section, const char *name, const char *value)
+static int handler(struct gw_ini *ini, const char *section, const char *name, const char *value)
 {
-    struct parse *p = user;
+    struct parse *p = ini->user;
     struct unit_spec *u;
     double v[8];
     int i, n;
 
+    p->ini = ini;
     if (strncmp(section, "unit ", 5) != 0)
         return fail(p, "section [%s]: expected [unit ADDRESS]", section);
     {
@@ -348,27 +318,12 @@ static int handler(void *user, const char *section, const char *name, const char
 int scenario_load(const char *path, struct scenario *sc, char *err, size_t errlen)
 {
     struct parse p;
-    int rc;
 
     memset(sc, 0, sizeof(*sc));
     memset(&p, 0, sizeof(p));
     p.sc = sc;
-    p.path = path;
-    p.err = err;
-    p.errlen = errlen;
-    p.f = fopen(path, "r");
-    if (p.f == NULL) {
-        snprintf(err, errlen, "%s: %s", path, strerror(errno));
+    if (gw_ini_parse(path, handler, &p, err, errlen) != 0)
         return -1;
-    }
-    rc = ini_parse_stream(reader, &p, handler, &p);
-    fclose(p.f);
-    if (p.failed)
-        return -1;
-    if (rc != 0) {
-        snprintf(err, errlen, "%s:%d: not a key = value line or a [section]", path, rc);
-        return -1;
-    }
     if (sc->nunits == 0) {
         snprintf(err, errlen, "%s: no [unit ADDRESS] section", path);
         return -1;
