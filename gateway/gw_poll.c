@@ -250,7 +250,10 @@ void *gw_poll_thread(void *arg)
 
     while (!*bus->stop) {
         int port_failed = 0;
-        double now = gw_mono();
+        double now;
+
+        gw_store_flush(bus->store); /* what a cycle cut short stored */
+        now = gw_mono();
 
         if (port == NULL) {
             if (now < next_open) {
@@ -283,6 +286,8 @@ void *gw_poll_thread(void *arg)
             if (u->ucfg->raw && u->status == GW_UNIT_ONLINE && !port_failed)
                 poll_raw(bus, port, u, &port_failed);
         }
+        /* the cycle's results in one transaction: one fsync, published together */
+        gw_store_flush(bus->store);
         if (port_failed) {
             gw_log(LOG_ERR, "bus %s: port error on %s: reopening", bus->bcfg->name,
                    bus->bcfg->device);
@@ -297,5 +302,6 @@ void *gw_poll_thread(void *arg)
         sleep_until(next_cycle, bus->stop);
     }
     gw_port_close(port);
+    gw_store_flush(bus->store);
     return NULL;
 }

@@ -26,9 +26,28 @@ unsigned long gw_store_puts(void)
     return n;
 }
 
+/* One gw_store_put_many call kept for the next flush, with copies of what it
+ * points to (the caller's buffers are gone by then). */
+struct pending {
+    struct pending *next;
+    int n;
+    struct gw_put *msgs;
+    char *unit; /* NULL: no unit state */
+    struct gw_unit_persist state;
+};
+
+/* A cycle's puts are written together once they exceed this, and refused
+ * beyond PENDING_MAX while the file cannot be written (what a caller does
+ * when a put fails: count it and go on). */
+#define PENDING_FLUSH ((size_t)1 << 20)
+#define PENDING_MAX ((size_t)16 << 20)
+
 struct gw_store {
     sqlite3 *db;
     long max_mb;
+    int batching, flush_failing;
+    struct pending *head, **tail;
+    size_t pending_bytes;
     sqlite3_stmt *put, *supersede, *fetch_live, *fetch_old, *fetch_alarm, *del, *unit_put,
         *unit_get;
 };
@@ -92,6 +111,7 @@ int gw_store_open(const char *path, long max_mb, struct gw_store **ret, char *er
         return -1;
     }
     s->max_mb = max_mb;
+    s->tail = &s->head;
     if (open_db(path, &s->db) != SQLITE_OK || !healthy(s->db)) {
         char aside[600];
 
@@ -157,6 +177,14 @@ void gw_store_close(struct gw_store *s)
 {
     if (s == NULL)
         return;
+    if (s->head != NULL && s->db != NULL && gw_store_flush(s) != 0)
+        gw_log(LOG_ERR, "store: %zu bytes of messages not written at close", s->pending_bytes);
+    while (s->head != NULL) {
+        struct pending *p = s->head;
+
+        s->head = p->next;
+        free(p);
+    }
     sqlite3_finalize(s->put);
     sqlite3_finalize(s->supersede);
     sqlite3_finalize(s->fetch_alarm);
@@ -216,28 +244,128 @@ static int put_unit(struct gw_store *s, const char *unit, const struct gw_unit_p
     return ok;
 }
 
-int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
-                      const struct gw_unit_persist *state)
+static int put_body(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
+                    const struct gw_unit_persist *state)
 {
     int ok = 1, i;
 
+    for (i = 0; i < n && ok; i++)
+        ok = put_one(s, &msgs[i]);
+    return ok && (unit == NULL || put_unit(s, unit, state));
+}
+
+static void count_stored(unsigned long n)
+{
+    pthread_mutex_lock(&puts_lock);
+    stored_total += n;
+    pthread_mutex_unlock(&puts_lock);
+}
+
+/* Copy one call into a single allocation: the entry, its messages, then
+ * their topics and payloads and the unit name. */
+static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
+                   const struct gw_unit_persist *state)
+{
+    size_t bytes = sizeof(struct pending) + (size_t)n * sizeof(struct gw_put);
+    struct pending *p;
+    char *at;
+    int i;
+
+    for (i = 0; i < n; i++)
+        bytes += strlen(msgs[i].topic) + 1 + msgs[i].len;
+    if (unit != NULL)
+        bytes += strlen(unit) + 1;
+    if (s->pending_bytes + bytes > PENDING_FLUSH && gw_store_flush(s) != 0 &&
+        s->pending_bytes + bytes > PENDING_MAX)
+        return -1;
+    p = malloc(bytes);
+    if (p == NULL) {
+        gw_log(LOG_ERR, "store: out of memory for %d message(s)", n);
+        return -1;
+    }
+    p->next = NULL;
+    p->n = n;
+    p->msgs = (struct gw_put *)(p + 1);
+    at = (char *)(p->msgs + n);
+    for (i = 0; i < n; i++) {
+        size_t tl = strlen(msgs[i].topic) + 1;
+
+        p->msgs[i] = msgs[i];
+        p->msgs[i].topic = memcpy(at, msgs[i].topic, tl);
+        at += tl;
+        p->msgs[i].payload = msgs[i].len > 0 ? memcpy(at, msgs[i].payload, msgs[i].len) : at;
+        at += msgs[i].len;
+    }
+    p->unit = NULL;
+    if (unit != NULL) {
+        p->unit = strcpy(at, unit);
+        p->state = *state;
+    }
+    *s->tail = p;
+    s->tail = &p->next;
+    s->pending_bytes += bytes;
+    return 0;
+}
+
+void gw_store_batch(struct gw_store *s, int on)
+{
+    if (!on)
+        gw_store_flush(s);
+    s->batching = on;
+}
+
+int gw_store_flush(struct gw_store *s)
+{
+    struct pending *p;
+    unsigned long n = 0;
+    int ok;
+
+    if (s->head == NULL)
+        return 0;
+    ok = exec(s, "BEGIN IMMEDIATE") == 0;
+    for (p = s->head; p != NULL && ok; p = p->next) {
+        ok = put_body(s, p->msgs, p->n, p->unit, &p->state);
+        n += (unsigned long)p->n;
+    }
+    if (!ok || exec(s, "COMMIT") != 0) {
+        /* kept for the next flush; said once until a flush works again */
+        if (!s->flush_failing)
+            gw_log(LOG_ERR, "store: cannot write %zu bytes of messages: %s (kept, retrying)",
+                   s->pending_bytes, sqlite3_errmsg(s->db));
+        s->flush_failing = 1;
+        exec(s, "ROLLBACK");
+        return -1;
+    }
+    if (s->flush_failing)
+        gw_log(LOG_NOTICE, "store: writing again (%lu message(s) kept meanwhile)", n);
+    s->flush_failing = 0;
+    while (s->head != NULL) {
+        p = s->head;
+        s->head = p->next;
+        free(p);
+    }
+    s->tail = &s->head;
+    s->pending_bytes = 0;
+    count_stored(n);
+    return 0;
+}
+
+int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
+                      const struct gw_unit_persist *state)
+{
+    if (s->batching)
+        return enqueue(s, msgs, n, unit, state);
     if (exec(s, "BEGIN IMMEDIATE") != 0) {
         gw_log(LOG_ERR, "store: begin: %s", sqlite3_errmsg(s->db));
         return -1;
     }
-    for (i = 0; i < n && ok; i++)
-        ok = put_one(s, &msgs[i]);
-    if (ok && unit != NULL)
-        ok = put_unit(s, unit, state);
-    if (!ok || exec(s, "COMMIT") != 0) {
+    if (!put_body(s, msgs, n, unit, state) || exec(s, "COMMIT") != 0) {
         gw_log(LOG_ERR, "store: cannot store %d message(s) for %s: %s", n,
                n > 0 ? msgs[0].topic : unit, sqlite3_errmsg(s->db));
         exec(s, "ROLLBACK");
         return -1;
     }
-    pthread_mutex_lock(&puts_lock);
-    stored_total += (unsigned long)n;
-    pthread_mutex_unlock(&puts_lock);
+    count_stored((unsigned long)n);
     return 0;
 }
 

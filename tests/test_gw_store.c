@@ -297,6 +297,78 @@ static void test_store_alarm_state_and_old_schema(void **state)
     gw_store_close(s);
 }
 
+/* A poll thread's handle keeps its puts until the end of the cycle and
+ * writes them in one transaction: another handle (the publisher's) sees
+ * nothing before the flush and all of it, in order, after. */
+static void test_store_batch_writes_a_cycle_at_once(void **state)
+{
+    struct gw_store *s = fresh_store(), *pub = open_store(100);
+    struct gw_unit_persist st = {7, 1, {1, 2, 3}, {4, 5, 6}}, back;
+    struct gw_msg m[10];
+    unsigned long before = gw_store_puts();
+    char topic[64], payload[64], *big;
+    size_t big_len = (size_t)1 << 20;
+    int i, n;
+
+    (void)state;
+    gw_store_batch(s, 1);
+    for (i = 0; i < 3; i++) {
+        /* the caller's buffers are reused at once: the store keeps copies */
+        snprintf(topic, sizeof(topic), "smamid/v1/t/U/tilt");
+        snprintf(payload, sizeof(payload), "{\"seq\":%d}", i + 5);
+        assert_int_equal(gw_store_put(s, GW_KIND_RESULT, topic, payload, strlen(payload), 1, 0,
+                                      1000 + i, i == 2 ? "U" : NULL, i == 2 ? &st : NULL),
+                         0);
+        memset(payload, '#', sizeof(payload));
+    }
+    assert_int_equal(gw_store_put(s, GW_KIND_STATUS, "smamid/v1/t/U/status", "old", 3, 1, 1, 1003,
+                                  NULL, NULL),
+                     0);
+    assert_int_equal(gw_store_put(s, GW_KIND_STATUS, "smamid/v1/t/U/status", "new", 3, 1, 1, 1004,
+                                  NULL, NULL),
+                     0);
+    assert_int_equal(gw_store_count(pub), 0);
+    assert_int_equal(gw_store_unit_load(pub, "U", &back), 0);
+    assert_int_equal(back.seq, 0);
+    assert_int_equal(gw_store_puts(), before);
+
+    assert_int_equal(gw_store_flush(s), 0);
+    assert_int_equal(gw_store_puts(), before + 5);
+    /* the newer retained state superseded the older one within the batch too */
+    n = gw_store_fetch(pub, 0, 0, m, 10);
+    assert_int_equal(n, 4);
+    for (i = 0; i < 3; i++) {
+        char want[16];
+
+        snprintf(want, sizeof(want), "{\"seq\":%d}", i + 5);
+        assert_string_equal(m[i].payload, want);
+        assert_string_equal(m[i].topic, "smamid/v1/t/U/tilt");
+        assert_int_equal(m[i].created_ms, 1000 + i);
+    }
+    assert_string_equal(m[3].payload, "new");
+    assert_int_equal(m[3].retain, 1);
+    for (i = 0; i < n; i++)
+        free(m[i].payload);
+    assert_int_equal(gw_store_unit_load(pub, "U", &back), 0);
+    assert_int_equal(back.seq, 7);
+    assert_int_equal(gw_store_flush(s), 0); /* nothing left: nothing written twice */
+    assert_int_equal(gw_store_count(pub), 4);
+
+    /* more than a megabyte waiting is written without waiting for the cycle */
+    big = malloc(big_len);
+    assert_non_null(big);
+    memset(big, 'r', big_len);
+    assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, 10, 1, 0, 2000, NULL, NULL), 0);
+    assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, big_len, 1, 0, 2001, NULL, NULL), 0);
+    assert_int_equal(gw_store_count(pub), 5);
+    free(big);
+
+    /* a clean close writes what is left */
+    gw_store_close(s);
+    assert_int_equal(gw_store_count(pub), 6);
+    gw_store_close(pub);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -307,6 +379,7 @@ int main(void)
         cmocka_unit_test(test_store_retained_supersedes_unsent_state),
         cmocka_unit_test(test_store_fetches_alarms_apart),
         cmocka_unit_test(test_store_alarm_state_and_old_schema),
+        cmocka_unit_test(test_store_batch_writes_a_cycle_at_once),
     };
 
     return cmocka_run_group_tests(tests, setup, teardown);
