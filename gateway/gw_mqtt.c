@@ -99,6 +99,11 @@ static int on_message(void *context, char *topic, int topic_len, MQTTAsync_messa
     return 1;
 }
 
+static int is_tls(const char *uri)
+{
+    return strncmp(uri, "ssl://", 6) == 0 || strncmp(uri, "mqtts://", 8) == 0;
+}
+
 static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
 {
     struct gw_mqtt *m = context;
@@ -108,8 +113,16 @@ static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
     in = m->retry_s;
     schedule_retry(m);
     pthread_mutex_unlock(&m->lock);
-    gw_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (again in %.0f s)", m->cfg.uri,
-           resp && resp->message ? resp->message : MQTTAsync_strerror(resp ? resp->code : -1), in);
+    /* paho reports a refused TLS handshake only as a connect failure: name
+     * the two usual causes, which the operator can check */
+    gw_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (again in %.0f s)%s", m->cfg.uri,
+           resp && resp->message ? resp->message : MQTTAsync_strerror(resp ? resp->code : -1), in,
+           !is_tls(m->cfg.uri) ? ""
+           : m->cfg.cert_file == NULL || m->cfg.cert_file[0] == '\0'
+               ? "; over TLS: did ca_file sign the broker's certificate, and does the broker "
+                 "require a client certificate (cert_file, key_file)?"
+               : "; over TLS: did ca_file sign the broker's certificate, and does the broker "
+                 "trust the CA that signed cert_file?");
 }
 
 static void on_pub_ok(void *context, MQTTAsync_successData *resp)
@@ -179,7 +192,7 @@ int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
     m->will.retained = 1;
     m->will.qos = 1;
     m->opts.will = &m->will;
-    if (strncmp(cfg->uri, "ssl://", 6) == 0 || strncmp(cfg->uri, "mqtts://", 8) == 0) {
+    if (is_tls(cfg->uri)) {
         m->ssl.trustStore = cfg->ca_file;
         m->ssl.keyStore = cfg->cert_file;
         m->ssl.privateKey = cfg->key_file;

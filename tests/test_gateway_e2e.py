@@ -238,6 +238,18 @@ def make_ca(d, name):
     return ca, crt, skey
 
 
+def make_client_cert(d, name, ca, ca_key):
+    """A client certificate (CN=name) signed by the CA ca/ca_key."""
+    import subprocess
+    run = lambda *a: subprocess.run(a, check=True, capture_output=True)  # noqa: E731
+    key, csr, crt = (os.path.join(d, f"{name}-client{x}") for x in (".key", ".csr", ".pem"))
+    run("openssl", "req", "-newkey", "rsa:2048", "-nodes", "-subj", f"/CN={name}",
+        "-keyout", key, "-out", csr)
+    run("openssl", "x509", "-req", "-in", csr, "-CA", ca, "-CAkey", ca_key, "-CAcreateserial",
+        "-days", "2", "-out", crt)
+    return crt, key
+
+
 class Links(unittest.TestCase):
     """TLS with certificate verification, and a half-open link."""
 
@@ -266,6 +278,47 @@ class Links(unittest.TestCase):
                         self.assertIn("cannot connect", log)
                         self.assertGreater(sysm.outbox_count(), 3)
                     print(f"TLS with {'its' if expect else 'another'} CA: {got} results")
+                finally:
+                    sysm.close()
+
+    def test_tls_client_certificate(self):
+        """A broker that requires a client certificate (mosquitto require_certificate):
+        the gateway's cert_file/key_file signed by the broker's CA get in; none, or one
+        signed by another CA, do not, and the results wait in the outbox."""
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            ca, crt, key = make_ca(d, "good")
+            other_ca, _, _ = make_ca(d, "other")
+            good = make_client_cert(d, "gw1", ca, os.path.join(d, "good-ca.key"))
+            bad = make_client_cert(d, "intruder", other_ca, os.path.join(d, "other-ca.key"))
+            tls_port = __import__("system").free_port()
+            broker = (f"listener {tls_port} 127.0.0.1\ncafile {ca}\ncertfile {crt}\n"
+                      f"keyfile {key}\nrequire_certificate true\n")
+            for client, expect in ((good, True), (None, False), (bad, False)):
+                extra = [f"ca_file = {ca}"]
+                if client is not None:
+                    extra += [f"cert_file = {client[0]}", f"key_file = {client[1]}"]
+                sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\n", [("T", 1, [])], factor=2,
+                              mqtt_uri=f"ssl://127.0.0.1:{tls_port}", mqtt_extra=extra,
+                              broker_extra=broker)
+                try:
+                    sysm.start()
+                    time.sleep(6)
+                    got = len(sysm.tilts("T"))
+                    log = sysm.log("gateway.log")
+                    what = ("no client certificate" if client is None else
+                            f"client certificate {os.path.basename(client[0])}")
+                    said = [ln for ln in log.splitlines() if "cannot connect" in ln][:1]
+                    print(f"TLS, {what}: {got} results {said}")
+                    if expect:
+                        self.assertGreater(got, 3, log)
+                    else:
+                        self.assertEqual(got, 0, log)
+                        # the log names what to check
+                        self.assertIn("require a client certificate (cert_file, key_file)"
+                                      if client is None else "trust the CA that signed cert_file",
+                                      log)
+                        self.assertGreater(sysm.outbox_count(), 3)
                 finally:
                     sysm.close()
 
