@@ -104,6 +104,19 @@ static int is_tls(const char *uri)
     return strncmp(uri, "ssl://", 6) == 0 || strncmp(uri, "mqtts://", 8) == 0;
 }
 
+/* paho reports a refused TLS handshake only as a connect failure: name the
+ * usual causes, which the operator can check. */
+static const char *tls_hint(const struct gw_mqtt_cfg *cfg)
+{
+    if (!is_tls(cfg->uri))
+        return "";
+    if (cfg->cert_file == NULL || cfg->cert_file[0] == '\0')
+        return "; over TLS: did ca_file sign the broker's certificate, and does the broker "
+               "require a client certificate (cert_file, key_file)?";
+    return "; over TLS: did ca_file sign the broker's certificate, and does the broker trust "
+           "the CA that signed cert_file?";
+}
+
 static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
 {
     struct gw_mqtt *m = context;
@@ -113,16 +126,9 @@ static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
     in = m->retry_s;
     schedule_retry(m);
     pthread_mutex_unlock(&m->lock);
-    /* paho reports a refused TLS handshake only as a connect failure: name
-     * the two usual causes, which the operator can check */
     gw_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (again in %.0f s)%s", m->cfg.uri,
            resp && resp->message ? resp->message : MQTTAsync_strerror(resp ? resp->code : -1), in,
-           !is_tls(m->cfg.uri) ? ""
-           : m->cfg.cert_file == NULL || m->cfg.cert_file[0] == '\0'
-               ? "; over TLS: did ca_file sign the broker's certificate, and does the broker "
-                 "require a client certificate (cert_file, key_file)?"
-               : "; over TLS: did ca_file sign the broker's certificate, and does the broker "
-                 "trust the CA that signed cert_file?");
+           tls_hint(&m->cfg));
 }
 
 static void on_pub_ok(void *context, MQTTAsync_successData *resp)

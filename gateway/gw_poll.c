@@ -250,10 +250,7 @@ void *gw_poll_thread(void *arg)
 
     while (!*bus->stop) {
         int port_failed = 0;
-        double now;
-
-        gw_store_flush(bus->store); /* what a cycle cut short stored */
-        now = gw_mono();
+        double now = gw_mono();
 
         if (port == NULL) {
             if (now < next_open) {
@@ -302,6 +299,5 @@ void *gw_poll_thread(void *arg)
         sleep_until(next_cycle, bus->stop);
     }
     gw_port_close(port);
-    gw_store_flush(bus->store);
     return NULL;
 }

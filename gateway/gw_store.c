@@ -37,15 +37,16 @@ struct pending {
 };
 
 /* A cycle's puts are written together once they exceed this, and refused
- * beyond PENDING_MAX while the file cannot be written (what a caller does
- * when a put fails: count it and go on). */
+ * beyond PENDING_MAX while the file cannot be written (a caller whose put
+ * fails goes on without it). While writing fails, only the end of a cycle
+ * tries again: a retry per put would rewrite megabytes for every message. */
 #define PENDING_FLUSH ((size_t)1 << 20)
 #define PENDING_MAX ((size_t)16 << 20)
 
 struct gw_store {
     sqlite3 *db;
     long max_mb;
-    int batching, flush_failing;
+    int batching, flush_failing, refusing;
     struct pending *head, **tail;
     size_t pending_bytes;
     sqlite3_stmt *put, *supersede, *fetch_live, *fetch_old, *fetch_alarm, *del, *unit_put,
@@ -177,7 +178,7 @@ void gw_store_close(struct gw_store *s)
 {
     if (s == NULL)
         return;
-    if (s->head != NULL && s->db != NULL && gw_store_flush(s) != 0)
+    if (gw_store_flush(s) != 0)
         gw_log(LOG_ERR, "store: %zu bytes of messages not written at close", s->pending_bytes);
     while (s->head != NULL) {
         struct pending *p = s->head;
@@ -275,9 +276,15 @@ static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const c
         bytes += strlen(msgs[i].topic) + 1 + msgs[i].len;
     if (unit != NULL)
         bytes += strlen(unit) + 1;
-    if (s->pending_bytes + bytes > PENDING_FLUSH && gw_store_flush(s) != 0 &&
-        s->pending_bytes + bytes > PENDING_MAX)
+    if (s->pending_bytes + bytes > PENDING_FLUSH && !s->flush_failing)
+        gw_store_flush(s);
+    if (s->pending_bytes + bytes > PENDING_MAX) {
+        if (!s->refusing)
+            gw_log(LOG_ERR, "store: %zu bytes wait to be written: new messages are lost until "
+                            "the store can be written", s->pending_bytes);
+        s->refusing = 1;
         return -1;
+    }
     p = malloc(bytes);
     if (p == NULL) {
         gw_log(LOG_ERR, "store: out of memory for %d message(s)", n);
@@ -307,11 +314,9 @@ static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const c
     return 0;
 }
 
-void gw_store_batch(struct gw_store *s, int on)
+void gw_store_batch(struct gw_store *s)
 {
-    if (!on)
-        gw_store_flush(s);
-    s->batching = on;
+    s->batching = 1;
 }
 
 int gw_store_flush(struct gw_store *s)
@@ -339,6 +344,7 @@ int gw_store_flush(struct gw_store *s)
     if (s->flush_failing)
         gw_log(LOG_NOTICE, "store: writing again (%lu message(s) kept meanwhile)", n);
     s->flush_failing = 0;
+    s->refusing = 0;
     while (s->head != NULL) {
         p = s->head;
         s->head = p->next;

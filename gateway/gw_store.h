@@ -61,14 +61,14 @@ int gw_store_put(struct gw_store *s, int kind, const char *topic, const char *pa
  * all or none (an alarm event and the level it moved to stay together). */
 int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
                       const struct gw_unit_persist *state);
-/* Batching, for the poll threads: puts are kept in memory (put returns 0)
- * and gw_store_flush writes them in one transaction, so a poll cycle costs
- * one fsync rather than one per message. A crash loses at most what was not
- * flushed, with the unit state that goes with it: after a restart the
- * sequence numbers go on from the last message stored, without a gap or a
- * repeat. A flush that fails keeps everything for the next one (returns -1);
- * gw_store_close flushes. Turning batching off flushes. */
-void gw_store_batch(struct gw_store *s, int on);
+/* Batching, for the poll threads: from now on puts are kept in memory (put
+ * returns 0) and gw_store_flush writes them in one transaction, so a poll
+ * cycle costs one fsync rather than one per message. A crash loses at most
+ * what was not flushed, with the unit state that goes with it: after a
+ * restart the sequence numbers go on from the last message stored, without
+ * a gap or a repeat. A flush that fails keeps everything for the next one
+ * (returns -1); gw_store_close flushes. */
+void gw_store_batch(struct gw_store *s);
 int gw_store_flush(struct gw_store *s);
 /* Messages stored so far by every handle of this process (at the flush, for
  * a batching handle). */

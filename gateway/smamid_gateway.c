@@ -117,7 +117,7 @@ static int start_polling(struct daemon *d)
             gw_log(LOG_ERR, "%s", err);
             return -1;
         }
-        gw_store_batch(bus->store, 1);
+        gw_store_batch(bus->store);
         if (pthread_create(&bus->thread, NULL, gw_poll_thread, bus) != 0) {
             gw_log(LOG_ERR, "bus %s: cannot start its thread", bus->bcfg->name);
             return -1;

@@ -220,34 +220,34 @@ class Operation(unittest.TestCase):
             sysm.close()
 
 
-def make_ca(d, name):
-    """A CA and a certificate for 127.0.0.1 signed by it (openssl CLI)."""
+def openssl(*args):
     import subprocess
-    run = lambda *a: subprocess.run(a, check=True, capture_output=True)  # noqa: E731
-    ca, key = os.path.join(d, f"{name}-ca.pem"), os.path.join(d, f"{name}-ca.key")
-    run("openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2",
-        "-subj", f"/CN={name} test CA", "-keyout", key, "-out", ca)
-    skey, csr, crt = (os.path.join(d, f"{name}-server{x}") for x in (".key", ".csr", ".pem"))
-    run("openssl", "req", "-newkey", "rsa:2048", "-nodes", "-subj", "/CN=127.0.0.1",
-        "-keyout", skey, "-out", csr)
-    ext = os.path.join(d, f"{name}.ext")
-    with open(ext, "w") as f:
-        f.write("subjectAltName = IP:127.0.0.1\n")
-    run("openssl", "x509", "-req", "-in", csr, "-CA", ca, "-CAkey", key, "-CAcreateserial",
-        "-days", "2", "-extfile", ext, "-out", crt)
-    return ca, crt, skey
+    subprocess.run(("openssl",) + args, check=True, capture_output=True)
 
 
-def make_client_cert(d, name, ca, ca_key):
-    """A client certificate (CN=name) signed by the CA ca/ca_key."""
-    import subprocess
-    run = lambda *a: subprocess.run(a, check=True, capture_output=True)  # noqa: E731
-    key, csr, crt = (os.path.join(d, f"{name}-client{x}") for x in (".key", ".csr", ".pem"))
-    run("openssl", "req", "-newkey", "rsa:2048", "-nodes", "-subj", f"/CN={name}",
-        "-keyout", key, "-out", csr)
-    run("openssl", "x509", "-req", "-in", csr, "-CA", ca, "-CAkey", ca_key, "-CAcreateserial",
-        "-days", "2", "-out", crt)
+def issue_cert(d, stem, cn, ca, ca_key, san=None):
+    """A key and a certificate for cn signed by the CA ca/ca_key; returns (cert, key)."""
+    key, csr, crt = (os.path.join(d, f"{stem}{x}") for x in (".key", ".csr", ".pem"))
+    openssl("req", "-newkey", "rsa:2048", "-nodes", "-subj", f"/CN={cn}", "-keyout", key,
+            "-out", csr)
+    ext = []
+    if san is not None:
+        ext = ["-extfile", os.path.join(d, f"{stem}.ext")]
+        with open(ext[1], "w") as f:
+            f.write(f"subjectAltName = {san}\n")
+    openssl("x509", "-req", "-in", csr, "-CA", ca, "-CAkey", ca_key, "-CAcreateserial",
+            "-days", "2", *ext, "-out", crt)
     return crt, key
+
+
+def make_ca(d, name):
+    """A CA and a broker certificate for 127.0.0.1 signed by it (openssl CLI):
+    (ca, ca_key, server cert, server key)."""
+    ca, key = os.path.join(d, f"{name}-ca.pem"), os.path.join(d, f"{name}-ca.key")
+    openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2",
+            "-subj", f"/CN={name} test CA", "-keyout", key, "-out", ca)
+    crt, skey = issue_cert(d, f"{name}-server", "127.0.0.1", ca, key, san="IP:127.0.0.1")
+    return ca, key, crt, skey
 
 
 class Links(unittest.TestCase):
@@ -256,8 +256,8 @@ class Links(unittest.TestCase):
     def test_tls_verifies_the_broker(self):
         import tempfile
         with tempfile.TemporaryDirectory() as d:
-            ca, crt, key = make_ca(d, "good")
-            other_ca, _, _ = make_ca(d, "other")
+            ca, _, crt, key = make_ca(d, "good")
+            other_ca, _, _, _ = make_ca(d, "other")
             tls_port = __import__("system").free_port()
             broker = (f"listener {tls_port} 127.0.0.1\ncafile {ca}\ncertfile {crt}\n"
                       f"keyfile {key}\n")
@@ -287,10 +287,10 @@ class Links(unittest.TestCase):
         signed by another CA, do not, and the results wait in the outbox."""
         import tempfile
         with tempfile.TemporaryDirectory() as d:
-            ca, crt, key = make_ca(d, "good")
-            other_ca, _, _ = make_ca(d, "other")
-            good = make_client_cert(d, "gw1", ca, os.path.join(d, "good-ca.key"))
-            bad = make_client_cert(d, "intruder", other_ca, os.path.join(d, "other-ca.key"))
+            ca, ca_key, crt, key = make_ca(d, "good")
+            other_ca, other_key, _, _ = make_ca(d, "other")
+            good = issue_cert(d, "gw1-client", "gw1", ca, ca_key)
+            bad = issue_cert(d, "intruder-client", "intruder", other_ca, other_key)
             tls_port = __import__("system").free_port()
             broker = (f"listener {tls_port} 127.0.0.1\ncafile {ca}\ncertfile {crt}\n"
                       f"keyfile {key}\nrequire_certificate true\n")

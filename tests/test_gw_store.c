@@ -311,7 +311,7 @@ static void test_store_batch_writes_a_cycle_at_once(void **state)
     int i, n;
 
     (void)state;
-    gw_store_batch(s, 1);
+    gw_store_batch(s);
     for (i = 0; i < 3; i++) {
         /* the caller's buffers are reused at once: the store keeps copies */
         snprintf(topic, sizeof(topic), "smamid/v1/t/U/tilt");
@@ -354,7 +354,7 @@ static void test_store_batch_writes_a_cycle_at_once(void **state)
     assert_int_equal(gw_store_flush(s), 0); /* nothing left: nothing written twice */
     assert_int_equal(gw_store_count(pub), 4);
 
-    /* more than a megabyte waiting is written without waiting for the cycle */
+    /* a put that would take what waits past a megabyte first writes what waits */
     big = malloc(big_len);
     assert_non_null(big);
     memset(big, 'r', big_len);
@@ -369,6 +369,62 @@ static void test_store_batch_writes_a_cycle_at_once(void **state)
     gw_store_close(pub);
 }
 
+static void exec_sql(const char *sql)
+{
+    sqlite3 *db;
+
+    assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+    assert_int_equal(sqlite3_exec(db, sql, NULL, NULL, NULL), SQLITE_OK);
+    sqlite3_close(db);
+}
+
+/* A store that cannot be written (a trigger makes SQLite refuse every insert,
+ * as a full disk would): the cycle's messages are kept and written, in order,
+ * by the first flush that works; past 16 MB waiting, new ones are refused. */
+static void test_store_batch_kept_while_the_file_refuses(void **state)
+{
+    struct gw_store *s = fresh_store(), *pub = open_store(100);
+    struct gw_msg m[20];
+    size_t mb = (size_t)1 << 20;
+    char *big = malloc(mb);
+    int i, n;
+
+    (void)state;
+    assert_non_null(big);
+    memset(big, 'r', mb);
+    gw_store_batch(s);
+    exec_sql("CREATE TRIGGER refuse BEFORE INSERT ON outbox "
+             "BEGIN SELECT RAISE(ABORT, 'refused by the test'); END");
+    assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{\"seq\":1}", 9, 1, 0, 1, NULL, NULL), 0);
+    assert_int_equal(gw_store_flush(s), -1);
+    assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{\"seq\":2}", 9, 1, 0, 2, NULL, NULL), 0);
+    assert_int_equal(gw_store_flush(s), -1);
+    assert_int_equal(gw_store_count(pub), 0);
+    /* 15 more megabytes are kept; the next would pass 16 MB */
+    for (i = 0; i < 15; i++)
+        assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, mb, 1, 0, 10 + i, NULL, NULL), 0);
+    assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, mb, 1, 0, 99, NULL, NULL), -1);
+
+    exec_sql("DROP TRIGGER refuse");
+    assert_int_equal(gw_store_flush(s), 0);
+    n = gw_store_fetch(pub, 0, 0, m, 20);
+    assert_int_equal(n, 17);
+    assert_string_equal(m[0].payload, "{\"seq\":1}");
+    assert_string_equal(m[1].payload, "{\"seq\":2}");
+    for (i = 2; i < n; i++) {
+        assert_int_equal(m[i].created_ms, 10 + i - 2);
+        assert_int_equal(m[i].len, mb);
+    }
+    for (i = 0; i < n; i++)
+        free(m[i].payload);
+    /* and it takes messages again */
+    assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, mb, 1, 0, 100, NULL, NULL), 0);
+    free(big);
+    gw_store_close(s);
+    assert_int_equal(gw_store_count(pub), 18);
+    gw_store_close(pub);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -380,6 +436,7 @@ int main(void)
         cmocka_unit_test(test_store_fetches_alarms_apart),
         cmocka_unit_test(test_store_alarm_state_and_old_schema),
         cmocka_unit_test(test_store_batch_writes_a_cycle_at_once),
+        cmocka_unit_test(test_store_batch_kept_while_the_file_refuses),
     };
 
     return cmocka_run_group_tests(tests, setup, teardown);
