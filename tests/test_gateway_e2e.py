@@ -341,11 +341,21 @@ class Links(unittest.TestCase):
             n = len(sysm.tilts("H"))
             sysm.wait_for(lambda: len(sysm.tilts("H")) > n + 3, 60, "results after the freeze")
             took = time.monotonic() - t0
-            seqs = [m["seq"] for m in sysm.tilts("H")]
+            # Live results go first and the frozen link's backlog follows them
+            # (docs/gateway.md, Durability): a gap now is late, not lost. Wait,
+            # with a deadline, until every result up to the newest seen has
+            # arrived; a lost one never does and fails the wait.
+            top = max(m["seq"] for m in sysm.tilts("H"))
+
+            def missing():
+                return sorted(set(range(1, top + 1)) - {m["seq"] for m in sysm.tilts("H")})
+            try:
+                sysm.wait_for(lambda: not missing(), 30, f"results 1..{top}")
+            except AssertionError:
+                self.fail(f"results lost after the half-open link: {missing()}")
             print(f"half-open link replaced after {took:.1f} s (keepalive 5 s); "
-                  f"{max(seqs)} results, none missing")
+                  f"results 1..{top} all arrived")
             self.assertLess(took, 4 * 5 + 5)
-            self.assertEqual(sorted(set(seqs)), list(range(1, max(seqs) + 1)))
         finally:
             if proxy is not None:
                 proxy.close()

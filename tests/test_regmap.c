@@ -10,6 +10,28 @@
 #include "smamid/error.h"
 #include "smamid/regmap.h"
 
+/* The window and ring header have padding (a uint16_t before a 32-bit field):
+ * its bytes are unspecified, so these structs are compared field by field,
+ * never with assert_memory_equal. */
+static void assert_window_equal(const struct smamid_reg_window *a, const struct smamid_reg_window *b)
+{
+    assert_int_equal(a->seq, b->seq);
+    assert_memory_equal(a->mean_ug, b->mean_ug, sizeof(a->mean_ug));
+    assert_memory_equal(a->std_ug_q8, b->std_ug_q8, sizeof(a->std_ug_q8));
+    assert_int_equal(a->count, b->count);
+    assert_int_equal(a->temp_mdegc, b->temp_mdegc);
+    assert_int_equal(a->flags, b->flags);
+    assert_int_equal(a->end_uptime_ms, b->end_uptime_ms);
+}
+
+static void assert_ring_header_equal(const struct smamid_reg_ring_header *a,
+                                     const struct smamid_reg_ring_header *b)
+{
+    assert_int_equal(a->first_seq, b->first_seq);
+    assert_int_equal(a->count, b->count);
+    assert_int_equal(a->temp_mdegc, b->temp_mdegc);
+}
+
 static void test_identity_round_trip_and_layout(void **state)
 {
     const struct smamid_reg_identity id = {1, 0x0102, SMAMID_STATUS_SAMPLING | SMAMID_STATUS_CAL_VALID,
@@ -80,9 +102,9 @@ static void test_window_round_trip_signed_values(void **state)
     assert_int_equal(r[20], 86400000u >> 16);
     assert_int_equal(r[21], 86400000u & 0xFFFF);
     assert_int_equal(smamid_reg_window_decode(r, SMAMID_IREG_WINDOW_COUNT, &back), 0);
-    assert_memory_equal(&w, &back, sizeof(w));
+    assert_window_equal(&w, &back);
     memset(&back, 1, sizeof(back));
-    untouched = back;
+    memcpy(&untouched, &back, sizeof(back)); /* padding included: an assignment may skip it */
     assert_int_equal(smamid_reg_window_decode(r, 21, &back), SMAMID_ENOSPACE);
     assert_memory_equal(&back, &untouched, sizeof(back));
     assert_int_equal(smamid_reg_window_encode(&w, r, 21), SMAMID_ENOSPACE);
@@ -106,7 +128,7 @@ static void test_ring_round_trip_and_limits(void **state)
     assert_int_equal(r[2], SMAMID_RING_SAMPLES);
     assert_int_equal(r[5], (uint16_t)-2048);
     assert_int_equal(smamid_reg_ring_decode(r, 125, &hb, back), 0);
-    assert_memory_equal(&h, &hb, sizeof(h));
+    assert_ring_header_equal(&h, &hb);
     assert_memory_equal(s, back, sizeof(s));
 
     h.count = 3; /* a ring not yet full: the rest reads 0 */
