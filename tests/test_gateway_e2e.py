@@ -207,14 +207,13 @@ class Operation(unittest.TestCase):
             sysm.procs["gateway"].send_signal(signal.SIGHUP)
             sysm.wait_for(lambda: any(m["method"] == "triaxial" for m in sysm.tilts("A")), 15,
                           "results by the reloaded method")
-            seqs = [m["seq"] for m in sysm.tilts("A")]
-            self.assertEqual(sorted(set(seqs)), list(range(1, max(seqs) + 1)))
+            top = sysm.wait_for_every_seq("A", 30)  # nothing lost over the reloads
 
             self.assertEqual(sysm.stop("gateway"), 0)
             time.sleep(1)
             gw = [m for t, m in sysm.messages() if t == "smamid/v1/e2e/gateway/gw1/status"]
             self.assertEqual(gw[-1]["status"], "offline")
-            print(f"reload refused then applied; {max(seqs)} results in sequence; "
+            print(f"reload refused then applied; {top} results in sequence; "
                   f"offline on SIGTERM")
         finally:
             sysm.close()
@@ -341,18 +340,8 @@ class Links(unittest.TestCase):
             n = len(sysm.tilts("H"))
             sysm.wait_for(lambda: len(sysm.tilts("H")) > n + 3, 60, "results after the freeze")
             took = time.monotonic() - t0
-            # Live results go first and the frozen link's backlog follows them
-            # (docs/gateway.md, Durability): a gap now is late, not lost. Wait,
-            # with a deadline, until every result up to the newest seen has
-            # arrived; a lost one never does and fails the wait.
-            top = max(m["seq"] for m in sysm.tilts("H"))
-
-            def missing():
-                return sorted(set(range(1, top + 1)) - {m["seq"] for m in sysm.tilts("H")})
-            try:
-                sysm.wait_for(lambda: not missing(), 30, f"results 1..{top}")
-            except AssertionError:
-                self.fail(f"results lost after the half-open link: {missing()}")
+            # the frozen link's backlog follows the live results
+            top = sysm.wait_for_every_seq("H", 30)
             print(f"half-open link replaced after {took:.1f} s (keepalive 5 s); "
                   f"results 1..{top} all arrived")
             self.assertLess(took, 4 * 5 + 5)

@@ -148,6 +148,22 @@ class System:
         return [m for t, m in self.messages()
                 if t.endswith("/tilt") and (unit is None or m["unit"] == unit)]
 
+    def wait_for_every_seq(self, unit, timeout):
+        """Wait until every result of UNIT up to the newest seen now has arrived,
+        and return that newest seq. Live results go before the backlog
+        (docs/gateway.md, Durability), so a gap is late until this deadline;
+        one still missing then was lost, and the AssertionError names it."""
+        top = max(m["seq"] for m in self.tilts(unit))
+
+        def missing():
+            return sorted(set(range(1, top + 1)) - {m["seq"] for m in self.tilts(unit)})
+        try:
+            self.wait_for(lambda: not missing(), timeout, f"results 1..{top} of {unit}")
+        except AssertionError:
+            raise AssertionError(f"unit {unit}: results lost (not arrived after {timeout} s): "
+                                 f"{missing()}") from None
+        return top
+
     def statuses(self, unit):
         return [m for t, m in self.messages() if t == f"smamid/v1/e2e/{unit}/status"]
 
