@@ -20,7 +20,8 @@ add_executable(smamid-gateway smamid_gateway.c)
 target_link_libraries(smamid-gateway PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
 
 # the field tool: the command is `smamid` (the target name is the library's)
-add_executable(smamid-tool smamid_tool.c tool_analyze.c tool_bus.c tool_calibrate.c)
+add_executable(smamid-tool smamid_tool.c tool_analyze.c tool_bus.c tool_calibrate.c tool_series.c
+    tool_still.c)
 set_target_properties(smamid-tool PROPERTIES OUTPUT_NAME smamid)
 target_link_libraries(smamid-tool PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
 

@@ -39,6 +39,9 @@ struct gw_port *gw_port_open(const struct gw_bus_cfg *b, char *err, size_t errle
         gw_port_close(p);
         return NULL;
     }
+    /* what arrived before we opened (a reply to another master, noise at
+     * plug-in) is not the answer to our first request */
+    modbus_flush(p->ctx);
     modbus_set_response_timeout(p->ctx, (uint32_t)(b->response_timeout_ms / 1000),
                                 (uint32_t)(b->response_timeout_ms % 1000) * 1000);
     p->frame_delay_ms = b->frame_delay_ms;
@@ -60,8 +63,12 @@ static enum gw_io_result outcome(struct gw_port *p, int rc, int n, int *detail)
     *detail = errno;
     if (rc == n)
         return GW_IO_OK;
-    if (rc >= 0)
+    if (rc >= 0) {
+        /* a reply of the wrong length may be another's, late: what follows it
+         * is dropped too, so the next request does not read its tail */
+        modbus_flush(p->ctx);
         return GW_IO_PROTOCOL;
+    }
     /* after any error, drop what may still arrive so the next reply is not misread */
     modbus_flush(p->ctx);
     if (errno == ETIMEDOUT)
@@ -81,7 +88,7 @@ static enum gw_io_result outcome(struct gw_port *p, int rc, int n, int *detail)
 static void before_request(struct gw_port *p, int address)
 {
     if (p->frame_delay_ms > 0) {
-        struct timespec ts = {0, (long)p->frame_delay_ms * 1000000L};
+        struct timespec ts = {p->frame_delay_ms / 1000, (long)(p->frame_delay_ms % 1000) * 1000000L};
 
         nanosleep(&ts, NULL);
     }
@@ -107,6 +114,19 @@ enum gw_io_result gw_port_write_holding(struct gw_port *p, int address, int star
 {
     before_request(p, address);
     return outcome(p, modbus_write_registers(p->ctx, start, n, regs), n, detail);
+}
+
+void gw_port_set_timeout_ms(struct gw_port *p, int ms)
+{
+    modbus_set_response_timeout(p->ctx, (uint32_t)(ms / 1000), (uint32_t)(ms % 1000) * 1000);
+}
+
+int gw_wire_ms(int baud, int nregs)
+{
+    /* a read request is 8 bytes; its reply 5 + 2n */
+    long bits = (8L + 5 + 2L * nregs) * 11;
+
+    return (int)((bits * 1000 + baud - 1) / baud);
 }
 
 const char *gw_io_name(enum gw_io_result r)

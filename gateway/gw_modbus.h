@@ -30,5 +30,10 @@ enum gw_io_result gw_port_write_holding(struct gw_port *p, int address, int star
 enum gw_io_result gw_port_read_holding(struct gw_port *p, int address, int start, int n,
                                        uint16_t *regs, int *detail);
 const char *gw_io_name(enum gw_io_result r);
+/* The reply timeout from now on, ms. */
+void gw_port_set_timeout_ms(struct gw_port *p, int ms);
+/* The time a request and its reply of n registers take on the wire at baud
+ * (11 bits a character in 8E1, 8O1 and 8N2), ms, rounded up. */
+int gw_wire_ms(int baud, int nregs);
 
 #endif

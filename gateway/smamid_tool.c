@@ -153,10 +153,13 @@ int tool_identity(struct gw_port *port, const struct tool_bus *b, int address,
 {
     uint16_t regs[SMAMID_IREG_IDENTITY_COUNT];
     enum gw_io_result r;
-    int detail, rc;
+    int detail, rc, tries = 0;
 
-    r = gw_port_read_input(port, address, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT, regs,
-                           &detail);
+    /* a garbled or late reply (a stale one on the line) is asked again, twice */
+    do
+        r = gw_port_read_input(port, address, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT,
+                               regs, &detail);
+    while ((r == GW_IO_TIMEOUT || r == GW_IO_CRC || r == GW_IO_PROTOCOL) && ++tries < 3);
     if (r == GW_IO_PORT) {
         fprintf(stderr, "smamid: %s: port error: %s\n", b->cfg.device, strerror(detail));
         return TOOL_FAILED;
@@ -268,10 +271,12 @@ int tool_rec_write(const struct tool_rec *r, const char *path, char *err, size_t
         return -1;
     }
     fprintf(f, "# smamid recording (docs/recording-csv.md)\n# format = 1\n# address = %d\n"
-               "# serial = %lu\n# sample_rate_hz = %u\n# sens_lsb_per_g = %u %u %u\n"
-               "seq,t_s,x,y,z,temp_c\n",
+               "# serial = %lu\n# sample_rate_hz = %u\n# sens_lsb_per_g = %u %u %u\n",
             r->address, (unsigned long)r->serial, r->sample_rate_hz, r->sens[0], r->sens[1],
             r->sens[2]);
+    if (r->cut != NULL)
+        fprintf(f, "# cut = %s\n", r->cut);
+    fprintf(f, "seq,t_s,x,y,z,temp_c\n");
     for (i = 0; i < r->n; i++)
         fprintf(f, "%lu,%.4f,%d,%d,%d,%.3f\n", (unsigned long)r->seq[i],
                 (double)(r->seq[i] - r->seq[0]) / r->sample_rate_hz, r->counts[i][0],
@@ -281,104 +286,6 @@ int tool_rec_write(const struct tool_rec *r, const char *path, char *err, size_t
         return -1;
     }
     return 0;
-}
-
-int tool_rec_read(const char *path, struct tool_rec *r, char *err, size_t errlen)
-{
-    FILE *f = fopen(path, "r");
-    char line[512];
-    int lineno = 0, have_header = 0, have_rate = 0, have_sens = 0;
-
-    memset(r, 0, sizeof(*r));
-    if (f == NULL) {
-        snprintf(err, errlen, "%s: %s", path, strerror(errno));
-        return -1;
-    }
-    while (fgets(line, sizeof(line), f) != NULL) {
-        unsigned long seq;
-        int x, y, z, k;
-        double t, temp;
-
-        lineno++;
-        if (line[0] == '#') {
-            unsigned a, b2, c;
-
-            if (sscanf(line, "# sample_rate_hz = %u", &a) == 1) {
-                r->sample_rate_hz = a;
-                have_rate = a > 0;
-            } else if (sscanf(line, "# sens_lsb_per_g = %u %u %u", &a, &b2, &c) == 3) {
-                r->sens[0] = a;
-                r->sens[1] = b2;
-                r->sens[2] = c;
-                have_sens = a > 0 && b2 > 0 && c > 0;
-            } else if (sscanf(line, "# address = %d", &k) == 1) {
-                r->address = k;
-            } else if (sscanf(line, "# serial = %lu", &seq) == 1) {
-                r->serial = (uint32_t)seq;
-            }
-            continue;
-        }
-        if (!have_header) {
-            if (strncmp(line, "seq,t_s,x,y,z,temp_c", 20) != 0) {
-                snprintf(err, errlen, "%s:%d: expected the header seq,t_s,x,y,z,temp_c", path,
-                         lineno);
-                break;
-            }
-            have_header = 1;
-            continue;
-        }
-        if (sscanf(line, "%lu,%lf,%d,%d,%d,%lf", &seq, &t, &x, &y, &z, &temp) != 6 ||
-            x < -32768 || x > 32767 || y < -32768 || y > 32767 || z < -32768 || z > 32767) {
-            snprintf(err, errlen, "%s:%d: expected SEQ,T_S,X,Y,Z,TEMP_C (counts)", path, lineno);
-            have_header = -1;
-            break;
-        }
-        {
-            const int16_t c[3] = {(int16_t)x, (int16_t)y, (int16_t)z};
-
-            if (tool_rec_push(r, (uint32_t)seq, c, (int32_t)lround(temp * 1000)) != 0) {
-                snprintf(err, errlen, "%s: out of memory", path);
-                have_header = -1;
-                break;
-            }
-        }
-    }
-    fclose(f);
-    if (have_header == 1 && (!have_rate || !have_sens)) {
-        snprintf(err, errlen, "%s: the header lacks # sample_rate_hz or # sens_lsb_per_g", path);
-        have_header = -1;
-    }
-    if (have_header == 1 && r->n == 0) {
-        snprintf(err, errlen, "%s: no samples", path);
-        have_header = -1;
-    }
-    if (have_header != 1) {
-        if (have_header == 0)
-            snprintf(err, errlen, "%s: %s", path,
-                     lineno == 0 ? "empty file" : "no header line seq,t_s,x,y,z,temp_c");
-        tool_rec_free(r);
-        return -1;
-    }
-    return 0;
-}
-
-int32_t (*tool_rec_ug(const struct tool_rec *r))[3]
-{
-    int32_t(*ug)[3] = malloc(r->n * sizeof(*ug));
-    struct smamid_conv conv[3];
-    size_t i;
-    int k;
-
-    if (ug == NULL)
-        return NULL;
-    for (k = 0; k < 3; k++)
-        smamid_conv_init(&conv[k], r->sens[k]);
-    for (i = 0; i < r->n; i++) {
-        const int32_t c[3] = {r->counts[i][0], r->counts[i][1], r->counts[i][2]};
-
-        smamid_counts3_to_ug(conv, c, ug[i]);
-    }
-    return ug;
 }
 
 void tool_ring_init(struct tool_ring *ring, const struct smamid_reg_identity *id)
@@ -400,10 +307,12 @@ int tool_ring_poll(struct gw_port *port, int address, struct tool_ring *ring, st
     int detail;
 
     r = gw_port_read_input(port, address, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT, regs, &detail);
-    if (r == GW_IO_TIMEOUT || r == GW_IO_CRC || r == GW_IO_PROTOCOL)
-        return TOOL_OK; /* the ring is idempotent: the next read gets them */
+    if (r == GW_IO_TIMEOUT || r == GW_IO_CRC || r == GW_IO_PROTOCOL || r == GW_IO_EXCEPTION)
+        /* the ring is idempotent: the next read gets them, unless the unit is gone */
+        return ++ring->fails < TOOL_RING_MAX_FAILS ? TOOL_OK : TOOL_FAILED;
     if (r != GW_IO_OK || smamid_reg_ring_decode(regs, SMAMID_IREG_RING_COUNT, &h, samples) != 0)
         return TOOL_FAILED;
+    ring->fails = 0;
     if (h.count == 0)
         return TOOL_OK;
     if (ring->have) {

@@ -70,15 +70,70 @@ struct tool_rec {
     uint32_t *seq;
     int16_t (*counts)[3];
     int32_t *temp_mdegc;
+    const char *cut; /* why the recording ended early, written as "# cut = ..."; NULL */
 };
 
 void tool_rec_init(struct tool_rec *r, const struct smamid_reg_identity *id, int address);
 int tool_rec_push(struct tool_rec *r, uint32_t seq, const int16_t counts[3], int32_t temp_mdegc);
 void tool_rec_free(struct tool_rec *r);
 int tool_rec_write(const struct tool_rec *r, const char *path, char *err, size_t errlen);
-int tool_rec_read(const char *path, struct tool_rec *r, char *err, size_t errlen);
-/* Samples in µg with the nominal sensitivities (malloc'ed, n × 3). */
-int32_t (*tool_rec_ug(const struct tool_rec *r))[3];
+
+/* A recording as the analyses read it (tool_series.c): samples in µg, each
+ * with its time. Files from smamid record, or from other loggers given a few
+ * header lines (docs/recording-csv.md). */
+struct tool_series {
+    char unit_name[32];    /* "serial-N" or "address-N" from the header, or "" */
+    int address, has_serial;
+    uint32_t serial;
+    double rate_hz;        /* the header's, or the median step of t_s */
+    int rate_from_t;
+    unsigned sens[3];      /* counts per g of samples given in counts; 0 in g or m/s² */
+    double step_ug[3];     /* one count, µg (the quantization step); 0 in g or m/s² */
+    double offset_counts[3];
+    int has_seq, has_t, has_temp;
+    size_t n, cap;
+    double *t_s;           /* from t_s, else from seq / rate, else index / rate */
+    uint32_t *seq;         /* the file's seq, or the index */
+    int32_t (*ug)[3];      /* counts converted with the header's sensitivities */
+    int32_t *temp_mdegc;   /* 0 when has_temp is 0 */
+    unsigned long lost, gaps; /* samples missing by seq or by the clock */
+    char cut[128];         /* the header's "# cut = why": the recording ended early */
+};
+/* 0, or -1 with err = "FILE:LINE: what is wrong". */
+int tool_series_read(const char *path, struct tool_series *s, char *err, size_t errlen);
+void tool_series_free(struct tool_series *s);
+/* "FILE: N samples at R Hz over T s" on stdout; lost samples, loudly, on stderr. */
+void tool_series_report(const char *prog, const char *path, const struct tool_series *s);
+
+/* --- still detection relative to the sensor's own noise (tool_still.c) ---- */
+struct tool_still_cfg {
+    double k;     /* threshold = k × the noise's variance norm (IMU-TK's criterion) */
+    double min_s; /* shortest still stretch, seconds */
+};
+#define TOOL_STILL_K_DEFAULT 6.0 /* IMU-TK's best on its Xsens data (k swept 2..10) */
+#define TOOL_STILL_OPTS_HELP                                                                     \
+    "  -k, --still-k K      still: window variance under K x the sensor's own noise\n"           \
+    "                       (default 6; raise it for a unit that drifts or hums)\n"
+struct tool_still_info {
+    double noise_ug[3];   /* per-axis standard deviation of the reference */
+    double ref_s;         /* length of the initial still period used; 0: a robust estimate */
+    double thr_std_ug;    /* the threshold as a per-axis standard deviation */
+    double window_s;
+    int quant_floor;      /* the threshold was raised to the quantization step's */
+    int no_reference;     /* even the quietest seconds move: nothing is still */
+    size_t found;         /* stretches at least min_s long */
+    double longest_s, longest_t0; /* the longest still stretch of any length */
+};
+/* Every still stretch of at least min_s; 0, or a negative smamid_error. */
+int tool_still_find(const struct tool_series *s, const struct tool_still_cfg *cfg,
+                    struct smamid_static_interval *iv, size_t max, size_t *ret_n,
+                    struct tool_still_info *info);
+/* What was measured, and which option to change, when too little is still. */
+void tool_still_explain(const char *prog, const char *path, const struct tool_still_cfg *cfg,
+                        const struct tool_still_info *info);
+/* Parse a --still-k or --min-still-s value (name without dashes); 0, or -1 reported. */
+int tool_still_option(const char *prog, struct tool_still_cfg *cfg, const char *name,
+                      const char *arg);
 
 /* Follow a unit's raw ring: each sample once, in order, gaps counted. */
 struct tool_ring {
@@ -90,10 +145,16 @@ struct tool_ring {
     int paced;
     double t0;
     uint32_t seq0;
+    unsigned fails; /* reads in a row without a reply */
 };
+/* Reads in a row without a good reply before a unit counts as gone: a few
+ * timeouts, so record and calibrate stop within seconds, not never. */
+#define TOOL_RING_MAX_FAILS 5
 /* Start following: poll twice per ring length. */
 void tool_ring_init(struct tool_ring *ring, const struct smamid_reg_identity *id);
-/* One ring read; pushes new samples into rec. Returns TOOL_OK or TOOL_FAILED. */
+/* One ring read; pushes new samples into rec. Returns TOOL_OK (a missed read
+ * is read again: the ring is idempotent) or TOOL_FAILED (the port failed, or
+ * TOOL_RING_MAX_FAILS reads in a row had no good reply). */
 int tool_ring_poll(struct gw_port *port, int address, struct tool_ring *ring, struct tool_rec *rec);
 
 /* Subcommands. */

@@ -91,36 +91,37 @@ static int parse_expected(const char *s, int zenith, struct analysis *a)
     return 0;
 }
 
-static void acc_of(const struct smamid_static_interval *iv, double lsb, struct smamid_acc3 *acc)
+static void acc_of(const struct smamid_static_interval *iv, const struct tool_series *r,
+                   struct smamid_acc3 *acc)
 {
     int i;
 
     for (i = 0; i < 3; i++) {
         acc->ug[i] = iv->axis[i].mean_ug;
         acc->sigma_ug_q8[i] = gw_mean_sigma_q8(iv->axis[i].std_ug_q8 / 256.0, iv->axis[i].count,
-                                               lsb);
+                                               r->step_ug[i]);
     }
 }
 
-static void print_table(const struct analysis *a, const struct tool_rec *r)
+/* A plateau's start, seconds from the first sample (the clock, not the index). */
+static double t_of(const struct tool_series *r, size_t k)
 {
-    const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
-    double lsb = 1e6 / r->sens[0];
-    struct smamid_acc3 ref;
+    return r->t_s[k] - r->t_s[0];
+}
+
+static void print_table(const struct analysis *a, const struct tool_series *r)
+{
     size_t j;
     int k;
 
-    acc_of(&a->iv[0], lsb, &ref);
     printf("plateau     t_s     pitch  %s", a->nexp ? "imposed |" : "");
     for (k = 0; k < a->nm; k++)
         printf(" %18s%s |", method_table[a->method[k]].label, a->nexp ? "   resid" : "");
     printf("\n");
     for (j = 0; j < a->n; j++) {
-        struct smamid_acc3 cur;
         int have_exp = (int)j < a->nexp;
 
-        acc_of(&a->iv[j], lsb, &cur);
-        printf("%7zu %7.1f %9.4f  ", j, (double)a->iv[j].start / r->sample_rate_hz, a->pitch[j]);
+        printf("%7zu %7.1f %9.4f  ", j, t_of(r, a->iv[j].start), a->pitch[j]);
         if (a->nexp)
             printf(have_exp ? "%7.3f |" : "        |", have_exp ? a->imposed[j] : 0.0);
         for (k = 0; k < a->nm; k++) {
@@ -136,22 +137,20 @@ static void print_table(const struct analysis *a, const struct tool_rec *r)
         }
         printf("\n");
     }
-    (void)mount;
 }
 
-static void compute(struct analysis *a, const struct tool_rec *r)
+static void compute(struct analysis *a, const struct tool_series *r)
 {
     const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
-    double lsb = 1e6 / r->sens[0];
     struct smamid_acc3 ref;
     size_t j;
     int k;
 
-    acc_of(&a->iv[0], lsb, &ref);
+    acc_of(&a->iv[0], r, &ref);
     for (j = 0; j < a->n; j++) {
         struct smamid_acc3 cur;
 
-        acc_of(&a->iv[j], lsb, &cur);
+        acc_of(&a->iv[j], r, &cur);
         {
             int32_t p;
 
@@ -220,8 +219,7 @@ static int on_path(const char *prog)
 
 /* The paper's figures with gnuplot, the data inline, the script on its stdin
  * (no shell sees a user's string: the path is checked and quoted for gnuplot). */
-static int plot(const struct analysis *a, const struct tool_rec *r, const int32_t (*ug)[3],
-                const char *out)
+static int plot(const struct analysis *a, const struct tool_series *r, const char *out)
 {
     FILE *g;
     size_t j, step = r->n / 20000 + 1;
@@ -251,8 +249,8 @@ static int plot(const struct analysis *a, const struct tool_rec *r, const int32_
     }
     fprintf(g, "EOD\n$series << EOD\n");
     for (j = 0; j < r->n; j += step)
-        fprintf(g, "%.3f %.6f %.6f %.6f\n", (double)j / r->sample_rate_hz, ug[j][0] / 1e6,
-                ug[j][1] / 1e6, ug[j][2] / 1e6);
+        fprintf(g, "%.3f %.6f %.6f %.6f\n", t_of(r, j), r->ug[j][0] / 1e6, r->ug[j][1] / 1e6,
+                r->ug[j][2] / 1e6);
     fprintf(g, "EOD\n");
     fprintf(g, "set terminal svg size 900,1200 dynamic enhanced font 'sans,11'\n"
                "set output '%s'\nset datafile missing NaN\nset key outside right\n"
@@ -281,8 +279,7 @@ static int plot(const struct analysis *a, const struct tool_rec *r, const int32_
     for (j = 0; j < a->n; j++)
         fprintf(g, "set object %zu rect from %.3f, graph 0 to %.3f, graph 1 fc rgb '#cfe3ff' "
                    "fs solid 0.6 noborder behind\n",
-                j + 1, (double)a->iv[j].start / r->sample_rate_hz,
-                (double)a->iv[j].end / r->sample_rate_hz);
+                j + 1, t_of(r, a->iv[j].start), t_of(r, a->iv[j].end - 1));
     fprintf(g, "set title 'the recording, plateaus shaded'\nset xlabel 'time (s)'\nset autoscale xfix\n"
                "set ylabel 'acceleration (g)'\n"
                "plot $series using 1:2 with lines title 'x', '' using 1:3 with lines title 'y', "
@@ -304,20 +301,20 @@ int tool_analyze(int argc, char **argv)
                                          {"method", required_argument, NULL, 'm'},
                                          {"plot", required_argument, NULL, 'o'},
                                          {"min-still-s", required_argument, NULL, 's'},
+                                         {"still-k", required_argument, NULL, 'k'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     static struct analysis a;
-    struct smamid_static_cfg cfg;
-    struct tool_rec rec;
+    struct tool_still_cfg still = {TOOL_STILL_K_DEFAULT, 5};
+    struct tool_still_info info;
+    struct tool_series rec;
     const char *plot_out = NULL;
-    int32_t(*ug)[3], (*ring)[3];
-    double min_s = 5;
     char err[512];
     int c, rc, ex = TOOL_OK;
 
     memset(&a, 0, sizeof(a));
     parse_methods("x,z,biaxial,triaxial", &a);
-    while ((c = getopt_long(argc, argv, "e:t:m:o:s:h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "e:t:m:o:s:k:h", opts, NULL)) != -1) {
         switch (c) {
         case 'e':
         case 't':
@@ -332,25 +329,29 @@ int tool_analyze(int argc, char **argv)
             plot_out = optarg;
             break;
         case 's':
-            if (gw_parse_double(optarg, 0.5, 86400, &min_s) != 0) {
-                fprintf(stderr, "smamid analyze: --min-still-s %s: 0.5..86400\n", optarg);
+        case 'k':
+            if (tool_still_option("smamid analyze", &still, c == 'k' ? "still-k" : "min-still-s",
+                                  optarg) != 0)
                 return TOOL_USAGE;
-            }
             break;
         case 'h':
             printf("usage: smamid analyze FILE.csv [--expected 300:284:-1] [--method x,z,...]\n"
                    "                      [--plot OUT.svg]\n"
-                   "The paper's variometric analysis of a recording (smamid record): finds the\n"
-                   "still plateaus, averages them, and computes the change of tilt of each\n"
-                   "against the first by each method, with its predicted uncertainty (and\n"
-                   "each plateau's own tri-axial pitch, as smamid read shows it live).\n\n"
+                   "The paper's variometric analysis of a recording (smamid record, or another\n"
+                   "logger's file: docs/recording-csv.md): finds the still plateaus, averages\n"
+                   "them, and computes the change of tilt of each against the first by each\n"
+                   "method, with its predicted uncertainty (and each plateau's own tri-axial\n"
+                   "pitch, as smamid read shows it live). Times come from t_s or seq; lost\n"
+                   "samples are reported.\n\n"
                    "  -e, --expected A:B:S      imposed zenith angles (gon) of the plateaus, in\n"
                    "                            order: change j is A - angle j\n"
                    "  -t, --expected-tilt A:B:S imposed tilt angles: change j is angle j - A\n"
                    "  -m, --method LIST         x (eq.6), z (eq.8), biaxial (eq.9), triaxial, y\n"
                    "                            (default x,z,biaxial,triaxial)\n"
                    "  -o, --plot OUT.svg        the figures, drawn by gnuplot\n"
-                   "  -s, --min-still-s S       shortest plateau (default 5)\n");
+                   "  -s, --min-still-s S       shortest plateau (default 5)\n"
+                   "  -k, --still-k K           a plateau's variance stays under K x the\n"
+                   "                            sensor's own noise (default 6)\n");
             return TOOL_OK;
         default:
             fprintf(stderr, "smamid analyze: see smamid analyze --help\n");
@@ -361,38 +362,37 @@ int tool_analyze(int argc, char **argv)
         fprintf(stderr, "smamid analyze: one recording (FILE.csv) is required\n");
         return TOOL_USAGE;
     }
-    if (tool_rec_read(argv[optind], &rec, err, sizeof(err)) != 0) {
+    if (tool_series_read(argv[optind], &rec, err, sizeof(err)) != 0) {
         fprintf(stderr, "smamid analyze: %s\n", err);
         return TOOL_USAGE;
     }
-    ug = tool_rec_ug(&rec);
-    cfg.window = rec.sample_rate_hz | 1u;
-    /* below one LSb of noise a still plateau's variance is set by where it sits
-     * between two codes (up to LSb²/4 per axis): an absolute limit of (1 mg)²
-     * keeps every plateau and still rejects a turn */
-    cfg.threshold_q16 = (uint64_t)1000000 << 16;
-    cfg.min_samples = (uint32_t)(min_s * rec.sample_rate_hz);
-    cfg.trim = cfg.window / 2;
-    ring = malloc(cfg.window * sizeof(*ring));
-    rc = ug && ring ? smamid_static_find((const int32_t(*)[3])ug, rec.n, &cfg, ring, cfg.window,
-                                         a.iv, MAX_PLATEAUS, &a.n)
-                    : SMAMID_ENOSPACE;
-    free(ring);
-    if (rc != SMAMID_OK || a.n == 0) {
+    tool_series_report("smamid analyze", argv[optind], &rec);
+    rc = tool_still_find(&rec, &still, a.iv, MAX_PLATEAUS, &a.n, &info);
+    if (rc != SMAMID_OK) {
         fprintf(stderr, "smamid analyze: %s: %s\n", argv[optind],
-                rc != SMAMID_OK ? smamid_strerror(rc) : "no still plateau");
-        free(ug);
-        tool_rec_free(&rec);
+                rc == SMAMID_ETOOFEW ? "too short to find plateaus (under 3 s)"
+                                     : smamid_strerror(rc));
+        tool_series_free(&rec);
         return TOOL_NO_RESULT;
     }
-    printf("%s: %zu samples at %u Hz (%.1f s), %zu plateaus\n\n", argv[optind], rec.n,
-           rec.sample_rate_hz, (double)rec.n / rec.sample_rate_hz, a.n);
+    if (info.found > MAX_PLATEAUS)
+        fprintf(stderr, "smamid analyze: %zu plateaus: the first %d analysed\n", info.found,
+                MAX_PLATEAUS);
+    if (a.n < 2) {
+        fprintf(stderr, "smamid analyze: %s: %s plateau of %.1f s: nothing to compare\n",
+                argv[optind], a.n ? "only one" : "no", still.min_s);
+        tool_still_explain("smamid analyze", argv[optind], &still, &info);
+        tool_series_free(&rec);
+        return TOOL_NO_RESULT;
+    }
+    printf("%zu plateaus (noise %.3f / %.3f / %.3f mg, still under %.3f mg per axis)\n\n", a.n,
+           info.noise_ug[0] / 1000, info.noise_ug[1] / 1000, info.noise_ug[2] / 1000,
+           info.thr_std_ug / 1000);
     compute(&a, &rec);
     print_table(&a, &rec);
     summary(&a);
     if (plot_out != NULL)
-        ex = plot(&a, &rec, (const int32_t(*)[3])ug, plot_out);
-    free(ug);
-    tool_rec_free(&rec);
+        ex = plot(&a, &rec, plot_out);
+    tool_series_free(&rec);
     return ex;
 }

@@ -30,7 +30,7 @@ static int probe(struct gw_port *port, struct tool_bus *b, int a)
 {
     uint16_t regs[2];
     struct smamid_reg_identity id;
-    int detail;
+    int detail, rc;
     enum gw_io_result r = gw_port_read_input(port, a, SMAMID_IREG_IDENTITY, 2, regs, &detail);
 
     if (r == GW_IO_PORT)
@@ -40,7 +40,13 @@ static int probe(struct gw_port *port, struct tool_bus *b, int a)
     if (r != GW_IO_OK)
         return -1;
     tool_progress_end();
-    if (tool_identity(port, b, a, &id, 1) == TOOL_OK) {
+    /* the identity is 16 registers: at 19200 baud its reply takes 21 ms more
+     * on the wire than the probe's, which its timeout must allow */
+    gw_port_set_timeout_ms(port, b->cfg.response_timeout_ms +
+                                     gw_wire_ms(b->cfg.baud, SMAMID_IREG_IDENTITY_COUNT));
+    rc = tool_identity(port, b, a, &id, 1);
+    gw_port_set_timeout_ms(port, b->cfg.response_timeout_ms);
+    if (rc == TOOL_OK) {
         print_identity(a, &id);
         return 1;
     }
@@ -338,7 +344,7 @@ int tool_record(int argc, char **argv)
     const char *out = NULL;
     size_t want;
     int c, ex;
-    char err[512], extra[64];
+    char err[512], extra[64], cut[128];
 
     tool_bus_defaults(&b);
     while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "s:o:h", opts, NULL)) != -1) {
@@ -393,8 +399,16 @@ int tool_record(int argc, char **argv)
     gw_port_close(port);
     if (rec.n > want)
         rec.n = want;
-    if (ex != TOOL_OK)
-        fprintf(stderr, "smamid record: the unit stopped answering; keeping what came\n");
+    if (ex != TOOL_OK || tool_stop) {
+        /* a cut file says so, in its header and here, and the exit status too */
+        snprintf(cut, sizeof(cut), "%s after %.1f s of %.1f",
+                 ex != TOOL_OK ? "the unit stopped answering" : "stopped by a signal (Ctrl-C)",
+                 (double)rec.n / id.sample_rate_hz, seconds);
+        rec.cut = cut;
+        ex = TOOL_FAILED;
+        fprintf(stderr, "smamid record: %s; the file keeps what came and says it was cut\n",
+                cut);
+    }
     if (tool_rec_write(&rec, out, err, sizeof(err)) != 0) {
         fprintf(stderr, "smamid record: %s\n", err);
         tool_rec_free(&rec);

@@ -6,6 +6,8 @@
  */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
+#include <termios.h>
+#include <unistd.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,8 +16,7 @@
 #include "gw_ini.h"
 #include "tool.h"
 
-#define STILL_MG 2.0   /* every axis's std over 1 s below this: still */
-#define MOVED_MG 10.0  /* a 1-s mean this far from the face's first: it moved */
+#define MOVED_MG 10.0  /* a 1-s mean this far from the face's first (at least): it moved */
 #define FACE_G 0.7     /* the up axis reads at least this; the others under 0.3 g */
 
 struct face {
@@ -46,6 +47,30 @@ static int face_of(const double m_ug[3])
     return -1;
 }
 
+/* What every calibration from a recording or a live unit takes. */
+struct cal_opts {
+    struct tool_still_cfg still;
+    double temp_c;           /* the session's temperature when nothing measured it */
+    double band_c;           /* valid range: the test temperature ± this ... */
+    int have_range;          /* ... unless the operator declared one */
+    double range_c[2];
+};
+
+/* The range a calibration made at one temperature is valid over: what the
+ * operator declares, else a band around the test. A range of one point
+ * would flag every later reading as clamped (and raise the temperature alarm
+ * at +0.5 °C); a band wider than the terms' validity would hide the drift. */
+static void set_range(const struct cal_opts *o, struct smamid_cal *cal)
+{
+    if (o->have_range) {
+        cal->temp_min_mdegc = (int32_t)lround(o->range_c[0] * 1000);
+        cal->temp_max_mdegc = (int32_t)lround(o->range_c[1] * 1000);
+    } else {
+        cal->temp_min_mdegc = cal->ref_temp_mdegc - (int32_t)lround(o->band_c * 1000);
+        cal->temp_max_mdegc = cal->ref_temp_mdegc + (int32_t)lround(o->band_c * 1000);
+    }
+}
+
 struct sixpos {
     struct smamid_stats st[6][3]; /* per face, per axis */
     int64_t temp_sum_mdegc;
@@ -67,13 +92,14 @@ static void face_mean(const struct sixpos *s, int f, double m[3])
 
 /* Solve, print, write; returns an exit status. */
 static int finish(const struct sixpos *s, const char *out, const char *unit_name,
-                  struct smamid_cal *ret_cal)
+                  const struct cal_opts *o, struct smamid_cal *ret_cal)
 {
     struct smamid_stats up[3], down[3];
     struct smamid_sixpos_result res;
     struct smamid_cal_prep prep;
     int i, f, rc;
-    int32_t temp = s->temp_n ? (int32_t)(s->temp_sum_mdegc / (int64_t)s->temp_n) : 20000;
+    int32_t temp = s->temp_n ? (int32_t)(s->temp_sum_mdegc / (int64_t)s->temp_n)
+                             : (int32_t)lround(o->temp_c * 1000);
     char err[512];
 
     for (i = 0; i < 3; i++) {
@@ -93,6 +119,12 @@ static int finish(const struct sixpos *s, const char *out, const char *unit_name
     if (smamid_sixpos_to_cal(&res, temp, ret_cal) != SMAMID_OK) {
         fprintf(stderr, "smamid calibrate: the result is outside what a calibration may hold\n");
         return TOOL_NO_RESULT;
+    }
+    set_range(o, ret_cal);
+    if (smamid_cal_check(ret_cal) != SMAMID_OK) {
+        fprintf(stderr, "smamid calibrate: --temp-range-c %.1f %.1f does not hold the test's "
+                "%.2f °C\n", o->range_c[0], o->range_c[1], temp / 1000.0);
+        return TOOL_USAGE;
     }
     printf("\nsix-position result at %.2f °C (IEEE 517; paper eq. 3-4)\n", temp / 1000.0);
     printf("axis     bias mg      ± σ     scale ppm      ± σ    noise mg\n");
@@ -136,89 +168,95 @@ static void add_samples(struct sixpos *s, int f, const int32_t (*ug)[3], size_t 
     for (k = from; k < to; k++) {
         for (i = 0; i < 3; i++)
             smamid_stats_add(&s->st[f][i], ug[k][i]);
-        s->temp_sum_mdegc += temp[k];
-        s->temp_n++;
+        if (temp != NULL) {
+            s->temp_sum_mdegc += temp[k];
+            s->temp_n++;
+        }
     }
 }
 
 /* --- from a recording ----------------------------------------------------------- */
 
-/* The still stretches of a recording (µg), as the streaming detector finds them. */
-static int plateaus(const struct tool_rec *r, const int32_t (*ug)[3], double min_s,
-                    struct smamid_static_interval *iv, size_t max, size_t *ret_n)
+#define MAX_STILL 4096
+
+/* Read a recording and find its still stretches; 0, or an exit status (reported). */
+static int still_of(const char *path, const struct cal_opts *o, struct tool_series *rec,
+                    struct smamid_static_interval *iv, size_t *ret_n,
+                    struct tool_still_info *info)
 {
-    struct smamid_static_cfg cfg;
-    int32_t(*ring)[3];
+    char err[512];
     int rc;
 
-    cfg.window = r->sample_rate_hz | 1u; /* about 1 s, odd */
-    if (cfg.window < 3)
-        cfg.window = 3;
-    /* an absolute limit: a still unit's noise is a fraction of this, a turn far more */
-    cfg.threshold_q16 = (uint64_t)(STILL_MG * 1000 * STILL_MG * 1000) << 16;
-    cfg.min_samples = (uint32_t)(min_s * r->sample_rate_hz);
-    cfg.trim = cfg.window / 2;
-    ring = malloc(cfg.window * sizeof(*ring));
-    if (ring == NULL)
-        return SMAMID_ENOSPACE;
-    rc = smamid_static_find(ug, r->n, &cfg, ring, cfg.window, iv, max, ret_n);
-    free(ring);
-    return rc;
-}
-
-static int sixpos_from_csv(const char *path, const char *out, double min_s)
-{
-    static struct smamid_static_interval iv[256];
-    struct tool_rec rec;
-    struct sixpos s;
-    struct smamid_cal cal;
-    int32_t(*ug)[3];
-    size_t n = 0, k, best[6] = {0};
-    char err[512], name[32];
-    int f, rc;
-
-    if (tool_rec_read(path, &rec, err, sizeof(err)) != 0) {
+    if (tool_series_read(path, rec, err, sizeof(err)) != 0) {
         fprintf(stderr, "smamid calibrate: %s\n", err);
         return TOOL_USAGE;
     }
-    ug = tool_rec_ug(&rec);
-    memset(&s, 0, sizeof(s));
-    rc = ug ? plateaus(&rec, (const int32_t(*)[3])ug, min_s, iv, 256, &n) : SMAMID_ENOSPACE;
-    if (rc != SMAMID_OK && rc != SMAMID_ENOSPACE) {
-        fprintf(stderr, "smamid calibrate: %s: %s\n", path, smamid_strerror(rc));
-        free(ug);
-        tool_rec_free(&rec);
+    tool_series_report("smamid calibrate", path, rec);
+    if (!rec->has_temp)
+        printf("  no temperature column: the calibration is for %.1f °C, as declared by "
+               "--temp-c\n", o->temp_c);
+    rc = tool_still_find(rec, &o->still, iv, MAX_STILL, ret_n, info);
+    if (rc != SMAMID_OK) {
+        fprintf(stderr, "smamid calibrate: %s: %s\n", path,
+                rc == SMAMID_ETOOFEW ? "too short (under 3 s)" : smamid_strerror(rc));
+        tool_series_free(rec);
         return TOOL_NO_RESULT;
     }
+    if (info->found > MAX_STILL)
+        fprintf(stderr, "smamid calibrate: %zu still stretches: the first %d used\n", info->found,
+                MAX_STILL);
+    printf("  noise %.3f / %.3f / %.3f mg (x / y / z); still under about %.3f mg per axis; "
+           "%zu still stretches of %.1f s or more\n",
+           info->noise_ug[0] / 1000, info->noise_ug[1] / 1000, info->noise_ug[2] / 1000,
+           info->thr_std_ug / 1000, *ret_n, o->still.min_s);
+    return TOOL_OK;
+}
+
+static double span_s(const struct tool_series *r, const struct smamid_static_interval *iv)
+{
+    return r->t_s[iv->end - 1] - r->t_s[iv->start];
+}
+
+static int sixpos_from_csv(const char *path, const char *out, const struct cal_opts *o)
+{
+    static struct smamid_static_interval iv[MAX_STILL];
+    struct tool_still_info info;
+    struct tool_series rec;
+    struct smamid_cal cal;
+    struct sixpos six, *s = &six;
+    size_t n = 0, k, best[6] = {0};
+    int f, rc;
+
+    memset(s, 0, sizeof(*s));
+    rc = still_of(path, o, &rec, iv, &n, &info);
+    if (rc != TOOL_OK)
+        return rc;
     /* the longest still stretch on each face */
     for (k = 0; k < n; k++) {
         double m[3] = {iv[k].axis[0].mean_ug, iv[k].axis[1].mean_ug, iv[k].axis[2].mean_ug};
 
         f = face_of(m);
-        if (f >= 0 && (!s.have[f] || iv[k].end - iv[k].start > iv[best[f]].end - iv[best[f]].start)) {
-            s.have[f] = 1;
+        if (f >= 0 && (!s->have[f] || span_s(&rec, &iv[k]) > span_s(&rec, &iv[best[f]]))) {
+            s->have[f] = 1;
             best[f] = k;
         }
     }
-    printf("%s: %zu samples, %zu still stretches\n", path, rec.n, n);
     for (f = 0; f < 6; f++) {
-        if (!s.have[f]) {
-            fprintf(stderr, "smamid calibrate: %s: no still stretch of %.0f s with %s up\n", path,
-                    min_s, faces[f].name);
-            free(ug);
-            tool_rec_free(&rec);
+        if (!s->have[f]) {
+            fprintf(stderr, "smamid calibrate: %s: no still stretch of %.1f s with %s up\n", path,
+                    o->still.min_s, faces[f].name);
+            tool_still_explain("smamid calibrate", path, &o->still, &info);
+            tool_series_free(&rec);
             return TOOL_NO_RESULT;
         }
-        printf("  %s: samples %lu-%lu (%.1f s)\n", faces[f].name, (unsigned long)iv[best[f]].start,
-               (unsigned long)iv[best[f]].end,
-               (double)(iv[best[f]].end - iv[best[f]].start) / rec.sample_rate_hz);
-        add_samples(&s, f, (const int32_t(*)[3])ug, iv[best[f]].start, iv[best[f]].end,
-                    rec.temp_mdegc);
+        printf("  %s: t = %.1f..%.1f s (%.1f s)\n", faces[f].name,
+               rec.t_s[iv[best[f]].start] - rec.t_s[0], rec.t_s[iv[best[f]].end - 1] - rec.t_s[0],
+               span_s(&rec, &iv[best[f]]));
+        add_samples(s, f, (const int32_t(*)[3])rec.ug, iv[best[f]].start, iv[best[f]].end,
+                    rec.has_temp ? rec.temp_mdegc : NULL);
     }
-    snprintf(name, sizeof(name), "address-%d", rec.address);
-    rc = finish(&s, out, name, &cal);
-    free(ug);
-    tool_rec_free(&rec);
+    rc = finish(s, out, rec.unit_name[0] ? rec.unit_name : NULL, o, &cal);
+    tool_series_free(&rec);
     return rc;
 }
 
@@ -231,6 +269,9 @@ struct live {
     struct tool_ring ring;
     struct smamid_conv conv[3];
     struct tool_rec saved; /* every face's samples, for --save-csv */
+    const struct cal_opts *opts;
+    double floor_norm;     /* the quietest 1-s variance norm seen (µg²), the unit's own noise */
+    double qnorm;          /* the variance norm of one count's quantization */
 };
 
 /* The next `n` samples in µg (and temperature); 0, or an exit status. */
@@ -270,11 +311,12 @@ static int take(struct live *l, size_t n, int32_t (*ug)[3], int32_t *temp, doubl
     return 0;
 }
 
-static void block_stats(const int32_t (*ug)[3], size_t n, double mean[3], double *max_std)
+/* A block's means, variances and variance norm (µg, µg²). */
+static double block_stats(const int32_t (*ug)[3], size_t n, double mean[3], double var[3])
 {
+    double norm2 = 0;
     int i;
 
-    *max_std = 0;
     for (i = 0; i < 3; i++) {
         struct smamid_stats st;
         struct smamid_stats_result r;
@@ -285,25 +327,54 @@ static void block_stats(const int32_t (*ug)[3], size_t n, double mean[3], double
             smamid_stats_add(&st, ug[k][i]);
         smamid_stats_get(&st, &r);
         mean[i] = r.mean_ug;
-        if (r.std_ug_q8 / 256.0 > *max_std)
-            *max_std = r.std_ug_q8 / 256.0;
+        var[i] = pow(r.std_ug_q8 / 256.0, 2);
+        norm2 += var[i] * var[i];
     }
+    return sqrt(norm2);
 }
 
-/* Wait until 2 s in a row are still; 0, 1 when it never settles, or an exit status. */
+/* Still, relative to the unit's own noise (the quietest second seen so far,
+ * never below one count's quantization): a noisy consumer part settles as
+ * surely as a quiet one. */
+static int block_still(struct live *l, double norm)
+{
+    if (norm < l->floor_norm)
+        l->floor_norm = norm > l->qnorm ? norm : l->qnorm;
+    return norm <= l->opts->still.k * l->floor_norm;
+}
+
+/* How far apart two 1-s means may be on a still unit: 4.5 σ of their
+ * difference, and at least MOVED_MG (a real turn is far more). */
+static double moved_limit(const double var[3], size_t n)
+{
+    double worst = 0;
+    int i;
+
+    for (i = 0; i < 3; i++)
+        worst = var[i] > worst ? var[i] : worst;
+    worst = 4.5 * sqrt(2 * worst / (double)n);
+    return worst > MOVED_MG * 1000 ? worst : MOVED_MG * 1000;
+}
+
+/* Wait until 2 s in a row are still and agree; 0, -1 when it never settles,
+ * or an exit status. ug holds the last second. */
 static int wait_still(struct live *l, int32_t (*ug)[3], int32_t *temp)
 {
     size_t block = l->id.sample_rate_hz;
-    int still = 0, blocks;
+    double prev[3] = {0, 0, 0};
+    int still = 0, blocks, i;
 
     for (blocks = 0; blocks < 120; blocks++) {
-        double mean[3], max_std;
-        int rc = take(l, block, ug, temp, 0, 0, 0);
+        double mean[3], var[3], norm;
+        int rc = take(l, block, ug, temp, 0, 0, 0), agree = 1;
 
         if (rc != 0)
             return rc;
-        block_stats((const int32_t(*)[3])ug, block, mean, &max_std);
-        still = max_std < STILL_MG * 1000 ? still + 1 : 0;
+        norm = block_stats((const int32_t(*)[3])ug, block, mean, var);
+        for (i = 0; i < 3; i++)
+            agree &= fabs(mean[i] - prev[i]) <= moved_limit(var, block);
+        memcpy(prev, mean, sizeof(prev));
+        still = block_still(l, norm) ? (still && agree ? 2 : 1) : 0;
         if (still == 2)
             return 0;
     }
@@ -315,11 +386,22 @@ static int read_enter(void)
     char line[256];
 
     fflush(stdout);
+    /* an Enter typed ahead (while a face was recorded) is not this face's */
+    if (isatty(STDIN_FILENO))
+        tcflush(STDIN_FILENO, TCIFLUSH);
     return fgets(line, sizeof(line), stdin) != NULL;
 }
 
+static void wrong_face(const double m[3], int got, int f)
+{
+    printf("  the unit reads x %+.3f, y %+.3f, z %+.3f g: that is %s%s, not %s up; "
+           "face rejected\n",
+           m[0] / 1e6, m[1] / 1e6, m[2] / 1e6, got >= 0 ? "face " : "no face",
+           got >= 0 ? faces[got].name : "", faces[f].name);
+}
+
 static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int write_unit,
-                       const char *save_csv)
+                       const char *save_csv, const struct cal_opts *o)
 {
     struct live l;
     struct sixpos s;
@@ -339,8 +421,13 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
         gw_port_close(l.port);
         return ex;
     }
-    for (i = 0; i < 3; i++)
+    l.opts = o;
+    l.floor_norm = INFINITY;
+    for (i = 0; i < 3; i++) {
         smamid_conv_init(&l.conv[i], l.id.sens_lsb_per_g[i]);
+        l.qnorm += pow(pow(1e6 / l.id.sens_lsb_per_g[i], 2) / 12, 2);
+    }
+    l.qnorm = sqrt(l.qnorm);
     tool_rec_init(&l.saved, &l.id, b->unit);
     tool_ring_init(&l.ring, &l.id);
     block = l.id.sample_rate_hz;
@@ -355,7 +442,7 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
     printf("six-position calibration of unit %d (serial %lu): %.0f s on each face\n", b->unit,
            (unsigned long)l.id.serial, (double)total / l.id.sample_rate_hz);
     for (f = 0; f < 6 && ex == TOOL_OK;) {
-        double first[3], mean[3], max_std, moved = 0, m[3];
+        double first[3], mean[3], var[3], moved = 0, limit = MOVED_MG * 1000, m[3];
         size_t k;
         int rc, got;
 
@@ -377,24 +464,37 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
             break;
         }
         if (rc < 0) {
-            printf("  the unit does not settle (over 2 mg of noise for 2 minutes): put it on a "
-                   "firm surface and press Enter\n");
+            printf("  the unit does not settle (no 2 s in a row within %.3g x its own noise "
+                   "in 2 minutes): put it on a firm surface and press Enter\n", o->still.k);
+            continue;
+        }
+        /* the face is known as soon as the unit is still: a wrong one is
+         * rejected now, not after the whole recording */
+        block_stats((const int32_t(*)[3])ug, block, m, var);
+        got = face_of(m);
+        if (got != f) {
+            wrong_face(m, got, f);
             continue;
         }
         rc = 0;
         for (k = 0; k < total && rc == 0; k += block) {
+            double norm;
+
             rc = take(&l, block, ug + k, temp + k, (double)total / l.id.sample_rate_hz,
                       (double)k / l.id.sample_rate_hz, 1);
             if (rc != 0)
                 break;
-            block_stats((const int32_t(*)[3])(ug + k), block, k == 0 ? first : mean, &max_std);
-            if (k > 0)
+            norm = block_stats((const int32_t(*)[3])(ug + k), block, k == 0 ? first : mean, var);
+            if (k == 0)
+                limit = moved_limit(var, block);
+            else
                 for (i = 0; i < 3; i++)
                     if (fabs(mean[i] - first[i]) > moved)
                         moved = fabs(mean[i] - first[i]);
-            if (max_std > 5 * STILL_MG * 1000 && moved < MOVED_MG * 1000)
-                moved = MOVED_MG * 1000 + 1; /* shaken */
-            if (moved > MOVED_MG * 1000)
+            block_still(&l, norm); /* the floor learns from every still second */
+            if (norm > 4 * o->still.k * l.floor_norm && moved <= limit)
+                moved = limit + 1; /* shaken: over 4 k times the unit's noise */
+            if (moved > limit)
                 break;
         }
         tool_progress_end();
@@ -402,18 +502,15 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
             ex = rc;
             break;
         }
-        if (moved > MOVED_MG * 1000) {
+        if (moved > limit) {
             printf("  the unit moved during the recording (%.1f mg): face %s rejected; hold it "
                    "still and press Enter to record it again\n", moved / 1000, faces[f].name);
             continue;
         }
-        block_stats((const int32_t(*)[3])ug, total, m, &max_std);
+        block_stats((const int32_t(*)[3])ug, total, m, var);
         got = face_of(m);
         if (got != f) {
-            printf("  the unit reads x %+.3f, y %+.3f, z %+.3f g: that is %s%s, not %s up; "
-                   "face rejected\n",
-                   m[0] / 1e6, m[1] / 1e6, m[2] / 1e6, got >= 0 ? "face " : "no face",
-                   got >= 0 ? faces[got].name : "", faces[f].name);
+            wrong_face(m, got, f);
             continue;
         }
         add_samples(&s, f, (const int32_t(*)[3])ug, 0, total, temp);
@@ -431,9 +528,12 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
     }
     free(ug);
     free(temp);
+    if (tool_stop)
+        fprintf(stderr, "\nsmamid calibrate: stopped (Ctrl-C) at face %d of 6: nothing written\n",
+                f + 1);
     if (ex == TOOL_OK) {
-        snprintf(name, sizeof(name), "address-%d", b->unit);
-        ex = finish(&s, out, name, &cal);
+        snprintf(name, sizeof(name), "serial-%lu", (unsigned long)l.id.serial);
+        ex = finish(&s, out, name, o, &cal);
     }
     if (ex == TOOL_OK && save_csv != NULL &&
         tool_rec_write(&l.saved, save_csv, err, sizeof(err)) != 0) {
@@ -475,66 +575,90 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
 
 /* --- multi-position and thermal ----------------------------------------------------- */
 
-static int multipos(const char *path, const char *out, double min_s)
+static int multipos(const char *path, const char *out, const struct cal_opts *o)
 {
-    static struct smamid_static_interval iv[4096];
+    static struct smamid_static_interval iv[MAX_STILL];
+    static const double zero[3] = {0, 0, 0};
+    struct tool_still_info info;
     struct smamid_multipos_result res;
-    struct tool_rec rec;
+    struct tool_series rec;
     struct smamid_cal cal;
     double(*x)[3];
-    int32_t(*ug)[3];
+    uint32_t sens[3];
     size_t n = 0, k;
     int64_t tsum = 0;
-    char err[512], name[32];
+    int32_t temp;
+    char err[512];
     int rc, i;
 
-    if (tool_rec_read(path, &rec, err, sizeof(err)) != 0) {
-        fprintf(stderr, "smamid calibrate: %s\n", err);
-        return TOOL_USAGE;
-    }
-    ug = tool_rec_ug(&rec);
-    rc = ug ? plateaus(&rec, (const int32_t(*)[3])ug, min_s, iv, 4096, &n) : SMAMID_ENOSPACE;
-    x = malloc((n ? n : 1) * sizeof(*x));
-    if (rc != SMAMID_OK || x == NULL) {
-        fprintf(stderr, "smamid calibrate: %s: %s\n", path, smamid_strerror(rc));
-        free(ug);
-        free(x);
-        tool_rec_free(&rec);
+    rc = still_of(path, o, &rec, iv, &n, &info);
+    if (rc != TOOL_OK)
+        return rc;
+    if (n < 9) {
+        fprintf(stderr, "smamid calibrate: %s: %zu still orientations of %.1f s or more; the fit "
+                "needs at least 9\n", path, n, o->still.min_s);
+        tool_still_explain("smamid calibrate", path, &o->still, &info);
+        tool_series_free(&rec);
         return TOOL_NO_RESULT;
     }
-    /* the fit takes the means in counts (the readings before any conversion) */
-    for (k = 0; k < n; k++)
-        for (i = 0; i < 3; i++)
-            x[k][i] = iv[k].axis[i].mean_ug * (double)rec.sens[i] / 1e6;
-    for (k = 0; k < rec.n; k++)
-        tsum += rec.temp_mdegc[k];
-    printf("%s: %zu samples, %zu still orientations\n", path, rec.n, n);
-    rc = smamid_multipos_fit((const double(*)[3])x, n, 1.0, NULL, &res);
-    if (rc == SMAMID_OK)
-        rc = smamid_multipos_to_cal(&res.model, 1.0, 0, rec.sens[0],
-                                    (int32_t)(tsum / (int64_t)rec.n), &cal);
-    free(x);
-    free(ug);
-    if (rc != SMAMID_OK) {
-        fprintf(stderr, "smamid calibrate: the orientations give no calibration: %s%s\n",
-                smamid_strerror(rc),
-                rc == SMAMID_ETOOFEW ? " (at least 9 still orientations are needed)" : "");
-        tool_rec_free(&rec);
-        return TOOL_NO_RESULT;
-    }
-    printf("multi-position fit (9 parameters): rms residual %.3f mg, condition %.0f, "
-           "%u iterations\n", res.rms_residual * 1000, res.condition, res.iterations);
-    printf("  bias counts %.3f %.3f %.3f, scale g/count %.8f %.8f %.8f\n", res.model.bias[0],
-           res.model.bias[1], res.model.bias[2], res.model.scale[0], res.model.scale[1],
-           res.model.scale[2]);
-    printf("  misalignment yz %.6f zy %.6f zx %.6f\n", res.model.mis_yz, res.model.mis_zy,
-           res.model.mis_zx);
-    snprintf(name, sizeof(name), "address-%d", rec.address);
-    tool_rec_free(&rec);
-    if (gw_calfile_write(out, &cal, name, "multi-position", err, sizeof(err)) != 0) {
-        fprintf(stderr, "smamid calibrate: %s\n", err);
+    x = malloc(n * sizeof(*x));
+    if (x == NULL) {
+        fprintf(stderr, "smamid calibrate: out of memory\n");
+        tool_series_free(&rec);
         return TOOL_FAILED;
     }
+    /* The fit takes the means in each axis's own counts (the readings before
+     * any conversion; samples given in g count as 10^6 per g), and the
+     * calibration expresses each axis with its own sensitivity. */
+    for (i = 0; i < 3; i++)
+        sens[i] = rec.sens[i] ? rec.sens[i] : 1000000u;
+    for (k = 0; k < n; k++)
+        for (i = 0; i < 3; i++)
+            x[k][i] = iv[k].axis[i].mean_ug * (double)sens[i] / 1e6;
+    for (k = 0; k < rec.n; k++)
+        tsum += rec.temp_mdegc[k];
+    temp = rec.has_temp ? (int32_t)(tsum / (int64_t)rec.n) : (int32_t)lround(o->temp_c * 1000);
+    rc = smamid_multipos_fit((const double(*)[3])x, n, 1.0, NULL, &res);
+    if (rc == SMAMID_OK)
+        rc = smamid_multipos_to_cal(&res.model, 1.0, zero, sens, temp, &cal);
+    if (rc == SMAMID_OK) {
+        set_range(o, &cal);
+        rc = smamid_cal_check(&cal);
+    }
+    free(x);
+    if (rc != SMAMID_OK) {
+        fprintf(stderr, "smamid calibrate: the %zu still orientations give no calibration: %s\n",
+                n, smamid_strerror(rc));
+        if (rc == SMAMID_EDEGENERATE)
+            fprintf(stderr, "  they leave a direction free: turn the unit to more orientations, "
+                            "spread over the sphere, and hold each one still\n");
+        tool_series_free(&rec);
+        return TOOL_NO_RESULT;
+    }
+    printf("multi-position fit (9 parameters) of %zu orientations: rms residual %.3f mg, "
+           "condition %.0f, %u iterations\n", n, res.rms_residual * 1000, res.condition,
+           res.iterations);
+    if (rec.sens[0]) {
+        printf("  bias B (the file's counts) %.3f %.3f %.3f\n",
+               res.model.bias[0] + rec.offset_counts[0], res.model.bias[1] + rec.offset_counts[1],
+               res.model.bias[2] + rec.offset_counts[2]);
+        printf("  scale K (g per count) %.9g %.9g %.9g\n", res.model.scale[0], res.model.scale[1],
+               res.model.scale[2]);
+    } else {
+        printf("  bias B (mg) %.4f %.4f %.4f\n", res.model.bias[0] / 1e3, res.model.bias[1] / 1e3,
+               res.model.bias[2] / 1e3);
+        printf("  scale K (g per g) %.9g %.9g %.9g\n", res.model.scale[0] * 1e6,
+               res.model.scale[1] * 1e6, res.model.scale[2] * 1e6);
+    }
+    printf("  misalignment yz %.6f zy %.6f zx %.6f\n", res.model.mis_yz, res.model.mis_zy,
+           res.model.mis_zx);
+    if (gw_calfile_write(out, &cal, rec.unit_name[0] ? rec.unit_name : NULL, "multi-position",
+                         err, sizeof(err)) != 0) {
+        fprintf(stderr, "smamid calibrate: %s\n", err);
+        tool_series_free(&rec);
+        return TOOL_FAILED;
+    }
+    tool_series_free(&rec);
     printf("wrote %s\n", out);
     return TOOL_OK;
 }
@@ -588,11 +712,19 @@ int tool_calibrate(int argc, char **argv)
                                          {"write-unit", no_argument, NULL, 'w'},
                                          {"save-csv", required_argument, NULL, 'S'},
                                          {"min-still-s", required_argument, NULL, 'm'},
+                                         {"still-k", required_argument, NULL, 'k'},
+                                         {"temp-c", required_argument, NULL, 't'},
+                                         {"temp-band-c", required_argument, NULL, 'B'},
+                                         {"temp-range-c", required_argument, NULL, 'R'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     struct tool_bus b;
     const char *kind = argc > 1 ? argv[1] : "", *out = NULL, *csv = NULL, *save = NULL;
-    double seconds = 900, min_s = 10;
+    double seconds = 900;
+    /* imu_tk keeps stretches of 1 s for its many orientations; a face of the
+     * six-position test is held far longer */
+    struct cal_opts o = {{TOOL_STILL_K_DEFAULT, strcmp(kind, "multi-position") == 0 ? 1 : 5},
+                         20, 10, 0, {0, 0}};
     int c, write_unit = 0;
 
     tool_bus_defaults(&b);
@@ -620,12 +752,19 @@ int tool_calibrate(int argc, char **argv)
                 "  -S, --save-csv FILE  keep the faces' samples (for --from-csv)\n"
                 "  -F, --from-csv FILE  the same on a recording (the longest still stretch\n"
                 "                       of each face), without prompts\n"
-                "  -m, --min-still-s S  shortest still stretch of a recording (default 10)\n");
+                "  -m, --min-still-s S  shortest still stretch of a recording (default 5;\n"
+                "                       multi-position 1)\n" TOOL_STILL_OPTS_HELP
+                "  -t, --temp-c T       the session's temperature when the recording has\n"
+                "                       none (default 20)\n"
+                "  -B, --temp-band-c B  the calibration holds over the test temperature +- B\n"
+                "                       (default 10; the gateway flags readings outside it)\n"
+                "  -R, --temp-range-c LO,HI  the range it holds over, declared instead\n");
         return f == stdout ? TOOL_OK : TOOL_USAGE;
     }
     argc--;
     argv++;
-    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "o:s:F:wS:m:h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "o:s:F:wS:m:k:t:B:R:h", opts, NULL)) !=
+           -1) {
         int rc = tool_bus_option(&b, c, optarg);
 
         if (rc < 0)
@@ -652,11 +791,35 @@ int tool_calibrate(int argc, char **argv)
             }
             break;
         case 'm':
-            if (gw_parse_double(optarg, 1, 86400, &min_s) != 0) {
-                fprintf(stderr, "smamid calibrate: --min-still-s %s: 1..86400\n", optarg);
+        case 'k':
+            if (tool_still_option("smamid calibrate", &o.still,
+                                  c == 'k' ? "still-k" : "min-still-s", optarg) != 0)
+                return TOOL_USAGE;
+            break;
+        case 't':
+            if (gw_parse_double(optarg, -100, 200, &o.temp_c) != 0) {
+                fprintf(stderr, "smamid calibrate: --temp-c %s: -100..200 °C\n", optarg);
                 return TOOL_USAGE;
             }
             break;
+        case 'B':
+            if (gw_parse_double(optarg, 0, 200, &o.band_c) != 0) {
+                fprintf(stderr, "smamid calibrate: --temp-band-c %s: 0..200 °C\n", optarg);
+                return TOOL_USAGE;
+            }
+            break;
+        case 'R': {
+            char tail;
+
+            if (sscanf(optarg, "%lf,%lf%c", &o.range_c[0], &o.range_c[1], &tail) != 2 ||
+                !(o.range_c[0] <= o.range_c[1]) || o.range_c[0] < -100 || o.range_c[1] > 200) {
+                fprintf(stderr, "smamid calibrate: --temp-range-c %s: LO,HI in °C, e.g. "
+                                "-10,40\n", optarg);
+                return TOOL_USAGE;
+            }
+            o.have_range = 1;
+            break;
+        }
         case 'h':
             return tool_calibrate(2, (char *[]){"calibrate", "--help", NULL});
         default:
@@ -680,13 +843,13 @@ int tool_calibrate(int argc, char **argv)
                             "(record one with smamid record)\n");
             return TOOL_USAGE;
         }
-        return multipos(csv, out, min_s);
+        return multipos(csv, out, &o);
     }
     if (csv != NULL)
-        return sixpos_from_csv(csv, out, min_s);
+        return sixpos_from_csv(csv, out, &o);
     if (b.unit == 0) {
         fprintf(stderr, "smamid calibrate six-position: --port and --unit, or --from-csv\n");
         return TOOL_USAGE;
     }
-    return sixpos_live(&b, out, seconds, write_unit, save);
+    return sixpos_live(&b, out, seconds, write_unit, save, &o);
 }

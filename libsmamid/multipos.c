@@ -317,24 +317,24 @@ int smamid_multipos_fit(const double (*x)[3], size_t n, double g,
     return SMAMID_OK;
 }
 
-int smamid_multipos_to_cal(const struct smamid_multipos_model *m, double g, double offset_counts,
-                           uint32_t sens_lsb_per_g, int32_t temp_mdegc,
-                           struct smamid_cal *ret_cal)
+int smamid_multipos_to_cal(const struct smamid_multipos_model *m, double g,
+                           const double offset_counts[3], const uint32_t sens_lsb_per_g[3],
+                           int32_t temp_mdegc, struct smamid_cal *ret_cal)
 {
     struct smamid_cal c;
     double t[3][3];
     int i, j, rc;
 
-    if (m == NULL || ret_cal == NULL)
+    if (m == NULL || ret_cal == NULL || offset_counts == NULL || sens_lsb_per_g == NULL)
         return SMAMID_ENULL;
-    if (!(g > 0) || sens_lsb_per_g == 0)
+    if (!(g > 0) || sens_lsb_per_g[0] == 0 || sens_lsb_per_g[1] == 0 || sens_lsb_per_g[2] == 0)
         return SMAMID_EINVAL;
     smamid_cal_identity(&c);
     /* a/g = T · (K·sens/g) · (r − b) with r the reading in g from the nominal
      * sensitivity and b = (B − offset)/sens, so 1/(1 + s) = K·sens/g. */
     for (i = 0; i < 3; i++) {
-        double bias_ug = (m->bias[i] - offset_counts) * 1e6 / sens_lsb_per_g;
-        double s_ppb = (g / (m->scale[i] * sens_lsb_per_g) - 1.0) * 1e9;
+        double bias_ug = (m->bias[i] - offset_counts[i]) * 1e6 / sens_lsb_per_g[i];
+        double s_ppb = (g / (m->scale[i] * sens_lsb_per_g[i]) - 1.0) * 1e9;
 
         if (!(fabs(bias_ug) < 2e9) || !(fabs(s_ppb) < 5e8))
             return SMAMID_EINVAL;

@@ -70,11 +70,18 @@ if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
         COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$0\" \"$1\" 2>&1); echo \"$out\"; test -z \"$out\""
                 ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8)
     set_tests_properties(man_pages PROPERTIES LABELS "unit" TIMEOUT 60)
-    foreach(case Scan MapVersion SixPosition MultiPosition Thermal Analyze)
+    foreach(case Scan Scan19200 DeadUnit MapVersion SixPosition MultiPosition Thermal Analyze)
         add_test(NAME tool_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_tool_e2e.py
                     ${PROJECT_BINARY_DIR} ${case})
         set_tests_properties(tool_${case} PROPERTIES LABELS "e2e" TIMEOUT 300)
+    endforeach()
+    # real sensors' data: the shared Xsens recording and synthetic real-part noise
+    foreach(case Xsens Synthetic)
+        add_test(NAME real_${case}
+            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_real_sensors.py
+                    ${PROJECT_BINARY_DIR} ${case})
+        set_tests_properties(real_${case} PROPERTIES LABELS "e2e" TIMEOUT 300)
     endforeach()
     foreach(case Creep Forecast Outage Quality)
         add_test(NAME alarms_${case}

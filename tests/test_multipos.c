@@ -132,10 +132,9 @@ static void test_multipos_xsens_reproduces_imu_tk(void **state)
     int a;
 
     (void)state;
-    if (x == NULL) {
-        print_message("skipped: %s not found\n", XSENS_CSV);
-        skip();
-    }
+    /* the shared recording is part of the test setup: missing is a failure */
+    if (x == NULL)
+        fail_msg("%s not found (the shared data beside the repository)", XSENS_CSV);
     q8 = xsens_q8(x, ref);
     assert_non_null(q8);
     assert_int_equal(smamid_static_threshold(ref, 6 * 256, &cfg.threshold_q16), 0);
@@ -168,27 +167,51 @@ static void test_multipos_xsens_reproduces_imu_tk(void **state)
     assert_true(fabs(r.model.bias[2] - 32364.4) <= 0.5);
     assert_true(fabs(r.cost / 0.120131 - 1) <= 1e-3);
 
-    /* As a libsmamid calibration: the static means then have |a| = 1 g. */
-    assert_int_equal(smamid_multipos_to_cal(&r.model, 9.81744, 32768, 4069, 20000, &cal), 0);
+    /* As a libsmamid calibration: the static means then have |a| = 1 g. The
+     * same counts read with other nominal sensitivities per axis (a unit's
+     * three differ) give the same physical calibration: each axis's bias and
+     * scale are expressed with its own sensitivity. */
     {
-        struct smamid_cal_prep p;
-        double worst = 0;
+        static const uint32_t uniform[3] = {4069, 4069, 4069}, mixed[3] = {4069, 4000, 4140};
+        static const double zero[3] = {32768, 32768, 32768};
+        struct smamid_cal cal_mixed;
+        struct smamid_cal_prep p, pm;
+        double worst = 0, worst_mixed = 0, worst_diff = 0;
 
+        assert_int_equal(smamid_multipos_to_cal(&r.model, 9.81744, zero, uniform, 20000, &cal), 0);
+        assert_int_equal(smamid_multipos_to_cal(&r.model, 9.81744, zero, mixed, 20000, &cal_mixed),
+                         0);
         assert_int_equal(smamid_cal_prepare(&cal, 20000, &p), 0);
+        assert_int_equal(smamid_cal_prepare(&cal_mixed, 20000, &pm), 0);
         for (i = 0; i < count; i++) {
-            int32_t raw[3], out[3];
-            double norm = 0;
+            int32_t raw[3], raw_m[3], out[3], out_m[3];
+            double norm = 0, norm_m = 0;
 
-            for (a = 0; a < 3; a++)
-                raw[a] = (int32_t)lround(iv[i].axis[a].mean_ug / 256.0 * 1e6 / 4069);
+            for (a = 0; a < 3; a++) {
+                raw[a] = (int32_t)lround(iv[i].axis[a].mean_ug / 256.0 * 1e6 / uniform[a]);
+                raw_m[a] = (int32_t)lround(iv[i].axis[a].mean_ug / 256.0 * 1e6 / mixed[a]);
+            }
             smamid_cal_apply(&p, raw, out);
-            for (a = 0; a < 3; a++)
+            smamid_cal_apply(&pm, raw_m, out_m);
+            for (a = 0; a < 3; a++) {
                 norm += (double)out[a] * out[a];
+                norm_m += (double)out_m[a] * out_m[a];
+                if (fabs((double)out[a] - out_m[a]) > worst_diff)
+                    worst_diff = fabs((double)out[a] - out_m[a]);
+            }
             if (fabs(sqrt(norm) - 1e6) > worst)
                 worst = fabs(sqrt(norm) - 1e6);
+            if (fabs(sqrt(norm_m) - 1e6) > worst_mixed)
+                worst_mixed = fabs(sqrt(norm_m) - 1e6);
         }
-        print_message("worst | |a| - 1 g | of the 38 static means: %.0f ug\n", worst);
+        print_message("worst | |a| - 1 g | of the 38 static means: %.0f ug (mixed sensitivities "
+                      "%.0f ug; largest difference of an axis %.1f ug)\n",
+                      worst, worst_mixed, worst_diff);
         assert_true(worst < 1500); /* the published spread is 0.0011 m/s², 112 µg (1σ) */
+        assert_true(worst_mixed < 1500);
+        /* µg rounding of the reading and of the bias: a few µg, not the 1.7 mg
+         * (and 13 mg spread) of one sensitivity for all three axes */
+        assert_true(worst_diff <= 3);
     }
     free(q8);
     free(x);

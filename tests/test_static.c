@@ -184,10 +184,9 @@ static void test_static_xsens_interval_counts_match_imu_tk(void **state)
     uint32_t k;
 
     (void)state;
-    if (x == NULL) {
-        print_message("skipped: %s not found\n", XSENS_CSV);
-        skip();
-    }
+    /* the shared recording is part of the test setup: missing is a failure */
+    if (x == NULL)
+        fail_msg("%s not found (the shared data beside the repository)", XSENS_CSV);
     q8 = xsens_q8(x, ref);
     assert_non_null(q8);
     for (k = 2; k <= 10; k++) {

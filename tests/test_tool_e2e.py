@@ -28,7 +28,8 @@ class Bus:
     """socat's pseudo-terminal pair and the simulated units on one end, with
     the control FIFO through which the test turns a unit by hand."""
 
-    def __init__(self, scenario, factor):
+    def __init__(self, scenario, factor, baud=BAUD):
+        self.baud = baud
         self.dir = tempfile.mkdtemp(prefix="smamid-tool.")
         self.procs = []
         with open(self.path("scenario.scn"), "w") as f:
@@ -45,7 +46,7 @@ class Bus:
         self.log = open(self.path("sim.log"), "w")
         self.procs.append(subprocess.Popen(
             [os.path.join(BUILD, "examples", "smamid-unit-sim"), "-d", self.path("unit"), "-p", "N",
-             "-b", BAUD, "-t", str(factor), "-C", self.path("control"),
+             "-b", baud, "-t", str(factor), "-C", self.path("control"),
              self.path("scenario.scn")], stderr=self.log))
         self.started = time.monotonic()
         self.factor = factor
@@ -62,7 +63,7 @@ class Bus:
         return os.path.join(self.dir, name)
 
     def bus(self):
-        return [a if a is not None else self.path("master") for a in BUS]
+        return [self.path("master") if a is None else self.baud if a == BAUD else a for a in BUS]
 
     def sim_time(self):
         return (time.monotonic() - self.started) * self.factor
@@ -142,6 +143,51 @@ class Scan(unittest.TestCase):
         self.assertEqual(r.returncode, 3)
         self.assertIn("permission denied", r.stderr)
         self.assertIn("join the group dialout", r.stderr)
+
+
+class Scan19200(unittest.TestCase):
+    def test_slow_line_no_false_diagnosis(self):
+        """At 19200 baud the identity's 16 registers take 21 ms more on the wire
+        than the probe's two: its timeout must allow for them."""
+        with open(os.path.join(SCENARIOS, "paper-test.scn")) as f:
+            bus = Bus(f.read(), 1, baud="19200")
+        try:
+            r = bus.tool("scan", *bus.bus())
+            print(r.stdout)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            found = [int(m) for m in re.findall(r"^\s+(\d+)\s+\d+\s", r.stdout, re.M)]
+            self.assertEqual(found, [1, 2, 3])
+            self.assertNotIn("register map version", r.stdout)
+        finally:
+            bus.close()
+
+
+class DeadUnit(unittest.TestCase):
+    def test_record_stops_and_says_the_file_was_cut(self):
+        """A unit that stops answering ends record within a few timeouts, with
+        exit status 1, and a file that says it was cut."""
+        bus = Bus(SIX, 1)
+        try:
+            csv = bus.path("cut.csv")
+            rec = subprocess.Popen([TOOL, "record", *bus.bus(), "-u", "1", "--seconds", "600",
+                                    "-o", csv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   text=True)
+            time.sleep(3)
+            bus.procs[-1].kill()  # the simulated unit: the line stays, nobody answers
+            t0 = time.monotonic()
+            out, err = rec.communicate(timeout=60)
+            took = time.monotonic() - t0
+            print(f"record ended {took:.1f} s after the unit died: {err.strip()}")
+            self.assertEqual(rec.returncode, 1, err)
+            self.assertIn("the unit stopped answering", err)
+            # five reads in a row of a 300 ms timeout, and the paces between them
+            self.assertLess(took, 10)
+            with open(csv) as f:
+                self.assertIn("# cut = the unit stopped answering", f.read())
+            r = bus.tool("analyze", csv)
+            self.assertIn("the recording was cut", r.stderr)
+        finally:
+            bus.close()
 
 
 class MapVersion(unittest.TestCase):
@@ -345,7 +391,7 @@ class MultiPosition(unittest.TestCase):
                          "--min-still-s", "3")
             print(r.stdout, r.stderr)
             self.assertEqual(r.returncode, 0, r.stderr)
-            self.assertIn("12 still orientations", r.stdout)
+            self.assertIn("of 12 orientations", r.stdout)
             with open(cal) as f:
                 text = f.read()
             bias = [int(v) for v in re.search(r"^bias_ug = (.*)$", text, re.M).group(1).split()]

@@ -18,7 +18,7 @@ struct xsens {
     int32_t raw[XSENS_MAX_ROWS][3]; /* 16-bit unsigned ADC counts, zero near 32768 */
 };
 
-/* Returns NULL when the file is not there (the test then skips). */
+/* Returns NULL when the file is not there (the test then fails). */
 static struct xsens *xsens_load(void)
 {
     FILE *f = fopen(XSENS_CSV, "r");

@@ -63,18 +63,20 @@ int smamid_multipos_fit(const double (*x)[3], size_t n, double g,
 
 /**
  * @brief Express a fitted model as a libsmamid calibration for readings
- *        converted with a nominal sensitivity.
+ *        converted with each axis's nominal sensitivity.
  * @param[in] m fitted on raw inputs x = counts + offset_counts
  * @param[in] g the g of the fit, in the unit of K's output
- * @param[in] offset_counts the input's zero (32768 for offset-binary 16-bit data, else 0)
- * @param[in] sens_lsb_per_g the nominal sensitivity the readings are converted with
+ * @param[in] offset_counts each axis's zero (32768 for offset-binary 16-bit data, else 0)
+ * @param[in] sens_lsb_per_g the nominal sensitivity each axis's readings are converted
+ *            with (a unit's three may differ; each axis's bias and scale use its own)
  * @param[in] temp_mdegc temperature of the session
  * @param[out] ret_cal written only on success
- * @return 0, SMAMID_ENULL, SMAMID_EINVAL (the result would be out of smamid_cal's ranges)
+ * @return 0, SMAMID_ENULL, SMAMID_EINVAL (a zero sensitivity, or the result would be out
+ *         of smamid_cal's ranges)
  */
-int smamid_multipos_to_cal(const struct smamid_multipos_model *m, double g, double offset_counts,
-                           uint32_t sens_lsb_per_g, int32_t temp_mdegc,
-                           struct smamid_cal *ret_cal);
+int smamid_multipos_to_cal(const struct smamid_multipos_model *m, double g,
+                           const double offset_counts[3], const uint32_t sens_lsb_per_g[3],
+                           int32_t temp_mdegc, struct smamid_cal *ret_cal);
 
 #ifdef __cplusplus
 }

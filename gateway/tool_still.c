@@ -1,0 +1,345 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * Still stretches of a recording, with a threshold relative to the sensor's
+ * own noise (IMU-TK's criterion: the norm of the per-axis variances over a
+ * sliding window of about 1 s against k times that of a reference still
+ * period). A fixed threshold in mg cannot serve parts from 0.05 to 60 mg of
+ * noise: it finds nothing still on a noisy consumer part, or everything on a
+ * navigation-grade one.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gw_ini.h"
+#include "tool.h"
+
+#define INIT_MIN_S 10.0  /* an initial still period shorter than this is not a reference */
+#define INIT_MAX_S 50.0  /* IMU-TK's reference: the first 50 s */
+#define STILL_LIKE 4.0   /* a 1-s block within 4x the quietest tenth is still */
+/* No still MEMS part is this noisy (the noisiest consumer parts at full rate
+ * have about 60 mg): a recording whose quietest seconds vary more never stops. */
+#define MAX_NOISE_UG 150000.0
+
+static double block_norm(const struct smamid_stats st[3], double var[3])
+{
+    double n2 = 0;
+    int i;
+
+    for (i = 0; i < 3; i++) {
+        struct smamid_stats_result r;
+        double sd;
+
+        smamid_stats_get(&st[i], &r);
+        sd = r.std_ug_q8 / 256.0;
+        var[i] = sd * sd;
+        n2 += var[i] * var[i];
+    }
+    return sqrt(n2);
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+
+    return (x > y) - (x < y);
+}
+
+/* The reference still period and the threshold from it (Q16, µg²). */
+static int threshold(const struct tool_series *s, uint32_t w, const struct tool_still_cfg *cfg,
+                     struct tool_still_info *info, uint64_t *ret_q16)
+{
+    size_t nb = s->n / w, b, k, lead = 0, quiet = 0;
+    double *norm = malloc((nb ? nb : 1) * sizeof(*norm)), *sorted = malloc((nb ? nb : 1) *
+                                                                           sizeof(*sorted));
+    double(*bmean)[3] = malloc((nb ? nb : 1) * sizeof(*bmean));
+    double(*blim)[3] = malloc((nb ? nb : 1) * sizeof(*blim));
+    double lead_sum[3] = {0, 0, 0};
+    double floor_norm, qnorm = 0, var[3], median = -1;
+    struct smamid_stats ref[3];
+    uint64_t thr = 0;
+    int i;
+
+    if (norm == NULL || sorted == NULL || bmean == NULL || blim == NULL) {
+        free(norm);
+        free(sorted);
+        free(bmean);
+        free(blim);
+        return SMAMID_ENOSPACE;
+    }
+    for (b = 0; b < nb; b++) {
+        struct smamid_stats st[3];
+
+        for (i = 0; i < 3; i++)
+            smamid_stats_reset(&st[i]);
+        for (k = b * w; k < (b + 1) * w; k++)
+            for (i = 0; i < 3; i++)
+                smamid_stats_add(&st[i], s->ug[k][i]);
+        norm[b] = sorted[b] = block_norm(st, var);
+        for (i = 0; i < 3; i++) {
+            struct smamid_stats_result r;
+
+            smamid_stats_get(&st[i], &r);
+            bmean[b][i] = r.mean_ug;
+            blim[b][i] = 6 * sqrt(2.0) * sqrt(var[i] / w) + s->step_ug[i];
+        }
+    }
+    /* one count's quantization noise, step²/12 per axis: a still unit whose
+     * noise is far below one count reads a constant, variance 0 */
+    for (i = 0; i < 3; i++)
+        qnorm += pow(s->step_ug[i] * s->step_ug[i] / 12, 2);
+    qnorm = sqrt(qnorm);
+    qsort(sorted, nb, sizeof(*sorted), cmp_double);
+    floor_norm = sorted[nb / 10] > qnorm ? sorted[nb / 10] : qnorm;
+    /* the still start: quiet seconds that also hold one mean (a small first
+     * turn of a noisy part is quiet too, and would count its step as noise) */
+    while (lead < nb && norm[lead] <= STILL_LIKE * floor_norm) {
+        int same = 1;
+
+        for (i = 0; i < 3; i++)
+            same &= lead == 0 || fabs(bmean[lead][i] - lead_sum[i] / (double)lead) <= blim[lead][i];
+        if (!same)
+            break;
+        for (i = 0; i < 3; i++)
+            lead_sum[i] += bmean[lead][i];
+        lead++;
+    }
+    for (i = 0; i < 3; i++)
+        smamid_stats_reset(&ref[i]);
+    info->ref_s = 0;
+    if ((double)(lead * w) / s->rate_hz >= INIT_MIN_S) {
+        /* IMU-TK's way: the initial still period, as one (its slow drift included) */
+        size_t m = lead * w, cap = (size_t)(INIT_MAX_S * s->rate_hz);
+
+        m = m < cap ? m : cap;
+        for (k = 0; k < m; k++)
+            for (i = 0; i < 3; i++)
+                smamid_stats_add(&ref[i], s->ug[k][i]);
+        info->ref_s = s->t_s[m - 1] - s->t_s[0];
+    } else {
+        /* no still start: the median of the still-like blocks, a robust estimate
+         * that motion (the upper part of the distribution) does not move */
+        for (b = 0; b < nb; b++)
+            if (sorted[b] <= STILL_LIKE * floor_norm)
+                quiet = b;
+        median = sorted[quiet / 2];
+        for (b = 0; b < nb && norm[b] != median; b++)
+            ;
+        for (k = b * w; k < (b + 1) * w; k++)
+            for (i = 0; i < 3; i++)
+                smamid_stats_add(&ref[i], s->ug[k][i]);
+    }
+    block_norm(ref, var);
+    for (i = 0; i < 3; i++) {
+        info->noise_ug[i] = sqrt(var[i]);
+        if (info->ref_s == 0 && info->noise_ug[i] > MAX_NOISE_UG)
+            info->no_reference = 1;
+    }
+    /* SMAMID_EINVAL is a zero threshold (a reference that never changed):
+     * the floor below takes over */
+    if (smamid_static_threshold(ref, (uint32_t)lround(cfg->k * 256), &thr) != SMAMID_OK)
+        thr = 0;
+    info->quant_floor = 0;
+    if ((double)thr < cfg->k * qnorm * 65536.0) {
+        thr = (uint64_t)(cfg->k * qnorm * 65536.0);
+        info->quant_floor = 1;
+    }
+    if (thr == 0)
+        thr = 1; /* data in g that never change: anything that moves is not still */
+    info->thr_std_ug = sqrt((double)thr / 65536.0 / sqrt(3.0));
+    free(norm);
+    free(sorted);
+    free(bmean);
+    free(blim);
+    *ret_q16 = thr;
+    return SMAMID_OK;
+}
+
+struct found {
+    const struct tool_series *s;
+    const struct tool_still_cfg *cfg;
+    struct tool_still_info *info;
+    struct smamid_static_interval *iv;
+    size_t max, n;
+};
+
+/* One still stretch [from, to): measured by the clock (lost samples
+ * included), kept when long enough. */
+static void emit(struct found *f, size_t from, size_t to)
+{
+    const struct tool_series *s = f->s;
+    struct smamid_static_interval cur;
+    double len;
+    size_t k;
+    int i;
+
+    if (to <= from)
+        return;
+    len = s->t_s[to - 1] - s->t_s[from] + 1.0 / s->rate_hz;
+    if (len > f->info->longest_s) {
+        f->info->longest_s = len;
+        f->info->longest_t0 = s->t_s[from] - s->t_s[0];
+    }
+    if (len < f->cfg->min_s)
+        return;
+    f->info->found++;
+    if (f->n == f->max)
+        return;
+    cur.start = (uint32_t)from;
+    cur.end = (uint32_t)to;
+    for (i = 0; i < 3; i++) {
+        struct smamid_stats st;
+
+        smamid_stats_reset(&st);
+        for (k = from; k < to; k++)
+            smamid_stats_add(&st, s->ug[k][i]);
+        smamid_stats_get(&st, &cur.axis[i]);
+    }
+    f->iv[f->n++] = cur;
+}
+
+/* A stretch is still only if it holds one mean. A slow or small turn of a
+ * noisy part can keep every window's variance under the threshold (a 1-gon
+ * step is 16 mg, a quarter of a 60-mg part's noise) and so join two
+ * orientations; the means on either side of the turn then differ by many σ
+ * of their difference, σ √(1/n_left + 1/n_right). Binary segmentation: cut
+ * where that is largest, if over CUT_Z σ and over one count, leaving a window
+ * out on each side, and look again in each part. White noise alone stays
+ * under 5 σ; drift within a plateau of a few minutes stays far under. */
+#define CUT_Z 10.0
+
+static void segment(struct found *f, size_t from, size_t to, size_t w)
+{
+    const struct tool_series *s = f->s;
+    double total[3] = {0, 0, 0}, left[3] = {0, 0, 0}, sd[3], best = 0;
+    size_t k, m, cut = 0;
+    int i;
+
+    if (to - from < 4 * w) {
+        emit(f, from, to);
+        return;
+    }
+    for (i = 0; i < 3; i++) {
+        double q = s->step_ug[i] / sqrt(12.0);
+
+        sd[i] = f->info->noise_ug[i] > q ? f->info->noise_ug[i] : q;
+        if (sd[i] <= 0)
+            sd[i] = 1; /* samples in g that never change: 1 µg */
+    }
+    for (k = from; k < to; k++)
+        for (i = 0; i < 3; i++)
+            total[i] += s->ug[k][i];
+    for (m = from; m + w < to; m++) {
+        for (i = 0; i < 3; i++)
+            left[i] += s->ug[m][i];
+        if (m + 1 - from < w)
+            continue;
+        {
+            double nl = (double)(m + 1 - from), nr = (double)(to - m - 1);
+
+            for (i = 0; i < 3; i++) {
+                double d = fabs(left[i] / nl - (total[i] - left[i]) / nr);
+                double z = d / (sd[i] * sqrt(1 / nl + 1 / nr));
+
+                if (z > best && d > s->step_ug[i]) {
+                    best = z;
+                    cut = m + 1;
+                }
+            }
+        }
+    }
+    if (best <= CUT_Z) {
+        emit(f, from, to);
+        return;
+    }
+    segment(f, from, cut > from + w ? cut - w : from, w);
+    segment(f, cut + w < to ? cut + w : to, to, w);
+}
+
+int tool_still_find(const struct tool_series *s, const struct tool_still_cfg *cfg,
+                    struct smamid_static_interval *iv, size_t max, size_t *ret_n,
+                    struct tool_still_info *info)
+{
+    struct smamid_static_cfg dcfg;
+    struct smamid_static det;
+    struct smamid_static_interval cur;
+    struct found f = {s, cfg, info, iv, max, 0};
+    int32_t(*ring)[3];
+    size_t k;
+    long w = lround(s->rate_hz);
+    int rc;
+
+    memset(info, 0, sizeof(*info));
+    *ret_n = 0;
+    dcfg.window = (uint32_t)(w < 3 ? 3 : w > 65535 ? 65535 : w) | 1u; /* about 1 s, odd */
+    info->window_s = dcfg.window / s->rate_hz;
+    if (s->n < 3 * (size_t)dcfg.window)
+        return SMAMID_ETOOFEW;
+    rc = threshold(s, dcfg.window, cfg, info, &dcfg.threshold_q16);
+    if (rc != SMAMID_OK || info->no_reference)
+        return rc;
+    dcfg.min_samples = 1; /* lengths are judged in seconds, by emit() */
+    dcfg.trim = dcfg.window / 2;
+    ring = malloc(dcfg.window * sizeof(*ring));
+    if (ring == NULL)
+        return SMAMID_ENOSPACE;
+    rc = smamid_static_init(&det, &dcfg, ring, dcfg.window);
+    for (k = 0; rc == SMAMID_OK && k <= s->n; k++) {
+        int got = k < s->n ? smamid_static_push(&det, s->ug[k], &cur)
+                           : smamid_static_flush(&det, &cur);
+
+        if (got < 0)
+            rc = got;
+        else if (got == 1)
+            segment(&f, cur.start, cur.end, dcfg.window);
+    }
+    free(ring);
+    *ret_n = f.n;
+    return rc;
+}
+
+void tool_still_explain(const char *prog, const char *path, const struct tool_still_cfg *cfg,
+                        const struct tool_still_info *info)
+{
+    if (info->no_reference) {
+        fprintf(stderr,
+                "%s: %s: nothing is still: the sensor's noise is %.1f / %.1f / %.1f mg (x / y / "
+                "z) even in its quietest 1-s windows, more than a still MEMS part has (up to "
+                "about 60 mg); the longest still stretch is 0 s.\n"
+                "  Record the unit resting, or for a part really that noisy give a still start "
+                "of 10 s or more (then --still-k and --min-still-s apply to it).\n",
+                prog, path, info->noise_ug[0] / 1000, info->noise_ug[1] / 1000,
+                info->noise_ug[2] / 1000);
+        return;
+    }
+    fprintf(stderr,
+            "%s: %s: the sensor's noise is %.3f / %.3f / %.3f mg (x / y / z, %s); a window of "
+            "%.2f s is still when its variance stays under %.3g x that (about %.3f mg per "
+            "axis%s). The longest still stretch is %.1f s (at t = %.1f s); %zu reach %.1f s.\n"
+            "  Change --min-still-s (now %.1f) for shorter stretches, or --still-k (now %.3g) "
+            "for a unit that drifts or hums.\n",
+            prog, path, info->noise_ug[0] / 1000, info->noise_ug[1] / 1000,
+            info->noise_ug[2] / 1000,
+            info->ref_s > 0 ? "from the still start of the recording"
+                            : "from its quietest 1-s windows",
+            info->window_s, cfg->k, info->thr_std_ug / 1000,
+            info->quant_floor ? ", the quantization step's" : "", info->longest_s,
+            info->longest_t0, info->found, cfg->min_s, cfg->min_s, cfg->k);
+}
+
+int tool_still_option(const char *prog, struct tool_still_cfg *cfg, const char *name,
+                      const char *arg)
+{
+    if (strcmp(name, "still-k") == 0) {
+        if (gw_parse_double(arg, 1, 10000, &cfg->k) == 0)
+            return 0;
+        fprintf(stderr, "%s: --still-k %s: 1..10000\n", prog, arg);
+    } else {
+        if (gw_parse_double(arg, 0.05, 86400, &cfg->min_s) == 0)
+            return 0;
+        fprintf(stderr, "%s: --min-still-s %s: 0.05..86400\n", prog, arg);
+    }
+    return -1;
+}

@@ -1,0 +1,438 @@
+# SPDX-License-Identifier: MIT
+"""The field tool on real sensors' data, not the simulator's: the shared Xsens
+recording of IMU-TK with default options, and synthetic recordings with the
+noise of real parts (0.1 to 60 mg, white plus a little drift, 10 to 1000 Hz)
+in the formats other loggers write (counts with an offset, g, m/s², jittery
+timestamps, no temperature, lost samples), through every detector and every
+calibration path from a recording.
+
+usage: test_real_sensors.py BUILD_DIR [unittest args, e.g. Xsens]"""
+
+import math
+import os
+import random
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import unittest
+
+BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
+TOOL = os.path.join(BUILD, "gateway", "smamid")
+SHARED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data")
+XSENS = os.path.join(SHARED, "imu_tk_xsens", "xsens_acc.csv")
+
+# The parts: noise (mg, per axis), rate (Hz), and how their logger writes the
+# samples. From a navigation-grade unit to a consumer IMU at full rate.
+PARTS = [
+    # noise, rate, unit, sens (counts/g), offset, timestamps, temperature
+    dict(noise_mg=0.1, rate=40, unit="counts", sens=1024, offset=0, clock="seq", temp=True),
+    dict(noise_mg=2, rate=100, unit="counts", sens=16384, offset=0, clock="jitter", temp=False),
+    dict(noise_mg=6, rate=49.7, unit="g", sens=None, offset=0, clock="t", temp=True),
+    dict(noise_mg=20, rate=10, unit="m/s2", sens=None, offset=0, clock="jitter", temp=False),
+    dict(noise_mg=60, rate=1000, unit="counts", sens=16384, offset=32768, clock="rate",
+         temp=False),
+]
+G_MPS2 = 9.80665
+# The drift, as a fraction of the white noise (rms of a random walk at the end
+# of a recording). The tool's sigma is of white noise only (sigma / sqrt(n)):
+# the bounds below add this drift, which the test knows and the tool does not.
+DRIFT = 0.1
+
+
+def run(*args):
+    return subprocess.run([TOOL, *args], capture_output=True, text=True, timeout=300)
+
+
+class Unit:
+    """A unit's true errors, the calibration model of include/smamid/calib.h:
+    r = (1 + s) u + b per axis, a = M u with M upper-triangular."""
+
+    def __init__(self, rng, cross=True):
+        self.b = [rng.uniform(-30, 30) * 1e-3 for _ in range(3)]       # g
+        self.s = [rng.uniform(-8000, 8000) * 1e-6 for _ in range(3)]   # 1
+        self.m = [[1, rng.uniform(-0.01, 0.01) if cross else 0, rng.uniform(-0.01, 0.01) if cross
+                   else 0], [0, 1, rng.uniform(-0.01, 0.01) if cross else 0], [0, 0, 1]]
+
+    def reading(self, a):
+        """The reading in g of a true specific force a (g)."""
+        u = [0, 0, 0]
+        u[2] = a[2]
+        u[1] = a[1] - self.m[1][2] * u[2]
+        u[0] = a[0] - self.m[0][1] * u[1] - self.m[0][2] * u[2]
+        return [(1 + self.s[i]) * u[i] + self.b[i] for i in range(3)]
+
+
+def normalize(v):
+    n = math.sqrt(sum(x * x for x in v))
+    return [x / n for x in v]
+
+
+def schedule(rng, attitudes, hold_s, move_s, lead_move):
+    """(t_start, t_end, attitude or None) segments: still, then a turn to the next."""
+    segs, t = [], 0.0
+    if lead_move:
+        segs.append((t, t + move_s, None))
+        t += move_s
+    for k, a in enumerate(attitudes):
+        segs.append((t, t + hold_s, a))
+        t += hold_s
+        if k + 1 < len(attitudes):
+            segs.append((t, t + move_s, None))
+            t += move_s
+    return segs
+
+
+def samples(rng, unit, part, segs, drop=0.0):
+    """(t, reading in g, temp) at the part's rate: white noise plus a slow
+    drift of each axis (a random walk reaching DRIFT sigma, rms, at the end of
+    the recording), and, when drop > 0, runs of lost samples."""
+    rate, sigma = part["rate"], part["noise_mg"] * 1e-3
+    end = segs[-1][1]
+    n = int(end * rate)
+    walk = [0.0, 0.0, 0.0]
+    step = DRIFT * sigma / math.sqrt(n)
+    out, k, lost_run = [], 0, 0
+    for i in range(n):
+        t = i / rate
+        while segs[k][1] <= t and k + 1 < len(segs):
+            k += 1
+        t0, t1, att = segs[k]
+        if att is None:
+            # a hand turning the unit from one attitude to the next, shaking a little
+            prev = segs[k - 1][2] if k > 0 and segs[k - 1][2] else [0, 0, 1]
+            nxt = segs[k + 1][2] if k + 1 < len(segs) else prev
+            f = (t - t0) / (t1 - t0)
+            a = normalize([prev[j] * (1 - f) + nxt[j] * f + 0.02 * rng.gauss(0, 1)
+                           for j in range(3)])
+        else:
+            a = att
+        r = unit.reading(a)
+        for j in range(3):
+            walk[j] += step * rng.gauss(0, 1)
+            r[j] += sigma * rng.gauss(0, 1) + walk[j]
+        if lost_run > 0:
+            lost_run -= 1
+            continue
+        run = max(2, round(rate / 4))  # a quarter of a second: a poll of the ring missed
+        if drop and rng.random() < drop / run:
+            lost_run = run - 1
+            continue
+        out.append((i, t, r, 20.0 + 0.5 * t / end))
+    return out
+
+
+def write(path, part, rows, name="synthetic"):
+    """The recording as that part's logger would write it, with the header
+    lines docs/recording-csv.md asks for."""
+    unit, sens, off = part["unit"], part["sens"], part["offset"]
+    cols = []
+    with open(path, "w") as f:
+        f.write(f"# {name}: {part['noise_mg']} mg at {part['rate']} Hz\n")
+        if unit == "counts":
+            f.write(f"# sens_lsb_per_g = {sens}\n")
+            if off:
+                f.write(f"# offset_counts = {off}\n")
+        else:
+            f.write(f"# unit = {unit}\n")
+        if part["clock"] in ("seq", "rate"):
+            f.write(f"# sample_rate_hz = {part['rate']}\n")
+        if part["clock"] == "seq":
+            cols.append("seq")
+        if part["clock"] in ("t", "jitter"):
+            cols.append("t_s")
+        cols += ["x", "y", "z"]
+        if part["temp"]:
+            cols.append("temp_c")
+        f.write(",".join(cols) + "\n")
+        rng = random.Random(7)
+        for i, t, r, temp in rows:
+            v = []
+            if part["clock"] == "seq":
+                v.append(str(1000 + i))
+            if part["clock"] == "t":
+                v.append(f"{t:.6f}")
+            if part["clock"] == "jitter":
+                # a logger's clock: each stamp up to 20 % of a period off
+                v.append(f"{t + rng.uniform(-0.2, 0.2) / part['rate']:.6f}")
+            for x in r:
+                if unit == "counts":
+                    v.append(str(round(x * sens) + off))
+                elif unit == "g":
+                    v.append(f"{x:.7f}")
+                else:
+                    v.append(f"{x * G_MPS2:.6f}")
+            if part["temp"]:
+                v.append(f"{temp:.3f}")
+            f.write(",".join(v) + "\n")
+
+
+def read_cal(path):
+    cal = {}
+    with open(path) as f:
+        for line in f:
+            if "=" in line:
+                k, v = (x.strip() for x in line.split("=", 1))
+                cal[k] = v
+    return cal
+
+
+def step_g(part):
+    """One count, g (the quantization step); 0 for samples in physical units."""
+    return 1.0 / part["sens"] if part["sens"] else 0.0
+
+
+def quant_allowance(part):
+    """Where the noise is below one count it does not dither the converter:
+    a still mean then sits anywhere within half a count of the truth
+    (averaging cannot remove it). Otherwise the rounding averages out."""
+    q = step_g(part)
+    return q / 2 if part["noise_mg"] * 1e-3 < q else 0.0
+
+
+FACES = [[0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]
+
+
+class Xsens(unittest.TestCase):
+    """IMU-TK's Xsens session through the tool, default options."""
+
+    def setUp(self):
+        # the shared recording is part of the test: missing is a failure, not a skip
+        self.assertTrue(os.path.exists(XSENS), f"{XSENS} not found")
+        self.dir = tempfile.mkdtemp(prefix="smamid-real.")
+
+    def tearDown(self):
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def convert(self, sens):
+        """The Xsens file given the three header lines of docs/recording-csv.md."""
+        path = os.path.join(self.dir, f"xsens-{'-'.join(map(str, sens))}.csv")
+        with open(XSENS) as src, open(path, "w") as dst:
+            dst.write("# Xsens MTi, IMU-TK test data\n"
+                      f"# sens_lsb_per_g = {' '.join(map(str, sens))}\n"
+                      "# offset_counts = 32768\nt_s,x,y,z\n")
+            next(src)
+            shutil.copyfileobj(src, dst)
+        return path
+
+    def fit(self, sens):
+        out = os.path.join(self.dir, "xsens.cal")
+        r = run("calibrate", "multi-position", "--from-csv", self.convert(sens), "-o", out)
+        print(r.stdout, r.stderr)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        b = [float(x) for x in re.search(r"bias B \(the file's counts\) (\S+) (\S+) (\S+)",
+                                         r.stdout).groups()]
+        k = [float(x) for x in re.search(r"scale K \(g per count\) (\S+) (\S+) (\S+)",
+                                         r.stdout).groups()]
+        n = int(re.search(r"of (\d+) orientations", r.stdout).group(1))
+        return b, k, n, read_cal(out)
+
+    def test_multi_position_defaults_reproduce_imu_tk(self):
+        # Published IMU-TK result on this file (shared/data/imu_tk_xsens/README.md,
+        # k = 6, g = 9.81744 m/s²): K in (m/s²)/count, B in counts.
+        k_ref = [0.00241278, 0.00242712, 0.00241168]
+        b_ref = [33124.2, 33275.2, 32364.4]
+        b, k, n, cal = self.fit([4060, 4060, 4060])
+        for i in range(3):
+            rel = k[i] * 9.81744 / k_ref[i] - 1
+            print(f"axis {'xyz'[i]}: K {k[i] * 9.81744:.8f} (imu_tk {k_ref[i]}, {rel:+.1e}), "
+                  f"B {b[i]:.2f} (imu_tk {b_ref[i]}, {b[i] - b_ref[i]:+.2f} counts)")
+            self.assertLessEqual(abs(rel), 2e-4)
+            self.assertLessEqual(abs(b[i] - b_ref[i]), 2)
+        self.assertGreaterEqual(n, 36)
+        # a calibration at one temperature holds over a band around it
+        lo, hi = map(float, cal["temp_range_c"].split())
+        self.assertEqual((lo, hi), (10.0, 30.0))
+
+        # Each axis's own sensitivity: other header sensitivities, the same
+        # physical calibration (the same fit in counts, each axis converted back
+        # with its own sensitivity).
+        b2, k2, n2, cal2 = self.fit([4069, 4000, 4140])
+        self.assertEqual(n2, n)
+        for i, s in enumerate([4069, 4000, 4140]):
+            # the readers round each sample to 1 µg (0.002 counts at 4069/g): the
+            # means, and so the fit, move by that much at most
+            self.assertAlmostEqual(b2[i], b[i], delta=0.01)
+            self.assertAlmostEqual(k2[i] / k[i], 1, delta=5e-6)
+            # the file's bias in µg and scale in ppb follow that axis's sensitivity
+            bias_ug = int(cal2["bias_ug"].split()[i])
+            self.assertAlmostEqual(bias_ug, (b2[i] - 32768) * 1e6 / s, delta=1)
+            scale = int(cal2["scale_ppb"].split()[i])
+            self.assertAlmostEqual(scale, (1 / (k2[i] * s) - 1) * 1e9, delta=3)
+
+    def test_analyze_finds_the_orientations(self):
+        r = run("analyze", self.convert([4060, 4060, 4060]), "-m", "triaxial")
+        print(r.stdout[:400], r.stderr)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        n = int(re.search(r"(\d+) plateaus \(noise", r.stdout).group(1))
+        self.assertGreaterEqual(n, 30)
+
+
+class Synthetic(unittest.TestCase):
+    """Recordings with real parts' noise, rates and formats."""
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix="smamid-real.")
+
+    def tearDown(self):
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def path(self, name):
+        return os.path.join(self.dir, name)
+
+    def test_six_position_every_noise(self):
+        for n, part in enumerate(PARTS):
+            with self.subTest(noise_mg=part["noise_mg"]):
+                rng = random.Random(100 + n)
+                unit = Unit(rng, cross=False)
+                segs = schedule(rng, FACES, 30, 3, lead_move=False)
+                csv = self.path(f"six-{n}.csv")
+                write(csv, part, samples(rng, unit, part, segs))
+                out = self.path(f"six-{n}.cal")
+                r = run("calibrate", "six-position", "--from-csv", csv, "-o", out)
+                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                rows = dict((a, tuple(map(float, v))) for a, *v in re.findall(
+                    r"^\s+([xyz])\s+([-+\d.]+)\s+([\d.]+)\s+([-+\d.]+)\s+([\d.]+)\s+([\d.]+)$",
+                    r.stdout, re.M))
+                cal = read_cal(out)
+                q = quant_allowance(part)
+                for i, a in enumerate("xyz"):
+                    bias_g = int(cal["bias_ug"].split()[i]) * 1e-6
+                    scale = int(cal["scale_ppb"].split()[i]) * 1e-9
+                    sb, ss = rows[a][1] * 1e-3, rows[a][3] * 1e-6
+                    eb, es = bias_g - unit.b[i], scale - unit.s[i]
+                    print(f"{part['noise_mg']:>5} mg {part['rate']:>6} Hz {a}: bias error "
+                          f"{eb * 1e3:+.4f} mg (sigma {sb * 1e3:.4f}), scale error "
+                          f"{es * 1e6:+.1f} ppm (sigma {ss * 1e6:.1f})")
+                    # 4 of the predicted sigma (18 comparisons) with the drift that
+                    # sigma does not see (at most DRIFT sigma, rms, on each face),
+                    # plus half a count where the noise cannot dither
+                    # (quant_allowance), plus the table's rounding
+                    d = DRIFT * part["noise_mg"] * 1e-3
+                    self.assertLessEqual(abs(eb), 4 * math.hypot(sb, d) + q + 1e-6,
+                                         (a, r.stdout))
+                    self.assertLessEqual(abs(es), 4 * math.hypot(ss, d) + q + 1e-7,
+                                         (a, r.stdout))
+
+    def test_multi_position_every_noise(self):
+        for n, part in enumerate(PARTS):
+            with self.subTest(noise_mg=part["noise_mg"]):
+                rng = random.Random(200 + n)
+                unit = Unit(rng)
+                atts = [normalize([rng.gauss(0, 1) for _ in range(3)]) for _ in range(12)]
+                atts += FACES  # spread enough to see every parameter
+                rng.shuffle(atts)
+                hold = 8
+                segs = schedule(rng, atts, hold, 2, lead_move=True)  # no still start
+                csv = self.path(f"multi-{n}.csv")
+                write(csv, part, samples(rng, unit, part, segs))
+                out = self.path(f"multi-{n}.cal")
+                r = run("calibrate", "multi-position", "--from-csv", csv, "-o", out)
+                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                found = int(re.search(r"of (\d+) orientations", r.stdout).group(1))
+                self.assertEqual(found, len(atts), r.stdout)
+                cal = read_cal(out)
+                # A mean of a still stretch (the hold less the detector's 1 s) has
+                # sigma_m = noise / sqrt(samples), and the drift adds up to DRIFT
+                # sigma; nine parameters from 18 such means are known to a few of
+                # that: 6 of it, plus half a count where the noise cannot dither.
+                sm = part["noise_mg"] * 1e-3 / math.sqrt((hold - 1.5) * part["rate"])
+                lim = 6 * math.hypot(sm, DRIFT * part["noise_mg"] * 1e-3) + quant_allowance(part)
+                cross = [float(x) for x in cal["cross"].split()]
+                for i, a in enumerate("xyz"):
+                    eb = int(cal["bias_ug"].split()[i]) * 1e-6 - unit.b[i]
+                    es = int(cal["scale_ppb"].split()[i]) * 1e-9 - unit.s[i]
+                    print(f"{part['noise_mg']:>5} mg {part['rate']:>6} Hz {a}: bias error "
+                          f"{eb * 1e3:+.4f} mg, scale error {es * 1e6:+.1f} ppm "
+                          f"(limit {lim * 1e3:.4f} mg / {lim * 1e6:.0f} ppm)")
+                    self.assertLessEqual(abs(eb), lim, r.stdout)
+                    self.assertLessEqual(abs(es), lim, r.stdout)
+                for (i, j) in ((0, 1), (0, 2), (1, 2)):
+                    self.assertLessEqual(abs(cross[3 * i + j] - unit.m[i][j]), lim, r.stdout)
+
+    def test_analyze_every_noise_with_lost_samples(self):
+        # The paper's test: 17 plateaus 1 gon apart, 12 s still, 3 s to turn. A
+        # step is found when the means either side of it differ by many sigma
+        # of their difference, sigma sqrt(2 / n): for the 20-mg part at 10 Hz a
+        # 1-gon step (15.7 mg) is under 5 of them, so it is turned 5 gon a step.
+        for n, part in enumerate(PARTS):
+            sigma_diff_mg = part["noise_mg"] * math.sqrt(2 / (12 * part["rate"]))
+            step = 5 if 15.7 < 8 * sigma_diff_mg else 1
+            for drop in (0.0, 0.33):
+                with self.subTest(noise_mg=part["noise_mg"], lost=drop):
+                    rng = random.Random(300 + n)
+                    unit = Unit(rng)
+                    atts = [[math.sin(j * step * math.pi / 200), 0,
+                             math.cos(j * step * math.pi / 200)] for j in range(17)]
+                    segs = schedule(rng, atts, 12, 3, lead_move=False)
+                    csv = self.path(f"paper-{n}.csv")
+                    p = dict(part)
+                    if drop and p["clock"] == "rate":
+                        p["clock"] = "t"  # lost samples need a clock to be seen
+                    write(csv, p, samples(rng, unit, p, segs, drop))
+                    r = run("analyze", csv, "--expected-tilt", f"0:{16 * step}:{step}", "-m",
+                            "triaxial")
+                    self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                    starts = [float(t) for t in re.findall(r"^\s+\d+\s+([\d.]+)\s", r.stdout,
+                                                           re.M)]
+                    print(f"{part['noise_mg']} mg, {drop:.0%} lost: {len(starts)} plateaus, "
+                          f"{r.stderr.strip()[:120]}")
+                    self.assertEqual(len(starts), 17, r.stdout)
+                    # each plateau starts 15 s after the last: within the detector's
+                    # half window and trim (a second) of the schedule, or twice that
+                    # when a third of the samples are lost (its windows count
+                    # samples, so they span 1.5 times as long). Times from the
+                    # sample index would put plateau 16 some 80 s early.
+                    tol = 3.0 if drop else 1.5
+                    for j, t in enumerate(starts):
+                        self.assertLess(abs(t - 15 * j), tol, (j, r.stdout))
+                    if drop:
+                        self.assertIn("WARNING", r.stderr)
+                        self.assertIn("samples lost", r.stderr)
+                    else:
+                        self.assertNotIn("lost", r.stderr)
+
+    def test_nothing_still_says_what_was_measured(self):
+        part = PARTS[2]
+        rng = random.Random(5)
+        unit = Unit(rng)
+        # always turning, quickly: never a still second
+        atts = [normalize([rng.gauss(0, 1) for _ in range(3)]) for _ in range(100)]
+        segs = schedule(rng, atts, 0.1, 1, lead_move=True)
+        csv = self.path("moving.csv")
+        write(csv, part, samples(rng, unit, part, segs))
+        for args in (["calibrate", "six-position", "--from-csv", csv, "-o", self.path("m.cal")],
+                     ["calibrate", "multi-position", "--from-csv", csv, "-o", self.path("m.cal")],
+                     ["analyze", csv]):
+            r = run(*args)
+            print(r.stderr)
+            self.assertEqual(r.returncode, 5, r.stderr)
+            for what in ("noise is", "longest still stretch", "--min-still-s", "--still-k"):
+                self.assertIn(what, r.stderr)
+            self.assertFalse(os.path.exists(self.path("m.cal")))
+
+    def test_bad_recordings_name_file_and_line(self):
+        cases = {
+            "# sens_lsb_per_g = 1024\nx,y,z\n1,2,3\n": "no t_s or seq column",
+            "# sample_rate_hz = 4294967295\n# sens_lsb_per_g = 1024\nseq,x,y,z\n": ":1:",
+            "# sample_rate_hz = 40\nseq,x,y,z\n1,2,3,4\n": "need # sens_lsb_per_g",
+            "# sample_rate_hz = 40\n# sens_lsb_per_g = 1024\nseq,x,y,z\n1,2,3,4\n1,2,3,4\n":
+                ":5: seq does not increase",
+            "# sample_rate_hz = 40\n# sens_lsb_per_g = 1024\nseq,x,y,z\n1,2,3,40000\n":
+                ":4: z: whole counts",
+            "# unit = furlongs\n": ":1: unit = furlongs",
+            "# unit = g\nt_s,x,y,z\n0,1,2\n": ":3: fewer values",
+        }
+        for k, (text, want) in enumerate(cases.items()):
+            path = self.path(f"bad{k}.csv")
+            with open(path, "w") as f:
+                f.write(text)
+            r = run("analyze", path)
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn(path, r.stderr)
+            self.assertIn(want, r.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
