@@ -110,7 +110,9 @@ int smamid_atan2_ugon(int32_t y, int32_t x, int32_t *ret_ugon)
     a = smamid__atan2_quadrant(mag32(y), mag32(x));
     if (x < 0)
         a = SMAMID_UGON_HALF - a;
-    if (y < 0)
+    /* y < 0 just below the negative x axis rounds to the half turn: that is
+     * +200 gon in the documented (−200, 200] */
+    if (y < 0 && a != SMAMID_UGON_HALF)
         a = -a;
     *ret_ugon = a;
     return SMAMID_OK;

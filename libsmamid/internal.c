@@ -148,9 +148,10 @@ static struct smamid_xf xf_norm64(uint64_t m, int32_t e)
         return r;
     len = smamid__bitlen64(m);
     if (len > 32) {
-        /* Round to nearest so repeated operations do not drift downwards. */
+        /* Round to nearest so repeated operations do not drift downwards;
+         * the half is added after the shift, so m near 2^64 cannot wrap. */
         unsigned sh = len - 32;
-        uint64_t rounded = (m + ((uint64_t)1 << (sh - 1))) >> sh;
+        uint64_t rounded = (m >> sh) + ((m >> (sh - 1)) & 1u);
 
         e += (int32_t)sh;
         if (rounded >> 32) {

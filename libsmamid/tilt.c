@@ -74,7 +74,7 @@ static int32_t atan2_64(int64_t y, int64_t x)
 
     if (x < 0)
         a = SMAMID_UGON_HALF - a;
-    return y < 0 ? -a : a;
+    return y < 0 && a != SMAMID_UGON_HALF ? -a : a; /* (−200, 200], as smamid_atan2_ugon */
 }
 
 static uint64_t sumsq2(int64_t a, int64_t b)

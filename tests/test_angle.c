@@ -117,10 +117,13 @@ static void test_atan2_full_range_int32(void **state)
         if (x == 0 && y == 0)
             continue;
         assert_int_equal(smamid_atan2_ugon(y, x, &a), 0);
+        /* always in the documented (−200, 200] gon */
+        assert_true(a > -200000000 && a <= 200000000);
         if (y == 0 && x < 0)
             assert_int_equal(a, 200000000);
-        else
-            assert_true(fabsl(a - atan2l(y, x) * UGON_PER_RAD) <= MAX_ERR_UGON);
+        else /* the same angle: a turn apart only just below −200 gon */
+            assert_true(fabsl(remainderl(a - atan2l(y, x) * UGON_PER_RAD, 4e8L)) <=
+                        MAX_ERR_UGON);
     }
 }
 
@@ -141,6 +144,14 @@ static void test_exact_values(void **state)
     assert_int_equal(a, -150000000);
     assert_int_equal(smamid_atan2_ugon(1000, 1000, &a), 0);
     assert_int_equal(a, 50000000);
+    /* just below the negative x axis: −199.9999997 gon rounds to the half
+     * turn, which is +200 gon in (−200, 200], never −200 */
+    assert_int_equal(smamid_atan2_ugon(-1, -INT32_MAX, &a), 0);
+    assert_int_equal(a, 200000000);
+    assert_int_equal(smamid_atan2_ugon(-1, INT32_MIN, &a), 0);
+    assert_int_equal(a, 200000000);
+    assert_int_equal(smamid_atan2_ugon(-100, -INT32_MAX, &a), 0);
+    assert_int_equal(a, -199999997); /* −200 gon + 100/(2^31 − 1) rad: not the half turn */
     assert_int_equal(smamid_asin_ugon(0, 1000000, &a), 0);
     assert_int_equal(a, 0);
     assert_int_equal(smamid_asin_ugon(1000000, 1000000, &a), 0);

@@ -189,6 +189,72 @@ static void test_tilt_auto_picks_smallest_uncertainty(void **state)
     assert_true(m == SMAMID_TILT_UNI_H2 || m == SMAMID_TILT_BI_H2 || m == SMAMID_TILT_TRI_H2);
 }
 
+/* Every method at its singular points: where the angle's derivative is
+ * infinite (asin at ±1 g, acos at ±1 g) the uncertainty saturates at
+ * UINT32_MAX rather than wrapping to 0, and the half turn is +200 gon. */
+static void test_tilt_singular_points(void **state)
+{
+    static const struct {
+        enum smamid_tilt_method m;
+        int32_t ug[3];
+        int32_t angle; /* µgon, exact */
+        int saturated; /* σ is infinite there */
+    } pts[] = {
+        {SMAMID_TILT_UNI_H1, {1000000, 0, 0}, 100000000, 1},
+        {SMAMID_TILT_UNI_H1, {-1000000, 0, 0}, -100000000, 1},
+        {SMAMID_TILT_UNI_H2, {0, 1000000, 0}, 100000000, 1},
+        {SMAMID_TILT_UNI_V, {0, 0, 1000000}, 0, 1},
+        {SMAMID_TILT_UNI_V, {0, 0, -1000000}, 200000000, 1},
+        {SMAMID_TILT_BI_H1, {0, 0, -1000000}, 200000000, 0},
+        {SMAMID_TILT_BI_H1, {1000000, 0, 0}, 100000000, 0},
+        {SMAMID_TILT_BI_H2, {0, 0, -1000000}, 200000000, 0},
+        {SMAMID_TILT_PITCH, {1000000, 0, 0}, 100000000, 0},
+        {SMAMID_TILT_PITCH, {-1000000, 0, 0}, -100000000, 0},
+        {SMAMID_TILT_TRI_H2, {0, -1000000, 0}, -100000000, 0},
+        {SMAMID_TILT_INCLINATION, {0, 0, 1000000}, 0, 0},
+        {SMAMID_TILT_INCLINATION, {0, 0, -1000000}, 200000000, 0},
+    };
+    size_t k;
+
+    (void)state;
+    for (k = 0; k < sizeof(pts) / sizeof(pts[0]); k++) {
+        struct smamid_acc3 acc = {{pts[k].ug[0], pts[k].ug[1], pts[k].ug[2]},
+                                  {2560, 2560, 2560}};
+        int32_t a;
+        uint32_t sg;
+
+        assert_int_equal(smamid_tilt(&level_z, pts[k].m, &acc, &a, &sg), 0);
+        if (a != pts[k].angle)
+            fail_msg("point %zu: %d ugon, not %d", k, a, pts[k].angle);
+        if (pts[k].saturated)
+            assert_int_equal(sg, UINT32_MAX);
+        else
+            assert_true(sg > 0 && sg < UINT32_MAX);
+    }
+    /* a uni-axial reading a hair past 1 g is out of its domain, not 0 */
+    {
+        struct smamid_acc3 over = {{1000001, 0, 0}, {2560, 2560, 2560}};
+        int32_t a;
+        uint32_t sg;
+
+        assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_UNI_H1, &over, &a, &sg),
+                         SMAMID_EDOMAIN);
+    }
+    /* auto never takes a method whose σ is infinite: 1 mg of x and exactly
+     * 1 g of z is 0.0637 gon of tilt, not acos(1) = 0 with σ 0 */
+    {
+        struct smamid_acc3 acc = {{1000, 0, 1000000}, {2560, 2560, 2560}};
+        enum smamid_tilt_method m;
+        int32_t a;
+        uint32_t sg;
+
+        assert_int_equal(smamid_tilt_auto(&level_z, SMAMID_TILT_ABOUT_H1, &acc, &m, &a, &sg), 0);
+        assert_true(m != SMAMID_TILT_UNI_V);
+        assert_true(fabsl(a - atan2l(1000, 1e6L) * UGON_PER_RAD) < 2);
+        assert_true(sg > 0 && sg < 1000); /* 2.56 µg / 1 g: about 163 µgon */
+    }
+}
+
 static void test_tilt_change_paper_offset_method(void **state)
 {
     /* Paper eq. 5-7: the reference plateau (300 gon) carries the offset; the
@@ -279,6 +345,7 @@ int main(void)
         cmocka_unit_test(test_tilt_every_method_against_long_double),
         cmocka_unit_test(test_tilt_mounts_see_the_same_attitude),
         cmocka_unit_test(test_tilt_auto_picks_smallest_uncertainty),
+        cmocka_unit_test(test_tilt_singular_points),
         cmocka_unit_test(test_tilt_change_paper_offset_method),
         cmocka_unit_test(test_tilt_change_angle_mode),
         cmocka_unit_test(test_tilt_errors_leave_outputs_untouched),
