@@ -102,6 +102,9 @@ struct tool_series {
 /* 0, or -1 with err = "FILE:LINE: what is wrong". */
 int tool_series_read(const char *path, struct tool_series *s, char *err, size_t errlen);
 void tool_series_free(struct tool_series *s);
+/* Apply a calibration to every sample, at its temperature (the calibration's
+ * own when the file has none). 0, or a negative smamid_error. */
+int tool_series_calibrate(struct tool_series *s, const struct smamid_cal *cal);
 /* "FILE: N samples at R Hz over T s" on stdout; lost samples, loudly, on stderr. */
 void tool_series_report(const char *prog, const char *path, const struct tool_series *s);
 

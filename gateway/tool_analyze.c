@@ -302,20 +302,24 @@ int tool_analyze(int argc, char **argv)
                                          {"plot", required_argument, NULL, 'o'},
                                          {"min-still-s", required_argument, NULL, 's'},
                                          {"still-k", required_argument, NULL, 'k'},
+                                         {"cal", required_argument, NULL, 'c'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     static struct analysis a;
     struct tool_still_cfg still = {TOOL_STILL_K_DEFAULT, 5};
     struct tool_still_info info;
     struct tool_series rec;
-    const char *plot_out = NULL;
+    const char *plot_out = NULL, *cal_path = NULL;
     char err[512];
     int c, rc, ex = TOOL_OK;
 
     memset(&a, 0, sizeof(a));
     parse_methods("x,z,biaxial,triaxial", &a);
-    while ((c = getopt_long(argc, argv, "e:t:m:o:s:k:h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "e:t:m:o:s:k:c:h", opts, NULL)) != -1) {
         switch (c) {
+        case 'c':
+            cal_path = optarg;
+            break;
         case 'e':
         case 't':
             if (parse_expected(optarg, c == 'e', &a) != 0)
@@ -351,7 +355,8 @@ int tool_analyze(int argc, char **argv)
                    "  -o, --plot OUT.svg        the figures, drawn by gnuplot\n"
                    "  -s, --min-still-s S       shortest plateau (default 5)\n"
                    "  -k, --still-k K           a plateau's variance stays under K x the\n"
-                   "                            sensor's own noise (default 6)\n");
+                   "                            sensor's own noise (default 6)\n"
+                   "  -c, --cal FILE            apply this calibration file first\n");
             return TOOL_OK;
         default:
             fprintf(stderr, "smamid analyze: see smamid analyze --help\n");
@@ -367,6 +372,22 @@ int tool_analyze(int argc, char **argv)
         return TOOL_USAGE;
     }
     tool_series_report("smamid analyze", argv[optind], &rec);
+    if (cal_path != NULL) {
+        struct smamid_cal cal;
+
+        if (gw_calfile_load(cal_path, &cal, err, sizeof(err)) != 0) {
+            fprintf(stderr, "smamid analyze: %s\n", err);
+            tool_series_free(&rec);
+            return TOOL_USAGE;
+        }
+        rc = tool_series_calibrate(&rec, &cal);
+        if (rc != SMAMID_OK) {
+            fprintf(stderr, "smamid analyze: %s: %s\n", cal_path, smamid_strerror(rc));
+            tool_series_free(&rec);
+            return TOOL_USAGE;
+        }
+        printf("calibrated with %s\n", cal_path);
+    }
     rc = tool_still_find(&rec, &still, a.iv, MAX_PLATEAUS, &a.n, &info);
     if (rc != SMAMID_OK) {
         fprintf(stderr, "smamid analyze: %s: %s\n", argv[optind],

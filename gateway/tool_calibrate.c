@@ -54,6 +54,7 @@ struct cal_opts {
     double band_c;           /* valid range: the test temperature ± this ... */
     int have_range;          /* ... unless the operator declared one */
     double range_c[2];
+    const char *cross_from;  /* a multi-position file whose cross-axis terms to keep */
 };
 
 /* The range a calibration made at one temperature is valid over: what the
@@ -121,6 +122,25 @@ static int finish(const struct sixpos *s, const char *out, const char *unit_name
         return TOOL_NO_RESULT;
     }
     set_range(o, ret_cal);
+    if (o->cross_from != NULL) {
+        /* The six faces fix bias and scale but cannot see the cross-axis
+         * terms (on a real consumer part they left 1 gon of tilt at level):
+         * a multi-position fit of the same unit supplies them. */
+        struct smamid_cal mp;
+
+        if (gw_calfile_load(o->cross_from, &mp, err, sizeof(err)) != 0) {
+            fprintf(stderr, "smamid calibrate: %s\n", err);
+            return TOOL_USAGE;
+        }
+        if (!(mp.flags & SMAMID_CAL_HAS_CROSS)) {
+            fprintf(stderr, "smamid calibrate: %s has no cross-axis terms (make it with "
+                            "calibrate multi-position)\n", o->cross_from);
+            return TOOL_USAGE;
+        }
+        memcpy(ret_cal->cross_q30, mp.cross_q30, sizeof(ret_cal->cross_q30));
+        ret_cal->flags |= SMAMID_CAL_HAS_CROSS;
+        printf("\ncross-axis terms from %s\n", o->cross_from);
+    }
     if (smamid_cal_check(ret_cal) != SMAMID_OK) {
         fprintf(stderr, "smamid calibrate: --temp-range-c %.1f %.1f does not hold the test's "
                 "%.2f °C\n", o->range_c[0], o->range_c[1], temp / 1000.0);
@@ -716,6 +736,7 @@ int tool_calibrate(int argc, char **argv)
                                          {"temp-c", required_argument, NULL, 't'},
                                          {"temp-band-c", required_argument, NULL, 'B'},
                                          {"temp-range-c", required_argument, NULL, 'R'},
+                                         {"cross-from", required_argument, NULL, 'X'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     struct tool_bus b;
@@ -724,7 +745,7 @@ int tool_calibrate(int argc, char **argv)
     /* imu_tk keeps stretches of 1 s for its many orientations; a face of the
      * six-position test is held far longer */
     struct cal_opts o = {{TOOL_STILL_K_DEFAULT, strcmp(kind, "multi-position") == 0 ? 1 : 5},
-                         20, 10, 0, {0, 0}};
+                         20, 10, 0, {0, 0}, NULL};
     int c, write_unit = 0;
 
     tool_bus_defaults(&b);
@@ -758,12 +779,14 @@ int tool_calibrate(int argc, char **argv)
                 "                       none (default 20)\n"
                 "  -B, --temp-band-c B  the calibration holds over the test temperature +- B\n"
                 "                       (default 10; the gateway flags readings outside it)\n"
-                "  -R, --temp-range-c LO,HI  the range it holds over, declared instead\n");
+                "  -R, --temp-range-c LO,HI  the range it holds over, declared instead\n"
+                "  -X, --cross-from FILE  six-position: keep the cross-axis terms of this\n"
+                "                       multi-position calibration of the same unit\n");
         return f == stdout ? TOOL_OK : TOOL_USAGE;
     }
     argc--;
     argv++;
-    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "o:s:F:wS:m:k:t:B:R:h", opts, NULL)) !=
+    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "o:s:F:wS:m:k:t:B:R:X:h", opts, NULL)) !=
            -1) {
         int rc = tool_bus_option(&b, c, optarg);
 
@@ -807,6 +830,9 @@ int tool_calibrate(int argc, char **argv)
                 fprintf(stderr, "smamid calibrate: --temp-band-c %s: 0..200 °C\n", optarg);
                 return TOOL_USAGE;
             }
+            break;
+        case 'X':
+            o.cross_from = optarg;
             break;
         case 'R': {
             char tail;

@@ -386,6 +386,30 @@ void tool_series_free(struct tool_series *s)
     memset(s, 0, sizeof(*s));
 }
 
+int tool_series_calibrate(struct tool_series *s, const struct smamid_cal *cal)
+{
+    struct smamid_cal_prep prep;
+    int32_t prepared_for = 0;
+    size_t k;
+    int have = 0;
+
+    for (k = 0; k < s->n; k++) {
+        int32_t t = s->has_temp ? s->temp_mdegc[k] : cal->ref_temp_mdegc, out[3];
+
+        if (!have || t != prepared_for) {
+            int rc = smamid_cal_prepare(cal, t, &prep);
+
+            if (rc < 0)
+                return rc;
+            prepared_for = t;
+            have = 1;
+        }
+        smamid_cal_apply(&prep, s->ug[k], out);
+        memcpy(s->ug[k], out, sizeof(out));
+    }
+    return SMAMID_OK;
+}
+
 void tool_series_report(const char *prog, const char *path, const struct tool_series *s)
 {
     double span = s->n ? s->t_s[s->n - 1] - s->t_s[0] : 0;

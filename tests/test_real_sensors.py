@@ -393,6 +393,44 @@ class Synthetic(unittest.TestCase):
                     else:
                         self.assertNotIn("lost", r.stderr)
 
+    def test_six_position_with_cross_axis_terms(self):
+        """The six faces cannot see the cross-axis terms; a multi-position fit
+        of the same unit supplies them (--cross-from), and analyze --cal then
+        gives each plateau's absolute pitch within a few mgon instead of the
+        0.6 gon the terms leave."""
+        part = PARTS[1]
+        rng = random.Random(42)
+        unit = Unit(rng)
+        unit.m[0][2] = 0.01  # x sees 1 % of z: 0.64 gon of pitch at level
+        atts = [normalize([rng.gauss(0, 1) for _ in range(3)]) for _ in range(12)] + FACES
+        rng.shuffle(atts)
+        multi, six, paper = self.path("m.csv"), self.path("s.csv"), self.path("p.csv")
+        write(multi, part, samples(rng, unit, part, schedule(rng, atts, 8, 2, True)))
+        write(six, part, samples(rng, unit, part, schedule(rng, FACES, 30, 3, False)))
+        tilts = [[math.sin(j * math.pi / 200), 0, math.cos(j * math.pi / 200)] for j in range(9)]
+        write(paper, part, samples(rng, unit, part, schedule(rng, tilts, 12, 3, False)))
+        r = run("calibrate", "multi-position", "--from-csv", multi, "-o", self.path("m.cal"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        r = run("calibrate", "six-position", "--from-csv", six, "-o", self.path("s.cal"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        r = run("calibrate", "six-position", "--from-csv", six, "-o", self.path("sx.cal"),
+                "--cross-from", self.path("m.cal"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("cross-axis terms from", r.stdout)
+        worst = {}
+        for cal in ("s.cal", "sx.cal"):
+            r = run("analyze", paper, "--cal", self.path(cal), "-m", "triaxial")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            pitch = [float(p) for p in re.findall(r"^\s+\d+\s+[\d.]+\s+(-?[\d.]+)\s", r.stdout,
+                                                  re.M)]
+            self.assertEqual(len(pitch), 9, r.stdout)
+            worst[cal] = max(abs(p - j) for j, p in enumerate(pitch))
+        print(f"worst |pitch - truth|: six-position alone {worst['s.cal']:.4f} gon, with the "
+              f"multi-position cross-axis terms {worst['sx.cal']:.4f} gon")
+        self.assertGreater(worst["s.cal"], 0.5)
+        # 2 mg over 12 s at 100 Hz: 0.02 mg, 1.2 mgon; the fit's terms to a few of that
+        self.assertLess(worst["sx.cal"], 0.02)
+
     def test_nothing_still_says_what_was_measured(self):
         part = PARTS[2]
         rng = random.Random(5)
