@@ -127,10 +127,15 @@ int main(void)
             struct smamid_acc3 r0, rk;
 
             for (a = 0; a < 3; a++) {
+                /* a tenth of a count of noise cannot dither the converter:
+                 * the plateau means keep up to half a count of rounding,
+                 * which the library's rule counts (std/√n alone said ±0.0000) */
                 r0.ug[a] = iv[0].axis[a].mean_ug;
-                r0.sigma_ug_q8[a] = iv[0].axis[a].sem_ug_q8;
+                smamid_sem_quantized(iv[0].axis[a].std_ug_q8, iv[0].axis[a].count,
+                                     smamid_conv_step_ug_q8(&conv), &r0.sigma_ug_q8[a]);
                 rk.ug[a] = iv[k].axis[a].mean_ug;
-                rk.sigma_ug_q8[a] = iv[k].axis[a].sem_ug_q8;
+                smamid_sem_quantized(iv[k].axis[a].std_ug_q8, iv[k].axis[a].count,
+                                     smamid_conv_step_ug_q8(&conv), &rk.sigma_ug_q8[a]);
             }
             printf("  %4d   %6.3f   |", 300 - k, (double)k);
             for (m = 0; m < NMETHODS; m++) {

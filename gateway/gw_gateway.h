@@ -23,6 +23,7 @@ struct gw_unit_rt {
     double backoff_s, next_try;
     uint32_t last_window_seq;
     int have_last, identity_ok;
+    uint16_t sens_lsb_per_g[3]; /* from the identity: one count, for the σ */
     struct gw_unit_persist persist;
     /* windows merged for `average` */
     int avg_n;
@@ -68,9 +69,12 @@ void gw_iso8601(int64_t ms, char *buf, size_t n);
 struct cJSON;
 struct cJSON *gw_json_head(const char *schema, const struct gw_unit_rt *u, int64_t now_ms);
 
-/* Standard uncertainty of a window mean, µg Q8: std/√n with the 12-bit
- * quantization floor (docs/gateway.md, Processing). */
-uint32_t gw_mean_sigma_q8(double std_ug, uint32_t n, double lsb_ug);
+/* The standard uncertainty of each axis's window mean, µg Q8: the library's
+ * one rule (smamid_sem_quantized), one count being the unit's own
+ * sensitivity (docs/gateway.md, Processing). */
+struct smamid_reg_window;
+void gw_window_sigma(const struct smamid_reg_window *w, const uint16_t sens_lsb_per_g[3],
+                     uint32_t ret_sigma_ug_q8[3]);
 
 int64_t gw_now_ms(void);
 double gw_mono(void);

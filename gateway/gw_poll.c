@@ -170,6 +170,7 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
             return;
         }
         u->identity_ok = 1;
+        memcpy(u->sens_lsb_per_g, id.sens_lsb_per_g, sizeof(u->sens_lsb_per_g));
     }
 
     /* At most one retry, and not after a timeout: a unit that does not answer

@@ -80,16 +80,21 @@ static enum smamid_tilt_method fixed_method(const struct gw_unit_cfg *c)
     }
 }
 
-/* Standard uncertainty of a window mean, µg Q8: std/√n, with a floor for
- * the 12-bit quantization. Noise well below one LSb does not dither the
- * converter, so averaging cannot remove the rounding (up to ½ LSb): then the
- * floor is LSb/√12 for the mean itself. */
-uint32_t gw_mean_sigma_q8(double std_ug, uint32_t n, double lsb_ug)
+void gw_window_sigma(const struct smamid_reg_window *w, const uint16_t sens_lsb_per_g[3],
+                     uint32_t ret_sigma_ug_q8[3])
 {
-    double q2 = lsb_ug * lsb_ug / 12.0;
-    double var = std_ug * std_ug / n + (std_ug < lsb_ug ? q2 : q2 / n);
+    int i;
 
-    return (uint32_t)lround(sqrt(var) * 256);
+    for (i = 0; i < 3; i++) {
+        struct smamid_conv conv;
+        /* a unit that reported no sensitivity: its nominal 12-bit one */
+        uint32_t sens = sens_lsb_per_g != NULL && sens_lsb_per_g[i] ? sens_lsb_per_g[i] : 1024u;
+
+        if (smamid_conv_init(&conv, sens) != SMAMID_OK)
+            smamid_conv_init(&conv, 1024u);
+        smamid_sem_quantized(w->std_ug_q8[i], w->count ? w->count : 1u,
+                             smamid_conv_step_ug_q8(&conv), &ret_sigma_ug_q8[i]);
+    }
 }
 
 static int add_vec(cJSON *o, const char *name, const double v[3])
@@ -163,7 +168,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     int32_t raw[3], cal[3], angle, change;
     uint32_t sigma, sigma_change;
     uint64_t seq;
-    double lsb = 1e6 / 1024.0, mean_g[3], std_g[3], max_std = 0;
+    double mean_g[3], std_g[3], max_std = 0;
     char when[40], tp[256], *json;
     struct gw_alarm_obs obs;
     cJSON *o, *q;
@@ -177,11 +182,11 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         gw_log(LOG_ERR, "unit %s: calibration cannot be applied", c->name);
         return -1;
     }
+    gw_window_sigma(w, u->sens_lsb_per_g, acc.sigma_ug_q8);
     for (i = 0; i < 3; i++) {
         double std = w->std_ug_q8[i] / 256.0;
 
         acc.ug[i] = cal[i];
-        acc.sigma_ug_q8[i] = gw_mean_sigma_q8(std, w->count, lsb);
         mean_g[i] = cal[i] / 1e6;
         std_g[i] = std / 1e6;
         if (std > max_std)

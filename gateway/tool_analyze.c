@@ -98,8 +98,8 @@ static void acc_of(const struct smamid_static_interval *iv, const struct tool_se
 
     for (i = 0; i < 3; i++) {
         acc->ug[i] = iv->axis[i].mean_ug;
-        acc->sigma_ug_q8[i] = gw_mean_sigma_q8(iv->axis[i].std_ug_q8 / 256.0, iv->axis[i].count,
-                                               r->step_ug[i]);
+        smamid_sem_quantized(iv->axis[i].std_ug_q8, iv->axis[i].count,
+                             (uint32_t)lround(r->step_ug[i] * 256), &acc->sigma_ug_q8[i]);
     }
 }
 

@@ -74,6 +74,7 @@ static void set_range(const struct cal_opts *o, struct smamid_cal *cal)
 
 struct sixpos {
     struct smamid_stats st[6][3]; /* per face, per axis */
+    uint32_t step_q8[3];          /* one count, µg Q8: the σ's rounding; 0 for data in g */
     int64_t temp_sum_mdegc;
     uint64_t temp_n;
     int have[6];
@@ -111,7 +112,7 @@ static int finish(const struct sixpos *s, const char *out, const char *unit_name
                 down[i] = s->st[f][i];
         }
     }
-    rc = smamid_sixpos_solve(up, down, SMAMID_SIXPOS_SPECIFIC_FORCE, &res);
+    rc = smamid_sixpos_solve(up, down, SMAMID_SIXPOS_SPECIFIC_FORCE, s->step_q8, &res);
     if (rc != SMAMID_OK) {
         fprintf(stderr, "smamid calibrate: the six faces give no calibration: %s\n",
                 smamid_strerror(rc));
@@ -251,6 +252,8 @@ static int sixpos_from_csv(const char *path, const char *out, const struct cal_o
     rc = still_of(path, o, &rec, iv, &n, &info);
     if (rc != TOOL_OK)
         return rc;
+    for (f = 0; f < 3; f++)
+        s->step_q8[f] = (uint32_t)lround(rec.step_ug[f] * 256);
     /* the longest still stretch on each face */
     for (k = 0; k < n; k++) {
         double m[3] = {iv[k].axis[0].mean_ug, iv[k].axis[1].mean_ug, iv[k].axis[2].mean_ug};
@@ -459,6 +462,8 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
         return TOOL_FAILED;
     }
     memset(&s, 0, sizeof(s));
+    for (i = 0; i < 3; i++)
+        s.step_q8[i] = smamid_conv_step_ug_q8(&l.conv[i]);
     printf("six-position calibration of unit %d (serial %lu): %.0f s on each face\n", b->unit,
            (unsigned long)l.id.serial, (double)total / l.id.sample_rate_hz);
     for (f = 0; f < 6 && ex == TOOL_OK;) {

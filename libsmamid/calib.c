@@ -279,7 +279,8 @@ int smamid_cal_unpack(const uint8_t *buf, size_t len, struct smamid_cal *ret_cal
 /* --- six-position test ------------------------------------------------------ */
 
 int smamid_sixpos_solve(const struct smamid_stats up[3], const struct smamid_stats down[3],
-                        enum smamid_sixpos_convention conv, struct smamid_sixpos_result *ret)
+                        enum smamid_sixpos_convention conv, const uint32_t step_ug_q8[3],
+                        struct smamid_sixpos_result *ret)
 {
     struct smamid_sixpos_result r;
     const int64_t half_g_q16 = (G_UG / 2) << 16;
@@ -294,7 +295,7 @@ int smamid_sixpos_solve(const struct smamid_stats up[3], const struct smamid_sta
     for (i = 0; i < 3; i++) {
         int64_t mu, md, span;
         uint64_t vu, vd, nu = up[i].count, nd = down[i].count, pooled;
-        struct smamid_xf sigma, k;
+        struct smamid_xf sigma;
 
         if (nu < 2 || nd < 2)
             return SMAMID_ETOOFEW;
@@ -331,14 +332,24 @@ int smamid_sixpos_solve(const struct smamid_stats up[3], const struct smamid_sta
 
             r.noise_ug_q8[i] = sd > UINT32_MAX ? UINT32_MAX : (uint32_t)sd;
         }
-        /* σ_b = σ/2 · √(1/nu + 1/nd), σ_s = σ/(2g) · √(1/nu + 1/nd) */
-        sigma = smamid__xf_from_u64(r.noise_ug_q8[i]);
-        k = smamid__xf_sqrt(smamid__xf_div(smamid__xf_from_u64(nu + nd),
-                                           smamid__xf_from_u64(nu * nd)));
-        r.bias_sigma_ug_q8[i] = smamid__xf_to_u32(smamid__xf_shl(smamid__xf_mul(sigma, k), -1));
+        /* σ_b = √(σ_up² + σ_dn²)/2, σ_s = √(σ_up² + σ_dn²)/(2g), each face's
+         * mean with its own rounding (smamid_sem_quantized: a face whose noise
+         * cannot dither the converter is off by up to half a count, however
+         * long it is held) */
+        {
+            uint32_t su, sd2, step = step_ug_q8 != NULL ? step_ug_q8[i] : 0u;
+            struct smamid_xf a, b;
+
+            smamid_sem_quantized(r.noise_ug_q8[i], (uint32_t)nu, step, &su);
+            smamid_sem_quantized(r.noise_ug_q8[i], (uint32_t)nd, step, &sd2);
+            a = smamid__xf_from_u64(su);
+            b = smamid__xf_from_u64(sd2);
+            sigma = smamid__xf_sqrt(smamid__xf_add(smamid__xf_mul(a, a), smamid__xf_mul(b, b)));
+        }
+        r.bias_sigma_ug_q8[i] = smamid__xf_to_u32(smamid__xf_shl(sigma, -1));
         /* (σ_q8 / 256) · 10^9 / (2 · 10^6) = σ_q8 · 500 / 256 */
-        r.scale_sigma_ppb[i] = smamid__xf_to_u32(smamid__xf_shl(
-            smamid__xf_mul(smamid__xf_mul(sigma, k), smamid__xf_from_u64(500)), -8));
+        r.scale_sigma_ppb[i] =
+            smamid__xf_to_u32(smamid__xf_shl(smamid__xf_mul(sigma, smamid__xf_from_u64(500)), -8));
     }
     *ret = r;
     return SMAMID_OK;

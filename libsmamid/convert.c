@@ -100,3 +100,9 @@ int smamid_counts3_to_ug(const struct smamid_conv conv[3], const int32_t counts[
         ret_ug[i] = counts_to_ug(&conv[i], counts[i]);
     return SMAMID_OK;
 }
+
+uint32_t smamid_conv_step_ug_q8(const struct smamid_conv *conv)
+{
+    /* gain is µg per count in Q32: Q8 is 24 bits less, rounded */
+    return conv == NULL ? 0u : (uint32_t)((conv->gain_ug_q32 + (UINT64_C(1) << 23)) >> 24);
+}

@@ -158,3 +158,67 @@ int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *
     *ret = r;
     return SMAMID_OK;
 }
+
+/* E[(mean − truth)²] that averaging leaves, in units of q², for a Gaussian
+ * noise of u counts read through a rounding converter, averaged over where
+ * the truth sits between two codes: the Fourier series of the rounding error
+ * (Widrow & Kollár, Quantization Noise, 2008, ch. 5),
+ *     B(u) = Σ_k exp(−4π²k²u²) / (2π²k²),   B(0) = 1/12,
+ * at u = i/64, i = 0..40, in Q32 (from a 200-term double sum; B(0) exact).
+ * From u = 0.625 on it is under 1e-8 q²: no term. */
+static const uint32_t quant_bias_q32[41] = {
+    357913941, 321100395, 286384001, 253764759, 223242669, 194817731, 168489945, 144259311,
+    122125827, 102089421, 84149158,  68299351,  54519618,  42760177,  32928951,  24887150,
+    18455153,  13425911,  9581260,   6707179,   4605634,   3102192,   2049636,   1328352,
+    844458,    526588,    322101,    193260,    113742,    65664,     37184,     20655,
+    11254,     6015,      3153,      1622,      818,       405,       196,       94,
+    44};
+
+/* The noise estimate is lowered by this share of a count before B is taken
+ * (Q16, 0.11): Sheppard's √(s² − q²/12) overstates the noise of a window
+ * that holds only two or three codes, and B falls steeply with it. 0.11 is
+ * the margin for which a Monte Carlo of 0.05 to 10 counts of noise, windows
+ * of 40 and 400 samples, covers 95 ± 2 % of means within 2σ from 0.7 count
+ * of noise up, 97 % at half a count and at least 95 % below
+ * (tests/test_stats.c; 0.05 covers only 83 % at 0.1 count). */
+#define NOISE_MARGIN_Q16 7209u
+
+int smamid_sem_quantized(uint32_t std_ug_q8, uint32_t n, uint32_t step_ug_q8,
+                         uint32_t *ret_sigma_ug_q8)
+{
+    struct smamid_xf s, var, q, b;
+    uint32_t u_q16 = 0, i, f;
+    uint64_t bq32;
+
+    if (ret_sigma_ug_q8 == NULL)
+        return SMAMID_ENULL;
+    if (n == 0)
+        return SMAMID_ETOOFEW;
+    s = smamid__xf_from_u64(std_ug_q8);
+    var = smamid__xf_div(smamid__xf_mul(s, s), smamid__xf_from_u64(n));
+    if (step_ug_q8 != 0) {
+        struct smamid_u128 s2 = smamid__u128_mul64(std_ug_q8, std_ug_q8);
+        struct smamid_u128 q2_12 = smamid__u128_mul64(step_ug_q8, step_ug_q8);
+
+        q = smamid__xf_from_u64(step_ug_q8);
+        /* q²/12 by an exact 128-bit divide, then the noise in counts, u */
+        q2_12 = smamid__u128_div64(q2_12, 12u, NULL);
+        if (s2.hi > q2_12.hi || (s2.hi == q2_12.hi && s2.lo > q2_12.lo)) {
+            struct smamid_xf r = smamid__xf_sqrt(smamid__xf_from_u128(smamid__u128_sub(s2, q2_12)));
+            uint32_t r_q16 = smamid__xf_to_u32(smamid__xf_shl(smamid__xf_div(r, q), 16));
+
+            u_q16 = r_q16 > NOISE_MARGIN_Q16 ? r_q16 - NOISE_MARGIN_Q16 : 0u;
+        }
+        i = u_q16 >> 10; /* 64ths of a count */
+        f = u_q16 & 1023u;
+        if (i < 40u) {
+            bq32 = quant_bias_q32[i] -
+                   (((uint64_t)(quant_bias_q32[i] - quant_bias_q32[i + 1u]) * f) >> 10);
+            b = smamid__xf_shl(smamid__xf_mul(smamid__xf_mul(q, q), smamid__xf_from_u64(bq32)),
+                               -32);
+            var = smamid__xf_add(var, b);
+        }
+    }
+    *ret_sigma_ug_q8 = smamid__xf_to_u32(smamid__xf_sqrt(var));
+    return SMAMID_OK;
+}

@@ -238,7 +238,7 @@ static void test_sixpos_paper_equations_worked_by_hand(void **state)
         face(&up[i], -999000, 100, 4);
         face(&dw[i], 1003000, 100, 4);
     }
-    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_PAPER, &r), 0);
+    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_PAPER, NULL, &r), 0);
     for (i = 0; i < 3; i++) {
         assert_int_equal(r.bias_ug[i], 2000);
         assert_int_equal(r.scale_ppb[i], 1000000);
@@ -262,13 +262,14 @@ static void test_sixpos_specific_force_convention(void **state)
         face(&up[i], 1003000 - 1000 * i, 50, 1000);
         face(&dw[i], -999000 - 1000 * i, 50, 1000);
     }
-    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_SPECIFIC_FORCE, &r), 0);
+    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_SPECIFIC_FORCE, NULL, &r), 0);
     for (i = 0; i < 3; i++) {
         assert_int_equal(r.bias_ug[i], 2000 - 1000 * i);
         assert_int_equal(r.scale_ppb[i], 1000000);
     }
     /* and the paper's convention refuses those faces: they are the wrong way up */
-    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_PAPER, &r), SMAMID_EWRONGFACE);
+    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_PAPER, NULL, &r),
+                     SMAMID_EWRONGFACE);
 
     assert_int_equal(smamid_sixpos_to_cal(&r, 21500, &c), 0);
     assert_int_equal(c.axis[1].bias_ug, 1000);
@@ -298,13 +299,14 @@ static void test_sixpos_errors(void **state)
     }
     memset(&r, 0x33, sizeof(r));
     face(&dw[2], -1000000, 10, 1);
-    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_SPECIFIC_FORCE, &r), SMAMID_ETOOFEW);
+    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_SPECIFIC_FORCE, NULL, &r),
+                     SMAMID_ETOOFEW);
     face(&dw[2], 30000, 10, 10); /* axis lying flat, not pointing down */
-    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_SPECIFIC_FORCE, &r),
+    assert_int_equal(smamid_sixpos_solve(up, dw, SMAMID_SIXPOS_SPECIFIC_FORCE, NULL, &r),
                      SMAMID_EWRONGFACE);
-    assert_int_equal(smamid_sixpos_solve(up, dw, (enum smamid_sixpos_convention)4, &r),
+    assert_int_equal(smamid_sixpos_solve(up, dw, (enum smamid_sixpos_convention)4, NULL, &r),
                      SMAMID_EINVAL);
-    assert_int_equal(smamid_sixpos_solve(NULL, dw, SMAMID_SIXPOS_PAPER, &r), SMAMID_ENULL);
+    assert_int_equal(smamid_sixpos_solve(NULL, dw, SMAMID_SIXPOS_PAPER, NULL, &r), SMAMID_ENULL);
     {
         struct smamid_sixpos_result ref;
 

@@ -296,7 +296,6 @@ class Synthetic(unittest.TestCase):
                     r"^\s+([xyz])\s+([-+\d.]+)\s+([\d.]+)\s+([-+\d.]+)\s+([\d.]+)\s+([\d.]+)$",
                     r.stdout, re.M))
                 cal = read_cal(out)
-                q = quant_allowance(part)
                 for i, a in enumerate("xyz"):
                     bias_g = int(cal["bias_ug"].split()[i]) * 1e-6
                     scale = int(cal["scale_ppb"].split()[i]) * 1e-9
@@ -305,15 +304,13 @@ class Synthetic(unittest.TestCase):
                     print(f"{part['noise_mg']:>5} mg {part['rate']:>6} Hz {a}: bias error "
                           f"{eb * 1e3:+.4f} mg (sigma {sb * 1e3:.4f}), scale error "
                           f"{es * 1e6:+.1f} ppm (sigma {ss * 1e6:.1f})")
-                    # 4 of the predicted sigma (18 comparisons) with the drift that
-                    # sigma does not see (at most DRIFT sigma, rms, on each face),
-                    # plus half a count where the noise cannot dither
-                    # (quant_allowance), plus the table's rounding
+                    # 4 of the predicted sigma (18 comparisons; it counts the
+                    # rounding a noise below one count leaves, smamid_sem_quantized)
+                    # with the drift that sigma does not see (at most DRIFT sigma,
+                    # rms, on each face), plus the table's rounding
                     d = DRIFT * part["noise_mg"] * 1e-3
-                    self.assertLessEqual(abs(eb), 4 * math.hypot(sb, d) + q + 1e-6,
-                                         (a, r.stdout))
-                    self.assertLessEqual(abs(es), 4 * math.hypot(ss, d) + q + 1e-7,
-                                         (a, r.stdout))
+                    self.assertLessEqual(abs(eb), 4 * math.hypot(sb, d) + 1e-6, (a, r.stdout))
+                    self.assertLessEqual(abs(es), 4 * math.hypot(ss, d) + 1e-7, (a, r.stdout))
 
     def test_multi_position_every_noise(self):
         for n, part in enumerate(PARTS):

@@ -9,6 +9,14 @@
 #include "smamid/convert.h"
 #include "smamid/error.h"
 #include "smamid/stats.h"
+#include "mc.h"
+
+#ifndef SEED
+#define SEED 0x5EEDu
+#endif
+#ifndef TRIALS
+#define TRIALS 2000
+#endif
 
 static uint32_t lcg(uint32_t *s)
 {
@@ -174,6 +182,76 @@ static void test_stats_merge_equals_single_pass(void **state)
     assert_int_equal(ra.mean_ug, rb.mean_ug);
 }
 
+/* The quantization-aware σ of a mean, by its limits: no step is s/√n; a
+ * constant window is q/√12 whatever n; noise far above a count is s/√n. */
+static void test_sem_quantized_limits(void **state)
+{
+    uint32_t sg;
+
+    (void)state;
+    assert_int_equal(smamid_sem_quantized(256000, 100, 0, &sg), 0);
+    assert_int_equal(sg, 25600); /* 1000 µg / √100 */
+    assert_int_equal(smamid_sem_quantized(0, 1000, 250000, &sg), 0);
+    /* 976.5625 µg / √12 = 281.909 µg */
+    assert_true(fabs(sg / 256.0 - 976.5625 / sqrt(12.0)) < 0.01);
+    assert_int_equal(smamid_sem_quantized(0, 1, 250000, &sg), 0);
+    assert_true(fabs(sg / 256.0 - 976.5625 / sqrt(12.0)) < 0.01);
+    /* 5 counts of noise: the rounding is in s and averages out */
+    assert_int_equal(smamid_sem_quantized(5 * 250000, 400, 250000, &sg), 0);
+    assert_true(fabs(sg / 256.0 - 5 * 976.5625 / 20) < 0.01);
+    assert_int_equal(smamid_sem_quantized(UINT32_MAX, 1, 250000, &sg), 0);
+    assert_true(sg >= UINT32_MAX - 256u);
+    assert_int_equal(smamid_sem_quantized(100, 0, 250000, &sg), SMAMID_ETOOFEW);
+    assert_int_equal(smamid_sem_quantized(100, 10, 250000, NULL), SMAMID_ENULL);
+}
+
+/* Monte Carlo: means of 40 and 400 samples of a 12-bit part (1024 LSb/g), the
+ * truth anywhere between two codes, with 0.05 to 10 counts of noise. From
+ * 0.7 count of noise up the error is Gaussian and 95 ± 2 % of means fall
+ * within 2σ; below, the error is bounded by half a count and σ is its RMS:
+ * at least 93 %, and up to all of them (97 % at half a count, where the
+ * estimate's margin still shows; 20 000 trials of another seed agree). The old rule, s/√n, covered 1 to 10 %
+ * at 0.05 to 0.1 count (issue 10: error/σ from 8 to 6000). */
+static void test_sem_quantized_covers_the_truth(void **state)
+{
+    static const double noise[] = {0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1, 2, 5, 10};
+    static const uint32_t sizes[] = {40, 400};
+    struct mc_rng rng = {SEED};
+    struct smamid_conv conv;
+    size_t a, b;
+
+    (void)state;
+    smamid_conv_init(&conv, 1024);
+    for (b = 0; b < 2; b++)
+        for (a = 0; a < sizeof(noise) / sizeof(noise[0]); a++) {
+            const int trials = TRIALS;
+            int t, inside = 0, inside_old = 0;
+            double cov;
+
+            for (t = 0; t < trials; t++) {
+                double truth = 1e6 * (0.2 + 0.1 * mc_uniform(&rng)); /* anywhere in 100 codes */
+                struct smamid_stats st;
+                struct smamid_stats_result r;
+                uint32_t sg;
+
+                mc_window(&rng, &conv, truth, noise[a], sizes[b], &st);
+                smamid_stats_get(&st, &r);
+                assert_int_equal(smamid_sem_quantized(r.std_ug_q8, r.count, mc_step_q8(&conv),
+                                                      &sg), 0);
+                inside += fabs(r.mean_ug - truth) <= 2 * sg / 256.0;
+                inside_old += fabs(r.mean_ug - truth) <= 2 * r.sem_ug_q8 / 256.0;
+            }
+            cov = (double)inside / trials;
+            print_message("noise %5.2f counts, n %3u: %5.1f %% within 2 sigma (s/sqrt(n): "
+                          "%5.1f %%)\n", noise[a], sizes[b], 100 * cov,
+                          100.0 * inside_old / trials);
+            if (noise[a] >= 0.7)
+                assert_true(cov >= 0.93 && cov <= 0.97);
+            else
+                assert_true(cov >= 0.93);
+        }
+}
+
 static void test_stats_errors(void **state)
 {
     struct smamid_stats st, full;
@@ -207,6 +285,8 @@ int main(void)
         cmocka_unit_test(test_stats_2pow24_samples_at_int32_extremes),
         cmocka_unit_test(test_stats_mean_keeps_sub_lsb_precision),
         cmocka_unit_test(test_stats_merge_equals_single_pass),
+        cmocka_unit_test(test_sem_quantized_limits),
+        cmocka_unit_test(test_sem_quantized_covers_the_truth),
         cmocka_unit_test(test_stats_errors),
     };
 

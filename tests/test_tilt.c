@@ -6,6 +6,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "mc.h"
 #include "smamid/error.h"
 #include "smamid/tilt.h"
 
@@ -255,6 +256,90 @@ static void test_tilt_singular_points(void **state)
     }
 }
 
+/* Monte Carlo of every method's σ, from windows of a 12-bit part (40 samples,
+ * 1024 LSb/g) with 0.05 to 10 counts of noise, pitch and roll anywhere in
+ * 0..100 gon: the share of angles within 2σ of the truth (long double).
+ * Within 10 σ of a uni-axial method's singular point (asin at ±1 g, acos at
+ * +1 g) what is reported is the first-order σ = σa/√(g² − a²) at the
+ * measured value (UINT32_MAX at exactly 1 g, test_tilt_singular_points): the
+ * angle's error is not Gaussian there and no 95 % is promised; those angles
+ * are counted apart ("near") and must still be covered more often than not.
+ * A reading past ±1 g is SMAMID_EDOMAIN, no angle. */
+static void test_tilt_sigma_covers_the_truth(void **state)
+{
+    static const double noise[] = {0.05, 0.1, 0.3, 0.5, 0.7, 1, 2, 10};
+    struct mc_rng rng = {0x71u};
+    struct smamid_conv conv[3];
+    size_t a;
+    int i;
+
+    (void)state;
+    for (i = 0; i < 3; i++)
+        smamid_conv_init(&conv[i], 1024);
+    for (a = 0; a < sizeof(noise) / sizeof(noise[0]); a++) {
+        int inside[SMAMID_TILT_METHOD_COUNT] = {0}, total[SMAMID_TILT_METHOD_COUNT] = {0};
+        int near_in[SMAMID_TILT_METHOD_COUNT] = {0}, near_n[SMAMID_TILT_METHOD_COUNT] = {0};
+        int t, m;
+
+        for (t = 0; t < 3000; t++) {
+            double th = mc_uniform(&rng) * M_PI / 2, ph = mc_uniform(&rng) * M_PI / 2;
+            long double f[3] = {1e6L * sin(th), 1e6L * cos(th) * sin(ph),
+                                1e6L * cos(th) * cos(ph)};
+            struct smamid_acc3 acc;
+
+            for (i = 0; i < 3; i++) {
+                struct smamid_stats st;
+                struct smamid_stats_result r;
+
+                mc_window(&rng, &conv[i], (double)f[i], noise[a], 40, &st);
+                smamid_stats_get(&st, &r);
+                acc.ug[i] = r.mean_ug;
+                smamid_sem_quantized(r.std_ug_q8, r.count, smamid_conv_step_ug_q8(&conv[i]),
+                                     &acc.sigma_ug_q8[i]);
+            }
+            for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
+                long double truth = ref_angle((enum smamid_tilt_method)m, f) * UGON_PER_RAD;
+                long double h = m == SMAMID_TILT_UNI_H1 ? f[0] : m == SMAMID_TILT_UNI_H2 ? f[1]
+                                                                : f[2];
+                /* how far the truth is from ±1 g, in σ of the reading */
+                double margin = (double)(1e6L - fabsl(h)) / (acc.sigma_ug_q8[m == 0 ? 0 :
+                                                                              m == 1 ? 1 : 2] /
+                                                              256.0 + 1);
+                int is_uni = m == SMAMID_TILT_UNI_H1 || m == SMAMID_TILT_UNI_H2 ||
+                             m == SMAMID_TILT_UNI_V;
+                int32_t ang;
+                uint32_t sg;
+                int ok;
+
+                if (smamid_tilt(&level_z, (enum smamid_tilt_method)m, &acc, &ang, &sg) != 0)
+                    continue; /* past ±1 g: no angle */
+                ok = fabsl(remainderl(ang - truth, 4e8L)) <= 2.0L * sg;
+                if (is_uni && margin < 10) {
+                    near_in[m] += ok;
+                    near_n[m]++;
+                } else {
+                    inside[m] += ok;
+                    total[m]++;
+                }
+            }
+        }
+        for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
+            double cov = (double)inside[m] / total[m];
+
+            print_message("noise %5.2f counts, method %d: %5.1f %% within 2 sigma (%d), near "
+                          "the singular point %5.1f %% (%d)\n",
+                          noise[a], m, 100 * cov, total[m],
+                          near_n[m] ? 100.0 * near_in[m] / near_n[m] : 100.0, near_n[m]);
+            if (noise[a] >= 0.7)
+                assert_true(cov >= 0.93 && cov <= 0.97);
+            else
+                assert_true(cov >= 0.93);
+            if (near_n[m] >= 20)
+                assert_true((double)near_in[m] / near_n[m] >= 0.6);
+        }
+    }
+}
+
 static void test_tilt_change_paper_offset_method(void **state)
 {
     /* Paper eq. 5-7: the reference plateau (300 gon) carries the offset; the
@@ -346,6 +431,7 @@ int main(void)
         cmocka_unit_test(test_tilt_mounts_see_the_same_attitude),
         cmocka_unit_test(test_tilt_auto_picks_smallest_uncertainty),
         cmocka_unit_test(test_tilt_singular_points),
+        cmocka_unit_test(test_tilt_sigma_covers_the_truth),
         cmocka_unit_test(test_tilt_change_paper_offset_method),
         cmocka_unit_test(test_tilt_change_angle_mode),
         cmocka_unit_test(test_tilt_errors_leave_outputs_untouched),

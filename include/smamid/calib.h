@@ -132,17 +132,22 @@ struct smamid_sixpos_result {
  * @param[in] up,down per axis i: the accumulator of axis i's samples while axis i
  *            pointed up, and while it pointed down (at least 2 samples each)
  * @param[in] conv enum smamid_sixpos_convention of the readings
+ * @param[in] step_ug_q8 one count of each axis, µg Q24.8 (smamid_conv_step_ug_q8()), for
+ *            the uncertainties (smamid_sem_quantized()); NULL when the readings are not
+ *            quantized
  * @param[out] ret written only on success
  * @return 0, SMAMID_ENULL, SMAMID_EINVAL (convention), SMAMID_ETOOFEW, or
  *         SMAMID_EWRONGFACE (a face whose mean is not within 0.5 g of the expected ±1 g)
  */
 int smamid_sixpos_solve(const struct smamid_stats up[3], const struct smamid_stats down[3],
-                        enum smamid_sixpos_convention conv, struct smamid_sixpos_result *ret);
+                        enum smamid_sixpos_convention conv, const uint32_t step_ug_q8[3],
+                        struct smamid_sixpos_result *ret);
 
 /**
  * @brief A calibration from a six-position result, made at one temperature.
  * @param[in] temp_mdegc the temperature of the test (becomes T_ref; the range is T_ref only
- *            until a thermal fit widens it, so other temperatures are flagged as clamped)
+ *            until a thermal fit widens it or the caller sets it: smamid calibrate gives
+ *            T_ref ± 10 °C unless told otherwise)
  * @return 0, SMAMID_ENULL or SMAMID_EINVAL
  */
 int smamid_sixpos_to_cal(const struct smamid_sixpos_result *res, int32_t temp_mdegc,

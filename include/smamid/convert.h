@@ -69,6 +69,13 @@ struct smamid_conv {
 int smamid_conv_init(struct smamid_conv *ret_conv, uint32_t sens_lsb_per_g);
 
 /**
+ * @brief One count of this axis in µg, Q24.8 (the quantization step that
+ *        smamid_sem_quantized() takes), rounded to nearest.
+ * @return the step, or 0 for NULL
+ */
+uint32_t smamid_conv_step_ug_q8(const struct smamid_conv *conv);
+
+/**
  * @brief Counts → µg, correctly rounded.
  *
  * The result is within ½ µg of the exact value counts × 10^6 / sensitivity

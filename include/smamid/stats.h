@@ -61,6 +61,31 @@ int smamid_stats_merge(struct smamid_stats *a, const struct smamid_stats *b);
  */
 int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *ret);
 
+/**
+ * @brief The standard uncertainty of a mean of n samples read through a
+ *        converter whose step (one count) is step_ug: the noise's s²/n plus
+ *        the rounding that averaging cannot remove. The rule every σ of
+ *        libsmamid and its tools starts from.
+ *
+ * Noise well above a count dithers the converter: the rounding is in s
+ * already and averages out, σ = s/√n. Noise far below a count leaves every
+ * sample on one code: the mean is off by up to half a count whatever n,
+ * σ = q/√12 (the RMS of that offset). In between, the offset-averaged bias
+ * of a quantized Gaussian (Widrow & Kollár) from the noise that s implies.
+ * The result is a standard deviation: where the error is bounded (noise
+ * below half a count) 95 to 100 % of means lie within 2σ; with 0.7 count of
+ * noise or more, 95 ± 2 % (tests/test_stats.c).
+ *
+ * @param[in] std_ug_q8 the samples' standard deviation, µg Q24.8 (smamid_stats_result)
+ * @param[in] n the number of samples, ≥ 1
+ * @param[in] step_ug_q8 one count in µg, Q24.8 (10^6 / sensitivity · 256); 0 when the
+ *            samples are not quantized (then σ = s/√n)
+ * @param[out] ret_sigma_ug_q8 µg Q24.8, saturating; written only on success
+ * @return 0, SMAMID_ENULL or SMAMID_ETOOFEW (n == 0)
+ */
+int smamid_sem_quantized(uint32_t std_ug_q8, uint32_t n, uint32_t step_ug_q8,
+                         uint32_t *ret_sigma_ug_q8);
+
 #ifdef __cplusplus
 }
 #endif
