@@ -70,7 +70,8 @@ if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
         COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$0\" \"$1\" 2>&1); echo \"$out\"; test -z \"$out\""
                 ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8)
     set_tests_properties(man_pages PROPERTIES LABELS "unit" TIMEOUT 60)
-    foreach(case Scan Scan19200 DeadUnit MapVersion SixPosition MultiPosition Thermal Analyze)
+    foreach(case Scan Scan19200 DeadUnit MapVersion SixPosition MultiPosition Thermal Analyze
+                 Consumer)
         add_test(NAME tool_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_tool_e2e.py
                     ${PROJECT_BINARY_DIR} ${case})

@@ -190,6 +190,31 @@ class DeadUnit(unittest.TestCase):
             bus.close()
 
 
+class Consumer(unittest.TestCase):
+    def test_consumer_part_paper_test(self):
+        """The paper's test on a consumer MEMS part (2 mg of noise, big biases,
+        2 % cross-axis, warming): every plateau is found with the default
+        options, and the noise the tool measures is the part's."""
+        with open(os.path.join(SCENARIOS, "consumer-test.scn")) as f:
+            bus = Bus(f.read(), 8)
+        try:
+            csv = bus.path("consumer.csv")
+            r = bus.tool("record", *bus.bus(), "-u", "1", "--seconds", "254", "-o", csv,
+                         timeout=120)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            r = bus.tool("analyze", csv, "--expected", "300:284:-1")
+            print(r.stdout)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("17 plateaus", r.stdout)
+            noise = [float(v) for v in re.search(r"noise ([\d.]+) / ([\d.]+) / ([\d.]+) mg",
+                                                 r.stdout).groups()]
+            # 2 mg of white noise and a count's rounding: sqrt(2^2 + 0.98^2/12) = 2.02 mg
+            for v in noise:
+                self.assertAlmostEqual(v, 2.02, delta=0.4)
+        finally:
+            bus.close()
+
+
 class MapVersion(unittest.TestCase):
     def test_another_map_version_is_named(self):
         bus = Bus("[unit 7]\nmap_version = 2\n", 1)
@@ -339,8 +364,15 @@ class Analyze(unittest.TestCase):
                           r.stdout)
             self.assertIsNotNone(m)
             self.assertEqual(int(m.group(3)), 16)
-            # the paper: 0.05 gon for the uni-axial x method
-            self.assertLessEqual(float(m.group(1)), 0.05)
+            b = re.search(r"bi-axial \(eq\.9\)\s+mean ([\d.]+) gon", r.stdout)
+            x_dev, bi_dev = float(m.group(1)), float(b.group(1))
+            print(f"mean deviation: x {x_dev:.4f} gon (paper 0.05), bi-axial {bi_dev:.4f} gon "
+                  f"(paper 0.08)")
+            # the paper's figures (section 3.2-3.3: 0.05 and 0.08 gon, bi-axial worse)
+            # within 30 %: the scenario gives its units the errors real ones have
+            self.assertLessEqual(abs(x_dev - 0.05), 0.3 * 0.05)
+            self.assertLessEqual(abs(bi_dev - 0.08), 0.3 * 0.08)
+            self.assertGreater(bi_dev, x_dev)
             # the live view agrees with the recording: the unit holds the last plateau
             rows = re.findall(r"^\s+16\s+[\d.]+\s+([-\d.]+)\s", r.stdout, re.M)
             self.assertEqual(len(rows), 1)

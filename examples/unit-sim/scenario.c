@@ -128,6 +128,38 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
     VEC3("scale_ppm", scale_ppm, -100000, 100000)
     VEC3("bias_tc_mg_per_c", bias_tc_mg_per_c, -50, 50)
     VEC3("scale_tc_ppm_per_c", scale_tc_ppm_per_c, -10000, 10000)
+    if (strcmp(name, "cross_ppm") == 0) {
+        if (numbers(value, v, 6, 0) != 6)
+            return fail(p, "cross_ppm = %s: expected six numbers XY XZ YX YZ ZX ZY", value);
+        for (i = 0; i < 6; i++) {
+            if (!in_range(v[i], -100000, 100000))
+                return fail(p, "cross_ppm = %s: each within -100000..100000", value);
+            u->cross_ppm[i] = v[i];
+        }
+        return 1;
+    }
+    if (strcmp(name, "mount_gon") == 0) {
+        if (numbers(value, v, 3, 0) != 3 || !in_range(v[0], -200, 200) ||
+            !in_range(v[1], -20, 20) || !in_range(v[2], -20, 20))
+            return fail(p, "mount_gon = %s: expected YAW (±200) PITCH ROLL (±20) in gon", value);
+        for (i = 0; i < 3; i++)
+            u->mount_gon[i] = v[i];
+        return 1;
+    }
+    if (strcmp(name, "warmup") == 0) {
+        if (numbers(value, v, 2, 0) != 2 || !in_range(v[0], -20, 20) || !(v[1] > 0))
+            return fail(p, "warmup = %s: expected DELTA_C (±20) TAU_S (> 0)", value);
+        u->warmup_c = v[0];
+        u->warmup_tau_s = v[1];
+        return 1;
+    }
+    if (strcmp(name, "settle") == 0) {
+        if (numbers(value, v, 2, 0) != 2 || !in_range(v[0], 0, 10) || !(v[1] > 0))
+            return fail(p, "settle = %s: expected GON (0..10) TAU_S (> 0)", value);
+        u->settle_gon = v[0];
+        u->settle_tau_s = v[1];
+        return 1;
+    }
     if (strcmp(name, "sensitivity") == 0) {
         if (numbers(value, v, 3, 0) != 3)
             return fail(p, "%s = %s: expected three sensitivities in LSb/g", name, value);
@@ -346,6 +378,7 @@ void scenario_attitude(const struct unit_spec *u, double t_s, double *pitch_gon,
                        double *knock_g)
 {
     double p = u->start_pitch_gon, r = u->start_roll_gon, t0 = 0, total = 0;
+    double dp = 0, dr = 0; /* what the last turn left to creep (settle) */
     int i;
 
     *knock_g = 0;
@@ -359,20 +392,33 @@ void scenario_attitude(const struct unit_spec *u, double t_s, double *pitch_gon,
 
         if (t_s < t0 + s->duration_s) {
             if (s->kind == SEG_TURN) {
-                *pitch_gon = p + (s->pitch_gon - p) * f;
-                *roll_gon = r + (s->roll_gon - r) * f;
+                /* a turn stops short by settle_gon of its direction: the rest
+                 * comes as a slow creep in what follows */
+                double len = hypot(s->pitch_gon - p, s->roll_gon - r);
+                double k = len > 0 ? 1 - (u->settle_gon < len ? u->settle_gon : len) / len : 1;
+
+                *pitch_gon = p + (s->pitch_gon - p) * k * f;
+                *roll_gon = r + (s->roll_gon - r) * k * f;
                 if (t_s - t0 < 0.5)
                     *knock_g = s->knock_mg / 1000;
             } else if (s->kind == SEG_CREEP || s->kind == SEG_FAILURE) {
                 *pitch_gon = p + s->pitch_gon * creep_hours(s, t_s - t0);
                 *roll_gon = r + s->roll_gon * creep_hours(s, t_s - t0);
             } else {
-                *pitch_gon = p;
-                *roll_gon = r;
+                double e = u->settle_tau_s > 0 ? exp(-(t_s - t0) / u->settle_tau_s) : 0;
+
+                *pitch_gon = p - dp * e;
+                *roll_gon = r - dr * e;
             }
             return;
         }
+        dp = dr = 0;
         if (s->kind == SEG_TURN) {
+            double len = hypot(s->pitch_gon - p, s->roll_gon - r);
+            double k = len > 0 ? (u->settle_gon < len ? u->settle_gon : len) / len : 0;
+
+            dp = (s->pitch_gon - p) * k;
+            dr = (s->roll_gon - r) * k;
             p = s->pitch_gon;
             r = s->roll_gon;
         } else if (s->kind == SEG_CREEP || s->kind == SEG_FAILURE) {
@@ -385,7 +431,8 @@ void scenario_attitude(const struct unit_spec *u, double t_s, double *pitch_gon,
     *roll_gon = r;
 }
 
-double scenario_temperature(const struct unit_spec *u, double t_s)
+/* The ambient temperature of the profile. */
+static double ambient(const struct unit_spec *u, double t_s)
 {
     int i;
 
@@ -400,6 +447,14 @@ double scenario_temperature(const struct unit_spec *u, double t_s)
             return a->temp_c + (b->temp_c - a->temp_c) * (t_s - a->t_s) / (b->t_s - a->t_s);
     }
     return u->temp[u->ntemp - 1].temp_c;
+}
+
+double scenario_temperature(const struct unit_spec *u, double t_s)
+{
+    /* the paper: "each sensor tends to get overheated" once powered */
+    double heat = u->warmup_tau_s > 0 ? u->warmup_c * (1 - exp(-t_s / u->warmup_tau_s)) : 0;
+
+    return ambient(u, t_s) + heat;
 }
 
 const struct fault *scenario_fault(const struct unit_spec *u, enum fault_kind kind, double t_s)

@@ -51,6 +51,10 @@ struct unit_spec {
     double bias_mg[3], scale_ppm[3];
     double bias_tc_mg_per_c[3], scale_tc_ppm_per_c[3];
     double temp_ref_c;
+    double cross_ppm[6];        /* XY XZ YX YZ ZX ZY: axis X reads XY·a_y + XZ·a_z besides a_x */
+    double mount_gon[3];        /* yaw, pitch, roll of the unit on what the schedule turns */
+    double warmup_c, warmup_tau_s; /* self-heating after power-on: +ΔT (1 − e^(−t/τ)) */
+    double settle_gon, settle_tau_s; /* each turn stops short by this and creeps the rest */
     uint16_t sens_lsb_per_g[3]; /* at ±2 g */
     double noise_mg;            /* at 40 Hz and ±2 g */
     uint16_t map_version;       /* what register 1 says: another firmware's map (tests) */

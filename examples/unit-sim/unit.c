@@ -102,15 +102,26 @@ static void sense(struct sim_unit *u, double t, int16_t counts[3], int32_t *temp
     } else {
         scenario_attitude(s, t, &pitch, &roll, &knock);
     }
-    pitch *= PI / 200;
-    roll *= PI / 200;
-    f[0] = sin(pitch);
-    f[1] = cos(pitch) * sin(roll);
-    f[2] = cos(pitch) * cos(roll);
+    /* the unit as it sits on what the schedule turns: its own pitch and roll
+     * on the plate, then a yaw about its z axis */
+    pitch = (pitch + s->mount_gon[1]) * PI / 200;
+    roll = (roll + s->mount_gon[2]) * PI / 200;
+    {
+        double x = sin(pitch), y = cos(pitch) * sin(roll), yaw = s->mount_gon[0] * PI / 200;
+
+        f[0] = x * cos(yaw) + y * sin(yaw);
+        f[1] = -x * sin(yaw) + y * cos(yaw);
+        f[2] = cos(pitch) * cos(roll);
+    }
     for (i = 0; i < 3; i++) {
+        /* cross-axis sensitivity: each axis sees a little of the other two */
+        static const int other[3][2] = {{1, 2}, {0, 2}, {0, 1}};
+        double cross = (s->cross_ppm[2 * i] * f[other[i][0]] +
+                        s->cross_ppm[2 * i + 1] * f[other[i][1]]) * 1e-6;
         double scale = (s->scale_ppm[i] + s->scale_tc_ppm_per_c[i] * dt) * 1e-6;
         double bias = (s->bias_mg[i] + s->bias_tc_mg_per_c[i] * dt) / 1000;
-        double a = (1 + scale) * f[i] + bias + sigma * gauss(&u->rng) + knock * gauss(&u->rng);
+        double a = (1 + scale) * f[i] + cross + bias + sigma * gauss(&u->rng) +
+                   knock * gauss(&u->rng);
         long c = lround(a * range_sensitivity(u, i));
 
         if (saturate)
