@@ -190,18 +190,27 @@ class DeadUnit(unittest.TestCase):
             bus.close()
 
 
+def record_paper_test(test, scenario):
+    """Unit 1 of a paper-test scenario recorded whole (17 plateaus of 15 s, from
+    its start) at 8 times real time: the bus, the file and record's result."""
+    with open(os.path.join(SCENARIOS, scenario)) as f:
+        bus = Bus(f.read(), 8)
+    csv = bus.path("unit1.csv")
+    r = bus.tool("record", *bus.bus(), "-u", "1", "--seconds", "254", "-o", csv, timeout=120)
+    print(r.stdout, r.stderr)
+    if r.returncode != 0:
+        bus.close()
+    test.assertEqual(r.returncode, 0, r.stderr)
+    return bus, csv, r
+
+
 class Consumer(unittest.TestCase):
     def test_consumer_part_paper_test(self):
         """The paper's test on a consumer MEMS part (2 mg of noise, big biases,
         2 % cross-axis, warming): every plateau is found with the default
         options, and the noise the tool measures is the part's."""
-        with open(os.path.join(SCENARIOS, "consumer-test.scn")) as f:
-            bus = Bus(f.read(), 8)
+        bus, csv, r = record_paper_test(self, "consumer-test.scn")
         try:
-            csv = bus.path("consumer.csv")
-            r = bus.tool("record", *bus.bus(), "-u", "1", "--seconds", "254", "-o", csv,
-                         timeout=120)
-            self.assertEqual(r.returncode, 0, r.stderr)
             r = bus.tool("analyze", csv, "--expected", "300:284:-1")
             print(r.stdout)
             self.assertEqual(r.returncode, 0, r.stderr)
@@ -341,21 +350,14 @@ class Analyze(unittest.TestCase):
     uni-axial mean deviation, and the figures."""
 
     def test_paper_recording(self):
-        with open(os.path.join(SCENARIOS, "paper-test.scn")) as f:
-            bus = Bus(f.read(), 8)
+        bus, csv, r = record_paper_test(self, "paper-test.scn")
         try:
-            # the whole test, 17 plateaus of 15 s, from its start
-            csv = bus.path("fu28.csv")
-            r = bus.tool("record", *bus.bus(), "-u", "1", "--seconds", "254", "-o", csv,
-                         timeout=120)
-            print(r.stdout, r.stderr)
-            self.assertEqual(r.returncode, 0, r.stderr)
             # every sample in order, each once; at eight times real time the ring
             # turns in 125 ms, and on a shared machine a stalled read may let a few
             # leave it first: they are counted, and must stay rare
             lost = int(re.search(r", (\d+) lost", r.stdout).group(1))
             self.assertLessEqual(lost, 10160 // 100)
-            svg = bus.path("fu28.svg")
+            svg = bus.path("unit1.svg")
             r = bus.tool("analyze", csv, "--expected", "300:284:-1", "--plot", svg)
             print(r.stdout)
             self.assertEqual(r.returncode, 0, r.stderr)
