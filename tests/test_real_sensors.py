@@ -447,6 +447,19 @@ class Synthetic(unittest.TestCase):
                 self.assertIn(what, r.stderr)
             self.assertFalse(os.path.exists(self.path("m.cal")))
 
+    def test_analyze_one_plateau_is_no_result(self):
+        """Only the reference plateau: nothing to compare, exit 5 (smamid(1)),
+        not a table with mean nan and exit 0."""
+        part = PARTS[1]
+        rng = random.Random(9)
+        unit = Unit(rng)
+        csv = self.path("one.csv")
+        write(csv, part, samples(rng, unit, part, schedule(rng, [[0, 0, 1]], 30, 3, False)))
+        r = run("analyze", csv, "--expected", "300:284:-1")
+        self.assertEqual(r.returncode, 5, r.stdout + r.stderr)
+        self.assertIn("only one plateau", r.stderr)
+        self.assertNotIn("nan", r.stdout)
+
     def test_bad_recordings_name_file_and_line(self):
         cases = {
             "# sens_lsb_per_g = 1024\nx,y,z\n1,2,3\n": "no t_s or seq column",
