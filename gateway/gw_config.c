@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/stat.h>
 #include <syslog.h>
 #include <unistd.h>
 
@@ -102,16 +103,40 @@ static int mqtt_key(struct gw_ini *ini, struct gw_config *c, const char *section
     }
     if (strcmp(name, "client_id") == 0)
         return topic_name(ini, c->client_id, sizeof(c->client_id), section, name, value);
-    if (strcmp(name, "ca_file") == 0)
+    if (strcmp(name, "ca_file") == 0) {
+        c->ca_line = ini->line;
         return copy(ini, c->ca_file, sizeof(c->ca_file), section, name, value);
+    }
     if (strcmp(name, "cert_file") == 0)
         return copy(ini, c->cert_file, sizeof(c->cert_file), section, name, value);
     if (strcmp(name, "key_file") == 0)
         return copy(ini, c->key_file, sizeof(c->key_file), section, name, value);
     if (strcmp(name, "username") == 0)
         return copy(ini, c->username, sizeof(c->username), section, name, value);
-    if (strcmp(name, "password_file") == 0)
+    if (strcmp(name, "password_file") == 0) {
+        struct stat st;
+
+        /* a secret: the gateway's own, nobody else's to read, and there */
+        if (stat(value, &st) != 0)
+            return gw_ini_fail(ini, "[%s] password_file = %s: %s", section, value,
+                               strerror(errno));
+        if (!S_ISREG(st.st_mode) || st.st_size == 0)
+            return gw_ini_fail(ini, "[%s] password_file = %s: %s", section, value,
+                               S_ISREG(st.st_mode) ? "empty" : "not a regular file");
+        if (st.st_mode & 077)
+            return gw_ini_fail(ini, "[%s] password_file = %s: readable by others (mode %04o): "
+                                    "chmod 600 it, owned by the gateway's user",
+                               section, value, (unsigned)(st.st_mode & 07777));
+        c->password_line = ini->line;
         return copy(ini, c->password_file, sizeof(c->password_file), section, name, value);
+    }
+    if (strcmp(name, "allow_insecure_credentials") == 0) {
+        if (strcmp(value, "true") != 0 && strcmp(value, "yes") != 0 &&
+            strcmp(value, "false") != 0 && strcmp(value, "no") != 0)
+            return gw_ini_fail(ini, "[%s] %s = %s: true or false", section, name, value);
+        c->allow_insecure_credentials = strcmp(value, "true") == 0 || strcmp(value, "yes") == 0;
+        return 1;
+    }
     if (strcmp(name, "password") == 0)
         return gw_ini_fail(ini, "[%s] password: not in the config file; use password_file",
                            section);
@@ -119,7 +144,7 @@ static int mqtt_key(struct gw_ini *ini, struct gw_config *c, const char *section
     LONG_KEY("qos", 0, 1, c->qos)
     return gw_ini_fail(ini,
                        "[%s] unknown key \"%s\" (uri, client_id, ca_file, cert_file, key_file, "
-                       "username, password_file, keepalive_s, qos)",
+                       "username, password_file, allow_insecure_credentials, keepalive_s, qos)",
                        section, name);
 }
 
@@ -740,6 +765,22 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
         snprintf(err, errlen, "%s: [mqtt] uri %s needs ca_file to verify the broker", path,
                  cfg->mqtt_uri);
         return -1;
+    }
+    if (strncmp(cfg->mqtt_uri, "ssl://", 6) != 0 && strncmp(cfg->mqtt_uri, "mqtts://", 8) != 0) {
+        /* a password over plain TCP can be read by anyone on the path; a CA
+         * with it means someone believed the link was encrypted */
+        if (cfg->password_file[0] != '\0' && !cfg->allow_insecure_credentials) {
+            snprintf(err, errlen,
+                     "%s:%d: [mqtt] password_file over %s would send the password in clear: use "
+                     "ssl:// with ca_file (or allow_insecure_credentials = true, on a trusted "
+                     "link)", path, cfg->password_line, cfg->mqtt_uri);
+            return -1;
+        }
+        if (cfg->ca_file[0] != '\0') {
+            snprintf(err, errlen, "%s:%d: [mqtt] ca_file with uri %s: that link is not encrypted; "
+                     "use ssl://HOST:8883", path, cfg->ca_line, cfg->mqtt_uri);
+            return -1;
+        }
     }
     return 0;
 }

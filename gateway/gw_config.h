@@ -88,6 +88,8 @@ struct gw_config {
     char mqtt_uri[GW_PATH_MAX], client_id[80];
     char ca_file[GW_PATH_MAX], cert_file[GW_PATH_MAX], key_file[GW_PATH_MAX];
     char username[64], password_file[GW_PATH_MAX];
+    int password_line, ca_line;       /* where they were given, for errors */
+    int allow_insecure_credentials;   /* a password over plain TCP, by name only */
     int keepalive_s, qos;
     char store_path[GW_PATH_MAX];
     long store_max_mb;

@@ -522,6 +522,50 @@ class BadConfigs(unittest.TestCase):
             self.assertEqual(r.returncode, 0, r.stderr)
         print(f"{len(self.CASES)} bad configurations refused with file:line")
 
+    def test_credentials_only_over_tls(self):
+        """A password goes only over TLS unless a key says otherwise by name, and
+        its file is the gateway's alone and not empty (issue 11, point 4)."""
+        import subprocess
+        import tempfile
+        gw = os.path.join(BUILD, "gateway", "smamid-gateway")
+        with tempfile.TemporaryDirectory() as d:
+            pw = {}
+            for name, mode, text in (("ok", 0o600, "secret\n"), ("open", 0o644, "secret\n"),
+                                     ("empty", 0o600, "")):
+                pw[name] = os.path.join(d, f"pw-{name}")
+                with open(pw[name], "w") as f:
+                    f.write(text)
+                os.chmod(pw[name], mode)
+            ca = os.path.join(d, "ca.pem")
+            open(ca, "w").close()
+            cases = [
+                (f"[mqtt]\nuri = tcp://127.0.0.1:1883\npassword_file = {pw['ok']}\n", 3,
+                 "would send the password in clear"),
+                (f"[mqtt]\nuri = mqtt://h:1883\nusername = gw\npassword_file = {pw['ok']}\n", 4,
+                 "in clear"),
+                (f"[mqtt]\npassword_file = {pw['open']}\n", 2, "readable by others (mode 0644)"),
+                (f"[mqtt]\npassword_file = {pw['empty']}\n", 2, "empty"),
+                (f"[mqtt]\npassword_file = {d}/none\n", 2, "No such file"),
+                (f"[mqtt]\nuri = tcp://h:1883\nca_file = {ca}\n", 3, "not encrypted"),
+            ]
+            for i, (text, line, what) in enumerate(cases):
+                path = os.path.join(d, f"cred{i}.ini")
+                with open(path, "w") as f:
+                    f.write(text + self.GOOD)
+                r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True,
+                                   text=True)
+                with self.subTest(case=i, expect=what):
+                    self.assertEqual(r.returncode, 2, r.stderr)
+                    self.assertIn(f"{path}:{line}", r.stderr)
+                    self.assertIn(what, r.stderr)
+            # by name, on a link the site trusts
+            path = os.path.join(d, "insecure.ini")
+            with open(path, "w") as f:
+                f.write(f"[mqtt]\nuri = tcp://127.0.0.1:1883\npassword_file = {pw['ok']}\n"
+                        "allow_insecure_credentials = true\n" + self.GOOD)
+            r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+
 
 if __name__ == "__main__":
     unittest.main(verbosity=2)
