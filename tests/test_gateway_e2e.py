@@ -500,21 +500,24 @@ class BadConfigs(unittest.TestCase):
         (GOOD + "alarm_change_y = 0.3/0.05 0.31/0.05\n", 6, "clears at or below level 1"),
     ]
 
+    def refused(self, gw, path, text, line, what):
+        """The configuration TEXT at PATH is refused: exit 2, PATH:LINE and WHAT said."""
+        import subprocess
+        with open(path, "w") as f:
+            f.write(text)
+        r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True, text=True)
+        with self.subTest(path=os.path.basename(path), expect=what):
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn(f"{path}:{line}", r.stderr)
+            self.assertIn(what, r.stderr)
+
     def test_table(self):
         import subprocess
         import tempfile
         gw = os.path.join(BUILD, "gateway", "smamid-gateway")
         with tempfile.TemporaryDirectory() as d:
             for i, (text, line, what) in enumerate(self.CASES):
-                path = os.path.join(d, f"bad{i}.ini")
-                with open(path, "w") as f:
-                    f.write(text)
-                r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True,
-                                   text=True)
-                with self.subTest(case=i, expect=what):
-                    self.assertEqual(r.returncode, 2, r.stderr)
-                    self.assertIn(f"{path}:{line}", r.stderr)
-                    self.assertIn(what, r.stderr)
+                self.refused(gw, os.path.join(d, f"bad{i}.ini"), text, line, what)
             path = os.path.join(d, "good.ini")
             with open(path, "w") as f:
                 f.write(self.GOOD)
@@ -549,15 +552,7 @@ class BadConfigs(unittest.TestCase):
                 (f"[mqtt]\nuri = tcp://h:1883\nca_file = {ca}\n", 3, "not encrypted"),
             ]
             for i, (text, line, what) in enumerate(cases):
-                path = os.path.join(d, f"cred{i}.ini")
-                with open(path, "w") as f:
-                    f.write(text + self.GOOD)
-                r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True,
-                                   text=True)
-                with self.subTest(case=i, expect=what):
-                    self.assertEqual(r.returncode, 2, r.stderr)
-                    self.assertIn(f"{path}:{line}", r.stderr)
-                    self.assertIn(what, r.stderr)
+                self.refused(gw, os.path.join(d, f"cred{i}.ini"), text + self.GOOD, line, what)
             # by name, on a link the site trusts
             path = os.path.join(d, "insecure.ini")
             with open(path, "w") as f:
