@@ -45,7 +45,8 @@ struct pending {
 
 struct gw_store {
     sqlite3 *db;
-    long max_mb;
+    int64_t max_mb;
+    char err[256]; /* SQLite's words for the last failure, taken before a reset clears them */
     int batching, flush_failing, refusing;
     struct pending *head, **tail;
     size_t pending_bytes;
@@ -102,7 +103,10 @@ static int healthy(sqlite3 *db)
     return ok;
 }
 
-int gw_store_open(const char *path, long max_mb, struct gw_store **ret, char *err, size_t errlen)
+static int exec(struct gw_store *s, const char *sql);
+
+int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
+                  size_t errlen)
 {
     struct gw_store *s = calloc(1, sizeof(*s));
     char *msg = NULL;
@@ -151,6 +155,18 @@ int gw_store_open(const char *path, long max_mb, struct gw_store **ret, char *er
         for (i = 0; i < sizeof(migrations) / sizeof(migrations[0]); i++)
             sqlite3_exec(s->db, migrations[i], NULL, NULL, NULL);
     }
+    /* A store the gateway cannot write is an error at the start, not a
+     * gateway that runs and publishes nothing: SQLite opens a file it may
+     * only read read-only without a word, and says so only at the first write. */
+    if (sqlite3_db_readonly(s->db, "main") == 1 || exec(s, "BEGIN IMMEDIATE") != 0 ||
+        exec(s, "INSERT INTO unit_state(unit, seq, have_baseline) VALUES('', 0, 0)") != 0 ||
+        exec(s, "ROLLBACK") != 0) {
+        snprintf(err, errlen, "store %s cannot be written: %s", path,
+                 sqlite3_db_readonly(s->db, "main") == 1 ? "read-only (permissions?)" : s->err);
+        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
+        gw_store_close(s);
+        return -1;
+    }
     if (prepare(s, &s->put, "INSERT INTO outbox(kind, qos, retain, created_ms, topic, payload) "
                             "VALUES(?,?,?,?,?,?)") ||
         prepare(s, &s->supersede, "DELETE FROM outbox WHERE retain = 1 AND topic = ?") ||
@@ -179,7 +195,8 @@ void gw_store_close(struct gw_store *s)
     if (s == NULL)
         return;
     if (gw_store_flush(s) != 0)
-        gw_log(LOG_ERR, "store: %zu bytes of messages not written at close", s->pending_bytes);
+        gw_log(LOG_ERR, "store: %zu bytes of messages lost at close, the file refused them: %s",
+               s->pending_bytes, s->err);
     while (s->head != NULL) {
         struct pending *p = s->head;
 
@@ -198,9 +215,35 @@ void gw_store_close(struct gw_store *s)
     free(s);
 }
 
+/* Keep SQLite's message of a failure: sqlite3_reset() and the ROLLBACK that
+ * follow replace it (a log then said "not an error"). */
+static void note(struct gw_store *s)
+{
+    snprintf(s->err, sizeof(s->err), "%s", sqlite3_errmsg(s->db));
+}
+
 static int exec(struct gw_store *s, const char *sql)
 {
-    return sqlite3_exec(s->db, sql, NULL, NULL, NULL) == SQLITE_OK ? 0 : -1;
+    if (sqlite3_exec(s->db, sql, NULL, NULL, NULL) == SQLITE_OK)
+        return 0;
+    note(s);
+    return -1;
+}
+
+/* Step a prepared write; on failure keep the reason before the reset. */
+static int step_done(struct gw_store *s, sqlite3_stmt *st)
+{
+    int ok = sqlite3_step(st) == SQLITE_DONE;
+
+    if (!ok)
+        note(s);
+    sqlite3_reset(st);
+    return ok;
+}
+
+const char *gw_store_error(const struct gw_store *s)
+{
+    return s->err[0] ? s->err : "no error";
 }
 
 static int put_one(struct gw_store *s, const struct gw_put *m)
@@ -209,8 +252,7 @@ static int put_one(struct gw_store *s, const struct gw_put *m)
 
     if (m->retain) {
         sqlite3_bind_text(s->supersede, 1, m->topic, -1, SQLITE_STATIC);
-        ok = sqlite3_step(s->supersede) == SQLITE_DONE;
-        sqlite3_reset(s->supersede);
+        ok = step_done(s, s->supersede);
     }
     sqlite3_bind_int(s->put, 1, m->kind);
     sqlite3_bind_int(s->put, 2, m->qos);
@@ -218,15 +260,13 @@ static int put_one(struct gw_store *s, const struct gw_put *m)
     sqlite3_bind_int64(s->put, 4, m->created_ms);
     sqlite3_bind_text(s->put, 5, m->topic, -1, SQLITE_STATIC);
     sqlite3_bind_blob(s->put, 6, m->payload, (int)m->len, SQLITE_STATIC);
-    ok = ok && sqlite3_step(s->put) == SQLITE_DONE;
-    sqlite3_reset(s->put);
-    return ok;
+    return ok && step_done(s, s->put);
 }
 
 static int put_unit(struct gw_store *s, const char *unit, const struct gw_unit_persist *state)
 {
     char levels[GW_ALARM_QUANTITIES + 1];
-    int i, ok;
+    int i;
 
     for (i = 0; i < GW_ALARM_QUANTITIES; i++)
         levels[i] = (char)('0' + (state->alarm_level[i] % 10));
@@ -240,9 +280,7 @@ static int put_unit(struct gw_store *s, const char *unit, const struct gw_unit_p
     }
     sqlite3_bind_int64(s->unit_put, 10, (sqlite3_int64)state->alarm_seq);
     sqlite3_bind_text(s->unit_put, 11, levels, -1, SQLITE_TRANSIENT);
-    ok = sqlite3_step(s->unit_put) == SQLITE_DONE;
-    sqlite3_reset(s->unit_put);
-    return ok;
+    return step_done(s, s->unit_put);
 }
 
 static int put_body(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
@@ -336,9 +374,9 @@ int gw_store_flush(struct gw_store *s)
         /* kept for the next flush; said once until a flush works again */
         if (!s->flush_failing)
             gw_log(LOG_ERR, "store: cannot write %zu bytes of messages: %s (kept, retrying)",
-                   s->pending_bytes, sqlite3_errmsg(s->db));
+                   s->pending_bytes, s->err);
         s->flush_failing = 1;
-        exec(s, "ROLLBACK");
+        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
         return -1;
     }
     if (s->flush_failing)
@@ -362,13 +400,13 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
     if (s->batching)
         return enqueue(s, msgs, n, unit, state);
     if (exec(s, "BEGIN IMMEDIATE") != 0) {
-        gw_log(LOG_ERR, "store: begin: %s", sqlite3_errmsg(s->db));
+        gw_log(LOG_ERR, "store: begin: %s", s->err);
         return -1;
     }
     if (!put_body(s, msgs, n, unit, state) || exec(s, "COMMIT") != 0) {
         gw_log(LOG_ERR, "store: cannot store %d message(s) for %s: %s", n,
-               n > 0 ? msgs[0].topic : unit, sqlite3_errmsg(s->db));
-        exec(s, "ROLLBACK");
+               n > 0 ? msgs[0].topic : unit, s->err);
+        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
         return -1;
     }
     count_stored((unsigned long)n);
@@ -476,15 +514,17 @@ int gw_store_delete(struct gw_store *s, const int64_t *ids, int n)
     return 0;
 }
 
-static long scalar(struct gw_store *s, const char *sql)
+/* 64 bits: a page count times the page size passes 2^31 at 2 GB, and long
+ * is 32 bits on armhf. */
+static int64_t scalar(struct gw_store *s, const char *sql)
 {
     sqlite3_stmt *st;
-    long v = -1;
+    int64_t v = -1;
 
     if (sqlite3_prepare_v2(s->db, sql, -1, &st, NULL) != SQLITE_OK)
         return -1;
     if (sqlite3_step(st) == SQLITE_ROW)
-        v = (long)sqlite3_column_int64(st, 0);
+        v = sqlite3_column_int64(st, 0);
     sqlite3_finalize(st);
     return v;
 }
@@ -510,7 +550,7 @@ long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
     for (kind = GW_KIND_RAW; kind >= GW_KIND_RESULT; kind--) {
         while (scalar(s, "SELECT (page_count - freelist_count) * page_size FROM "
                          "pragma_page_count, pragma_freelist_count, pragma_page_size") >
-               s->max_mb * 1024 * 1024) {
+               s->max_mb * 1024 * 1024) { /* int64_t: no overflow below 8 EB */
             snprintf(sql, sizeof(sql),
                      "DELETE FROM outbox WHERE id IN (SELECT id FROM outbox WHERE kind = %d "
                      "ORDER BY id LIMIT (SELECT count(*) / 100 + 50 FROM outbox))",
@@ -521,7 +561,7 @@ long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
     }
     after = gw_store_count(s);
     if (after < before)
-        gw_log(LOG_WARNING, "store: trimmed %ld messages (retention %d days, cap %ld MB)",
-               before - after, retention_days, s->max_mb);
+        gw_log(LOG_WARNING, "store: trimmed %ld messages (retention %d days, cap %lld MB)",
+               before - after, retention_days, (long long)s->max_mb);
     return before - after;
 }

@@ -49,7 +49,10 @@ struct gw_put {
 
 /* Open (creating if needed). A file that fails SQLite's integrity check is
  * renamed aside (path.corrupt-TIMESTAMP), reported, and a new one created. */
-int gw_store_open(const char *path, long max_mb, struct gw_store **ret, char *err, size_t errlen);
+int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
+                  size_t errlen);
+/* SQLite's words for the store's last failure ("no error" when none). */
+const char *gw_store_error(const struct gw_store *s);
 void gw_store_close(struct gw_store *s);
 
 /* Store a message; with `unit` non-NULL also store that unit's state, in the

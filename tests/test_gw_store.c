@@ -40,7 +40,7 @@ static int teardown(void **state)
     return system(cmd) == 0 ? 0 : -1;
 }
 
-static struct gw_store *open_store(long max_mb)
+static struct gw_store *open_store(int64_t max_mb)
 {
     struct gw_store *s = NULL;
     char err[256];
@@ -397,6 +397,9 @@ static void test_store_batch_kept_while_the_file_refuses(void **state)
              "BEGIN SELECT RAISE(ABORT, 'refused by the test'); END");
     assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{\"seq\":1}", 9, 1, 0, 1, NULL, NULL), 0);
     assert_int_equal(gw_store_flush(s), -1);
+    /* SQLite's own words, not the "not an error" a reset leaves behind */
+    print_message("store error: %s\n", gw_store_error(s));
+    assert_non_null(strstr(gw_store_error(s), "refused by the test"));
     assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{\"seq\":2}", 9, 1, 0, 2, NULL, NULL), 0);
     assert_int_equal(gw_store_flush(s), -1);
     assert_int_equal(gw_store_count(pub), 0);
@@ -425,6 +428,46 @@ static void test_store_batch_kept_while_the_file_refuses(void **state)
     gw_store_close(pub);
 }
 
+/* A store the gateway cannot write does not open (the gateway then refuses to
+ * start) and says why in SQLite's words (issue 11, point 6). */
+static void test_store_that_cannot_be_written_is_an_error(void **state)
+{
+    struct gw_store *s = fresh_store(), *t = NULL;
+    char err[256];
+
+    (void)state;
+    gw_store_close(s);
+    exec_sql("CREATE TRIGGER refuse BEFORE INSERT ON unit_state "
+             "BEGIN SELECT RAISE(ABORT, 'the disk said no'); END");
+    assert_int_equal(gw_store_open(path, 100, &t, err, sizeof(err)), -1);
+    print_message("%s\n", err);
+    assert_non_null(strstr(err, "cannot be written"));
+    assert_non_null(strstr(err, "the disk said no"));
+    exec_sql("DROP TRIGGER refuse");
+    s = open_store(100);
+    assert_string_equal(gw_store_error(s), "no error");
+    gw_store_close(s);
+}
+
+/* Sizes in 64 bits: a cap above 2048 MB keeps a small store whole (on a
+ * 32-bit long, max_mb * 1024 * 1024 wrapped negative and every trim deleted
+ * all that could go; issue 11, point 7). */
+static void test_store_cap_above_2_gb(void **state)
+{
+    struct gw_store *s = fresh_store(), *big;
+    int i;
+
+    (void)state;
+    gw_store_close(s);
+    big = open_store(4096);
+    for (i = 0; i < 50; i++)
+        assert_int_equal(gw_store_put(big, GW_KIND_RESULT, "t", "{}", 2, 1, 0, 1000 + i, NULL,
+                                      NULL), 0);
+    assert_int_equal(gw_store_trim(big, 36500, 1000 + 50), 0);
+    assert_int_equal(gw_store_count(big), 50);
+    gw_store_close(big);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -437,6 +480,8 @@ int main(void)
         cmocka_unit_test(test_store_alarm_state_and_old_schema),
         cmocka_unit_test(test_store_batch_writes_a_cycle_at_once),
         cmocka_unit_test(test_store_batch_kept_while_the_file_refuses),
+        cmocka_unit_test(test_store_that_cannot_be_written_is_an_error),
+        cmocka_unit_test(test_store_cap_above_2_gb),
     };
 
     return cmocka_run_group_tests(tests, setup, teardown);
