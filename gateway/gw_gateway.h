@@ -24,6 +24,8 @@ struct gw_unit_rt {
     uint32_t last_window_seq;
     int have_last, identity_ok;
     uint16_t sens_lsb_per_g[3]; /* from the identity: one count, for the σ */
+    uint16_t full_scale_g;      /* from the identity: what a plausible window stays within */
+    int implausible;            /* the last window was one no sensor can give */
     struct gw_unit_persist persist;
     /* windows merged for `average` */
     int avg_n;

@@ -135,6 +135,37 @@ static int average(struct gw_unit_rt *u, const struct smamid_reg_window *w,
     return 1;
 }
 
+/* A window no sensor of this unit can give (a broken or hostile unit): a mean
+ * or a spread beyond 1.5 times its range (a calibration moves a reading by far
+ * less), more samples than a window register holds, or a temperature no MEMS
+ * part survives. 1 with the reason in why, else 0. */
+static int implausible(const struct gw_unit_rt *u, const struct smamid_reg_window *w, char *why,
+                       size_t n)
+{
+    double range_ug = (u->full_scale_g ? u->full_scale_g : 2) * 1.5e6;
+    int i;
+
+    for (i = 0; i < 3; i++) {
+        if (fabs((double)w->mean_ug[i]) > range_ug || w->std_ug_q8[i] / 256.0 > range_ug) {
+            snprintf(why, n, "implausible window: %c %s %.3f g, beyond the ±%u g range",
+                     'x' + i, fabs((double)w->mean_ug[i]) > range_ug ? "mean" : "spread",
+                     (fabs((double)w->mean_ug[i]) > range_ug ? w->mean_ug[i] : w->std_ug_q8[i] / 256.0) /
+                         1e6,
+                     u->full_scale_g ? u->full_scale_g : 2u);
+            return 1;
+        }
+    }
+    if (w->count == 0 || w->count > 65535u) {
+        snprintf(why, n, "implausible window: %lu samples (1..65535)", (unsigned long)w->count);
+        return 1;
+    }
+    if (w->temp_mdegc < -60000 || w->temp_mdegc > 150000) {
+        snprintf(why, n, "implausible window: %.1f °C", w->temp_mdegc / 1000.0);
+        return 1;
+    }
+    return 0;
+}
+
 static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_unit_rt *u,
                       int *port_failed)
 {
@@ -171,6 +202,7 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
         }
         u->identity_ok = 1;
         memcpy(u->sens_lsb_per_g, id.sens_lsb_per_g, sizeof(u->sens_lsb_per_g));
+        u->full_scale_g = id.full_scale_g;
     }
 
     /* At most one retry, and not after a timeout: a unit that does not answer
@@ -196,9 +228,25 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
     u->failures = 0;
     u->backoff_s = 0;
     u->next_try = 0;
-    set_status(bus, u, GW_UNIT_ONLINE, "");
 
     smamid_reg_window_decode(regs, SMAMID_IREG_WINDOW_COUNT, &w);
+    {
+        char why[96];
+
+        if (w.seq != 0 && implausible(u, &w, why, sizeof(why))) {
+            /* said once, when it starts; the unit is reported, nothing published */
+            if (!u->implausible)
+                gw_log(LOG_WARNING, "unit %s: window %u not published: %s", u->ucfg->name, w.seq,
+                       why);
+            u->implausible = 1;
+            set_status(bus, u, GW_UNIT_FAULT, why);
+            return;
+        }
+        if (u->implausible)
+            gw_log(LOG_NOTICE, "unit %s: plausible again from window %u", u->ucfg->name, w.seq);
+        u->implausible = 0;
+    }
+    set_status(bus, u, GW_UNIT_ONLINE, "");
     if (w.seq == 0)
         return; /* no window since the unit started */
     if (u->have_last && w.seq == u->last_window_seq)

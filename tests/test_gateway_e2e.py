@@ -187,6 +187,41 @@ class Faults(unittest.TestCase):
             sysm.close()
 
 
+class Implausible(unittest.TestCase):
+    """A unit reporting what no sensor can (1073 g, 2147483 °C, 2^32 − 1 samples)
+    is reported, nothing of it is published as a tilt, the others go on, and
+    it is published again when it makes sense again (issue 11, point 8)."""
+
+    def test_implausible_windows_are_not_published(self):
+        sysm = System(BUILD, "\n[unit 1]\nnoise_mg = 1\n"
+                             "\n[unit 2]\nnoise_mg = 1\nfault = implausible 8 16\n",
+                      [("A", 1, []), ("P", 2, [])], factor=2, poll_interval=0.2)
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: sysm.sim_time() > 24, 40, "24 s simulated")
+            # P's windows after the fault publish again
+            sysm.wait_for(lambda: any(m["unit_window_seq"] > 18 for m in sysm.tilts("P")), 20,
+                          "P's results after the fault")
+            p = {m["unit_window_seq"] for m in sysm.tilts("P")}
+            a = {m["unit_window_seq"] for m in sysm.tilts("A")}
+            # window k closes at k s: those closing inside 8..16 s are the fault's
+            inside = sorted(k for k in p if 9 <= k <= 16)
+            print(f"P published {sorted(p)}; A kept {len([k for k in a if 9 <= k <= 16])} of 8")
+            self.assertEqual(inside, [])
+            for m in sysm.tilts("P"):
+                self.assertLess(abs(m["acc_g"]["x"]), 2, m)
+            self.assertGreaterEqual(len([k for k in a if 9 <= k <= 16]), 8 * 0.95)
+            reasons = [m.get("reason", "") for m in sysm.statuses("P") if m["status"] == "fault"]
+            print(f"P's status: {reasons[:1]}")
+            self.assertTrue(any("implausible" in r for r in reasons), sysm.statuses("P"))
+            self.assertEqual(sysm.statuses("P")[-1]["status"], "online")
+            log = sysm.log("gateway.log")
+            self.assertEqual(log.count("not published"), 1, log)
+            self.assertIn("plausible again", log)
+        finally:
+            sysm.close()
+
+
 class Operation(unittest.TestCase):
     """SIGHUP reloads (an invalid file is refused, the old one kept); SIGTERM
     flushes, publishes offline and exits 0."""

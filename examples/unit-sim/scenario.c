@@ -307,7 +307,8 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
     }
     if (strcmp(name, "fault") == 0) {
         static const char *const kinds[] = {"dead",      "late",  "crc",        "wrong_address",
-                                            "exception", "stuck", "saturation", "restart"};
+                                            "exception", "stuck", "saturation", "restart",
+                                            "implausible"};
         char kind[32];
         const char *rest = value;
         struct fault *fl;
@@ -325,7 +326,7 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
                 break;
         if (k == sizeof(kinds) / sizeof(kinds[0]))
             return fail(p, "fault = %s: unknown kind (dead, late, crc, wrong_address, exception, "
-                           "stuck, saturation, restart)",
+                           "stuck, saturation, restart, implausible)",
                         value);
         fl->kind = (enum fault_kind)k;
         n = numbers(rest, v, fl->kind == FAULT_RESTART ? 1 : 2, 1);

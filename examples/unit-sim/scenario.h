@@ -31,7 +31,8 @@ enum fault_kind {
     FAULT_EXCEPTION,     /* reply with exception param (default 6, busy) */
     FAULT_STUCK,         /* the blocks stop changing */
     FAULT_SATURATION,    /* every sample at a rail */
-    FAULT_RESTART        /* restart once at start_s */
+    FAULT_RESTART,       /* restart once at start_s */
+    FAULT_IMPLAUSIBLE    /* windows no sensor can read: 1073 g, 2147483 °C, 2^32 − 1 samples */
 };
 
 struct fault {

@@ -2,6 +2,7 @@
 #include "unit.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #define PI 3.14159265358979323846
@@ -148,6 +149,13 @@ static void close_window(struct sim_unit *u, double t)
     }
     w.temp_mdegc = (int32_t)(u->temp_sum_mdegc / (int64_t)w.count);
     w.flags = u->win_flags;
+    if (scenario_fault(u->spec, FAULT_IMPLAUSIBLE, t) != NULL) {
+        /* a broken or hostile unit: values its sensor cannot give */
+        w.mean_ug[0] = 1073000000;
+        w.std_ug_q8[1] = 0;
+        w.temp_mdegc = INT32_MAX;
+        w.count = UINT32_MAX;
+    }
     w.end_uptime_ms = (uint32_t)llround((t - u->boot_t) * 1000);
     u->window = w;
     u->have_window = 1;
