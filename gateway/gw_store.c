@@ -540,10 +540,13 @@ long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
     long before = gw_store_count(s), after;
     int kind;
 
-    /* retention: what nobody could receive in time any more (alarms are kept) */
-    snprintf(sql, sizeof(sql), "DELETE FROM outbox WHERE kind != %d AND created_ms < %lld",
-             GW_KIND_ALARM, (long long)(now_ms - (int64_t)retention_days * 86400000));
-    exec(s, sql);
+    /* retention: what nobody could receive in time any more (alarms are kept);
+     * none by age while the caller cannot trust its clock (retention_days 0) */
+    if (retention_days > 0) {
+        snprintf(sql, sizeof(sql), "DELETE FROM outbox WHERE kind != %d AND created_ms < %lld",
+                 GW_KIND_ALARM, (long long)(now_ms - (int64_t)retention_days * 86400000));
+        exec(s, sql);
+    }
     /* the cap: live bytes = pages in use; raw goes first, then status, then
      * results, oldest first, a small bite at a time (1 % of the rows, at least
      * 50) so no more goes than the cap needs; alarms never */

@@ -87,7 +87,8 @@ int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, 
 int gw_store_fetch_alarms(struct gw_store *s, int64_t after_id, struct gw_msg *out, int max);
 int gw_store_delete(struct gw_store *s, const int64_t *ids, int n);
 long gw_store_count(struct gw_store *s);
-/* Apply the size cap and the retention; returns rows deleted. */
+/* Apply the size cap and the retention (retention_days 0: none by age, for a
+ * clock not yet trusted); returns rows deleted. */
 long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms);
 
 #endif

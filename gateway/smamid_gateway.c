@@ -54,6 +54,7 @@ struct daemon {
     unsigned generation;
     unsigned long seen_puts; /* gw_store_puts() when the outbox was last looked at */
     double last_look;
+    int delivered; /* a broker acknowledged a message in this run: the clock may be trusted */
 };
 
 static void sleep_ms(long ms)
@@ -243,6 +244,10 @@ static void publisher_step(struct daemon *d)
     int acked = handle_acks(d);
     unsigned long puts = gw_store_puts();
 
+    if (acked > 0 && !d->delivered) {
+        d->delivered = 1;
+        gw_log(LOG_INFO, "first message delivered: retention by age from now on");
+    }
     gw_mqtt_tick(d->mqtt);
     if (!gw_mqtt_connected(d->mqtt, &gen))
         return;
@@ -430,7 +435,11 @@ int main(int argc, char **argv)
         }
         publisher_step(&d);
         if (gw_mono() - last_trim > 60) {
-            gw_store_trim(d.store, d.cfg->retention_days, gw_now_ms());
+            /* A box without RTC or network may start with its clock days off,
+             * or have it set right after messages were stored under a wrong
+             * one: no deletion by age before a broker has taken a message
+             * (the cap still bounds the file). */
+            gw_store_trim(d.store, d.delivered ? d.cfg->retention_days : 0, gw_now_ms());
             last_trim = gw_mono();
         }
         sleep_ms(20);

@@ -163,6 +163,11 @@ static void test_store_retention_keeps_alarms(void **state)
     put(s, GW_KIND_ALARM, 0, 10);
     put(s, GW_KIND_RESULT, 0, 10);
     put(s, GW_KIND_RESULT, 40 * day, 10);
+    /* before the clock can be trusted (nothing delivered yet in this run, the
+     * gateway passes 0) nothing goes by age: a clock set right after results
+     * were stored under a wrong one makes them look 40 days old */
+    assert_int_equal(gw_store_trim(s, 0, 41 * day), 0);
+    assert_int_equal(gw_store_count(s), 3);
     gw_store_trim(s, 30, 41 * day);
     assert_int_equal(gw_store_count(s), 2);
     gw_store_close(s);
