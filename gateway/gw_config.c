@@ -130,6 +130,12 @@ static int mqtt_key(struct gw_ini *ini, struct gw_config *c, const char *section
         c->password_line = ini->line;
         return copy(ini, c->password_file, sizeof(c->password_file), section, name, value);
     }
+    if (strcmp(name, "commands") == 0) {
+        if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
+            return gw_ini_fail(ini, "[%s] %s = %s: yes or no", section, name, value);
+        c->commands = strcmp(value, "yes") == 0;
+        return 1;
+    }
     if (strcmp(name, "allow_insecure_credentials") == 0) {
         if (strcmp(value, "true") != 0 && strcmp(value, "yes") != 0 &&
             strcmp(value, "false") != 0 && strcmp(value, "no") != 0)
@@ -144,7 +150,8 @@ static int mqtt_key(struct gw_ini *ini, struct gw_config *c, const char *section
     LONG_KEY("qos", 0, 1, c->qos)
     return gw_ini_fail(ini,
                        "[%s] unknown key \"%s\" (uri, client_id, ca_file, cert_file, key_file, "
-                       "username, password_file, allow_insecure_credentials, keepalive_s, qos)",
+                       "username, password_file, allow_insecure_credentials, commands, keepalive_s, "
+                       "qos)",
                        section, name);
 }
 

@@ -90,6 +90,7 @@ struct gw_config {
     char username[64], password_file[GW_PATH_MAX];
     int password_line, ca_line;       /* where they were given, for errors */
     int allow_insecure_credentials;   /* a password over plain TCP, by name only */
+    int commands;                     /* take commands from the command topic (default no) */
     int keepalive_s, qos;
     char store_path[GW_PATH_MAX];
     long store_max_mb;

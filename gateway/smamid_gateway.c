@@ -216,9 +216,45 @@ static int handle_acks(struct daemon *d)
     return total;
 }
 
+/* Every accepted command is told to the centre, in the outbox with the
+ * alarms (first, never dropped): a baseline reset clears raised alarms, and
+ * the operator at 3 a.m. must see why. MQTT 3.1.1 does not say who published;
+ * the broker's ACL decides who may (docs/gateway.md), and a command may name
+ * its sender in "by". */
+static void command_event(struct daemon *d, const cJSON *cmd, const char *action,
+                          const char *unit, cJSON *units)
+{
+    cJSON *o = cJSON_CreateObject(), *by = cJSON_GetObjectItemCaseSensitive(cmd, "by");
+    int64_t now = gw_now_ms();
+    char when[40], topic[300], *json;
+
+    gw_iso8601(now, when, sizeof(when));
+    snprintf(topic, sizeof(topic), "%s/event", d->command_topic);
+    if (o == NULL)
+        return;
+    cJSON_AddStringToObject(o, "schema", "smamid/v1/command-event");
+    cJSON_AddStringToObject(o, "site", d->cfg->site);
+    cJSON_AddStringToObject(o, "gateway", d->cfg->id);
+    cJSON_AddNumberToObject(o, "time_ms", (double)now);
+    cJSON_AddStringToObject(o, "time", when);
+    cJSON_AddStringToObject(o, "action", action);
+    cJSON_AddStringToObject(o, "unit", unit);
+    cJSON_AddItemToObject(o, "units", units);
+    if (cJSON_IsString(by) && strlen(by->valuestring) <= 64)
+        cJSON_AddStringToObject(o, "by", by->valuestring);
+    else
+        cJSON_AddNullToObject(o, "by");
+    json = cJSON_PrintUnformatted(o);
+    if (json == NULL || gw_store_put(d->store, GW_KIND_ALARM, topic, json, strlen(json), 1, 0, now,
+                                     NULL, NULL) != 0)
+        gw_log(LOG_ERR, "command %s for %s: its event could not be stored", action, unit);
+    cJSON_free(json);
+    cJSON_Delete(o);
+}
+
 static void handle_command(struct daemon *d, const char *text)
 {
-    cJSON *o = cJSON_Parse(text), *unit, *action;
+    cJSON *o = cJSON_Parse(text), *unit, *action, *units;
     int i;
 
     unit = cJSON_GetObjectItemCaseSensitive(o, "unit");
@@ -230,10 +266,16 @@ static void handle_command(struct daemon *d, const char *text)
         cJSON_Delete(o);
         return;
     }
+    units = cJSON_CreateArray();
     for (i = 0; i < d->cfg->nunits; i++)
         if (strcmp(d->cfg->unit[i].name, unit->valuestring) == 0 ||
-            strcmp(unit->valuestring, "*") == 0)
+            strcmp(unit->valuestring, "*") == 0) {
             d->units[i].reset_baseline = 1;
+            cJSON_AddItemToArray(units, cJSON_CreateString(d->cfg->unit[i].name));
+        }
+    gw_log(LOG_NOTICE, "command reset_baseline for %s: %d unit(s)", unit->valuestring,
+           cJSON_GetArraySize(units));
+    command_event(d, o, action->valuestring, unit->valuestring, units);
     cJSON_Delete(o);
 }
 
@@ -397,7 +439,13 @@ int main(int argc, char **argv)
     mc.keepalive_s = d.cfg->keepalive_s;
     mc.will_topic = d.status_topic;
     mc.will_payload = offline;
-    mc.command_topic = d.command_topic;
+    /* Commands change results (a baseline reset clears raised alarms): off
+     * unless the site says so, and then only as safe as the broker's ACL on
+     * the command topic (docs/gateway.md, Commands). */
+    mc.command_topic = d.cfg->commands ? d.command_topic : NULL;
+    if (!d.cfg->commands)
+        gw_log(LOG_INFO, "commands off: [mqtt] commands = yes takes them from %s",
+               d.command_topic);
     if (gw_mqtt_start(&mc, &d.mqtt) != 0)
         return 1;
 

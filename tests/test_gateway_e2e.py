@@ -395,10 +395,34 @@ class Baseline(unittest.TestCase):
     """The baseline is the first still window, and a command on the command
     topic takes a new one."""
 
-    def test_reset_baseline_command(self):
+    def test_commands_are_off_by_default(self):
+        """Anyone on the broker could reset every baseline (which clears raised
+        alarms): the gateway takes no command unless told to (issue 11, point 3)."""
         import subprocess
         sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\nhold = 6\nturn = 2 10 0\n",
                       [("B", 1, ["method = triaxial"])], factor=2, poll_interval=0.2)
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: sysm.sim_time() > 12, 20, "the turn")
+            subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port), "-q", "1",
+                            "-t", "smamid/v1/e2e/gateway/gw1/command",
+                            "-m", '{"unit": "*", "action": "reset_baseline"}'], check=True)
+            n = len(sysm.tilts("B"))
+            sysm.wait_for(lambda: len(sysm.tilts("B")) > n + 4, 20, "results after the command")
+            last = sysm.tilts("B")[-1]
+            print(f"commands off: change still {last['change']['gon']:+.3f} gon")
+            self.assertLess(abs(last["change"]["gon"] - 10), 0.1)
+            self.assertNotIn("baseline reset on command", sysm.log("gateway.log"))
+            self.assertIn("commands off", sysm.log("gateway.log"))
+            self.assertFalse([t for t, m in sysm.messages() if t.endswith("/command/event")])
+        finally:
+            sysm.close()
+
+    def test_reset_baseline_command(self):
+        import subprocess
+        sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\nhold = 6\nturn = 2 10 0\n",
+                      [("B", 1, ["method = triaxial"])], factor=2, poll_interval=0.2,
+                      mqtt_extra=["commands = yes"])
         try:
             sysm.start()
             # after the turn (8 s simulated) the change is the turn: 10 gon
@@ -407,13 +431,24 @@ class Baseline(unittest.TestCase):
             self.assertLess(abs(last["change"]["gon"] - 10), 0.1)
             subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port), "-q", "1",
                             "-t", "smamid/v1/e2e/gateway/gw1/command",
-                            "-m", '{"unit": "B", "action": "reset_baseline"}'], check=True)
+                            "-m", '{"unit": "B", "action": "reset_baseline", "by": "centre-1"}'],
+                           check=True)
             time.sleep(2)
             last = sysm.tilts("B")[-1]
             print(f"after reset_baseline: angle {last['angle']['gon']:.3f} gon, "
                   f"change {last['change']['gon']:+.4f} gon")
             self.assertLess(abs(last["change"]["gon"]), 0.1)
             self.assertIn("baseline reset on command", sysm.log("gateway.log"))
+            # the centre is told what was done, when, and by whom the command says
+            sysm.wait_for(lambda: [m for t, m in sysm.messages() if t.endswith("/command/event")],
+                          10, "the command's event")
+            ev = [m for t, m in sysm.messages() if t.endswith("/command/event")]
+            print(f"command event: {ev[0]}")
+            self.assertEqual(len(ev), 1)
+            self.assertEqual((ev[0]["action"], ev[0]["unit"], ev[0]["units"], ev[0]["by"]),
+                             ("reset_baseline", "B", ["B"], "centre-1"))
+            counts = validate_messages(sysm.messages())
+            self.assertEqual(counts["command-event"], 1)
         finally:
             sysm.close()
 

@@ -191,10 +191,14 @@ class System:
 
 
 SCHEMAS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs", "schemas")
-KINDS = ("tilt", "unit-status", "gateway-status", "alarm-event", "alarm-state")
+KINDS = ("tilt", "unit-status", "gateway-status", "alarm-event", "alarm-state", "command-event")
 
 
 def schema_kind(topic):
+    if topic.endswith("/command/event"):
+        return "command-event"
+    if topic.endswith("/command"):
+        return None  # a centre's command, not the gateway's message
     if "/gateway/" in topic:
         return "gateway-status"
     for leaf, kind in (("/tilt", "tilt"), ("/alarm/event", "alarm-event"), ("/alarm", "alarm-state"),
