@@ -6,6 +6,7 @@ usage: test_gateway_e2e.py BUILD_DIR [unittest args, e.g. Paper]"""
 
 import collections
 import os
+import shutil
 import signal
 import sys
 import time
@@ -417,6 +418,66 @@ class Baseline(unittest.TestCase):
             self.assertFalse([t for t, m in sysm.messages() if t.endswith("/command/event")])
         finally:
             sysm.close()
+
+    def test_broker_acl_lets_only_the_centre_command(self):
+        """The broker ACL of docs/gateway.md (Commands), on a real Mosquitto: an
+        anonymous client is refused, another user's command is dropped by the
+        broker, and the centre's is taken and told (issue 11, point 3)."""
+        import subprocess
+        import tempfile
+        d = tempfile.mkdtemp(prefix="smamid-acl.")
+        try:
+            passwd, acl, gwpw = (os.path.join(d, n) for n in ("passwd", "acl", "gw.pw"))
+            for i, (user, pw) in enumerate((("gw1", "gw-pass"), ("centre", "centre-pass"),
+                                            ("field", "field-pass"))):
+                subprocess.run(["mosquitto_passwd", "-b"] + (["-c"] if i == 0 else []) +
+                               [passwd, user, pw], check=True, capture_output=True)
+            os.chmod(passwd, 0o644)  # the broker runs as root here; it reads it
+            with open(acl, "w") as f:
+                f.write("user gw1\ntopic write smamid/v1/e2e/#\n"
+                        "topic read smamid/v1/e2e/gateway/gw1/command\n"
+                        "user centre\ntopic read smamid/v1/#\n"
+                        "topic write smamid/v1/e2e/gateway/+/command\n"
+                        "user field\ntopic read smamid/v1/#\n")
+            with open(gwpw, "w") as f:
+                f.write("gw-pass\n")
+            os.chmod(gwpw, 0o600)
+            sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\nhold = 6\nturn = 2 10 0\n",
+                          [("B", 1, ["method = triaxial"])], factor=2, poll_interval=0.2,
+                          mqtt_extra=["username = gw1", f"password_file = {gwpw}",
+                                      "allow_insecure_credentials = true", "commands = yes"],
+                          broker_extra=f"password_file {passwd}\nacl_file {acl}\n",
+                          anonymous=False, sub_auth=("centre", "centre-pass"))
+            try:
+                sysm.start()
+                sysm.wait_for(lambda: sysm.sim_time() > 12, 20, "the turn")
+                cmd = ["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port), "-q", "1",
+                       "-t", "smamid/v1/e2e/gateway/gw1/command"]
+                r = subprocess.run(cmd + ["-m", '{"unit": "*", "action": "reset_baseline"}'],
+                                   capture_output=True, text=True)
+                print(f"anonymous: exit {r.returncode} {r.stderr.strip()}")
+                self.assertNotEqual(r.returncode, 0)
+                subprocess.run(cmd + ["-u", "field", "-P", "field-pass", "-m",
+                                      '{"unit": "*", "action": "reset_baseline", "by": "field"}'],
+                               check=True)
+                n = len(sysm.tilts("B"))
+                sysm.wait_for(lambda: len(sysm.tilts("B")) > n + 4, 20, "results after them")
+                self.assertLess(abs(sysm.tilts("B")[-1]["change"]["gon"] - 10), 0.1)
+                self.assertNotIn("baseline reset on command", sysm.log("gateway.log"))
+                subprocess.run(cmd + ["-u", "centre", "-P", "centre-pass", "-m",
+                                      '{"unit": "B", "action": "reset_baseline", "by": "centre"}'],
+                               check=True)
+                sysm.wait_for(lambda: [m for t, m in sysm.messages()
+                                       if t.endswith("/command/event")], 10, "the event")
+                ev = [m for t, m in sysm.messages() if t.endswith("/command/event")]
+                print(f"taken: {ev}")
+                self.assertEqual([(e["by"], e["units"]) for e in ev], [("centre", ["B"])])
+                sysm.wait_for(lambda: abs(sysm.tilts("B")[-1]["change"]["gon"]) < 0.1, 10,
+                              "the new baseline")
+            finally:
+                sysm.close()
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
 
     def test_reset_baseline_command(self):
         import subprocess

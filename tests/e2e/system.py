@@ -22,18 +22,21 @@ def free_port():
 
 class System:
     def __init__(self, build, scenario, units, factor=2.0, poll_interval=0.2, extra_units="",
-                 mqtt_uri=None, mqtt_extra=(), keepalive=10, broker_extra=""):
+                 mqtt_uri=None, mqtt_extra=(), keepalive=10, broker_extra="",
+                 anonymous=True, sub_auth=None):
         self.build = build
         self.dir = tempfile.mkdtemp(prefix="smamid-e2e.")
         self.port = free_port()
         self.factor = factor
         self.procs = {}
         self.sim_started = None
+        self.sub_auth = sub_auth  # (user, password) of the subscriber on a broker with users
         with open(self.path("scenario.scn"), "w") as f:
             f.write(scenario)
         with open(self.path("mosquitto.conf"), "w") as f:
             # persistence keeps the subscriber's session over a broker restart
-            f.write(f"listener {self.port} 127.0.0.1\nallow_anonymous true\n"
+            f.write(f"listener {self.port} 127.0.0.1\n"
+                    f"allow_anonymous {'true' if anonymous else 'false'}\n"
                     f"persistence true\npersistence_location {self.dir}/\nuser root\n"
                     + broker_extra)
         lines = ["[gateway]", "site = e2e", "id = gw1", f"poll_interval_s = {poll_interval}",
@@ -115,8 +118,9 @@ class System:
 
     def start_subscriber(self):
         # a persistent QoS 1 session: what arrives while it is away is kept for it
+        auth = ["-u", self.sub_auth[0], "-P", self.sub_auth[1]] if self.sub_auth else []
         self._spawn("sub", ["mosquitto_sub", "-h", "127.0.0.1", "-p", str(self.port),
-                            "-t", "smamid/v1/#", "-v", "-q", "1", "-c", "-i", "e2e-sub"],
+                            "-t", "smamid/v1/#", "-v", "-q", "1", "-c", "-i", "e2e-sub", *auth],
                     "messages.txt")
 
     def start(self):
