@@ -8,6 +8,7 @@
 #include <cjson/cJSON.h>
 #include <errno.h>
 #include <getopt.h>
+#include <unistd.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -351,11 +352,13 @@ static int read_password(const char *path, char *buf, size_t n)
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: smamid-gateway [-c FILE] [--check-config] [--foreground]\n"
+    fprintf(f, "usage: smamid-gateway [-c FILE] [--check-config] [--foreground] [--allow-root]\n"
                "Polls smamid units on RS485 and publishes their tilts over MQTT.\n\n"
                "  -c, --config FILE   configuration (default /etc/smamid/gateway.ini)\n"
                "      --check-config  check the configuration and exit (0 valid, 2 invalid)\n"
                "  -f, --foreground    run in the foreground (the only mode; for systemd)\n"
+               "      --allow-root    run as root all the same (a test, a demo); the service\n"
+               "                      runs as the user smamid, in the group dialout\n"
                "  -V, --version       print the version\n"
                "  -h, --help          this help\n\n"
                "Signals: SIGTERM/SIGINT finish the cycle, flush, publish offline, exit 0;\n"
@@ -368,14 +371,15 @@ int main(int argc, char **argv)
     static const struct option opts[] = {
         {"config", required_argument, NULL, 'c'}, {"check-config", no_argument, NULL, 'k'},
         {"foreground", no_argument, NULL, 'f'},   {"version", no_argument, NULL, 'V'},
-        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
+        {"help", no_argument, NULL, 'h'},         {"allow-root", no_argument, NULL, 'R'},
+        {NULL, 0, NULL, 0}};
     static struct daemon d;
     static struct gw_config cfg_a, cfg_b;
     const char *path = "/etc/smamid/gateway.ini";
     char err[1024], password[256] = "", *offline;
     struct gw_mqtt_cfg mc;
     struct sigaction sa;
-    int c, check = 0;
+    int c, check = 0, allow_root = 0;
     double last_trim = 0;
 
     while ((c = getopt_long(argc, argv, "c:fVh", opts, NULL)) != -1) {
@@ -387,6 +391,9 @@ int main(int argc, char **argv)
             check = 1;
             break;
         case 'f':
+            break;
+        case 'R':
+            allow_root = 1;
             break;
         case 'V':
             printf("smamid-gateway %s\n", GW_VERSION);
@@ -411,6 +418,14 @@ int main(int argc, char **argv)
         printf("%s: valid: %d bus(es), %d unit(s), site %s, gateway %s\n", path, cfg_a.nbus,
                cfg_a.nunits, cfg_a.site, cfg_a.id);
         return 0;
+    }
+    if (geteuid() == 0 && !allow_root) {
+        /* a daemon that parses what units and a broker send needs no root; a
+         * hole in it must not be one in the box */
+        fprintf(stderr, "smamid-gateway: refusing to run as root: run it as the user smamid "
+                        "(in the group dialout; gateway/smamid-gateway.service does), or pass "
+                        "--allow-root\n");
+        return 2;
     }
     d.cfg = &cfg_a;
     gw_log_open("smamid-gateway", d.cfg->use_syslog, d.cfg->log_level);

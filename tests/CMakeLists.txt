@@ -66,6 +66,12 @@ if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
                     ${PROJECT_BINARY_DIR} ${case})
         set_tests_properties(gateway_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
     endforeach()
+    # the service's sandbox: systemd-analyze's exposure at "OK" or better (under 5.0;
+    # the threshold is in tenths); the unit is analysed offline, no systemd needed
+    add_test(NAME systemd_unit
+        COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
+                ${PROJECT_SOURCE_DIR}/gateway/smamid-gateway.service)
+    set_tests_properties(systemd_unit PROPERTIES LABELS "unit" TIMEOUT 60)
     # the man pages render without a single groff warning
     add_test(NAME man_pages
         COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$0\" \"$1\" 2>&1); echo \"$out\"; test -z \"$out\""

@@ -113,8 +113,10 @@ class System:
         return (time.monotonic() - self.sim_started) * self.factor
 
     def start_gateway(self):
+        # CI runs as root; the gateway refuses root unless told
+        root = ["--allow-root"] if os.geteuid() == 0 else []
         self._spawn("gateway", [os.path.join(self.build, "gateway", "smamid-gateway"),
-                                "-c", self.path("gateway.ini")], "gateway.log")
+                                "-c", self.path("gateway.ini"), *root], "gateway.log")
 
     def start_subscriber(self):
         # a persistent QoS 1 session: what arrives while it is away is kept for it
