@@ -20,9 +20,20 @@ static char *reader(char *str, int num, void *stream)
 {
     struct ctx *c = stream;
     char *r = fgets(str, num, c->f);
+    size_t len;
 
-    if (r != NULL)
-        c->ini.line++;
+    if (r == NULL)
+        return NULL;
+    c->ini.line++;
+    /* inih reads a line in pieces of its buffer: the tail of a longer line
+     * would be parsed as a line of its own, and every later line number would
+     * be off. Such a line is an error of its own line. */
+    len = strlen(r);
+    if (len > 0 && r[len - 1] != '\n' && !feof(c->f)) {
+        gw_ini_fail(&c->ini, "a line of %d characters or more (the limit is %d)", num - 1,
+                    num - 2);
+        return NULL;
+    }
     return r;
 }
 

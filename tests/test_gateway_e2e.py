@@ -619,6 +619,9 @@ class BadConfigs(unittest.TestCase):
         ("[bus a]\ndevice = /dev/null\n[unit u1]\nbus = a\naddress = 1\n"
          "calibration = /nonexistent.cal\n", 6, "nonexistent"),
         ("this is not ini\n" + GOOD, 1, "key = value"),
+        # a line longer than inih's buffer is refused on its own line, and the
+        # lines after it keep their numbers
+        ("[gateway]\n# " + "x" * 300 + "\n" + GOOD, 2, "the limit is 198"),
         ("[alarms]\nchange_x = 0.3 0.2\n" + GOOD, 2, "must rise"),
         ("[alarms]\nchange_x = 0.3/0.4\n" + GOOD, 2, "hysteresis < threshold"),
         ("[alarms]\nrate_of = z\n" + GOOD, 2, "x, y or total"),
