@@ -12,6 +12,7 @@ option(SMAMID_BUILD_GATEWAY "Build smamid-gateway (needs libmodbus, paho-mqtt-c,
 # library never needs soft-float helpers on a part without an FPU.
 option(SMAMID_HOST_FIT "Build the host-only multi-position fit (needs double)" ON)
 option(SMAMID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SMAMID_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang)" OFF)
 option(SMAMID_WERROR "Treat warnings as errors" OFF)
 
 if(CMAKE_CROSSCOMPILING)
@@ -31,6 +32,13 @@ target_compile_options(smamid_warnings INTERFACE
 
 if(SMAMID_SANITIZE)
     add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                        -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(SMAMID_FUZZ)
+    # the code under test carries the fuzzer's coverage and the sanitizers
+    add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
                         -fno-omit-frame-pointer)
     add_link_options(-fsanitize=address,undefined)
 endif()
@@ -63,4 +71,7 @@ if(CMAKE_CROSSCOMPILING AND SMAMID_ARM_CPU STREQUAL "cortex-m0plus")
 endif()
 if(SMAMID_BUILD_EXAMPLES)
     add_subdirectory(examples)
+endif()
+if(SMAMID_FUZZ)
+    add_subdirectory(tests/fuzz)
 endif()
