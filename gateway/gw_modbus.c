@@ -88,7 +88,9 @@ static enum gw_io_result outcome(struct gw_port *p, int rc, int n, int *detail)
 static void before_request(struct gw_port *p, int address)
 {
     if (p->frame_delay_ms > 0) {
-        struct timespec ts = {p->frame_delay_ms / 1000, (long)(p->frame_delay_ms % 1000) * 1000000L};
+        /* tv_nsec must stay under 10^9: 1000 ms is one second, not none */
+        struct timespec ts = {p->frame_delay_ms / 1000,
+                              (long)(p->frame_delay_ms % 1000) * 1000000L};
 
         nanosleep(&ts, NULL);
     }

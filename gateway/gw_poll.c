@@ -146,11 +146,12 @@ static int implausible(const struct gw_unit_rt *u, const struct smamid_reg_windo
     int i;
 
     for (i = 0; i < 3; i++) {
-        if (fabs((double)w->mean_ug[i]) > range_ug || w->std_ug_q8[i] / 256.0 > range_ug) {
+        int mean_bad = fabs((double)w->mean_ug[i]) > range_ug;
+
+        if (mean_bad || w->std_ug_q8[i] / 256.0 > range_ug) {
             snprintf(why, n, "implausible window: %c %s %.3f g, beyond the ±%u g range",
-                     'x' + i, fabs((double)w->mean_ug[i]) > range_ug ? "mean" : "spread",
-                     (fabs((double)w->mean_ug[i]) > range_ug ? w->mean_ug[i] : w->std_ug_q8[i] / 256.0) /
-                         1e6,
+                     'x' + i, mean_bad ? "mean" : "spread",
+                     (mean_bad ? w->mean_ug[i] : w->std_ug_q8[i] / 256.0) / 1e6,
                      u->full_scale_g ? u->full_scale_g : 2u);
             return 1;
         }

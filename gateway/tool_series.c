@@ -265,7 +265,8 @@ static int sample_line(struct reader *rd, struct tool_series *s, char *line)
         if (s->n > 0 && s->t_s[s->n] < s->t_s[s->n - 1])
             return fail(rd, "t_s goes back in time", "", "");
     } else {
-        s->t_s[s->n] = s->has_seq ? (s->seq[s->n] - s->seq[0]) / s->rate_hz : (double)s->n / s->rate_hz;
+        s->t_s[s->n] = s->has_seq ? (s->seq[s->n] - s->seq[0]) / s->rate_hz
+                                  : (double)s->n / s->rate_hz;
     }
     s->n++;
     return 0;
