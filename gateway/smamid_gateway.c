@@ -231,8 +231,11 @@ static void command_event(struct daemon *d, const cJSON *cmd, const char *action
 
     gw_iso8601(now, when, sizeof(when));
     snprintf(topic, sizeof(topic), "%s/event", d->command_topic);
-    if (o == NULL)
+    if (o == NULL) {
+        cJSON_Delete(units);
+        gw_log(LOG_ERR, "command %s for %s: out of memory for its event", action, unit);
         return;
+    }
     cJSON_AddStringToObject(o, "schema", "smamid/v1/command-event");
     cJSON_AddStringToObject(o, "site", d->cfg->site);
     cJSON_AddStringToObject(o, "gateway", d->cfg->id);
