@@ -131,6 +131,10 @@ struct tool_still_info {
 int tool_still_find(const struct tool_series *s, const struct tool_still_cfg *cfg,
                     struct smamid_static_interval *iv, size_t max, size_t *ret_n,
                     struct tool_still_info *info);
+/* The means, variances and variance norm (µg, µg²) of n samples; the
+ * accumulators too when ret_st is not NULL. */
+double tool_block_stats(const int32_t (*ug)[3], size_t n, double mean[3], double var[3],
+                        struct smamid_stats ret_st[3]);
 /* What was measured, and which option to change, when too little is still. */
 void tool_still_explain(const char *prog, const char *path, const struct tool_still_cfg *cfg,
                         const struct tool_still_info *info);

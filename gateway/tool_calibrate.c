@@ -334,28 +334,6 @@ static int take(struct live *l, size_t n, int32_t (*ug)[3], int32_t *temp, doubl
     return 0;
 }
 
-/* A block's means, variances and variance norm (µg, µg²). */
-static double block_stats(const int32_t (*ug)[3], size_t n, double mean[3], double var[3])
-{
-    double norm2 = 0;
-    int i;
-
-    for (i = 0; i < 3; i++) {
-        struct smamid_stats st;
-        struct smamid_stats_result r;
-        size_t k;
-
-        smamid_stats_reset(&st);
-        for (k = 0; k < n; k++)
-            smamid_stats_add(&st, ug[k][i]);
-        smamid_stats_get(&st, &r);
-        mean[i] = r.mean_ug;
-        var[i] = pow(r.std_ug_q8 / 256.0, 2);
-        norm2 += var[i] * var[i];
-    }
-    return sqrt(norm2);
-}
-
 /* Still, relative to the unit's own noise (the quietest second seen so far,
  * never below one count's quantization): a noisy consumer part settles as
  * surely as a quiet one. */
@@ -393,7 +371,7 @@ static int wait_still(struct live *l, int32_t (*ug)[3], int32_t *temp)
 
         if (rc != 0)
             return rc;
-        norm = block_stats((const int32_t(*)[3])ug, block, mean, var);
+        norm = tool_block_stats((const int32_t(*)[3])ug, block, mean, var, NULL);
         for (i = 0; i < 3; i++)
             agree &= fabs(mean[i] - prev[i]) <= moved_limit(var, block);
         memcpy(prev, mean, sizeof(prev));
@@ -495,7 +473,7 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
         }
         /* the face is known as soon as the unit is still: a wrong one is
          * rejected now, not after the whole recording */
-        block_stats((const int32_t(*)[3])ug, block, m, var);
+        tool_block_stats((const int32_t(*)[3])ug, block, m, var, NULL);
         got = face_of(m);
         if (got != f) {
             wrong_face(m, got, f);
@@ -509,7 +487,8 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
                       (double)k / l.id.sample_rate_hz, 1);
             if (rc != 0)
                 break;
-            norm = block_stats((const int32_t(*)[3])(ug + k), block, k == 0 ? first : mean, var);
+            norm = tool_block_stats((const int32_t(*)[3])(ug + k), block, k == 0 ? first : mean,
+                                    var, NULL);
             if (k == 0)
                 limit = moved_limit(var, block);
             else
@@ -532,7 +511,7 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
                    "still and press Enter to record it again\n", moved / 1000, faces[f].name);
             continue;
         }
-        block_stats((const int32_t(*)[3])ug, total, m, var);
+        tool_block_stats((const int32_t(*)[3])ug, total, m, var, NULL);
         got = face_of(m);
         if (got != f) {
             wrong_face(m, got, f);

@@ -23,19 +23,26 @@
  * have about 60 mg): a recording whose quietest seconds vary more never stops. */
 #define MAX_NOISE_UG 150000.0
 
-static double block_norm(const struct smamid_stats st[3], double var[3])
+double tool_block_stats(const int32_t (*ug)[3], size_t n, double mean[3], double var[3],
+                        struct smamid_stats ret_st[3])
 {
     double n2 = 0;
     int i;
 
     for (i = 0; i < 3; i++) {
+        struct smamid_stats st;
         struct smamid_stats_result r;
-        double sd;
+        size_t k;
 
-        smamid_stats_get(&st[i], &r);
-        sd = r.std_ug_q8 / 256.0;
-        var[i] = sd * sd;
+        smamid_stats_reset(&st);
+        for (k = 0; k < n; k++)
+            smamid_stats_add(&st, ug[k][i]);
+        smamid_stats_get(&st, &r);
+        mean[i] = r.mean_ug;
+        var[i] = pow(r.std_ug_q8 / 256.0, 2);
         n2 += var[i] * var[i];
+        if (ret_st != NULL)
+            ret_st[i] = st;
     }
     return sqrt(n2);
 }
@@ -51,13 +58,13 @@ static int cmp_double(const void *a, const void *b)
 static int threshold(const struct tool_series *s, uint32_t w, const struct tool_still_cfg *cfg,
                      struct tool_still_info *info, uint64_t *ret_q16)
 {
-    size_t nb = s->n / w, b, k, lead = 0, quiet = 0;
+    size_t nb = s->n / w, b, lead = 0, quiet = 0;
     double *norm = malloc((nb ? nb : 1) * sizeof(*norm)), *sorted = malloc((nb ? nb : 1) *
                                                                            sizeof(*sorted));
     double(*bmean)[3] = malloc((nb ? nb : 1) * sizeof(*bmean));
     double(*blim)[3] = malloc((nb ? nb : 1) * sizeof(*blim));
     double lead_sum[3] = {0, 0, 0};
-    double floor_norm, qnorm = 0, var[3], median = -1;
+    double floor_norm, qnorm = 0, var[3], mean[3], median = -1;
     struct smamid_stats ref[3];
     uint64_t thr = 0;
     int i;
@@ -70,21 +77,9 @@ static int threshold(const struct tool_series *s, uint32_t w, const struct tool_
         return SMAMID_ENOSPACE;
     }
     for (b = 0; b < nb; b++) {
-        struct smamid_stats st[3];
-
+        norm[b] = sorted[b] = tool_block_stats(s->ug + b * w, w, bmean[b], var, NULL);
         for (i = 0; i < 3; i++)
-            smamid_stats_reset(&st[i]);
-        for (k = b * w; k < (b + 1) * w; k++)
-            for (i = 0; i < 3; i++)
-                smamid_stats_add(&st[i], s->ug[k][i]);
-        norm[b] = sorted[b] = block_norm(st, var);
-        for (i = 0; i < 3; i++) {
-            struct smamid_stats_result r;
-
-            smamid_stats_get(&st[i], &r);
-            bmean[b][i] = r.mean_ug;
             blim[b][i] = 6 * sqrt(2.0) * sqrt(var[i] / w) + s->step_ug[i];
-        }
     }
     /* one count's quantization noise, step²/12 per axis: a still unit whose
      * noise is far below one count reads a constant, variance 0 */
@@ -106,17 +101,13 @@ static int threshold(const struct tool_series *s, uint32_t w, const struct tool_
             lead_sum[i] += bmean[lead][i];
         lead++;
     }
-    for (i = 0; i < 3; i++)
-        smamid_stats_reset(&ref[i]);
     info->ref_s = 0;
     if ((double)(lead * w) / s->rate_hz >= INIT_MIN_S) {
         /* IMU-TK's way: the initial still period, as one (its slow drift included) */
         size_t m = lead * w, cap = (size_t)(INIT_MAX_S * s->rate_hz);
 
         m = m < cap ? m : cap;
-        for (k = 0; k < m; k++)
-            for (i = 0; i < 3; i++)
-                smamid_stats_add(&ref[i], s->ug[k][i]);
+        tool_block_stats(s->ug, m, mean, var, ref);
         info->ref_s = s->t_s[m - 1] - s->t_s[0];
     } else {
         /* no still start: the median of the still-like blocks, a robust estimate
@@ -127,11 +118,8 @@ static int threshold(const struct tool_series *s, uint32_t w, const struct tool_
         median = sorted[quiet / 2];
         for (b = 0; b < nb && norm[b] != median; b++)
             ;
-        for (k = b * w; k < (b + 1) * w; k++)
-            for (i = 0; i < 3; i++)
-                smamid_stats_add(&ref[i], s->ug[k][i]);
+        tool_block_stats(s->ug + b * w, w, mean, var, ref);
     }
-    block_norm(ref, var);
     for (i = 0; i < 3; i++) {
         info->noise_ug[i] = sqrt(var[i]);
         if (info->ref_s == 0 && info->noise_ug[i] > MAX_NOISE_UG)
