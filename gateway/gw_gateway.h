@@ -23,7 +23,7 @@ struct gw_unit_rt {
     double backoff_s, next_try;
     uint32_t last_window_seq;
     int have_last, identity_ok;
-    uint16_t sens_lsb_per_g[3]; /* from the identity: one count, for the σ */
+    uint32_t step_ug_q8[3];     /* one count of each axis (from the identity), for the σ */
     uint16_t full_scale_g;      /* from the identity: what a plausible window stays within */
     int implausible;            /* the last window was one no sensor can give */
     struct gw_unit_persist persist;
@@ -75,8 +75,11 @@ struct cJSON *gw_json_head(const char *schema, const struct gw_unit_rt *u, int64
  * one rule (smamid_sem_quantized), one count being the unit's own
  * sensitivity (docs/gateway.md, Processing). */
 struct smamid_reg_window;
-void gw_window_sigma(const struct smamid_reg_window *w, const uint16_t sens_lsb_per_g[3],
+void gw_window_sigma(const struct smamid_reg_window *w, const uint32_t step_ug_q8[3],
                      uint32_t ret_sigma_ug_q8[3]);
+/* One count of each axis, µg Q8, from the sensitivities a unit reports
+ * (once, at its identity read: not per window). */
+void gw_steps_of(const uint16_t sens_lsb_per_g[3], uint32_t ret_step_ug_q8[3]);
 
 int64_t gw_now_ms(void);
 double gw_mono(void);

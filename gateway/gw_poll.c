@@ -202,7 +202,7 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
             return;
         }
         u->identity_ok = 1;
-        memcpy(u->sens_lsb_per_g, id.sens_lsb_per_g, sizeof(u->sens_lsb_per_g));
+        gw_steps_of(id.sens_lsb_per_g, u->step_ug_q8);
         u->full_scale_g = id.full_scale_g;
     }
 

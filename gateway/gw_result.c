@@ -80,21 +80,28 @@ static enum smamid_tilt_method fixed_method(const struct gw_unit_cfg *c)
     }
 }
 
-void gw_window_sigma(const struct smamid_reg_window *w, const uint16_t sens_lsb_per_g[3],
-                     uint32_t ret_sigma_ug_q8[3])
+void gw_steps_of(const uint16_t sens_lsb_per_g[3], uint32_t ret_step_ug_q8[3])
 {
     int i;
 
     for (i = 0; i < 3; i++) {
         struct smamid_conv conv;
-        /* a unit that reported no sensitivity: its nominal 12-bit one */
-        uint32_t sens = sens_lsb_per_g != NULL && sens_lsb_per_g[i] ? sens_lsb_per_g[i] : 1024u;
 
-        if (smamid_conv_init(&conv, sens) != SMAMID_OK)
+        /* a unit that reports an impossible sensitivity: its nominal 12-bit one */
+        if (smamid_conv_init(&conv, sens_lsb_per_g[i]) != SMAMID_OK)
             smamid_conv_init(&conv, 1024u);
-        smamid_sem_quantized(w->std_ug_q8[i], w->count ? w->count : 1u,
-                             smamid_conv_step_ug_q8(&conv), &ret_sigma_ug_q8[i]);
+        ret_step_ug_q8[i] = smamid_conv_step_ug_q8(&conv);
     }
+}
+
+void gw_window_sigma(const struct smamid_reg_window *w, const uint32_t step_ug_q8[3],
+                     uint32_t ret_sigma_ug_q8[3])
+{
+    int i;
+
+    for (i = 0; i < 3; i++)
+        smamid_sem_quantized(w->std_ug_q8[i], w->count ? w->count : 1u, step_ug_q8[i],
+                             &ret_sigma_ug_q8[i]);
 }
 
 static int add_vec(cJSON *o, const char *name, const double v[3])
@@ -182,7 +189,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         gw_log(LOG_ERR, "unit %s: calibration cannot be applied", c->name);
         return -1;
     }
-    gw_window_sigma(w, u->sens_lsb_per_g, acc.sigma_ug_q8);
+    gw_window_sigma(w, u->step_ug_q8, acc.sigma_ug_q8);
     for (i = 0; i < 3; i++) {
         double std = w->std_ug_q8[i] / 256.0;
 

@@ -191,12 +191,14 @@ static void show_window(const struct smamid_reg_window *w, const struct smamid_r
     struct smamid_cal_prep prep;
     struct smamid_acc3 acc;
     int32_t cal_ug[3];
+    uint32_t step[3];
     double max_std = 0;
     int i, m;
 
     smamid_cal_prepare(cal, w->temp_mdegc, &prep);
     smamid_cal_apply(&prep, w->mean_ug, cal_ug);
-    gw_window_sigma(w, id->sens_lsb_per_g, acc.sigma_ug_q8);
+    gw_steps_of(id->sens_lsb_per_g, step);
+    gw_window_sigma(w, step, acc.sigma_ug_q8);
     for (i = 0; i < 3; i++) {
         double std = w->std_ug_q8[i] / 256.0;
 

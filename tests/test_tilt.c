@@ -299,12 +299,11 @@ static void test_tilt_sigma_covers_the_truth(void **state)
             }
             for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
                 long double truth = ref_angle((enum smamid_tilt_method)m, f) * UGON_PER_RAD;
-                long double h = m == SMAMID_TILT_UNI_H1 ? f[0] : m == SMAMID_TILT_UNI_H2 ? f[1]
-                                                                : f[2];
-                /* how far the truth is from ±1 g, in σ of the reading */
-                double margin = (double)(1e6L - fabsl(h)) / (acc.sigma_ug_q8[m == 0 ? 0 :
-                                                                              m == 1 ? 1 : 2] /
-                                                              256.0 + 1);
+                /* the axis a uni-axial method reads (level_z: h1 x, h2 y, v z), and how
+                 * far the truth is from ±1 g there, in σ of the reading */
+                int ax = m == SMAMID_TILT_UNI_H1 ? 0 : m == SMAMID_TILT_UNI_H2 ? 1 : 2;
+                double margin = (double)(1e6L - fabsl(f[ax])) /
+                                (acc.sigma_ug_q8[ax] / 256.0 + 1);
                 int is_uni = m == SMAMID_TILT_UNI_H1 || m == SMAMID_TILT_UNI_H2 ||
                              m == SMAMID_TILT_UNI_V;
                 int32_t ang;

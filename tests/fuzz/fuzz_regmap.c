@@ -22,13 +22,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint8_t blob[SMAMID_CAL_BLOB_SIZE], blob2[SMAMID_CAL_BLOB_SIZE];
 
     memcpy(regs, data, n * 2);
-    if (smamid_reg_identity_decode(regs, n, &id) == 0 &&
-        (smamid_reg_identity_encode(&id, back, n) != 0 ||
-         memcmp(back, regs, SMAMID_IREG_IDENTITY_COUNT * 2) != 0)) {
-        /* the reserved word need not survive; every value must */
+    if (smamid_reg_identity_decode(regs, n, &id) == 0) {
+        /* the reserved word need not survive a round trip; every value must */
         struct smamid_reg_identity id2;
 
-        if (smamid_reg_identity_decode(back, n, &id2) != 0 || id2.serial != id.serial ||
+        if (smamid_reg_identity_encode(&id, back, n) != 0 ||
+            smamid_reg_identity_decode(back, n, &id2) != 0 || id2.serial != id.serial ||
             id2.uptime_s != id.uptime_s || id2.status != id.status)
             abort();
     }
