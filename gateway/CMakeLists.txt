@@ -9,9 +9,14 @@ pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 
 # Everything but main, so the field tool and the tests can link the same code.
 add_library(smamid_gw STATIC
-    gw_action.c gw_alarm.c gw_calfile.c gw_config.c gw_log.c gw_modbus.c gw_mqtt.c
+    gw_action.c gw_alarm.c gw_calfile.c gw_command.c gw_config.c gw_log.c gw_modbus.c gw_mqtt.c
     gw_poll.c gw_result.c gw_store.c)
 target_include_directories(smamid_gw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# 64-bit file sizes and times on 32-bit Linux too (armhf: the store passes
+# 2 GB, and a 32-bit time_t ends in 2038). PUBLIC: every file that shares a
+# struct with time_t or off_t in it must agree. No-ops on 64-bit hosts;
+# gw_log.c refuses to build if they did not take.
+target_compile_definitions(smamid_gw PUBLIC _FILE_OFFSET_BITS=64 _TIME_BITS=64)
 target_link_libraries(smamid_gw PUBLIC smamid::smamid PkgConfig::LIBMODBUS smamid_ini
     PkgConfig::CJSON PkgConfig::SQLITE eclipse-paho-mqtt-c::paho-mqtt3as Threads::Threads m
     PRIVATE $<BUILD_INTERFACE:smamid_warnings>)

@@ -29,7 +29,6 @@ struct gw_alarm_rt {
     /* the last evaluation's transitions, until committed */
     struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
     int nev;
-    struct smamid_alarm saved[SMAMID_AQ_COUNT]; /* the states before them */
     uint32_t window_seq;
     int have_window;
 };
@@ -153,7 +152,6 @@ static void evaluate(struct gw_unit_rt *u, const struct smamid_alarm_input *in)
     struct gw_alarm_rt *a = u->alarm;
     int n;
 
-    memcpy(a->saved, a->ua.st, sizeof(a->saved));
     n = smamid_unit_alarms_update(&a->ua, &u->ucfg->alarm, in, a->ev, SMAMID_AQ_COUNT);
     if (n < 0) {
         gw_log(LOG_ERR, "unit %s: alarms not evaluated: %s", u->ucfg->name, smamid_strerror(n));
@@ -335,7 +333,7 @@ void gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms
     char *json[SMAMID_AQ_COUNT + 1], ev_topic[256], state_topic[256];
     struct gw_unit_persist next;
     cJSON *last = NULL;
-    int i, n, ok = 1;
+    int i, n, ok = 1, stored;
 
     if (a == NULL || a->nev == 0)
         return;
@@ -368,27 +366,28 @@ void gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms
         puts[i].len = json[i] != NULL ? strlen(json[i]) : 0;
         puts[i].created_ms = now_ms;
     }
-    if (ok && gw_store_put_many(bus->store, puts, n + 1, u->ucfg->name, &next) == 0) {
-        u->persist = next;
-        for (i = 0; i < n; i++) {
-            const struct smamid_alarm_event *ev = &a->ev[i];
+    /* The store refuses an alarm only when nothing else is left to drop
+     * (gw_store.c, make_room) or memory runs out. Even then the transition
+     * stands and its action runs: the people the action calls are the last
+     * ones to leave uninformed, and evaluating it again would run the
+     * action again at every window. The event itself is then lost, and
+     * said so. */
+    stored = ok && gw_store_put_many(bus->store, puts, n + 1, u->ucfg->name, &next) == 0;
+    u->persist = next;
+    for (i = 0; i < n; i++) {
+        const struct smamid_alarm_event *ev = &a->ev[i];
 
-            gw_log(ev->to > ev->from ? LOG_WARNING : LOG_NOTICE,
-                   "unit %s: alarm %s %s: %s -> %s (value %g %s)", u->ucfg->name,
-                   quantity[ev->quantity].name, ev->to > ev->from ? "raised" : "cleared",
-                   level_name(u->cfg, ev->quantity, ev->from),
-                   level_name(u->cfg, ev->quantity, ev->to), ev->value / quantity[ev->quantity].scale,
-                   quantity[ev->quantity].units);
-            if (wants_action(u->cfg, ev))
-                gw_action_submit(u->cfg, u->ucfg->name, json[i]);
-        }
-        gw_status_store(bus, u, now_ms);
-    } else {
-        /* not stored: back to the levels before, so it happens again */
-        memcpy(a->ua.st, a->saved, sizeof(a->saved));
-        gw_log(LOG_ERR, "unit %s: %d alarm transition(s) not stored; evaluated again next time",
-               u->ucfg->name, n);
+        gw_log(ev->to > ev->from ? LOG_WARNING : LOG_NOTICE,
+               "unit %s: alarm %s %s: %s -> %s (value %g %s)%s", u->ucfg->name,
+               quantity[ev->quantity].name, ev->to > ev->from ? "raised" : "cleared",
+               level_name(u->cfg, ev->quantity, ev->from),
+               level_name(u->cfg, ev->quantity, ev->to), ev->value / quantity[ev->quantity].scale,
+               quantity[ev->quantity].units, stored ? "" : " (NOT STORED: the event is lost)");
+        if (wants_action(u->cfg, ev) && json[i] != NULL)
+            gw_action_submit(u->cfg, u->ucfg->name, json[i]);
     }
+    if (stored)
+        gw_status_store(bus, u, now_ms);
     for (i = 0; i <= n; i++)
         free(json[i]);
 }

@@ -21,6 +21,12 @@ struct gw_unit_rt {
     unsigned long windows, missed_windows, restarts;
     int failures;
     double backoff_s, next_try;
+    /* line accounting (gw_poll.c): bytes this unit sent beyond its replies,
+     * the line time its misbehaviour cost the others, and whether its last
+     * request timed out (then a reply of it during another's is its late one) */
+    unsigned long stray_bytes;
+    double line_busy_s;
+    int timed_out, stray_told;
     uint32_t last_window_seq;
     int have_last, identity_ok;
     uint32_t step_ug_q8[3];     /* one count of each axis (from the identity), for the σ */
@@ -77,6 +83,10 @@ struct cJSON *gw_json_head(const char *schema, const struct gw_unit_rt *u, int64
 struct smamid_reg_window;
 void gw_window_sigma(const struct smamid_reg_window *w, const uint32_t step_ug_q8[3],
                      uint32_t ret_sigma_ug_q8[3]);
+/* A window no sensor of a unit of this range can give (gw_poll.c): 1 with
+ * the reason in why, else 0. */
+int gw_window_implausible(uint16_t full_scale_g, const struct smamid_reg_window *w, char *why,
+                          size_t n);
 /* One count of each axis, µg Q8, from the sensitivities a unit reports
  * (once, at its identity read: not per window). */
 void gw_steps_of(const uint16_t sens_lsb_per_g[3], uint32_t ret_step_ug_q8[3]);

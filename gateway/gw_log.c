@@ -6,7 +6,13 @@
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <sys/types.h>
 #include <time.h>
+
+/* The gateway's times and file sizes are 64-bit on every platform
+ * (gateway/CMakeLists.txt): a build where they are not fails here. */
+typedef char gw_time_t_has_64_bits[sizeof(time_t) >= 8 ? 1 : -1];
+typedef char gw_off_t_has_64_bits[sizeof(off_t) >= 8 ? 1 : -1];
 
 static int log_syslog;
 static int log_max = LOG_INFO;

@@ -1,21 +1,79 @@
 /* SPDX-License-Identifier: MIT */
+/* The RS485 line, through libmodbus for the port and the requests. Replies
+ * are read here, not with modbus_receive_confirmation(): libmodbus resets its
+ * byte timeout at every byte (a unit dripping a byte every 100 ms holds the
+ * master for seconds) and, when a reply is wrong, says neither which unit sent
+ * it nor how much of it came. The poll loop needs both to put the line time a
+ * misbehaving unit costs where it belongs (gw_poll.c). */
 #define _POSIX_C_SOURCE 200809L
 #include "gw_modbus.h"
 
 #include <errno.h>
 #include <modbus.h>
+#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
+#include <unistd.h>
+
+#include "smamid/crc.h"
+
+/* The longest a line may stay busy after a failure before we give up waiting
+ * for it to fall quiet and ask anyway. */
+#define DRAIN_MAX_MS 10000
 
 struct gw_port {
     modbus_t *ctx;
-    int frame_delay_ms;
+    int fd, baud, timeout_ms;
+    int quiet_ms;  /* silence before each request: frame_delay_ms, at least 3.5 characters */
+    int prev_addr; /* the unit asked last, whose reply stray bytes may trail; -1 */
+    struct gw_io_info info;
 };
+
+static double mono_s(void)
+{
+    struct timespec ts;
+
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
+}
+
+/* Read and drop what arrives until the line has been quiet for quiet_ms (at
+ * most max_ms in all): the bytes dropped. */
+static unsigned drain(struct gw_port *p, int quiet_ms, int max_ms)
+{
+    double end = mono_s() + max_ms / 1e3;
+    uint8_t buf[256];
+    unsigned n = 0;
+
+    for (;;) {
+        struct pollfd pf = {p->fd, POLLIN, 0};
+        double left_ms = (end - mono_s()) * 1e3;
+        int wait = quiet_ms, rc;
+        ssize_t r;
+
+        if (left_ms <= 0)
+            break;
+        if (wait > left_ms)
+            wait = (int)left_ms + 1;
+        rc = poll(&pf, 1, wait);
+        if (rc < 0 && errno == EINTR)
+            continue;
+        if (rc <= 0)
+            break; /* quiet (or a port error, which the next request reports) */
+        r = read(p->fd, buf, sizeof(buf));
+        if (r <= 0)
+            break; /* a pseudo-terminal whose other side went: nothing will come */
+        n += (unsigned)r;
+    }
+    return n;
+}
 
 struct gw_port *gw_port_open(const struct gw_bus_cfg *b, char *err, size_t errlen)
 {
     struct gw_port *p = calloc(1, sizeof(*p));
+    int char3_5_ms;
 
     if (p == NULL) {
         snprintf(err, errlen, "out of memory");
@@ -39,12 +97,21 @@ struct gw_port *gw_port_open(const struct gw_bus_cfg *b, char *err, size_t errle
         gw_port_close(p);
         return NULL;
     }
+    p->fd = modbus_get_socket(p->ctx);
+    p->baud = b->baud;
+    p->timeout_ms = b->response_timeout_ms;
+    /* Modbus RTU: a frame ends after 3.5 characters of silence (1.75 ms above
+     * 19200 baud); 2 ms is the least a poll() here can tell apart */
+    char3_5_ms = b->baud > 19200 ? 2 : (int)((3.5 * 11 * 1000 + b->baud - 1) / b->baud) + 1;
+    p->quiet_ms = b->frame_delay_ms > char3_5_ms ? b->frame_delay_ms : char3_5_ms;
+    p->prev_addr = -1;
     /* what arrived before we opened (a reply to another master, noise at
-     * plug-in) is not the answer to our first request */
+     * plug-in, a late reply to the gateway we replace) is not the answer to
+     * our first request: drop it, and, when the line is not quiet, what is
+     * still coming */
     modbus_flush(p->ctx);
-    modbus_set_response_timeout(p->ctx, (uint32_t)(b->response_timeout_ms / 1000),
-                                (uint32_t)(b->response_timeout_ms % 1000) * 1000);
-    p->frame_delay_ms = b->frame_delay_ms;
+    if (drain(p, p->quiet_ms, DRAIN_MAX_MS) > 0)
+        drain(p, p->timeout_ms, DRAIN_MAX_MS);
     return p;
 }
 
@@ -57,70 +124,181 @@ void gw_port_close(struct gw_port *p)
     free(p);
 }
 
-/* What a libmodbus call that did not do its n registers means. */
-static enum gw_io_result outcome(struct gw_port *p, int rc, int n, int *detail)
+/* The length of the frame whose first len bytes are in f, for a request of
+ * function fn; 0 while not known; -1 for a function byte no reply to fn has
+ * (not a frame: garbage). */
+static int frame_need(const uint8_t *f, int len, int fn)
 {
-    *detail = errno;
-    if (rc == n)
-        return GW_IO_OK;
-    if (rc >= 0) {
-        /* a reply of the wrong length may be another's, late: what follows it
-         * is dropped too, so the next request does not read its tail */
-        modbus_flush(p->ctx);
-        return GW_IO_PROTOCOL;
-    }
-    /* after any error, drop what may still arrive so the next reply is not misread */
-    modbus_flush(p->ctx);
-    if (errno == ETIMEDOUT)
-        return GW_IO_TIMEOUT;
-    if (errno == EMBBADCRC)
-        return GW_IO_CRC;
-    if (errno > MODBUS_ENOBASE && errno < MODBUS_ENOBASE + MODBUS_EXCEPTION_MAX) {
-        *detail = errno - MODBUS_ENOBASE;
-        return GW_IO_EXCEPTION;
-    }
-    if (errno == EMBBADSLAVE || errno == EMBBADDATA || errno == EMBMDATA || errno == EMBBADEXC ||
-        errno == EMBUNKEXC)
-        return GW_IO_PROTOCOL;
-    return GW_IO_PORT;
+    if (len < 2)
+        return 0;
+    if (f[1] == (fn | 0x80))
+        return 5;
+    if (f[1] != fn)
+        return -1;
+    if (fn == 3 || fn == 4)
+        return len < 3 ? 0 : 5 + f[2];
+    return 8; /* 16: the echo of address and count */
 }
 
-static void before_request(struct gw_port *p, int address)
+enum gw_io_result gw_reply_check(const uint8_t *req, int nregs, const uint8_t *rsp, int len,
+                                 uint16_t *regs, int *detail, int *other)
 {
-    if (p->frame_delay_ms > 0) {
-        /* tv_nsec must stay under 10^9: 1000 ms is one second, not none */
-        struct timespec ts = {p->frame_delay_ms / 1000,
-                              (long)(p->frame_delay_ms % 1000) * 1000000L};
+    int fn = req[1], need = frame_need(rsp, len, fn), i;
 
-        nanosleep(&ts, NULL);
+    *other = -1;
+    if (len == 0)
+        return GW_IO_TIMEOUT;
+    if (need < 0)
+        return GW_IO_PROTOCOL; /* no reply to this request starts so: noise, or another's */
+    if (need == 0 || len < need)
+        return GW_IO_INCOMPLETE;
+    if (smamid_crc16_modbus(rsp, (size_t)need - 2) !=
+        (uint16_t)(rsp[need - 2] | rsp[need - 1] << 8))
+        return GW_IO_CRC;
+    if (rsp[0] != req[0]) {
+        *other = rsp[0]; /* a whole, good frame from another unit: its late reply */
+        return GW_IO_PROTOCOL;
     }
-    modbus_set_slave(p->ctx, address);
+    if (rsp[1] & 0x80) {
+        *detail = rsp[2];
+        return GW_IO_EXCEPTION;
+    }
+    if (fn == 16 ? memcmp(rsp + 2, req + 2, 4) != 0 : rsp[2] != 2 * nregs)
+        return GW_IO_PROTOCOL; /* another register count than asked */
+    for (i = 0; fn != 16 && i < nregs; i++)
+        regs[i] = (uint16_t)(rsp[3 + 2 * i] << 8 | rsp[4 + 2 * i]);
+    return GW_IO_OK;
+}
+
+/* One request and its reply, within a deadline: the response timeout plus the
+ * time request and reply take on the wire, whatever the unit's byte pace. */
+static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req_len, int fn,
+                                  int nregs, uint16_t *regs, int *detail)
+{
+    uint8_t rsp[5 + 255];
+    int want = fn == 16 ? 8 : 5 + 2 * nregs, need = 0, len = 0, addr = req[0];
+    struct gw_io_info *in = &p->info;
+    double t0, deadline;
+    enum gw_io_result r;
+
+    memset(in, 0, sizeof(*in));
+    in->other = -1;
+    in->stray_after = p->prev_addr;
+    *detail = 0;
+    /* the silence Modbus wants before a request; what breaks it trails the
+     * previous reply (a unit that sends more than it should) */
+    t0 = mono_s();
+    in->stray = drain(p, p->quiet_ms, DRAIN_MAX_MS);
+    if (in->stray)
+        in->stray_s = mono_s() - t0;
+    p->prev_addr = addr;
+    modbus_set_slave(p->ctx, addr);
+    t0 = mono_s();
+    if (modbus_send_raw_request(p->ctx, req, req_len) < 0) {
+        *detail = errno;
+        return GW_IO_PORT;
+    }
+    in->allowed_s = (p->timeout_ms + (double)(req_len + 2 + want) * 11 * 1000 / p->baud) / 1e3;
+    deadline = t0 + in->allowed_s;
+    for (;;) {
+        struct pollfd pf = {p->fd, POLLIN, 0};
+        double left_ms = (deadline - mono_s()) * 1e3;
+        ssize_t got;
+        int rc;
+
+        if (left_ms <= 0)
+            break;
+        rc = poll(&pf, 1, (int)left_ms + 1);
+        if (rc < 0 && errno == EINTR)
+            continue;
+        if (rc < 0) {
+            *detail = errno;
+            return GW_IO_PORT;
+        }
+        if (rc == 0)
+            continue; /* the loop's deadline test ends it */
+        got = read(p->fd, rsp + len, (size_t)((need > 0 ? need : 3) - len));
+        if (got < 0 && (errno == EINTR || errno == EAGAIN))
+            continue;
+        if (got <= 0) {
+            *detail = got < 0 ? errno : EIO;
+            return GW_IO_PORT;
+        }
+        len += (int)got;
+        need = frame_need(rsp, len, fn);
+        if (need < 0 || (need > 0 && len >= need))
+            break;
+    }
+    in->got = (unsigned)len;
+    in->want = (unsigned)want;
+    r = gw_reply_check(req, nregs, rsp, len, regs, detail, &in->other);
+    if (r != GW_IO_OK && r != GW_IO_EXCEPTION) {
+        /* Wait out the line before anyone is asked again. A frame that came
+         * whole and alone (a bad CRC, a wrong count) or nothing at all (a
+         * late reply shows itself later as another's frame) needs only the
+         * usual silence; anything else means a unit is still talking, maybe
+         * our own reply behind another's: wait for a response timeout of
+         * silence. */
+        unsigned more = drain(p, p->quiet_ms, DRAIN_MAX_MS);
+
+        if (more || r == GW_IO_INCOMPLETE || in->other >= 0 || need < 0)
+            more += drain(p, p->timeout_ms, DRAIN_MAX_MS);
+        in->dropped = more;
+    }
+    in->line_s = mono_s() - t0;
+    return r;
 }
 
 enum gw_io_result gw_port_read_input(struct gw_port *p, int address, int start, int n,
                                      uint16_t *regs, int *detail)
 {
-    before_request(p, address);
-    return outcome(p, modbus_read_input_registers(p->ctx, start, n, regs), n, detail);
+    uint8_t req[6] = {(uint8_t)address, 4, (uint8_t)(start >> 8), (uint8_t)start,
+                      (uint8_t)(n >> 8), (uint8_t)n};
+
+    return exchange(p, req, sizeof(req), 4, n, regs, detail);
 }
 
 enum gw_io_result gw_port_read_holding(struct gw_port *p, int address, int start, int n,
                                        uint16_t *regs, int *detail)
 {
-    before_request(p, address);
-    return outcome(p, modbus_read_registers(p->ctx, start, n, regs), n, detail);
+    uint8_t req[6] = {(uint8_t)address, 3, (uint8_t)(start >> 8), (uint8_t)start,
+                      (uint8_t)(n >> 8), (uint8_t)n};
+
+    return exchange(p, req, sizeof(req), 3, n, regs, detail);
 }
 
 enum gw_io_result gw_port_write_holding(struct gw_port *p, int address, int start, int n,
                                         const uint16_t *regs, int *detail)
 {
-    before_request(p, address);
-    return outcome(p, modbus_write_registers(p->ctx, start, n, regs), n, detail);
+    uint8_t req[7 + 2 * 123];
+    int i;
+
+    if (n < 1 || n > 123) {
+        *detail = EINVAL;
+        return GW_IO_PROTOCOL;
+    }
+    req[0] = (uint8_t)address;
+    req[1] = 16;
+    req[2] = (uint8_t)(start >> 8);
+    req[3] = (uint8_t)start;
+    req[4] = (uint8_t)(n >> 8);
+    req[5] = (uint8_t)n;
+    req[6] = (uint8_t)(2 * n);
+    for (i = 0; i < n; i++) {
+        req[7 + 2 * i] = (uint8_t)(regs[i] >> 8);
+        req[8 + 2 * i] = (uint8_t)regs[i];
+    }
+    return exchange(p, req, 7 + 2 * n, 16, n, NULL, detail);
+}
+
+const struct gw_io_info *gw_port_info(const struct gw_port *p)
+{
+    return &p->info;
 }
 
 void gw_port_set_timeout_ms(struct gw_port *p, int ms)
 {
-    modbus_set_response_timeout(p->ctx, (uint32_t)(ms / 1000), (uint32_t)(ms % 1000) * 1000);
+    p->timeout_ms = ms;
 }
 
 int gw_wire_ms(int baud, int nregs)
@@ -133,7 +311,8 @@ int gw_wire_ms(int baud, int nregs)
 
 const char *gw_io_name(enum gw_io_result r)
 {
-    static const char *const n[] = {"ok", "timeout", "bad CRC", "exception", "protocol error",
+    static const char *const n[] = {"ok",         "timeout",        "bad CRC",
+                                    "exception",  "protocol error", "incomplete reply",
                                     "port error"};
 
     return n[r];

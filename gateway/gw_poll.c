@@ -13,6 +13,10 @@
 #include "gw_modbus.h"
 
 #define BACKOFF_MAX_S 600.0
+/* The share of the line's time a misbehaving unit may take from the others:
+ * after a failure that kept the line busy for c seconds, it is next asked no
+ * sooner than c / LINE_SHARE from now (docs/gateway.md, Polling). */
+#define LINE_SHARE 0.01
 
 static void sleep_until(double t, volatile sig_atomic_t *stop)
 {
@@ -63,23 +67,139 @@ static void count_failure(struct gw_unit_rt *u, enum gw_io_result r)
     }
 }
 
-/* A failed cycle: offline at once, then exponential backoff of this unit only. */
-static void unit_failed(struct gw_bus_rt *bus, struct gw_unit_rt *u, enum gw_io_result r,
-                        int detail)
+/* Keep a unit that kept the line busy for busy_s more than a unit that does
+ * not answer would have (its timeout) from taking more than LINE_SHARE of
+ * the line's time. */
+static void hold_off(struct gw_unit_rt *u, double busy_s)
 {
-    char reason[96];
-    double interval = bus->cfg->poll_interval_s;
-
-    u->failures++;
-    u->backoff_s = u->failures == 1 ? interval : u->backoff_s * 2;
+    if (u->backoff_s < busy_s / LINE_SHARE)
+        u->backoff_s = busy_s / LINE_SHARE;
     if (u->backoff_s > BACKOFF_MAX_S)
         u->backoff_s = BACKOFF_MAX_S;
     u->next_try = gw_mono() + u->backoff_s;
-    if (r == GW_IO_EXCEPTION)
-        snprintf(reason, sizeof(reason), "Modbus exception %d", detail);
-    else
-        snprintf(reason, sizeof(reason), "%s", gw_io_name(r));
+}
+
+/* A failed cycle: offline at once, then exponential backoff of this unit
+ * only, longer when it kept the line busy (hold_off). */
+static void unit_failed(struct gw_bus_rt *bus, struct gw_unit_rt *u, const char *reason,
+                        double busy_s)
+{
+    u->failures++;
+    u->backoff_s = u->failures == 1 ? bus->cfg->poll_interval_s : u->backoff_s * 2;
+    hold_off(u, busy_s);
     set_status(bus, u, GW_UNIT_OFFLINE, reason);
+}
+
+static struct gw_unit_rt *unit_at(struct gw_bus_rt *bus, int address)
+{
+    int i;
+
+    for (i = 0; i < bus->nunits; i++)
+        if (bus->units[i]->ucfg->address == address)
+            return bus->units[i];
+    return NULL;
+}
+
+/* What went wrong, in words an operator can act on. */
+static void describe(enum gw_io_result r, const struct gw_io_info *in, int detail, char *why,
+                     size_t n)
+{
+    if (r == GW_IO_EXCEPTION)
+        snprintf(why, n, "Modbus exception %d", detail);
+    else if (r == GW_IO_INCOMPLETE)
+        snprintf(why, n, "incomplete reply (%u of %u bytes by the deadline; line busy %.1f s)",
+                 in->got, in->want, in->line_s);
+    else if (r == GW_IO_PROTOCOL && in->other >= 0)
+        snprintf(why, n, "protocol error (a reply from address %d)", in->other);
+    else if (r == GW_IO_PROTOCOL && in->got < 5)
+        snprintf(why, n, "protocol error (%u bytes no reply starts with; line busy %.1f s)",
+                 in->got + in->dropped, in->line_s);
+    else if (r == GW_IO_PROTOCOL)
+        snprintf(why, n, "protocol error (a reply of %u bytes, %u expected)", in->got,
+                 in->want);
+    else
+        snprintf(why, n, "%s", gw_io_name(r));
+}
+
+/* The line time the last exchange lost to someone other than the unit asked,
+ * put down to them: bytes after another's reply (they trail it), or another
+ * unit's whole reply (a late one: that unit timed out just before). The
+ * asked unit is not blamed for that; it is asked again. 1 when the reply was
+ * another's late one, else 0. */
+static int blame_others(struct gw_bus_rt *bus, const struct gw_unit_rt *asked,
+                        const struct gw_io_info *in)
+{
+    struct gw_unit_rt *o;
+
+    if (in->stray > 0 && (o = unit_at(bus, in->stray_after)) != NULL) {
+        o->stray_bytes += in->stray;
+        o->line_busy_s += in->stray_s;
+        /* a few bytes after a reply cost next to nothing; a unit that goes on
+         * talking (50 ms is 50 characters at 9600 baud) is held off */
+        if (in->stray_s > 0.05)
+            hold_off(o, in->stray_s);
+        if (!o->stray_told)
+            gw_log(LOG_WARNING, "unit %s (bus %s, address %d): %u bytes after its reply, "
+                                "dropped (said once; counted in stray_bytes)",
+                   o->ucfg->name, bus->bcfg->name, o->ucfg->address, in->stray);
+        o->stray_told = 1;
+    }
+    if (in->other >= 0 && (o = unit_at(bus, in->other)) != NULL && o != asked && o->timed_out) {
+        char why[160];
+
+        o->line_busy_s += in->line_s;
+        snprintf(why, sizeof(why), "late: replied during %s's request; raise response_timeout_ms",
+                 asked->ucfg->name);
+        /* the failure its timeout counted, now understood: beyond that
+         * timeout it cost the whole of this exchange */
+        hold_off(o, in->line_s);
+        o->timed_out = 0;
+        set_status(bus, o, GW_UNIT_OFFLINE, why);
+        return 1;
+    }
+    return 0;
+}
+
+/* Ask a unit for n input registers from start: at most one retry, and not
+ * after a timeout, an exception or an incomplete reply (asking again at
+ * once will not help); a garbled reply is worth asking again. A failure is
+ * counted, put down to whoever caused it, and, when `fail` is set, takes
+ * the unit offline and backs it off. */
+static enum gw_io_result ask(struct gw_bus_rt *bus, struct gw_port *port, struct gw_unit_rt *u,
+                             int start, int n, uint16_t *regs, int fail, int *port_failed)
+{
+    const struct gw_io_info *in = gw_port_info(port);
+    enum gw_io_result r = GW_IO_OK;
+    double busy_s = 0;
+    char why[160] = "";
+    int attempt, detail = 0, late;
+
+    for (attempt = 0; attempt < 2; attempt++) {
+        u->requests++;
+        r = gw_port_read_input(port, u->ucfg->address, start, n, regs, &detail);
+        late = blame_others(bus, u, in);
+        if (r == GW_IO_OK)
+            break;
+        count_failure(u, r);
+        describe(r, in, detail, why, sizeof(why));
+        if (r == GW_IO_PORT) {
+            *port_failed = 1;
+            break;
+        }
+        /* a unit that answers nothing costs its timeout; one that answers
+         * wrongly, the line time until the line fell quiet, unless what it
+         * heard was another's late reply: beyond a timeout, that is held
+         * against it */
+        if (!late && in->line_s > in->allowed_s)
+            busy_s += in->line_s - in->allowed_s;
+        if (r == GW_IO_EXCEPTION || r == GW_IO_TIMEOUT || r == GW_IO_INCOMPLETE)
+            break;
+    }
+    u->timed_out = r == GW_IO_TIMEOUT;
+    u->line_busy_s += busy_s;
+    if (r != GW_IO_OK && fail)
+        unit_failed(bus, u, why, busy_s);
+    return r;
 }
 
 /* Merge windows into one result (pooled mean and variance): `average` of
@@ -139,10 +259,10 @@ static int average(struct gw_unit_rt *u, const struct smamid_reg_window *w,
  * or a spread beyond 1.5 times its range (a calibration moves a reading by far
  * less), more samples than a window register holds, or a temperature no MEMS
  * part survives. 1 with the reason in why, else 0. */
-static int implausible(const struct gw_unit_rt *u, const struct smamid_reg_window *w, char *why,
-                       size_t n)
+int gw_window_implausible(uint16_t full_scale_g, const struct smamid_reg_window *w, char *why,
+                          size_t n)
 {
-    double range_ug = (u->full_scale_g ? u->full_scale_g : 2) * 1.5e6;
+    double range_ug = (full_scale_g ? full_scale_g : 2) * 1.5e6;
     int i;
 
     for (i = 0; i < 3; i++) {
@@ -152,7 +272,7 @@ static int implausible(const struct gw_unit_rt *u, const struct smamid_reg_windo
             snprintf(why, n, "implausible window: %c %s %.3f g, beyond the ±%u g range",
                      'x' + i, mean_bad ? "mean" : "spread",
                      (mean_bad ? w->mean_ug[i] : w->std_ug_q8[i] / 256.0) / 1e6,
-                     u->full_scale_g ? u->full_scale_g : 2u);
+                     full_scale_g ? full_scale_g : 2u);
             return 1;
         }
     }
@@ -172,23 +292,14 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
 {
     uint16_t regs[SMAMID_IREG_IDENTITY_COUNT + SMAMID_IREG_WINDOW_COUNT];
     struct smamid_reg_window w, merged;
-    enum gw_io_result r;
-    int detail, attempt;
 
     if (!u->identity_ok) {
         struct smamid_reg_identity id;
         int rc;
 
-        u->requests++;
-        r = gw_port_read_input(port, u->ucfg->address, SMAMID_IREG_IDENTITY,
-                               SMAMID_IREG_IDENTITY_COUNT, regs, &detail);
-        if (r != GW_IO_OK) {
-            count_failure(u, r);
-            if (r == GW_IO_PORT)
-                *port_failed = 1;
-            unit_failed(bus, u, r, detail);
+        if (ask(bus, port, u, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT, regs, 1,
+                port_failed) != GW_IO_OK)
             return;
-        }
         rc = smamid_reg_identity_decode(regs, SMAMID_IREG_IDENTITY_COUNT, &id);
         if (rc != SMAMID_OK) {
             char reason[96];
@@ -206,26 +317,9 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
         u->full_scale_g = id.full_scale_g;
     }
 
-    /* At most one retry, and not after a timeout: a unit that does not answer
-     * costs one timeout per cycle, no more; a garbled reply is worth asking again. */
-    for (attempt = 0; attempt < 2; attempt++) {
-        u->requests++;
-        r = gw_port_read_input(port, u->ucfg->address, SMAMID_IREG_WINDOW,
-                               SMAMID_IREG_WINDOW_COUNT, regs, &detail);
-        if (r == GW_IO_OK)
-            break;
-        count_failure(u, r);
-        if (r == GW_IO_PORT) {
-            *port_failed = 1;
-            break;
-        }
-        if (r == GW_IO_EXCEPTION || r == GW_IO_TIMEOUT)
-            break; /* asking again at once will not help */
-    }
-    if (r != GW_IO_OK) {
-        unit_failed(bus, u, r, detail);
+    if (ask(bus, port, u, SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT, regs, 1, port_failed) !=
+        GW_IO_OK)
         return;
-    }
     u->failures = 0;
     u->backoff_s = 0;
     u->next_try = 0;
@@ -234,7 +328,7 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
     {
         char why[96];
 
-        if (w.seq != 0 && implausible(u, &w, why, sizeof(why))) {
+        if (w.seq != 0 && gw_window_implausible(u->full_scale_g, &w, why, sizeof(why))) {
             /* said once, when it starts; the unit is reported, nothing published */
             if (!u->implausible)
                 gw_log(LOG_WARNING, "unit %s: window %u not published: %s", u->ucfg->name, w.seq,
@@ -274,18 +368,12 @@ static void poll_raw(struct gw_bus_rt *bus, struct gw_port *port, struct gw_unit
     uint16_t regs[SMAMID_IREG_RING_COUNT];
     int16_t samples[SMAMID_RING_SAMPLES][3];
     struct smamid_reg_ring_header h;
-    enum gw_io_result r;
-    int detail;
 
-    u->requests++;
-    r = gw_port_read_input(port, u->ucfg->address, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT, regs,
-                           &detail);
-    if (r != GW_IO_OK) {
-        count_failure(u, r);
-        if (r == GW_IO_PORT)
-            *port_failed = 1;
-        return; /* the next cycle asks again: the ring is idempotent */
-    }
+    /* a failed read is not the unit failing: the next cycle asks again, the
+     * ring is idempotent */
+    if (ask(bus, port, u, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT, regs, 0, port_failed) !=
+        GW_IO_OK)
+        return;
     if (smamid_reg_ring_decode(regs, SMAMID_IREG_RING_COUNT, &h, samples) == SMAMID_OK)
         gw_raw_store(bus, u, &h, (const int16_t(*)[3])samples, gw_now_ms());
 }

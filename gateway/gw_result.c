@@ -386,6 +386,8 @@ int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
     cJSON_AddNumberToObject(cnt, "windows", (double)u->windows);
     cJSON_AddNumberToObject(cnt, "missed_windows", (double)u->missed_windows);
     cJSON_AddNumberToObject(cnt, "unit_restarts", (double)u->restarts);
+    cJSON_AddNumberToObject(cnt, "stray_bytes", (double)u->stray_bytes);
+    cJSON_AddNumberToObject(cnt, "line_busy_ms", (double)(int64_t)(u->line_busy_s * 1000));
     gw_alarm_status(u, o);
     json = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);

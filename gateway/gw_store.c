@@ -36,10 +36,12 @@ struct pending {
     struct gw_unit_persist state;
 };
 
-/* A cycle's puts are written together once they exceed this, and refused
- * beyond PENDING_MAX while the file cannot be written (a caller whose put
- * fails goes on without it). While writing fails, only the end of a cycle
- * tries again: a retry per put would rewrite megabytes for every message. */
+/* A cycle's puts are written together once they exceed this, and at most
+ * PENDING_MAX wait in memory while the file cannot be written: beyond it
+ * room is made by priority (make_room), and a put that finds none fails
+ * (its caller goes on without it). While writing fails, only the end of a
+ * cycle tries again: a retry per put would rewrite megabytes for every
+ * message. */
 #define PENDING_FLUSH ((size_t)1 << 20)
 #define PENDING_MAX ((size_t)16 << 20)
 
@@ -47,7 +49,11 @@ struct gw_store {
     sqlite3 *db;
     int64_t max_mb;
     char err[256]; /* SQLite's words for the last failure, taken before a reset clears them */
+    int errcode; /* SQLite's primary result code of that failure */
     int batching, flush_failing, refusing;
+    unsigned long dropped[GW_KIND_RAW + 1]; /* messages dropped from memory, by kind */
+    unsigned long reliefs;                  /* full disks met (relieve) */
+    int reserve_told;
     struct pending *head, **tail;
     size_t pending_bytes;
     sqlite3_stmt *put, *supersede, *fetch_live, *fetch_old, *fetch_alarm, *del, *unit_put,
@@ -186,6 +192,7 @@ int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char 
         gw_store_close(s);
         return -1;
     }
+    gw_store_keep_reserve(s);
     *ret = s;
     return 0;
 }
@@ -220,6 +227,7 @@ void gw_store_close(struct gw_store *s)
 static void note(struct gw_store *s)
 {
     snprintf(s->err, sizeof(s->err), "%s", sqlite3_errmsg(s->db));
+    s->errcode = sqlite3_errcode(s->db);
 }
 
 static int exec(struct gw_store *s, const char *sql)
@@ -300,28 +308,108 @@ static void count_stored(unsigned long n)
     pthread_mutex_unlock(&puts_lock);
 }
 
-/* Copy one call into a single allocation: the entry, its messages, then
- * their topics and payloads and the unit name. */
-static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
-                   const struct gw_unit_persist *state)
+/* What a pending call is worth keeping: the most precious of its messages'
+ * kinds (alarms first, raw last); a call with unit state only, like an alarm. */
+static int rank_of(const struct pending *p)
+{
+    int r = p->n > 0 ? GW_KIND_RAW : GW_KIND_ALARM, i;
+
+    for (i = 0; i < p->n; i++)
+        if (p->msgs[i].kind < r)
+            r = p->msgs[i].kind;
+    return r;
+}
+
+static size_t pending_size(const struct gw_put *msgs, int n, const char *unit)
 {
     size_t bytes = sizeof(struct pending) + (size_t)n * sizeof(struct gw_put);
-    struct pending *p;
-    char *at;
     int i;
 
     for (i = 0; i < n; i++)
         bytes += strlen(msgs[i].topic) + 1 + msgs[i].len;
     if (unit != NULL)
         bytes += strlen(unit) + 1;
+    return bytes;
+}
+
+/* Drop what waits in memory to fit `bytes` more beside PENDING_MAX, by the
+ * cap's policy (docs/gateway.md, Durability): raw first, then status, then
+ * results, oldest first, and only what is worth less than or as much as the
+ * newcomer (of rank `rank`); alarms never. A dropped call's unit state is
+ * kept (a later one supersedes it). 0 when it fits, else -1. */
+static int make_room(struct gw_store *s, size_t bytes, int rank)
+{
+    int r;
+
+    for (r = GW_KIND_RAW; r >= GW_KIND_RESULT && r >= rank; r--) {
+        struct pending **pp = &s->head, *p;
+
+        while ((p = *pp) != NULL && s->pending_bytes + bytes > PENDING_MAX) {
+            struct pending *keep = NULL;
+            size_t was = pending_size(p->msgs, p->n, p->unit);
+
+            if (rank_of(p) != r) {
+                pp = &p->next;
+                continue;
+            }
+            if (p->unit != NULL) {
+                keep = malloc(sizeof(*keep) + strlen(p->unit) + 1);
+                if (keep == NULL) {
+                    pp = &p->next;
+                    continue;
+                }
+                keep->n = 0;
+                keep->msgs = (struct gw_put *)(keep + 1);
+                keep->unit = strcpy((char *)(keep + 1), p->unit);
+                keep->state = p->state;
+                keep->next = p->next;
+                s->pending_bytes += pending_size(NULL, 0, keep->unit);
+            }
+            {
+                int i;
+
+                for (i = 0; i < p->n; i++)
+                    s->dropped[p->msgs[i].kind]++;
+            }
+            *pp = keep != NULL ? keep : p->next;
+            if (keep != NULL)
+                pp = &keep->next;
+            s->pending_bytes -= was;
+            free(p);
+        }
+        s->tail = &s->head;
+        while (*s->tail != NULL)
+            s->tail = &(*s->tail)->next;
+        if (s->pending_bytes + bytes <= PENDING_MAX)
+            return 0;
+    }
+    return s->pending_bytes + bytes <= PENDING_MAX ? 0 : -1;
+}
+
+/* Copy one call into a single allocation: the entry, its messages, then
+ * their topics and payloads and the unit name. */
+static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
+                   const struct gw_unit_persist *state)
+{
+    size_t bytes = pending_size(msgs, n, unit);
+    struct pending *p;
+    char *at;
+    int i, rank = GW_KIND_RAW;
+
+    for (i = 0; i < n; i++)
+        if (msgs[i].kind < rank)
+            rank = msgs[i].kind;
     if (s->pending_bytes + bytes > PENDING_FLUSH && !s->flush_failing)
         gw_store_flush(s);
     if (s->pending_bytes + bytes > PENDING_MAX) {
         if (!s->refusing)
-            gw_log(LOG_ERR, "store: %zu bytes wait to be written: new messages are lost until "
-                            "the store can be written", s->pending_bytes);
+            gw_log(LOG_ERR, "store: %zu bytes wait to be written: dropping raw first, then "
+                            "status, then the oldest results, never alarms, until the store "
+                            "can be written",
+                   s->pending_bytes);
         s->refusing = 1;
-        return -1;
+        if (make_room(s, bytes, n > 0 ? rank : GW_KIND_ALARM) != 0)
+            return -1;
     }
     p = malloc(bytes);
     if (p == NULL) {
@@ -357,30 +445,101 @@ void gw_store_batch(struct gw_store *s)
     s->batching = 1;
 }
 
+static int write_pending(struct gw_store *s, unsigned long *n)
+{
+    struct pending *p;
+    int ok;
+
+    *n = 0;
+    ok = exec(s, "BEGIN IMMEDIATE") == 0;
+    for (p = s->head; p != NULL && ok; p = p->next) {
+        ok = put_body(s, p->msgs, p->n, p->unit, &p->state);
+        *n += (unsigned long)p->n;
+    }
+    if (ok && exec(s, "COMMIT") == 0)
+        return 0;
+    sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
+    return -1;
+}
+
+/* Delete one bite (1 % of the rows, at least 50) of the oldest stored
+ * messages of this kind: the rows deleted. */
+static int bite(struct gw_store *s, int kind)
+{
+    char sql[200];
+
+    snprintf(sql, sizeof(sql),
+             "DELETE FROM outbox WHERE id IN (SELECT id FROM outbox WHERE kind = %d "
+             "ORDER BY id LIMIT (SELECT count(*) / 100 + 50 FROM outbox))",
+             kind);
+    return exec(s, sql) == 0 ? sqlite3_changes(s->db) : 0;
+}
+
+/* A full disk is met as the cap is: give the WAL's space back, then make
+ * room in the file by the cap's order (raw, then status, then the oldest
+ * results; alarms never), a bite at a time, trying the write after each.
+ * At most RELIEF_BITES bites a flush, so a cycle is not held for long. */
+#define RELIEF_BITES 20
+
+static int relieve(struct gw_store *s, unsigned long *n)
+{
+    long gone[GW_KIND_RAW + 1] = {0};
+    int kind = GW_KIND_RAW, bites = 0, rc;
+
+    /* first reuse the WAL from its start (its file keeps its room, which
+     * whoever fills the disk cannot take); then give its space back */
+    sqlite3_exec(s->db, "PRAGMA wal_checkpoint(RESTART)", NULL, NULL, NULL);
+    rc = write_pending(s, n);
+    if (rc != 0 && s->errcode == SQLITE_FULL) {
+        sqlite3_exec(s->db, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL);
+        rc = write_pending(s, n);
+    }
+    while (rc != 0 && s->errcode == SQLITE_FULL && kind >= GW_KIND_RESULT &&
+           bites < RELIEF_BITES) {
+        int d = bite(s, kind);
+
+        if (d == 0) {
+            kind--;
+            continue;
+        }
+        gone[kind] += d;
+        bites++;
+        sqlite3_exec(s->db, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL);
+        rc = write_pending(s, n);
+    }
+    /* said the first time and every 100th, not at every cycle of a small disk */
+    if (s->reliefs++ % 100 == 0 || gone[GW_KIND_RAW] + gone[GW_KIND_STATUS] +
+                                        gone[GW_KIND_RESULT] > 0)
+        gw_log(LOG_WARNING, "store: disk full (%lu time(s)): gave the WAL's space back, deleted "
+                            "%ld raw, %ld status and %ld result messages not yet sent (%s)",
+               s->reliefs, gone[GW_KIND_RAW], gone[GW_KIND_STATUS], gone[GW_KIND_RESULT],
+               rc == 0 ? "written again" : "still full");
+    return rc;
+}
+
 int gw_store_flush(struct gw_store *s)
 {
     struct pending *p;
     unsigned long n = 0;
-    int ok;
 
     if (s->head == NULL)
         return 0;
-    ok = exec(s, "BEGIN IMMEDIATE") == 0;
-    for (p = s->head; p != NULL && ok; p = p->next) {
-        ok = put_body(s, p->msgs, p->n, p->unit, &p->state);
-        n += (unsigned long)p->n;
-    }
-    if (!ok || exec(s, "COMMIT") != 0) {
+    if (write_pending(s, &n) != 0 && (s->errcode != SQLITE_FULL || relieve(s, &n) != 0)) {
         /* kept for the next flush; said once until a flush works again */
         if (!s->flush_failing)
             gw_log(LOG_ERR, "store: cannot write %zu bytes of messages: %s (kept, retrying)",
                    s->pending_bytes, s->err);
         s->flush_failing = 1;
-        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
         return -1;
     }
-    if (s->flush_failing)
-        gw_log(LOG_NOTICE, "store: writing again (%lu message(s) kept meanwhile)", n);
+    if (s->flush_failing || s->refusing) {
+        unsigned long *d = s->dropped;
+
+        gw_log(LOG_NOTICE, "store: writing again (%lu message(s) kept meanwhile; dropped "
+                           "from memory: %lu raw, %lu status, %lu results, %lu alarms)",
+               n, d[GW_KIND_RAW], d[GW_KIND_STATUS], d[GW_KIND_RESULT], d[GW_KIND_ALARM]);
+        memset(s->dropped, 0, sizeof(s->dropped));
+    }
     s->flush_failing = 0;
     s->refusing = 0;
     while (s->head != NULL) {
@@ -392,6 +551,14 @@ int gw_store_flush(struct gw_store *s)
     s->pending_bytes = 0;
     count_stored(n);
     return 0;
+}
+
+int gw_store_limit_pages(struct gw_store *s, int64_t pages)
+{
+    char sql[64];
+
+    snprintf(sql, sizeof(sql), "PRAGMA max_page_count = %lld", (long long)pages);
+    return exec(s, sql);
 }
 
 int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
@@ -494,24 +661,35 @@ int gw_store_fetch_alarms(struct gw_store *s, int64_t after_id, struct gw_msg *o
     return fetch_rows(s->fetch_alarm, out, max);
 }
 
-int gw_store_delete(struct gw_store *s, const int64_t *ids, int n)
+static int delete_ids(struct gw_store *s, const int64_t *ids, int n)
 {
     int i, ok = 1;
 
-    if (n == 0)
-        return 0;
     if (exec(s, "BEGIN IMMEDIATE") != 0)
         return -1;
     for (i = 0; i < n && ok; i++) {
         sqlite3_bind_int64(s->del, 1, ids[i]);
-        ok = sqlite3_step(s->del) == SQLITE_DONE;
-        sqlite3_reset(s->del);
+        ok = step_done(s, s->del);
     }
     if (!ok || exec(s, "COMMIT") != 0) {
-        exec(s, "ROLLBACK");
+        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
         return -1;
     }
     return 0;
+}
+
+int gw_store_delete(struct gw_store *s, const int64_t *ids, int n)
+{
+    if (n == 0)
+        return 0;
+    if (delete_ids(s, ids, n) == 0)
+        return 0;
+    /* a delete needs room in the WAL too: on a full disk, give the WAL's
+     * space back and try once more */
+    if (s->errcode != SQLITE_FULL)
+        return -1;
+    sqlite3_exec(s->db, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL);
+    return delete_ids(s, ids, n);
 }
 
 /* 64 bits: a page count times the page size passes 2^31 at 2 GB, and long
@@ -532,6 +710,42 @@ static int64_t scalar(struct gw_store *s, const char *sql)
 long gw_store_count(struct gw_store *s)
 {
     return scalar(s, "SELECT count(*) FROM outbox");
+}
+
+/* Free pages kept inside the file while the disk has room: on a disk that
+ * others fill, SQLite can still checkpoint its WAL and store messages in
+ * them (a checkpoint that must grow the file fails there, and then nothing
+ * can be written at all). 4 MB, or a quarter of the cap when that is less. */
+static int64_t reserve_bytes(const struct gw_store *s)
+{
+    int64_t cap = s->max_mb * 1024 * 1024 / 4;
+
+    return cap < ((int64_t)4 << 20) ? cap : (int64_t)4 << 20;
+}
+
+void gw_store_keep_reserve(struct gw_store *s)
+{
+    int64_t have = scalar(s, "SELECT freelist_count * page_size FROM pragma_freelist_count, "
+                             "pragma_page_size");
+    int64_t want = reserve_bytes(s);
+    char sql[200];
+
+    if (have < 0 || have >= want / 2)
+        return;
+    snprintf(sql, sizeof(sql), "INSERT INTO reserve VALUES(zeroblob(%lld))",
+             (long long)(want - have));
+    if (exec(s, "BEGIN IMMEDIATE") != 0 || exec(s, "CREATE TABLE IF NOT EXISTS reserve(b BLOB)") ||
+        exec(s, sql) != 0 || exec(s, "DELETE FROM reserve") != 0 || exec(s, "COMMIT") != 0) {
+        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
+        if (!s->reserve_told)
+            gw_log(LOG_WARNING, "store: no room on the disk for a reserve of %lld kB: %s",
+                   (long long)(want / 1024), s->err);
+        s->reserve_told = 1;
+        return;
+    }
+    s->reserve_told = 0;
+    /* into the file now, while there is room for it */
+    sqlite3_exec(s->db, "PRAGMA wal_checkpoint(PASSIVE)", NULL, NULL, NULL);
 }
 
 long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)

@@ -73,6 +73,9 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
  * (returns -1); gw_store_close flushes. */
 void gw_store_batch(struct gw_store *s);
 int gw_store_flush(struct gw_store *s);
+/* A full disk at this many pages of the file (SQLite's max_page_count), for
+ * tests of what a full disk does; 0 or -1. */
+int gw_store_limit_pages(struct gw_store *s, int64_t pages);
 /* Messages stored so far by every handle of this process (at the flush, for
  * a batching handle). */
 unsigned long gw_store_puts(void);
@@ -90,5 +93,8 @@ long gw_store_count(struct gw_store *s);
 /* Apply the size cap and the retention (retention_days 0: none by age, for a
  * clock not yet trusted); returns rows deleted. */
 long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms);
+/* Keep free pages in the file (up to 4 MB) while the disk has room, for a
+ * disk that others fill (gw_store_open does it; call it now and then). */
+void gw_store_keep_reserve(struct gw_store *s);
 
 #endif

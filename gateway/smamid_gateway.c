@@ -16,6 +16,7 @@
 #include <time.h>
 
 #include "gw_alarm.h"
+#include "gw_command.h"
 #include "gw_config.h"
 #include "gw_gateway.h"
 #include "gw_log.h"
@@ -206,7 +207,8 @@ static int handle_acks(struct daemon *d)
     while ((n = gw_mqtt_acks(d->mqtt, ids, 256)) > 0) {
         total += n;
         if (gw_store_delete(d->store, ids, n) != 0)
-            gw_log(LOG_ERR, "store: cannot delete acknowledged messages");
+            gw_log(LOG_ERR, "store: cannot delete %d acknowledged message(s): %s (they are sent "
+                            "again after a restart)", n, gw_store_error(d->store));
         for (i = 0; i < n; i++)
             for (j = 0; j < d->nfl; j++)
                 if (d->fl[j].id == ids[i]) {
@@ -217,70 +219,19 @@ static int handle_acks(struct daemon *d)
     return total;
 }
 
-/* Every accepted command is told to the centre, in the outbox with the
- * alarms (first, never dropped): a baseline reset clears raised alarms, and
- * the operator at 3 a.m. must see why. MQTT 3.1.1 does not say who published;
- * the broker's ACL decides who may (docs/gateway.md), and a command may name
- * its sender in "by". */
-static void command_event(struct daemon *d, const cJSON *cmd, const char *action,
-                          const char *unit, cJSON *units)
-{
-    cJSON *o = cJSON_CreateObject(), *by = cJSON_GetObjectItemCaseSensitive(cmd, "by");
-    int64_t now = gw_now_ms();
-    char when[40], topic[300], *json;
-
-    gw_iso8601(now, when, sizeof(when));
-    snprintf(topic, sizeof(topic), "%s/event", d->command_topic);
-    if (o == NULL) {
-        cJSON_Delete(units);
-        gw_log(LOG_ERR, "command %s for %s: out of memory for its event", action, unit);
-        return;
-    }
-    cJSON_AddStringToObject(o, "schema", "smamid/v1/command-event");
-    cJSON_AddStringToObject(o, "site", d->cfg->site);
-    cJSON_AddStringToObject(o, "gateway", d->cfg->id);
-    cJSON_AddNumberToObject(o, "time_ms", (double)now);
-    cJSON_AddStringToObject(o, "time", when);
-    cJSON_AddStringToObject(o, "action", action);
-    cJSON_AddStringToObject(o, "unit", unit);
-    cJSON_AddItemToObject(o, "units", units);
-    if (cJSON_IsString(by) && strlen(by->valuestring) <= 64)
-        cJSON_AddStringToObject(o, "by", by->valuestring);
-    else
-        cJSON_AddNullToObject(o, "by");
-    json = cJSON_PrintUnformatted(o);
-    if (json == NULL || gw_store_put(d->store, GW_KIND_ALARM, topic, json, strlen(json), 1, 0, now,
-                                     NULL, NULL) != 0)
-        gw_log(LOG_ERR, "command %s for %s: its event could not be stored", action, unit);
-    cJSON_free(json);
-    cJSON_Delete(o);
-}
-
 static void handle_command(struct daemon *d, const char *text)
 {
-    cJSON *o = cJSON_Parse(text), *unit, *action, *units;
-    int i;
+    char topic[300], *event = NULL;
+    int64_t now = gw_now_ms();
 
-    unit = cJSON_GetObjectItemCaseSensitive(o, "unit");
-    action = cJSON_GetObjectItemCaseSensitive(o, "action");
-    if (!cJSON_IsString(unit) || !cJSON_IsString(action) ||
-        strcmp(action->valuestring, "reset_baseline") != 0) {
-        gw_log(LOG_WARNING, "command ignored: expected {\"unit\": NAME, \"action\": "
-                            "\"reset_baseline\"}");
-        cJSON_Delete(o);
+    if (gw_command_apply(d->cfg, d->units, text, now, &event) < 0)
         return;
-    }
-    units = cJSON_CreateArray();
-    for (i = 0; i < d->cfg->nunits; i++)
-        if (strcmp(d->cfg->unit[i].name, unit->valuestring) == 0 ||
-            strcmp(unit->valuestring, "*") == 0) {
-            d->units[i].reset_baseline = 1;
-            cJSON_AddItemToArray(units, cJSON_CreateString(d->cfg->unit[i].name));
-        }
-    gw_log(LOG_NOTICE, "command reset_baseline for %s: %d unit(s)", unit->valuestring,
-           cJSON_GetArraySize(units));
-    command_event(d, o, action->valuestring, unit->valuestring, units);
-    cJSON_Delete(o);
+    snprintf(topic, sizeof(topic), "%s/event", d->command_topic);
+    if (event == NULL ||
+        gw_store_put(d->store, GW_KIND_ALARM, topic, event, strlen(event), 1, 0, now, NULL,
+                     NULL) != 0)
+        gw_log(LOG_ERR, "command reset_baseline: its event could not be stored");
+    cJSON_free(event);
 }
 
 static void publisher_step(struct daemon *d)
@@ -506,6 +457,7 @@ int main(int argc, char **argv)
              * one: no deletion by age before a broker has taken a message
              * (the cap still bounds the file). */
             gw_store_trim(d.store, d.delivered ? d.cfg->retention_days : 0, gw_now_ms());
+            gw_store_keep_reserve(d.store);
             last_trim = gw_mono();
         }
         sleep_ms(20);

@@ -159,7 +159,8 @@ int tool_identity(struct gw_port *port, const struct tool_bus *b, int address,
     do
         r = gw_port_read_input(port, address, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT,
                                regs, &detail);
-    while ((r == GW_IO_TIMEOUT || r == GW_IO_CRC || r == GW_IO_PROTOCOL) && ++tries < 3);
+    while ((r == GW_IO_TIMEOUT || r == GW_IO_CRC || r == GW_IO_PROTOCOL ||
+            r == GW_IO_INCOMPLETE) && ++tries < 3);
     if (r == GW_IO_PORT) {
         fprintf(stderr, "smamid: %s: port error: %s\n", b->cfg.device, strerror(detail));
         return TOOL_FAILED;
@@ -307,7 +308,8 @@ int tool_ring_poll(struct gw_port *port, int address, struct tool_ring *ring, st
     int detail;
 
     r = gw_port_read_input(port, address, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT, regs, &detail);
-    if (r == GW_IO_TIMEOUT || r == GW_IO_CRC || r == GW_IO_PROTOCOL || r == GW_IO_EXCEPTION)
+    if (r == GW_IO_TIMEOUT || r == GW_IO_CRC || r == GW_IO_PROTOCOL || r == GW_IO_EXCEPTION ||
+        r == GW_IO_INCOMPLETE)
         /* the ring is idempotent: the next read gets them, unless the unit is gone */
         return ++ring->fails < TOOL_RING_MAX_FAILS ? TOOL_OK : TOOL_FAILED;
     if (r != GW_IO_OK || smamid_reg_ring_decode(regs, SMAMID_IREG_RING_COUNT, &h, samples) != 0)

@@ -60,18 +60,29 @@ endif()
 # mosquitto_sub, orchestrated by Python (Debian's /usr/bin/python3, stdlib only).
 if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
     foreach(case BadConfigs Operation Baseline Polling Raw Links Paper Durability Faults
-                 Implausible)
+                 Implausible Hostile FullDisk)
         add_test(NAME gateway_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_gateway_e2e.py
                     ${PROJECT_BINARY_DIR} ${case})
         set_tests_properties(gateway_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
     endforeach()
+    # FullDisk mounts a tmpfs: where that is not allowed it says so and is
+    # reported skipped, not passed
+    set_tests_properties(gateway_FullDisk PROPERTIES SKIP_RETURN_CODE 77)
     # the service's sandbox: systemd-analyze's exposure at "OK" or better (under 5.0;
     # the threshold is in tenths); the unit is analysed offline, no systemd needed
     add_test(NAME systemd_unit
         COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
                 ${PROJECT_SOURCE_DIR}/gateway/smamid-gateway.service)
     set_tests_properties(systemd_unit PROPERTIES LABELS "unit" TIMEOUT 60)
+    # 32-bit ARM (armhf): the gateway's own compile definitions give it a 64-bit
+    # time_t and off_t (gw_log.c does not build otherwise); compiled with the
+    # cross compiler, as a Raspberry Pi build would be
+    find_program(SMAMID_ARMHF_CC arm-linux-gnueabihf-gcc REQUIRED)
+    add_test(NAME armhf_64bit_time
+        COMMAND sh -c "$0 -std=c99 -Wall -Wextra -Werror -D$<JOIN:$<TARGET_PROPERTY:smamid_gw,INTERFACE_COMPILE_DEFINITIONS>, -D> -I$1/gateway -I$1/include -c $1/gateway/gw_log.c -o armhf-gw_log.o"
+                ${SMAMID_ARMHF_CC} ${PROJECT_SOURCE_DIR})
+    set_tests_properties(armhf_64bit_time PROPERTIES LABELS "unit" TIMEOUT 60)
     # the man pages render without a single groff warning
     add_test(NAME man_pages
         COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$0\" \"$1\" 2>&1); echo \"$out\"; test -z \"$out\""

@@ -8,6 +8,7 @@ import collections
 import os
 import shutil
 import signal
+import subprocess
 import sys
 import time
 import unittest
@@ -186,6 +187,134 @@ class Faults(unittest.TestCase):
             self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
         finally:
             sysm.close()
+
+
+class Hostile(unittest.TestCase):
+    """Units that misbehave on the line cost the others under 5 % of their
+    windows (issue 11, point 2): each hostile unit is reported and backed off
+    so that it takes at most 1 % of the line's time (docs/gateway.md,
+    Polling). Before this, the issue measured the others' rate at 0.50 beside
+    a late unit or trailing bytes and 0.09 beside a dripping one."""
+
+    HOSTILE = [  # name, address, scenario lines, what its status must say
+        ("late", 3, "fault = late 0 - 260", "late"),
+        ("trailing", 4, "fault = trailing 0 - 12", None),
+        ("drip", 5, "fault = drip 0 - 100", "incomplete reply"),
+        ("garbage", 6, "fault = garbage 0 - 20", "error"),
+        ("count", 7, "fault = wrong_count 0 -", "expected"),
+        ("version", 8, "map_version = 7", "map version"),
+        ("extreme", 9, "fault = implausible 0 -", "implausible"),
+        ("other", 10, "fault = wrong_address 0 -", "a reply from address 11"),
+    ]
+
+    def test_hostile_units_cost_the_others_little(self):
+        scenario = "\n[unit 1]\nnoise_mg = 1\n\n[unit 2]\nnoise_mg = 1\n" + "".join(
+            f"\n[unit {a}]\nnoise_mg = 1\n{line}\n" for _, a, line, _ in self.HOSTILE)
+        units = [("A", 1, []), ("B", 2, [])] + [(n, a, []) for n, a, _, _ in self.HOSTILE]
+        sysm = System(BUILD, scenario, units, factor=2, poll_interval=0.25)
+        end_s = 130  # simulated; 65 s of wall time
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: sysm.sim_time() > end_s, end_s / 2 + 30, f"{end_s} s simulated")
+            tilts = sysm.tilts()
+            # one window a simulated second each; after the first 30 s, when every
+            # hostile unit has been met once (a unit must be asked to be found out,
+            # and a dripping one holds the line for its whole reply, 4 s)
+            for other in ("A", "B"):
+                got = {m["unit_window_seq"] for m in tilts if m["unit"] == other}
+                steady = len([k for k in got if 30 <= k < end_s - 5]) / (end_s - 35)
+                whole = len([k for k in got if 2 <= k < end_s - 5]) / (end_s - 7)
+                print(f"unit {other}: {100 * steady:.1f} % of its windows after 30 s, "
+                      f"{100 * whole:.1f} % over the run")
+                self.assertGreaterEqual(steady, 0.95)
+            for name, _, _, says in self.HOSTILE:
+                st = sysm.statuses(name)
+                last = st[-1] if st else {}
+                reasons = sorted({m["reason"] for m in st if m["status"] != "online"})
+                print(f"{name}: {last.get('status')}, {reasons}, counters {last.get('counters')}")
+                if says is None:
+                    continue
+                self.assertTrue(any(says in r for r in reasons), (name, reasons))
+                self.assertFalse([m for m in tilts if m["unit"] == name], f"{name} published")
+            # the unit whose replies trail junk is still read (its replies are
+            # good); the junk is dropped, counted and said once
+            trailing = {m["unit_window_seq"] for m in tilts if m["unit"] == "trailing"}
+            self.assertGreaterEqual(len([k for k in trailing if 30 <= k < end_s - 5]),
+                                    0.95 * (end_s - 35))
+            self.assertGreater(sysm.statuses("trailing")[-1]["counters"]["stray_bytes"], 0)
+            self.assertEqual(sysm.log("gateway.log").count("bytes after its reply"), 1)
+            self.assertGreater(sysm.statuses("drip")[-1]["counters"]["line_busy_ms"], 3000)
+            self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
+        finally:
+            sysm.close()
+
+
+class FullDisk(unittest.TestCase):
+    """A disk that something else fills while the gateway runs, with the broker
+    up (issue 11, point 1): a real tmpfs under the store, filled to the last
+    byte by another file. The gateway keeps free pages inside its file while
+    the disk has room, and meets SQLITE_FULL by reusing and then giving back
+    the WAL and by dropping stored raw first (docs/gateway.md, Durability):
+    results and alarm events are still delivered and the action runs."""
+
+    def test_full_disk_keeps_alarms_and_results_flowing(self):
+        action = os.path.join(os.path.dirname(os.path.abspath(__file__)), "e2e", "capture-action")
+        scenario = "".join(f"\n[unit {a}]\nnoise_mg = 1\n" for a in (1, 2, 3)) + \
+            "\n[unit 4]\nnoise_mg = 1\nfault = dead 40 -\n"
+        units = [(n, a, ["raw = yes"]) for n, a in (("A", 1), ("B", 2), ("C", 3), ("D", 4))]
+        sysm = System(BUILD, scenario, units, factor=2, poll_interval=0.2,
+                      extra_units=f"[alarms]\noffline_s = 2\naction = {action} {{dir}}\n")
+        disk = sysm.path("disk")
+        os.mkdir(disk)
+        os.mkdir(sysm.path("actions"))
+        mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=32m", "smamid-e2e", disk],
+                                 capture_output=True, text=True)
+        if mounted.returncode != 0:
+            sysm.close()
+            # not a pass: ctest reports the test as skipped (SKIP_RETURN_CODE 77)
+            print(f"SKIPPED: cannot mount a tmpfs here ({mounted.stderr.strip()}); this test "
+                  "needs root with CAP_SYS_ADMIN")
+            sys.exit(77)
+        try:
+            with open(sysm.path("gateway.ini")) as f:
+                text = f.read()
+            text = text.replace(f"path = {sysm.path('outbox.sqlite')}",
+                                f"path = {disk}/outbox.sqlite")
+            with open(sysm.path("gateway.ini"), "w") as f:
+                f.write(text.replace("{dir}", sysm.path("actions")))
+            sysm.start()
+            sysm.wait_for(lambda: len(sysm.tilts("A")) >= 5, 30, "A's first results")
+            # another file takes every byte left
+            with open(os.path.join(disk, "filler"), "wb") as f:
+                try:
+                    while True:
+                        f.write(b"\0" * 65536)
+                        f.flush()
+                except OSError as e:
+                    print(f"filler stopped: {e}")
+            full_at = time.time()
+            df = subprocess.run(["df", "-k", disk], capture_output=True, text=True).stdout
+            print(df)
+            self.assertEqual(os.statvfs(disk).f_bavail, 0, df)
+            # D dies at 40 s simulated: its offline alarm is raised, delivered, and acted on
+            sysm.wait_for(lambda: sysm.sim_time() > 40, 60, "D's death")
+            sysm.wait_for(lambda: any(m.get("quantity") == "offline" and m.get("kind") == "raise"
+                                      for t, m in sysm.messages() if t.endswith("D/alarm/event")),
+                          30, "D's offline alarm event")
+            sysm.wait_for(lambda: os.listdir(sysm.path("actions")), 10, "the alarm's action")
+            # results made after the disk filled keep arriving, for every live unit, for
+            # longer than the file's reserve and the RAM could hold raw
+            t_end = time.time() + 20
+            for u in ("A", "B", "C"):
+                sysm.wait_for(lambda: len([m for m in sysm.tilts(u)
+                                           if m["time_ms"] / 1000 > full_at + 25]) >= 5,
+                              t_end + 20 - time.time(), f"{u}'s results 25 s after the disk filled")
+            log = sysm.log("gateway.log")
+            print("\n".join(line for line in log.splitlines() if "store" in line)[:3000])
+            self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
+        finally:
+            sysm.close()
+            subprocess.run(["umount", "-l", disk], capture_output=True)
 
 
 class Implausible(unittest.TestCase):

@@ -49,8 +49,8 @@ static struct gw_store *open_store(int64_t max_mb)
     return s;
 }
 
-/* A new, empty store file (the tests share one directory). */
-static struct gw_store *fresh_store(void)
+/* No store file (the tests share one directory). */
+static void remove_store(void)
 {
     char side[160];
 
@@ -59,6 +59,12 @@ static struct gw_store *fresh_store(void)
     unlink(side);
     snprintf(side, sizeof(side), "%s-shm", path);
     unlink(side);
+}
+
+/* A new, empty store file (the tests share one directory). */
+static struct gw_store *fresh_store(void)
+{
+    remove_store();
     return open_store(100);
 }
 
@@ -383,6 +389,24 @@ static void exec_sql(const char *sql)
     sqlite3_close(db);
 }
 
+/* From now on SQLite refuses every insert into the outbox, as a failing disk
+ * would (DROP TRIGGER refuse lifts it). */
+static void refuse_writes(void)
+{
+    exec_sql("CREATE TRIGGER refuse BEFORE INSERT ON outbox "
+             "BEGIN SELECT RAISE(ABORT, 'refused by the test'); END");
+}
+
+/* A megabyte of one byte, for filling memory fast. */
+static char *megabyte(char fill)
+{
+    char *big = malloc((size_t)1 << 20);
+
+    assert_non_null(big);
+    memset(big, fill, (size_t)1 << 20);
+    return big;
+}
+
 /* A store that cannot be written (a trigger makes SQLite refuse every insert,
  * as a full disk would): the cycle's messages are kept and written, in order,
  * by the first flush that works; past 16 MB waiting, new ones are refused. */
@@ -391,15 +415,12 @@ static void test_store_batch_kept_while_the_file_refuses(void **state)
     struct gw_store *s = fresh_store(), *pub = open_store(100);
     struct gw_msg m[20];
     size_t mb = (size_t)1 << 20;
-    char *big = malloc(mb);
+    char *big = megabyte('r');
     int i, n;
 
     (void)state;
-    assert_non_null(big);
-    memset(big, 'r', mb);
     gw_store_batch(s);
-    exec_sql("CREATE TRIGGER refuse BEFORE INSERT ON outbox "
-             "BEGIN SELECT RAISE(ABORT, 'refused by the test'); END");
+    refuse_writes();
     assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{\"seq\":1}", 9, 1, 0, 1, NULL, NULL), 0);
     assert_int_equal(gw_store_flush(s), -1);
     /* SQLite's own words, not the "not an error" a reset leaves behind */
@@ -408,10 +429,11 @@ static void test_store_batch_kept_while_the_file_refuses(void **state)
     assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{\"seq\":2}", 9, 1, 0, 2, NULL, NULL), 0);
     assert_int_equal(gw_store_flush(s), -1);
     assert_int_equal(gw_store_count(pub), 0);
-    /* 15 more megabytes are kept; the next would pass 16 MB */
+    /* 15 more megabytes are kept; the next would pass 16 MB: the oldest raw
+     * makes room for it (raw goes first, oldest first) */
     for (i = 0; i < 15; i++)
         assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, mb, 1, 0, 10 + i, NULL, NULL), 0);
-    assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, mb, 1, 0, 99, NULL, NULL), -1);
+    assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, mb, 1, 0, 99, NULL, NULL), 0);
 
     exec_sql("DROP TRIGGER refuse");
     assert_int_equal(gw_store_flush(s), 0);
@@ -420,7 +442,7 @@ static void test_store_batch_kept_while_the_file_refuses(void **state)
     assert_string_equal(m[0].payload, "{\"seq\":1}");
     assert_string_equal(m[1].payload, "{\"seq\":2}");
     for (i = 2; i < n; i++) {
-        assert_int_equal(m[i].created_ms, 10 + i - 2);
+        assert_int_equal(m[i].created_ms, i + 1 < n ? 11 + i - 2 : 99);
         assert_int_equal(m[i].len, mb);
     }
     for (i = 0; i < n; i++)
@@ -473,6 +495,127 @@ static void test_store_cap_above_2_gb(void **state)
     gw_store_close(big);
 }
 
+static long count_kind(struct gw_store *pub, int kind)
+{
+    struct gw_msg m[64];
+    long total = 0;
+    int64_t after = 0;
+    int n, i;
+
+    while ((n = gw_store_fetch(pub, after, 0, m, 64)) > 0) {
+        for (i = 0; i < n; i++) {
+            total += m[i].kind == kind;
+            after = m[i].id;
+            free(m[i].payload);
+        }
+    }
+    return total;
+}
+
+/* A full disk (SQLite's SQLITE_FULL, here from max_page_count: the file may
+ * not grow). First the file's reserve takes what comes (free pages kept
+ * while the disk had room); once that is used up, the disk is met as the
+ * cap is: stored raw makes room and the cycle is written; alarms and
+ * results are all kept (issue 11, point 1). */
+static void test_store_full_disk_drops_raw_first(void **state)
+{
+    struct gw_store *s, *pub;
+    char raw[8000];
+    int i;
+
+    (void)state;
+    remove_store();
+    s = open_store(1); /* a 1 MB cap: a reserve of 256 kB */
+    pub = open_store(1);
+    memset(raw, 'r', sizeof(raw));
+    /* the disk full at once: the reserve takes a cycle of 100 kB */
+    assert_int_equal(gw_store_limit_pages(s, 1), 0);
+    gw_store_batch(s);
+    for (i = 0; i < 100; i++)
+        put(s, GW_KIND_RESULT, i, 1000);
+    assert_int_equal(gw_store_flush(s), 0);
+    assert_int_equal(count_kind(pub, GW_KIND_RESULT), 100);
+    /* a bigger file, then full again, with the reserve gone */
+    assert_int_equal(gw_store_limit_pages(s, 1000000), 0);
+    for (i = 0; i < 40; i++)
+        assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", raw, sizeof(raw), 1, 0, 200 + i, NULL,
+                                      NULL),
+                         0);
+    put(s, GW_KIND_ALARM, 300, 300);
+    assert_int_equal(gw_store_flush(s), 0);
+    assert_int_equal(gw_store_limit_pages(s, 1), 0);
+    for (i = 0; i < 120; i++)
+        put(s, GW_KIND_RESULT, 400 + i, 1000);
+    put(s, GW_KIND_ALARM, 600, 300);
+    assert_int_equal(gw_store_flush(s), 0);
+    print_message("after a full disk: %ld raw, %ld results, %ld alarms stored\n",
+                  count_kind(pub, GW_KIND_RAW), count_kind(pub, GW_KIND_RESULT),
+                  count_kind(pub, GW_KIND_ALARM));
+    assert_true(count_kind(pub, GW_KIND_RAW) < 40);
+    assert_int_equal(count_kind(pub, GW_KIND_RESULT), 220);
+    assert_int_equal(count_kind(pub, GW_KIND_ALARM), 2);
+    gw_store_close(s);
+    gw_store_close(pub);
+}
+
+/* While the file takes nothing at all, what waits in memory (16 MB at most)
+ * is kept by priority: an alarm is never refused while anything else can be
+ * dropped; raw goes first, then the oldest results; raw never pushes out a
+ * result (issue 11, point 1). */
+static void test_store_memory_keeps_alarms_while_the_file_refuses(void **state)
+{
+    struct gw_store *s = fresh_store(), *pub = open_store(100);
+    size_t mb = (size_t)1 << 20;
+    char *big = megabyte('x');
+    int i;
+
+    (void)state;
+    gw_store_batch(s);
+    refuse_writes();
+    assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "a", "{\"a\":1}", 7, 1, 0, 1, NULL, NULL), 0);
+    for (i = 0; i < 8; i++)
+        assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, mb, 1, 0, 10 + i, NULL, NULL), 0);
+    for (i = 0; i < 7; i++)
+        assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", big, mb, 1, 0, 20 + i, NULL, NULL),
+                         0);
+    assert_int_equal(gw_store_flush(s), -1);
+    /* full: a big alarm pushes out raw, results push out the rest of the raw
+     * and then the oldest results */
+    assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "a", big, mb, 1, 0, 30, NULL, NULL), 0);
+    for (i = 0; i < 10; i++)
+        assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", big, mb, 1, 0, 40 + i, NULL, NULL),
+                         0);
+    /* no raw is left to drop, and raw may not push out a result */
+    assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", big, mb, 1, 0, 60, NULL, NULL), -1);
+    /* an alarm still finds room */
+    assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "a", "{\"a\":2}", 7, 1, 0, 61, NULL, NULL), 0);
+
+    exec_sql("DROP TRIGGER refuse");
+    assert_int_equal(gw_store_flush(s), 0);
+    print_message("kept: %ld raw, %ld results, %ld alarms\n", count_kind(pub, GW_KIND_RAW),
+                  count_kind(pub, GW_KIND_RESULT), count_kind(pub, GW_KIND_ALARM));
+    assert_int_equal(count_kind(pub, GW_KIND_ALARM), 3);
+    assert_int_equal(count_kind(pub, GW_KIND_RAW), 0);
+    /* 16 MB hold 15 results of 1 MB beside the big alarm: the newest ones */
+    {
+        struct gw_msg m[64];
+        int n = gw_store_fetch(pub, 0, 0, m, 64), results = 0;
+
+        for (i = 0; i < n; i++) {
+            if (m[i].kind == GW_KIND_RESULT) {
+                results++;
+                assert_true(m[i].created_ms >= 20);
+            }
+            free(m[i].payload);
+        }
+        assert_true(results >= 10);
+        assert_int_equal(m[n - 1].created_ms, 61); /* the last alarm */
+    }
+    free(big);
+    gw_store_close(s);
+    gw_store_close(pub);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -487,6 +630,8 @@ int main(void)
         cmocka_unit_test(test_store_batch_kept_while_the_file_refuses),
         cmocka_unit_test(test_store_that_cannot_be_written_is_an_error),
         cmocka_unit_test(test_store_cap_above_2_gb),
+        cmocka_unit_test(test_store_full_disk_drops_raw_first),
+        cmocka_unit_test(test_store_memory_keeps_alarms_while_the_file_refuses),
     };
 
     return cmocka_run_group_tests(tests, setup, teardown);

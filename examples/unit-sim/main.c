@@ -118,15 +118,65 @@ static void reply_exception(struct bus *b, const uint8_t *req, int len, int code
     modbus_reply_exception(b->ctx, req, (unsigned)code);
 }
 
+/* Bytes no unit would send, the same on every run (a 32-bit LCG). */
+static void junk(uint8_t *dst, unsigned n, uint32_t *state)
+{
+    unsigned i;
+
+    for (i = 0; i < n; i++) {
+        *state = *state * 1664525u + 1013904223u;
+        dst[i] = (uint8_t)(*state >> 24);
+    }
+}
+
+/* Write a reply as the active faults of the unit have it: one byte every
+ * `drip` ms, or random bytes in its place (`garbage`), with junk after it
+ * (`trailing`). */
+static void send_reply(struct bus *b, const struct sim_unit *u, double t, const uint8_t *rsp,
+                       unsigned n)
+{
+    const struct fault *drip = scenario_fault(u->spec, FAULT_DRIP, t);
+    const struct fault *garbage = scenario_fault(u->spec, FAULT_GARBAGE, t);
+    const struct fault *trailing = scenario_fault(u->spec, FAULT_TRAILING, t);
+    static uint32_t state = 12345u;
+    uint8_t out[5 + 2 * 125 + 256];
+    unsigned len = 0, i;
+
+    if (garbage != NULL) {
+        len = (unsigned)garbage->param;
+        junk(out, len, &state);
+    } else {
+        memcpy(out, rsp, n);
+        len = n;
+    }
+    if (trailing != NULL) {
+        junk(out + len, (unsigned)trailing->param, &state);
+        len += (unsigned)trailing->param;
+    }
+    if (drip != NULL) {
+        for (i = 0; i < len && !stop_requested; i++) {
+            if (write(b->fd, out + i, 1) != 1)
+                fprintf(stderr, "smamid-unit-sim: write: %s\n", strerror(errno));
+            sleep_s(drip->param / 1000);
+        }
+        return;
+    }
+    if (write(b->fd, out, len) != (ssize_t)len)
+        fprintf(stderr, "smamid-unit-sim: write: %s\n", strerror(errno));
+}
+
 /* A read reply built by hand, for the faults libmodbus would never send. */
-static void reply_faulty_read(struct bus *b, const uint8_t *req, int len, const uint16_t *regs,
-                              unsigned count, int bad_crc, int wrong_address)
+static void reply_faulty_read(struct bus *b, const struct sim_unit *u, double t,
+                              const uint8_t *req, int len, const uint16_t *regs, unsigned count)
 {
     uint8_t rsp[5 + 2 * 125];
     unsigned i, n = 0;
     uint16_t crc;
 
-    rsp[n++] = (uint8_t)(wrong_address ? req[0] % 247 + 1 : req[0]);
+    if (scenario_fault(u->spec, FAULT_WRONG_COUNT, t) != NULL && count > 1)
+        count--;
+    rsp[n++] = (uint8_t)(scenario_fault(u->spec, FAULT_WRONG_ADDRESS, t) != NULL ? req[0] % 247 + 1
+                                                                                 : req[0]);
     rsp[n++] = req[1];
     rsp[n++] = (uint8_t)(2 * count);
     for (i = 0; i < count; i++) {
@@ -134,13 +184,12 @@ static void reply_faulty_read(struct bus *b, const uint8_t *req, int len, const 
         rsp[n++] = (uint8_t)regs[i];
     }
     crc = smamid_crc16_modbus(rsp, n);
-    if (bad_crc)
+    if (scenario_fault(u->spec, FAULT_CRC, t) != NULL)
         crc ^= 0xFFFFu;
     rsp[n++] = (uint8_t)crc;
     rsp[n++] = (uint8_t)(crc >> 8);
     wire_wait(b, len, (int)n);
-    if (write(b->fd, rsp, n) != (ssize_t)n)
-        fprintf(stderr, "smamid-unit-sim: write: %s\n", strerror(errno));
+    send_reply(b, u, t, rsp, n);
 }
 
 /* The values a write request carries (FC06: one; FC16: count). */
@@ -230,11 +279,13 @@ static void handle(struct bus *b, const uint8_t *req, int len)
             regs = b->map->tab_registers + start;
         }
         if (scenario_fault(u->spec, FAULT_CRC, t) != NULL ||
-            scenario_fault(u->spec, FAULT_WRONG_ADDRESS, t) != NULL) {
-            logmsg(b, "unit %d: corrupted reply", addr);
-            reply_faulty_read(b, req, len, regs, count,
-                              scenario_fault(u->spec, FAULT_CRC, t) != NULL,
-                              scenario_fault(u->spec, FAULT_WRONG_ADDRESS, t) != NULL);
+            scenario_fault(u->spec, FAULT_WRONG_ADDRESS, t) != NULL ||
+            scenario_fault(u->spec, FAULT_WRONG_COUNT, t) != NULL ||
+            scenario_fault(u->spec, FAULT_TRAILING, t) != NULL ||
+            scenario_fault(u->spec, FAULT_DRIP, t) != NULL ||
+            scenario_fault(u->spec, FAULT_GARBAGE, t) != NULL) {
+            logmsg(b, "unit %d: faulty reply", addr);
+            reply_faulty_read(b, u, t, req, len, regs, count);
             return;
         }
         wire_wait(b, len, 5 + 2 * (int)count);

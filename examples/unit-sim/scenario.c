@@ -56,6 +56,25 @@ static int in_range(double v, double lo, double hi)
     return v >= lo && v <= hi;
 }
 
+/* A fault's parameter when its line gives none. */
+static double default_param(enum fault_kind k)
+{
+    switch (k) {
+    case FAULT_EXCEPTION:
+        return 6; /* server busy */
+    case FAULT_LATE:
+        return 300;
+    case FAULT_TRAILING:
+        return 12;
+    case FAULT_DRIP:
+        return 100;
+    case FAULT_GARBAGE:
+        return 20;
+    default:
+        return 0;
+    }
+}
+
 static void unit_defaults(struct unit_spec *u, int address)
 {
     int i;
@@ -308,7 +327,8 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
     if (strcmp(name, "fault") == 0) {
         static const char *const kinds[] = {"dead",      "late",  "crc",        "wrong_address",
                                             "exception", "stuck", "saturation", "restart",
-                                            "implausible"};
+                                            "implausible", "trailing", "drip", "garbage",
+                                            "wrong_count"};
         char kind[32];
         const char *rest = value;
         struct fault *fl;
@@ -326,7 +346,8 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
                 break;
         if (k == sizeof(kinds) / sizeof(kinds[0]))
             return fail(p, "fault = %s: unknown kind (dead, late, crc, wrong_address, exception, "
-                           "stuck, saturation, restart, implausible)",
+                           "stuck, saturation, restart, implausible, trailing, drip, garbage, "
+                           "wrong_count)",
                         value);
         fl->kind = (enum fault_kind)k;
         n = numbers(rest, v, fl->kind == FAULT_RESTART ? 1 : 2, 1);
@@ -335,12 +356,15 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
                         value);
         fl->start_s = v[0];
         fl->end_s = fl->kind == FAULT_RESTART ? v[0] : v[1];
-        fl->param = n == 3 ? v[2] : (fl->kind == FAULT_EXCEPTION ? 6 : (fl->kind == FAULT_LATE ? 300 : 0));
+        fl->param = n == 3 ? v[2] : default_param(fl->kind);
         if (fl->end_s >= 0 && fl->end_s < fl->start_s)
             return fail(p, "fault = %s: ends before it starts", value);
         if ((fl->kind == FAULT_EXCEPTION && !in_range(fl->param, 1, 11)) ||
-            (fl->kind == FAULT_LATE && !in_range(fl->param, 1, 60000)))
-            return fail(p, "fault = %s: parameter out of range (exception 1..11, late 1..60000 ms)",
+            ((fl->kind == FAULT_LATE || fl->kind == FAULT_DRIP) && !in_range(fl->param, 1, 60000)) ||
+            ((fl->kind == FAULT_TRAILING || fl->kind == FAULT_GARBAGE) &&
+             !in_range(fl->param, 1, 256)))
+            return fail(p, "fault = %s: parameter out of range (exception 1..11, late and drip "
+                           "1..60000 ms, trailing and garbage 1..256 bytes)",
                         value);
         u->nfault++;
         return 1;

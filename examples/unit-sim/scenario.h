@@ -32,7 +32,11 @@ enum fault_kind {
     FAULT_STUCK,         /* the blocks stop changing */
     FAULT_SATURATION,    /* every sample at a rail */
     FAULT_RESTART,       /* restart once at start_s */
-    FAULT_IMPLAUSIBLE    /* windows no sensor can read: 1073 g, 2147483 °C, 2^32 − 1 samples */
+    FAULT_IMPLAUSIBLE,   /* windows no sensor can read: 1073 g, 2147483 °C, 2^32 − 1 samples */
+    FAULT_TRAILING,      /* a good reply, then param junk bytes (default 12) */
+    FAULT_DRIP,          /* the reply one byte every param ms (default 100) */
+    FAULT_GARBAGE,       /* param random bytes instead of a reply (default 20) */
+    FAULT_WRONG_COUNT    /* a well-formed reply with one register fewer than asked */
 };
 
 struct fault {

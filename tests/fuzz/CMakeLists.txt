@@ -25,3 +25,9 @@ target_link_libraries(fuzz_recording PRIVATE smamid_gw)
 smamid_fuzz(scenario ${PROJECT_SOURCE_DIR}/examples/unit-sim/scenario.c)
 target_include_directories(fuzz_scenario PRIVATE ${PROJECT_SOURCE_DIR}/examples/unit-sim)
 target_link_libraries(fuzz_scenario PRIVATE smamid_ini m)
+
+smamid_fuzz(reply)
+target_link_libraries(fuzz_reply PRIVATE smamid_gw)
+
+smamid_fuzz(command)
+target_link_libraries(fuzz_command PRIVATE smamid_gw)
