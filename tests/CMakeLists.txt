@@ -60,7 +60,7 @@ endif()
 # mosquitto_sub, orchestrated by Python (Debian's /usr/bin/python3, stdlib only).
 if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
     foreach(case BadConfigs Operation Baseline Polling Raw Links Paper Durability Faults
-                 Implausible Hostile FullDisk)
+                 Implausible Hostile FullDisk Restarts)
         add_test(NAME gateway_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_gateway_e2e.py
                     ${PROJECT_BINARY_DIR} ${case})

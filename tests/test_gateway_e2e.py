@@ -6,6 +6,7 @@ usage: test_gateway_e2e.py BUILD_DIR [unittest args, e.g. Paper]"""
 
 import collections
 import os
+import random
 import shutil
 import signal
 import subprocess
@@ -315,6 +316,40 @@ class FullDisk(unittest.TestCase):
         finally:
             sysm.close()
             subprocess.run(["umount", "-l", disk], capture_output=True)
+
+
+class Restarts(unittest.TestCase):
+    """kill -9 of the gateway, ten times at random moments, beside a unit that
+    replies late (issue 11, point 2): a reply in flight when the gateway dies
+    is drained by the next one, and a late reply is blamed on its sender, so
+    no good unit is ever reported offline. Before, after 3 of 10 restarts
+    every unit showed "protocol error" for 8 to 107 s."""
+
+    def test_kills_beside_a_late_unit_leave_the_good_ones_online(self):
+        scenario = "".join(f"\n[unit {a}]\nnoise_mg = 1\n" for a in (1, 2, 3)) + \
+            "\n[unit 4]\nnoise_mg = 1\nfault = late 0 - 260\n"
+        units = [("A", 1, []), ("B", 2, []), ("C", 3, []), ("L", 4, [])]
+        sysm = System(BUILD, scenario, units, factor=2, poll_interval=0.2)
+        rng = random.Random(11)
+        try:
+            sysm.start()
+            for k in range(10):
+                sysm.wait_for(lambda: all(sysm.statuses(u) for u in "ABC"), 20, "the units")
+                time.sleep(rng.uniform(0.5, 2.5))
+                sysm.stop("gateway", signal.SIGKILL)
+                time.sleep(rng.uniform(0, 0.3))
+                sysm.start_gateway()
+            time.sleep(5)
+            for u in "ABC":
+                bad = [m["reason"] for m in sysm.statuses(u) if m["status"] != "online"]
+                print(f"{u}: {len(sysm.statuses(u))} statuses, not online: {bad}")
+                self.assertEqual(bad, [], f"{u} reported offline")
+            late = {m["reason"] for m in sysm.statuses("L") if m["status"] != "online"}
+            print(f"L: {sorted(late)}")
+            self.assertTrue(late)
+            self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
+        finally:
+            sysm.close()
 
 
 class Implausible(unittest.TestCase):
