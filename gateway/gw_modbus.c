@@ -28,6 +28,7 @@ struct gw_port {
     int fd, baud, timeout_ms;
     int quiet_ms;  /* silence before each request: frame_delay_ms, at least 3.5 characters */
     int prev_addr; /* the unit asked last, whose reply stray bytes may trail; -1 */
+    double last_busy; /* when the line was last busy (mono_s): the silence counts from there */
     struct gw_io_info info;
 };
 
@@ -112,6 +113,7 @@ struct gw_port *gw_port_open(const struct gw_bus_cfg *b, char *err, size_t errle
     modbus_flush(p->ctx);
     if (drain(p, p->quiet_ms, DRAIN_MAX_MS) > 0)
         drain(p, p->timeout_ms, DRAIN_MAX_MS);
+    p->last_busy = mono_s();
     return p;
 }
 
@@ -185,12 +187,20 @@ static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req
     in->other = -1;
     in->stray_after = p->prev_addr;
     *detail = 0;
-    /* the silence Modbus wants before a request; what breaks it trails the
-     * previous reply (a unit that sends more than it should) */
+    /* the silence Modbus wants before a request, and no more: what remains
+     * of it since the line was last busy. What breaks it trails the
+     * previous reply (a unit that sends more than it should); then the whole
+     * silence after it. */
     t0 = mono_s();
-    in->stray = drain(p, p->quiet_ms, DRAIN_MAX_MS);
-    if (in->stray)
+    {
+        double left = p->quiet_ms - (t0 - p->last_busy) * 1e3;
+
+        in->stray = drain(p, left > 0 ? (int)left + 1 : 0, DRAIN_MAX_MS);
+    }
+    if (in->stray) {
+        in->stray += drain(p, p->quiet_ms, DRAIN_MAX_MS);
         in->stray_s = mono_s() - t0;
+    }
     p->prev_addr = addr;
     modbus_set_slave(p->ctx, addr);
     t0 = mono_s();
@@ -245,7 +255,8 @@ static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req
             more += drain(p, p->timeout_ms, DRAIN_MAX_MS);
         in->dropped = more;
     }
-    in->line_s = mono_s() - t0;
+    p->last_busy = mono_s();
+    in->line_s = p->last_busy - t0;
     return r;
 }
 

@@ -610,6 +610,8 @@ int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_pers
             for (i = 0; lv != NULL && i < GW_ALARM_QUANTITIES && lv[i] >= '0' && lv[i] <= '9'; i++)
                 st->alarm_level[i] = (uint8_t)(lv[i] - '0');
         }
+    } else if (rc != SQLITE_DONE) {
+        note(s);
     }
     sqlite3_reset(s->unit_get);
     return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : -1;

@@ -98,7 +98,13 @@ static int start_polling(struct daemon *d)
         memset(u, 0, sizeof(*u));
         u->cfg = d->cfg;
         u->ucfg = &d->cfg->unit[i];
-        gw_store_unit_load(d->store, u->ucfg->name, &u->persist);
+        /* without its saved state a unit would number its results from 1
+         * again, and the centre would take them for repeats: refuse */
+        if (gw_store_unit_load(d->store, u->ucfg->name, &u->persist) != 0) {
+            gw_log(LOG_ERR, "unit %s: cannot read its saved state from the store: %s",
+                   u->ucfg->name, gw_store_error(d->store));
+            return -1;
+        }
         if (gw_alarm_start(u) != 0) {
             gw_log(LOG_ERR, "unit %s: cannot set up its alarms", u->ucfg->name);
             return -1;
