@@ -54,13 +54,8 @@ bool smamid__xf_is_zero(struct smamid_xf a);
 /* round(a), saturated to UINT32_MAX. */
 uint32_t smamid__xf_to_u32(struct smamid_xf a);
 
-#endif /* SMAMID_INTERNAL_H */
-
-#ifndef SMAMID_INTERNAL_MULDIV
-#define SMAMID_INTERNAL_MULDIV
 /* round(a · b / d), halves away from zero, d > 0, saturated to int64. */
 int64_t smamid__muldiv(int64_t a, int64_t b, int64_t d);
-#endif
 
 struct smamid_stats;
 /* Exact mean in µg Q16 and sample variance in µg² Q16 (saturated); count ≥ 1
@@ -74,3 +69,5 @@ void smamid__stats_moments3(const struct smamid_stats *st, int64_t *ret_mean_q16
 struct smamid_xf smamid__xf_from_u128(struct smamid_u128 v);
 /* −1, 0 or 1 as a <, ==, > b */
 int smamid__xf_cmp(struct smamid_xf a, struct smamid_xf b);
+
+#endif /* SMAMID_INTERNAL_H */
