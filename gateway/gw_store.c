@@ -553,6 +553,11 @@ int gw_store_flush(struct gw_store *s)
     return 0;
 }
 
+int gw_store_lazy_commits(struct gw_store *s)
+{
+    return exec(s, "PRAGMA synchronous=NORMAL");
+}
+
 int gw_store_limit_pages(struct gw_store *s, int64_t pages)
 {
     char sql[64];

@@ -73,6 +73,11 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
  * (returns -1); gw_store_close flushes. */
 void gw_store_batch(struct gw_store *s);
 int gw_store_flush(struct gw_store *s);
+/* This handle's commits reach the disk with the next durable one (another
+ * handle's commit, a checkpoint) instead of an fsync each (WAL with
+ * synchronous=NORMAL): for deleting delivered messages, where a power cut
+ * costs at most sending some again. 0 or -1. */
+int gw_store_lazy_commits(struct gw_store *s);
 /* A full disk at this many pages of the file (SQLite's max_page_count), for
  * tests of what a full disk does; 0 or -1. */
 int gw_store_limit_pages(struct gw_store *s, int64_t pages);

@@ -48,6 +48,10 @@ struct daemon {
     struct gw_bus_rt buses[GW_MAX_BUSES];
     volatile sig_atomic_t poll_stop;
     struct gw_store *store;
+    /* deletes of delivered messages, with lazy commits: each PUBACK batch
+     * would otherwise be an fsync of its own besides the poll cycle's; a
+     * power cut costs at most sending some messages again */
+    struct gw_store *acks;
     struct gw_mqtt *mqtt;
     char status_topic[256], command_topic[256];
     struct inflight fl[MAX_INFLIGHT];
@@ -212,9 +216,9 @@ static int handle_acks(struct daemon *d)
 
     while ((n = gw_mqtt_acks(d->mqtt, ids, 256)) > 0) {
         total += n;
-        if (gw_store_delete(d->store, ids, n) != 0)
+        if (gw_store_delete(d->acks, ids, n) != 0)
             gw_log(LOG_ERR, "store: cannot delete %d acknowledged message(s): %s (they are sent "
-                            "again after a restart)", n, gw_store_error(d->store));
+                            "again after a restart)", n, gw_store_error(d->acks));
         for (i = 0; i < n; i++)
             for (j = 0; j < d->nfl; j++)
                 if (d->fl[j].id == ids[i]) {
@@ -394,10 +398,14 @@ int main(int argc, char **argv)
         gw_log(LOG_ERR, "[mqtt] password_file %s: %s", d.cfg->password_file, strerror(errno));
         return 2;
     }
-    if (gw_store_open(d.cfg->store_path, d.cfg->store_max_mb, &d.store, err, sizeof(err)) != 0) {
+    if (gw_store_open(d.cfg->store_path, d.cfg->store_max_mb, &d.store, err, sizeof(err)) != 0 ||
+        gw_store_open(d.cfg->store_path, d.cfg->store_max_mb, &d.acks, err, sizeof(err)) != 0) {
         gw_log(LOG_ERR, "%s", err);
+        gw_store_close(d.store);
         return 1;
     }
+    if (gw_store_lazy_commits(d.acks) != 0)
+        gw_log(LOG_WARNING, "store: deletes stay synchronous: %s", gw_store_error(d.acks));
     snprintf(d.status_topic, sizeof(d.status_topic), "smamid/v1/%s/gateway/%s/status",
              d.cfg->site, d.cfg->id);
     snprintf(d.command_topic, sizeof(d.command_topic), "smamid/v1/%s/gateway/%s/command",
@@ -482,6 +490,7 @@ int main(int argc, char **argv)
     gw_action_stop();
     gw_log(LOG_NOTICE, "stopped with %ld message(s) kept in the outbox", gw_store_count(d.store));
     gw_mqtt_stop(d.mqtt, offline);
+    gw_store_close(d.acks);
     gw_store_close(d.store);
     free(offline);
     return 0;
