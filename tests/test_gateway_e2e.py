@@ -314,8 +314,12 @@ class FullDisk(unittest.TestCase):
             print("\n".join(line for line in log.splitlines() if "store" in line)[:3000])
             self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
         finally:
+            # the processes first (they hold files on the tmpfs), then the mount, then
+            # the directory: a mount point cannot be removed
+            for name in ("gateway", "sim", "sub", "socat", "broker"):
+                sysm.stop(name)
+            subprocess.run(["umount", disk], capture_output=True)
             sysm.close()
-            subprocess.run(["umount", "-l", disk], capture_output=True)
 
 
 class Restarts(unittest.TestCase):
