@@ -307,19 +307,6 @@ const struct gw_io_info *gw_port_info(const struct gw_port *p)
     return &p->info;
 }
 
-void gw_port_set_timeout_ms(struct gw_port *p, int ms)
-{
-    p->timeout_ms = ms;
-}
-
-int gw_wire_ms(int baud, int nregs)
-{
-    /* a read request is 8 bytes; its reply 5 + 2n */
-    long bits = (8L + 5 + 2L * nregs) * 11;
-
-    return (int)((bits * 1000 + baud - 1) / baud);
-}
-
 const char *gw_io_name(enum gw_io_result r)
 {
     static const char *const n[] = {"ok",         "timeout",        "bad CRC",

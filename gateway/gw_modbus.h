@@ -52,11 +52,5 @@ enum gw_io_result gw_reply_check(const uint8_t *req, int nregs, const uint8_t *r
                                  uint16_t *regs, int *detail, int *other);
 /* What the last request of this port saw (valid until the next request). */
 const struct gw_io_info *gw_port_info(const struct gw_port *p);
-/* The reply timeout from now on, ms: a reply must be whole this long after
- * the time request and reply take on the wire. */
-void gw_port_set_timeout_ms(struct gw_port *p, int ms);
-/* The time a request and its reply of n registers take on the wire at baud
- * (11 bits a character in 8E1, 8O1 and 8N2), ms, rounded up. */
-int gw_wire_ms(int baud, int nregs);
 
 #endif

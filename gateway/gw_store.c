@@ -111,8 +111,11 @@ static int healthy(sqlite3 *db)
 
 static int exec(struct gw_store *s, const char *sql);
 
-int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
-                  size_t errlen)
+/* first: the process's first handle on the file, which checks every page,
+ * sets a corrupt file aside and keeps the reserve; the others (one per bus,
+ * the deletes) share what it found rather than read the whole file again. */
+static int store_open(const char *path, int64_t max_mb, int first, struct gw_store **ret,
+                      char *err, size_t errlen)
 {
     struct gw_store *s = calloc(1, sizeof(*s));
     char *msg = NULL;
@@ -123,7 +126,7 @@ int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char 
     }
     s->max_mb = max_mb;
     s->tail = &s->head;
-    if (open_db(path, &s->db) != SQLITE_OK || !healthy(s->db)) {
+    if (open_db(path, &s->db) != SQLITE_OK || (first && !healthy(s->db))) {
         char aside[600];
 
         sqlite3_close(s->db);
@@ -192,9 +195,22 @@ int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char 
         gw_store_close(s);
         return -1;
     }
-    gw_store_keep_reserve(s);
+    if (first)
+        gw_store_keep_reserve(s);
     *ret = s;
     return 0;
+}
+
+int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
+                  size_t errlen)
+{
+    return store_open(path, max_mb, 1, ret, err, errlen);
+}
+
+int gw_store_attach(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
+                    size_t errlen)
+{
+    return store_open(path, max_mb, 0, ret, err, errlen);
 }
 
 void gw_store_close(struct gw_store *s)
@@ -771,18 +787,12 @@ long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
     /* the cap: live bytes = pages in use; raw goes first, then status, then
      * results, oldest first, a small bite at a time (1 % of the rows, at least
      * 50) so no more goes than the cap needs; alarms never */
-    for (kind = GW_KIND_RAW; kind >= GW_KIND_RESULT; kind--) {
+    for (kind = GW_KIND_RAW; kind >= GW_KIND_RESULT; kind--)
         while (scalar(s, "SELECT (page_count - freelist_count) * page_size FROM "
                          "pragma_page_count, pragma_freelist_count, pragma_page_size") >
-               s->max_mb * 1024 * 1024) { /* int64_t: no overflow below 8 EB */
-            snprintf(sql, sizeof(sql),
-                     "DELETE FROM outbox WHERE id IN (SELECT id FROM outbox WHERE kind = %d "
-                     "ORDER BY id LIMIT (SELECT count(*) / 100 + 50 FROM outbox))",
-                     kind);
-            if (exec(s, sql) != 0 || sqlite3_changes(s->db) == 0)
-                break;
-        }
-    }
+                   s->max_mb * 1024 * 1024 && /* int64_t: no overflow below 8 EB */
+               bite(s, kind) > 0)
+            ;
     after = gw_store_count(s);
     if (after < before)
         gw_log(LOG_WARNING, "store: trimmed %ld messages (retention %d days, cap %lld MB)",

@@ -51,6 +51,10 @@ struct gw_put {
  * renamed aside (path.corrupt-TIMESTAMP), reported, and a new one created. */
 int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
                   size_t errlen);
+/* Another handle on a store this process has opened with gw_store_open (a
+ * bus's, the deletes'): the same, without reading the whole file again. */
+int gw_store_attach(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
+                    size_t errlen);
 /* SQLite's words for the store's last failure ("no error" when none). */
 const char *gw_store_error(const struct gw_store *s);
 void gw_store_close(struct gw_store *s);

@@ -125,8 +125,8 @@ static int start_polling(struct daemon *d)
         if (bus->nunits == 0)
             continue;
         /* each thread its own SQLite connection on the same file */
-        if (gw_store_open(d->cfg->store_path, d->cfg->store_max_mb, &bus->store, err,
-                          sizeof(err)) != 0) {
+        if (gw_store_attach(d->cfg->store_path, d->cfg->store_max_mb, &bus->store, err,
+                            sizeof(err)) != 0) {
             gw_log(LOG_ERR, "%s", err);
             return -1;
         }
@@ -399,7 +399,7 @@ int main(int argc, char **argv)
         return 2;
     }
     if (gw_store_open(d.cfg->store_path, d.cfg->store_max_mb, &d.store, err, sizeof(err)) != 0 ||
-        gw_store_open(d.cfg->store_path, d.cfg->store_max_mb, &d.acks, err, sizeof(err)) != 0) {
+        gw_store_attach(d.cfg->store_path, d.cfg->store_max_mb, &d.acks, err, sizeof(err)) != 0) {
         gw_log(LOG_ERR, "%s", err);
         gw_store_close(d.store);
         return 1;

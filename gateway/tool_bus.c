@@ -40,12 +40,9 @@ static int probe(struct gw_port *port, struct tool_bus *b, int a)
     if (r != GW_IO_OK)
         return -1;
     tool_progress_end();
-    /* the identity is 16 registers: at 19200 baud its reply takes 21 ms more
-     * on the wire than the probe's, which its timeout must allow */
-    gw_port_set_timeout_ms(port, b->cfg.response_timeout_ms +
-                                     gw_wire_ms(b->cfg.baud, SMAMID_IREG_IDENTITY_COUNT));
+    /* the 16-register identity takes longer on the wire than the probe: the
+     * port's deadline allows for each reply's own length (gw_modbus.c) */
     rc = tool_identity(port, b, a, &id, 1);
-    gw_port_set_timeout_ms(port, b->cfg.response_timeout_ms);
     if (rc == TOOL_OK) {
         print_identity(a, &id);
         return 1;
