@@ -14,6 +14,9 @@ option(SMAMID_HOST_FIT "Build the host-only multi-position fit (needs double)" O
 option(SMAMID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SMAMID_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang)" OFF)
 option(SMAMID_WERROR "Treat warnings as errors" OFF)
+# Limits that size the library's public structs (written into smamid/version.h)
+set(SMAMID_ALARM_MAX_LEVELS 4 CACHE STRING "Alarm levels per quantity (1..15)")
+set(SMAMID_SERIES_MAX_POINTS 4096 CACHE STRING "Points of the longest alarm series (3..65535)")
 
 if(CMAKE_CROSSCOMPILING)
     set(SMAMID_BUILD_TESTS OFF CACHE BOOL "" FORCE)
@@ -45,19 +48,16 @@ endif()
 
 add_subdirectory(libsmamid)
 
-# The line-numbered config reader (inih plus FILE:LINE errors), shared by the
-# gateway and the simulated unit, which is built without the gateway too.
+# The Linux programs: what they share (host/), the daemon (gateway/), the
+# field tools (tools/) and the simulated unit (examples/unit-sim) that the
+# end-to-end tests and the demo drive. Each program's folder includes only
+# host/ and the library; host/ includes only the library.
 if(SMAMID_BUILD_GATEWAY OR SMAMID_BUILD_EXAMPLES)
-    find_package(PkgConfig REQUIRED)
-    pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
-    add_library(smamid_ini STATIC gateway/gw_ini.c)
-    target_include_directories(smamid_ini PUBLIC ${PROJECT_SOURCE_DIR}/gateway)
-    target_link_libraries(smamid_ini PUBLIC PkgConfig::INIH m
-                          PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
+    add_subdirectory(host)
 endif()
-
 if(SMAMID_BUILD_GATEWAY)
     add_subdirectory(gateway)
+    add_subdirectory(tools)
 endif()
 if(SMAMID_BUILD_TESTS)
     enable_testing()

@@ -2,10 +2,9 @@ add_executable(smamid-variometric-demo variometric_demo.c)
 target_link_libraries(smamid-variometric-demo PRIVATE smamid::smamid m
                       $<BUILD_INTERFACE:smamid_warnings>)
 
-# The simulated unit needs libmodbus (Debian ships only a .pc file) and the
-# shared config reader, smamid_ini.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
+# The simulated unit is a Linux program: the host library gives it the
+# line-numbered scenario reader, the clock and libmodbus.
 add_executable(smamid-unit-sim unit-sim/main.c unit-sim/scenario.c unit-sim/unit.c)
-target_link_libraries(smamid-unit-sim PRIVATE smamid::smamid PkgConfig::LIBMODBUS smamid_ini
-                      m $<BUILD_INTERFACE:smamid_warnings>)
+target_link_libraries(smamid-unit-sim PRIVATE smamid_host $<BUILD_INTERFACE:smamid_warnings>)
+set_target_properties(smamid-variometric-demo smamid-unit-sim PROPERTIES
+                      RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})

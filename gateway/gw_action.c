@@ -20,10 +20,9 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "gw_alarm.h"
-#include "gw_config.h"
-#include "gw_gateway.h"
-#include "gw_log.h"
+#include "gw_action.h"
+#include "host_clock.h"
+#include "host_log.h"
 
 extern char **environ;
 
@@ -31,8 +30,8 @@ extern char **environ;
 #define RUNNING_MAX 4
 
 struct job {
-    char action[GW_PATH_MAX];
-    char unit[GW_NAME_MAX];
+    char action[GW_ACTION_MAX_LEN];
+    char unit[GW_ACTION_UNIT_MAX];
     char *json;
     double timeout_s;
 };
@@ -41,7 +40,7 @@ struct child {
     pid_t pid;
     double started, deadline;
     int killed;
-    char unit[GW_NAME_MAX], program[GW_PATH_MAX];
+    char unit[GW_ACTION_UNIT_MAX], program[GW_ACTION_MAX_LEN];
 };
 
 static struct {
@@ -53,25 +52,25 @@ static struct {
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 static pthread_cond_t wake = PTHREAD_COND_INITIALIZER;
 
-void gw_action_submit(const struct gw_config *cfg, const char *unit, const char *json)
+void gw_action_submit(const char *action, double timeout_s, const char *unit, const char *json)
 {
     struct job *j;
 
     pthread_mutex_lock(&lock);
     if (!R.running || R.n == QUEUE_MAX) {
         pthread_mutex_unlock(&lock);
-        gw_log(LOG_ERR, "unit %s: alarm action not run: %s", unit,
-               R.running ? "64 actions already waiting" : "actions are not running");
+        host_log(LOG_ERR, "unit %s: alarm action not run: %s", unit,
+                 R.running ? "64 actions already waiting" : "actions are not running");
         return;
     }
     j = &R.queue[(R.head + R.n) % QUEUE_MAX];
-    snprintf(j->action, sizeof(j->action), "%s", cfg->action);
+    snprintf(j->action, sizeof(j->action), "%s", action);
     snprintf(j->unit, sizeof(j->unit), "%s", unit);
     j->json = strdup(json);
-    j->timeout_s = cfg->action_timeout_s;
+    j->timeout_s = timeout_s;
     if (j->json == NULL) {
         pthread_mutex_unlock(&lock);
-        gw_log(LOG_ERR, "unit %s: alarm action not run: out of memory", unit);
+        host_log(LOG_ERR, "unit %s: alarm action not run: out of memory", unit);
         return;
     }
     R.n++;
@@ -79,18 +78,10 @@ void gw_action_submit(const struct gw_config *cfg, const char *unit, const char 
     pthread_mutex_unlock(&lock);
 }
 
-static double mono(void)
-{
-    struct timespec ts;
-
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
-}
-
 /* Start one: 0 with *c filled, or -1 (reported). */
 static int spawn(const struct job *j, struct child *c)
 {
-    char buf[GW_PATH_MAX], *argv[GW_ACTION_MAX_ARGS + 1];
+    char buf[GW_ACTION_MAX_LEN], *argv[GW_ACTION_MAX_ARGS + 1];
     posix_spawn_file_actions_t fa;
     posix_spawnattr_t attr;
     sigset_t none, dflt;
@@ -99,7 +90,7 @@ static int spawn(const struct job *j, struct child *c)
     if (gw_action_argv(j->action, buf, sizeof(buf), argv, GW_ACTION_MAX_ARGS) < 0)
         return -1; /* checked when the config was read */
     if (pipe(fd) != 0) {
-        gw_log(LOG_ERR, "unit %s: alarm action %s: pipe: %s", j->unit, argv[0], strerror(errno));
+        host_log(LOG_ERR, "unit %s: alarm action %s: pipe: %s", j->unit, argv[0], strerror(errno));
         return -1;
     }
     fcntl(fd[1], F_SETFD, FD_CLOEXEC);
@@ -126,24 +117,24 @@ static int spawn(const struct job *j, struct child *c)
     close(fd[0]);
     if (rc != 0) {
         close(fd[1]);
-        gw_log(LOG_ERR, "unit %s: alarm action %s cannot start: %s", j->unit, argv[0],
-               strerror(rc));
+        host_log(LOG_ERR, "unit %s: alarm action %s cannot start: %s", j->unit, argv[0],
+                 strerror(rc));
         return -1;
     }
     /* an event is far smaller than a pipe's buffer: this never waits, and a
      * program that does not read its input only loses the input */
     fcntl(fd[1], F_SETFL, O_NONBLOCK);
     if (write(fd[1], j->json, strlen(j->json)) < 0 || write(fd[1], "\n", 1) < 0)
-        gw_log(LOG_WARNING, "unit %s: alarm action %s: its input: %s", j->unit, argv[0],
-               strerror(errno));
+        host_log(LOG_WARNING, "unit %s: alarm action %s: its input: %s", j->unit, argv[0],
+                 strerror(errno));
     close(fd[1]);
-    c->started = mono();
+    c->started = host_mono();
     c->deadline = c->started + j->timeout_s;
     c->killed = 0;
     snprintf(c->unit, sizeof(c->unit), "%s", j->unit);
     snprintf(c->program, sizeof(c->program), "%s", argv[0]);
-    gw_log(LOG_INFO, "unit %s: alarm action %s started (pid %ld)", c->unit, c->program,
-           (long)c->pid);
+    host_log(LOG_INFO, "unit %s: alarm action %s started (pid %ld)", c->unit, c->program,
+             (long)c->pid);
     return 0;
 }
 
@@ -154,11 +145,11 @@ static int reap(struct child *c)
     pid_t r = waitpid(c->pid, &status, WNOHANG);
 
     if (r == 0) {
-        if (!c->killed && mono() > c->deadline) {
+        if (!c->killed && host_mono() > c->deadline) {
             kill(-c->pid, SIGKILL);
             c->killed = 1;
-            gw_log(LOG_ERR, "unit %s: alarm action %s did not finish in %.1f s: killed",
-                   c->unit, c->program, c->deadline - c->started);
+            host_log(LOG_ERR, "unit %s: alarm action %s did not finish in %.1f s: killed", c->unit,
+                     c->program, c->deadline - c->started);
         }
         return 0;
     }
@@ -167,18 +158,18 @@ static int reap(struct child *c)
     if (c->killed)
         return 1;
     if (r > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
-        gw_log(LOG_INFO, "unit %s: alarm action %s done in %.2f s", c->unit, c->program,
-               mono() - c->started);
+        host_log(LOG_INFO, "unit %s: alarm action %s done in %.2f s", c->unit, c->program,
+                 host_mono() - c->started);
     } else {
         if (r > 0 && WIFEXITED(status))
-            gw_log(LOG_ERR, "unit %s: alarm action %s failed: exit status %d", c->unit,
-                   c->program, WEXITSTATUS(status));
+            host_log(LOG_ERR, "unit %s: alarm action %s failed: exit status %d", c->unit,
+                     c->program, WEXITSTATUS(status));
         else if (r > 0 && WIFSIGNALED(status))
-            gw_log(LOG_ERR, "unit %s: alarm action %s failed: killed by signal %d", c->unit,
-                   c->program, WTERMSIG(status));
+            host_log(LOG_ERR, "unit %s: alarm action %s failed: killed by signal %d", c->unit,
+                     c->program, WTERMSIG(status));
         else
-            gw_log(LOG_ERR, "unit %s: alarm action %s: lost track of it: %s", c->unit,
-                   c->program, strerror(errno));
+            host_log(LOG_ERR, "unit %s: alarm action %s: lost track of it: %s", c->unit, c->program,
+                     strerror(errno));
     }
     return 1;
 }
@@ -234,7 +225,7 @@ int gw_action_start(void)
     pthread_mutex_unlock(&lock);
     if (pthread_create(&R.thread, NULL, runner, NULL) != 0) {
         R.running = 0;
-        gw_log(LOG_ERR, "alarm actions: cannot start their thread");
+        host_log(LOG_ERR, "alarm actions: cannot start their thread");
         return -1;
     }
     return 0;
@@ -253,4 +244,21 @@ void gw_action_stop(void)
     pthread_cond_signal(&wake);
     pthread_mutex_unlock(&lock);
     pthread_join(R.thread, NULL);
+}
+
+int gw_action_argv(const char *action, char *buf, size_t buflen, char **argv, int max)
+{
+    char *save = NULL, *tok;
+    int n = 0;
+
+    if (strlen(action) >= buflen)
+        return -1;
+    snprintf(buf, buflen, "%s", action);
+    for (tok = strtok_r(buf, " \t", &save); tok != NULL; tok = strtok_r(NULL, " \t", &save)) {
+        if (n == max)
+            return -1;
+        argv[n++] = tok;
+    }
+    argv[n] = NULL;
+    return n > 0 ? n : -1;
 }

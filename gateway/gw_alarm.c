@@ -6,8 +6,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "gw_action.h"
 #include "gw_gateway.h"
-#include "gw_log.h"
+#include "gw_json.h"
+#include "gw_store.h"
+#include "host_clock.h"
+#include "host_log.h"
 
 /* gw_store.h keeps one level per quantity without including libsmamid */
 typedef char gw_alarm_quantities_match[GW_ALARM_QUANTITIES == SMAMID_AQ_COUNT ? 1 : -1];
@@ -25,7 +29,7 @@ struct gw_alarm_rt {
     uint32_t last_uptime_ms;
     int have_uptime;
     unsigned long restarts_seen;
-    double last_mono; /* gw_mono() at the last window */
+    double last_mono; /* host_mono() at the last window */
     /* the last evaluation's transitions, until committed */
     struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
     int nev;
@@ -79,7 +83,7 @@ int gw_alarm_start(struct gw_unit_rt *u)
     }
     if (smamid_unit_alarms_init(&a->ua, &c->alarm, a->rate_buf, a->rate_buf ? RATE_POINTS : 0,
                                 a->inv_buf, a->inv_buf ? INV_POINTS : 0) != SMAMID_OK) {
-        gw_log(LOG_ERR, "unit %s: alarm limits refused by libsmamid", c->name);
+        host_log(LOG_ERR, "unit %s: alarm limits refused by libsmamid", c->name);
         free(a->rate_buf);
         free(a->inv_buf);
         free(a);
@@ -95,10 +99,10 @@ int gw_alarm_start(struct gw_unit_rt *u)
         smamid_alarm_restore(&c->alarm.q[q], &a->ua.st[q], lv);
         u->persist.alarm_level[q] = lv;
         if (lv > 0)
-            gw_log(LOG_NOTICE, "unit %s: alarm %s resumes at level %d (%s)", c->name,
-                   quantity[q].name, lv, level_name(u->cfg, q, lv));
+            host_log(LOG_NOTICE, "unit %s: alarm %s resumes at level %d (%s)", c->name,
+                     quantity[q].name, lv, level_name(u->cfg, q, lv));
     }
-    a->last_mono = gw_mono();
+    a->last_mono = host_mono();
     a->restarts_seen = u->restarts;
     u->alarm = a;
     return 0;
@@ -119,7 +123,7 @@ void gw_alarm_stop(struct gw_unit_rt *u)
  * physics' time; the gateway's clock bridges restarts and silences. */
 static int64_t clock_at_window(struct gw_alarm_rt *a, const struct gw_unit_rt *u, uint32_t uptime)
 {
-    double now = gw_mono();
+    double now = host_mono();
     int64_t t;
 
     if (a->have_uptime && u->restarts == a->restarts_seen &&
@@ -139,7 +143,7 @@ static int64_t clock_at_window(struct gw_alarm_rt *a, const struct gw_unit_rt *u
 
 static int64_t clock_now(struct gw_alarm_rt *a)
 {
-    int64_t t = a->win_clock_ms + (int64_t)((gw_mono() - a->last_mono) * 1000);
+    int64_t t = a->win_clock_ms + (int64_t)((host_mono() - a->last_mono) * 1000);
 
     if (t < a->clock_ms)
         t = a->clock_ms;
@@ -154,7 +158,7 @@ static void evaluate(struct gw_unit_rt *u, const struct smamid_alarm_input *in)
 
     n = smamid_unit_alarms_update(&a->ua, &u->ucfg->alarm, in, a->ev, SMAMID_AQ_COUNT);
     if (n < 0) {
-        gw_log(LOG_ERR, "unit %s: alarms not evaluated: %s", u->ucfg->name, smamid_strerror(n));
+        host_log(LOG_ERR, "unit %s: alarms not evaluated: %s", u->ucfg->name, smamid_strerror(n));
         n = 0;
     }
     a->nev = n;
@@ -225,18 +229,18 @@ void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON
     add_velocity_and_forecast(a, result);
 }
 
-void gw_alarm_no_data(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
+int gw_alarm_no_data(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
 {
     struct smamid_alarm_input in;
 
     if (u->alarm == NULL || u->ucfg->alarm.q[SMAMID_AQ_OFFLINE].nlevels == 0)
-        return;
+        return 0;
     memset(&in, 0, sizeof(in));
     in.time_ms = clock_now(u->alarm);
     in.online = 0;
     u->alarm->have_window = 0;
     evaluate(u, &in);
-    gw_alarm_commit(bus, u, now_ms);
+    return gw_alarm_commit(bus, u, now_ms);
 }
 
 static cJSON *level_json(const struct gw_config *c, int q, int level)
@@ -326,7 +330,7 @@ static int wants_action(const struct gw_config *c, const struct smamid_alarm_eve
     return c->action[0] != '\0' && top >= c->action_min_level;
 }
 
-void gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
+int gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
 {
     struct gw_alarm_rt *a = u->alarm;
     struct gw_put puts[SMAMID_AQ_COUNT + 1];
@@ -336,7 +340,7 @@ void gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms
     int i, n, ok = 1, stored;
 
     if (a == NULL || a->nev == 0)
-        return;
+        return 0;
     n = a->nev;
     a->nev = 0;
     next = u->persist;
@@ -377,17 +381,16 @@ void gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms
     for (i = 0; i < n; i++) {
         const struct smamid_alarm_event *ev = &a->ev[i];
 
-        gw_log(ev->to > ev->from ? LOG_WARNING : LOG_NOTICE,
-               "unit %s: alarm %s %s: %s -> %s (value %g %s)%s", u->ucfg->name,
-               quantity[ev->quantity].name, ev->to > ev->from ? "raised" : "cleared",
-               level_name(u->cfg, ev->quantity, ev->from),
-               level_name(u->cfg, ev->quantity, ev->to), ev->value / quantity[ev->quantity].scale,
-               quantity[ev->quantity].units, stored ? "" : " (NOT STORED: the event is lost)");
+        host_log(ev->to > ev->from ? LOG_WARNING : LOG_NOTICE,
+                 "unit %s: alarm %s %s: %s -> %s (value %g %s)%s", u->ucfg->name,
+                 quantity[ev->quantity].name, ev->to > ev->from ? "raised" : "cleared",
+                 level_name(u->cfg, ev->quantity, ev->from),
+                 level_name(u->cfg, ev->quantity, ev->to), ev->value / quantity[ev->quantity].scale,
+                 quantity[ev->quantity].units, stored ? "" : " (NOT STORED: the event is lost)");
         if (wants_action(u->cfg, ev) && json[i] != NULL)
-            gw_action_submit(u->cfg, u->ucfg->name, json[i]);
+            gw_action_submit(u->cfg->action, u->cfg->action_timeout_s, u->ucfg->name, json[i]);
     }
-    if (stored)
-        gw_status_store(bus, u, now_ms);
     for (i = 0; i <= n; i++)
         free(json[i]);
+    return stored;
 }

@@ -3,7 +3,8 @@
  * A unit's alarms in the gateway: libsmamid evaluates them; this keeps the
  * unit's clock, restores the levels saved in the store, turns transitions
  * into messages (an event stream and a retained state, kind ALARM: sent
- * first, never dropped) and hands each event to the configured action.
+ * first, never dropped) and hands each event to the configured action
+ * (gw_action.h).
  */
 #ifndef GW_ALARM_H
 #define GW_ALARM_H
@@ -34,20 +35,12 @@ void gw_alarm_stop(struct gw_unit_rt *u);
  * alarm level, the velocity and the forecast to the result's JSON. */
 void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON *result);
 /* Store the pending transitions (with the levels, in one transaction) and
- * start their actions. A failed store puts the levels back, so the
- * transitions happen again at the next result instead of being lost. */
-void gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
-/* A poll cycle in which the unit gave no data. */
-void gw_alarm_no_data(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
+ * start their actions. 1 when transitions were stored: the unit's status
+ * (which carries its alarm summary) is then due again (gw_status_store). */
+int gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
+/* A poll cycle in which the unit gave no data; returns as gw_alarm_commit. */
+int gw_alarm_no_data(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
 /* The unit's alarm summary, for its status message. */
 void gw_alarm_status(const struct gw_unit_rt *u, cJSON *status);
-
-/* The actions: one thread running the configured program per event, the
- * event's JSON on its standard input, killed after the timeout. */
-int gw_action_start(void);
-void gw_action_stop(void);
-/* Queue one run (never blocks: a full queue drops it, reported). Every
- * failure (a non-zero exit, a signal, the timeout, a spawn error) is logged. */
-void gw_action_submit(const struct gw_config *cfg, const char *unit, const char *json);
 
 #endif

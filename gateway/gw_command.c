@@ -6,7 +6,8 @@
 #include <cjson/cJSON.h>
 #include <string.h>
 
-#include "gw_log.h"
+#include "host_clock.h"
+#include "host_log.h"
 
 /* Every accepted command is told to the centre, in the outbox with the
  * alarms (first, never dropped): a baseline reset clears raised alarms, and
@@ -23,7 +24,7 @@ static char *command_event(const struct gw_config *cfg, const cJSON *cmd, const 
         cJSON_Delete(units);
         return NULL;
     }
-    gw_iso8601(now_ms, when, sizeof(when));
+    host_iso8601(now_ms, when, sizeof(when));
     cJSON_AddStringToObject(o, "schema", "smamid/v1/command-event");
     cJSON_AddStringToObject(o, "site", cfg->site);
     cJSON_AddStringToObject(o, "gateway", cfg->id);
@@ -52,8 +53,8 @@ int gw_command_apply(const struct gw_config *cfg, struct gw_unit_rt *units, cons
     action = cJSON_GetObjectItemCaseSensitive(o, "action");
     if (!cJSON_IsString(unit) || !cJSON_IsString(action) ||
         strcmp(action->valuestring, "reset_baseline") != 0) {
-        gw_log(LOG_WARNING, "command ignored: expected {\"unit\": NAME, \"action\": "
-                            "\"reset_baseline\"}");
+        host_log(LOG_WARNING, "command ignored: expected {\"unit\": NAME, \"action\": "
+                              "\"reset_baseline\"}");
         cJSON_Delete(o);
         return -1;
     }
@@ -65,11 +66,11 @@ int gw_command_apply(const struct gw_config *cfg, struct gw_unit_rt *units, cons
             cJSON_AddItemToArray(names, cJSON_CreateString(cfg->unit[i].name));
             n++;
         }
-    gw_log(LOG_NOTICE, "command reset_baseline for %.64s: %d unit(s)", unit->valuestring, n);
+    host_log(LOG_NOTICE, "command reset_baseline for %.64s: %d unit(s)", unit->valuestring, n);
     *event_json = command_event(cfg, o, action->valuestring, unit->valuestring, names, now_ms);
     if (*event_json == NULL)
-        gw_log(LOG_ERR, "command reset_baseline for %.64s: out of memory for its event",
-               unit->valuestring);
+        host_log(LOG_ERR, "command reset_baseline for %.64s: out of memory for its event",
+                 unit->valuestring);
     cJSON_Delete(o);
     return n;
 }

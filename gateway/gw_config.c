@@ -4,6 +4,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 #include <strings.h>
@@ -11,13 +12,14 @@
 #include <syslog.h>
 #include <unistd.h>
 
-#include "gw_ini.h"
+#include "gw_action.h"
+#include "host_ini.h"
 
-static int copy(struct gw_ini *ini, char *dst, size_t n, const char *section, const char *name,
+static int copy(struct host_ini *ini, char *dst, size_t n, const char *section, const char *name,
                 const char *value)
 {
     if (strlen(value) == 0 || strlen(value) >= n)
-        return gw_ini_fail(ini, "[%s] %s: 1..%zu characters", section, name, n - 1);
+        return host_ini_fail(ini, "[%s] %s: 1..%zu characters", section, name, n - 1);
     snprintf(dst, n, "%s", value);
     return 1;
 }
@@ -32,145 +34,202 @@ static int name_ok(const char *s)
     return 1;
 }
 
-static int topic_name(struct gw_ini *ini, char *dst, size_t n, const char *section,
+static int topic_name(struct host_ini *ini, char *dst, size_t n, const char *section,
                       const char *name, const char *value)
 {
     if (!copy(ini, dst, n, section, name, value))
         return 0;
     if (!name_ok(value))
-        return gw_ini_fail(ini, "[%s] %s = %s: letters, digits, '-', '_' and '.' only", section,
-                           name, value);
+        return host_ini_fail(ini, "[%s] %s = %s: letters, digits, '-', '_' and '.' only", section,
+                             name, value);
     return 1;
 }
 
-#define LONG_KEY(key, lo, hi, dst)                                                               \
-    if (strcmp(name, key) == 0) {                                                                \
-        long v_;                                                                                 \
-        if (gw_parse_long(value, lo, hi, &v_) != 0)                                              \
-            return gw_ini_fail(ini, "[%s] %s = %s: an integer %ld..%ld", section, name, value,   \
-                               (long)(lo), (long)(hi));                                          \
-        dst = (int)v_;                                                                           \
-        return 1;                                                                                \
+#define LONG_KEY(key, lo, hi, dst)                                                                 \
+    if (strcmp(name, key) == 0) {                                                                  \
+        long v_;                                                                                   \
+        if (host_parse_long(value, lo, hi, &v_) != 0)                                              \
+            return host_ini_fail(ini, "[%s] %s = %s: an integer %ld..%ld", section, name, value,   \
+                                 (long)(lo), (long)(hi));                                          \
+        dst = (int)v_;                                                                             \
+        return 1;                                                                                  \
     }
 
-static int gateway_key(struct gw_ini *ini, struct gw_config *c, const char *section,
-                       const char *name, const char *value)
+/* --- the simple sections, as tables (one line per key) --------------------- */
+
+#define CFG(field) HOST_KEY_AT(struct gw_config, field)
+#define BUS(field) HOST_KEY_AT(struct host_bus_cfg, field)
+#define UNIT(field) HOST_KEY_AT(struct gw_unit_cfg, field)
+
+static int key_topic_name(struct host_ini *ini, void *base, const char *section, const char *name,
+                          const char *value)
 {
-    if (strcmp(name, "site") == 0)
-        return topic_name(ini, c->site, sizeof(c->site), section, name, value);
-    if (strcmp(name, "id") == 0)
-        return topic_name(ini, c->id, sizeof(c->id), section, name, value);
-    if (strcmp(name, "log") == 0) {
-        if (strcmp(value, "stderr") != 0 && strcmp(value, "syslog") != 0)
-            return gw_ini_fail(ini, "[%s] log = %s: stderr or syslog", section, value);
-        c->use_syslog = strcmp(value, "syslog") == 0;
-        return 1;
-    }
-    if (strcmp(name, "log_level") == 0) {
-        static const char *const lv[] = {"error", "warning", "notice", "info", "debug"};
-        static const int lvn[] = {LOG_ERR, LOG_WARNING, LOG_NOTICE, LOG_INFO, LOG_DEBUG};
-        size_t i;
+    struct gw_config *c = base;
+    char *dst = strcmp(name, "site") == 0 ? c->site : strcmp(name, "id") == 0 ? c->id : c->client_id;
+    size_t n = strcmp(name, "site") == 0 ? sizeof(c->site)
+               : strcmp(name, "id") == 0 ? sizeof(c->id)
+                                         : sizeof(c->client_id);
 
-        for (i = 0; i < 5; i++)
-            if (strcmp(value, lv[i]) == 0) {
-                c->log_level = lvn[i];
-                return 1;
-            }
-        return gw_ini_fail(ini, "[%s] log_level = %s: error, warning, notice, info or debug",
-                           section, value);
-    }
-    if (strcmp(name, "poll_interval_s") == 0) {
-        if (gw_parse_double(value, 0.05, 3600, &c->poll_interval_s) != 0)
-            return gw_ini_fail(ini, "[%s] %s = %s: seconds, 0.05..3600", section, name, value);
-        return 1;
-    }
-    return gw_ini_fail(ini, "[%s] unknown key \"%s\" (site, id, log, log_level, poll_interval_s)",
-                       section, name);
+    return topic_name(ini, dst, n, section, name, value);
 }
 
-static int mqtt_key(struct gw_ini *ini, struct gw_config *c, const char *section, const char *name,
+static int key_log_level(struct host_ini *ini, void *base, const char *section, const char *name,
+                         const char *value)
+{
+    static const char *const lv[] = {"error", "warning", "notice", "info", "debug"};
+    static const int lvn[] = {LOG_ERR, LOG_WARNING, LOG_NOTICE, LOG_INFO, LOG_DEBUG};
+    size_t i;
+
+    for (i = 0; i < 5; i++)
+        if (strcmp(value, lv[i]) == 0) {
+            ((struct gw_config *)base)->log_level = lvn[i];
+            return 1;
+        }
+    return host_ini_fail(ini, "[%s] %s = %s: error, warning, notice, info or debug", section, name,
+                         value);
+}
+
+static const char *const log_words[] = {"stderr", "syslog", NULL};
+
+static const struct host_key gateway_keys[] = {
+    {"site", HOST_KEY_FUNC, CFG(site), 0, 0, NULL, key_topic_name, NULL},
+    {"id", HOST_KEY_FUNC, CFG(id), 0, 0, NULL, key_topic_name, NULL},
+    {"log", HOST_KEY_WORD, CFG(use_syslog), 0, 0, log_words, NULL, NULL},
+    {"log_level", HOST_KEY_FUNC, CFG(log_level), 0, 0, NULL, key_log_level, NULL},
+    {"poll_interval_s", HOST_KEY_DOUBLE, CFG(poll_interval_s), 0.05, 3600, NULL, NULL,
+     "seconds, 0.05..3600"},
+};
+
+static int key_uri(struct host_ini *ini, void *base, const char *section, const char *name,
+                   const char *value)
+{
+    static const char *const schemes[] = {"tcp://", "mqtt://", "ssl://", "mqtts://"};
+    struct gw_config *c = base;
+    size_t i;
+
+    for (i = 0; i < 4; i++)
+        if (strncmp(value, schemes[i], strlen(schemes[i])) == 0)
+            return copy(ini, c->mqtt_uri, sizeof(c->mqtt_uri), section, name, value);
+    return host_ini_fail(ini, "[%s] %s = %s: tcp://, mqtt://, ssl:// or mqtts://HOST:PORT",
+                         section, name, value);
+}
+
+static int key_ca_file(struct host_ini *ini, void *base, const char *section, const char *name,
+                       const char *value)
+{
+    struct gw_config *c = base;
+
+    c->ca_line = ini->line; /* where it was given, for the TLS checks after the file */
+    return copy(ini, c->ca_file, sizeof(c->ca_file), section, name, value);
+}
+
+static int key_password_file(struct host_ini *ini, void *base, const char *section,
+                             const char *name, const char *value)
+{
+    struct gw_config *c = base;
+    struct stat st;
+
+    /* a secret: the gateway's own, nobody else's to read, and there */
+    if (stat(value, &st) != 0)
+        return host_ini_fail(ini, "[%s] %s = %s: %s", section, name, value, strerror(errno));
+    if (!S_ISREG(st.st_mode) || st.st_size == 0)
+        return host_ini_fail(ini, "[%s] %s = %s: %s", section, name, value,
+                             S_ISREG(st.st_mode) ? "empty" : "not a regular file");
+    if (st.st_mode & 077)
+        return host_ini_fail(ini,
+                             "[%s] %s = %s: readable by others (mode %04o): "
+                             "chmod 600 it, owned by the gateway's user",
+                             section, name, value, (unsigned)(st.st_mode & 07777));
+    c->password_line = ini->line;
+    return copy(ini, c->password_file, sizeof(c->password_file), section, name, value);
+}
+
+static int key_password(struct host_ini *ini, void *base, const char *section, const char *name,
+                        const char *value)
+{
+    (void)base;
+    (void)value;
+    return host_ini_fail(ini, "[%s] %s: not in the config file; use password_file", section, name);
+}
+
+/* true/false as well as yes/no: written both ways in the field */
+static int key_insecure(struct host_ini *ini, void *base, const char *section, const char *name,
+                        const char *value)
+{
+    int yes = strcmp(value, "true") == 0 || strcmp(value, "yes") == 0;
+
+    if (!yes && strcmp(value, "false") != 0 && strcmp(value, "no") != 0)
+        return host_ini_fail(ini, "[%s] %s = %s: true or false", section, name, value);
+    ((struct gw_config *)base)->allow_insecure_credentials = yes;
+    return 1;
+}
+
+static const struct host_key mqtt_keys[] = {
+    {"uri", HOST_KEY_FUNC, CFG(mqtt_uri), 0, 0, NULL, key_uri, NULL},
+    {"client_id", HOST_KEY_FUNC, CFG(client_id), 0, 0, NULL, key_topic_name, NULL},
+    {"ca_file", HOST_KEY_FUNC, CFG(ca_file), 0, 0, NULL, key_ca_file, NULL},
+    {"cert_file", HOST_KEY_TEXT, CFG(cert_file), 0, 0, NULL, NULL, NULL},
+    {"key_file", HOST_KEY_TEXT, CFG(key_file), 0, 0, NULL, NULL, NULL},
+    {"username", HOST_KEY_TEXT, CFG(username), 0, 0, NULL, NULL, NULL},
+    {"password_file", HOST_KEY_FUNC, CFG(password_file), 0, 0, NULL, key_password_file, NULL},
+    {"password", HOST_KEY_FUNC, 0, 0, 0, 0, NULL, key_password, NULL},
+    {"allow_insecure_credentials", HOST_KEY_FUNC, CFG(allow_insecure_credentials), 0, 0, NULL,
+     key_insecure, NULL},
+    {"commands", HOST_KEY_YESNO, CFG(commands), 0, 0, NULL, NULL, "yes or no"},
+    {"keepalive_s", HOST_KEY_INT, CFG(keepalive_s), 5, 30, NULL, NULL, NULL},
+    {"qos", HOST_KEY_INT, CFG(qos), 0, 1, NULL, NULL, NULL},
+};
+
+static const struct host_key store_keys[] = {
+    {"path", HOST_KEY_TEXT, CFG(store_path), 0, 0, NULL, NULL, NULL},
+    {"max_mb", HOST_KEY_LONG, CFG(store_max_mb), 1, 1048576, NULL, NULL, NULL},
+    {"retention_days", HOST_KEY_INT, CFG(retention_days), 1, 3650, NULL, NULL, NULL},
+};
+
+static int key_baud(struct host_ini *ini, void *base, const char *section, const char *name,
                     const char *value)
 {
-    if (strcmp(name, "uri") == 0) {
-        static const char *const schemes[] = {"tcp://", "mqtt://", "ssl://", "mqtts://"};
-        size_t i;
+    static const long bauds[] = {1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200};
+    long v;
+    size_t i;
 
-        for (i = 0; i < 4; i++)
-            if (strncmp(value, schemes[i], strlen(schemes[i])) == 0)
-                return copy(ini, c->mqtt_uri, sizeof(c->mqtt_uri), section, name, value);
-        return gw_ini_fail(ini, "[%s] uri = %s: tcp://, mqtt://, ssl:// or mqtts://HOST:PORT",
-                           section, value);
-    }
-    if (strcmp(name, "client_id") == 0)
-        return topic_name(ini, c->client_id, sizeof(c->client_id), section, name, value);
-    if (strcmp(name, "ca_file") == 0) {
-        c->ca_line = ini->line;
-        return copy(ini, c->ca_file, sizeof(c->ca_file), section, name, value);
-    }
-    if (strcmp(name, "cert_file") == 0)
-        return copy(ini, c->cert_file, sizeof(c->cert_file), section, name, value);
-    if (strcmp(name, "key_file") == 0)
-        return copy(ini, c->key_file, sizeof(c->key_file), section, name, value);
-    if (strcmp(name, "username") == 0)
-        return copy(ini, c->username, sizeof(c->username), section, name, value);
-    if (strcmp(name, "password_file") == 0) {
-        struct stat st;
-
-        /* a secret: the gateway's own, nobody else's to read, and there */
-        if (stat(value, &st) != 0)
-            return gw_ini_fail(ini, "[%s] password_file = %s: %s", section, value,
-                               strerror(errno));
-        if (!S_ISREG(st.st_mode) || st.st_size == 0)
-            return gw_ini_fail(ini, "[%s] password_file = %s: %s", section, value,
-                               S_ISREG(st.st_mode) ? "empty" : "not a regular file");
-        if (st.st_mode & 077)
-            return gw_ini_fail(ini, "[%s] password_file = %s: readable by others (mode %04o): "
-                                    "chmod 600 it, owned by the gateway's user",
-                               section, value, (unsigned)(st.st_mode & 07777));
-        c->password_line = ini->line;
-        return copy(ini, c->password_file, sizeof(c->password_file), section, name, value);
-    }
-    if (strcmp(name, "commands") == 0) {
-        if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
-            return gw_ini_fail(ini, "[%s] %s = %s: yes or no", section, name, value);
-        c->commands = strcmp(value, "yes") == 0;
-        return 1;
-    }
-    if (strcmp(name, "allow_insecure_credentials") == 0) {
-        if (strcmp(value, "true") != 0 && strcmp(value, "yes") != 0 &&
-            strcmp(value, "false") != 0 && strcmp(value, "no") != 0)
-            return gw_ini_fail(ini, "[%s] %s = %s: true or false", section, name, value);
-        c->allow_insecure_credentials = strcmp(value, "true") == 0 || strcmp(value, "yes") == 0;
-        return 1;
-    }
-    if (strcmp(name, "password") == 0)
-        return gw_ini_fail(ini, "[%s] password: not in the config file; use password_file",
-                           section);
-    LONG_KEY("keepalive_s", 5, 30, c->keepalive_s)
-    LONG_KEY("qos", 0, 1, c->qos)
-    return gw_ini_fail(ini,
-                       "[%s] unknown key \"%s\" (uri, client_id, ca_file, cert_file, key_file, "
-                       "username, password_file, allow_insecure_credentials, commands, keepalive_s, "
-                       "qos)",
-                       section, name);
+    if (host_parse_long(value, 1, 1000000, &v) == 0)
+        for (i = 0; i < sizeof(bauds) / sizeof(bauds[0]); i++)
+            if (v == bauds[i]) {
+                ((struct host_bus_cfg *)base)->baud = (int)v;
+                return 1;
+            }
+    return host_ini_fail(ini, "[%s] %s = %s: 1200, 2400, 4800, 9600, 19200, 38400, 57600 or 115200",
+                         section, name, value);
 }
 
-static int store_key(struct gw_ini *ini, struct gw_config *c, const char *section,
-                     const char *name, const char *value)
+static int key_parity(struct host_ini *ini, void *base, const char *section, const char *name,
+                      const char *value)
 {
-    if (strcmp(name, "path") == 0)
-        return copy(ini, c->store_path, sizeof(c->store_path), section, name, value);
-    if (strcmp(name, "max_mb") == 0) {
-        if (gw_parse_long(value, 1, 1048576, &c->store_max_mb) != 0)
-            return gw_ini_fail(ini, "[%s] max_mb = %s: an integer 1..1048576", section, value);
-        return 1;
-    }
-    LONG_KEY("retention_days", 1, 3650, c->retention_days)
-    return gw_ini_fail(ini, "[%s] unknown key \"%s\" (path, max_mb, retention_days)", section,
-                       name);
+    struct host_bus_cfg *b = base;
+
+    if (strcmp(value, "none") == 0 || strcmp(value, "N") == 0)
+        b->parity = 'N';
+    else if (strcmp(value, "even") == 0 || strcmp(value, "E") == 0)
+        b->parity = 'E';
+    else if (strcmp(value, "odd") == 0 || strcmp(value, "O") == 0)
+        b->parity = 'O';
+    else
+        return host_ini_fail(ini, "[%s] %s = %s: none, even or odd", section, name, value);
+    return 1;
 }
 
-static struct gw_bus_cfg *bus_of(struct gw_ini *ini, struct gw_config *c, const char *bname)
+static const struct host_key bus_keys[] = {
+    {"device", HOST_KEY_TEXT, BUS(device), 0, 0, NULL, NULL, NULL},
+    {"baud", HOST_KEY_FUNC, BUS(baud), 0, 0, NULL, key_baud, NULL},
+    {"parity", HOST_KEY_FUNC, BUS(parity), 0, 0, NULL, key_parity, NULL},
+    {"stop_bits", HOST_KEY_INT, BUS(stop_bits), 1, 2, NULL, NULL, NULL},
+    {"rs485", HOST_KEY_YESNO, BUS(rs485), 0, 0, NULL, NULL, "yes or no"},
+    {"response_timeout_ms", HOST_KEY_INT, BUS(response_timeout_ms), 10, 10000, NULL, NULL, NULL},
+    {"frame_delay_ms", HOST_KEY_INT, BUS(frame_delay_ms), 0, 1000, NULL, NULL, NULL},
+};
+
+static struct host_bus_cfg *bus_of(struct host_ini *ini, struct gw_config *c, const char *bname)
 {
     int i;
 
@@ -178,69 +237,27 @@ static struct gw_bus_cfg *bus_of(struct gw_ini *ini, struct gw_config *c, const 
         if (strcmp(c->bus[i].name, bname) == 0)
             return &c->bus[i];
     if (c->nbus == GW_MAX_BUSES) {
-        gw_ini_fail(ini, "more than %d buses", GW_MAX_BUSES);
+        host_ini_fail(ini, "more than %d buses", GW_MAX_BUSES);
         return NULL;
     }
     {
-        struct gw_bus_cfg *b = &c->bus[c->nbus++];
+        struct host_bus_cfg *b = &c->bus[c->nbus++];
 
-        memset(b, 0, sizeof(*b));
-        snprintf(b->name, sizeof(b->name), "%s", bname);
-        b->baud = 19200;
-        b->parity = 'E';
-        b->stop_bits = 1;
-        b->response_timeout_ms = 300;
-        b->frame_delay_ms = 2;
+        host_bus_defaults(b, bname);
         b->line = ini->line;
         return b;
     }
 }
 
-static int bus_key(struct gw_ini *ini, struct gw_bus_cfg *b, const char *section,
-                   const char *name, const char *value)
+static int table_key(struct host_ini *ini, const struct host_key *keys, size_t n, void *base,
+                     const char *section, const char *name, const char *value, const char *more)
 {
-    if (strcmp(name, "device") == 0)
-        return copy(ini, b->device, sizeof(b->device), section, name, value);
-    if (strcmp(name, "baud") == 0) {
-        static const long bauds[] = {1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200};
-        long v;
-        size_t i;
+    int rc = host_ini_key(ini, keys, n, base, section, name, value);
 
-        if (gw_parse_long(value, 1, 1000000, &v) == 0)
-            for (i = 0; i < sizeof(bauds) / sizeof(bauds[0]); i++)
-                if (v == bauds[i]) {
-                    b->baud = (int)v;
-                    return 1;
-                }
-        return gw_ini_fail(ini, "[%s] baud = %s: 1200, 2400, 4800, 9600, 19200, 38400, 57600 "
-                                "or 115200",
-                           section, value);
-    }
-    if (strcmp(name, "parity") == 0) {
-        if (strcmp(value, "none") == 0 || strcmp(value, "N") == 0)
-            b->parity = 'N';
-        else if (strcmp(value, "even") == 0 || strcmp(value, "E") == 0)
-            b->parity = 'E';
-        else if (strcmp(value, "odd") == 0 || strcmp(value, "O") == 0)
-            b->parity = 'O';
-        else
-            return gw_ini_fail(ini, "[%s] parity = %s: none, even or odd", section, value);
-        return 1;
-    }
-    LONG_KEY("stop_bits", 1, 2, b->stop_bits)
-    if (strcmp(name, "rs485") == 0) {
-        if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
-            return gw_ini_fail(ini, "[%s] rs485 = %s: yes or no", section, value);
-        b->rs485 = strcmp(value, "yes") == 0;
-        return 1;
-    }
-    LONG_KEY("response_timeout_ms", 10, 10000, b->response_timeout_ms)
-    LONG_KEY("frame_delay_ms", 0, 1000, b->frame_delay_ms)
-    return gw_ini_fail(ini,
-                       "[%s] unknown key \"%s\" (device, baud, parity, stop_bits, rs485, "
-                       "response_timeout_ms, frame_delay_ms)",
-                       section, name);
+    return rc >= 0 ? rc : host_ini_unknown(ini, keys, n, section, name, more);
 }
+#define TABLE_KEY(keys, base) \
+    table_key(ini, keys, sizeof(keys) / sizeof(keys[0]), base, section, name, value, NULL)
 
 /* --- alarms ---------------------------------------------------------------- */
 
@@ -252,7 +269,7 @@ static const char *const alarm_key_names[GW_AK_COUNT] = {
 #define MAX_HOLD_S (7 * 86400.0)
 
 /* "T[/H[/RAISE_HOLD[/CLEAR_HOLD]]] ..." separated by blanks or commas. */
-static int level_spec(struct gw_ini *ini, struct gw_level_spec *sp, const char *section,
+static int level_spec(struct host_ini *ini, struct gw_level_spec *sp, const char *section,
                       const char *name, const char *value, const char *unit, double max)
 {
     char buf[256], *save = NULL, *tok;
@@ -265,8 +282,8 @@ static int level_spec(struct gw_ini *ini, struct gw_level_spec *sp, const char *
         int k, np = 0;
 
         if (sp->n == SMAMID_ALARM_MAX_LEVELS)
-            return gw_ini_fail(ini, "[%s] %s: at most %d levels", section, name,
-                               SMAMID_ALARM_MAX_LEVELS);
+            return host_ini_fail(ini, "[%s] %s: at most %d levels", section, name,
+                                 SMAMID_ALARM_MAX_LEVELS);
         while (np < 4 && p != NULL) {
             part[np++] = p;
             p = strchr(p, '/');
@@ -276,22 +293,22 @@ static int level_spec(struct gw_ini *ini, struct gw_level_spec *sp, const char *
         if (p != NULL)
             np = 5;
         for (k = 0; k < np && np <= 4; k++)
-            if (gw_parse_double(part[k], 0, k < 2 ? max : MAX_HOLD_S, &v[k]) != 0)
+            if (host_parse_double(part[k], 0, k < 2 ? max : MAX_HOLD_S, &v[k]) != 0)
                 np = 5;
         if (np > 4 || v[0] <= 0 || v[1] >= v[0])
-            return gw_ini_fail(ini,
-                               "[%s] %s = %s: up to %d levels THRESHOLD[/HYSTERESIS[/RAISE_HOLD_S"
-                               "[/CLEAR_HOLD_S]]], %s, 0 < hysteresis < threshold ≤ %g",
-                               section, name, value, SMAMID_ALARM_MAX_LEVELS, unit, max);
+            return host_ini_fail(ini,
+                                 "[%s] %s = %s: up to %d levels THRESHOLD[/HYSTERESIS[/RAISE_HOLD_S"
+                                 "[/CLEAR_HOLD_S]]], %s, 0 < hysteresis < threshold ≤ %g",
+                                 section, name, value, SMAMID_ALARM_MAX_LEVELS, unit, max);
         if (sp->n > 0 && v[0] <= sp->raise[sp->n - 1])
-            return gw_ini_fail(ini, "[%s] %s = %s: thresholds must rise from level to level",
-                               section, name, value);
+            return host_ini_fail(ini, "[%s] %s = %s: thresholds must rise from level to level",
+                                 section, name, value);
         /* hysteresis by default a tenth of the threshold */
         if (sp->n > 0 && v[0] - (v[1] >= 0 ? v[1] : v[0] / 10) <= sp->raise[sp->n - 1])
-            return gw_ini_fail(ini,
-                               "[%s] %s = %s: level %d clears at or below level %d's threshold: "
-                               "give it a smaller hysteresis",
-                               section, name, value, sp->n + 1, sp->n);
+            return host_ini_fail(ini,
+                                 "[%s] %s = %s: level %d clears at or below level %d's threshold: "
+                                 "give it a smaller hysteresis",
+                                 section, name, value, sp->n + 1, sp->n);
         sp->raise[sp->n] = v[0];
         sp->hyst[sp->n] = v[1];
         sp->raise_hold_s[sp->n] = v[2];
@@ -299,29 +316,29 @@ static int level_spec(struct gw_ini *ini, struct gw_level_spec *sp, const char *
         sp->n++;
     }
     if (sp->n == 0)
-        return gw_ini_fail(ini, "[%s] %s: at least one threshold", section, name);
+        return host_ini_fail(ini, "[%s] %s: at least one threshold", section, name);
     return 1;
 }
 
-static int yes_no(struct gw_ini *ini, int *dst, const char *section, const char *name,
+static int yes_no(struct host_ini *ini, int *dst, const char *section, const char *name,
                   const char *value)
 {
     if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
-        return gw_ini_fail(ini, "[%s] %s = %s: yes or no", section, name, value);
+        return host_ini_fail(ini, "[%s] %s = %s: yes or no", section, name, value);
     *dst = strcmp(value, "yes") == 0;
     return 1;
 }
 
-static int seconds(struct gw_ini *ini, double *dst, const char *section, const char *name,
+static int seconds(struct host_ini *ini, double *dst, const char *section, const char *name,
                    const char *value, double lo, double hi)
 {
-    if (gw_parse_double(value, lo, hi, dst) != 0)
-        return gw_ini_fail(ini, "[%s] %s = %s: seconds, %g..%g", section, name, value, lo, hi);
+    if (host_parse_double(value, lo, hi, dst) != 0)
+        return host_ini_fail(ini, "[%s] %s = %s: seconds, %g..%g", section, name, value, lo, hi);
     return 1;
 }
 
 /* One alarm key (without the unit's "alarm_" prefix); 1 ok, 0 error, -1 not an alarm key. */
-static int alarm_key(struct gw_ini *ini, struct gw_alarm_keys *k, const char *section,
+static int alarm_key(struct host_ini *ini, struct gw_alarm_keys *k, const char *section,
                      const char *name, const char *value)
 {
     int i, ok;
@@ -359,9 +376,9 @@ static int alarm_key(struct gw_ini *ini, struct gw_alarm_keys *k, const char *se
     case GW_AK_RATE_OF:
         k->rate_of = strcmp(value, "x") == 0 ? 0 : strcmp(value, "y") == 0 ? 1
                    : strcmp(value, "total") == 0 ? 2 : -1;
-        ok = k->rate_of >= 0 ? 1
-                             : gw_ini_fail(ini, "[%s] %s = %s: x, y or total", section, name,
-                                           value);
+        ok = k->rate_of >= 0
+                 ? 1
+                 : host_ini_fail(ini, "[%s] %s = %s: x, y or total", section, name, value);
         break;
     case GW_AK_SATURATION:
         ok = yes_no(ini, &k->saturation, section, name, value);
@@ -370,18 +387,19 @@ static int alarm_key(struct gw_ini *ini, struct gw_alarm_keys *k, const char *se
         ok = yes_no(ini, &k->forecast, section, name, value);
         break;
     case GW_AK_FORECAST_MIN_RATE:
-        if (gw_parse_double(value, 0.0001, 10000, &k->forecast_min_rate) != 0)
-            return gw_ini_fail(ini, "[%s] %s = %s: gon/h, 0.0001..10000", section, name, value);
+        if (host_parse_double(value, 0.0001, 10000, &k->forecast_min_rate) != 0)
+            return host_ini_fail(ini, "[%s] %s = %s: gon/h, 0.0001..10000", section, name, value);
         ok = 1;
         break;
     case GW_AK_TEMPERATURE:
         k->temp_from_cal = strcmp(value, "calibration") == 0;
         if (!k->temp_from_cal &&
-            (gw_parse_doubles(value, k->temp_c, 2) != 0 || k->temp_c[0] >= k->temp_c[1] ||
+            (host_parse_doubles(value, k->temp_c, 2) != 0 || k->temp_c[0] >= k->temp_c[1] ||
              k->temp_c[0] < -100 || k->temp_c[1] > 200))
-            return gw_ini_fail(ini, "[%s] %s = %s: MIN MAX in °C (−100..200, MIN < MAX) or "
-                                    "calibration (the calibration file's range)",
-                               section, name, value);
+            return host_ini_fail(ini,
+                                 "[%s] %s = %s: MIN MAX in °C (−100..200, MIN < MAX) or "
+                                 "calibration (the calibration file's range)",
+                                 section, name, value);
         ok = 1;
         break;
     default:
@@ -392,7 +410,7 @@ static int alarm_key(struct gw_ini *ini, struct gw_alarm_keys *k, const char *se
     return ok;
 }
 
-static int alarms_section_key(struct gw_ini *ini, struct gw_config *c, const char *section,
+static int alarms_section_key(struct host_ini *ini, struct gw_config *c, const char *section,
                               const char *name, const char *value)
 {
     int rc = alarm_key(ini, &c->alarm_keys, section, name, value);
@@ -409,12 +427,13 @@ static int alarms_section_key(struct gw_ini *ini, struct gw_config *c, const cha
         for (tok = strtok_r(buf, " \t,", &save); tok != NULL; tok = strtok_r(NULL, " \t,", &save)) {
             if (n == SMAMID_ALARM_MAX_LEVELS || !name_ok(tok) ||
                 strlen(tok) >= sizeof(c->level_name[0]))
-                return gw_ini_fail(ini, "[%s] levels = %s: up to %d names (letters, digits, "
-                                        "'-', '_', '.'), lowest first",
-                                   section, value, SMAMID_ALARM_MAX_LEVELS);
+                return host_ini_fail(ini,
+                                     "[%s] levels = %s: up to %d names (letters, digits, "
+                                     "'-', '_', '.'), lowest first",
+                                     section, value, SMAMID_ALARM_MAX_LEVELS);
             snprintf(c->level_name[++n], sizeof(c->level_name[0]), "%s", tok);
         }
-        return n > 0 ? 1 : gw_ini_fail(ini, "[%s] levels: at least one name", section);
+        return n > 0 ? 1 : host_ini_fail(ini, "[%s] levels: at least one name", section);
     }
     if (strcmp(name, "action") == 0) {
         char buf[GW_PATH_MAX], *argv[GW_ACTION_MAX_ARGS + 1];
@@ -423,40 +442,24 @@ static int alarms_section_key(struct gw_ini *ini, struct gw_config *c, const cha
             return 0;
         if (gw_action_argv(c->action, buf, sizeof(buf), argv, GW_ACTION_MAX_ARGS) < 0 ||
             argv[0][0] != '/')
-            return gw_ini_fail(ini, "[%s] action = %s: an absolute program path and up to %d "
-                                    "arguments, separated by blanks (no shell, no quoting)",
-                               section, value, GW_ACTION_MAX_ARGS - 1);
+            return host_ini_fail(ini,
+                                 "[%s] action = %s: an absolute program path and up to %d "
+                                 "arguments, separated by blanks (no shell, no quoting)",
+                                 section, value, GW_ACTION_MAX_ARGS - 1);
         if (access(argv[0], X_OK) != 0)
-            return gw_ini_fail(ini, "[%s] action = %s: %s: %s", section, value, argv[0],
-                               strerror(errno));
+            return host_ini_fail(ini, "[%s] action = %s: %s: %s", section, value, argv[0],
+                                 strerror(errno));
         return 1;
     }
     if (strcmp(name, "action_timeout_s") == 0)
         return seconds(ini, &c->action_timeout_s, section, name, value, 0.1, 3600);
     LONG_KEY("action_min_level", 1, SMAMID_ALARM_MAX_LEVELS, c->action_min_level)
-    return gw_ini_fail(ini,
-                       "[%s] unknown key \"%s\" (change_x, change_y, change_total, rate, "
-                       "raise_hold_s, clear_hold_s, rate_window_s, rate_of, offline_s, "
-                       "saturation, norm_mg, temperature_c, forecast, forecast_min_rate, "
-                       "forecast_window_s, levels, action, action_timeout_s, action_min_level)",
-                       section, name);
-}
-
-int gw_action_argv(const char *action, char *buf, size_t buflen, char **argv, int max)
-{
-    char *save = NULL, *tok;
-    int n = 0;
-
-    if (strlen(action) >= buflen)
-        return -1;
-    snprintf(buf, buflen, "%s", action);
-    for (tok = strtok_r(buf, " \t", &save); tok != NULL; tok = strtok_r(NULL, " \t", &save)) {
-        if (n == max)
-            return -1;
-        argv[n++] = tok;
-    }
-    argv[n] = NULL;
-    return n > 0 ? n : -1;
+    return host_ini_fail(ini,
+                         "[%s] unknown key \"%s\" (change_x, change_y, change_total, rate, "
+                         "raise_hold_s, clear_hold_s, rate_window_s, rate_of, offline_s, "
+                         "saturation, norm_mg, temperature_c, forecast, forecast_min_rate, "
+                         "forecast_window_s, levels, action, action_timeout_s, action_min_level)",
+                         section, name);
 }
 
 static void levels_to_cfg(const struct gw_level_spec *sp, double scale, double hold_r,
@@ -567,113 +570,145 @@ static int unit_alarms(const struct gw_config *c, struct gw_unit_cfg *u, char *e
     return 0;
 }
 
-static int unit_key(struct gw_ini *ini, struct gw_config *c, struct gw_unit_cfg *u,
-                    const char *section, const char *name, const char *value)
+static int key_unit_bus(struct host_ini *ini, void *base, const char *section, const char *name,
+                        const char *value)
 {
-    if (strcmp(name, "bus") == 0) {
-        int i;
+    const struct gw_config *c = ini->user;
+    int i;
 
-        for (i = 0; i < c->nbus; i++)
-            if (strcmp(c->bus[i].name, value) == 0) {
-                u->bus = i;
-                return 1;
-            }
-        return gw_ini_fail(ini, "[%s] bus = %s: no [bus %s] section above", section, value, value);
-    }
-    if (strcmp(name, "address") == 0)
-        u->address_line = ini->line;
-    LONG_KEY("address", 1, 247, u->address)
-    if (strcmp(name, "calibration") == 0) {
-        char err[512];
+    for (i = 0; i < c->nbus; i++)
+        if (strcmp(c->bus[i].name, value) == 0) {
+            ((struct gw_unit_cfg *)base)->bus = i;
+            return 1;
+        }
+    return host_ini_fail(ini, "[%s] %s = %s: no [bus %s] section above", section, name, value,
+                         value);
+}
 
-        if (!copy(ini, u->calibration, sizeof(u->calibration), section, name, value))
-            return 0;
-        if (gw_calfile_load(value, &u->cal, err, sizeof(err)) != 0)
-            return gw_ini_fail(ini, "[%s] calibration: %s", section, err);
-        u->has_cal = 1;
-        return 1;
-    }
-    if (strcmp(name, "mounting") == 0) {
-        /* the unit axis that is vertical when level, and its sign: z+, x-, ... */
-        if (strlen(value) != 2 || strchr("xyz", value[0]) == NULL || strchr("+-", value[1]) == NULL)
-            return gw_ini_fail(ini, "[%s] mounting = %s: x+, x-, y+, y-, z+ or z-", section, value);
-        u->mount.vertical_axis = (uint8_t)(value[0] - 'x');
-        u->mount.vertical_sign = (int8_t)(value[1] == '+' ? 1 : -1);
-        return 1;
-    }
-    if (strcmp(name, "method") == 0) {
-        static const char *const m[] = {"auto", "x", "y", "z", "biaxial", "triaxial"};
-        int i;
+static int key_address(struct host_ini *ini, void *base, const char *section, const char *name,
+                       const char *value)
+{
+    struct gw_unit_cfg *u = base;
+    long v;
 
-        for (i = 0; i < 6; i++)
-            if (strcmp(value, m[i]) == 0) {
-                u->method = (enum gw_method)i;
-                if (u->method == GW_METHOD_Y)
-                    u->axis = 1;
-                return 1;
-            }
-        return gw_ini_fail(ini, "[%s] method = %s: auto, x, y, z, biaxial or triaxial", section,
-                           value);
-    }
-    if (strcmp(name, "axis") == 0) {
-        if (strcmp(value, "x") != 0 && strcmp(value, "y") != 0)
-            return gw_ini_fail(ini, "[%s] axis = %s: x or y (the horizontal axis the slope tilts)",
-                               section, value);
-        u->axis = value[0] == 'y';
-        return 1;
-    }
-    LONG_KEY("average", 1, 3600, u->average)
-    if (strcmp(name, "publish_interval_s") == 0) {
-        if (gw_parse_double(value, 0, 86400, &u->publish_interval_s) != 0)
-            return gw_ini_fail(ini, "[%s] %s = %s: seconds, 0..86400 (0: every result)", section,
-                               name, value);
-        return 1;
-    }
-    if (strcmp(name, "raw") == 0) {
-        if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
-            return gw_ini_fail(ini, "[%s] raw = %s: yes or no", section, value);
-        u->raw = strcmp(value, "yes") == 0;
-        return 1;
-    }
+    u->address_line = ini->line; /* for the duplicate check after the file */
+    if (host_parse_long(value, 1, 247, &v) != 0)
+        return host_ini_fail(ini, "[%s] %s = %s: an integer 1..247", section, name, value);
+    u->address = (int)v;
+    return 1;
+}
+
+static int key_calibration(struct host_ini *ini, void *base, const char *section,
+                           const char *name, const char *value)
+{
+    struct gw_unit_cfg *u = base;
+    char err[512];
+
+    if (!copy(ini, u->calibration, sizeof(u->calibration), section, name, value))
+        return 0;
+    if (host_calfile_load(value, &u->cal, err, sizeof(err)) != 0)
+        return host_ini_fail(ini, "[%s] %s: %s", section, name, err);
+    u->has_cal = 1;
+    return 1;
+}
+
+static int key_mounting(struct host_ini *ini, void *base, const char *section, const char *name,
+                        const char *value)
+{
+    struct gw_unit_cfg *u = base;
+
+    /* the unit axis that is vertical when level, and its sign: z+, x-, ... */
+    if (strlen(value) != 2 || strchr("xyz", value[0]) == NULL || strchr("+-", value[1]) == NULL)
+        return host_ini_fail(ini, "[%s] %s = %s: x+, x-, y+, y-, z+ or z-", section, name, value);
+    u->mount.vertical_axis = (uint8_t)(value[0] - 'x');
+    u->mount.vertical_sign = (int8_t)(value[1] == '+' ? 1 : -1);
+    return 1;
+}
+
+static int key_method(struct host_ini *ini, void *base, const char *section, const char *name,
+                      const char *value)
+{
+    static const char *const m[] = {"auto", "x", "y", "z", "biaxial", "triaxial"};
+    struct gw_unit_cfg *u = base;
+    int i;
+
+    for (i = 0; i < 6; i++)
+        if (strcmp(value, m[i]) == 0) {
+            u->method = (enum gw_method)i;
+            if (u->method == GW_METHOD_Y)
+                u->axis = 1;
+            return 1;
+        }
+    return host_ini_fail(ini, "[%s] %s = %s: auto, x, y, z, biaxial or triaxial", section, name,
+                         value);
+}
+
+static int key_baseline(struct host_ini *ini, void *base, const char *section, const char *name,
+                        const char *value)
+{
+    struct gw_unit_cfg *u = base;
+
+    if (host_parse_double(value, -200, 200, &u->baseline_gon) != 0)
+        return host_ini_fail(ini, "[%s] %s = %s: −200..200 gon", section, name, value);
+    u->baseline_set = 1;
+    return 1;
+}
+
+static const char *const axis_words[] = {"x", "y", NULL};
+
+static const struct host_key unit_keys[] = {
+    {"bus", HOST_KEY_FUNC, UNIT(bus), 0, 0, NULL, key_unit_bus, NULL},
+    {"address", HOST_KEY_FUNC, UNIT(address), 0, 0, NULL, key_address, NULL},
+    {"calibration", HOST_KEY_FUNC, UNIT(calibration), 0, 0, NULL, key_calibration, NULL},
+    {"mounting", HOST_KEY_FUNC, UNIT(mount), 0, 0, NULL, key_mounting, NULL},
+    {"method", HOST_KEY_FUNC, UNIT(method), 0, 0, NULL, key_method, NULL},
+    {"axis", HOST_KEY_WORD, UNIT(axis), 0, 0, axis_words, NULL,
+     "x or y (the horizontal axis the slope tilts)"},
+    {"average", HOST_KEY_INT, UNIT(average), 1, 3600, NULL, NULL, NULL},
+    {"publish_interval_s", HOST_KEY_DOUBLE, UNIT(publish_interval_s), 0, 86400, NULL, NULL,
+     "seconds, 0..86400 (0: every result)"},
+    {"raw", HOST_KEY_YESNO, UNIT(raw), 0, 0, NULL, NULL, "yes or no"},
+    {"baseline_gon", HOST_KEY_FUNC, UNIT(baseline_gon), 0, 0, NULL, key_baseline, NULL},
+};
+
+static int unit_key(struct host_ini *ini, struct gw_unit_cfg *u, const char *section,
+                    const char *name, const char *value)
+{
+    int rc;
+
     if (strncmp(name, "alarm_", 6) == 0) {
-        int rc = alarm_key(ini, &u->alarm_keys, section, name + 6, value);
-
+        rc = alarm_key(ini, &u->alarm_keys, section, name + 6, value);
         if (rc >= 0)
             return rc;
     }
-    if (strcmp(name, "baseline_gon") == 0) {
-        if (gw_parse_double(value, -200, 200, &u->baseline_gon) != 0)
-            return gw_ini_fail(ini, "[%s] baseline_gon = %s: −200..200 gon", section, value);
-        u->baseline_set = 1;
-        return 1;
-    }
-    return gw_ini_fail(ini,
-                       "[%s] unknown key \"%s\" (bus, address, calibration, mounting, method, "
-                       "axis, average, publish_interval_s, raw, baseline_gon, alarm_KEY with a "
-                       "key of [alarms])",
-                       section, name);
+    rc = host_ini_key(ini, unit_keys, sizeof(unit_keys) / sizeof(unit_keys[0]), u, section, name,
+                      value);
+    return rc >= 0 ? rc
+                   : host_ini_unknown(ini, unit_keys, sizeof(unit_keys) / sizeof(unit_keys[0]),
+                                      section, name, "alarm_KEY with a key of [alarms]");
 }
 
-static int handler(struct gw_ini *ini, const char *section, const char *name, const char *value)
+static int handler(struct host_ini *ini, const char *section, const char *name, const char *value)
 {
     struct gw_config *c = ini->user;
 
     if (strcmp(section, "gateway") == 0)
-        return gateway_key(ini, c, section, name, value);
+        return TABLE_KEY(gateway_keys, c);
     if (strcmp(section, "mqtt") == 0)
-        return mqtt_key(ini, c, section, name, value);
+        return TABLE_KEY(mqtt_keys, c);
     if (strcmp(section, "store") == 0)
-        return store_key(ini, c, section, name, value);
+        return TABLE_KEY(store_keys, c);
     if (strcmp(section, "alarms") == 0)
         return alarms_section_key(ini, c, section, name, value);
     if (strncmp(section, "bus ", 4) == 0) {
-        struct gw_bus_cfg *b;
+        struct host_bus_cfg *b;
 
         if (!name_ok(section + 4) || strlen(section + 4) == 0 ||
             strlen(section + 4) >= GW_NAME_MAX)
-            return gw_ini_fail(ini, "[%s]: a bus name of letters, digits, '-', '_', '.'", section);
+            return host_ini_fail(ini, "[%s]: a bus name of letters, digits, '-', '_', '.'",
+                                 section);
         b = bus_of(ini, c, section + 4);
-        return b == NULL ? 0 : bus_key(ini, b, section, name, value);
+        return b == NULL ? 0 : TABLE_KEY(bus_keys, b);
     }
     if (strncmp(section, "unit ", 5) == 0) {
         const char *uname = section + 5;
@@ -683,13 +718,13 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
             int i;
 
             if (!name_ok(uname) || strlen(uname) == 0 || strlen(uname) >= GW_NAME_MAX)
-                return gw_ini_fail(ini, "[%s]: a unit name of letters, digits, '-', '_', '.'",
-                                   section);
+                return host_ini_fail(ini, "[%s]: a unit name of letters, digits, '-', '_', '.'",
+                                     section);
             for (i = 0; i < c->nunits; i++)
                 if (strcmp(c->unit[i].name, uname) == 0)
-                    return gw_ini_fail(ini, "[%s]: a second section for this unit", section);
+                    return host_ini_fail(ini, "[%s]: a second section for this unit", section);
             if (c->nunits == GW_MAX_UNITS)
-                return gw_ini_fail(ini, "more than %d units", GW_MAX_UNITS);
+                return host_ini_fail(ini, "more than %d units", GW_MAX_UNITS);
             u = &c->unit[c->nunits++];
             memset(u, 0, sizeof(*u));
             snprintf(u->name, sizeof(u->name), "%s", uname);
@@ -700,10 +735,10 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
             u->average = 1;
             u->line = ini->line;
         }
-        return unit_key(ini, c, u, section, name, value);
+        return unit_key(ini, u, section, name, value);
     }
-    return gw_ini_fail(ini, "[%s]: unknown section (gateway, mqtt, store, alarms, bus NAME, unit NAME)",
-                       section);
+    return host_ini_fail(
+        ini, "[%s]: unknown section (gateway, mqtt, store, alarms, bus NAME, unit NAME)", section);
 }
 
 int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t errlen)
@@ -735,7 +770,7 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
     cfg->action_timeout_s = 10;
     cfg->action_min_level = 1;
 
-    if (gw_ini_parse(path, handler, cfg, err, errlen) != 0)
+    if (host_ini_parse(path, handler, cfg, err, errlen) != 0)
         return -1;
     if (cfg->client_id[0] == '\0')
         snprintf(cfg->client_id, sizeof(cfg->client_id), "smamid-%s-%s", cfg->site, cfg->id);
@@ -790,6 +825,41 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
         }
     }
     return 0;
+}
+
+const char *gw_config_fixed_change(const struct gw_config *run, const struct gw_config *next)
+{
+    /* the keys that a running gateway has built into its connection, its
+     * topics or its open store, in the order of docs/gateway.md */
+    static const struct {
+        const char *name;
+        size_t off;
+    } strs[] = {
+        {"[gateway] site", offsetof(struct gw_config, site)},
+        {"[gateway] id", offsetof(struct gw_config, id)},
+        {"[mqtt] uri", offsetof(struct gw_config, mqtt_uri)},
+        {"[mqtt] client_id", offsetof(struct gw_config, client_id)},
+        {"[mqtt] ca_file", offsetof(struct gw_config, ca_file)},
+        {"[mqtt] cert_file", offsetof(struct gw_config, cert_file)},
+        {"[mqtt] key_file", offsetof(struct gw_config, key_file)},
+        {"[mqtt] username", offsetof(struct gw_config, username)},
+        {"[mqtt] password_file", offsetof(struct gw_config, password_file)},
+        {"[store] path", offsetof(struct gw_config, store_path)},
+    };
+    size_t i;
+
+    for (i = 0; i < sizeof(strs) / sizeof(strs[0]); i++)
+        if (strcmp((const char *)run + strs[i].off, (const char *)next + strs[i].off) != 0)
+            return strs[i].name;
+    if (run->keepalive_s != next->keepalive_s)
+        return "[mqtt] keepalive_s";
+    if (run->commands != next->commands)
+        return "[mqtt] commands";
+    if (run->allow_insecure_credentials != next->allow_insecure_credentials)
+        return "[mqtt] allow_insecure_credentials";
+    if (run->store_max_mb != next->store_max_mb)
+        return "[store] max_mb";
+    return NULL;
 }
 
 unsigned long gw_config_hash(const char *path)

@@ -5,24 +5,15 @@
 
 #include <stddef.h>
 
+#include "gw_action.h"
+#include "host_calfile.h"
+#include "host_modbus.h"
 #include "smamid/smamid.h"
 
 #define GW_MAX_BUSES 8
 #define GW_MAX_UNITS 247
 #define GW_NAME_MAX 32
 #define GW_PATH_MAX 256
-
-struct gw_bus_cfg {
-    char name[GW_NAME_MAX];
-    char device[GW_PATH_MAX];
-    int baud;
-    char parity; /* 'N', 'E', 'O' */
-    int stop_bits;
-    int rs485;
-    int response_timeout_ms;
-    int frame_delay_ms;
-    int line;
-};
 
 enum gw_method {
     GW_METHOD_AUTO,
@@ -95,35 +86,31 @@ struct gw_config {
     char store_path[GW_PATH_MAX];
     long store_max_mb;
     int retention_days;
-    struct gw_bus_cfg bus[GW_MAX_BUSES];
+    struct host_bus_cfg bus[GW_MAX_BUSES];
     int nbus;
     struct gw_unit_cfg unit[GW_MAX_UNITS];
     int nunits;
     /* [alarms] */
     struct gw_alarm_keys alarm_keys;
     char level_name[SMAMID_ALARM_MAX_LEVELS + 1][24]; /* [0] is "normal" */
-    char action[GW_PATH_MAX];        /* program and arguments, split on blanks, no shell */
+    char action[GW_ACTION_MAX_LEN]; /* program and arguments, split on blanks, no shell */
     double action_timeout_s;
     int action_min_level;
     int alarms_line;
 };
 
-#define GW_ACTION_MAX_ARGS 16
-/* Split cfg->action into argv (NULL-terminated, pointing into buf). */
-int gw_action_argv(const char *action, char *buf, size_t buflen, char **argv, int max);
-
 /* Load and check the whole file (and every unit's calibration file).
  * Returns 0, or -1 with "FILE:LINE: [section] key: what is allowed" in err. */
 int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t errlen);
 
+/* The first key whose change a reload cannot apply ("[store] path"), or NULL
+ * when next can replace run. What reloads: the buses, the units, [alarms],
+ * poll_interval_s, log and log_level, qos and retention_days; the rest (the
+ * broker connection, the topics' site and id, the store) needs a restart, and
+ * a reload that changes them is refused whole (docs/gateway.md, Reload). */
+const char *gw_config_fixed_change(const struct gw_config *run, const struct gw_config *next);
+
 /* A short stable hash of the file's bytes, for the birth message. */
 unsigned long gw_config_hash(const char *path);
-
-/* Calibration text file (docs/calibration-file.md) → struct smamid_cal. */
-int gw_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t errlen);
-/* ... and back (checked; written aside, fsynced and renamed into place). unit
- * and method are informative, may be NULL. */
-int gw_calfile_write(const char *path, const struct smamid_cal *cal, const char *unit,
-                     const char *method, char *err, size_t errlen);
 
 #endif

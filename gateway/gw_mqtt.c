@@ -8,7 +8,8 @@
 #include <string.h>
 #include <time.h>
 
-#include "gw_log.h"
+#include "host_clock.h"
+#include "host_log.h"
 
 #define ACKQ 4096
 #define CMDQ 8
@@ -34,20 +35,12 @@ struct gw_mqtt {
     int ncmd;
 };
 
-static double mono(void)
-{
-    struct timespec ts;
-
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
-}
-
 /* The next attempt after a failure or a loss: 1 s, doubling, at most 30 s. */
 static void schedule_retry(struct gw_mqtt *m)
 {
     m->connected = 0;
     m->connecting = 0;
-    m->retry_at = mono() + m->retry_s;
+    m->retry_at = host_mono() + m->retry_s;
     m->retry_s = m->retry_s * 2 > 30 ? 30 : m->retry_s * 2;
 }
 
@@ -63,7 +56,7 @@ static void on_connected(void *context, MQTTAsync_successData *resp)
     m->retry_s = 1;
     m->generation++;
     pthread_mutex_unlock(&m->lock);
-    gw_log(LOG_NOTICE, "mqtt: connected to %s", m->cfg.uri);
+    host_log(LOG_NOTICE, "mqtt: connected to %s", m->cfg.uri);
     if (m->cfg.command_topic != NULL)
         MQTTAsync_subscribe(m->client, m->cfg.command_topic, 1, &ro);
 }
@@ -76,8 +69,8 @@ static void on_lost(void *context, char *cause)
     m->retry_s = 1;
     schedule_retry(m);
     pthread_mutex_unlock(&m->lock);
-    gw_log(LOG_WARNING, "mqtt: connection to %s lost (%s); reconnecting", m->cfg.uri,
-           cause ? cause : "no reason given");
+    host_log(LOG_WARNING, "mqtt: connection to %s lost (%s); reconnecting", m->cfg.uri,
+             cause ? cause : "no reason given");
 }
 
 static int on_message(void *context, char *topic, int topic_len, MQTTAsync_message *msg)
@@ -91,7 +84,7 @@ static int on_message(void *context, char *topic, int topic_len, MQTTAsync_messa
         m->cmd[m->ncmd][msg->payloadlen] = '\0';
         m->ncmd++;
     } else {
-        gw_log(LOG_WARNING, "mqtt: command on %s dropped (too long or too many)", topic);
+        host_log(LOG_WARNING, "mqtt: command on %s dropped (too long or too many)", topic);
     }
     pthread_mutex_unlock(&m->lock);
     MQTTAsync_freeMessage(&msg);
@@ -126,9 +119,9 @@ static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
     in = m->retry_s;
     schedule_retry(m);
     pthread_mutex_unlock(&m->lock);
-    gw_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (again in %.0f s)%s", m->cfg.uri,
-           resp && resp->message ? resp->message : MQTTAsync_strerror(resp ? resp->code : -1), in,
-           tls_hint(&m->cfg));
+    host_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (again in %.0f s)%s", m->cfg.uri,
+             resp && resp->message ? resp->message : MQTTAsync_strerror(resp ? resp->code : -1), in,
+             tls_hint(&m->cfg));
 }
 
 static void on_pub_ok(void *context, MQTTAsync_successData *resp)
@@ -149,9 +142,48 @@ static void on_pub_fail(void *context, MQTTAsync_failureData *resp)
     struct pub *p = context;
 
     /* the message stays in the outbox and goes again after the reconnect */
-    gw_log(LOG_DEBUG, "mqtt: message %lld not acknowledged (%d)", (long long)p->id,
-           resp ? resp->code : 0);
+    host_log(LOG_DEBUG, "mqtt: message %lld not acknowledged (%d)", (long long)p->id,
+             resp ? resp->code : 0);
     free(p);
+}
+
+/* The client's strings, every one: the client keeps them for as long as it
+ * lives (paho reads them at each reconnect), so it owns copies and the
+ * caller's configuration may be reloaded or freed at any time. */
+static const char **strings_of(struct gw_mqtt_cfg *c, int i)
+{
+    const char **f[] = {&c->uri,          &c->client_id,    &c->username, &c->password,
+                        &c->ca_file,      &c->cert_file,    &c->key_file, &c->will_topic,
+                        &c->will_payload, &c->command_topic};
+
+    return i < (int)(sizeof(f) / sizeof(f[0])) ? f[i] : NULL;
+}
+
+static void free_strings(struct gw_mqtt_cfg *c)
+{
+    const char **s;
+    int i;
+
+    for (i = 0; (s = strings_of(c, i)) != NULL; i++) {
+        free((void *)*s);
+        *s = NULL;
+    }
+}
+
+static int own_strings(struct gw_mqtt_cfg *c)
+{
+    const char **s;
+    int i, ok = 1;
+
+    for (i = 0; (s = strings_of(c, i)) != NULL; i++) {
+        if (!ok)
+            *s = NULL; /* still the caller's: not ours to free */
+        else if (*s != NULL && (*s = strdup(*s)) == NULL)
+            ok = 0;
+    }
+    if (!ok)
+        free_strings(c);
+    return ok ? 0 : -1;
 }
 
 int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
@@ -166,6 +198,12 @@ int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
     if (m == NULL)
         return -1;
     m->cfg = *cfg;
+    if (own_strings(&m->cfg) != 0) {
+        host_log(LOG_ERR, "mqtt: out of memory");
+        free(m);
+        return -1;
+    }
+    cfg = &m->cfg; /* from here on, only the copies */
     pthread_mutex_init(&m->lock, NULL);
     /* The outbox is the persistence: paho's own file store has no fsync and
      * drops in-flight QoS 1 messages on a clean session. */
@@ -173,7 +211,9 @@ int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
     rc = MQTTAsync_createWithOptions(&m->client, cfg->uri, cfg->client_id,
                                      MQTTCLIENT_PERSISTENCE_NONE, NULL, &co);
     if (rc != MQTTASYNC_SUCCESS) {
-        gw_log(LOG_ERR, "mqtt: %s: %s", cfg->uri, MQTTAsync_strerror(rc));
+        host_log(LOG_ERR, "mqtt: %s: %s", cfg->uri, MQTTAsync_strerror(rc));
+        free_strings(&m->cfg);
+        pthread_mutex_destroy(&m->lock);
         free(m);
         return -1;
     }
@@ -218,7 +258,7 @@ void gw_mqtt_tick(struct gw_mqtt *m)
     int go, rc;
 
     pthread_mutex_lock(&m->lock);
-    go = !m->connected && !m->connecting && mono() >= m->retry_at;
+    go = !m->connected && !m->connecting && host_mono() >= m->retry_at;
     if (go)
         m->connecting = 1;
     pthread_mutex_unlock(&m->lock);
@@ -226,7 +266,7 @@ void gw_mqtt_tick(struct gw_mqtt *m)
         return;
     rc = MQTTAsync_connect(m->client, &m->opts);
     if (rc != MQTTASYNC_SUCCESS) {
-        gw_log(LOG_WARNING, "mqtt: connect %s: %s", m->cfg.uri, MQTTAsync_strerror(rc));
+        host_log(LOG_WARNING, "mqtt: connect %s: %s", m->cfg.uri, MQTTAsync_strerror(rc));
         pthread_mutex_lock(&m->lock);
         schedule_retry(m);
         pthread_mutex_unlock(&m->lock);
@@ -252,7 +292,7 @@ int gw_mqtt_publish(struct gw_mqtt *m, const char *topic, const char *payload, s
     ro.context = p;
     rc = MQTTAsync_send(m->client, topic, (int)len, payload, qos, retain, &ro);
     if (rc != MQTTASYNC_SUCCESS) {
-        gw_log(LOG_DEBUG, "mqtt: send %s: %s", topic, MQTTAsync_strerror(rc));
+        host_log(LOG_DEBUG, "mqtt: send %s: %s", topic, MQTTAsync_strerror(rc));
         free(p);
         return -1;
     }
@@ -290,7 +330,7 @@ void gw_mqtt_reconnect(struct gw_mqtt *m)
 {
     MQTTAsync_disconnectOptions d = MQTTAsync_disconnectOptions_initializer;
 
-    gw_log(LOG_WARNING, "mqtt: no acknowledgement for too long: reconnecting");
+    host_log(LOG_WARNING, "mqtt: no acknowledgement for too long: reconnecting");
     d.timeout = 0;
     MQTTAsync_disconnect(m->client, &d);
     pthread_mutex_lock(&m->lock);
@@ -341,5 +381,6 @@ void gw_mqtt_stop(struct gw_mqtt *m, const char *offline_payload)
     }
     MQTTAsync_destroy(&m->client);
     pthread_mutex_destroy(&m->lock);
+    free_strings(&m->cfg);
     free(m);
 }

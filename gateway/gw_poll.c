@@ -7,10 +7,15 @@
 #include <string.h>
 #include <time.h>
 
+#include "gw_poll.h"
+
 #include "gw_alarm.h"
 #include "gw_gateway.h"
-#include "gw_log.h"
-#include "gw_modbus.h"
+#include "gw_result.h"
+#include "host_clock.h"
+#include "host_log.h"
+#include "host_modbus.h"
+#include "host_window.h"
 
 #define BACKOFF_MAX_S 600.0
 /* The share of the line's time a misbehaving unit may take from the others:
@@ -18,10 +23,10 @@
  * sooner than c / LINE_SHARE from now (docs/gateway.md, Polling). */
 #define LINE_SHARE 0.01
 
-static void sleep_until(double t, volatile sig_atomic_t *stop)
+static void sleep_until(double t, atomic_int *stop)
 {
     while (!*stop) {
-        double left = t - gw_mono();
+        double left = t - host_mono();
         struct timespec ts;
 
         if (left <= 0)
@@ -40,26 +45,27 @@ static void set_status(struct gw_bus_rt *bus, struct gw_unit_rt *u, enum gw_unit
     if (u->status == s && strcmp(u->reason, reason) == 0)
         return;
     if (s == GW_UNIT_ONLINE)
-        gw_log(LOG_NOTICE, "unit %s (bus %s, address %d): online", u->ucfg->name, bus->bcfg->name,
-               u->ucfg->address);
+        host_log(LOG_NOTICE, "unit %s (bus %s, address %d): online", u->ucfg->name, bus->bcfg->name,
+                 u->ucfg->address);
     else
-        gw_log(LOG_WARNING, "unit %s (bus %s, address %d): %s: %s", u->ucfg->name,
-               bus->bcfg->name, u->ucfg->address, s == GW_UNIT_FAULT ? "fault" : "offline", reason);
+        host_log(LOG_WARNING, "unit %s (bus %s, address %d): %s: %s", u->ucfg->name,
+                 bus->bcfg->name, u->ucfg->address, s == GW_UNIT_FAULT ? "fault" : "offline",
+                 reason);
     u->status = s;
     snprintf(u->reason, sizeof(u->reason), "%s", reason);
-    gw_status_store(bus, u, gw_now_ms());
+    gw_status_store(bus, u, host_now_ms());
 }
 
-static void count_failure(struct gw_unit_rt *u, enum gw_io_result r)
+static void count_failure(struct gw_unit_rt *u, enum host_io_result r)
 {
     switch (r) {
-    case GW_IO_TIMEOUT:
+    case HOST_IO_TIMEOUT:
         u->timeouts++;
         break;
-    case GW_IO_CRC:
+    case HOST_IO_CRC:
         u->crc_errors++;
         break;
-    case GW_IO_EXCEPTION:
+    case HOST_IO_EXCEPTION:
         u->exceptions++;
         break;
     default:
@@ -76,7 +82,7 @@ static void hold_off(struct gw_unit_rt *u, double busy_s)
         u->backoff_s = busy_s / LINE_SHARE;
     if (u->backoff_s > BACKOFF_MAX_S)
         u->backoff_s = BACKOFF_MAX_S;
-    u->next_try = gw_mono() + u->backoff_s;
+    u->next_try = host_mono() + u->backoff_s;
 }
 
 /* A failed cycle: offline at once, then exponential backoff of this unit
@@ -101,24 +107,24 @@ static struct gw_unit_rt *unit_at(struct gw_bus_rt *bus, int address)
 }
 
 /* What went wrong, in words an operator can act on. */
-static void describe(enum gw_io_result r, const struct gw_io_info *in, int detail, char *why,
+static void describe(enum host_io_result r, const struct host_io_info *in, int detail, char *why,
                      size_t n)
 {
-    if (r == GW_IO_EXCEPTION)
+    if (r == HOST_IO_EXCEPTION)
         snprintf(why, n, "Modbus exception %d", detail);
-    else if (r == GW_IO_INCOMPLETE)
+    else if (r == HOST_IO_INCOMPLETE)
         snprintf(why, n, "incomplete reply (%u of %u bytes by the deadline; line busy %.1f s)",
                  in->got, in->want, in->line_s);
-    else if (r == GW_IO_PROTOCOL && in->other >= 0)
+    else if (r == HOST_IO_PROTOCOL && in->other >= 0)
         snprintf(why, n, "protocol error (a reply from address %d)", in->other);
-    else if (r == GW_IO_PROTOCOL && in->got < 5)
+    else if (r == HOST_IO_PROTOCOL && in->got < 5)
         snprintf(why, n, "protocol error (%u bytes no reply starts with; line busy %.1f s)",
                  in->got + in->dropped, in->line_s);
-    else if (r == GW_IO_PROTOCOL)
+    else if (r == HOST_IO_PROTOCOL)
         snprintf(why, n, "protocol error (a reply of %u bytes, %u expected)", in->got,
                  in->want);
     else
-        snprintf(why, n, "%s", gw_io_name(r));
+        snprintf(why, n, "%s", host_io_name(r));
 }
 
 /* The line time the last exchange lost to someone other than the unit asked,
@@ -127,7 +133,7 @@ static void describe(enum gw_io_result r, const struct gw_io_info *in, int detai
  * asked unit is not blamed for that; it is asked again. 1 when the reply was
  * another's late one, else 0. */
 static int blame_others(struct gw_bus_rt *bus, const struct gw_unit_rt *asked,
-                        const struct gw_io_info *in)
+                        const struct host_io_info *in)
 {
     struct gw_unit_rt *o;
 
@@ -139,9 +145,10 @@ static int blame_others(struct gw_bus_rt *bus, const struct gw_unit_rt *asked,
         if (in->stray_s > 0.05)
             hold_off(o, in->stray_s);
         if (!o->stray_told)
-            gw_log(LOG_WARNING, "unit %s (bus %s, address %d): %u bytes after its reply, "
-                                "dropped (said once; counted in stray_bytes)",
-                   o->ucfg->name, bus->bcfg->name, o->ucfg->address, in->stray);
+            host_log(LOG_WARNING,
+                     "unit %s (bus %s, address %d): %u bytes after its reply, "
+                     "dropped (said once; counted in stray_bytes)",
+                     o->ucfg->name, bus->bcfg->name, o->ucfg->address, in->stray);
         o->stray_told = 1;
     }
     if (in->other >= 0 && (o = unit_at(bus, in->other)) != NULL && o != asked && o->timed_out) {
@@ -165,24 +172,24 @@ static int blame_others(struct gw_bus_rt *bus, const struct gw_unit_rt *asked,
  * once will not help); a garbled reply is worth asking again. A failure is
  * counted, put down to whoever caused it, and, when `fail` is set, takes
  * the unit offline and backs it off. */
-static enum gw_io_result ask(struct gw_bus_rt *bus, struct gw_port *port, struct gw_unit_rt *u,
-                             int start, int n, uint16_t *regs, int fail, int *port_failed)
+static enum host_io_result ask(struct gw_bus_rt *bus, struct host_port *port, struct gw_unit_rt *u,
+                               int start, int n, uint16_t *regs, int fail, int *port_failed)
 {
-    const struct gw_io_info *in = gw_port_info(port);
-    enum gw_io_result r = GW_IO_OK;
+    const struct host_io_info *in = host_port_info(port);
+    enum host_io_result r = HOST_IO_OK;
     double busy_s = 0;
     char why[160] = "";
     int attempt, detail = 0, late;
 
     for (attempt = 0; attempt < 2; attempt++) {
         u->requests++;
-        r = gw_port_read_input(port, u->ucfg->address, start, n, regs, &detail);
+        r = host_port_read_input(port, u->ucfg->address, start, n, regs, &detail);
         late = blame_others(bus, u, in);
-        if (r == GW_IO_OK)
+        if (r == HOST_IO_OK)
             break;
         count_failure(u, r);
         describe(r, in, detail, why, sizeof(why));
-        if (r == GW_IO_PORT) {
+        if (r == HOST_IO_PORT) {
             *port_failed = 1;
             break;
         }
@@ -192,12 +199,12 @@ static enum gw_io_result ask(struct gw_bus_rt *bus, struct gw_port *port, struct
          * against it */
         if (!late && in->line_s > in->allowed_s)
             busy_s += in->line_s - in->allowed_s;
-        if (r == GW_IO_EXCEPTION || r == GW_IO_TIMEOUT || r == GW_IO_INCOMPLETE)
+        if (r == HOST_IO_EXCEPTION || r == HOST_IO_TIMEOUT || r == HOST_IO_INCOMPLETE)
             break;
     }
-    u->timed_out = r == GW_IO_TIMEOUT;
+    u->timed_out = r == HOST_IO_TIMEOUT;
     u->line_busy_s += busy_s;
-    if (r != GW_IO_OK && fail)
+    if (r != HOST_IO_OK && fail)
         unit_failed(bus, u, why, busy_s);
     return r;
 }
@@ -214,7 +221,7 @@ static int average(struct gw_unit_rt *u, const struct smamid_reg_window *w,
         return 1;
     }
     if (u->avg_n == 0) {
-        u->avg_started = gw_mono();
+        u->avg_started = host_mono();
         memset(u->avg_sum, 0, sizeof(u->avg_sum));
         memset(u->avg_sumsq, 0, sizeof(u->avg_sumsq));
         u->avg_temp = 0;
@@ -233,7 +240,7 @@ static int average(struct gw_unit_rt *u, const struct smamid_reg_window *w,
     u->avg_flags |= w->flags;
     ++u->avg_n;
     enough = u->ucfg->publish_interval_s > 0
-                 ? gw_mono() - u->avg_started >= u->ucfg->publish_interval_s ||
+                 ? host_mono() - u->avg_started >= u->ucfg->publish_interval_s ||
                        (u->ucfg->average > 1 && u->avg_n >= u->ucfg->average)
                  : u->avg_n >= u->ucfg->average;
     if (!enough)
@@ -287,7 +294,7 @@ int gw_window_implausible(uint16_t full_scale_g, const struct smamid_reg_window 
     return 0;
 }
 
-static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_unit_rt *u,
+static void poll_unit(struct gw_bus_rt *bus, struct host_port *port, struct gw_unit_rt *u,
                       int *port_failed)
 {
     uint16_t regs[SMAMID_IREG_IDENTITY_COUNT + SMAMID_IREG_WINDOW_COUNT];
@@ -298,7 +305,7 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
         int rc;
 
         if (ask(bus, port, u, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT, regs, 1,
-                port_failed) != GW_IO_OK)
+                port_failed) != HOST_IO_OK)
             return;
         rc = smamid_reg_identity_decode(regs, SMAMID_IREG_IDENTITY_COUNT, &id);
         if (rc != SMAMID_OK) {
@@ -308,17 +315,17 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
                      smamid_strerror(rc), regs[0], regs[1]);
             u->failures = 10; /* not ours: look again only now and then */
             u->backoff_s = BACKOFF_MAX_S / 4;
-            u->next_try = gw_mono() + u->backoff_s;
+            u->next_try = host_mono() + u->backoff_s;
             set_status(bus, u, GW_UNIT_FAULT, reason);
             return;
         }
         u->identity_ok = 1;
-        gw_steps_of(id.sens_lsb_per_g, u->step_ug_q8);
+        host_steps_of(id.sens_lsb_per_g, u->step_ug_q8);
         u->full_scale_g = id.full_scale_g;
     }
 
     if (ask(bus, port, u, SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT, regs, 1, port_failed) !=
-        GW_IO_OK)
+        HOST_IO_OK)
         return;
     u->failures = 0;
     u->backoff_s = 0;
@@ -331,14 +338,14 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
         if (w.seq != 0 && gw_window_implausible(u->full_scale_g, &w, why, sizeof(why))) {
             /* said once, when it starts; the unit is reported, nothing published */
             if (!u->implausible)
-                gw_log(LOG_WARNING, "unit %s: window %u not published: %s", u->ucfg->name, w.seq,
-                       why);
+                host_log(LOG_WARNING, "unit %s: window %u not published: %s", u->ucfg->name, w.seq,
+                         why);
             u->implausible = 1;
             set_status(bus, u, GW_UNIT_FAULT, why);
             return;
         }
         if (u->implausible)
-            gw_log(LOG_NOTICE, "unit %s: plausible again from window %u", u->ucfg->name, w.seq);
+            host_log(LOG_NOTICE, "unit %s: plausible again from window %u", u->ucfg->name, w.seq);
         u->implausible = 0;
     }
     set_status(bus, u, GW_UNIT_ONLINE, "");
@@ -348,8 +355,8 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
         return; /* de-duplicated: the same window */
     if (u->have_last && w.seq < u->last_window_seq) {
         u->restarts++;
-        gw_log(LOG_WARNING, "unit %s restarted (window %u after %u)", u->ucfg->name, w.seq,
-               u->last_window_seq);
+        host_log(LOG_WARNING, "unit %s restarted (window %u after %u)", u->ucfg->name, w.seq,
+                 u->last_window_seq);
     } else if (u->have_last && w.seq > u->last_window_seq + 1) {
         u->missed_windows += w.seq - u->last_window_seq - 1;
     }
@@ -357,12 +364,12 @@ static void poll_unit(struct gw_bus_rt *bus, struct gw_port *port, struct gw_uni
     u->have_last = 1;
     u->windows++;
     if (average(u, &w, &merged))
-        gw_result_store(bus, u, &merged, gw_now_ms());
+        gw_result_store(bus, u, &merged, host_now_ms());
 }
 
 /* The raw ring, where configured: one 125-register read; the same samples
  * read twice are stored once. */
-static void poll_raw(struct gw_bus_rt *bus, struct gw_port *port, struct gw_unit_rt *u,
+static void poll_raw(struct gw_bus_rt *bus, struct host_port *port, struct gw_unit_rt *u,
                      int *port_failed)
 {
     uint16_t regs[SMAMID_IREG_RING_COUNT];
@@ -372,70 +379,71 @@ static void poll_raw(struct gw_bus_rt *bus, struct gw_port *port, struct gw_unit
     /* a failed read is not the unit failing: the next cycle asks again, the
      * ring is idempotent */
     if (ask(bus, port, u, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT, regs, 0, port_failed) !=
-        GW_IO_OK)
+        HOST_IO_OK)
         return;
     if (smamid_reg_ring_decode(regs, SMAMID_IREG_RING_COUNT, &h, samples) == SMAMID_OK)
-        gw_raw_store(bus, u, &h, (const int16_t(*)[3])samples, gw_now_ms());
+        gw_raw_store(bus, u, &h, (const int16_t(*)[3])samples, host_now_ms());
 }
 
 void *gw_poll_thread(void *arg)
 {
     struct gw_bus_rt *bus = arg;
-    struct gw_port *port = NULL;
-    double next_cycle = gw_mono(), next_open = 0;
+    struct host_port *port = NULL;
+    double next_cycle = host_mono(), next_open = 0;
     char err[512], last_err[512] = "";
     int i;
 
     while (!*bus->stop) {
         int port_failed = 0;
-        double now = gw_mono();
+        double now = host_mono();
 
         if (port == NULL) {
             if (now < next_open) {
                 sleep_until(next_open, bus->stop);
                 continue;
             }
-            port = gw_port_open(bus->bcfg, err, sizeof(err));
+            port = host_port_open(bus->bcfg, err, sizeof(err));
             if (port == NULL) {
                 /* say it once, not every two seconds */
                 if (strcmp(err, last_err) != 0)
-                    gw_log(LOG_ERR, "bus %s: %s; retrying every 2 s", bus->bcfg->name, err);
+                    host_log(LOG_ERR, "bus %s: %s; retrying every 2 s", bus->bcfg->name, err);
                 snprintf(last_err, sizeof(last_err), "%s", err);
                 next_open = now + 2;
                 continue;
             }
             if (last_err[0] != '\0')
-                gw_log(LOG_NOTICE, "bus %s: %s open again", bus->bcfg->name, bus->bcfg->device);
+                host_log(LOG_NOTICE, "bus %s: %s open again", bus->bcfg->name, bus->bcfg->device);
             last_err[0] = '\0';
         }
         for (i = 0; i < bus->nunits && !*bus->stop && !port_failed; i++) {
             struct gw_unit_rt *u = bus->units[i];
 
-            if (gw_mono() < u->next_try) {
-                gw_alarm_no_data(bus, u, gw_now_ms());
+            if (host_mono() < u->next_try) {
+                if (gw_alarm_no_data(bus, u, host_now_ms()))
+                    gw_status_store(bus, u, host_now_ms());
                 continue;
             }
             poll_unit(bus, port, u, &port_failed);
-            if (u->status != GW_UNIT_ONLINE)
-                gw_alarm_no_data(bus, u, gw_now_ms());
+            if (u->status != GW_UNIT_ONLINE && gw_alarm_no_data(bus, u, host_now_ms()))
+                gw_status_store(bus, u, host_now_ms());
             if (u->ucfg->raw && u->status == GW_UNIT_ONLINE && !port_failed)
                 poll_raw(bus, port, u, &port_failed);
         }
         /* the cycle's results in one transaction: one fsync, published together */
         gw_store_flush(bus->store);
         if (port_failed) {
-            gw_log(LOG_ERR, "bus %s: port error on %s: reopening", bus->bcfg->name,
-                   bus->bcfg->device);
-            gw_port_close(port);
+            host_log(LOG_ERR, "bus %s: port error on %s: reopening", bus->bcfg->name,
+                     bus->bcfg->device);
+            host_port_close(port);
             port = NULL;
-            next_open = gw_mono() + 1;
+            next_open = host_mono() + 1;
             continue;
         }
         next_cycle += bus->cfg->poll_interval_s;
-        if (next_cycle < gw_mono())
-            next_cycle = gw_mono(); /* a slow cycle: do not try to catch up */
+        if (next_cycle < host_mono())
+            next_cycle = host_mono(); /* a slow cycle: do not try to catch up */
         sleep_until(next_cycle, bus->stop);
     }
-    gw_port_close(port);
+    host_port_close(port);
     return NULL;
 }

@@ -9,7 +9,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "gw_log.h"
+#include "host_log.h"
 
 /* How many messages any handle has stored: the publisher looks at the outbox
  * only when this moves (or a PUBACK frees room), not on every tick. */
@@ -133,8 +133,8 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
         s->db = NULL;
         snprintf(aside, sizeof(aside), "%s.corrupt-%ld", path, (long)time(NULL));
         if (rename(path, aside) == 0) {
-            gw_log(LOG_ERR, "store %s is unreadable or corrupt: kept as %s, starting a new one",
-                   path, aside);
+            host_log(LOG_ERR, "store %s is unreadable or corrupt: kept as %s, starting a new one",
+                     path, aside);
             {
                 char side[620];
 
@@ -218,8 +218,8 @@ void gw_store_close(struct gw_store *s)
     if (s == NULL)
         return;
     if (gw_store_flush(s) != 0)
-        gw_log(LOG_ERR, "store: %zu bytes of messages lost at close, the file refused them: %s",
-               s->pending_bytes, s->err);
+        host_log(LOG_ERR, "store: %zu bytes of messages lost at close, the file refused them: %s",
+                 s->pending_bytes, s->err);
     while (s->head != NULL) {
         struct pending *p = s->head;
 
@@ -419,17 +419,18 @@ static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const c
         gw_store_flush(s);
     if (s->pending_bytes + bytes > PENDING_MAX) {
         if (!s->refusing)
-            gw_log(LOG_ERR, "store: %zu bytes wait to be written: dropping raw first, then "
-                            "status, then the oldest results, never alarms, until the store "
-                            "can be written",
-                   s->pending_bytes);
+            host_log(LOG_ERR,
+                     "store: %zu bytes wait to be written: dropping raw first, then "
+                     "status, then the oldest results, never alarms, until the store "
+                     "can be written",
+                     s->pending_bytes);
         s->refusing = 1;
         if (make_room(s, bytes, n > 0 ? rank : GW_KIND_ALARM) != 0)
             return -1;
     }
     p = malloc(bytes);
     if (p == NULL) {
-        gw_log(LOG_ERR, "store: out of memory for %d message(s)", n);
+        host_log(LOG_ERR, "store: out of memory for %d message(s)", n);
         return -1;
     }
     p->next = NULL;
@@ -526,10 +527,11 @@ static int relieve(struct gw_store *s, unsigned long *n)
     /* said the first time and every 100th, not at every cycle of a small disk */
     if (s->reliefs++ % 100 == 0 || gone[GW_KIND_RAW] + gone[GW_KIND_STATUS] +
                                         gone[GW_KIND_RESULT] > 0)
-        gw_log(LOG_WARNING, "store: disk full (%lu time(s)): gave the WAL's space back, deleted "
-                            "%ld raw, %ld status and %ld result messages not yet sent (%s)",
-               s->reliefs, gone[GW_KIND_RAW], gone[GW_KIND_STATUS], gone[GW_KIND_RESULT],
-               rc == 0 ? "written again" : "still full");
+        host_log(LOG_WARNING,
+                 "store: disk full (%lu time(s)): gave the WAL's space back, deleted "
+                 "%ld raw, %ld status and %ld result messages not yet sent (%s)",
+                 s->reliefs, gone[GW_KIND_RAW], gone[GW_KIND_STATUS], gone[GW_KIND_RESULT],
+                 rc == 0 ? "written again" : "still full");
     return rc;
 }
 
@@ -543,17 +545,18 @@ int gw_store_flush(struct gw_store *s)
     if (write_pending(s, &n) != 0 && (s->errcode != SQLITE_FULL || relieve(s, &n) != 0)) {
         /* kept for the next flush; said once until a flush works again */
         if (!s->flush_failing)
-            gw_log(LOG_ERR, "store: cannot write %zu bytes of messages: %s (kept, retrying)",
-                   s->pending_bytes, s->err);
+            host_log(LOG_ERR, "store: cannot write %zu bytes of messages: %s (kept, retrying)",
+                     s->pending_bytes, s->err);
         s->flush_failing = 1;
         return -1;
     }
     if (s->flush_failing || s->refusing) {
         unsigned long *d = s->dropped;
 
-        gw_log(LOG_NOTICE, "store: writing again (%lu message(s) kept meanwhile; dropped "
-                           "from memory: %lu raw, %lu status, %lu results, %lu alarms)",
-               n, d[GW_KIND_RAW], d[GW_KIND_STATUS], d[GW_KIND_RESULT], d[GW_KIND_ALARM]);
+        host_log(LOG_NOTICE,
+                 "store: writing again (%lu message(s) kept meanwhile; dropped "
+                 "from memory: %lu raw, %lu status, %lu results, %lu alarms)",
+                 n, d[GW_KIND_RAW], d[GW_KIND_STATUS], d[GW_KIND_RESULT], d[GW_KIND_ALARM]);
         memset(s->dropped, 0, sizeof(s->dropped));
     }
     s->flush_failing = 0;
@@ -588,12 +591,12 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
     if (s->batching)
         return enqueue(s, msgs, n, unit, state);
     if (exec(s, "BEGIN IMMEDIATE") != 0) {
-        gw_log(LOG_ERR, "store: begin: %s", s->err);
+        host_log(LOG_ERR, "store: begin: %s", s->err);
         return -1;
     }
     if (!put_body(s, msgs, n, unit, state) || exec(s, "COMMIT") != 0) {
-        gw_log(LOG_ERR, "store: cannot store %d message(s) for %s: %s", n,
-               n > 0 ? msgs[0].topic : unit, s->err);
+        host_log(LOG_ERR, "store: cannot store %d message(s) for %s: %s", n,
+                 n > 0 ? msgs[0].topic : unit, s->err);
         sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
         return -1;
     }
@@ -761,8 +764,8 @@ void gw_store_keep_reserve(struct gw_store *s)
         exec(s, sql) != 0 || exec(s, "DELETE FROM reserve") != 0 || exec(s, "COMMIT") != 0) {
         sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
         if (!s->reserve_told)
-            gw_log(LOG_WARNING, "store: no room on the disk for a reserve of %lld kB: %s",
-                   (long long)(want / 1024), s->err);
+            host_log(LOG_WARNING, "store: no room on the disk for a reserve of %lld kB: %s",
+                     (long long)(want / 1024), s->err);
         s->reserve_told = 1;
         return;
     }
@@ -795,7 +798,7 @@ long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
             ;
     after = gw_store_count(s);
     if (after < before)
-        gw_log(LOG_WARNING, "store: trimmed %ld messages (retention %d days, cap %lld MB)",
-               before - after, retention_days, (long long)s->max_mb);
+        host_log(LOG_WARNING, "store: trimmed %ld messages (retention %d days, cap %lld MB)",
+                 before - after, retention_days, (long long)s->max_mb);
     return before - after;
 }

@@ -15,13 +15,18 @@
 #include <string.h>
 #include <time.h>
 
+#include "gw_action.h"
 #include "gw_alarm.h"
 #include "gw_command.h"
 #include "gw_config.h"
 #include "gw_gateway.h"
-#include "gw_log.h"
 #include "gw_mqtt.h"
+#include "gw_poll.h"
+#include "gw_result.h"
 #include "gw_store.h"
+#include "host_clock.h"
+#include "host_log.h"
+#include "host_signal.h"
 
 #define GW_VERSION SMAMID_VERSION_STRING
 #define MAX_INFLIGHT 64
@@ -46,7 +51,7 @@ struct daemon {
     struct gw_config *cfg;
     struct gw_unit_rt units[GW_MAX_UNITS];
     struct gw_bus_rt buses[GW_MAX_BUSES];
-    volatile sig_atomic_t poll_stop;
+    atomic_int poll_stop;
     struct gw_store *store;
     /* deletes of delivered messages, with lazy commits: each PUBACK batch
      * would otherwise be an fsync of its own besides the poll cycle's; a
@@ -83,7 +88,7 @@ static char *status_json(const struct gw_config *c, const char *state)
     cJSON_AddStringToObject(o, "version", GW_VERSION);
     cJSON_AddStringToObject(o, "config_hash", hash);
     cJSON_AddNumberToObject(o, "units", c->nunits);
-    cJSON_AddNumberToObject(o, "time_ms", (double)gw_now_ms());
+    cJSON_AddNumberToObject(o, "time_ms", (double)host_now_ms());
     s = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
     return s;
@@ -105,12 +110,12 @@ static int start_polling(struct daemon *d)
         /* without its saved state a unit would number its results from 1
          * again, and the centre would take them for repeats: refuse */
         if (gw_store_unit_load(d->store, u->ucfg->name, &u->persist) != 0) {
-            gw_log(LOG_ERR, "unit %s: cannot read its saved state from the store: %s",
-                   u->ucfg->name, gw_store_error(d->store));
+            host_log(LOG_ERR, "unit %s: cannot read its saved state from the store: %s",
+                     u->ucfg->name, gw_store_error(d->store));
             return -1;
         }
         if (gw_alarm_start(u) != 0) {
-            gw_log(LOG_ERR, "unit %s: cannot set up its alarms", u->ucfg->name);
+            host_log(LOG_ERR, "unit %s: cannot set up its alarms", u->ucfg->name);
             return -1;
         }
         bus->units[bus->nunits++] = u;
@@ -127,12 +132,12 @@ static int start_polling(struct daemon *d)
         /* each thread its own SQLite connection on the same file */
         if (gw_store_attach(d->cfg->store_path, d->cfg->store_max_mb, &bus->store, err,
                             sizeof(err)) != 0) {
-            gw_log(LOG_ERR, "%s", err);
+            host_log(LOG_ERR, "%s", err);
             return -1;
         }
         gw_store_batch(bus->store);
         if (pthread_create(&bus->thread, NULL, gw_poll_thread, bus) != 0) {
-            gw_log(LOG_ERR, "bus %s: cannot start its thread", bus->bcfg->name);
+            host_log(LOG_ERR, "bus %s: cannot start its thread", bus->bcfg->name);
             return -1;
         }
     }
@@ -174,7 +179,7 @@ static void publish_some(struct daemon *d)
     int pass;
 
     for (pass = 0; pass < 3 && d->nfl < MAX_INFLIGHT; pass++) {
-        int64_t since = gw_now_ms() - LIVE_WINDOW_MS;
+        int64_t since = host_now_ms() - LIVE_WINDOW_MS;
         int64_t *cursor = pass == 0 ? &d->cursor_alarm : pass == 1 ? &d->cursor_live : &d->cursor_old;
         int n = pass == 0 ? gw_store_fetch_alarms(d->store, *cursor, msgs, MAX_INFLIGHT - d->nfl)
                           : gw_store_fetch(d->store, *cursor, pass == 1 ? since : -since, msgs,
@@ -198,7 +203,7 @@ static void publish_some(struct daemon *d)
             }
             if (!skip) {
                 d->fl[d->nfl].id = msgs[i].id;
-                d->fl[d->nfl].sent = gw_mono();
+                d->fl[d->nfl].sent = host_mono();
                 d->nfl++;
             }
             if (msgs[i].id > *cursor)
@@ -217,8 +222,10 @@ static int handle_acks(struct daemon *d)
     while ((n = gw_mqtt_acks(d->mqtt, ids, 256)) > 0) {
         total += n;
         if (gw_store_delete(d->acks, ids, n) != 0)
-            gw_log(LOG_ERR, "store: cannot delete %d acknowledged message(s): %s (they are sent "
-                            "again after a restart)", n, gw_store_error(d->acks));
+            host_log(LOG_ERR,
+                     "store: cannot delete %d acknowledged message(s): %s (they are sent "
+                     "again after a restart)",
+                     n, gw_store_error(d->acks));
         for (i = 0; i < n; i++)
             for (j = 0; j < d->nfl; j++)
                 if (d->fl[j].id == ids[i]) {
@@ -232,7 +239,7 @@ static int handle_acks(struct daemon *d)
 static void handle_command(struct daemon *d, const char *text)
 {
     char topic[300], *event = NULL;
-    int64_t now = gw_now_ms();
+    int64_t now = host_now_ms();
 
     if (gw_command_apply(d->cfg, d->units, text, now, &event) < 0)
         return;
@@ -240,7 +247,7 @@ static void handle_command(struct daemon *d, const char *text)
     if (event == NULL ||
         gw_store_put(d->store, GW_KIND_ALARM, topic, event, strlen(event), 1, 0, now, NULL,
                      NULL) != 0)
-        gw_log(LOG_ERR, "command reset_baseline: its event could not be stored");
+        host_log(LOG_ERR, "command reset_baseline: its event could not be stored");
     cJSON_free(event);
 }
 
@@ -253,7 +260,7 @@ static void publisher_step(struct daemon *d)
 
     if (acked > 0 && !d->delivered) {
         d->delivered = 1;
-        gw_log(LOG_INFO, "first message delivered: retention by age from now on");
+        host_log(LOG_INFO, "first message delivered: retention by age from now on");
     }
     gw_mqtt_tick(d->mqtt);
     if (!gw_mqtt_connected(d->mqtt, &gen))
@@ -268,7 +275,7 @@ static void publisher_step(struct daemon *d)
         d->cursor_alarm = d->cursor_live = d->cursor_old = 0;
         if (birth != NULL) {
             gw_store_put(d->store, GW_KIND_STATUS, d->status_topic, birth, strlen(birth), 1, 1,
-                         gw_now_ms(), NULL, NULL);
+                         host_now_ms(), NULL, NULL);
             free(birth);
         }
     }
@@ -282,7 +289,7 @@ static void publisher_step(struct daemon *d)
         for (i = 1; i < d->nfl; i++)
             if (d->fl[i].sent < oldest)
                 oldest = d->fl[i].sent;
-        if (gw_mono() - oldest > 2.0 * d->cfg->keepalive_s) {
+        if (host_mono() - oldest > 2.0 * d->cfg->keepalive_s) {
             gw_mqtt_reconnect(d->mqtt);
             d->nfl = 0;
             return;
@@ -290,9 +297,9 @@ static void publisher_step(struct daemon *d)
     }
     /* look at the outbox when something was stored or acknowledged, and once a
      * second in any case (a send that failed quietly) */
-    if (puts != d->seen_puts || acked > 0 || gw_mono() - d->last_look > 1.0) {
+    if (puts != d->seen_puts || acked > 0 || host_mono() - d->last_look > 1.0) {
         d->seen_puts = puts;
-        d->last_look = gw_mono();
+        d->last_look = host_mono();
         publish_some(d);
     }
 }
@@ -342,7 +349,6 @@ int main(int argc, char **argv)
     const char *path = "/etc/smamid/gateway.ini";
     char err[1024], password[256] = "", *offline;
     struct gw_mqtt_cfg mc;
-    struct sigaction sa;
     int c, check = 0, allow_root = 0;
     double last_trim = 0;
 
@@ -392,20 +398,20 @@ int main(int argc, char **argv)
         return 2;
     }
     d.cfg = &cfg_a;
-    gw_log_open("smamid-gateway", d.cfg->use_syslog, d.cfg->log_level);
+    host_log_open("smamid-gateway", d.cfg->use_syslog, d.cfg->log_level);
     if (d.cfg->password_file[0] != '\0' &&
         read_password(d.cfg->password_file, password, sizeof(password)) != 0) {
-        gw_log(LOG_ERR, "[mqtt] password_file %s: %s", d.cfg->password_file, strerror(errno));
+        host_log(LOG_ERR, "[mqtt] password_file %s: %s", d.cfg->password_file, strerror(errno));
         return 2;
     }
     if (gw_store_open(d.cfg->store_path, d.cfg->store_max_mb, &d.store, err, sizeof(err)) != 0 ||
         gw_store_attach(d.cfg->store_path, d.cfg->store_max_mb, &d.acks, err, sizeof(err)) != 0) {
-        gw_log(LOG_ERR, "%s", err);
+        host_log(LOG_ERR, "%s", err);
         gw_store_close(d.store);
         return 1;
     }
     if (gw_store_lazy_commits(d.acks) != 0)
-        gw_log(LOG_WARNING, "store: deletes stay synchronous: %s", gw_store_error(d.acks));
+        host_log(LOG_WARNING, "store: deletes stay synchronous: %s", gw_store_error(d.acks));
     snprintf(d.status_topic, sizeof(d.status_topic), "smamid/v1/%s/gateway/%s/status",
              d.cfg->site, d.cfg->id);
     snprintf(d.command_topic, sizeof(d.command_topic), "smamid/v1/%s/gateway/%s/command",
@@ -427,22 +433,23 @@ int main(int argc, char **argv)
      * the command topic (docs/gateway.md, Commands). */
     mc.command_topic = d.cfg->commands ? d.command_topic : NULL;
     if (!d.cfg->commands)
-        gw_log(LOG_INFO, "commands off: [mqtt] commands = yes takes them from %s",
-               d.command_topic);
+        host_log(LOG_INFO, "commands off: [mqtt] commands = yes takes them from %s",
+                 d.command_topic);
     if (gw_mqtt_start(&mc, &d.mqtt) != 0)
         return 1;
 
-    memset(&sa, 0, sizeof(sa));
-    sa.sa_handler = on_signal;
-    sigaction(SIGTERM, &sa, NULL);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGHUP, &sa, NULL);
+    {
+        static const int sigs[] = {SIGTERM, SIGINT, SIGHUP, 0};
+
+        host_catch_signals(on_signal, sigs);
+    }
     signal(SIGPIPE, SIG_IGN);
 
-    gw_log(LOG_NOTICE, "smamid-gateway %s: site %s, gateway %s, %d unit(s) on %d bus(es), "
-                       "outbox %s (%ld waiting)",
-           GW_VERSION, d.cfg->site, d.cfg->id, d.cfg->nunits, d.cfg->nbus, d.cfg->store_path,
-           gw_store_count(d.store));
+    host_log(LOG_NOTICE,
+             "smamid-gateway %s: site %s, gateway %s, %d unit(s) on %d bus(es), "
+             "outbox %s (%ld waiting)",
+             GW_VERSION, d.cfg->site, d.cfg->id, d.cfg->nunits, d.cfg->nbus, d.cfg->store_path,
+             gw_store_count(d.store));
     if (gw_action_start() != 0 || start_polling(&d) != 0) {
         stop_polling(&d);
         gw_action_stop();
@@ -453,42 +460,50 @@ int main(int argc, char **argv)
         if (reload_requested) {
             struct gw_config *next = d.cfg == &cfg_a ? &cfg_b : &cfg_a;
 
+            const char *fixed;
+
             reload_requested = 0;
             if (gw_config_load(path, next, err, sizeof(err)) != 0) {
-                gw_log(LOG_ERR, "reload refused, keeping the running configuration: %s", err);
+                host_log(LOG_ERR, "reload refused, keeping the running configuration: %s", err);
+            } else if ((fixed = gw_config_fixed_change(d.cfg, next)) != NULL) {
+                host_log(LOG_ERR,
+                         "reload refused, keeping the running configuration: %s: %s "
+                         "changed, which only a restart applies",
+                         path, fixed);
             } else {
-                gw_log(LOG_NOTICE, "reloading %s", path);
+                host_log(LOG_NOTICE, "reloading %s", path);
                 stop_polling(&d);
                 d.cfg = next;
+                host_log_open("smamid-gateway", d.cfg->use_syslog, d.cfg->log_level);
                 if (start_polling(&d) != 0)
-                    gw_log(LOG_ERR, "reload: polling did not restart");
+                    host_log(LOG_ERR, "reload: polling did not restart");
             }
         }
         publisher_step(&d);
-        if (gw_mono() - last_trim > 60) {
+        if (host_mono() - last_trim > 60) {
             /* A box without RTC or network may start with its clock days off,
              * or have it set right after messages were stored under a wrong
              * one: no deletion by age before a broker has taken a message
              * (the cap still bounds the file). */
-            gw_store_trim(d.store, d.delivered ? d.cfg->retention_days : 0, gw_now_ms());
+            gw_store_trim(d.store, d.delivered ? d.cfg->retention_days : 0, host_now_ms());
             gw_store_keep_reserve(d.store);
-            last_trim = gw_mono();
+            last_trim = host_mono();
         }
         sleep_ms(20);
     }
 
-    gw_log(LOG_NOTICE, "stopping: finishing the cycle and flushing the outbox");
+    host_log(LOG_NOTICE, "stopping: finishing the cycle and flushing the outbox");
     stop_polling(&d);
     {
-        double t0 = gw_mono();
+        double t0 = host_mono();
 
-        while (gw_mono() - t0 < 5 && gw_store_count(d.store) > 0) {
+        while (host_mono() - t0 < 5 && gw_store_count(d.store) > 0) {
             publisher_step(&d);
             sleep_ms(20);
         }
     }
     gw_action_stop();
-    gw_log(LOG_NOTICE, "stopped with %ld message(s) kept in the outbox", gw_store_count(d.store));
+    host_log(LOG_NOTICE, "stopped with %ld message(s) kept in the outbox", gw_store_count(d.store));
     gw_mqtt_stop(d.mqtt, offline);
     gw_store_close(d.acks);
     gw_store_close(d.store);

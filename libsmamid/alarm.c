@@ -418,9 +418,8 @@ int smamid_unit_alarms_init(struct smamid_unit_alarms *ua, const struct smamid_u
     return SMAMID_OK;
 }
 
-static int feed(struct smamid_unit_alarms *ua, const struct smamid_unit_alarm_cfg *cfg,
-                unsigned q, int64_t t, int32_t value, struct smamid_alarm_event *events,
-                unsigned max, unsigned *nev)
+static int feed(struct smamid_unit_alarms *ua, const struct smamid_unit_alarm_cfg *cfg, unsigned q,
+                int64_t t, int32_t value, struct smamid_alarm_event *events, unsigned *nev)
 {
     struct smamid_alarm_event ev;
     int rc;
@@ -430,10 +429,8 @@ static int feed(struct smamid_unit_alarms *ua, const struct smamid_unit_alarm_cf
     rc = smamid_alarm_update(&cfg->q[q], &ua->st[q], t, value, &ev);
     if (rc != 1)
         return rc;
-    ev.quantity = (uint8_t)q;
-    if (*nev < max)
-        events[*nev] = ev;
-    (*nev)++;
+    ev.quantity = (uint8_t)q; /* feed runs once per quantity: the room was checked */
+    events[(*nev)++] = ev;
     return 0;
 }
 
@@ -485,6 +482,10 @@ int smamid_unit_alarms_update(struct smamid_unit_alarms *ua,
 
     if (ua == NULL || cfg == NULL || in == NULL || (events == NULL && max > 0))
         return SMAMID_ENULL;
+    /* Room first: a transition cannot be undone (the series move with it),
+     * so an update that might not have room for its events does not start. */
+    if (max < smamid_unit_alarms_room(cfg))
+        return SMAMID_ENOSPACE;
     t = in->time_ms;
     for (q = 0; q < SMAMID_AQ_COUNT; q++)
         if (ua->st[q].started && t < ua->st[q].last_ms)
@@ -492,9 +493,9 @@ int smamid_unit_alarms_update(struct smamid_unit_alarms *ua,
     if (ua->rate.n > 0 && t < ua->rate.buf[at(&ua->rate, ua->rate.n - 1u)].t_ms)
         return SMAMID_EINVAL;
 
-    rc |= feed(ua, cfg, SMAMID_AQ_OFFLINE, t, in->online ? 0 : 1, events, max, &nev);
+    rc |= feed(ua, cfg, SMAMID_AQ_OFFLINE, t, in->online ? 0 : 1, events, &nev);
     if (!in->online)
-        return rc != 0 ? rc : (nev > max ? SMAMID_ENOSPACE : (int)nev);
+        return rc != 0 ? rc : (int)nev;
     if (in->new_baseline) {
         smamid_series_clear(&ua->rate);
         smamid_series_clear(&ua->inv);
@@ -502,28 +503,38 @@ int smamid_unit_alarms_update(struct smamid_unit_alarms *ua,
     }
     if (in->have_change) {
         for (q = SMAMID_AQ_CHANGE_H1; q <= SMAMID_AQ_CHANGE_TOTAL; q++)
-            rc |= feed(ua, cfg, q, t, in->change_ugon[q], events, max, &nev);
+            rc |= feed(ua, cfg, q, t, in->change_ugon[q], events, &nev);
         if (ua->rate.buf != NULL) {
             (void)smamid_series_add(&ua->rate, t, in->change_ugon[cfg->rate_of]);
             ua->have_rate =
                 smamid_series_fit(&ua->rate, cfg->rate_min_span_ms, &ua->rate_fit) == SMAMID_OK;
             if (ua->have_rate)
-                rc |= feed(ua, cfg, SMAMID_AQ_RATE, t, ua->rate_fit.slope_per_h, events, max,
-                           &nev);
+                rc |= feed(ua, cfg, SMAMID_AQ_RATE, t, ua->rate_fit.slope_per_h, events, &nev);
             if (ua->inv.buf != NULL)
                 forecast_step(ua, cfg);
         }
     }
-    rc |= feed(ua, cfg, SMAMID_AQ_SATURATION, t, in->saturated ? 1 : 0, events, max, &nev);
+    rc |= feed(ua, cfg, SMAMID_AQ_SATURATION, t, in->saturated ? 1 : 0, events, &nev);
     /* the square root only when someone watches it */
     if (cfg->q[SMAMID_AQ_NORM].nlevels > 0 && smamid_norm_departure_ug(in->acc_ug, &v) == 0)
-        rc |= feed(ua, cfg, SMAMID_AQ_NORM, t, v, events, max, &nev);
+        rc |= feed(ua, cfg, SMAMID_AQ_NORM, t, v, events, &nev);
     if (smamid_temp_excursion_mdegc(in->temp_mdegc, cfg->temp_min_mdegc, cfg->temp_max_mdegc,
                                     &v) == SMAMID_OK)
-        rc |= feed(ua, cfg, SMAMID_AQ_TEMPERATURE, t, v, events, max, &nev);
+        rc |= feed(ua, cfg, SMAMID_AQ_TEMPERATURE, t, v, events, &nev);
     if (rc != 0)
         return SMAMID_EINVAL;
-    return nev > max ? SMAMID_ENOSPACE : (int)nev;
+    return (int)nev;
+}
+
+unsigned smamid_unit_alarms_room(const struct smamid_unit_alarm_cfg *cfg)
+{
+    unsigned q, n = 0;
+
+    if (cfg == NULL)
+        return 0;
+    for (q = 0; q < SMAMID_AQ_COUNT; q++)
+        n += cfg->q[q].nlevels > 0;
+    return n;
 }
 
 uint8_t smamid_unit_alarms_level(const struct smamid_unit_alarms *ua)

@@ -24,6 +24,27 @@ if(SMAMID_HOST_FIT)
     smamid_test(multipos)
 endif()
 
+# The build-time limits (smamid/version.h) can be set by a firmware build that
+# compiles the sources itself: the alarm tests again, against the library's
+# own sources built with 6 levels and 8192-point series.
+file(GLOB SMAMID_LIB_SOURCES ${PROJECT_SOURCE_DIR}/libsmamid/*.c)
+list(FILTER SMAMID_LIB_SOURCES EXCLUDE REGEX "multipos\\.c$")
+add_executable(test_alarm_limits test_alarm.c ${SMAMID_LIB_SOURCES})
+target_include_directories(test_alarm_limits PRIVATE ${PROJECT_SOURCE_DIR}/include
+                           ${PROJECT_BINARY_DIR}/include)
+target_compile_definitions(test_alarm_limits PRIVATE SMAMID_ALARM_MAX_LEVELS=6
+                           SMAMID_SERIES_MAX_POINTS=8192u)
+target_link_libraries(test_alarm_limits PRIVATE PkgConfig::CMOCKA m
+                      $<BUILD_INTERFACE:smamid_warnings>)
+add_test(NAME alarm_limits COMMAND test_alarm_limits)
+set_tests_properties(alarm_limits PROPERTIES LABELS "unit" TIMEOUT 300)
+
+# The layout's arrows (README, Layout): programs -> host/ -> the library, no
+# header of another program's folder, no circle between a folder's modules.
+add_test(NAME layout_include_graph
+    COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/include-graph ${PROJECT_BINARY_DIR})
+set_tests_properties(layout_include_graph PROPERTIES LABELS "unit" TIMEOUT 60)
+
 # The installed package must be usable by a consumer with find_package and
 # with pkg-config, from a prefix that is not the build tree.
 if(NOT SMAMID_SANITIZE) # the consumer is built without the sanitizer runtime
@@ -54,6 +75,11 @@ if(SMAMID_BUILD_GATEWAY)
     target_link_libraries(test_gw_store PRIVATE smamid_gw PkgConfig::CMOCKA)
     add_test(NAME gw_store COMMAND test_gw_store)
     set_tests_properties(gw_store PROPERTIES LABELS "unit" TIMEOUT 120)
+    add_executable(test_gw_pipeline test_gw_pipeline.c)
+    target_link_libraries(test_gw_pipeline PRIVATE smamid_gw PkgConfig::CMOCKA m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME gw_pipeline COMMAND test_gw_pipeline)
+    set_tests_properties(gw_pipeline PROPERTIES LABELS "unit" TIMEOUT 120)
 endif()
 
 # The gateway end to end: Mosquitto, socat, the simulated units, the gateway and
@@ -76,11 +102,11 @@ if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
                 ${PROJECT_SOURCE_DIR}/gateway/smamid-gateway.service)
     set_tests_properties(systemd_unit PROPERTIES LABELS "unit" TIMEOUT 60)
     # 32-bit ARM (armhf): the gateway's own compile definitions give it a 64-bit
-    # time_t and off_t (gw_log.c does not build otherwise); compiled with the
+    # time_t and off_t (host_log.c does not build otherwise); compiled with the
     # cross compiler, as a Raspberry Pi build would be
     find_program(SMAMID_ARMHF_CC arm-linux-gnueabihf-gcc REQUIRED)
     add_test(NAME armhf_64bit_time
-        COMMAND sh -c "$0 -std=c99 -Wall -Wextra -Werror -D$<JOIN:$<TARGET_PROPERTY:smamid_gw,INTERFACE_COMPILE_DEFINITIONS>, -D> -I$1/gateway -I$1/include -c $1/gateway/gw_log.c -o armhf-gw_log.o"
+        COMMAND sh -c "$0 -std=c99 -Wall -Wextra -Werror -D$<JOIN:$<TARGET_PROPERTY:smamid_host,INTERFACE_COMPILE_DEFINITIONS>, -D> -I$1/host -I$1/include -c $1/host/host_log.c -o armhf-host_log.o"
                 ${SMAMID_ARMHF_CC} ${PROJECT_SOURCE_DIR})
     set_tests_properties(armhf_64bit_time PROPERTIES LABELS "unit" TIMEOUT 60)
     # the man pages render without a single groff warning

@@ -368,6 +368,32 @@ static void series_exact_line_and_window(void **state)
     assert_int_equal(smamid_series_init(&s, buf, 2, 1000), SMAMID_EINVAL);
 }
 
+/* The limits are the build's (smamid/version.h, or the compiler's -D: the
+ * alarm_limits test builds this file with 6 levels and 8192 points): a
+ * config with every level passes, one more fails; the longest series opens,
+ * one point more does not. */
+static void build_time_limits(void **state)
+{
+    static struct smamid_series_point big[SMAMID_SERIES_MAX_POINTS];
+    struct smamid_alarm_cfg c;
+    struct smamid_series s;
+    int k;
+
+    (void)state;
+    memset(&c, 0, sizeof(c));
+    c.nlevels = SMAMID_ALARM_MAX_LEVELS;
+    for (k = 0; k < SMAMID_ALARM_MAX_LEVELS; k++) {
+        c.level[k].raise = 1000 * (k + 1);
+        c.level[k].clear = 1000 * (k + 1) - 100;
+    }
+    assert_int_equal(smamid_alarm_check(&c), 0);
+    assert_int_equal(smamid_series_init(&s, big, SMAMID_SERIES_MAX_POINTS, 1000), 0);
+    assert_int_equal(smamid_series_init(&s, big, SMAMID_SERIES_MAX_POINTS + 1u, 1000),
+                     SMAMID_EINVAL);
+    print_message("alarm levels %d, series points %u\n", SMAMID_ALARM_MAX_LEVELS,
+                  (unsigned)SMAMID_SERIES_MAX_POINTS);
+}
+
 static void data_quality_values(void **state)
 {
     const int32_t level[3] = {0, 0, 1000000}, hit[3] = {300000, -200000, 1100000};
@@ -518,7 +544,7 @@ static void unit_quality_alarms(void **state)
 {
     struct smamid_unit_alarm_cfg c = unit_cfg();
     struct smamid_unit_alarms ua;
-    struct smamid_alarm_event ev[2];
+    struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
     struct smamid_alarm_input in;
     int64_t t;
     int n;
@@ -529,34 +555,41 @@ static void unit_quality_alarms(void **state)
     for (t = 0; t < 60000; t += 1000) {
         in = still_input(t, 0);
         in.online = 0;
-        assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, 2), 0);
+        assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, SMAMID_AQ_COUNT), 0);
     }
     in.time_ms = 60000;
-    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, 2), 1);
+    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, SMAMID_AQ_COUNT), 1);
     assert_int_equal(ev[0].quantity, SMAMID_AQ_OFFLINE);
     assert_int_equal(ev[0].to, 1);
     in = still_input(61000, 0);
-    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, 2), 1);
+    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, SMAMID_AQ_COUNT), 1);
     assert_int_equal(ev[0].quantity, SMAMID_AQ_OFFLINE);
     assert_int_equal(ev[0].to, 0);
     /* a blow: saturated and |a| 30 mg off at once, two events */
     in = still_input(62000, 0);
     in.saturated = 1;
     in.acc_ug[2] = 1030000;
-    n = smamid_unit_alarms_update(&ua, &c, &in, ev, 2);
+    n = smamid_unit_alarms_update(&ua, &c, &in, ev, SMAMID_AQ_COUNT);
     assert_int_equal(n, 2);
     assert_int_equal(ev[0].quantity, SMAMID_AQ_SATURATION);
     assert_int_equal(ev[1].quantity, SMAMID_AQ_NORM);
     assert_int_equal(ev[1].value, 30000);
-    /* too hot, and no room for the event: the level moves anyway */
+    /* too hot, and less room than one event per watched quantity: nothing
+     * moves (a level raised without its event would never be told); with the
+     * room, the same window raises it */
     in = still_input(63000, 0);
     in.temp_mdegc = 45000;
     in.saturated = 1;
     in.acc_ug[2] = 1030000;
-    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, 0), SMAMID_ENOSPACE);
+    assert_true(smamid_unit_alarms_room(&c) > 2 && smamid_unit_alarms_room(&c) <= SMAMID_AQ_COUNT);
+    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, smamid_unit_alarms_room(&c) - 1),
+                     SMAMID_ENOSPACE);
+    assert_int_equal(ua.st[SMAMID_AQ_TEMPERATURE].level, 0);
+    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, smamid_unit_alarms_room(&c)), 1);
+    assert_int_equal(ev[0].quantity, SMAMID_AQ_TEMPERATURE);
     assert_int_equal(ua.st[SMAMID_AQ_TEMPERATURE].level, 1);
     in.time_ms = 62999;
-    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, 2), SMAMID_EINVAL);
+    assert_int_equal(smamid_unit_alarms_update(&ua, &c, &in, ev, SMAMID_AQ_COUNT), SMAMID_EINVAL);
 }
 
 /* A window without a change (no angle from it) holds the change and velocity
@@ -678,6 +711,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(check_rejects_bad_configs),
+        cmocka_unit_test(build_time_limits),
         cmocka_unit_test(level_thresholds_and_hysteresis),
         cmocka_unit_test(escalation_and_deescalation_in_one_event),
         cmocka_unit_test(hold_times),

@@ -392,7 +392,8 @@ class Implausible(unittest.TestCase):
 
 
 class Operation(unittest.TestCase):
-    """SIGHUP reloads (an invalid file is refused, the old one kept); SIGTERM
+    """SIGHUP reloads (an invalid file is refused, the old one kept; a change
+    only a restart applies is refused by name; the rest applies); SIGTERM
     flushes, publishes offline and exits 0."""
 
     def test_reload_and_stop(self):
@@ -411,11 +412,47 @@ class Operation(unittest.TestCase):
             sysm.wait_for(lambda: len(sysm.tilts("A")) > n + 2, 10, "results after the refusal")
             self.assertIn("gateway.ini:2", sysm.log("gateway.log"))
 
+            # keys the running connection, topics and store are built on: each
+            # change is refused by its name, and results go on under the old file
+            fixed = [("[store] path", good.replace("outbox.sqlite", "other.sqlite")),
+                     ("[mqtt] uri", good.replace("uri = tcp://127.0.0.1:",
+                                                 "uri = tcp://localhost:")),
+                     ("[gateway] site", good.replace("site = e2e", "site = elsewhere"))]
+            for key, text in fixed:
+                with open(sysm.path("gateway.ini"), "w") as f:
+                    f.write(text)
+                sysm.procs["gateway"].send_signal(signal.SIGHUP)
+                sysm.wait_for(lambda: f"{key} changed" in sysm.log("gateway.log"), 10,
+                              f"the refusal of {key}")
+                n = len(sysm.tilts("A"))
+                sysm.wait_for(lambda: len(sysm.tilts("A")) > n + 2, 10, f"results after {key}")
+            self.assertFalse(os.path.exists(sysm.path("other.sqlite")))
+
+            # what reloads applies: the method, and the log level (under
+            # "warning" the next reload's notice is not written)
             with open(sysm.path("gateway.ini"), "w") as f:
-                f.write(good.replace("method = x", "method = triaxial"))
+                f.write(good.replace("method = x", "method = triaxial")
+                        .replace("[gateway]", "[gateway]\nlog_level = warning"))
             sysm.procs["gateway"].send_signal(signal.SIGHUP)
             sysm.wait_for(lambda: any(m["method"] == "triaxial" for m in sysm.tilts("A")), 15,
                           "results by the reloaded method")
+            # a second successful reload reuses the first configuration's memory:
+            # the MQTT client must not read it (it kept pointers into it once),
+            # so after it the broker goes away and the client must find it again
+            with open(sysm.path("gateway.ini"), "w") as f:
+                f.write(good.replace("method = x", "method = biaxial"))
+            sysm.procs["gateway"].send_signal(signal.SIGHUP)
+            sysm.wait_for(lambda: any(m["method"] == "biaxial" for m in sysm.tilts("A")), 15,
+                          "results after the second reload")
+            self.assertEqual(sysm.log("gateway.log").count("notice: reloading"), 1)
+            connects = sysm.log("gateway.log").count("mqtt: connected to")
+            sysm.stop("broker")
+            sysm.start_broker()
+            n = len(sysm.tilts("A"))
+            sysm.wait_for(lambda: len(sysm.tilts("A")) > n + 5, 40,
+                          "results through a new connection after two reloads")
+            # back at the default level: the reconnection is written again
+            self.assertGreater(sysm.log("gateway.log").count("mqtt: connected to"), connects)
             top = sysm.wait_for_every_seq("A", 30)  # nothing lost over the reloads
 
             self.assertEqual(sysm.stop("gateway"), 0)
@@ -816,7 +853,7 @@ class BadConfigs(unittest.TestCase):
     def test_table(self):
         import subprocess
         import tempfile
-        gw = os.path.join(BUILD, "gateway", "smamid-gateway")
+        gw = os.path.join(BUILD, "bin", "smamid-gateway")
         with tempfile.TemporaryDirectory() as d:
             for i, (text, line, what) in enumerate(self.CASES):
                 self.refused(gw, os.path.join(d, f"bad{i}.ini"), text, line, what)
@@ -832,7 +869,7 @@ class BadConfigs(unittest.TestCase):
         its file is the gateway's alone and not empty (issue 11, point 4)."""
         import subprocess
         import tempfile
-        gw = os.path.join(BUILD, "gateway", "smamid-gateway")
+        gw = os.path.join(BUILD, "bin", "smamid-gateway")
         with tempfile.TemporaryDirectory() as d:
             pw = {}
             for name, mode, text in (("ok", 0o600, "secret\n"), ("open", 0o644, "secret\n"),

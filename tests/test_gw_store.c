@@ -15,7 +15,7 @@
 #include <cmocka.h>
 #include <sqlite3.h>
 
-#include "gw_log.h"
+#include "host_log.h"
 #include "gw_store.h"
 
 static char dir[64], path[128];
@@ -27,7 +27,7 @@ static int setup(void **state)
     if (mkdtemp(dir) == NULL)
         return -1;
     snprintf(path, sizeof(path), "%s/outbox.sqlite", dir);
-    gw_log_open("test", 0, LOG_ERR);
+    host_log_open("test", 0, LOG_ERR);
     return 0;
 }
 

@@ -16,7 +16,7 @@ import time
 import unittest
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
-TOOL = os.path.join(BUILD, "gateway", "smamid")
+TOOL = os.path.join(BUILD, "bin", "smamid")
 SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples", "scenarios")
 # 460800 baud (an FTDI adapter's rate): at 8 times real time the unit's ring turns
 # every 125 ms, and one 125-register read must fit well within that
@@ -45,7 +45,7 @@ class Bus:
             time.sleep(0.05)
         self.log = open(self.path("sim.log"), "w")
         self.procs.append(subprocess.Popen(
-            [os.path.join(BUILD, "examples", "smamid-unit-sim"), "-d", self.path("unit"), "-p", "N",
+            [os.path.join(BUILD, "bin", "smamid-unit-sim"), "-d", self.path("unit"), "-p", "N",
              "-b", baud, "-t", str(factor), "-C", self.path("control"),
              self.path("scenario.scn")], stderr=self.log))
         self.started = time.monotonic()
@@ -320,7 +320,7 @@ class SixPosition(unittest.TestCase):
             with open(ini, "w") as f:
                 f.write(f"[bus a]\ndevice = {bus.path('master')}\n[unit u1]\nbus = a\n"
                         f"address = 1\ncalibration = {cal}\n")
-            r = subprocess.run([os.path.join(BUILD, "gateway", "smamid-gateway"),
+            r = subprocess.run([os.path.join(BUILD, "bin", "smamid-gateway"),
                                 "--check-config", "-c", ini], capture_output=True, text=True)
             self.assertEqual(r.returncode, 0, r.stderr)
             # and the unit reports it applied

@@ -20,6 +20,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "host_clock.h"
+#include "host_signal.h"
 #include "scenario.h"
 #include "unit.h"
 
@@ -45,17 +47,9 @@ struct bus {
     int nunits;
 };
 
-static double mono(void)
-{
-    struct timespec ts;
-
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
-}
-
 static double sim_time(const struct bus *b)
 {
-    return (mono() - b->t0) * b->factor;
+    return (host_mono() - b->t0) * b->factor;
 }
 
 static void sleep_s(double s)
@@ -423,7 +417,7 @@ static void serve(struct bus *b)
             if (r > 0) {
                 len += (int)r;
                 b->bytes_in += (unsigned long long)r;
-                last_byte = mono();
+                last_byte = host_mono();
             } else if (r < 0 && errno != EAGAIN && errno != EINTR) {
                 /* the other end of a pseudo-terminal went away: wait for it */
                 sleep_s(0.05);
@@ -433,7 +427,7 @@ static void serve(struct bus *b)
             int need = frame_length(buf, len);
 
             if (need == 0 || (need > 0 && len < need)) {
-                if (mono() - last_byte > gap + 0.05) {
+                if (host_mono() - last_byte > gap + 0.05) {
                     logmsg(b, "dropped %d bytes of an incomplete frame", len);
                     len = 0;
                 }
@@ -441,7 +435,7 @@ static void serve(struct bus *b)
             }
             if (need < 0) {
                 /* unknown function: the frame is whatever came before the gap */
-                if (mono() - last_byte <= gap + 0.01)
+                if (host_mono() - last_byte <= gap + 0.01)
                     break;
                 if (len >= 4 && crc_ok(buf, len) && unit_at(b, buf[0]) != NULL)
                     reply_exception(b, buf, len, MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
@@ -493,7 +487,6 @@ int main(int argc, char **argv)
     const char *device = NULL, *control = NULL;
     char parity = 'E', err[512], *end;
     int c, check = 0, i;
-    struct sigaction sa;
 
     b.baud = 19200;
     b.factor = 1;
@@ -577,12 +570,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "smamid-unit-sim: %s\n", modbus_strerror(errno));
         return 1;
     }
-    memset(&sa, 0, sizeof(sa));
-    sa.sa_handler = on_signal;
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
+    {
+        static const int sigs[] = {SIGINT, SIGTERM, 0};
 
-    b.t0 = mono();
+        host_catch_signals(on_signal, sigs);
+    }
+
+    b.t0 = host_mono();
     b.nunits = b.sc.nunits;
     for (i = 0; i < b.nunits; i++)
         unit_init(&b.unit[i], &b.sc.unit[i], 0);

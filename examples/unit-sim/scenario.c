@@ -2,9 +2,10 @@
 #define _POSIX_C_SOURCE 200809L
 #include "scenario.h"
 
-#include "gw_ini.h"
+#include "host_ini.h"
 
 #include <errno.h>
+#include <stddef.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,41 +15,19 @@
 struct parse {
     struct scenario *sc;
     struct unit_spec *cur;
-    struct gw_ini *ini;
+    struct host_ini *ini;
 };
 
 /* the first error only, as "FILE:LINE: message"; 0 for inih */
-#define fail(p, ...) gw_ini_fail((p)->ini, __VA_ARGS__)
+#define fail(p, ...) host_ini_fail((p)->ini, __VA_ARGS__)
 
-/* Parse exactly n numbers (n_opt more optional); "-" stands for a negative value
- * where allowed. Returns how many were read, or -1. */
+/* Exactly n numbers (n_opt more optional); "-" stands for "until the end"
+ * (-1) where a time is asked. Returns how many were read, or -1. */
 static int numbers(const char *s, double *out, int n, int n_opt)
 {
-    int k = 0;
-    char *end;
+    static const double until_end = -1;
 
-    while (*s != '\0') {
-        while (*s == ' ' || *s == '\t')
-            s++;
-        if (*s == '\0')
-            break;
-        if (k == n + n_opt)
-            return -1;
-        if (s[0] == '-' && (s[1] == '\0' || s[1] == ' ' || s[1] == '\t')) {
-            out[k++] = -1; /* "until the end" */
-            s++;
-            continue;
-        }
-        errno = 0;
-        out[k] = strtod(s, &end);
-        if (end == s || errno != 0 || !isfinite(out[k]))
-            return -1;
-        if (*end != '\0' && *end != ' ' && *end != '\t')
-            return -1;
-        k++;
-        s = end;
-    }
-    return k >= n ? k : -1;
+    return host_parse_numbers(s, out, n, n_opt, &until_end);
 }
 
 static int in_range(double v, double lo, double hi)
@@ -106,12 +85,102 @@ static int orientation_ok(struct parse *p, double pitch, double roll, const char
     return 1;
 }
 
-static int handler(struct gw_ini *ini, const char *section, const char *name, const char *value)
+/* The keys that are numbers into a unit's fields: one line each. A value
+ * is n blank-separated numbers, each within its [lo, hi] (and an integer, or
+ * one of `only`, where asked); the message says what was expected. */
+enum field_type { F_DOUBLE, F_U16 };
+
+struct number_key {
+    const char *key;
+    int n;
+    enum field_type type;
+    size_t off;
+    double lo[6], hi[6];
+    int integer;
+    double only[3]; /* the values allowed, when not 0 */
+    const char *expect;
+};
+
+#define D3(lo, hi) {lo, lo, lo}, {hi, hi, hi}
+#define D6(lo, hi) {lo, lo, lo, lo, lo, lo}, {hi, hi, hi, hi, hi, hi}
+#define AT(f) offsetof(struct unit_spec, f)
+static const struct number_key number_keys[] = {
+    {"bias_mg", 3, F_DOUBLE, AT(bias_mg), D3(-500, 500), 0, {0}, "three numbers within -500..500"},
+    {"scale_ppm", 3, F_DOUBLE, AT(scale_ppm), D3(-100000, 100000), 0, {0},
+     "three numbers within -100000..100000"},
+    {"bias_tc_mg_per_c", 3, F_DOUBLE, AT(bias_tc_mg_per_c), D3(-50, 50), 0, {0},
+     "three numbers within -50..50"},
+    {"scale_tc_ppm_per_c", 3, F_DOUBLE, AT(scale_tc_ppm_per_c), D3(-10000, 10000), 0, {0},
+     "three numbers within -10000..10000"},
+    {"cross_ppm", 6, F_DOUBLE, AT(cross_ppm), D6(-100000, 100000), 0, {0},
+     "six numbers XY XZ YX YZ ZX ZY, each within -100000..100000"},
+    {"mount_gon", 3, F_DOUBLE, AT(mount_gon), {-200, -20, -20}, {200, 20, 20}, 0, {0},
+     "YAW (±200) PITCH ROLL (±20) in gon"},
+    {"sensitivity", 3, F_U16, AT(sens_lsb_per_g), D3(974, 1074), 1, {0},
+     "three integers 974..1074 (LSb/g at ±2 g)"},
+    {"noise_mg", 1, F_DOUBLE, AT(noise_mg), {0}, {100}, 0, {0}, "0..100"},
+    {"map_version", 1, F_U16, AT(map_version), {1}, {65535}, 1, {0}, "1..65535"},
+    {"temp_ref_c", 1, F_DOUBLE, AT(temp_ref_c), {-40}, {85}, 0, {0}, "−40..85 °C"},
+    {"sample_rate_hz", 1, F_U16, AT(sample_rate_hz), {40}, {640}, 1, {40, 160, 640},
+     "40, 160 or 640"},
+    {"full_scale_g", 1, F_U16, AT(full_scale_g), {2}, {6}, 1, {2, 6}, "2 or 6"},
+    {"window_samples", 1, F_U16, AT(window_samples), {2}, {65535}, 1, {0},
+     "an integer 2..65535"},
+};
+#undef D3
+#undef D6
+#undef AT
+
+static int allowed(const struct number_key *k, int i, double v)
+{
+    size_t j;
+
+    if (!in_range(v, k->lo[i], k->hi[i]) || (k->integer && v != floor(v)))
+        return 0;
+    if (k->only[0] == 0)
+        return 1;
+    for (j = 0; j < sizeof(k->only) / sizeof(k->only[0]); j++)
+        if (v == k->only[j])
+            return 1;
+    return 0;
+}
+
+/* 1 taken, 0 a bad value (reported), -1 not one of these keys. */
+static int number_key(struct parse *p, struct unit_spec *u, const char *name, const char *value)
+{
+    size_t k;
+    double v[6];
+    int i;
+
+    for (k = 0; k < sizeof(number_keys) / sizeof(number_keys[0]); k++) {
+        const struct number_key *nk = &number_keys[k];
+
+        if (strcmp(name, nk->key) != 0)
+            continue;
+        if (numbers(value, v, nk->n, 0) != nk->n)
+            return fail(p, "%s = %s: expected %s", name, value, nk->expect);
+        for (i = 0; i < nk->n; i++)
+            if (!allowed(nk, i, v[i]))
+                return fail(p, "%s = %s: expected %s", name, value, nk->expect);
+        for (i = 0; i < nk->n; i++) {
+            char *f = (char *)u + nk->off;
+
+            if (nk->type == F_DOUBLE)
+                ((double *)(void *)f)[i] = v[i];
+            else
+                ((uint16_t *)(void *)f)[i] = (uint16_t)v[i];
+        }
+        return 1;
+    }
+    return -1;
+}
+
+static int handler(struct host_ini *ini, const char *section, const char *name, const char *value)
 {
     struct parse *p = ini->user;
     struct unit_spec *u;
     double v[8];
-    int i, n;
+    int i, n, rc;
 
     p->ini = ini;
     if (strncmp(section, "unit ", 5) != 0)
@@ -134,37 +203,9 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
     }
     u = p->cur;
 
-#define VEC3(key, field, lo, hi)                                                                 \
-    if (strcmp(name, key) == 0) {                                                                \
-        if (numbers(value, v, 3, 0) != 3 || !in_range(v[0], lo, hi) || !in_range(v[1], lo, hi) || \
-            !in_range(v[2], lo, hi))                                                             \
-            return fail(p, "%s = %s: expected three numbers within " #lo ".." #hi, name, value); \
-        for (i = 0; i < 3; i++)                                                                  \
-            u->field[i] = v[i];                                                                  \
-        return 1;                                                                                \
-    }
-    VEC3("bias_mg", bias_mg, -500, 500)
-    VEC3("scale_ppm", scale_ppm, -100000, 100000)
-    VEC3("bias_tc_mg_per_c", bias_tc_mg_per_c, -50, 50)
-    VEC3("scale_tc_ppm_per_c", scale_tc_ppm_per_c, -10000, 10000)
-    if (strcmp(name, "cross_ppm") == 0) {
-        if (numbers(value, v, 6, 0) != 6)
-            return fail(p, "cross_ppm = %s: expected six numbers XY XZ YX YZ ZX ZY", value);
-        for (i = 0; i < 6; i++) {
-            if (!in_range(v[i], -100000, 100000))
-                return fail(p, "cross_ppm = %s: each within -100000..100000", value);
-            u->cross_ppm[i] = v[i];
-        }
-        return 1;
-    }
-    if (strcmp(name, "mount_gon") == 0) {
-        if (numbers(value, v, 3, 0) != 3 || !in_range(v[0], -200, 200) ||
-            !in_range(v[1], -20, 20) || !in_range(v[2], -20, 20))
-            return fail(p, "mount_gon = %s: expected YAW (±200) PITCH ROLL (±20) in gon", value);
-        for (i = 0; i < 3; i++)
-            u->mount_gon[i] = v[i];
-        return 1;
-    }
+    rc = number_key(p, u, name, value);
+    if (rc >= 0)
+        return rc;
     if (strcmp(name, "warmup") == 0) {
         if (numbers(value, v, 2, 0) != 2 || !in_range(v[0], -20, 20) || !(v[1] > 0))
             return fail(p, "warmup = %s: expected DELTA_C (±20) TAU_S (> 0)", value);
@@ -179,57 +220,10 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
         u->settle_tau_s = v[1];
         return 1;
     }
-    if (strcmp(name, "sensitivity") == 0) {
-        if (numbers(value, v, 3, 0) != 3)
-            return fail(p, "%s = %s: expected three sensitivities in LSb/g", name, value);
-        for (i = 0; i < 3; i++) {
-            if (!in_range(v[i], 974, 1074) || v[i] != floor(v[i]))
-                return fail(p, "%s = %s: each must be an integer 974..1074 (LSb/g at ±2 g)", name,
-                            value);
-            u->sens_lsb_per_g[i] = (uint16_t)v[i];
-        }
-        return 1;
-    }
     if (strcmp(name, "name") == 0) {
         if (strlen(value) == 0 || strlen(value) >= sizeof(u->name))
             return fail(p, "name = %s: 1..31 characters", value);
         snprintf(u->name, sizeof(u->name), "%s", value);
-        return 1;
-    }
-    if (strcmp(name, "noise_mg") == 0) {
-        if (numbers(value, v, 1, 0) != 1 || !in_range(v[0], 0, 100))
-            return fail(p, "noise_mg = %s: expected 0..100", value);
-        u->noise_mg = v[0];
-        return 1;
-    }
-    if (strcmp(name, "map_version") == 0) {
-        if (numbers(value, v, 1, 0) != 1 || !in_range(v[0], 1, 65535) || v[0] != floor(v[0]))
-            return fail(p, "map_version = %s: expected 1..65535", value);
-        u->map_version = (uint16_t)v[0];
-        return 1;
-    }
-    if (strcmp(name, "temp_ref_c") == 0) {
-        if (numbers(value, v, 1, 0) != 1 || !in_range(v[0], -40, 85))
-            return fail(p, "temp_ref_c = %s: expected −40..85 °C", value);
-        u->temp_ref_c = v[0];
-        return 1;
-    }
-    if (strcmp(name, "sample_rate_hz") == 0) {
-        if (numbers(value, v, 1, 0) != 1 || (v[0] != 40 && v[0] != 160 && v[0] != 640))
-            return fail(p, "sample_rate_hz = %s: expected 40, 160 or 640", value);
-        u->sample_rate_hz = (uint16_t)v[0];
-        return 1;
-    }
-    if (strcmp(name, "full_scale_g") == 0) {
-        if (numbers(value, v, 1, 0) != 1 || (v[0] != 2 && v[0] != 6))
-            return fail(p, "full_scale_g = %s: expected 2 or 6", value);
-        u->full_scale_g = (uint16_t)v[0];
-        return 1;
-    }
-    if (strcmp(name, "window_samples") == 0) {
-        if (numbers(value, v, 1, 0) != 1 || !in_range(v[0], 2, 65535) || v[0] != floor(v[0]))
-            return fail(p, "window_samples = %s: expected an integer 2..65535", value);
-        u->window_samples = (uint16_t)v[0];
         return 1;
     }
     if (strcmp(name, "start") == 0) {
@@ -379,7 +373,7 @@ int scenario_load(const char *path, struct scenario *sc, char *err, size_t errle
     memset(sc, 0, sizeof(*sc));
     memset(&p, 0, sizeof(p));
     p.sc = sc;
-    if (gw_ini_parse(path, handler, &p, err, errlen) != 0)
+    if (host_ini_parse(path, handler, &p, err, errlen) != 0)
         return -1;
     if (sc->nunits == 0) {
         snprintf(err, errlen, "%s: no [unit ADDRESS] section", path);

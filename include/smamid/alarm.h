@@ -24,11 +24,19 @@
 
 #include <stdint.h>
 
+#include "smamid/version.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-#define SMAMID_ALARM_MAX_LEVELS 4
+/** Levels per quantity: SMAMID_CONFIG_ALARM_MAX_LEVELS (smamid/version.h) unless defined. */
+#ifndef SMAMID_ALARM_MAX_LEVELS
+#define SMAMID_ALARM_MAX_LEVELS SMAMID_CONFIG_ALARM_MAX_LEVELS
+#endif
+#if SMAMID_ALARM_MAX_LEVELS < 1 || SMAMID_ALARM_MAX_LEVELS > 15
+#error "SMAMID_ALARM_MAX_LEVELS: 1 to 15"
+#endif
 
 /** Compare |value| with the thresholds (a tilt change either way). */
 #define SMAMID_ALARM_ABS 1u
@@ -108,7 +116,13 @@ struct smamid_series {
     uint16_t cap, head, n; /**< head: index of the oldest point */
 };
 
-#define SMAMID_SERIES_MAX_POINTS 4096u
+/** The longest series: SMAMID_CONFIG_SERIES_MAX_POINTS (smamid/version.h) unless defined. */
+#ifndef SMAMID_SERIES_MAX_POINTS
+#define SMAMID_SERIES_MAX_POINTS SMAMID_CONFIG_SERIES_MAX_POINTS
+#endif
+#if SMAMID_SERIES_MAX_POINTS < 3 || SMAMID_SERIES_MAX_POINTS > 65535
+#error "SMAMID_SERIES_MAX_POINTS: 3 to 65535 (cap is 16 bits)"
+#endif
 #define SMAMID_SERIES_MAX_WINDOW_MS 2147483647u
 
 /**
@@ -250,15 +264,20 @@ int smamid_unit_alarms_init(struct smamid_unit_alarms *ua, const struct smamid_u
 /**
  * @brief Evaluate every watched quantity on one window (or one missed poll,
  *        online = 0).
- * @param[out] events room for max events; one per quantity at most
+ * @param[out] events room for max events; one per watched quantity at most,
+ *            so max ≥ smamid_unit_alarms_room(cfg) (SMAMID_AQ_COUNT always is)
  * @return the number of events written (0..SMAMID_AQ_COUNT), or SMAMID_ENULL,
- *         SMAMID_EINVAL (time before the last update), SMAMID_ENOSPACE (more
- *         transitions than max: the levels moved anyway; the first max are written)
+ *         SMAMID_EINVAL (time before the last update), SMAMID_ENOSPACE (max
+ *         below smamid_unit_alarms_room(cfg)). On an error nothing changes: no
+ *         level moves without its event.
  */
 int smamid_unit_alarms_update(struct smamid_unit_alarms *ua,
                               const struct smamid_unit_alarm_cfg *cfg,
                               const struct smamid_alarm_input *in,
                               struct smamid_alarm_event *events, unsigned max);
+
+/** @brief The room smamid_unit_alarms_update needs: one event per watched quantity. */
+unsigned smamid_unit_alarms_room(const struct smamid_unit_alarm_cfg *cfg);
 
 /** @brief The highest current level over every quantity. */
 uint8_t smamid_unit_alarms_level(const struct smamid_unit_alarms *ua);

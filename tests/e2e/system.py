@@ -105,7 +105,7 @@ class System:
     def start_units(self):
         self.sim_started = time.monotonic()
         self.sim_started_wall = time.time()
-        self._spawn("sim", [os.path.join(self.build, "examples", "smamid-unit-sim"),
+        self._spawn("sim", [os.path.join(self.build, "bin", "smamid-unit-sim"),
                             "-d", self.path("unit"), "-p", "N", "-t", str(self.factor), "-v",
                             self.path("scenario.scn")], "sim.log")
 
@@ -115,7 +115,7 @@ class System:
     def start_gateway(self):
         # CI runs as root; the gateway refuses root unless told
         root = ["--allow-root"] if os.geteuid() == 0 else []
-        self._spawn("gateway", [os.path.join(self.build, "gateway", "smamid-gateway"),
+        self._spawn("gateway", [os.path.join(self.build, "bin", "smamid-gateway"),
                                 "-c", self.path("gateway.ini"), *root], "gateway.log")
 
     def start_subscriber(self):

@@ -16,15 +16,16 @@ target_link_libraries(fuzz_regmap PRIVATE smamid::smamid)
 smamid_fuzz(config)
 target_link_libraries(fuzz_config PRIVATE smamid_gw)
 smamid_fuzz(calfile)
-target_link_libraries(fuzz_calfile PRIVATE smamid_gw)
+target_link_libraries(fuzz_calfile PRIVATE smamid_host)
 
-smamid_fuzz(recording ${PROJECT_SOURCE_DIR}/gateway/tool_series.c
-            ${PROJECT_SOURCE_DIR}/gateway/tool_still.c)
-target_link_libraries(fuzz_recording PRIVATE smamid_gw)
+smamid_fuzz(recording ${PROJECT_SOURCE_DIR}/tools/smamid/tool_series.c
+            ${PROJECT_SOURCE_DIR}/tools/smamid/tool_still.c)
+target_include_directories(fuzz_recording PRIVATE ${PROJECT_SOURCE_DIR}/tools/smamid)
+target_link_libraries(fuzz_recording PRIVATE smamid_host)
 
 smamid_fuzz(scenario ${PROJECT_SOURCE_DIR}/examples/unit-sim/scenario.c)
 target_include_directories(fuzz_scenario PRIVATE ${PROJECT_SOURCE_DIR}/examples/unit-sim)
-target_link_libraries(fuzz_scenario PRIVATE smamid_ini m)
+target_link_libraries(fuzz_scenario PRIVATE smamid_host)
 
 smamid_fuzz(reply)
 target_link_libraries(fuzz_reply PRIVATE smamid_gw)

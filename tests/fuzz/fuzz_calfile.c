@@ -5,7 +5,7 @@
 #include <stdlib.h>
 
 #include "fuzz_file.h"
-#include "gw_config.h"
+#include "host_calfile.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -14,7 +14,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     struct smamid_cal cal;
     char err[1024];
 
-    if (gw_calfile_load(fuzz_file(data, size), &cal, err, sizeof(err)) == 0 &&
+    if (host_calfile_load(fuzz_file(data, size), &cal, err, sizeof(err)) == 0 &&
         smamid_cal_check(&cal) != 0)
         abort();
     return 0;

@@ -9,7 +9,7 @@
 #include <cjson/cJSON.h>
 
 #include "gw_command.h"
-#include "gw_log.h"
+#include "host_log.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -23,7 +23,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     int i, n, touched = 0;
 
     if (cfg.nunits == 0) {
-        gw_log_open("fuzz", 0, LOG_EMERG); /* quiet */
+        host_log_open("fuzz", 0, LOG_EMERG); /* quiet */
         strcpy(cfg.site, "site");
         strcpy(cfg.id, "gw1");
         for (i = 0; i < 3; i++)

@@ -10,8 +10,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "gw_gateway.h"
-#include "gw_modbus.h"
+#include "gw_poll.h"
+#include "host_modbus.h"
 #include "smamid/smamid.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -28,7 +28,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint16_t regs[SMAMID_IREG_RING_COUNT];
     uint8_t req[6];
     int k, detail = 0, other, len;
-    enum gw_io_result r;
+    enum host_io_result r;
 
     if (size < 1)
         return 0;
@@ -45,18 +45,18 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         uint8_t *rsp = malloc(len ? (size_t)len : 1u);
 
         memcpy(rsp, data + 1, (size_t)len);
-        r = gw_reply_check(req, asks[k].n, rsp, len, regs, &detail, &other);
-        if (r == GW_IO_OK &&
+        r = host_reply_check(req, asks[k].n, rsp, len, regs, &detail, &other);
+        if (r == HOST_IO_OK &&
             (rsp[0] != req[0] || (rsp[1] != asks[k].fn) ||
              smamid_crc16_modbus(rsp, (size_t)(asks[k].fn == 16 ? 6 : 3 + 2 * asks[k].n)) !=
                  (uint16_t)(rsp[asks[k].fn == 16 ? 6 : 3 + 2 * asks[k].n] |
                             rsp[asks[k].fn == 16 ? 7 : 4 + 2 * asks[k].n] << 8)))
             abort(); /* accepted what is not a good reply from the unit asked */
-        if (other >= 0 && (r != GW_IO_PROTOCOL || other == req[0]))
+        if (other >= 0 && (r != HOST_IO_PROTOCOL || other == req[0]))
             abort();
         free(rsp);
     }
-    if (r == GW_IO_OK && k == 0) {
+    if (r == HOST_IO_OK && k == 0) {
         struct smamid_reg_window w;
         uint32_t steps[3], sigma[3];
         uint16_t sens[3] = {1024, 1024, 1024};
@@ -64,25 +64,25 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
         if (smamid_reg_window_decode(regs, SMAMID_IREG_WINDOW_COUNT, &w) == 0 &&
             !gw_window_implausible(2, &w, why, sizeof(why))) {
-            gw_steps_of(sens, steps);
-            gw_window_sigma(&w, steps, sigma);
+            host_steps_of(sens, steps);
+            host_window_sigma(&w, steps, sigma);
         }
     }
-    if (r == GW_IO_OK && k == 1) {
+    if (r == HOST_IO_OK && k == 1) {
         struct smamid_reg_identity id;
 
         if (smamid_reg_identity_decode(regs, SMAMID_IREG_IDENTITY_COUNT, &id) == 0) {
             uint32_t steps[3];
 
-            gw_steps_of(id.sens_lsb_per_g, steps);
+            host_steps_of(id.sens_lsb_per_g, steps);
         }
     }
-    if (r == GW_IO_OK && k == 2) {
+    if (r == HOST_IO_OK && k == 2) {
         struct smamid_reg_ring_header h;
         int16_t samples[SMAMID_RING_SAMPLES][3];
 
         smamid_reg_ring_decode(regs, SMAMID_IREG_RING_COUNT, &h, samples);
     }
-    (void)gw_io_name(r);
+    (void)host_io_name(r);
     return 0;
 }

@@ -9,31 +9,31 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "gw_config.h"
-#include "gw_ini.h"
+#include "host_calfile.h"
+#include "host_ini.h"
 
 struct calparse {
     struct smamid_cal cal;
     int have_format, have_bias, have_scale;
 };
 
-static int vec3_i32(struct gw_ini *ini, const char *name, const char *value, int32_t out[3])
+static int vec3_i32(struct host_ini *ini, const char *name, const char *value, int32_t out[3])
 {
     double v[3];
     int i;
 
-    if (gw_parse_doubles(value, v, 3) != 0)
-        return gw_ini_fail(ini, "%s = %s: three numbers", name, value);
+    if (host_parse_doubles(value, v, 3) != 0)
+        return host_ini_fail(ini, "%s = %s: three numbers", name, value);
     for (i = 0; i < 3; i++) {
         if (!(fabs(v[i]) < 2e9) || v[i] != floor(v[i]))
-            return gw_ini_fail(ini, "%s = %s: three integers within ±2e9", name, value);
+            return host_ini_fail(ini, "%s = %s: three integers within ±2e9", name, value);
         out[i] = (int32_t)v[i];
     }
     return 1;
 }
 
 /* One of the four per-axis fields, for x, y and z. */
-static int axis_field(struct gw_ini *ini, struct smamid_cal *c, int field, const char *name,
+static int axis_field(struct host_ini *ini, struct smamid_cal *c, int field, const char *name,
                       const char *value)
 {
     int32_t v[3];
@@ -56,7 +56,7 @@ static int axis_field(struct gw_ini *ini, struct smamid_cal *c, int field, const
     return 1;
 }
 
-static int handler(struct gw_ini *ini, const char *section, const char *name, const char *value)
+static int handler(struct host_ini *ini, const char *section, const char *name, const char *value)
 {
     struct calparse *p = ini->user;
     struct smamid_cal *c = &p->cal;
@@ -64,25 +64,25 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
     int i, j;
 
     if (strcmp(section, "calibration") != 0)
-        return gw_ini_fail(ini, "[%s]: expected [calibration]", section);
+        return host_ini_fail(ini, "[%s]: expected [calibration]", section);
     if (strcmp(name, "format") == 0) {
         if (strcmp(value, "1") != 0)
-            return gw_ini_fail(ini, "format = %s: this gateway reads format 1", value);
+            return host_ini_fail(ini, "format = %s: this gateway reads format 1", value);
         p->have_format = 1;
         return 1;
     }
     if (strcmp(name, "unit") == 0 || strcmp(name, "created") == 0 || strcmp(name, "method") == 0)
         return 1; /* informative */
     if (strcmp(name, "ref_temp_c") == 0) {
-        if (gw_parse_double(value, -200, 200, &v[0]) != 0)
-            return gw_ini_fail(ini, "ref_temp_c = %s: °C, −200..200", value);
+        if (host_parse_double(value, -200, 200, &v[0]) != 0)
+            return host_ini_fail(ini, "ref_temp_c = %s: °C, −200..200", value);
         c->ref_temp_mdegc = (int32_t)lround(v[0] * 1000);
         return 1;
     }
     if (strcmp(name, "temp_range_c") == 0) {
-        if (gw_parse_doubles(value, v, 2) != 0 || !(v[0] <= v[1]) || fabs(v[0]) > 200 ||
+        if (host_parse_doubles(value, v, 2) != 0 || !(v[0] <= v[1]) || fabs(v[0]) > 200 ||
             fabs(v[1]) > 200)
-            return gw_ini_fail(ini, "temp_range_c = %s: MIN MAX in °C, MIN ≤ MAX", value);
+            return host_ini_fail(ini, "temp_range_c = %s: MIN MAX in °C, MIN ≤ MAX", value);
         c->temp_min_mdegc = (int32_t)lround(v[0] * 1000);
         c->temp_max_mdegc = (int32_t)lround(v[1] * 1000);
         return 1;
@@ -104,31 +104,31 @@ static int handler(struct gw_ini *ini, const char *section, const char *name, co
         return axis_field(ini, c, 3, name, value);
     }
     if (strcmp(name, "cross") == 0) {
-        if (gw_parse_doubles(value, v, 9) != 0)
-            return gw_ini_fail(ini, "cross = %s: nine numbers, row-major", value);
+        if (host_parse_doubles(value, v, 9) != 0)
+            return host_ini_fail(ini, "cross = %s: nine numbers, row-major", value);
         for (i = 0; i < 3; i++)
             for (j = 0; j < 3; j++) {
                 if (!(fabs(v[3 * i + j]) < 1.9))
-                    return gw_ini_fail(ini, "cross = %s: entries within ±1.9", value);
+                    return host_ini_fail(ini, "cross = %s: entries within ±1.9", value);
                 c->cross_q30[i][j] = (int32_t)lround(v[3 * i + j] * SMAMID_Q30_ONE);
             }
         c->flags |= SMAMID_CAL_HAS_CROSS;
         return 1;
     }
-    return gw_ini_fail(ini,
-                       "unknown key \"%s\" (format, unit, ref_temp_c, temp_range_c, bias_ug, "
-                       "scale_ppb, bias_tc_ng_per_c, scale_tc_ppb_per_c, cross)",
-                       name);
+    return host_ini_fail(ini,
+                         "unknown key \"%s\" (format, unit, ref_temp_c, temp_range_c, bias_ug, "
+                         "scale_ppb, bias_tc_ng_per_c, scale_tc_ppb_per_c, cross)",
+                         name);
 }
 
-int gw_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t errlen)
+int host_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t errlen)
 {
     struct calparse p;
     int rc;
 
     memset(&p, 0, sizeof(p));
     smamid_cal_identity(&p.cal);
-    if (gw_ini_parse(path, handler, &p, err, errlen) != 0)
+    if (host_ini_parse(path, handler, &p, err, errlen) != 0)
         return -1;
     if (!p.have_format || !p.have_bias || !p.have_scale) {
         snprintf(err, errlen, "%s: format, bias_ug and scale_ppb are required", path);
@@ -145,10 +145,10 @@ int gw_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_t 
     return 0;
 }
 
-int gw_calfile_write(const char *path, const struct smamid_cal *cal, const char *unit,
-                     const char *method, char *err, size_t errlen)
+int host_calfile_write(const char *path, const struct smamid_cal *cal, const char *unit,
+                       const char *method, char *err, size_t errlen)
 {
-    char tmp[GW_PATH_MAX + 8], when[32];
+    char tmp[HOST_PATH_MAX + 8], when[32];
     time_t now = time(NULL);
     struct tm tm;
     FILE *f;

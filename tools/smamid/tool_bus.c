@@ -8,8 +8,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "gw_gateway.h"
-#include "gw_ini.h"
+#include "host_ini.h"
 #include "tool.h"
 
 /* --- scan ----------------------------------------------------------------------- */
@@ -26,22 +25,22 @@ static void print_identity(int address, const struct smamid_reg_identity *id)
 
 /* Probe one address: 1 a smamid unit (printed), 0 nothing, -1 garbled (a late
  * reply, perhaps the previous address's), -2 the port failed. */
-static int probe(struct gw_port *port, struct tool_bus *b, int a)
+static int probe(struct host_port *port, struct tool_bus *b, int a)
 {
     uint16_t regs[2];
     struct smamid_reg_identity id;
     int detail, rc;
-    enum gw_io_result r = gw_port_read_input(port, a, SMAMID_IREG_IDENTITY, 2, regs, &detail);
+    enum host_io_result r = host_port_read_input(port, a, SMAMID_IREG_IDENTITY, 2, regs, &detail);
 
-    if (r == GW_IO_PORT)
+    if (r == HOST_IO_PORT)
         return -2;
-    if (r == GW_IO_TIMEOUT)
+    if (r == HOST_IO_TIMEOUT)
         return 0;
-    if (r != GW_IO_OK)
+    if (r != HOST_IO_OK)
         return -1;
     tool_progress_end();
     /* the 16-register identity takes longer on the wire than the probe: the
-     * port's deadline allows for each reply's own length (gw_modbus.c) */
+     * port's deadline allows for each reply's own length (host_modbus.c) */
     rc = tool_identity(port, b, a, &id, 1);
     if (rc == TOOL_OK) {
         print_identity(a, &id);
@@ -58,8 +57,8 @@ static int probe(struct gw_port *port, struct tool_bus *b, int a)
 /* One pass over the addresses at one baud rate; returns units found or -1. */
 static int scan_once(struct tool_bus *b, int first, int last, int timeout_ms, int *ret_exit)
 {
-    struct gw_port *port;
-    double t0 = tool_mono();
+    struct host_port *port;
+    double t0 = host_mono();
     int a, found = 0, rc = 0, nsus = 0;
     int suspect[2 * 247];
 
@@ -88,7 +87,7 @@ static int scan_once(struct tool_bus *b, int first, int last, int timeout_ms, in
     if (rc != -2 && nsus > 0) {
         int i;
 
-        gw_port_close(port);
+        host_port_close(port);
         b->cfg.response_timeout_ms = 10 * timeout_ms;
         port = tool_open(b, ret_exit);
         for (i = 0; port != NULL && i < nsus; i++) {
@@ -102,12 +101,12 @@ static int scan_once(struct tool_bus *b, int first, int last, int timeout_ms, in
     }
     if (port == NULL || rc == -2) {
         fprintf(stderr, "smamid: %s: port error during the scan\n", b->cfg.device);
-        gw_port_close(port);
+        host_port_close(port);
         *ret_exit = TOOL_FAILED;
         return -1;
     }
-    gw_port_close(port);
-    printf("%d unit(s) at %d baud, %.1f s\n", found, b->cfg.baud, tool_mono() - t0);
+    host_port_close(port);
+    printf("%d unit(s) at %d baud, %.1f s\n", found, b->cfg.baud, host_mono() - t0);
     return found;
 }
 
@@ -139,7 +138,7 @@ int tool_scan(int argc, char **argv)
         if (c == 'a') {
             all = 1;
         } else if ((c == 'f' || c == 'l') &&
-                   gw_parse_long(optarg, 1, 247, c == 'f' ? &first : &last) == 0) {
+                   host_parse_long(optarg, 1, 247, c == 'f' ? &first : &last) == 0) {
             continue;
         } else if (c == 'h') {
             printf("usage: smamid scan --port DEV [--baud N] [--all-bauds] [options]\n"
@@ -194,8 +193,8 @@ static void show_window(const struct smamid_reg_window *w, const struct smamid_r
 
     smamid_cal_prepare(cal, w->temp_mdegc, &prep);
     smamid_cal_apply(&prep, w->mean_ug, cal_ug);
-    gw_steps_of(id->sens_lsb_per_g, step);
-    gw_window_sigma(w, step, acc.sigma_ug_q8);
+    host_steps_of(id->sens_lsb_per_g, step);
+    host_window_sigma(w, step, acc.sigma_ug_q8);
     for (i = 0; i < 3; i++) {
         double std = w->std_ug_q8[i] / 256.0;
 
@@ -254,7 +253,7 @@ int tool_read(int argc, char **argv)
     struct tool_bus b;
     struct smamid_reg_identity id;
     struct smamid_cal cal;
-    struct gw_port *port;
+    struct host_port *port;
     uint32_t last_seq = 0;
     long count = 0, shown = 0;
     int c, ex, has_cal = 0, tty = isatty(STDOUT_FILENO);
@@ -270,12 +269,12 @@ int tool_read(int argc, char **argv)
         if (rc > 0)
             continue;
         if (c == 'c') {
-            if (gw_calfile_load(optarg, &cal, err, sizeof(err)) != 0) {
+            if (host_calfile_load(optarg, &cal, err, sizeof(err)) != 0) {
                 fprintf(stderr, "smamid read: %s\n", err);
                 return TOOL_USAGE;
             }
             has_cal = 1;
-        } else if (c == 'n' && gw_parse_long(optarg, 1, 100000000, &count) == 0) {
+        } else if (c == 'n' && host_parse_long(optarg, 1, 100000000, &count) == 0) {
             continue;
         } else if (c == 'h') {
             printf("usage: smamid read --port DEV --unit N [--cal FILE] [--count N]\n"
@@ -302,17 +301,17 @@ int tool_read(int argc, char **argv)
     while (ex == TOOL_OK && !tool_stop && (count == 0 || shown < count)) {
         uint16_t regs[SMAMID_IREG_WINDOW_COUNT];
         struct smamid_reg_window w;
-        enum gw_io_result r;
+        enum host_io_result r;
         int detail;
 
-        r = gw_port_read_input(port, b.unit, SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT, regs,
-                               &detail);
-        if (r == GW_IO_PORT) {
+        r = host_port_read_input(port, b.unit, SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT, regs,
+                                 &detail);
+        if (r == HOST_IO_PORT) {
             fprintf(stderr, "smamid read: %s: port error\n", b.cfg.device);
             ex = TOOL_FAILED;
             break;
         }
-        if (r == GW_IO_OK && smamid_reg_window_decode(regs, SMAMID_IREG_WINDOW_COUNT, &w) == 0 &&
+        if (r == HOST_IO_OK && smamid_reg_window_decode(regs, SMAMID_IREG_WINDOW_COUNT, &w) == 0 &&
             w.seq != 0 && w.seq != last_seq) {
             show_window(&w, &id, &cal, has_cal, tty);
             last_seq = w.seq;
@@ -321,7 +320,7 @@ int tool_read(int argc, char **argv)
         }
         tool_sleep(0.05);
     }
-    gw_port_close(port);
+    host_port_close(port);
     return ex;
 }
 
@@ -338,7 +337,7 @@ int tool_record(int argc, char **argv)
     struct smamid_reg_identity id;
     struct tool_rec rec;
     struct tool_ring ring;
-    struct gw_port *port;
+    struct host_port *port;
     double seconds = 0;
     const char *out = NULL;
     size_t want;
@@ -353,7 +352,7 @@ int tool_record(int argc, char **argv)
             return TOOL_USAGE;
         if (rc > 0)
             continue;
-        if (c == 's' && gw_parse_double(optarg, 0.1, 7 * 86400, &seconds) == 0) {
+        if (c == 's' && host_parse_double(optarg, 0.1, 7 * 86400, &seconds) == 0) {
             continue;
         } else if (c == 'o') {
             out = optarg;
@@ -380,22 +379,22 @@ int tool_record(int argc, char **argv)
         return ex;
     ex = tool_identity(port, &b, b.unit, &id, 0);
     if (ex != TOOL_OK) {
-        gw_port_close(port);
+        host_port_close(port);
         return ex;
     }
     tool_rec_init(&rec, &id, b.unit);
     want = (size_t)ceil(seconds * id.sample_rate_hz);
     tool_ring_init(&ring, &id);
     while (rec.n < want && !tool_stop && ex == TOOL_OK) {
-        double t = tool_mono();
+        double t = host_mono();
 
         ex = tool_ring_poll(port, b.unit, &ring, &rec);
         snprintf(extra, sizeof(extra), "%zu samples, %lu lost", rec.n, ring.lost);
         tool_progress("record", (double)rec.n / id.sample_rate_hz, seconds, extra);
-        tool_sleep(ring.poll_s - (tool_mono() - t));
+        tool_sleep(ring.poll_s - (host_mono() - t));
     }
     tool_progress_end();
-    gw_port_close(port);
+    host_port_close(port);
     if (rec.n > want)
         rec.n = want;
     if (ex != TOOL_OK || tool_stop) {

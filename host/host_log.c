@@ -1,10 +1,11 @@
 /* SPDX-License-Identifier: MIT */
 #define _DEFAULT_SOURCE /* vsyslog */
 #define _POSIX_C_SOURCE 200809L
-#include "gw_log.h"
+#include "host_log.h"
 
 #include <pthread.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <sys/types.h>
 #include <time.h>
@@ -14,19 +15,21 @@
 typedef char gw_time_t_has_64_bits[sizeof(time_t) >= 8 ? 1 : -1];
 typedef char gw_off_t_has_64_bits[sizeof(off_t) >= 8 ? 1 : -1];
 
-static int log_syslog;
-static int log_max = LOG_INFO;
+/* atomics: a reload opens the log again while other threads write to it */
+static atomic_int log_syslog;
+static atomic_int log_max = LOG_INFO;
 static pthread_mutex_t log_lock = PTHREAD_MUTEX_INITIALIZER;
 
-void gw_log_open(const char *ident, int use_syslog, int max_level)
+void host_log_open(const char *ident, int use_syslog, int max_level)
 {
-    log_syslog = use_syslog;
-    log_max = max_level;
     if (use_syslog)
         openlog(ident, LOG_PID, LOG_DAEMON);
+    if (atomic_exchange(&log_syslog, use_syslog) && !use_syslog)
+        closelog();
+    log_max = max_level;
 }
 
-void gw_log(int level, const char *fmt, ...)
+void host_log(int level, const char *fmt, ...)
 {
     static const char *const names[] = {"emerg", "alert", "crit", "error",
                                         "warning", "notice", "info", "debug"};

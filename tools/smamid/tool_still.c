@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "gw_ini.h"
+#include "host_ini.h"
 #include "tool.h"
 
 #define INIT_MIN_S 10.0  /* an initial still period shorter than this is not a reference */
@@ -321,11 +321,11 @@ int tool_still_option(const char *prog, struct tool_still_cfg *cfg, const char *
                       const char *arg)
 {
     if (strcmp(name, "still-k") == 0) {
-        if (gw_parse_double(arg, 1, 10000, &cfg->k) == 0)
+        if (host_parse_double(arg, 1, 10000, &cfg->k) == 0)
             return 0;
         fprintf(stderr, "%s: --still-k %s: 1..10000\n", prog, arg);
     } else {
-        if (gw_parse_double(arg, 0.05, 86400, &cfg->min_s) == 0)
+        if (host_parse_double(arg, 0.05, 86400, &cfg->min_s) == 0)
             return 0;
         fprintf(stderr, "%s: --min-still-s %s: 0.05..86400\n", prog, arg);
     }

@@ -16,8 +16,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "gw_gateway.h"
-#include "gw_ini.h"
+#include "host_ini.h"
 #include "tool.h"
 
 #define MAX_PLATEAUS 1024
@@ -375,7 +374,7 @@ int tool_analyze(int argc, char **argv)
     if (cal_path != NULL) {
         struct smamid_cal cal;
 
-        if (gw_calfile_load(cal_path, &cal, err, sizeof(err)) != 0) {
+        if (host_calfile_load(cal_path, &cal, err, sizeof(err)) != 0) {
             fprintf(stderr, "smamid analyze: %s\n", err);
             tool_series_free(&rec);
             return TOOL_USAGE;

@@ -13,6 +13,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "host_signal.h"
+
 static volatile sig_atomic_t stop;
 static char tilt_filter[256], alarm_filter[256];
 
@@ -123,8 +125,11 @@ int main(int argc, char **argv)
         fprintf(stderr, "smamid-watch: cannot connect to %s\n", uri);
         return 1;
     }
-    signal(SIGINT, on_signal);
-    signal(SIGTERM, on_signal);
+    {
+        static const int sigs[] = {SIGINT, SIGTERM, 0};
+
+        host_catch_signals(on_signal, sigs);
+    }
     while (!stop) {
         struct timespec ts = {0, 100000000};
 

@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "gw_ini.h"
+#include "host_ini.h"
 #include "tool.h"
 
 #define MOVED_MG 10.0  /* a 1-s mean this far from the face's first (at least): it moved */
@@ -129,7 +129,7 @@ static int finish(const struct sixpos *s, const char *out, const char *unit_name
          * a multi-position fit of the same unit supplies them. */
         struct smamid_cal mp;
 
-        if (gw_calfile_load(o->cross_from, &mp, err, sizeof(err)) != 0) {
+        if (host_calfile_load(o->cross_from, &mp, err, sizeof(err)) != 0) {
             fprintf(stderr, "smamid calibrate: %s\n", err);
             return TOOL_USAGE;
         }
@@ -172,7 +172,7 @@ static int finish(const struct sixpos *s, const char *out, const char *unit_name
                (sqrt((double)cal[0] * cal[0] + (double)cal[1] * cal[1] + (double)cal[2] * cal[2]) -
                 1e6) / 1000);
     }
-    if (gw_calfile_write(out, ret_cal, unit_name, "six-position", err, sizeof(err)) != 0) {
+    if (host_calfile_write(out, ret_cal, unit_name, "six-position", err, sizeof(err)) != 0) {
         fprintf(stderr, "smamid calibrate: %s\n", err);
         return TOOL_FAILED;
     }
@@ -286,7 +286,7 @@ static int sixpos_from_csv(const char *path, const char *out, const struct cal_o
 /* --- guided, on a live unit ------------------------------------------------------ */
 
 struct live {
-    struct gw_port *port;
+    struct host_port *port;
     struct tool_bus *bus;
     struct smamid_reg_identity id;
     struct tool_ring ring;
@@ -306,7 +306,7 @@ static int take(struct live *l, size_t n, int32_t (*ug)[3], int32_t *temp, doubl
 
     tool_rec_init(&got, &l->id, l->bus->unit);
     while (have < n) {
-        double t = tool_mono();
+        double t = host_mono();
         size_t k;
 
         if (tool_stop)
@@ -326,7 +326,7 @@ static int take(struct live *l, size_t n, int32_t (*ug)[3], int32_t *temp, doubl
         if (show)
             tool_progress("  recording", done_before + (double)have / l->id.sample_rate_hz,
                           seconds_total, NULL);
-        tool_sleep(l->ring.poll_s - (tool_mono() - t));
+        tool_sleep(l->ring.poll_s - (host_mono() - t));
     }
     /* what came beyond n belongs to the next call: step the ring back */
     l->ring.next -= (uint32_t)(got.n - n);
@@ -419,7 +419,7 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
         return ex;
     ex = tool_identity(l.port, b, b->unit, &l.id, 0);
     if (ex != TOOL_OK) {
-        gw_port_close(l.port);
+        host_port_close(l.port);
         return ex;
     }
     l.opts = o;
@@ -553,18 +553,18 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
         smamid_cal_pack(&cal, blob, sizeof(blob));
         smamid_reg_cal_from_blob(blob, sizeof(blob), regs, SMAMID_HREG_CAL_COUNT);
         cmd[0] = SMAMID_CMD_APPLY_CAL;
-        if (gw_port_write_holding(l.port, b->unit, SMAMID_HREG_CAL, SMAMID_HREG_CAL_COUNT, regs,
-                                  &detail) != GW_IO_OK ||
-            gw_port_write_holding(l.port, b->unit, SMAMID_HREG_COMMAND, 1, cmd, &detail) !=
-                GW_IO_OK ||
+        if (host_port_write_holding(l.port, b->unit, SMAMID_HREG_CAL, SMAMID_HREG_CAL_COUNT, regs,
+                                    &detail) != HOST_IO_OK ||
+            host_port_write_holding(l.port, b->unit, SMAMID_HREG_COMMAND, 1, cmd, &detail) !=
+                HOST_IO_OK ||
             tool_identity(l.port, b, b->unit, &id2, 0) != TOOL_OK ||
             (id2.status & SMAMID_STATUS_CAL_VALID) == 0) {
             fprintf(stderr, "smamid calibrate: the unit did not take the calibration\n");
             ex = TOOL_FAILED;
         } else {
             cmd[0] = SMAMID_CMD_SAVE;
-            if (gw_port_write_holding(l.port, b->unit, SMAMID_HREG_COMMAND, 1, cmd, &detail) !=
-                GW_IO_OK) {
+            if (host_port_write_holding(l.port, b->unit, SMAMID_HREG_COMMAND, 1, cmd, &detail) !=
+                HOST_IO_OK) {
                 fprintf(stderr, "smamid calibrate: the unit applied it but did not save it\n");
                 ex = TOOL_FAILED;
             } else {
@@ -573,7 +573,7 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
         }
     }
     tool_rec_free(&l.saved);
-    gw_port_close(l.port);
+    host_port_close(l.port);
     return ex;
 }
 
@@ -656,8 +656,8 @@ static int multipos(const char *path, const char *out, const struct cal_opts *o)
     }
     printf("  misalignment yz %.6f zy %.6f zx %.6f\n", res.model.mis_yz, res.model.mis_zy,
            res.model.mis_zx);
-    if (gw_calfile_write(out, &cal, rec.unit_name[0] ? rec.unit_name : NULL, "multi-position",
-                         err, sizeof(err)) != 0) {
+    if (host_calfile_write(out, &cal, rec.unit_name[0] ? rec.unit_name : NULL, "multi-position",
+                           err, sizeof(err)) != 0) {
         fprintf(stderr, "smamid calibrate: %s\n", err);
         tool_series_free(&rec);
         return TOOL_FAILED;
@@ -680,7 +680,7 @@ static int thermal(int n, char **paths, const char *out)
         return TOOL_USAGE;
     }
     for (k = 0; k < n; k++) {
-        if (gw_calfile_load(paths[k], &cals[k], err, sizeof(err)) != 0) {
+        if (host_calfile_load(paths[k], &cals[k], err, sizeof(err)) != 0) {
             fprintf(stderr, "smamid calibrate: %s\n", err);
             return TOOL_USAGE;
         }
@@ -699,7 +699,7 @@ static int thermal(int n, char **paths, const char *out)
         printf("  %c  bias %+9.4f mg %+9.3f µg/°C   scale %+9.1f ppm %+8.2f ppm/°C\n", 'x' + i,
                fit.axis[i].bias_ug / 1000.0, fit.axis[i].bias_tc_ng_per_degc / 1000.0,
                fit.axis[i].scale_ppb / 1000.0, fit.axis[i].scale_tc_ppb_per_degc / 1000.0);
-    if (gw_calfile_write(out, &fit, NULL, "thermal", err, sizeof(err)) != 0) {
+    if (host_calfile_write(out, &fit, NULL, "thermal", err, sizeof(err)) != 0) {
         fprintf(stderr, "smamid calibrate: %s\n", err);
         return TOOL_FAILED;
     }
@@ -792,7 +792,7 @@ int tool_calibrate(int argc, char **argv)
             write_unit = 1;
             break;
         case 's':
-            if (gw_parse_double(optarg, 2, 86400, &seconds) != 0) {
+            if (host_parse_double(optarg, 2, 86400, &seconds) != 0) {
                 fprintf(stderr, "smamid calibrate: --seconds %s: 2..86400\n", optarg);
                 return TOOL_USAGE;
             }
@@ -804,13 +804,13 @@ int tool_calibrate(int argc, char **argv)
                 return TOOL_USAGE;
             break;
         case 't':
-            if (gw_parse_double(optarg, -100, 200, &o.temp_c) != 0) {
+            if (host_parse_double(optarg, -100, 200, &o.temp_c) != 0) {
                 fprintf(stderr, "smamid calibrate: --temp-c %s: -100..200 °C\n", optarg);
                 return TOOL_USAGE;
             }
             break;
         case 'B':
-            if (gw_parse_double(optarg, 0, 200, &o.band_c) != 0) {
+            if (host_parse_double(optarg, 0, 200, &o.band_c) != 0) {
                 fprintf(stderr, "smamid calibrate: --temp-band-c %s: 0..200 °C\n", optarg);
                 return TOOL_USAGE;
             }

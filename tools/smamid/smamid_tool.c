@@ -18,10 +18,10 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "gw_ini.h"
+#include "host_ini.h"
 #include "tool.h"
 
-volatile int tool_stop;
+volatile sig_atomic_t tool_stop;
 
 static void on_signal(int sig)
 {
@@ -31,20 +31,9 @@ static void on_signal(int sig)
 
 void tool_signals(void)
 {
-    struct sigaction sa;
+    static const int sigs[] = {SIGINT, SIGTERM, 0};
 
-    memset(&sa, 0, sizeof(sa));
-    sa.sa_handler = on_signal;
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-}
-
-double tool_mono(void)
-{
-    struct timespec ts;
-
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
+    host_catch_signals(on_signal, sigs);
 }
 
 void tool_sleep(double s)
@@ -61,12 +50,7 @@ void tool_sleep(double s)
 void tool_bus_defaults(struct tool_bus *b)
 {
     memset(b, 0, sizeof(*b));
-    snprintf(b->cfg.name, sizeof(b->cfg.name), "field");
-    b->cfg.baud = 19200;
-    b->cfg.parity = 'E';
-    b->cfg.stop_bits = 1;
-    b->cfg.response_timeout_ms = 300;
-    b->cfg.frame_delay_ms = 0;
+    host_bus_defaults(&b->cfg, "field");
 }
 
 int tool_bus_option(struct tool_bus *b, int opt, const char *arg)
@@ -82,7 +66,7 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg)
         snprintf(b->cfg.device, sizeof(b->cfg.device), "%s", arg);
         return 1;
     case 'b':
-        if (gw_parse_long(arg, 1200, 921600, &v) != 0) {
+        if (host_parse_long(arg, 1200, 921600, &v) != 0) {
             fprintf(stderr, "smamid: --baud %s: 1200..921600\n", arg);
             return -1;
         }
@@ -97,14 +81,14 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg)
         b->cfg.stop_bits = arg[0] == 'N' ? 2 : 1;
         return 1;
     case 'T':
-        if (gw_parse_long(arg, 5, 10000, &v) != 0) {
+        if (host_parse_long(arg, 5, 10000, &v) != 0) {
             fprintf(stderr, "smamid: --timeout-ms %s: 5..10000\n", arg);
             return -1;
         }
         b->cfg.response_timeout_ms = (int)v;
         return 1;
     case 'u':
-        if (gw_parse_long(arg, 1, 247, &v) != 0) {
+        if (host_parse_long(arg, 1, 247, &v) != 0) {
             fprintf(stderr, "smamid: --unit %s: an address 1..247\n", arg);
             return -1;
         }
@@ -115,9 +99,9 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg)
     }
 }
 
-struct gw_port *tool_open(const struct tool_bus *b, int *ret_exit)
+struct host_port *tool_open(const struct tool_bus *b, int *ret_exit)
 {
-    struct gw_port *port;
+    struct host_port *port;
     struct stat st;
     char err[512];
 
@@ -142,35 +126,36 @@ struct gw_port *tool_open(const struct tool_bus *b, int *ret_exit)
                 b->cfg.device, g ? g->gr_name : "that owns it", g ? g->gr_name : "GROUP");
         return NULL;
     }
-    port = gw_port_open(&b->cfg, err, sizeof(err));
+    port = host_port_open(&b->cfg, err, sizeof(err));
     if (port == NULL)
         fprintf(stderr, "smamid: %s\n", err);
     return port;
 }
 
-int tool_identity(struct gw_port *port, const struct tool_bus *b, int address,
+int tool_identity(struct host_port *port, const struct tool_bus *b, int address,
                   struct smamid_reg_identity *id, int quiet)
 {
     uint16_t regs[SMAMID_IREG_IDENTITY_COUNT];
-    enum gw_io_result r;
+    enum host_io_result r;
     int detail, rc, tries = 0;
 
     /* a garbled or late reply (a stale one on the line) is asked again, twice */
     do
-        r = gw_port_read_input(port, address, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT,
-                               regs, &detail);
-    while ((r == GW_IO_TIMEOUT || r == GW_IO_CRC || r == GW_IO_PROTOCOL ||
-            r == GW_IO_INCOMPLETE) && ++tries < 3);
-    if (r == GW_IO_PORT) {
+        r = host_port_read_input(port, address, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT,
+                                 regs, &detail);
+    while ((r == HOST_IO_TIMEOUT || r == HOST_IO_CRC || r == HOST_IO_PROTOCOL ||
+            r == HOST_IO_INCOMPLETE) &&
+           ++tries < 3);
+    if (r == HOST_IO_PORT) {
         fprintf(stderr, "smamid: %s: port error: %s\n", b->cfg.device, strerror(detail));
         return TOOL_FAILED;
     }
-    if (r != GW_IO_OK) {
+    if (r != HOST_IO_OK) {
         if (!quiet)
             fprintf(stderr,
                     "smamid: no unit answers at address %d on %s (%d baud, parity %c): %s; "
                     "check the wiring (A/B), the address and the baud rate (smamid scan)\n",
-                    address, b->cfg.device, b->cfg.baud, b->cfg.parity, gw_io_name(r));
+                    address, b->cfg.device, b->cfg.baud, b->cfg.parity, host_io_name(r));
         return TOOL_NO_UNIT;
     }
     rc = smamid_reg_identity_decode(regs, SMAMID_IREG_IDENTITY_COUNT, id);
@@ -298,21 +283,23 @@ void tool_ring_init(struct tool_ring *ring, const struct smamid_reg_identity *id
     ring->poll_s = 0.05 * id->ring_samples / id->sample_rate_hz;
 }
 
-int tool_ring_poll(struct gw_port *port, int address, struct tool_ring *ring, struct tool_rec *rec)
+int tool_ring_poll(struct host_port *port, int address, struct tool_ring *ring,
+                   struct tool_rec *rec)
 {
     uint16_t regs[SMAMID_IREG_RING_COUNT];
     int16_t samples[SMAMID_RING_SAMPLES][3];
     struct smamid_reg_ring_header h;
-    enum gw_io_result r;
+    enum host_io_result r;
     uint32_t skip = 0, i;
     int detail;
 
-    r = gw_port_read_input(port, address, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT, regs, &detail);
-    if (r == GW_IO_TIMEOUT || r == GW_IO_CRC || r == GW_IO_PROTOCOL || r == GW_IO_EXCEPTION ||
-        r == GW_IO_INCOMPLETE)
+    r = host_port_read_input(port, address, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT, regs,
+                             &detail);
+    if (r == HOST_IO_TIMEOUT || r == HOST_IO_CRC || r == HOST_IO_PROTOCOL ||
+        r == HOST_IO_EXCEPTION || r == HOST_IO_INCOMPLETE)
         /* the ring is idempotent: the next read gets them, unless the unit is gone */
         return ++ring->fails < TOOL_RING_MAX_FAILS ? TOOL_OK : TOOL_FAILED;
-    if (r != GW_IO_OK || smamid_reg_ring_decode(regs, SMAMID_IREG_RING_COUNT, &h, samples) != 0)
+    if (r != HOST_IO_OK || smamid_reg_ring_decode(regs, SMAMID_IREG_RING_COUNT, &h, samples) != 0)
         return TOOL_FAILED;
     ring->fails = 0;
     if (h.count == 0)
@@ -338,11 +325,11 @@ int tool_ring_poll(struct gw_port *port, int address, struct tool_ring *ring, st
             return TOOL_FAILED;
     ring->next = h.first_seq + h.count;
     if (!ring->have) {
-        ring->t0 = tool_mono();
+        ring->t0 = host_mono();
         ring->seq0 = ring->next;
-    } else if (!ring->paced && tool_mono() - ring->t0 >= 0.5 && ring->next > ring->seq0) {
+    } else if (!ring->paced && host_mono() - ring->t0 >= 0.5 && ring->next > ring->seq0) {
         /* read the ring four times while it turns over once */
-        double rate = (ring->next - ring->seq0) / (tool_mono() - ring->t0);
+        double rate = (ring->next - ring->seq0) / (host_mono() - ring->t0);
 
         ring->poll_s = 0.25 * ring->ring_samples / rate;
         ring->paced = 1;

@@ -6,7 +6,7 @@
  * it nor how much of it came. The poll loop needs both to put the line time a
  * misbehaving unit costs where it belongs (gw_poll.c). */
 #define _POSIX_C_SOURCE 200809L
-#include "gw_modbus.h"
+#include "host_modbus.h"
 
 #include <errno.h>
 #include <modbus.h>
@@ -17,40 +17,33 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "host_clock.h"
 #include "smamid/crc.h"
 
 /* The longest a line may stay busy after a failure before we give up waiting
  * for it to fall quiet and ask anyway. */
 #define DRAIN_MAX_MS 10000
 
-struct gw_port {
+struct host_port {
     modbus_t *ctx;
     int fd, baud, timeout_ms;
     int quiet_ms;  /* silence before each request: frame_delay_ms, at least 3.5 characters */
     int prev_addr; /* the unit asked last, whose reply stray bytes may trail; -1 */
-    double last_busy; /* when the line was last busy (mono_s): the silence counts from there */
-    struct gw_io_info info;
+    double last_busy; /* when the line was last busy (host_mono): the silence counts from there */
+    struct host_io_info info;
 };
-
-static double mono_s(void)
-{
-    struct timespec ts;
-
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
-}
 
 /* Read and drop what arrives until the line has been quiet for quiet_ms (at
  * most max_ms in all): the bytes dropped. */
-static unsigned drain(struct gw_port *p, int quiet_ms, int max_ms)
+static unsigned drain(struct host_port *p, int quiet_ms, int max_ms)
 {
-    double end = mono_s() + max_ms / 1e3;
+    double end = host_mono() + max_ms / 1e3;
     uint8_t buf[256];
     unsigned n = 0;
 
     for (;;) {
         struct pollfd pf = {p->fd, POLLIN, 0};
-        double left_ms = (end - mono_s()) * 1e3;
+        double left_ms = (end - host_mono()) * 1e3;
         int wait = quiet_ms, rc;
         ssize_t r;
 
@@ -71,9 +64,21 @@ static unsigned drain(struct gw_port *p, int quiet_ms, int max_ms)
     return n;
 }
 
-struct gw_port *gw_port_open(const struct gw_bus_cfg *b, char *err, size_t errlen)
+void host_bus_defaults(struct host_bus_cfg *b, const char *name)
 {
-    struct gw_port *p = calloc(1, sizeof(*p));
+    memset(b, 0, sizeof(*b));
+    if (name != NULL)
+        snprintf(b->name, sizeof(b->name), "%s", name);
+    b->baud = 19200;
+    b->parity = 'E';
+    b->stop_bits = 1;
+    b->response_timeout_ms = 300;
+    b->frame_delay_ms = 2;
+}
+
+struct host_port *host_port_open(const struct host_bus_cfg *b, char *err, size_t errlen)
+{
+    struct host_port *p = calloc(1, sizeof(*p));
     int char3_5_ms;
 
     if (p == NULL) {
@@ -95,7 +100,7 @@ struct gw_port *gw_port_open(const struct gw_bus_cfg *b, char *err, size_t errle
     }
     if (b->rs485 && modbus_rtu_set_serial_mode(p->ctx, MODBUS_RTU_RS485) != 0) {
         snprintf(err, errlen, "%s: RS485 mode: %s", b->device, modbus_strerror(errno));
-        gw_port_close(p);
+        host_port_close(p);
         return NULL;
     }
     p->fd = modbus_get_socket(p->ctx);
@@ -113,11 +118,11 @@ struct gw_port *gw_port_open(const struct gw_bus_cfg *b, char *err, size_t errle
     modbus_flush(p->ctx);
     if (drain(p, p->quiet_ms, DRAIN_MAX_MS) > 0)
         drain(p, p->timeout_ms, DRAIN_MAX_MS);
-    p->last_busy = mono_s();
+    p->last_busy = host_mono();
     return p;
 }
 
-void gw_port_close(struct gw_port *p)
+void host_port_close(struct host_port *p)
 {
     if (p == NULL)
         return;
@@ -142,46 +147,46 @@ static int frame_need(const uint8_t *f, int len, int fn)
     return 8; /* 16: the echo of address and count */
 }
 
-enum gw_io_result gw_reply_check(const uint8_t *req, int nregs, const uint8_t *rsp, int len,
-                                 uint16_t *regs, int *detail, int *other)
+enum host_io_result host_reply_check(const uint8_t *req, int nregs, const uint8_t *rsp, int len,
+                                     uint16_t *regs, int *detail, int *other)
 {
     int fn = req[1], need = frame_need(rsp, len, fn), i;
 
     *other = -1;
     if (len == 0)
-        return GW_IO_TIMEOUT;
+        return HOST_IO_TIMEOUT;
     if (need < 0)
-        return GW_IO_PROTOCOL; /* no reply to this request starts so: noise, or another's */
+        return HOST_IO_PROTOCOL; /* no reply to this request starts so: noise, or another's */
     if (need == 0 || len < need)
-        return GW_IO_INCOMPLETE;
+        return HOST_IO_INCOMPLETE;
     if (smamid_crc16_modbus(rsp, (size_t)need - 2) !=
         (uint16_t)(rsp[need - 2] | rsp[need - 1] << 8))
-        return GW_IO_CRC;
+        return HOST_IO_CRC;
     if (rsp[0] != req[0]) {
         *other = rsp[0]; /* a whole, good frame from another unit: its late reply */
-        return GW_IO_PROTOCOL;
+        return HOST_IO_PROTOCOL;
     }
     if (rsp[1] & 0x80) {
         *detail = rsp[2];
-        return GW_IO_EXCEPTION;
+        return HOST_IO_EXCEPTION;
     }
     if (fn == 16 ? memcmp(rsp + 2, req + 2, 4) != 0 : rsp[2] != 2 * nregs)
-        return GW_IO_PROTOCOL; /* another register count than asked */
+        return HOST_IO_PROTOCOL; /* another register count than asked */
     for (i = 0; fn != 16 && i < nregs; i++)
         regs[i] = (uint16_t)(rsp[3 + 2 * i] << 8 | rsp[4 + 2 * i]);
-    return GW_IO_OK;
+    return HOST_IO_OK;
 }
 
 /* One request and its reply, within a deadline: the response timeout plus the
  * time request and reply take on the wire, whatever the unit's byte pace. */
-static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req_len, int fn,
-                                  int nregs, uint16_t *regs, int *detail)
+static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int req_len, int fn,
+                                    int nregs, uint16_t *regs, int *detail)
 {
     uint8_t rsp[5 + 255];
     int want = fn == 16 ? 8 : 5 + 2 * nregs, need = 0, len = 0, addr = req[0];
-    struct gw_io_info *in = &p->info;
+    struct host_io_info *in = &p->info;
     double t0, deadline;
-    enum gw_io_result r;
+    enum host_io_result r;
 
     memset(in, 0, sizeof(*in));
     in->other = -1;
@@ -191,7 +196,7 @@ static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req
      * of it since the line was last busy. What breaks it trails the
      * previous reply (a unit that sends more than it should); then the whole
      * silence after it. */
-    t0 = mono_s();
+    t0 = host_mono();
     {
         double left = p->quiet_ms - (t0 - p->last_busy) * 1e3;
 
@@ -199,20 +204,20 @@ static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req
     }
     if (in->stray) {
         in->stray += drain(p, p->quiet_ms, DRAIN_MAX_MS);
-        in->stray_s = mono_s() - t0;
+        in->stray_s = host_mono() - t0;
     }
     p->prev_addr = addr;
     modbus_set_slave(p->ctx, addr);
-    t0 = mono_s();
+    t0 = host_mono();
     if (modbus_send_raw_request(p->ctx, req, req_len) < 0) {
         *detail = errno;
-        return GW_IO_PORT;
+        return HOST_IO_PORT;
     }
     in->allowed_s = (p->timeout_ms + (double)(req_len + 2 + want) * 11 * 1000 / p->baud) / 1e3;
     deadline = t0 + in->allowed_s;
     for (;;) {
         struct pollfd pf = {p->fd, POLLIN, 0};
-        double left_ms = (deadline - mono_s()) * 1e3;
+        double left_ms = (deadline - host_mono()) * 1e3;
         ssize_t got;
         int rc;
 
@@ -223,7 +228,7 @@ static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req
             continue;
         if (rc < 0) {
             *detail = errno;
-            return GW_IO_PORT;
+            return HOST_IO_PORT;
         }
         if (rc == 0)
             continue; /* the loop's deadline test ends it */
@@ -232,7 +237,7 @@ static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req
             continue;
         if (got <= 0) {
             *detail = got < 0 ? errno : EIO;
-            return GW_IO_PORT;
+            return HOST_IO_PORT;
         }
         len += (int)got;
         need = frame_need(rsp, len, fn);
@@ -241,8 +246,8 @@ static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req
     }
     in->got = (unsigned)len;
     in->want = (unsigned)want;
-    r = gw_reply_check(req, nregs, rsp, len, regs, detail, &in->other);
-    if (r != GW_IO_OK && r != GW_IO_EXCEPTION) {
+    r = host_reply_check(req, nregs, rsp, len, regs, detail, &in->other);
+    if (r != HOST_IO_OK && r != HOST_IO_EXCEPTION) {
         /* Wait out the line before anyone is asked again. A frame that came
          * whole and alone (a bad CRC, a wrong count) or nothing at all (a
          * late reply shows itself later as another's frame) needs only the
@@ -251,17 +256,17 @@ static enum gw_io_result exchange(struct gw_port *p, const uint8_t *req, int req
          * silence. */
         unsigned more = drain(p, p->quiet_ms, DRAIN_MAX_MS);
 
-        if (more || r == GW_IO_INCOMPLETE || in->other >= 0 || need < 0)
+        if (more || r == HOST_IO_INCOMPLETE || in->other >= 0 || need < 0)
             more += drain(p, p->timeout_ms, DRAIN_MAX_MS);
         in->dropped = more;
     }
-    p->last_busy = mono_s();
+    p->last_busy = host_mono();
     in->line_s = p->last_busy - t0;
     return r;
 }
 
-enum gw_io_result gw_port_read_input(struct gw_port *p, int address, int start, int n,
-                                     uint16_t *regs, int *detail)
+enum host_io_result host_port_read_input(struct host_port *p, int address, int start, int n,
+                                         uint16_t *regs, int *detail)
 {
     uint8_t req[6] = {(uint8_t)address, 4, (uint8_t)(start >> 8), (uint8_t)start,
                       (uint8_t)(n >> 8), (uint8_t)n};
@@ -269,8 +274,8 @@ enum gw_io_result gw_port_read_input(struct gw_port *p, int address, int start, 
     return exchange(p, req, sizeof(req), 4, n, regs, detail);
 }
 
-enum gw_io_result gw_port_read_holding(struct gw_port *p, int address, int start, int n,
-                                       uint16_t *regs, int *detail)
+enum host_io_result host_port_read_holding(struct host_port *p, int address, int start, int n,
+                                           uint16_t *regs, int *detail)
 {
     uint8_t req[6] = {(uint8_t)address, 3, (uint8_t)(start >> 8), (uint8_t)start,
                       (uint8_t)(n >> 8), (uint8_t)n};
@@ -278,15 +283,15 @@ enum gw_io_result gw_port_read_holding(struct gw_port *p, int address, int start
     return exchange(p, req, sizeof(req), 3, n, regs, detail);
 }
 
-enum gw_io_result gw_port_write_holding(struct gw_port *p, int address, int start, int n,
-                                        const uint16_t *regs, int *detail)
+enum host_io_result host_port_write_holding(struct host_port *p, int address, int start, int n,
+                                            const uint16_t *regs, int *detail)
 {
     uint8_t req[7 + 2 * 123];
     int i;
 
     if (n < 1 || n > 123) {
         *detail = EINVAL;
-        return GW_IO_PROTOCOL;
+        return HOST_IO_PROTOCOL;
     }
     req[0] = (uint8_t)address;
     req[1] = 16;
@@ -302,12 +307,12 @@ enum gw_io_result gw_port_write_holding(struct gw_port *p, int address, int star
     return exchange(p, req, 7 + 2 * n, 16, n, NULL, detail);
 }
 
-const struct gw_io_info *gw_port_info(const struct gw_port *p)
+const struct host_io_info *host_port_info(const struct host_port *p)
 {
     return &p->info;
 }
 
-const char *gw_io_name(enum gw_io_result r)
+const char *host_io_name(enum host_io_result r)
 {
     static const char *const n[] = {"ok",         "timeout",        "bad CRC",
                                     "exception",  "protocol error", "incomplete reply",

@@ -3,11 +3,15 @@
 #ifndef TOOL_H
 #define TOOL_H
 
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 
-#include "gw_config.h"
-#include "gw_modbus.h"
+#include "host_calfile.h"
+#include "host_clock.h"
+#include "host_modbus.h"
+#include "host_signal.h"
+#include "host_window.h"
 #include "smamid/smamid.h"
 
 /* Exit status, documented in the man page. */
@@ -22,7 +26,7 @@ enum tool_exit {
 
 /* The bus options every live subcommand takes. */
 struct tool_bus {
-    struct gw_bus_cfg cfg;
+    struct host_bus_cfg cfg;
     int unit; /* --unit, 0 when not given */
 };
 
@@ -44,10 +48,10 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg);
 #define TOOL_BUS_HELP TOOL_LINE_HELP "  -T, --timeout-ms N   reply timeout (default 300)\n"
 
 /* Open the port; on failure say why in words a technician can act on. */
-struct gw_port *tool_open(const struct tool_bus *b, int *ret_exit);
+struct host_port *tool_open(const struct tool_bus *b, int *ret_exit);
 /* Read and check a unit's identity: NULL-safe messages for no answer,
  * another device, another map version. Returns TOOL_OK or an exit status. */
-int tool_identity(struct gw_port *port, const struct tool_bus *b, int address,
+int tool_identity(struct host_port *port, const struct tool_bus *b, int address,
                   struct smamid_reg_identity *id, int quiet);
 
 /* A progress bar on stderr when it is a terminal (nothing otherwise). */
@@ -55,10 +59,9 @@ void tool_progress(const char *what, double done, double total, const char *extr
 void tool_progress_end(void);
 
 /* Stop on SIGINT/SIGTERM: long commands poll this. */
-extern volatile int tool_stop;
+extern volatile sig_atomic_t tool_stop;
 void tool_signals(void);
 void tool_sleep(double s);
-double tool_mono(void);
 
 /* --- recordings (docs/recording-csv.md) ----------------------------------- */
 struct tool_rec {
@@ -162,7 +165,8 @@ void tool_ring_init(struct tool_ring *ring, const struct smamid_reg_identity *id
 /* One ring read; pushes new samples into rec. Returns TOOL_OK (a missed read
  * is read again: the ring is idempotent) or TOOL_FAILED (the port failed, or
  * TOOL_RING_MAX_FAILS reads in a row had no good reply). */
-int tool_ring_poll(struct gw_port *port, int address, struct tool_ring *ring, struct tool_rec *rec);
+int tool_ring_poll(struct host_port *port, int address, struct tool_ring *ring,
+                   struct tool_rec *rec);
 
 /* Subcommands. */
 int tool_scan(int argc, char **argv);

@@ -12,7 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "gw_ini.h"
+#include "host_ini.h"
 #include "tool.h"
 
 #define STANDARD_GRAVITY 9.80665 /* m/s², CGPM 1901: the default for m/s² input */
@@ -51,9 +51,9 @@ static int fail(struct reader *rd, const char *fmt, const char *a, const char *b
 /* One value or three, blank-separated (the same for every axis when one). */
 static int one_or_three(const char *v, double out[3])
 {
-    if (gw_parse_doubles(v, out, 3) == 0)
+    if (host_parse_doubles(v, out, 3) == 0)
         return 0;
-    if (gw_parse_double(v, -1e300, 1e300, &out[0]) != 0)
+    if (host_parse_double(v, -1e300, 1e300, &out[0]) != 0)
         return -1;
     out[1] = out[2] = out[0];
     return 0;
@@ -85,7 +85,7 @@ static int header_line(struct reader *rd, struct tool_series *s, char *line)
     key = trim(line + 1);
     val = trim(eq + 1);
     if (strcmp(key, "sample_rate_hz") == 0) {
-        if (gw_parse_double(val, 1e-6, MAX_RATE_HZ, &s->rate_hz) != 0)
+        if (host_parse_double(val, 1e-6, MAX_RATE_HZ, &s->rate_hz) != 0)
             return fail(rd, "sample_rate_hz = %s: a rate in Hz, above 0 and at most 100000", val,
                         "");
         rd->have_rate = 1;
@@ -111,7 +111,7 @@ static int header_line(struct reader *rd, struct tool_series *s, char *line)
         else
             return fail(rd, "unit = %s: counts, g or m/s2", val, "");
     } else if (strcmp(key, "g_mps2") == 0) {
-        if (gw_parse_double(val, 9.7, 9.9, &rd->g_mps2) != 0)
+        if (host_parse_double(val, 9.7, 9.9, &rd->g_mps2) != 0)
             return fail(rd, "g_mps2 = %s: the local gravity, 9.7..9.9 m/s²", val, "");
     } else if (strcmp(key, "offset_counts") == 0) {
         if (one_or_three(val, rd->offset) != 0 || fabs(rd->offset[0]) > 65536 ||
@@ -121,11 +121,11 @@ static int header_line(struct reader *rd, struct tool_series *s, char *line)
     } else if (strcmp(key, "cut") == 0) {
         snprintf(s->cut, sizeof(s->cut), "%s", val);
     } else if (strcmp(key, "address") == 0) {
-        if (gw_parse_long(val, 0, 255, &l) != 0)
+        if (host_parse_long(val, 0, 255, &l) != 0)
             return fail(rd, "address = %s: 0..255", val, "");
         s->address = (int)l;
     } else if (strcmp(key, "serial") == 0) {
-        if (gw_parse_long(val, 0, 4294967295L, &l) != 0)
+        if (host_parse_long(val, 0, 4294967295L, &l) != 0)
             return fail(rd, "serial = %s: 0..4294967295", val, "");
         s->serial = (uint32_t)l;
         s->has_serial = 1;

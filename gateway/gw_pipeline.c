@@ -1,0 +1,137 @@
+/* SPDX-License-Identifier: MIT */
+#include "gw_pipeline.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "host_window.h"
+
+static enum smamid_tilt_method fixed_method(const struct gw_unit_cfg *c)
+{
+    int h2 = c->axis == 1;
+
+    switch (c->method) {
+    case GW_METHOD_X:
+        return h2 ? SMAMID_TILT_UNI_H2 : SMAMID_TILT_UNI_H1;
+    case GW_METHOD_Y:
+        return SMAMID_TILT_UNI_H2;
+    case GW_METHOD_Z:
+        return SMAMID_TILT_UNI_V;
+    case GW_METHOD_BIAXIAL:
+        return h2 ? SMAMID_TILT_BI_H2 : SMAMID_TILT_BI_H1;
+    default:
+        return h2 ? SMAMID_TILT_TRI_H2 : SMAMID_TILT_PITCH;
+    }
+}
+
+static void acc3_of(const struct gw_baseline *b, struct smamid_acc3 *acc)
+{
+    memcpy(acc->ug, b->ug, sizeof(acc->ug));
+    memcpy(acc->sigma_ug_q8, b->sigma_ug_q8, sizeof(acc->sigma_ug_q8));
+}
+
+/* The changes the alarms watch: about x (h1) and y (h2), each by the unit's
+ * method when it is the unit's axis and tri-axially otherwise, and the
+ * total (the angle between the baseline's and today's gravity). A baseline
+ * given in the config is an angle only: then only the unit's axis is known. */
+static void alarm_obs(const struct gw_unit_cfg *c, const struct gw_baseline *base,
+                      const struct smamid_reg_window *w, struct gw_tilt *t)
+{
+    static const enum smamid_tilt_method other[2] = {SMAMID_TILT_PITCH, SMAMID_TILT_TRI_H2};
+    struct gw_alarm_obs *obs = &t->obs;
+    int k;
+
+    memset(obs, 0, sizeof(*obs));
+    obs->have_change = t->have_change;
+    obs->new_baseline = t->new_baseline;
+    for (k = 0; k < 2 && obs->have_change; k++) {
+        struct smamid_acc3 b;
+
+        if (k == c->axis) {
+            obs->change_ugon[k] = t->change_ugon;
+            continue;
+        }
+        if (!base->have)
+            continue;
+        memcpy(b.ug, base->ug, sizeof(b.ug));
+        memset(b.sigma_ug_q8, 0, sizeof(b.sigma_ug_q8));
+        if (smamid_tilt_change(&c->mount, other[k], SMAMID_REF_ANGLE, &b, &t->acc,
+                               &obs->change_ugon[k], NULL) != SMAMID_OK)
+            obs->change_ugon[k] = 0;
+    }
+    if (base->have && !c->baseline_set &&
+        smamid_tilt_between(base->ug, t->acc.ug, &obs->change_ugon[2]) != SMAMID_OK)
+        obs->change_ugon[2] = 0;
+    memcpy(obs->acc_ug, t->acc.ug, sizeof(obs->acc_ug));
+    obs->temp_mdegc = w->temp_mdegc;
+    obs->saturated = (w->flags & SMAMID_WIN_SATURATED) != 0;
+    obs->window_seq = w->seq;
+    obs->end_uptime_ms = w->end_uptime_ms;
+}
+
+int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *base_in,
+                       const uint32_t step_ug_q8[3], const struct smamid_reg_window *w,
+                       struct gw_tilt *t)
+{
+    struct smamid_cal_prep prep;
+    struct gw_baseline base = *base_in;
+    uint32_t max_std = 0;
+    int i, rc;
+
+    memset(t, 0, sizeof(*t));
+    /* the unit's own calibration file, at the window's temperature */
+    rc = smamid_cal_prepare(&c->cal, w->temp_mdegc, &prep);
+    if (rc == SMAMID_OK)
+        rc = smamid_cal_apply(&prep, w->mean_ug, t->acc.ug);
+    if (rc != SMAMID_OK)
+        return rc;
+    t->have_acc = 1;
+    t->temp_clamped = (prep.flags & SMAMID_CAL_PREP_CLAMPED) != 0;
+    host_window_sigma(w, step_ug_q8, t->acc.sigma_ug_q8);
+    for (i = 0; i < 3; i++)
+        if (w->std_ug_q8[i] > max_std)
+            max_std = w->std_ug_q8[i];
+    t->still = max_std / 256.0 < GW_STILL_STD_UG;
+    t->sigma_change_ugon = UINT32_MAX;
+
+    if (c->method == GW_METHOD_AUTO)
+        rc = smamid_tilt_auto(&c->mount, c->axis ? SMAMID_TILT_ABOUT_H2 : SMAMID_TILT_ABOUT_H1,
+                              &t->acc, &t->method, &t->angle_ugon, &t->sigma_ugon);
+    else {
+        t->method = fixed_method(c);
+        rc = smamid_tilt(&c->mount, t->method, &t->acc, &t->angle_ugon, &t->sigma_ugon);
+    }
+    if (rc != SMAMID_OK) {
+        alarm_obs(c, &base, w, t); /* no change: only the data-quality alarms */
+        return rc;
+    }
+
+    /* the baseline: the config's angle, or the first still window */
+    t->new_baseline = !c->baseline_set && !base.have && t->still;
+    if (t->new_baseline)
+        gw_baseline_take(t, &base);
+    if (c->baseline_set) {
+        t->have_change = 1;
+        t->change_ugon = smamid_ugon_wrap((int64_t)t->angle_ugon - llround(c->baseline_gon * 1e6));
+        t->sigma_change_ugon = t->sigma_ugon;
+    } else if (base.have) {
+        struct smamid_acc3 b;
+
+        acc3_of(&base, &b);
+        t->have_change = smamid_tilt_change(&c->mount, t->method, SMAMID_REF_ANGLE, &b, &t->acc,
+                                            &t->change_ugon, &t->sigma_change_ugon) == SMAMID_OK;
+        if (!t->have_change) { /* not a change of 0: none known */
+            t->change_ugon = 0;
+            t->sigma_change_ugon = UINT32_MAX;
+        }
+    }
+    alarm_obs(c, &base, w, t);
+    return SMAMID_OK;
+}
+
+void gw_baseline_take(const struct gw_tilt *t, struct gw_baseline *base)
+{
+    base->have = 1;
+    memcpy(base->ug, t->acc.ug, sizeof(base->ug));
+    memcpy(base->sigma_ug_q8, t->acc.sigma_ug_q8, sizeof(base->sigma_ug_q8));
+}

@@ -1,0 +1,53 @@
+/* SPDX-License-Identifier: MIT */
+/* The gateway's computation, as data flows and nothing else: a unit's window
+ * → calibrated acceleration with its σ → tilt and σ → change since the
+ * baseline → what the alarms observe. No JSON, no store, no clock, no log:
+ * gw_result.c formats and stores what this gives, and tests/test_gw_pipeline.c
+ * checks it against long double like the library. */
+#ifndef GW_PIPELINE_H
+#define GW_PIPELINE_H
+
+#include <stdint.h>
+
+#include "gw_alarm.h"
+#include "gw_config.h"
+#include "smamid/smamid.h"
+
+/* A window whose axes move more than this (standard deviation, µg) is not a
+ * still plateau: no baseline is taken from it, and its result says so. */
+#define GW_STILL_STD_UG 2000.0
+
+/* The unit's baseline as the store keeps it (gw_unit_persist). */
+struct gw_baseline {
+    int have;
+    int32_t ug[3];
+    uint32_t sigma_ug_q8[3];
+};
+
+struct gw_tilt {
+    int have_acc;                   /* 0: the calibration could not be applied */
+    struct smamid_acc3 acc;         /* calibrated, µg, with the σ of each axis */
+    int still, temp_clamped;
+    enum smamid_tilt_method method;
+    int32_t angle_ugon;
+    uint32_t sigma_ugon;
+    int new_baseline;               /* take acc as the baseline (gw_baseline_take) */
+    int have_change;                /* a baseline is known: change is one */
+    int32_t change_ugon;
+    uint32_t sigma_change_ugon;     /* UINT32_MAX when no change is known */
+    struct gw_alarm_obs obs;        /* what the alarms see of this window */
+};
+
+/* One window of unit c, whose counts are step_ug_q8 µg (the unit's own
+ * sensitivity), against its baseline. Returns SMAMID_OK; a negative
+ * smamid_error when the calibration cannot be applied (have_acc 0, nothing
+ * else filled) or no angle comes from the window (then acc, still and obs
+ * are filled, have_change 0: the data-quality alarms still see it). */
+int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *base,
+                       const uint32_t step_ug_q8[3], const struct smamid_reg_window *w,
+                       struct gw_tilt *ret);
+
+/* The baseline this result asks for (new_baseline): its acceleration and σ. */
+void gw_baseline_take(const struct gw_tilt *t, struct gw_baseline *base);
+
+#endif

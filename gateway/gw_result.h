@@ -1,0 +1,25 @@
+/* SPDX-License-Identifier: MIT */
+/* From a unit's window to the messages a monitoring centre receives, stored
+ * in the outbox: the tilt result, the raw samples, the unit's status. */
+#ifndef GW_RESULT_H
+#define GW_RESULT_H
+
+#include <stdint.h>
+
+struct gw_bus_rt;
+struct gw_unit_rt;
+struct smamid_reg_window;
+struct smamid_reg_ring_header;
+
+/* Build and store the tilt result of a window; 0 or -1. */
+int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_window *w,
+                    int64_t now_ms);
+/* Store the raw samples of a ring read not stored before (de-duplicated by
+ * sample sequence number). */
+int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u,
+                 const struct smamid_reg_ring_header *h, const int16_t (*samples)[3],
+                 int64_t now_ms);
+/* Store the unit's retained status message. */
+int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
+
+#endif

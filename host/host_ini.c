@@ -1,0 +1,241 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "host_ini.h"
+
+#include <errno.h>
+#include <ini.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct ctx {
+    struct host_ini ini;
+    host_ini_handler handler;
+    FILE *f;
+};
+
+static char *reader(char *str, int num, void *stream)
+{
+    struct ctx *c = stream;
+    char *r = fgets(str, num, c->f);
+    size_t len;
+
+    if (r == NULL)
+        return NULL;
+    c->ini.line++;
+    /* inih reads a line in pieces of its buffer: the tail of a longer line
+     * would be parsed as a line of its own, and every later line number would
+     * be off. Such a line is an error of its own line. */
+    len = strlen(r);
+    if (len > 0 && r[len - 1] != '\n' && !feof(c->f)) {
+        host_ini_fail(&c->ini, "a line of %d characters or more (the limit is %d)", num - 1,
+                      num - 2);
+        return NULL;
+    }
+    return r;
+}
+
+static int trampoline(void *user, const char *section, const char *name, const char *value)
+{
+    struct ctx *c = user;
+
+    return c->handler(&c->ini, section, name, value);
+}
+
+int host_ini_fail(struct host_ini *ini, const char *fmt, ...)
+{
+    if (!ini->failed) {
+        char msg[512];
+        va_list ap;
+
+        va_start(ap, fmt);
+        vsnprintf(msg, sizeof(msg), fmt, ap);
+        va_end(ap);
+        snprintf(ini->err, ini->errlen, "%s:%d: %s", ini->path, ini->line, msg);
+        ini->failed = 1;
+    }
+    return 0;
+}
+
+int host_ini_parse(const char *path, host_ini_handler handler, void *user, char *err, size_t errlen)
+{
+    struct ctx c;
+    int rc;
+
+    memset(&c, 0, sizeof(c));
+    c.ini.path = path;
+    c.ini.err = err;
+    c.ini.errlen = errlen;
+    c.ini.user = user;
+    c.handler = handler;
+    c.f = fopen(path, "r");
+    if (c.f == NULL) {
+        snprintf(err, errlen, "%s: %s", path, strerror(errno));
+        return -1;
+    }
+    rc = ini_parse_stream(reader, &c, trampoline, &c);
+    fclose(c.f);
+    if (c.ini.failed)
+        return -1;
+    if (rc != 0) {
+        snprintf(err, errlen, "%s:%d: not a \"key = value\" line or a [section]", path, rc);
+        return -1;
+    }
+    return 0;
+}
+
+int host_parse_long(const char *s, long lo, long hi, long *out)
+{
+    char *end;
+    long v;
+
+    errno = 0;
+    v = strtol(s, &end, 10);
+    if (end == s || *end != '\0' || errno != 0 || v < lo || v > hi)
+        return -1;
+    *out = v;
+    return 0;
+}
+
+int host_parse_double(const char *s, double lo, double hi, double *out)
+{
+    char *end;
+    double v;
+
+    errno = 0;
+    v = strtod(s, &end);
+    if (end == s || *end != '\0' || errno != 0 || !isfinite(v) || v < lo || v > hi)
+        return -1;
+    *out = v;
+    return 0;
+}
+
+int host_parse_numbers(const char *s, double *out, int n, int n_opt, const double *dash)
+{
+    int k = 0;
+    char *end;
+
+    while (*s != '\0') {
+        while (*s == ' ' || *s == '\t')
+            s++;
+        if (*s == '\0')
+            break;
+        if (k == n + n_opt)
+            return -1;
+        if (dash != NULL && s[0] == '-' && (s[1] == '\0' || s[1] == ' ' || s[1] == '\t')) {
+            out[k++] = *dash;
+            s++;
+            continue;
+        }
+        errno = 0;
+        out[k] = strtod(s, &end);
+        if (end == s || errno != 0 || !isfinite(out[k]))
+            return -1;
+        if (*end != '\0' && *end != ' ' && *end != '\t')
+            return -1; /* "1,2" or "3x" */
+        k++;
+        s = end;
+    }
+    return k >= n ? k : -1;
+}
+
+int host_parse_doubles(const char *s, double *out, int n)
+{
+    return host_parse_numbers(s, out, n, 0, NULL) == n ? 0 : -1;
+}
+
+static int bad(struct host_ini *ini, const struct host_key *k, const char *section,
+               const char *value)
+{
+    char allowed[256];
+
+    if (k->allowed != NULL) {
+        snprintf(allowed, sizeof(allowed), "%s", k->allowed);
+    } else if (k->type == HOST_KEY_WORD || k->type == HOST_KEY_YESNO) {
+        static const char *const yesno[] = {"no", "yes", NULL};
+        const char *const *w = k->type == HOST_KEY_YESNO ? yesno : k->words;
+        size_t len = 0;
+
+        allowed[0] = '\0';
+        for (; *w != NULL && len < sizeof(allowed); w++)
+            len += (size_t)snprintf(allowed + len, sizeof(allowed) - len, "%s%s",
+                                    len == 0 ? "" : w[1] == NULL ? " or " : ", ", *w);
+    } else if (k->type == HOST_KEY_TEXT) {
+        snprintf(allowed, sizeof(allowed), "1..%zu characters", k->size - 1);
+    } else if (k->type == HOST_KEY_DOUBLE) {
+        snprintf(allowed, sizeof(allowed), "%g..%g", k->lo, k->hi);
+    } else {
+        snprintf(allowed, sizeof(allowed), "an integer %.0f..%.0f", k->lo, k->hi);
+    }
+    return host_ini_fail(ini, "[%s] %s = %s: %s", section, k->name, value, allowed);
+}
+
+int host_ini_key(struct host_ini *ini, const struct host_key *keys, size_t n, void *base,
+                 const char *section, const char *name, const char *value)
+{
+    static const char *const yesno[] = {"no", "yes", NULL};
+    const struct host_key *k;
+    char *f;
+    size_t i;
+    long l;
+    double d;
+
+    for (i = 0; i < n && strcmp(keys[i].name, name) != 0; i++)
+        ;
+    if (i == n)
+        return -1;
+    k = &keys[i];
+    f = (char *)base + k->off;
+    switch (k->type) {
+    case HOST_KEY_INT:
+    case HOST_KEY_LONG:
+        if (host_parse_long(value, (long)k->lo, (long)k->hi, &l) != 0)
+            return bad(ini, k, section, value);
+        if (k->type == HOST_KEY_INT)
+            *(int *)(void *)f = (int)l;
+        else
+            *(long *)(void *)f = l;
+        return 1;
+    case HOST_KEY_DOUBLE:
+        if (host_parse_double(value, k->lo, k->hi, &d) != 0)
+            return bad(ini, k, section, value);
+        *(double *)(void *)f = d;
+        return 1;
+    case HOST_KEY_TEXT:
+        if (strlen(value) == 0 || strlen(value) >= k->size)
+            return bad(ini, k, section, value);
+        memcpy(f, value, strlen(value) + 1);
+        return 1;
+    case HOST_KEY_YESNO:
+    case HOST_KEY_WORD: {
+        const char *const *w = k->type == HOST_KEY_YESNO ? yesno : k->words;
+        int j;
+
+        for (j = 0; w[j] != NULL; j++)
+            if (strcmp(value, w[j]) == 0) {
+                *(int *)(void *)f = j;
+                return 1;
+            }
+        return bad(ini, k, section, value);
+    }
+    case HOST_KEY_FUNC:
+        return k->func(ini, base, section, name, value) ? 1 : 0;
+    }
+    return -1;
+}
+
+int host_ini_unknown(struct host_ini *ini, const struct host_key *keys, size_t n,
+                     const char *section, const char *name, const char *more)
+{
+    char list[512];
+    size_t i, len = 0;
+
+    list[0] = '\0';
+    for (i = 0; i < n && len < sizeof(list); i++)
+        len += (size_t)snprintf(list + len, sizeof(list) - len, "%s%s", i ? ", " : "",
+                                keys[i].name);
+    return host_ini_fail(ini, "[%s] unknown key \"%s\" (%s%s%s)", section, name, list,
+                         more != NULL ? ", " : "", more != NULL ? more : "");
+}

@@ -1,0 +1,2 @@
+add_subdirectory(smamid)
+add_subdirectory(smamid-watch)
