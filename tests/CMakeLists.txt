@@ -59,7 +59,13 @@ set_tests_properties(install_consumer PROPERTIES LABELS "install" TIMEOUT 300)
 endif()
 
 # The simulated unit on a real pseudo-terminal line, read with libmodbus and mbpoll.
-if(SMAMID_BUILD_EXAMPLES)
+if(TARGET smamid-unit-sim)
+    # the unit firmware alone, as a vendor runs it
+    add_executable(test_unit_firmware test_unit_firmware.c)
+    target_link_libraries(test_unit_firmware PRIVATE smamid_unit_firmware PkgConfig::CMOCKA
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME unit_firmware COMMAND test_unit_firmware)
+    set_tests_properties(unit_firmware PROPERTIES LABELS "unit" TIMEOUT 60)
     pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
     add_executable(test_unit_sim test_unit_sim.c)
     target_link_libraries(test_unit_sim PRIVATE smamid::smamid PkgConfig::CMOCKA
@@ -84,7 +90,7 @@ endif()
 
 # The gateway end to end: Mosquitto, socat, the simulated units, the gateway and
 # mosquitto_sub, orchestrated by Python (Debian's /usr/bin/python3, stdlib only).
-if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_EXAMPLES)
+if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
     foreach(case BadConfigs Operation Baseline Polling Raw Links Paper Durability Faults
                  Implausible Hostile FullDisk Restarts)
         add_test(NAME gateway_${case}

@@ -96,7 +96,7 @@ static struct sim_unit *unit_at(struct bus *b, int addr)
     int i;
 
     for (i = 0; i < b->nunits; i++)
-        if (b->unit[i].address == addr)
+        if (unit_address(&b->unit[i]) == addr)
             return &b->unit[i];
     return NULL;
 }

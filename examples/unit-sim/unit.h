@@ -1,43 +1,22 @@
 /* SPDX-License-Identifier: MIT */
-/* One simulated unit: the physics of the paper's error model, and the unit's
- * firmware logic, which is libsmamid (sampling, averaging windows, the raw
- * ring, on-unit calibration, the register map). No I/O here. */
+/* One simulated unit: the paper's error model and the scenario's faults
+ * around the unit firmware of examples/unit-firmware, which runs unchanged.
+ * No I/O here. */
 #ifndef SIM_UNIT_H
 #define SIM_UNIT_H
 
 #include <stdint.h>
 
+#include "firmware.h"
 #include "scenario.h"
-#include "smamid/smamid.h"
 
-#define SIM_IREG_SIZE (SMAMID_IREG_RING + SMAMID_IREG_RING_COUNT)
-#define SIM_HREG_SIZE (SMAMID_HREG_CAL + SMAMID_HREG_CAL_COUNT)
+#define SIM_IREG_SIZE FW_IREG_SIZE
+#define SIM_HREG_SIZE FW_HREG_SIZE
 #define SIM_FIRMWARE_VERSION 0x0100u
 
 struct sim_unit {
+    struct fw_unit fw;               /* the firmware, as on a real unit */
     const struct unit_spec *spec;
-    int address;                     /* the address it answers at now */
-    struct smamid_reg_config cfg, saved_cfg;
-    struct smamid_conv conv[3];
-    struct smamid_cal cal, saved_cal;
-    int cal_valid, saved_cal_valid;
-    struct smamid_cal_prep prep;
-    uint16_t cal_regs[SMAMID_HREG_CAL_COUNT];
-
-    /* the open window */
-    struct smamid_stats acc[3];
-    int64_t temp_sum_mdegc;
-    uint16_t win_flags;
-    int triggered;
-    /* the last closed window */
-    struct smamid_reg_window window;
-    int have_window;
-
-    int16_t ring[SMAMID_RING_SAMPLES][3];
-    unsigned ring_head, ring_count;  /* ring_head: slot of the oldest sample */
-    uint32_t sample_seq;             /* sequence number of the next sample */
-    int32_t last_temp_mdegc;
-
     double boot_t, next_sample_t;    /* simulated seconds */
     unsigned restarts_done;          /* bit i: restart fault i has fired */
     uint16_t frozen[SIM_IREG_SIZE];  /* what a stuck unit keeps showing */
@@ -53,6 +32,8 @@ void unit_init(struct sim_unit *u, const struct unit_spec *spec, double t);
 void unit_advance(struct sim_unit *u, double t);
 /* Restart now: sequence numbers start again; unsaved settings are lost. */
 void unit_restart(struct sim_unit *u, double t);
+/* The address it answers at. */
+int unit_address(const struct sim_unit *u);
 /* Input registers 0..SIM_IREG_SIZE-1 as a master would read them at time t. */
 void unit_inputs(struct sim_unit *u, double t, uint16_t *ireg);
 /* Holding registers 0..SIM_HREG_SIZE-1. */

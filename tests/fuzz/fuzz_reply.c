@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "gw_poll.h"
+#include "host_window.h"
 #include "host_modbus.h"
 #include "smamid/smamid.h"
 
