@@ -184,6 +184,7 @@ static const struct host_key store_keys[] = {
     {"path", HOST_KEY_TEXT, CFG(store_path), 0, 0, NULL, NULL, NULL},
     {"max_mb", HOST_KEY_LONG, CFG(store_max_mb), 1, 1048576, NULL, NULL, NULL},
     {"retention_days", HOST_KEY_INT, CFG(retention_days), 1, 3650, NULL, NULL, NULL},
+    {"commit_wait_ms", HOST_KEY_INT, CFG(commit_wait_ms), 0, 10000, NULL, NULL, NULL},
 };
 
 static int key_baud(struct host_ini *ini, void *base, const char *section, const char *name,
@@ -757,6 +758,7 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
     snprintf(cfg->store_path, sizeof(cfg->store_path), "/var/lib/smamid/outbox.sqlite");
     cfg->store_max_mb = 1024;
     cfg->retention_days = 30;
+    cfg->commit_wait_ms = 50;
     {
         static const char *const names[] = {"normal", "attention", "pre-alarm", "alarm",
                                             "emergency"};

@@ -86,6 +86,7 @@ struct gw_config {
     char store_path[GW_PATH_MAX];
     long store_max_mb;
     int retention_days;
+    int commit_wait_ms; /* a stored result waits at most this for the rest of its cycle */
     struct host_bus_cfg bus[GW_MAX_BUSES];
     int nbus;
     struct gw_unit_cfg unit[GW_MAX_UNITS];
@@ -105,7 +106,7 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
 
 /* The first key whose change a reload cannot apply ("[store] path"), or NULL
  * when next can replace run. What reloads: the buses, the units, [alarms],
- * poll_interval_s, log and log_level, qos and retention_days; the rest (the
+ * poll_interval_s, log and log_level, qos, retention_days and commit_wait_ms; the rest (the
  * broker connection, the topics' site and id, the store) needs a restart, and
  * a reload that changes them is refused whole (docs/gateway.md, Reload). */
 const char *gw_config_fixed_change(const struct gw_config *run, const struct gw_config *next);

@@ -47,13 +47,21 @@ struct gw_unit_rt {
     struct gw_alarm_rt *alarm;   /* NULL when nothing is watched (gw_alarm.c) */
 };
 
+/* How the main thread stops the poll threads: they sleep on cond until their
+ * next deadline, and wake at once when flag is set (gw_poll.h). */
+struct gw_stop {
+    atomic_int flag;
+    pthread_mutex_t lock;
+    pthread_cond_t cond; /* on CLOCK_MONOTONIC */
+};
+
 struct gw_bus_rt {
     const struct gw_config *cfg;
     const struct host_bus_cfg *bcfg;
     struct gw_unit_rt *units[GW_MAX_UNITS];
     int nunits;
     pthread_t thread;
-    atomic_int *stop; /* set by the main thread: the poll thread ends */
+    struct gw_stop *stop; /* set by the main thread: the poll thread ends */
     struct gw_store *store;
 };
 

@@ -3,6 +3,8 @@
 #include "gw_mqtt.h"
 
 #include <MQTTAsync.h>
+#include <dlfcn.h>
+#include <stddef.h>
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
@@ -12,6 +14,7 @@
 #include "host_log.h"
 
 #define ACKQ 4096
+#define ACK_TELL 16 /* PUBACKs waiting that wake the main thread: a quarter of its window */
 #define CMDQ 8
 
 struct pub {
@@ -44,6 +47,72 @@ static void schedule_retry(struct gw_mqtt *m)
     m->retry_s = m->retry_s * 2 > 30 ? 30 : m->retry_s * 2;
 }
 
+/* paho-mqtt-c comes in two builds with one API: libpaho-mqtt3as with
+ * OpenSSL, libpaho-mqtt3a without. Linking the TLS one costs every gateway
+ * libssl and libcrypto (3.4 MB of its 8.7 MB RSS) though most talk plain TCP
+ * to a broker beside them; so the client is loaded at start, the TLS build
+ * only for an ssl:// or mqtts:// URI. The pointers take the header's types. */
+static struct {
+    void *lib;
+    __typeof__(MQTTAsync_connect) *connect;
+    __typeof__(MQTTAsync_createWithOptions) *createWithOptions;
+    __typeof__(MQTTAsync_destroy) *destroy;
+    __typeof__(MQTTAsync_disconnect) *disconnect;
+    __typeof__(MQTTAsync_free) *free;
+    __typeof__(MQTTAsync_freeMessage) *freeMessage;
+    __typeof__(MQTTAsync_isConnected) *isConnected;
+    __typeof__(MQTTAsync_send) *send;
+    __typeof__(MQTTAsync_setCallbacks) *setCallbacks;
+    __typeof__(MQTTAsync_strerror) *strerror;
+    __typeof__(MQTTAsync_subscribe) *subscribe;
+    __typeof__(MQTTAsync_waitForCompletion) *waitForCompletion;
+} paho;
+
+static int paho_load(int tls)
+{
+    static const struct {
+        const char *name;
+        size_t off;
+    } fns[] = {
+#define FN(n) {"MQTTAsync_" #n, offsetof(__typeof__(paho), n)}
+        FN(connect),     FN(createWithOptions), FN(destroy), FN(disconnect),
+        FN(free),        FN(freeMessage),       FN(isConnected), FN(send),
+        FN(setCallbacks), FN(strerror),        FN(subscribe), FN(waitForCompletion),
+#undef FN
+    };
+    const char *so = tls ? "libpaho-mqtt3as.so.1" : "libpaho-mqtt3a.so.1";
+    size_t i;
+
+    if (paho.lib != NULL)
+        return 0; /* once per process: the URI cannot change without a restart */
+    paho.lib = dlopen(so, RTLD_NOW | RTLD_LOCAL);
+    if (paho.lib == NULL) {
+        host_log(LOG_ERR, "mqtt: cannot load %s: %s", so, dlerror());
+        return -1;
+    }
+    for (i = 0; i < sizeof(fns) / sizeof(fns[0]); i++) {
+        void *f = dlsym(paho.lib, fns[i].name);
+
+        if (f == NULL) {
+            host_log(LOG_ERR, "mqtt: %s has no %s", so, fns[i].name);
+            dlclose(paho.lib);
+            paho.lib = NULL;
+            return -1;
+        }
+        /* POSIX: a function's address through void * (dlsym's own idiom) */
+        memcpy((char *)&paho + fns[i].off, &f, sizeof(f));
+    }
+    host_log(LOG_INFO, "mqtt: client %s", so);
+    return 0;
+}
+
+/* News for the main thread: it sleeps until there is some (gw_wake.h). */
+static void tell(const struct gw_mqtt *m)
+{
+    if (m->cfg.notify != NULL)
+        m->cfg.notify();
+}
+
 static void on_connected(void *context, MQTTAsync_successData *resp)
 {
     struct gw_mqtt *m = context;
@@ -58,7 +127,8 @@ static void on_connected(void *context, MQTTAsync_successData *resp)
     pthread_mutex_unlock(&m->lock);
     host_log(LOG_NOTICE, "mqtt: connected to %s", m->cfg.uri);
     if (m->cfg.command_topic != NULL)
-        MQTTAsync_subscribe(m->client, m->cfg.command_topic, 1, &ro);
+        paho.subscribe(m->client, m->cfg.command_topic, 1, &ro);
+    tell(m);
 }
 
 static void on_lost(void *context, char *cause)
@@ -71,6 +141,7 @@ static void on_lost(void *context, char *cause)
     pthread_mutex_unlock(&m->lock);
     host_log(LOG_WARNING, "mqtt: connection to %s lost (%s); reconnecting", m->cfg.uri,
              cause ? cause : "no reason given");
+    tell(m);
 }
 
 static int on_message(void *context, char *topic, int topic_len, MQTTAsync_message *msg)
@@ -87,8 +158,9 @@ static int on_message(void *context, char *topic, int topic_len, MQTTAsync_messa
         host_log(LOG_WARNING, "mqtt: command on %s dropped (too long or too many)", topic);
     }
     pthread_mutex_unlock(&m->lock);
-    MQTTAsync_freeMessage(&msg);
-    MQTTAsync_free(topic);
+    paho.freeMessage(&msg);
+    paho.free(topic);
+    tell(m);
     return 1;
 }
 
@@ -120,21 +192,28 @@ static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
     schedule_retry(m);
     pthread_mutex_unlock(&m->lock);
     host_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (again in %.0f s)%s", m->cfg.uri,
-             resp && resp->message ? resp->message : MQTTAsync_strerror(resp ? resp->code : -1), in,
+             resp && resp->message ? resp->message : paho.strerror(resp ? resp->code : -1), in,
              tls_hint(&m->cfg));
+    tell(m);
 }
 
 static void on_pub_ok(void *context, MQTTAsync_successData *resp)
 {
     struct pub *p = context;
     struct gw_mqtt *m = p->m;
+    int wake;
 
     (void)resp;
     pthread_mutex_lock(&m->lock);
     if (m->nacks < ACKQ)
         m->acks[m->nacks++] = p->id;
+    wake = m->nacks == ACK_TELL;
     pthread_mutex_unlock(&m->lock);
     free(p);
+    /* PUBACKs are taken at the next wake-up anyway (a commit, a second):
+     * only a batch of them is news, when the in-flight window needs room */
+    if (wake)
+        tell(m);
 }
 
 static void on_pub_fail(void *context, MQTTAsync_failureData *resp)
@@ -144,6 +223,7 @@ static void on_pub_fail(void *context, MQTTAsync_failureData *resp)
     /* the message stays in the outbox and goes again after the reconnect */
     host_log(LOG_DEBUG, "mqtt: message %lld not acknowledged (%d)", (long long)p->id,
              resp ? resp->code : 0);
+    tell(p->m);
     free(p);
 }
 
@@ -204,20 +284,25 @@ int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
         return -1;
     }
     cfg = &m->cfg; /* from here on, only the copies */
+    if (paho_load(is_tls(cfg->uri)) != 0) {
+        free_strings(&m->cfg);
+        free(m);
+        return -1;
+    }
     pthread_mutex_init(&m->lock, NULL);
     /* The outbox is the persistence: paho's own file store has no fsync and
      * drops in-flight QoS 1 messages on a clean session. */
     co.sendWhileDisconnected = 0;
-    rc = MQTTAsync_createWithOptions(&m->client, cfg->uri, cfg->client_id,
+    rc = paho.createWithOptions(&m->client, cfg->uri, cfg->client_id,
                                      MQTTCLIENT_PERSISTENCE_NONE, NULL, &co);
     if (rc != MQTTASYNC_SUCCESS) {
-        host_log(LOG_ERR, "mqtt: %s: %s", cfg->uri, MQTTAsync_strerror(rc));
+        host_log(LOG_ERR, "mqtt: %s: %s", cfg->uri, paho.strerror(rc));
         free_strings(&m->cfg);
         pthread_mutex_destroy(&m->lock);
         free(m);
         return -1;
     }
-    MQTTAsync_setCallbacks(m->client, m, on_lost, on_message, NULL);
+    paho.setCallbacks(m->client, m, on_lost, on_message, NULL);
 
     m->opts = opts;
     m->will = will;
@@ -253,6 +338,17 @@ int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
     return 0;
 }
 
+double gw_mqtt_next_tick_s(struct gw_mqtt *m)
+{
+    double left = 1e9;
+
+    pthread_mutex_lock(&m->lock);
+    if (!m->connected && !m->connecting)
+        left = m->retry_at - host_mono();
+    pthread_mutex_unlock(&m->lock);
+    return left;
+}
+
 void gw_mqtt_tick(struct gw_mqtt *m)
 {
     int go, rc;
@@ -264,9 +360,9 @@ void gw_mqtt_tick(struct gw_mqtt *m)
     pthread_mutex_unlock(&m->lock);
     if (!go)
         return;
-    rc = MQTTAsync_connect(m->client, &m->opts);
+    rc = paho.connect(m->client, &m->opts);
     if (rc != MQTTASYNC_SUCCESS) {
-        host_log(LOG_WARNING, "mqtt: connect %s: %s", m->cfg.uri, MQTTAsync_strerror(rc));
+        host_log(LOG_WARNING, "mqtt: connect %s: %s", m->cfg.uri, paho.strerror(rc));
         pthread_mutex_lock(&m->lock);
         schedule_retry(m);
         pthread_mutex_unlock(&m->lock);
@@ -290,9 +386,9 @@ int gw_mqtt_publish(struct gw_mqtt *m, const char *topic, const char *payload, s
     ro.onSuccess = on_pub_ok;
     ro.onFailure = on_pub_fail;
     ro.context = p;
-    rc = MQTTAsync_send(m->client, topic, (int)len, payload, qos, retain, &ro);
+    rc = paho.send(m->client, topic, (int)len, payload, qos, retain, &ro);
     if (rc != MQTTASYNC_SUCCESS) {
-        host_log(LOG_DEBUG, "mqtt: send %s: %s", topic, MQTTAsync_strerror(rc));
+        host_log(LOG_DEBUG, "mqtt: send %s: %s", topic, paho.strerror(rc));
         free(p);
         return -1;
     }
@@ -323,7 +419,7 @@ int gw_mqtt_connected(struct gw_mqtt *m, unsigned *generation)
     pthread_mutex_unlock(&m->lock);
     /* Never call into paho holding our lock: paho calls our callbacks holding
      * its own, and the two orders would deadlock. */
-    return c && MQTTAsync_isConnected(m->client);
+    return c && paho.isConnected(m->client);
 }
 
 void gw_mqtt_reconnect(struct gw_mqtt *m)
@@ -332,7 +428,7 @@ void gw_mqtt_reconnect(struct gw_mqtt *m)
 
     host_log(LOG_WARNING, "mqtt: no acknowledgement for too long: reconnecting");
     d.timeout = 0;
-    MQTTAsync_disconnect(m->client, &d);
+    paho.disconnect(m->client, &d);
     pthread_mutex_lock(&m->lock);
     m->connected = 0;
     m->connecting = 0;
@@ -366,20 +462,20 @@ void gw_mqtt_stop(struct gw_mqtt *m, const char *offline_payload)
         MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
         MQTTAsync_token tok;
 
-        if (MQTTAsync_send(m->client, m->cfg.will_topic, (int)strlen(offline_payload),
+        if (paho.send(m->client, m->cfg.will_topic, (int)strlen(offline_payload),
                            offline_payload, 1, 1, &ro) == MQTTASYNC_SUCCESS) {
             tok = ro.token;
-            MQTTAsync_waitForCompletion(m->client, tok, 2000);
+            paho.waitForCompletion(m->client, tok, 2000);
         }
     }
     d.timeout = 2000;
-    MQTTAsync_disconnect(m->client, &d);
-    for (i = 0; i < 40 && MQTTAsync_isConnected(m->client); i++) {
+    paho.disconnect(m->client, &d);
+    for (i = 0; i < 40 && paho.isConnected(m->client); i++) {
         struct timespec ts = {0, 50000000};
 
         nanosleep(&ts, NULL);
     }
-    MQTTAsync_destroy(&m->client);
+    paho.destroy(&m->client);
     pthread_mutex_destroy(&m->lock);
     free_strings(&m->cfg);
     free(m);

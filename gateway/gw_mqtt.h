@@ -16,6 +16,8 @@ struct gw_mqtt_cfg {
     int keepalive_s;
     const char *will_topic, *will_payload; /* retained */
     const char *command_topic;             /* subscribed; may be NULL */
+    void (*notify)(void); /* called from paho's thread when there is news: a PUBACK, a
+                           * command, a connection made, lost or failed; may be NULL */
 };
 
 int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret);
@@ -28,8 +30,11 @@ int gw_mqtt_acks(struct gw_mqtt *m, int64_t *ids, int max);
 /* 1 if connected. *generation counts (re)connections, so a caller can tell
  * a new connection from the old one and resend what was in flight. */
 int gw_mqtt_connected(struct gw_mqtt *m, unsigned *generation);
-/* Call often from the main loop: (re)connects when it is time to. */
+/* Call from the main loop: (re)connects when it is time to. */
 void gw_mqtt_tick(struct gw_mqtt *m);
+/* Seconds until gw_mqtt_tick has something to do (a reconnection due); a
+ * large number when connected or connecting. */
+double gw_mqtt_next_tick_s(struct gw_mqtt *m);
 /* Drop the connection and make a new one (a half-open link). */
 void gw_mqtt_reconnect(struct gw_mqtt *m);
 /* A command received on the command topic, or 0 if none (buf NUL-terminated). */

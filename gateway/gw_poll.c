@@ -3,6 +3,7 @@
  * not answer costs one timeout and one retry, then is backed off alone. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
@@ -23,20 +24,51 @@
  * sooner than c / LINE_SHARE from now (docs/gateway.md, Polling). */
 #define LINE_SHARE 0.01
 
-static void sleep_until(double t, atomic_int *stop)
+int gw_stop_init(struct gw_stop *s)
 {
-    while (!*stop) {
-        double left = t - host_mono();
-        struct timespec ts;
+    pthread_condattr_t a;
+    int rc;
 
-        if (left <= 0)
-            return;
-        if (left > 0.1)
-            left = 0.1;
-        ts.tv_sec = 0;
-        ts.tv_nsec = (long)(left * 1e9);
-        nanosleep(&ts, NULL);
-    }
+    atomic_store(&s->flag, 0);
+    if (pthread_mutex_init(&s->lock, NULL) != 0 || pthread_condattr_init(&a) != 0)
+        return -1;
+    /* deadlines are on the monotonic clock: a wall clock set by NTP must not
+     * make a thread sleep an hour or spin */
+    rc = pthread_condattr_setclock(&a, CLOCK_MONOTONIC) != 0 || pthread_cond_init(&s->cond, &a) != 0;
+    pthread_condattr_destroy(&a);
+    return rc ? -1 : 0;
+}
+
+void gw_stop_clear(struct gw_stop *s)
+{
+    atomic_store(&s->flag, 0);
+}
+
+void gw_stop_request(struct gw_stop *s)
+{
+    pthread_mutex_lock(&s->lock);
+    atomic_store(&s->flag, 1);
+    pthread_cond_broadcast(&s->cond);
+    pthread_mutex_unlock(&s->lock);
+}
+
+static int stopping(const struct gw_bus_rt *bus)
+{
+    return atomic_load(&bus->stop->flag);
+}
+
+/* Sleep until t (host_mono) in one wait, or until the stop is requested. */
+static void sleep_until(double t, struct gw_stop *stop)
+{
+    struct timespec ts;
+
+    ts.tv_sec = (time_t)t;
+    ts.tv_nsec = (long)((t - (double)ts.tv_sec) * 1e9);
+    pthread_mutex_lock(&stop->lock);
+    while (!atomic_load(&stop->flag) && host_mono() < t)
+        if (pthread_cond_timedwait(&stop->cond, &stop->lock, &ts) != 0 && host_mono() >= t)
+            break;
+    pthread_mutex_unlock(&stop->lock);
 }
 
 static void set_status(struct gw_bus_rt *bus, struct gw_unit_rt *u, enum gw_unit_status s,
@@ -393,7 +425,7 @@ void *gw_poll_thread(void *arg)
     char err[512], last_err[512] = "";
     int i;
 
-    while (!*bus->stop) {
+    while (!stopping(bus)) {
         int port_failed = 0;
         double now = host_mono();
 
@@ -415,7 +447,7 @@ void *gw_poll_thread(void *arg)
                 host_log(LOG_NOTICE, "bus %s: %s open again", bus->bcfg->name, bus->bcfg->device);
             last_err[0] = '\0';
         }
-        for (i = 0; i < bus->nunits && !*bus->stop && !port_failed; i++) {
+        for (i = 0; i < bus->nunits && !stopping(bus) && !port_failed; i++) {
             struct gw_unit_rt *u = bus->units[i];
 
             if (host_mono() < u->next_try) {
@@ -428,6 +460,8 @@ void *gw_poll_thread(void *arg)
                 gw_status_store(bus, u, host_now_ms());
             if (u->ucfg->raw && u->status == GW_UNIT_ONLINE && !port_failed)
                 poll_raw(bus, port, u, &port_failed);
+            /* a result waits at most [store] commit_wait_ms for the rest of the cycle */
+            gw_store_flush_due(bus->store, bus->cfg->commit_wait_ms / 1000.0);
         }
         /* the cycle's results in one transaction: one fsync, published together */
         gw_store_flush(bus->store);

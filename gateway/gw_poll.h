@@ -8,6 +8,13 @@
 #include <stdint.h>
 
 struct smamid_reg_window;
+struct gw_stop;
+
+/* The poll threads' stop: set up once, then cleared before the threads start
+ * and requested to end them (they wake at once, not at their next deadline). */
+int gw_stop_init(struct gw_stop *s);
+void gw_stop_clear(struct gw_stop *s);
+void gw_stop_request(struct gw_stop *s);
 
 /* The thread's body; arg is its struct gw_bus_rt. */
 void *gw_poll_thread(void *arg);

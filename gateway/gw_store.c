@@ -9,6 +9,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "host_clock.h"
 #include "host_log.h"
 
 /* How many messages any handle has stored: the publisher looks at the outbox
@@ -56,6 +57,7 @@ struct gw_store {
     int reserve_told;
     struct pending *head, **tail;
     size_t pending_bytes;
+    double pending_since; /* host_mono() of the oldest pending call */
     sqlite3_stmt *put, *supersede, *fetch_live, *fetch_old, *fetch_alarm, *del, *unit_put,
         *unit_get;
 };
@@ -317,11 +319,25 @@ static int put_body(struct gw_store *s, const struct gw_put *msgs, int n, const 
     return ok && (unit == NULL || put_unit(s, unit, state));
 }
 
-static void count_stored(unsigned long n)
+static void (*stored_notify)(void);
+
+void gw_store_on_stored(void (*notify)(void))
 {
     pthread_mutex_lock(&puts_lock);
-    stored_total += n;
+    stored_notify = notify;
     pthread_mutex_unlock(&puts_lock);
+}
+
+static void count_stored(unsigned long n)
+{
+    void (*notify)(void);
+
+    pthread_mutex_lock(&puts_lock);
+    stored_total += n;
+    notify = stored_notify;
+    pthread_mutex_unlock(&puts_lock);
+    if (n > 0 && notify != NULL)
+        notify(); /* the publisher sends it now, not at its next look */
 }
 
 /* What a pending call is worth keeping: the most precious of its messages'
@@ -572,6 +588,13 @@ int gw_store_flush(struct gw_store *s)
     return 0;
 }
 
+int gw_store_flush_due(struct gw_store *s, double max_wait_s)
+{
+    if (s->head == NULL || host_mono() - s->pending_since < max_wait_s)
+        return 0;
+    return gw_store_flush(s);
+}
+
 int gw_store_lazy_commits(struct gw_store *s)
 {
     return exec(s, "PRAGMA synchronous=NORMAL");
@@ -588,8 +611,11 @@ int gw_store_limit_pages(struct gw_store *s, int64_t pages)
 int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
                       const struct gw_unit_persist *state)
 {
-    if (s->batching)
+    if (s->batching) {
+        if (s->head == NULL)
+            s->pending_since = host_mono();
         return enqueue(s, msgs, n, unit, state);
+    }
     if (exec(s, "BEGIN IMMEDIATE") != 0) {
         host_log(LOG_ERR, "store: begin: %s", s->err);
         return -1;

@@ -77,6 +77,9 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
  * (returns -1); gw_store_close flushes. */
 void gw_store_batch(struct gw_store *s);
 int gw_store_flush(struct gw_store *s);
+/* Flush when the oldest message kept has waited max_wait_s or more: a long
+ * cycle still publishes its first results soon. 0, or as gw_store_flush. */
+int gw_store_flush_due(struct gw_store *s, double max_wait_s);
 /* This handle's commits reach the disk with the next durable one (another
  * handle's commit, a checkpoint) instead of an fsync each (WAL with
  * synchronous=NORMAL): for deleting delivered messages, where a power cut
@@ -88,6 +91,8 @@ int gw_store_limit_pages(struct gw_store *s, int64_t pages);
 /* Messages stored so far by every handle of this process (at the flush, for
  * a batching handle). */
 unsigned long gw_store_puts(void);
+/* Call notify (from the storing thread) each time messages are stored. */
+void gw_store_on_stored(void (*notify)(void));
 int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_persist *st);
 
 /* Up to max messages with id > after_id, oldest first; live_since_ms ≥ 0

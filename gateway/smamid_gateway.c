@@ -24,6 +24,7 @@
 #include "gw_poll.h"
 #include "gw_result.h"
 #include "gw_store.h"
+#include "gw_wake.h"
 #include "host_clock.h"
 #include "host_log.h"
 #include "host_signal.h"
@@ -31,6 +32,7 @@
 #define GW_VERSION SMAMID_VERSION_STRING
 #define MAX_INFLIGHT 64
 #define LIVE_WINDOW_MS 10000
+#define MAX_DELETES 1024
 
 static volatile sig_atomic_t stop_requested, reload_requested;
 
@@ -40,6 +42,7 @@ static void on_signal(int sig)
         reload_requested = 1;
     else
         stop_requested = 1;
+    gw_wake();
 }
 
 struct inflight {
@@ -51,7 +54,7 @@ struct daemon {
     struct gw_config *cfg;
     struct gw_unit_rt units[GW_MAX_UNITS];
     struct gw_bus_rt buses[GW_MAX_BUSES];
-    atomic_int poll_stop;
+    struct gw_stop poll_stop;
     struct gw_store *store;
     /* deletes of delivered messages, with lazy commits: each PUBACK batch
      * would otherwise be an fsync of its own besides the poll cycle's; a
@@ -66,14 +69,11 @@ struct daemon {
     unsigned long seen_puts; /* gw_store_puts() when the outbox was last looked at */
     double last_look;
     int delivered; /* a broker acknowledged a message in this run: the clock may be trusted */
+    int blocked; /* the last look stopped at MAX_INFLIGHT: a PUBACK makes room for more */
+    int64_t del[MAX_DELETES]; /* acknowledged, not yet deleted (flush_deletes) */
+    int ndel;
+    double last_delete;
 };
-
-static void sleep_ms(long ms)
-{
-    struct timespec ts = {ms / 1000, (ms % 1000) * 1000000L};
-
-    nanosleep(&ts, NULL);
-}
 
 static char *status_json(const struct gw_config *c, const char *state)
 {
@@ -98,7 +98,7 @@ static int start_polling(struct daemon *d)
 {
     int b, i;
 
-    d->poll_stop = 0;
+    gw_stop_clear(&d->poll_stop);
     memset(d->buses, 0, sizeof(d->buses));
     for (i = 0; i < d->cfg->nunits; i++) {
         struct gw_unit_rt *u = &d->units[i];
@@ -148,7 +148,7 @@ static void stop_polling(struct daemon *d)
 {
     int b, i;
 
-    d->poll_stop = 1;
+    gw_stop_request(&d->poll_stop);
     for (b = 0; b < d->cfg->nbus; b++) {
         if (d->buses[b].nunits == 0 || d->buses[b].store == NULL)
             continue;
@@ -170,6 +170,20 @@ static int in_flight(const struct daemon *d, int64_t id)
     return 0;
 }
 
+/* Delete what the broker has acknowledged, in one transaction. */
+static void flush_deletes(struct daemon *d)
+{
+    if (d->ndel == 0)
+        return;
+    if (gw_store_delete(d->acks, d->del, d->ndel) != 0)
+        host_log(LOG_ERR,
+                 "store: cannot delete %d acknowledged message(s): %s (they are sent "
+                 "again after a restart)",
+                 d->ndel, gw_store_error(d->acks));
+    d->ndel = 0;
+    d->last_delete = host_mono();
+}
+
 /* Send what the outbox holds: alarms first, in the order they happened; then
  * what was stored in the last seconds; then the backlog, oldest first; at
  * most MAX_INFLIGHT unacknowledged. */
@@ -178,6 +192,7 @@ static void publish_some(struct daemon *d)
     struct gw_msg msgs[MAX_INFLIGHT];
     int pass;
 
+    d->blocked = 0;
     for (pass = 0; pass < 3 && d->nfl < MAX_INFLIGHT; pass++) {
         int64_t since = host_now_ms() - LIVE_WINDOW_MS;
         int64_t *cursor = pass == 0 ? &d->cursor_alarm : pass == 1 ? &d->cursor_live : &d->cursor_old;
@@ -186,8 +201,10 @@ static void publish_some(struct daemon *d)
                                            MAX_INFLIGHT - d->nfl),
             i;
 
-        if (n == 0 && d->nfl == 0)
+        if (n == 0 && d->nfl == 0) {
+            flush_deletes(d); /* what was delivered must not be found again */
             *cursor = 0; /* look again from the start: something may have failed quietly */
+        }
         for (i = 0; i < n; i++) {
             int skip = in_flight(d, msgs[i].id);
 
@@ -199,6 +216,7 @@ static void publish_some(struct daemon *d)
                                           msgs[i].qos, msgs[i].retain, msgs[i].id) != 0)) {
                 for (; i < n; i++)
                     free(msgs[i].payload);
+                d->blocked = 1; /* more to send once PUBACKs make room */
                 return;
             }
             if (!skip) {
@@ -213,7 +231,11 @@ static void publish_some(struct daemon *d)
     }
 }
 
-/* Returns how many acknowledgements there were. */
+/* Returns how many acknowledgements there were. Their rows are deleted in
+ * batches (a full batch, or a second after the last): one small transaction
+ * per PUBACK cost more CPU than everything else the gateway does. A row
+ * acknowledged but not yet deleted is past every cursor, so it is not sent
+ * again, unless a cursor starts over: the batch goes first then. */
 static int handle_acks(struct daemon *d)
 {
     int64_t ids[256];
@@ -221,11 +243,11 @@ static int handle_acks(struct daemon *d)
 
     while ((n = gw_mqtt_acks(d->mqtt, ids, 256)) > 0) {
         total += n;
-        if (gw_store_delete(d->acks, ids, n) != 0)
-            host_log(LOG_ERR,
-                     "store: cannot delete %d acknowledged message(s): %s (they are sent "
-                     "again after a restart)",
-                     n, gw_store_error(d->acks));
+        for (i = 0; i < n; i++) {
+            if (d->ndel == MAX_DELETES)
+                flush_deletes(d);
+            d->del[d->ndel++] = ids[i];
+        }
         for (i = 0; i < n; i++)
             for (j = 0; j < d->nfl; j++)
                 if (d->fl[j].id == ids[i]) {
@@ -258,6 +280,8 @@ static void publisher_step(struct daemon *d)
     int acked = handle_acks(d);
     unsigned long puts = gw_store_puts();
 
+    if (d->ndel > 0 && host_mono() - d->last_delete >= 1.0)
+        flush_deletes(d);
     if (acked > 0 && !d->delivered) {
         d->delivered = 1;
         host_log(LOG_INFO, "first message delivered: retention by age from now on");
@@ -272,6 +296,7 @@ static void publisher_step(struct daemon *d)
         d->generation = gen;
         d->nfl = 0;
         d->last_look = 0;
+        flush_deletes(d);
         d->cursor_alarm = d->cursor_live = d->cursor_old = 0;
         if (birth != NULL) {
             gw_store_put(d->store, GW_KIND_STATUS, d->status_topic, birth, strlen(birth), 1, 1,
@@ -295,13 +320,28 @@ static void publisher_step(struct daemon *d)
             return;
         }
     }
-    /* look at the outbox when something was stored or acknowledged, and once a
-     * second in any case (a send that failed quietly) */
-    if (puts != d->seen_puts || acked > 0 || host_mono() - d->last_look > 1.0) {
+    /* look at the outbox when something was stored, when PUBACKs made room for
+     * what did not fit in flight, and once a second in any case (a send that
+     * failed quietly): each look is three queries */
+    if (puts != d->seen_puts || (acked > 0 && d->blocked) || host_mono() - d->last_look > 1.0) {
         d->seen_puts = puts;
         d->last_look = host_mono();
         publish_some(d);
     }
+}
+
+/* How long the main thread may sleep when nothing wakes it: until the next
+ * look at the outbox (once a second: a send that failed quietly, a half-open
+ * link), the MQTT client's next reconnection, or the store's minute. */
+static double idle_s(struct daemon *d, double last_trim)
+{
+    double now = host_mono(), s = d->last_look + 1.0 - now, m = gw_mqtt_next_tick_s(d->mqtt);
+
+    if (m < s)
+        s = m;
+    if (last_trim + 60 - now < s)
+        s = last_trim + 60 - now;
+    return s > 0 ? s : 0;
 }
 
 static int read_password(const char *path, char *buf, size_t n)
@@ -399,6 +439,11 @@ int main(int argc, char **argv)
     }
     d.cfg = &cfg_a;
     host_log_open("smamid-gateway", d.cfg->use_syslog, d.cfg->log_level);
+    if (gw_wake_open() != 0 || gw_stop_init(&d.poll_stop) != 0) {
+        host_log(LOG_ERR, "cannot set up the wake-ups: %s", strerror(errno));
+        return 1;
+    }
+    gw_store_on_stored(gw_wake);
     if (d.cfg->password_file[0] != '\0' &&
         read_password(d.cfg->password_file, password, sizeof(password)) != 0) {
         host_log(LOG_ERR, "[mqtt] password_file %s: %s", d.cfg->password_file, strerror(errno));
@@ -432,6 +477,7 @@ int main(int argc, char **argv)
      * unless the site says so, and then only as safe as the broker's ACL on
      * the command topic (docs/gateway.md, Commands). */
     mc.command_topic = d.cfg->commands ? d.command_topic : NULL;
+    mc.notify = gw_wake;
     if (!d.cfg->commands)
         host_log(LOG_INFO, "commands off: [mqtt] commands = yes takes them from %s",
                  d.command_topic);
@@ -489,7 +535,7 @@ int main(int argc, char **argv)
             gw_store_keep_reserve(d.store);
             last_trim = host_mono();
         }
-        sleep_ms(20);
+        gw_wake_wait(idle_s(&d, last_trim));
     }
 
     host_log(LOG_NOTICE, "stopping: finishing the cycle and flushing the outbox");
@@ -499,8 +545,10 @@ int main(int argc, char **argv)
 
         while (host_mono() - t0 < 5 && gw_store_count(d.store) > 0) {
             publisher_step(&d);
-            sleep_ms(20);
+            flush_deletes(&d);
+            gw_wake_wait(0.1); /* a PUBACK wakes it sooner */
         }
+        flush_deletes(&d);
     }
     gw_action_stop();
     host_log(LOG_NOTICE, "stopped with %ld message(s) kept in the outbox", gw_store_count(d.store));

@@ -7,7 +7,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define SIM_MAX_UNITS 32
+#define SIM_MAX_UNITS 247 /* every address of a Modbus line: benchmarks of large buses */
 #define SIM_MAX_SEGMENTS 512
 #define SIM_MAX_TEMPS 64
 #define SIM_MAX_FAULTS 16
