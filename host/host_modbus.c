@@ -12,6 +12,7 @@
 #include <modbus.h>
 #include <poll.h>
 #include <stdio.h>
+#include <sys/select.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -27,31 +28,44 @@
 struct host_port {
     modbus_t *ctx;
     int fd, baud, timeout_ms;
-    int quiet_ms;  /* silence before each request: frame_delay_ms, at least 3.5 characters */
+    double quiet_s; /* silence before each request: frame_delay_ms, at least 3.5 characters */
     int prev_addr; /* the unit asked last, whose reply stray bytes may trail; -1 */
     double last_busy; /* when the line was last busy (host_mono): the silence counts from there */
     struct host_io_info info;
 };
 
-/* Read and drop what arrives until the line has been quiet for quiet_ms (at
- * most max_ms in all): the bytes dropped. */
-static unsigned drain(struct host_port *p, int quiet_ms, int max_ms)
+/* Read and drop what arrives until the line has been quiet for quiet_s (at
+ * most max_ms in all): the bytes dropped. The wait is to the microsecond
+ * (pselect): poll's milliseconds would round 1.75 ms of silence up to 2 or 3,
+ * a quarter of a 115200-baud transaction. */
+static unsigned drain(struct host_port *p, double quiet_s, int max_ms)
 {
     double end = host_mono() + max_ms / 1e3;
     uint8_t buf[256];
     unsigned n = 0;
 
     for (;;) {
-        struct pollfd pf = {p->fd, POLLIN, 0};
-        double left_ms = (end - host_mono()) * 1e3;
-        int wait = quiet_ms, rc;
+        double left = end - host_mono(), wait = quiet_s > 0 ? quiet_s : 0;
+        struct timespec ts;
+        fd_set rd;
+        int rc;
         ssize_t r;
 
-        if (left_ms <= 0)
+        if (left <= 0)
             break;
-        if (wait > left_ms)
-            wait = (int)left_ms + 1;
-        rc = poll(&pf, 1, wait);
+        if (wait > left)
+            wait = left;
+        ts.tv_sec = (time_t)wait;
+        ts.tv_nsec = (long)((wait - (double)ts.tv_sec) * 1e9);
+        if (p->fd >= FD_SETSIZE) { /* not for select: milliseconds will do */
+            struct pollfd pf = {p->fd, POLLIN, 0};
+
+            rc = poll(&pf, 1, (int)(wait * 1e3 + 0.999));
+        } else {
+            FD_ZERO(&rd);
+            FD_SET(p->fd, &rd);
+            rc = pselect(p->fd + 1, &rd, NULL, NULL, &ts, NULL); /* a zero wait: what is there */
+        }
         if (rc < 0 && errno == EINTR)
             continue;
         if (rc <= 0)
@@ -79,7 +93,7 @@ void host_bus_defaults(struct host_bus_cfg *b, const char *name)
 struct host_port *host_port_open(const struct host_bus_cfg *b, char *err, size_t errlen)
 {
     struct host_port *p = calloc(1, sizeof(*p));
-    int char3_5_ms;
+    double char3_5_s;
 
     if (p == NULL) {
         snprintf(err, errlen, "out of memory");
@@ -107,17 +121,17 @@ struct host_port *host_port_open(const struct host_bus_cfg *b, char *err, size_t
     p->baud = b->baud;
     p->timeout_ms = b->response_timeout_ms;
     /* Modbus RTU: a frame ends after 3.5 characters of silence (1.75 ms above
-     * 19200 baud); 2 ms is the least a poll() here can tell apart */
-    char3_5_ms = b->baud > 19200 ? 2 : (int)((3.5 * 11 * 1000 + b->baud - 1) / b->baud) + 1;
-    p->quiet_ms = b->frame_delay_ms > char3_5_ms ? b->frame_delay_ms : char3_5_ms;
+     * 19200 baud, the serial-line spec's fixed value) */
+    char3_5_s = b->baud > 19200 ? 1.75e-3 : 3.5 * 11.0 / b->baud;
+    p->quiet_s = b->frame_delay_ms / 1e3 > char3_5_s ? b->frame_delay_ms / 1e3 : char3_5_s;
     p->prev_addr = -1;
     /* what arrived before we opened (a reply to another master, noise at
      * plug-in, a late reply to the gateway we replace) is not the answer to
      * our first request: drop it, and, when the line is not quiet, what is
      * still coming */
     modbus_flush(p->ctx);
-    if (drain(p, p->quiet_ms, DRAIN_MAX_MS) > 0)
-        drain(p, p->timeout_ms, DRAIN_MAX_MS);
+    if (drain(p, p->quiet_s, DRAIN_MAX_MS) > 0)
+        drain(p, p->timeout_ms / 1e3, DRAIN_MAX_MS);
     p->last_busy = host_mono();
     return p;
 }
@@ -198,12 +212,12 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
      * silence after it. */
     t0 = host_mono();
     {
-        double left = p->quiet_ms - (t0 - p->last_busy) * 1e3;
+        double left = p->quiet_s - (t0 - p->last_busy);
 
-        in->stray = drain(p, left > 0 ? (int)left + 1 : 0, DRAIN_MAX_MS);
+        in->stray = drain(p, left, DRAIN_MAX_MS);
     }
     if (in->stray) {
-        in->stray += drain(p, p->quiet_ms, DRAIN_MAX_MS);
+        in->stray += drain(p, p->quiet_s, DRAIN_MAX_MS);
         in->stray_s = host_mono() - t0;
     }
     p->prev_addr = addr;
@@ -254,10 +268,10 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
          * usual silence; anything else means a unit is still talking, maybe
          * our own reply behind another's: wait for a response timeout of
          * silence. */
-        unsigned more = drain(p, p->quiet_ms, DRAIN_MAX_MS);
+        unsigned more = drain(p, p->quiet_s, DRAIN_MAX_MS);
 
         if (more || r == HOST_IO_INCOMPLETE || in->other >= 0 || need < 0)
-            more += drain(p, p->timeout_ms, DRAIN_MAX_MS);
+            more += drain(p, p->timeout_ms / 1e3, DRAIN_MAX_MS);
         in->dropped = more;
     }
     p->last_busy = host_mono();

@@ -80,15 +80,17 @@ static void logmsg(const struct bus *b, const char *fmt, ...)
 }
 
 /* A pseudo-terminal moves bytes at once: wait what the request and the
- * reply would take on a real line (11-bit characters, 3.5-character gaps,
- * at least 1.75 ms above 19200 baud) so the bus behaves like one. */
+ * reply would take on a real line (11-bit characters) and the unit's
+ * turnaround, the 3.5-character silence (at least 1.75 ms above 19200 baud)
+ * a unit keeps between the end of the request and its reply, so the bus
+ * behaves like one. The silence after the reply is the master's to keep. */
 static void wire_wait(struct bus *b, int req_len, int rsp_len)
 {
     double ch = 11.0 / b->baud, gap = b->baud > 19200 ? 1.75e-3 : 3.5 * ch;
 
     b->bytes_out += (unsigned long long)rsp_len;
     b->replies++;
-    sleep_s((req_len + rsp_len) * ch + 2 * gap);
+    sleep_s((req_len + rsp_len) * ch + gap);
 }
 
 static struct sim_unit *unit_at(struct bus *b, int addr)
