@@ -160,12 +160,17 @@ static void stop_polling(struct daemon *d)
         gw_alarm_stop(&d->units[i]);
 }
 
+/* Sent and not acknowledged yet, or acknowledged and not deleted yet: either
+ * way not to be sent now. */
 static int in_flight(const struct daemon *d, int64_t id)
 {
     int i;
 
     for (i = 0; i < d->nfl; i++)
         if (d->fl[i].id == id)
+            return 1;
+    for (i = 0; i < d->ndel; i++)
+        if (d->del[i] == id)
             return 1;
     return 0;
 }
@@ -201,10 +206,8 @@ static void publish_some(struct daemon *d)
                                            MAX_INFLIGHT - d->nfl),
             i;
 
-        if (n == 0 && d->nfl == 0) {
-            flush_deletes(d); /* what was delivered must not be found again */
+        if (n == 0 && d->nfl == 0)
             *cursor = 0; /* look again from the start: something may have failed quietly */
-        }
         for (i = 0; i < n; i++) {
             int skip = in_flight(d, msgs[i].id);
 
@@ -234,8 +237,7 @@ static void publish_some(struct daemon *d)
 /* Returns how many acknowledgements there were. Their rows are deleted in
  * batches (a full batch, or a second after the last): one small transaction
  * per PUBACK cost more CPU than everything else the gateway does. A row
- * acknowledged but not yet deleted is past every cursor, so it is not sent
- * again, unless a cursor starts over: the batch goes first then. */
+ * acknowledged but not yet deleted is not sent again: in_flight() knows it. */
 static int handle_acks(struct daemon *d)
 {
     int64_t ids[256];

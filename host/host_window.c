@@ -33,3 +33,12 @@ const char *host_method_name(enum smamid_tilt_method m)
 
     return (unsigned)m < SMAMID_TILT_METHOD_COUNT ? names[m] : "?";
 }
+
+const char *host_method_label(enum smamid_tilt_method m)
+{
+    static const char *const labels[SMAMID_TILT_METHOD_COUNT] = {
+        "x uni-axial (eq.6)", "y uni-axial",         "z uni-axial (eq.8)", "x bi-axial (eq.9)",
+        "y bi-axial (roll)",  "x tri-axial (pitch)", "y tri-axial",        "inclination"};
+
+    return (unsigned)m < SMAMID_TILT_METHOD_COUNT ? labels[m] : "?";
+}

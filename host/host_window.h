@@ -19,5 +19,7 @@ void host_window_sigma(const struct smamid_reg_window *w, const uint32_t step_ug
 /* The library's names of the tilt methods, as the gateway publishes them and
  * the field tool prints them ("x", "biaxial", ...). */
 const char *host_method_name(enum smamid_tilt_method m);
+/* ... and as a person reads them, with the paper's equation: "x bi-axial (eq.9)". */
+const char *host_method_label(enum smamid_tilt_method m);
 
 #endif

@@ -11,10 +11,6 @@
 #include "host_ini.h"
 #include "tool.h"
 
-static const char *const method_label[SMAMID_TILT_METHOD_COUNT] = {
-    "x uni-axial (eq.6)", "y uni-axial", "z uni-axial (eq.8)", "x bi-axial (eq.9)",
-    "y bi-axial (roll)", "x tri-axial (pitch)", "y tri-axial", "inclination"};
-
 static void show_window(const struct smamid_reg_window *w, const struct smamid_reg_identity *id,
                         const struct smamid_cal *cal, int has_cal, int tty)
 {
@@ -55,10 +51,10 @@ static void show_window(const struct smamid_reg_window *w, const struct smamid_r
             uint32_t s;
 
             if (smamid_tilt(&mount, (enum smamid_tilt_method)m, &acc, &a, &s) == SMAMID_OK)
-                printf("  %-22s %+11.4f gon  ± %.4f\n", method_label[m], a / 1e6,
+                printf("  %-22s %+11.4f gon  ± %.4f\n", host_method_label(m), a / 1e6,
                        s == UINT32_MAX ? INFINITY : s / 1e6);
             else
-                printf("  %-22s   (out of its domain)\n", method_label[m]);
+                printf("  %-22s   (out of its domain)\n", host_method_label(m));
         }
         printf("\n  %s (largest std %.2f mg)\n", max_std < 2000 ? "STILL" : "MOVING",
                max_std / 1000);
