@@ -325,7 +325,7 @@ static void publisher_step(struct daemon *d)
     /* look at the outbox when something was stored, when PUBACKs made room for
      * what did not fit in flight, and once a second in any case (a send that
      * failed quietly): each look is three queries */
-    if (puts != d->seen_puts || (acked > 0 && d->blocked) || host_mono() - d->last_look > 1.0) {
+    if (puts != d->seen_puts || (acked > 0 && d->blocked) || host_mono() - d->last_look >= 1.0) {
         d->seen_puts = puts;
         d->last_look = host_mono();
         publish_some(d);
@@ -333,17 +333,22 @@ static void publisher_step(struct daemon *d)
 }
 
 /* How long the main thread may sleep when nothing wakes it: until the next
- * look at the outbox (once a second: a send that failed quietly, a half-open
- * link), the MQTT client's next reconnection, or the store's minute. */
+ * look at the outbox (once a second while connected: a send that failed
+ * quietly, a half-open link), the MQTT client's next reconnection, or the
+ * store's minute; a second at most. Never less than a millisecond: a deadline
+ * that work did not move (no look while the broker is away) must not make
+ * the loop spin. */
 static double idle_s(struct daemon *d, double last_trim)
 {
-    double now = host_mono(), s = d->last_look + 1.0 - now, m = gw_mqtt_next_tick_s(d->mqtt);
+    double now = host_mono(), s = 1.0, m = gw_mqtt_next_tick_s(d->mqtt);
 
+    if (gw_mqtt_connected(d->mqtt, NULL) && d->last_look + 1.0 - now < s)
+        s = d->last_look + 1.0 - now;
     if (m < s)
         s = m;
     if (last_trim + 60 - now < s)
         s = last_trim + 60 - now;
-    return s > 0 ? s : 0;
+    return s > 0.001 ? s : 0.001;
 }
 
 static int read_password(const char *path, char *buf, size_t n)

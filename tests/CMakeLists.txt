@@ -91,7 +91,7 @@ endif()
 # The gateway end to end: Mosquitto, socat, the simulated units, the gateway and
 # mosquitto_sub, orchestrated by Python (Debian's /usr/bin/python3, stdlib only).
 if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
-    foreach(case BadConfigs Operation Baseline Polling Raw Links Paper Durability Faults
+    foreach(case BadConfigs Operation Idle Baseline Polling Raw Links Paper Durability Faults
                  Implausible Hostile FullDisk Restarts)
         add_test(NAME gateway_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_gateway_e2e.py

@@ -391,6 +391,39 @@ class Implausible(unittest.TestCase):
             sysm.close()
 
 
+class Idle(unittest.TestCase):
+    """The main thread sleeps until there is work, also while the broker is
+    away. A loop that spins on a deadline nothing moves (5d6dbfb did, during
+    every outage) takes a whole core; the gateway takes about 0.2 %. The bound
+    is the CPU time the kernel counted, with a margin of 100 either way: a
+    guard against a busy loop, not a measure of speed (scripts/bench-gateway)."""
+
+    def test_no_busy_loop_while_the_broker_is_away(self):
+        sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\n", [("A", 1, [])], factor=1,
+                      poll_interval=1.0)
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: len(sysm.tilts("A")) >= 2, 20, "results")
+            sysm.stop("broker")
+            pid = sysm.procs["gateway"].pid
+            ticks = os.sysconf("SC_CLK_TCK")
+
+            def cpu_s():
+                with open(f"/proc/{pid}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+                return (int(fields[11]) + int(fields[12])) / ticks
+
+            time.sleep(2)
+            c0, t0 = cpu_s(), time.monotonic()
+            time.sleep(10)
+            share = (cpu_s() - c0) / (time.monotonic() - t0)
+            print(f"gateway CPU with the broker away: {100 * share:.2f} % of a core")
+            self.assertLess(share, 0.2)
+            self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
+        finally:
+            sysm.close()
+
+
 class Operation(unittest.TestCase):
     """SIGHUP reloads (an invalid file is refused, the old one kept; a change
     only a restart applies is refused by name; the rest applies); SIGTERM
