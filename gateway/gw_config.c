@@ -24,27 +24,6 @@ static int copy(struct host_ini *ini, char *dst, size_t n, const char *section, 
     return 1;
 }
 
-static int name_ok(const char *s)
-{
-    /* names go into MQTT topics: no wildcards, separators or spaces */
-    for (; *s != '\0'; s++)
-        if (!((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || (*s >= '0' && *s <= '9') ||
-              *s == '-' || *s == '_' || *s == '.'))
-            return 0;
-    return 1;
-}
-
-static int topic_name(struct host_ini *ini, char *dst, size_t n, const char *section,
-                      const char *name, const char *value)
-{
-    if (!copy(ini, dst, n, section, name, value))
-        return 0;
-    if (!name_ok(value))
-        return host_ini_fail(ini, "[%s] %s = %s: letters, digits, '-', '_' and '.' only", section,
-                             name, value);
-    return 1;
-}
-
 #define LONG_KEY(key, lo, hi, dst)                                                                 \
     if (strcmp(name, key) == 0) {                                                                  \
         long v_;                                                                                   \
@@ -60,18 +39,6 @@ static int topic_name(struct host_ini *ini, char *dst, size_t n, const char *sec
 #define CFG(field) HOST_KEY_AT(struct gw_config, field)
 #define BUS(field) HOST_KEY_AT(struct host_bus_cfg, field)
 #define UNIT(field) HOST_KEY_AT(struct gw_unit_cfg, field)
-
-static int key_topic_name(struct host_ini *ini, void *base, const char *section, const char *name,
-                          const char *value)
-{
-    struct gw_config *c = base;
-    char *dst = strcmp(name, "site") == 0 ? c->site : strcmp(name, "id") == 0 ? c->id : c->client_id;
-    size_t n = strcmp(name, "site") == 0 ? sizeof(c->site)
-               : strcmp(name, "id") == 0 ? sizeof(c->id)
-                                         : sizeof(c->client_id);
-
-    return topic_name(ini, dst, n, section, name, value);
-}
 
 static int key_log_level(struct host_ini *ini, void *base, const char *section, const char *name,
                          const char *value)
@@ -92,8 +59,8 @@ static int key_log_level(struct host_ini *ini, void *base, const char *section, 
 static const char *const log_words[] = {"stderr", "syslog", NULL};
 
 static const struct host_key gateway_keys[] = {
-    {"site", HOST_KEY_FUNC, CFG(site), 0, 0, NULL, key_topic_name, NULL},
-    {"id", HOST_KEY_FUNC, CFG(id), 0, 0, NULL, key_topic_name, NULL},
+    {"site", HOST_KEY_NAME, CFG(site), 0, 0, NULL, NULL, NULL},
+    {"id", HOST_KEY_NAME, CFG(id), 0, 0, NULL, NULL, NULL},
     {"log", HOST_KEY_WORD, CFG(use_syslog), 0, 0, log_words, NULL, NULL},
     {"log_level", HOST_KEY_FUNC, CFG(log_level), 0, 0, NULL, key_log_level, NULL},
     {"poll_interval_s", HOST_KEY_DOUBLE, CFG(poll_interval_s), 0.05, 3600, NULL, NULL,
@@ -166,7 +133,7 @@ static int key_insecure(struct host_ini *ini, void *base, const char *section, c
 
 static const struct host_key mqtt_keys[] = {
     {"uri", HOST_KEY_FUNC, CFG(mqtt_uri), 0, 0, NULL, key_uri, NULL},
-    {"client_id", HOST_KEY_FUNC, CFG(client_id), 0, 0, NULL, key_topic_name, NULL},
+    {"client_id", HOST_KEY_NAME, CFG(client_id), 0, 0, NULL, NULL, NULL},
     {"ca_file", HOST_KEY_FUNC, CFG(ca_file), 0, 0, NULL, key_ca_file, NULL},
     {"cert_file", HOST_KEY_TEXT, CFG(cert_file), 0, 0, NULL, NULL, NULL},
     {"key_file", HOST_KEY_TEXT, CFG(key_file), 0, 0, NULL, NULL, NULL},
@@ -426,7 +393,7 @@ static int alarms_section_key(struct host_ini *ini, struct gw_config *c, const c
 
         snprintf(buf, sizeof(buf), "%s", value);
         for (tok = strtok_r(buf, " \t,", &save); tok != NULL; tok = strtok_r(NULL, " \t,", &save)) {
-            if (n == SMAMID_ALARM_MAX_LEVELS || !name_ok(tok) ||
+            if (n == SMAMID_ALARM_MAX_LEVELS || !host_name_ok(tok) ||
                 strlen(tok) >= sizeof(c->level_name[0]))
                 return host_ini_fail(ini,
                                      "[%s] levels = %s: up to %d names (letters, digits, "
@@ -704,7 +671,7 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
     if (strncmp(section, "bus ", 4) == 0) {
         struct host_bus_cfg *b;
 
-        if (!name_ok(section + 4) || strlen(section + 4) == 0 ||
+        if (!host_name_ok(section + 4) || strlen(section + 4) == 0 ||
             strlen(section + 4) >= GW_NAME_MAX)
             return host_ini_fail(ini, "[%s]: a bus name of letters, digits, '-', '_', '.'",
                                  section);
@@ -718,7 +685,7 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
         if (u == NULL || strcmp(u->name, uname) != 0) {
             int i;
 
-            if (!name_ok(uname) || strlen(uname) == 0 || strlen(uname) >= GW_NAME_MAX)
+            if (!host_name_ok(uname) || strlen(uname) == 0 || strlen(uname) >= GW_NAME_MAX)
                 return host_ini_fail(ini, "[%s]: a unit name of letters, digits, '-', '_', '.'",
                                      section);
             for (i = 0; i < c->nunits; i++)

@@ -146,6 +146,15 @@ int host_parse_doubles(const char *s, double *out, int n)
     return host_parse_numbers(s, out, n, 0, NULL) == n ? 0 : -1;
 }
 
+int host_name_ok(const char *s)
+{
+    for (; *s != '\0'; s++)
+        if (!((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || (*s >= '0' && *s <= '9') ||
+              *s == '-' || *s == '_' || *s == '.'))
+            return 0;
+    return 1;
+}
+
 static int bad(struct host_ini *ini, const struct host_key *k, const char *section,
                const char *value)
 {
@@ -164,6 +173,9 @@ static int bad(struct host_ini *ini, const struct host_key *k, const char *secti
                                     len == 0 ? "" : w[1] == NULL ? " or " : ", ", *w);
     } else if (k->type == HOST_KEY_TEXT) {
         snprintf(allowed, sizeof(allowed), "1..%zu characters", k->size - 1);
+    } else if (k->type == HOST_KEY_NAME) {
+        snprintf(allowed, sizeof(allowed), "1..%zu letters, digits, '-', '_' and '.' only",
+                 k->size - 1);
     } else if (k->type == HOST_KEY_DOUBLE) {
         snprintf(allowed, sizeof(allowed), "%g..%g", k->lo, k->hi);
     } else {
@@ -204,7 +216,9 @@ int host_ini_key(struct host_ini *ini, const struct host_key *keys, size_t n, vo
         *(double *)(void *)f = d;
         return 1;
     case HOST_KEY_TEXT:
-        if (strlen(value) == 0 || strlen(value) >= k->size)
+    case HOST_KEY_NAME:
+        if (strlen(value) == 0 || strlen(value) >= k->size ||
+            (k->type == HOST_KEY_NAME && !host_name_ok(value)))
             return bad(ini, k, section, value);
         memcpy(f, value, strlen(value) + 1);
         return 1;

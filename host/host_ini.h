@@ -31,6 +31,7 @@ enum host_key_type {
     HOST_KEY_LONG,   /* long: an integer in [lo, hi] */
     HOST_KEY_DOUBLE, /* double in [lo, hi] */
     HOST_KEY_TEXT,   /* char[size]: 1..size-1 characters */
+    HOST_KEY_NAME,   /* char[size]: the same, of host_name_ok()'s characters only */
     HOST_KEY_YESNO,  /* int: yes 1, no 0 */
     HOST_KEY_WORD,   /* int: the index of the value in words (NULL-terminated) */
     HOST_KEY_FUNC    /* func handles it (a key that is more than a value) */
@@ -57,6 +58,10 @@ int host_ini_key(struct host_ini *ini, const struct host_key *keys, size_t n, vo
 /* "[section] unknown key "name" (every key of the table, then more)"; 0. */
 int host_ini_unknown(struct host_ini *ini, const struct host_key *keys, size_t n,
                      const char *section, const char *name, const char *more);
+
+/* 1 if s is letters, digits, '-', '_' and '.' only: a name that goes into
+ * MQTT topics and file names (no wildcards, separators or spaces). */
+int host_name_ok(const char *s);
 
 /* Strict number parsing: the whole string, in [lo, hi]. 0 on success. */
 int host_parse_long(const char *s, long lo, long hi, long *out);
