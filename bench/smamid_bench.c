@@ -199,7 +199,7 @@ static NOINLINE void kernel_pitch_smamid(void)
 {
     int i;
     int32_t a;
-    struct smamid_acc3 acc = {{0, 0, 0}, {0, 0, 0}};
+    struct smamid_acc3 acc = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
 
     for (i = 0; i < KERNEL_CALLS; i++) {
         memcpy(acc.ug, ug_in[i], sizeof(acc.ug));
@@ -241,7 +241,7 @@ static NOINLINE void kernel_pipeline_smamid(void)
 {
     int i;
     int32_t ug[3], a;
-    struct smamid_acc3 acc = {{0, 0, 0}, {0, 0, 0}};
+    struct smamid_acc3 acc = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
 
     for (i = 0; i < KERNEL_CALLS; i++) {
         smamid_counts3_to_ug(conv, counts_in[i], ug);

@@ -64,6 +64,19 @@ static const char *const method_names[] = {"x (eq.6)", "z (eq.8)", "bi-axial (eq
                                            "tri-axial pitch"};
 #define NMETHODS 4
 
+/* One axis of a plateau as the library estimates it, given the part's noise. */
+static void est(const struct smamid_conv *conv, const struct smamid_stats_result *r, double noise_g,
+                struct smamid_acc3 *acc, int axis)
+{
+    struct smamid_mean_est e;
+
+    smamid_mean_estimate(conv, r->mean_ug, r->std_ug_q8, r->count,
+                         (uint32_t)lround(noise_g * 1e6 * 256), &e);
+    acc->ug[axis] = e.mean_ug;
+    acc->sigma_ug_q8[axis] = e.sigma_ug_q8;
+    acc->flat_ug_q8[axis] = e.flat_ug_q8;
+}
+
 int main(void)
 {
     static const struct unit units[UNITS] = {
@@ -128,14 +141,11 @@ int main(void)
 
             for (a = 0; a < 3; a++) {
                 /* a tenth of a count of noise cannot dither the converter:
-                 * the plateau means keep up to half a count of rounding,
-                 * which the library's rule counts (std/√n alone said ±0.0000) */
-                r0.ug[a] = iv[0].axis[a].mean_ug;
-                smamid_sem_quantized(iv[0].axis[a].std_ug_q8, iv[0].axis[a].count,
-                                     smamid_conv_step_ug_q8(&conv), &r0.sigma_ug_q8[a]);
-                rk.ug[a] = iv[k].axis[a].mean_ug;
-                smamid_sem_quantized(iv[k].axis[a].std_ug_q8, iv[k].axis[a].count,
-                                     smamid_conv_step_ug_q8(&conv), &rk.sigma_ug_q8[a]);
+                 * a plateau's mean sits on one or two codes. With the part's
+                 * noise known the library de-quantizes it and its σ holds
+                 * (std/√n alone said ±0.0000) */
+                est(&conv, &iv[0].axis[a], units[u].noise_g, &r0, a);
+                est(&conv, &iv[k].axis[a], units[u].noise_g, &rk, a);
             }
             printf("  %4d   %6.3f   |", 300 - k, (double)k);
             for (m = 0; m < NMETHODS; m++) {
@@ -163,6 +173,10 @@ int main(void)
         }
         printf("\n");
     }
+    printf(
+        "± is the sigma of the noise and the rounding (the means de-quantized with the\n"
+        "part's 0.1 mg); the residuals are mostly the units' uncalibrated scale (1e-3 of the\n"
+        "change) and bias, which no sigma of noise shows (docs/calibration.md, Uncertainty).\n\n");
     printf("mean |deviation| over the three units (paper: x 0.05 gon, bi-axial 0.08 gon;\n"
            "z sees nothing below 5-6 gon):\n");
     for (m = 0; m < NMETHODS; m++)

@@ -14,6 +14,7 @@
 
 #include "gw_action.h"
 #include "host_ini.h"
+#include "host_window.h"
 
 static int copy(struct host_ini *ini, char *dst, size_t n, const char *section, const char *name,
                 const char *value)
@@ -593,6 +594,19 @@ static int key_mounting(struct host_ini *ini, void *base, const char *section, c
     return 1;
 }
 
+static int key_noise(struct host_ini *ini, void *base, const char *section, const char *name,
+                     const char *value)
+{
+    struct gw_unit_cfg *u = base;
+
+    if (host_parse_noise(value, u->noise_ug_q8) != 0)
+        return host_ini_fail(ini,
+                             "[%s] %s = %s: the part's noise per sample in mg, one number "
+                             "or x y z, each 0 (unknown) to 1000",
+                             section, name, value);
+    return 1;
+}
+
 static int key_method(struct host_ini *ini, void *base, const char *section, const char *name,
                       const char *value)
 {
@@ -637,6 +651,7 @@ static const struct host_key unit_keys[] = {
      "seconds, 0..86400 (0: every result)"},
     {"raw", HOST_KEY_YESNO, UNIT(raw), 0, 0, NULL, NULL, "yes or no"},
     {"baseline_gon", HOST_KEY_FUNC, UNIT(baseline_gon), 0, 0, NULL, key_baseline, NULL},
+    {"noise_mg", HOST_KEY_FUNC, UNIT(noise_ug_q8), 0, 0, NULL, key_noise, NULL},
 };
 
 static int unit_key(struct host_ini *ini, struct gw_unit_cfg *u, const char *section,

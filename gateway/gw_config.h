@@ -62,6 +62,7 @@ struct gw_unit_cfg {
     int average;           /* unit windows merged per result */
     double publish_interval_s; /* at most one result per interval: windows merged (0: off) */
     int raw;               /* also poll the raw ring and publish its samples */
+    uint32_t noise_ug_q8[3]; /* the part's noise per axis, one sample's σ (0: unknown) */
     int baseline_set;      /* baseline given in the config */
     double baseline_gon;
     struct gw_alarm_keys alarm_keys; /* this unit's alarm_* keys */

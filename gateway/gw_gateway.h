@@ -30,7 +30,7 @@ struct gw_unit_rt {
     int timed_out, stray_told;
     uint32_t last_window_seq;
     int have_last, identity_ok;
-    uint32_t step_ug_q8[3];     /* one count of each axis (from the identity), for the σ */
+    struct smamid_conv conv[3]; /* each axis's counts (from the identity): the code grid */
     uint16_t full_scale_g;      /* from the identity: what a plausible window stays within */
     int implausible;            /* the last window was one no sensor can give */
     struct gw_unit_persist persist;

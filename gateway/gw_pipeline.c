@@ -24,12 +24,6 @@ static enum smamid_tilt_method fixed_method(const struct gw_unit_cfg *c)
     }
 }
 
-static void acc3_of(const struct gw_baseline *b, struct smamid_acc3 *acc)
-{
-    memcpy(acc->ug, b->ug, sizeof(acc->ug));
-    memcpy(acc->sigma_ug_q8, b->sigma_ug_q8, sizeof(acc->sigma_ug_q8));
-}
-
 /* The changes the alarms watch: about x (h1) and y (h2), each by the unit's
  * method when it is the unit's axis and tri-axially otherwise, and the
  * total (the angle between the baseline's and today's gravity). A baseline
@@ -45,7 +39,7 @@ static void alarm_obs(const struct gw_unit_cfg *c, const struct gw_baseline *bas
     obs->have_change = t->have_change;
     obs->new_baseline = t->new_baseline;
     for (k = 0; k < 2 && obs->have_change; k++) {
-        struct smamid_acc3 b;
+        struct smamid_acc3 b = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
 
         if (k == c->axis) {
             obs->change_ugon[k] = t->change_ugon;
@@ -53,14 +47,13 @@ static void alarm_obs(const struct gw_unit_cfg *c, const struct gw_baseline *bas
         }
         if (!base->have)
             continue;
-        memcpy(b.ug, base->ug, sizeof(b.ug));
-        memset(b.sigma_ug_q8, 0, sizeof(b.sigma_ug_q8));
+        memcpy(b.ug, base->acc.ug, sizeof(b.ug)); /* the angle only: no σ */
         if (smamid_tilt_change(&c->mount, other[k], SMAMID_REF_ANGLE, &b, &t->acc,
                                &obs->change_ugon[k], NULL) != SMAMID_OK)
             obs->change_ugon[k] = 0;
     }
     if (base->have && !c->baseline_set &&
-        smamid_tilt_between(base->ug, t->acc.ug, &obs->change_ugon[2]) != SMAMID_OK)
+        smamid_tilt_between(base->acc.ug, t->acc.ug, &obs->change_ugon[2]) != SMAMID_OK)
         obs->change_ugon[2] = 0;
     memcpy(obs->acc_ug, t->acc.ug, sizeof(obs->acc_ug));
     obs->temp_mdegc = w->temp_mdegc;
@@ -70,24 +63,29 @@ static void alarm_obs(const struct gw_unit_cfg *c, const struct gw_baseline *bas
 }
 
 int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *base_in,
-                       const uint32_t step_ug_q8[3], const struct smamid_reg_window *w,
+                       const struct smamid_conv conv[3], const struct smamid_reg_window *w,
                        struct gw_tilt *t)
 {
     struct smamid_cal_prep prep;
+    struct smamid_acc3 raw;
     struct gw_baseline base = *base_in;
     uint32_t max_std = 0;
     int i, rc;
 
     memset(t, 0, sizeof(*t));
-    /* the unit's own calibration file, at the window's temperature */
+    /* on the unit's own code grid: each mean de-quantized with the part's
+     * noise, with its σ and flat part; then the unit's calibration file, at
+     * the window's temperature */
+    host_window_acc(w, conv, c->noise_ug_q8, &raw);
     rc = smamid_cal_prepare(&c->cal, w->temp_mdegc, &prep);
     if (rc == SMAMID_OK)
-        rc = smamid_cal_apply(&prep, w->mean_ug, t->acc.ug);
+        rc = smamid_cal_apply(&prep, raw.ug, t->acc.ug);
     if (rc != SMAMID_OK)
         return rc;
     t->have_acc = 1;
     t->temp_clamped = (prep.flags & SMAMID_CAL_PREP_CLAMPED) != 0;
-    host_window_sigma(w, step_ug_q8, t->acc.sigma_ug_q8);
+    memcpy(t->acc.sigma_ug_q8, raw.sigma_ug_q8, sizeof(raw.sigma_ug_q8));
+    memcpy(t->acc.flat_ug_q8, raw.flat_ug_q8, sizeof(raw.flat_ug_q8));
     for (i = 0; i < 3; i++)
         if (w->std_ug_q8[i] > max_std)
             max_std = w->std_ug_q8[i];
@@ -115,11 +113,9 @@ int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *ba
         t->change_ugon = smamid_ugon_wrap((int64_t)t->angle_ugon - llround(c->baseline_gon * 1e6));
         t->sigma_change_ugon = t->sigma_ugon;
     } else if (base.have) {
-        struct smamid_acc3 b;
-
-        acc3_of(&base, &b);
-        t->have_change = smamid_tilt_change(&c->mount, t->method, SMAMID_REF_ANGLE, &b, &t->acc,
-                                            &t->change_ugon, &t->sigma_change_ugon) == SMAMID_OK;
+        t->have_change =
+            smamid_tilt_change(&c->mount, t->method, SMAMID_REF_ANGLE, &base.acc, &t->acc,
+                               &t->change_ugon, &t->sigma_change_ugon) == SMAMID_OK;
         if (!t->have_change) { /* not a change of 0: none known */
             t->change_ugon = 0;
             t->sigma_change_ugon = UINT32_MAX;
@@ -132,6 +128,5 @@ int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *ba
 void gw_baseline_take(const struct gw_tilt *t, struct gw_baseline *base)
 {
     base->have = 1;
-    memcpy(base->ug, t->acc.ug, sizeof(base->ug));
-    memcpy(base->sigma_ug_q8, t->acc.sigma_ug_q8, sizeof(base->sigma_ug_q8));
+    base->acc = t->acc;
 }

@@ -10,6 +10,7 @@
 #include <stdint.h>
 
 #include "gw_alarm.h"
+#include "gw_baseline.h"
 #include "gw_config.h"
 #include "smamid/smamid.h"
 
@@ -17,12 +18,6 @@
  * still plateau: no baseline is taken from it, and its result says so. */
 #define GW_STILL_STD_UG 2000.0
 
-/* The unit's baseline as the store keeps it (gw_unit_persist). */
-struct gw_baseline {
-    int have;
-    int32_t ug[3];
-    uint32_t sigma_ug_q8[3];
-};
 
 struct gw_tilt {
     int have_acc;                   /* 0: the calibration could not be applied */
@@ -38,16 +33,16 @@ struct gw_tilt {
     struct gw_alarm_obs obs;        /* what the alarms see of this window */
 };
 
-/* One window of unit c, whose counts are step_ug_q8 µg (the unit's own
- * sensitivity), against its baseline. Returns SMAMID_OK; a negative
+/* One window of unit c, read through conv (the unit's own sensitivities:
+ * one count is its quantization step), against its baseline. Returns SMAMID_OK; a negative
  * smamid_error when the calibration cannot be applied (have_acc 0, nothing
  * else filled) or no angle comes from the window (then acc, still and obs
  * are filled, have_change 0: the data-quality alarms still see it). */
 int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *base,
-                       const uint32_t step_ug_q8[3], const struct smamid_reg_window *w,
+                       const struct smamid_conv conv[3], const struct smamid_reg_window *w,
                        struct gw_tilt *ret);
 
-/* The baseline this result asks for (new_baseline): its acceleration and σ. */
+/* The baseline this result asks for (new_baseline): its acceleration, σ and flat parts. */
 void gw_baseline_take(const struct gw_tilt *t, struct gw_baseline *base);
 
 #endif

@@ -352,7 +352,7 @@ static void poll_unit(struct gw_bus_rt *bus, struct host_port *port, struct gw_u
             return;
         }
         u->identity_ok = 1;
-        host_steps_of(id.sens_lsb_per_g, u->step_ug_q8);
+        host_convs_of(id.sens_lsb_per_g, u->conv);
         u->full_scale_g = id.full_scale_g;
     }
 

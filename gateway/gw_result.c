@@ -47,7 +47,6 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
                     int64_t now_ms)
 {
     const struct gw_unit_cfg *c = u->ucfg;
-    struct gw_baseline base;
     struct gw_tilt t;
     uint64_t seq;
     double mean_g[3], std_g[3];
@@ -56,13 +55,10 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     int i, rc;
 
     if (atomic_exchange(&u->reset_baseline, 0)) { /* a second command meanwhile is not lost */
-        u->persist.have_baseline = 0;
+        u->persist.base.have = 0;
         host_log(LOG_NOTICE, "unit %s: baseline reset on command", c->name);
     }
-    base.have = u->persist.have_baseline;
-    memcpy(base.ug, u->persist.base_ug, sizeof(base.ug));
-    memcpy(base.sigma_ug_q8, u->persist.base_sigma_ug_q8, sizeof(base.sigma_ug_q8));
-    rc = gw_pipeline_window(c, &base, u->step_ug_q8, w, &t);
+    rc = gw_pipeline_window(c, &u->persist.base, u->conv, w, &t);
     if (!t.have_acc) {
         host_log(LOG_ERR, "unit %s: calibration cannot be applied", c->name);
         return -1;
@@ -82,9 +78,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         return -1;
     }
     if (t.new_baseline) {
-        u->persist.have_baseline = 1;
-        memcpy(u->persist.base_ug, t.acc.ug, sizeof(t.acc.ug));
-        memcpy(u->persist.base_sigma_ug_q8, t.acc.sigma_ug_q8, sizeof(t.acc.sigma_ug_q8));
+        gw_baseline_take(&t, &u->persist.base);
         host_log(LOG_INFO, "unit %s: baseline from window %u", c->name, w->seq);
     }
     for (i = 0; i < 3; i++) {

@@ -80,7 +80,11 @@ static const char schema[] =
  * (the error for a column that exists already is expected and ignored). */
 static const char *const migrations[] = {
     "ALTER TABLE unit_state ADD COLUMN alarm_seq INTEGER NOT NULL DEFAULT 0",
-    "ALTER TABLE unit_state ADD COLUMN alarms TEXT NOT NULL DEFAULT ''"};
+    "ALTER TABLE unit_state ADD COLUMN alarms TEXT NOT NULL DEFAULT ''",
+    /* the baseline's flat parts (smamid_acc3.flat_ug_q8): 0, Gaussian, before */
+    "ALTER TABLE unit_state ADD COLUMN fx INTEGER NOT NULL DEFAULT 0",
+    "ALTER TABLE unit_state ADD COLUMN fy INTEGER NOT NULL DEFAULT 0",
+    "ALTER TABLE unit_state ADD COLUMN fz INTEGER NOT NULL DEFAULT 0"};
 
 static int prepare(struct gw_store *s, sqlite3_stmt **st, const char *sql)
 {
@@ -178,21 +182,27 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
         gw_store_close(s);
         return -1;
     }
-    if (prepare(s, &s->put, "INSERT INTO outbox(kind, qos, retain, created_ms, topic, payload) "
-                            "VALUES(?,?,?,?,?,?)") ||
+    if (prepare(s, &s->put,
+                "INSERT INTO outbox(kind, qos, retain, created_ms, topic, payload) "
+                "VALUES(?,?,?,?,?,?)") ||
         prepare(s, &s->supersede, "DELETE FROM outbox WHERE retain = 1 AND topic = ?") ||
-        prepare(s, &s->fetch_alarm, "SELECT id, kind, qos, retain, created_ms, topic, payload "
-                                    "FROM outbox WHERE id > ? AND kind = 0 ORDER BY id LIMIT ?") ||
-        prepare(s, &s->fetch_live, "SELECT id, kind, qos, retain, created_ms, topic, payload "
-                                   "FROM outbox WHERE id > ? AND created_ms >= ? ORDER BY id LIMIT ?") ||
-        prepare(s, &s->fetch_old, "SELECT id, kind, qos, retain, created_ms, topic, payload "
-                                  "FROM outbox WHERE id > ? AND created_ms < ? ORDER BY id LIMIT ?") ||
+        prepare(s, &s->fetch_alarm,
+                "SELECT id, kind, qos, retain, created_ms, topic, payload "
+                "FROM outbox WHERE id > ? AND kind = 0 ORDER BY id LIMIT ?") ||
+        prepare(s, &s->fetch_live,
+                "SELECT id, kind, qos, retain, created_ms, topic, payload "
+                "FROM outbox WHERE id > ? AND created_ms >= ? ORDER BY id LIMIT ?") ||
+        prepare(s, &s->fetch_old,
+                "SELECT id, kind, qos, retain, created_ms, topic, payload "
+                "FROM outbox WHERE id > ? AND created_ms < ? ORDER BY id LIMIT ?") ||
         prepare(s, &s->del, "DELETE FROM outbox WHERE id = ?") ||
-        prepare(s, &s->unit_put, "INSERT OR REPLACE INTO unit_state(unit, seq, have_baseline, "
-                                 "bx, by, bz, sx, sy, sz, alarm_seq, alarms) "
-                                 "VALUES(?,?,?,?,?,?,?,?,?,?,?)") ||
-        prepare(s, &s->unit_get, "SELECT seq, have_baseline, bx, by, bz, sx, sy, sz, alarm_seq, "
-                                 "alarms FROM unit_state WHERE unit = ?")) {
+        prepare(s, &s->unit_put,
+                "INSERT OR REPLACE INTO unit_state(unit, seq, have_baseline, "
+                "bx, by, bz, sx, sy, sz, alarm_seq, alarms, fx, fy, fz) "
+                "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?)") ||
+        prepare(s, &s->unit_get,
+                "SELECT seq, have_baseline, bx, by, bz, sx, sy, sz, alarm_seq, "
+                "alarms, fx, fy, fz FROM unit_state WHERE unit = ?")) {
         snprintf(err, errlen, "store %s: %s", path, sqlite3_errmsg(s->db));
         gw_store_close(s);
         return -1;
@@ -299,10 +309,11 @@ static int put_unit(struct gw_store *s, const char *unit, const struct gw_unit_p
     levels[GW_ALARM_QUANTITIES] = '\0';
     sqlite3_bind_text(s->unit_put, 1, unit, -1, SQLITE_STATIC);
     sqlite3_bind_int64(s->unit_put, 2, (sqlite3_int64)state->seq);
-    sqlite3_bind_int(s->unit_put, 3, state->have_baseline);
+    sqlite3_bind_int(s->unit_put, 3, state->base.have);
     for (i = 0; i < 3; i++) {
-        sqlite3_bind_int(s->unit_put, 4 + i, state->base_ug[i]);
-        sqlite3_bind_int64(s->unit_put, 7 + i, state->base_sigma_ug_q8[i]);
+        sqlite3_bind_int(s->unit_put, 4 + i, state->base.acc.ug[i]);
+        sqlite3_bind_int64(s->unit_put, 7 + i, state->base.acc.sigma_ug_q8[i]);
+        sqlite3_bind_int64(s->unit_put, 12 + i, state->base.acc.flat_ug_q8[i]);
     }
     sqlite3_bind_int64(s->unit_put, 10, (sqlite3_int64)state->alarm_seq);
     sqlite3_bind_text(s->unit_put, 11, levels, -1, SQLITE_TRANSIENT);
@@ -648,10 +659,11 @@ int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_pers
     rc = sqlite3_step(s->unit_get);
     if (rc == SQLITE_ROW) {
         st->seq = (uint64_t)sqlite3_column_int64(s->unit_get, 0);
-        st->have_baseline = sqlite3_column_int(s->unit_get, 1);
+        st->base.have = sqlite3_column_int(s->unit_get, 1);
         for (i = 0; i < 3; i++) {
-            st->base_ug[i] = sqlite3_column_int(s->unit_get, 2 + i);
-            st->base_sigma_ug_q8[i] = (uint32_t)sqlite3_column_int64(s->unit_get, 5 + i);
+            st->base.acc.ug[i] = sqlite3_column_int(s->unit_get, 2 + i);
+            st->base.acc.sigma_ug_q8[i] = (uint32_t)sqlite3_column_int64(s->unit_get, 5 + i);
+            st->base.acc.flat_ug_q8[i] = (uint32_t)sqlite3_column_int64(s->unit_get, 10 + i);
         }
         st->alarm_seq = (uint64_t)sqlite3_column_int64(s->unit_get, 8);
         {

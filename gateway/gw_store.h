@@ -11,6 +11,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "gw_baseline.h"
+
 /* Kinds, in the order the size cap spares them (raw data goes first). */
 enum gw_kind { GW_KIND_ALARM = 0, GW_KIND_RESULT = 1, GW_KIND_STATUS = 2, GW_KIND_RAW = 3 };
 
@@ -29,9 +31,7 @@ struct gw_msg {
 
 struct gw_unit_persist {
     uint64_t seq;           /* last per-unit sequence number used */
-    int have_baseline;
-    int32_t base_ug[3];
-    uint32_t base_sigma_ug_q8[3];
+    struct gw_baseline base;
     uint64_t alarm_seq;     /* last alarm event number used */
     uint8_t alarm_level[GW_ALARM_QUANTITIES]; /* current level per quantity */
 };

@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT */
-/* The uncertainty of a unit's window, as the gateway publishes it and the
- * field tool prints it: the library's one rule (smamid_sem_quantized), one
- * count being the unit's own sensitivity (docs/gateway.md, Processing). */
+/* A unit's window as the gateway publishes it and the field tool prints it:
+ * the library's one rule (smamid_mean_estimate), one count being the unit's
+ * own sensitivity and the noise the part's (docs/calibration.md,
+ * Uncertainty). */
 #ifndef HOST_WINDOW_H
 #define HOST_WINDOW_H
 
@@ -9,12 +10,20 @@
 
 #include "smamid/smamid.h"
 
-/* One count of each axis, µg Q8, from the sensitivities a unit reports
- * (once, at its identity read: not per window). */
-void host_steps_of(const uint16_t sens_lsb_per_g[3], uint32_t ret_step_ug_q8[3]);
-/* The standard uncertainty of each axis's window mean, µg Q8. */
-void host_window_sigma(const struct smamid_reg_window *w, const uint32_t step_ug_q8[3],
-                       uint32_t ret_sigma_ug_q8[3]);
+/* Each axis's conversion, from the sensitivities a unit reports (once, at
+ * its identity read: not per window); an impossible one is the nominal
+ * 12-bit 1024 LSb/g. Its step is the unit's own quantization. */
+void host_convs_of(const uint16_t sens_lsb_per_g[3], struct smamid_conv ret_conv[3]);
+/* A window's three axes as the library estimates them (smamid_mean_estimate):
+ * the means, de-quantized when the part's noise is known (noise_ug_q8 per
+ * axis, µg Q8, 0 unknown; NULL: all unknown), with their σ and flat parts.
+ * Uncalibrated: the code grid is the unit's raw one. */
+void host_window_acc(const struct smamid_reg_window *w, const struct smamid_conv conv[3],
+                     const uint32_t noise_ug_q8[3], struct smamid_acc3 *ret_acc);
+/* "NOISE" or "X Y Z", mg, each 0 (unknown) to 1000: the part's noise, one
+ * sample's σ per axis (as the simulator's scenarios give it), into µg Q8.
+ * 0, or -1 for a bad value. */
+int host_parse_noise(const char *s, uint32_t ret_noise_ug_q8[3]);
 
 /* The library's names of the tilt methods, as the gateway publishes them and
  * the field tool prints them ("x", "biaxial", ...). */

@@ -10,6 +10,7 @@ add_library(smamid
     internal.c
     regmap.c
     static.c
+    quant.c
     stats.c
     tilt.c
     alarm.c)

@@ -210,6 +210,24 @@ struct smamid_xf smamid__xf_add(struct smamid_xf a, struct smamid_xf b)
     }
 }
 
+struct smamid_xf smamid__xf_sub(struct smamid_xf a, struct smamid_xf b)
+{
+    int32_t d;
+
+    if (b.m == 0)
+        return a;
+    assert(smamid__xf_cmp(a, b) >= 0);
+    d = a.e - b.e;
+    if (d > 40)
+        return a;
+    {
+        uint64_t ma = (uint64_t)a.m << 24;
+        uint64_t mb = ((uint64_t)b.m << 24) >> d;
+
+        return xf_norm64(ma - mb, a.e - 24);
+    }
+}
+
 struct smamid_xf smamid__xf_sqrt(struct smamid_xf a)
 {
     uint64_t m;
@@ -253,6 +271,19 @@ uint32_t smamid__xf_to_u32(struct smamid_xf a)
 
         return v > UINT32_MAX ? UINT32_MAX : (uint32_t)v;
     }
+}
+
+uint64_t smamid__xf_to_u64(struct smamid_xf a)
+{
+    if (a.m == 0)
+        return 0;
+    if (a.e > 32)
+        return UINT64_MAX;
+    if (a.e >= 0)
+        return (uint64_t)a.m << a.e;
+    if (a.e <= -34)
+        return 0;
+    return (((uint64_t)a.m >> (-a.e - 1)) + 1u) >> 1;
 }
 
 int64_t smamid__muldiv(int64_t a, int64_t b, int64_t d)

@@ -48,11 +48,15 @@ struct smamid_xf smamid__xf_mul(struct smamid_xf a, struct smamid_xf b);
 /* b must be non-zero. */
 struct smamid_xf smamid__xf_div(struct smamid_xf a, struct smamid_xf b);
 struct smamid_xf smamid__xf_add(struct smamid_xf a, struct smamid_xf b);
+/* a − b, a ≥ b */
+struct smamid_xf smamid__xf_sub(struct smamid_xf a, struct smamid_xf b);
 struct smamid_xf smamid__xf_sqrt(struct smamid_xf a);
 struct smamid_xf smamid__xf_shl(struct smamid_xf a, int32_t n);
 bool smamid__xf_is_zero(struct smamid_xf a);
 /* round(a), saturated to UINT32_MAX. */
 uint32_t smamid__xf_to_u32(struct smamid_xf a);
+/* round(a), saturated to UINT64_MAX. */
+uint64_t smamid__xf_to_u64(struct smamid_xf a);
 
 /* round(a · b / d), halves away from zero, d > 0, saturated to int64. */
 int64_t smamid__muldiv(int64_t a, int64_t b, int64_t d);
@@ -69,5 +73,10 @@ void smamid__stats_moments3(const struct smamid_stats *st, int64_t *ret_mean_q16
 struct smamid_xf smamid__xf_from_u128(struct smamid_u128 v);
 /* −1, 0 or 1 as a <, ==, > b */
 int smamid__xf_cmp(struct smamid_xf a, struct smamid_xf b);
+
+/* σ · k95(γ)/1.96, γ = −(2/15) flat4 / σ⁴ the excess kurtosis of an error
+ * whose flat parts have half-widths h_i, flat4 = Σ h_i⁴ (quant.c): the σ
+ * of a Gaussian with the same 95 % interval. */
+struct smamid_xf smamid__sigma95(struct smamid_xf sigma, struct smamid_xf flat4);
 
 #endif /* SMAMID_INTERNAL_H */

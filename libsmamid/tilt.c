@@ -13,6 +13,13 @@
 struct frame {
     int64_t h1, h2, v;
     struct smamid_xf s1, s2, sv; /* standard uncertainties in µg */
+    struct smamid_xf f1, f2, fv; /* of which flat, half-widths in µg (smamid_acc3) */
+};
+
+/* An angle's error as the propagation finds it: its RMS and Σ t⁴ of its
+ * flat parts' half-widths t (the fourth cumulant, up to −2/15). */
+struct sig {
+    struct smamid_xf rms, flat4;
 };
 
 typedef struct smamid_xf xf;
@@ -43,15 +50,23 @@ int smamid_mount_check(const struct smamid_mount *mount)
 }
 
 /* Kept apart from to_frame() so the angle-only path does not link it. */
-static void sigmas_to_frame(const struct smamid_mount *mount, const uint32_t *sigma_ug_q8,
+static xf q8(uint32_t v)
+{
+    return smamid__xf_shl(smamid__xf_from_u64(v), -8);
+}
+
+static void sigmas_to_frame(const struct smamid_mount *mount, const struct smamid_acc3 *acc,
                             struct frame *f)
 {
     static const uint8_t next[3] = {1, 2, 0}, after[3] = {2, 0, 1};
     unsigned va = mount->vertical_axis, a1 = next[va], a2 = after[va];
 
-    f->s1 = smamid__xf_shl(smamid__xf_from_u64(sigma_ug_q8[a1]), -8);
-    f->s2 = smamid__xf_shl(smamid__xf_from_u64(sigma_ug_q8[a2]), -8);
-    f->sv = smamid__xf_shl(smamid__xf_from_u64(sigma_ug_q8[va]), -8);
+    f->s1 = q8(acc->sigma_ug_q8[a1]);
+    f->s2 = q8(acc->sigma_ug_q8[a2]);
+    f->sv = q8(acc->sigma_ug_q8[va]);
+    f->f1 = q8(acc->flat_ug_q8[a1]);
+    f->f2 = q8(acc->flat_ug_q8[a2]);
+    f->fv = q8(acc->flat_ug_q8[va]);
 }
 
 static void to_frame(const struct smamid_mount *mount, const int32_t ug[3], struct frame *f)
@@ -228,14 +243,46 @@ static xf sigma_frame(const struct frame *f, enum smamid_tilt_method method)
     }
 }
 
+/* The RMS by the first-order propagation, and each axis's flat part carried
+ * alone through the same weights (a frame holding only that part as σ). */
+static struct sig sig_frame(const struct frame *f, enum smamid_tilt_method method)
+{
+    struct sig s;
+    const xf zero = {0, 0};
+    const xf *flat[3] = {&f->f1, &f->f2, &f->fv};
+    int k;
+
+    s.rms = sigma_frame(f, method);
+    s.flat4 = zero;
+    for (k = 0; k < 3; k++) {
+        struct frame g = *f;
+        xf t;
+
+        if (smamid__xf_is_zero(*flat[k]))
+            continue;
+        g.s1 = k == 0 ? f->f1 : zero;
+        g.s2 = k == 1 ? f->f2 : zero;
+        g.sv = k == 2 ? f->fv : zero;
+        t = sigma_frame(&g, method);
+        s.flat4 = smamid__xf_add(s.flat4, sq(sq(t)));
+    }
+    return s;
+}
+
 static int tilt_frame(const struct frame *f, enum smamid_tilt_method method, int32_t *ret_ugon,
-                      xf *ret_sigma_rad)
+                      struct sig *ret_sig)
 {
     int rc = angle_frame(f, method, ret_ugon);
 
-    if (rc == SMAMID_OK && ret_sigma_rad != NULL)
-        *ret_sigma_rad = sigma_frame(f, method);
+    if (rc == SMAMID_OK && ret_sig != NULL)
+        *ret_sig = sig_frame(f, method);
     return rc;
+}
+
+/* What is reported: the σ of a Gaussian with the same 95 % interval. */
+static xf sig_final(struct sig s)
+{
+    return smamid__sigma95(s.rms, s.flat4);
 }
 
 static uint32_t rad_to_ugon(xf s)
@@ -268,26 +315,33 @@ int smamid_tilt_angle(const struct smamid_mount *mount, enum smamid_tilt_method 
     return angle_frame(&f, method, ret_ugon);
 }
 
-int smamid_tilt(const struct smamid_mount *mount, enum smamid_tilt_method method,
-                const struct smamid_acc3 *acc, int32_t *ret_ugon, uint32_t *ret_sigma_ugon)
+static int tilt_parts(const struct smamid_mount *mount, enum smamid_tilt_method method,
+                      const struct smamid_acc3 *acc, int32_t *ret_ugon, struct sig *ret_sig)
 {
     struct frame f;
     int32_t a;
-    xf s;
+    int rc;
+
+    to_frame(mount, acc->ug, &f);
+    if (ret_sig != NULL)
+        sigmas_to_frame(mount, acc, &f);
+    rc = tilt_frame(&f, method, &a, ret_sig);
+    if (rc == SMAMID_OK)
+        *ret_ugon = a;
+    return rc;
+}
+
+int smamid_tilt(const struct smamid_mount *mount, enum smamid_tilt_method method,
+                const struct smamid_acc3 *acc, int32_t *ret_ugon, uint32_t *ret_sigma_ugon)
+{
+    struct sig s;
     int rc = check_args(mount, acc, ret_ugon);
 
-    if (rc != SMAMID_OK)
-        return rc;
-    to_frame(mount, acc->ug, &f);
-    if (ret_sigma_ugon != NULL)
-        sigmas_to_frame(mount, acc->sigma_ug_q8, &f);
-    rc = tilt_frame(&f, method, &a, ret_sigma_ugon != NULL ? &s : NULL);
-    if (rc != SMAMID_OK)
-        return rc;
-    *ret_ugon = a;
-    if (ret_sigma_ugon != NULL)
-        *ret_sigma_ugon = rad_to_ugon(s);
-    return SMAMID_OK;
+    if (rc == SMAMID_OK)
+        rc = tilt_parts(mount, method, acc, ret_ugon, ret_sigma_ugon != NULL ? &s : NULL);
+    if (rc == SMAMID_OK && ret_sigma_ugon != NULL)
+        *ret_sigma_ugon = rad_to_ugon(sig_final(s));
+    return rc;
 }
 
 int smamid_tilt_auto(const struct smamid_mount *mount, enum smamid_tilt_axis axis,
@@ -321,15 +375,15 @@ int smamid_tilt_auto(const struct smamid_mount *mount, enum smamid_tilt_axis axi
         return SMAMID_EINVAL;
     }
     to_frame(mount, acc->ug, &f);
-    sigmas_to_frame(mount, acc->sigma_ug_q8, &f);
+    sigmas_to_frame(mount, acc, &f);
     for (i = 0; i < n; i++) {
         int32_t a;
-        xf s;
+        struct sig s;
         uint32_t su;
 
         if (tilt_frame(&f, cand[i], &a, &s) != SMAMID_OK)
             continue;
-        su = rad_to_ugon(s);
+        su = rad_to_ugon(sig_final(s));
         if (!found || su < best_s) {
             found = 1;
             best_m = cand[i];
@@ -359,7 +413,7 @@ int smamid_tilt_change(const struct smamid_mount *mount, enum smamid_tilt_method
                        uint32_t *ret_sigma_ugon)
 {
     int rc = check_args(mount, cur, ret_dugon);
-    uint32_t s_cur = 0, s_ref = 0;
+    struct sig s_cur, s_ref;
     int32_t a_cur, a_ref;
 
     if (rc != SMAMID_OK)
@@ -368,14 +422,21 @@ int smamid_tilt_change(const struct smamid_mount *mount, enum smamid_tilt_method
         return SMAMID_ENULL;
 
     if (mode == SMAMID_REF_ANGLE) {
-        rc = smamid_tilt(mount, method, cur, &a_cur, ret_sigma_ugon != NULL ? &s_cur : NULL);
+        rc = tilt_parts(mount, method, cur, &a_cur, ret_sigma_ugon != NULL ? &s_cur : NULL);
         if (rc == SMAMID_OK)
-            rc = smamid_tilt(mount, method, ref, &a_ref, ret_sigma_ugon != NULL ? &s_ref : NULL);
+            rc = tilt_parts(mount, method, ref, &a_ref, ret_sigma_ugon != NULL ? &s_ref : NULL);
         if (rc != SMAMID_OK)
             return rc;
         *ret_dugon = smamid_ugon_wrap((int64_t)a_cur - a_ref);
-        if (ret_sigma_ugon != NULL)
-            *ret_sigma_ugon = rss_u32(s_cur, s_ref);
+        if (ret_sigma_ugon != NULL) {
+            /* two independent errors: their variances add, and so do their
+             * fourth cumulants */
+            struct sig d;
+
+            d.rms = smamid__xf_sqrt(smamid__xf_add(sq(s_cur.rms), sq(s_ref.rms)));
+            d.flat4 = smamid__xf_add(s_cur.flat4, s_ref.flat4);
+            *ret_sigma_ugon = rad_to_ugon(sig_final(d));
+        }
         return SMAMID_OK;
     }
     if (mode == SMAMID_REF_OFFSET) {
@@ -390,6 +451,10 @@ int smamid_tilt_change(const struct smamid_mount *mount, enum smamid_tilt_method
                 return SMAMID_EDOMAIN;
             c.ug[i] = (int32_t)v;
             c.sigma_ug_q8[i] = rss_u32(cur->sigma_ug_q8[i], ref->sigma_ug_q8[i]);
+            /* the flat half-width with the two axes' fourth cumulants summed */
+            c.flat_ug_q8[i] = smamid__xf_to_u32(smamid__xf_sqrt(
+                smamid__xf_sqrt(smamid__xf_add(sq(sq(smamid__xf_from_u64(cur->flat_ug_q8[i]))),
+                                               sq(sq(smamid__xf_from_u64(ref->flat_ug_q8[i])))))));
         }
         return smamid_tilt(mount, method, &c, ret_dugon, ret_sigma_ugon);
     }

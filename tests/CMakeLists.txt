@@ -17,7 +17,7 @@ function(smamid_test name)
     set_tests_properties(${name} PROPERTIES LABELS "unit" TIMEOUT 300)
 endfunction()
 
-foreach(t alarm angle calib convert crc error regmap static stats tilt)
+foreach(t alarm angle calib convert crc error quant regmap static stats tilt)
     smamid_test(${t})
 endforeach()
 if(SMAMID_HOST_FIT)
@@ -38,6 +38,12 @@ target_link_libraries(test_alarm_limits PRIVATE PkgConfig::CMOCKA m
                       $<BUILD_INTERFACE:smamid_warnings>)
 add_test(NAME alarm_limits COMMAND test_alarm_limits)
 set_tests_properties(alarm_limits PROPERTIES LABELS "unit" TIMEOUT 300)
+
+# The library's tables of the normal tail, the rounding bias and the 95 %
+# factor are what their long-double source prints (scripts/gen-quant-tables).
+add_test(NAME quant_tables COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/gen-quant-tables --check
+         ${CMAKE_C_COMPILER})
+set_tests_properties(quant_tables PROPERTIES LABELS "unit" TIMEOUT 120)
 
 # The layout's arrows (README, Layout): programs -> host/ -> the library, no
 # header of another program's folder, no circle between a folder's modules.

@@ -58,7 +58,10 @@ class Paper(unittest.TestCase):
             for name, (addr, bias, scale) in self.UNITS.items():
                 cal = sysm.path(f"{name}.cal")
                 calibration_file(cal, bias, scale)
-                units.append((name, addr, ["method = x", f"calibration = {cal}"]))
+                # the part's noise (the scenario's noise_mg): the gateway
+                # de-quantizes each window's mean and its σ holds
+                units.append((name, addr, ["method = x", f"calibration = {cal}",
+                                           "noise_mg = 0.1"]))
             with open(sysm.path("gateway.ini"), "a") as f:
                 for name, addr, extra in units:
                     f.write("\n".join([f"[unit {name}]", "bus = line", f"address = {addr}"] +
@@ -68,7 +71,7 @@ class Paper(unittest.TestCase):
             sysm.wait_for(lambda: sysm.sim_time() > 256, 120, "the end of the scenario")
             time.sleep(1)
             devs = collections.defaultdict(list)
-            outside = 0
+            outside = inside2 = 0
             checked = 0
             for m in sysm.tilts():
                 k = m["unit_window_seq"]
@@ -80,15 +83,23 @@ class Paper(unittest.TestCase):
                 checked += 1
                 if abs(dev) > 3 * m["change"]["sigma_gon"]:
                     outside += 1
+                inside2 += abs(dev) <= 2 * m["change"]["sigma_gon"]
                 devs[(m["unit"], j)].append(dev)
             plateau_dev = [abs(sum(v) / len(v)) for (u, j), v in devs.items() if j > 0]
             mean_dev = sum(plateau_dev) / len(plateau_dev)
-            print(f"{checked} still windows, {outside} outside 3 sigma; "
+            print(f"{checked} still windows, {100 * inside2 / checked:.1f} % within 2 sigma, "
+                  f"{outside} outside 3 sigma; "
                   f"uni-axial mean deviation {mean_dev:.4f} gon over {len(plateau_dev)} "
                   f"plateaus (paper: 0.05)")
             self.assertGreater(checked, 3 * 17 * 9)
             self.assertEqual(len(plateau_dev), 3 * 16)
             self.assertLessEqual(outside, checked // 100)
+            # 95 % within 2 sigma (the library's Monte Carlo: 95 +- 2 %); the
+            # windows of one plateau share where the truth sits on the code
+            # grid, so 48 plateaus tell the share to about +-3 %. Without
+            # noise_mg the gateway cannot de-quantize: 100 %, mean 0.015 gon.
+            self.assertGreaterEqual(inside2 / checked, 0.90)
+            self.assertLessEqual(inside2 / checked, 0.99)
             self.assertLessEqual(mean_dev, 0.05)
             self.validate_against_schemas(sysm.messages())
         finally:

@@ -56,9 +56,9 @@ static struct smamid_reg_window window(long double pitch, long double roll, cons
     return w;
 }
 
-static void steps(uint32_t step[3])
+static void steps(struct smamid_conv conv[3])
 {
-    host_steps_of(sens, step);
+    host_convs_of(sens, conv);
 }
 
 /* The uni-axial angle and its σ: asin(x / 1 g) (paper eq. 6), σ from the
@@ -67,7 +67,7 @@ static void uniaxial_angle_and_sigma(void **state)
 {
     struct gw_unit_cfg c = unit(GW_METHOD_X);
     struct gw_baseline none = {0};
-    uint32_t step[3];
+    struct smamid_conv step[3];
     long double th;
 
     (void)state;
@@ -98,7 +98,7 @@ static void calibration_comes_off(void **state)
     struct gw_baseline none = {0};
     struct smamid_reg_window w = window(12.5L * GON, 3 * GON, b, s, 64);
     struct gw_tilt t;
-    uint32_t step[3];
+    struct smamid_conv step[3];
     int i;
 
     (void)state;
@@ -137,7 +137,7 @@ static void baseline_and_change(void **state)
     struct smamid_reg_window w1 = window(4.05L * GON, 0, NULL, NULL, 128);
     struct smamid_reg_window moving = window(4 * GON, 0, NULL, NULL, 256 * 3);
     struct gw_tilt t;
-    uint32_t step[3];
+    struct smamid_conv step[3];
     long double ref;
 
     (void)state;
@@ -155,7 +155,7 @@ static void baseline_and_change(void **state)
     assert_true(t.obs.new_baseline);
     gw_baseline_take(&t, &base);
     assert_true(base.have);
-    assert_memory_equal(base.ug, w0.mean_ug, sizeof(base.ug));
+    assert_memory_equal(base.acc.ug, w0.mean_ug, sizeof(base.acc.ug));
 
     assert_int_equal(gw_pipeline_window(&c, &base, step, &w1, &t), 0);
     assert_false(t.new_baseline);
@@ -177,7 +177,7 @@ static void configured_baseline(void **state)
     struct gw_baseline none = {0};
     struct smamid_reg_window w = window(4.2L * GON, 0, NULL, NULL, 128);
     struct gw_tilt t;
-    uint32_t step[3];
+    struct smamid_conv step[3];
 
     (void)state;
     steps(step);
@@ -199,7 +199,7 @@ static void no_angle_and_bad_calibration(void **state)
     struct gw_baseline none = {0};
     struct smamid_reg_window w = window(0, 0, NULL, NULL, 128);
     struct gw_tilt t;
-    uint32_t step[3];
+    struct smamid_conv step[3];
 
     (void)state;
     steps(step);

@@ -85,7 +85,7 @@ static void test_store_survives_reopen_and_fetches_in_order(void **state)
 {
     struct gw_store *s = open_store(100);
     struct gw_msg m[10];
-    struct gw_unit_persist st = {41, 1, {1, 2, 3}, {4, 5, 6}}, back;
+    struct gw_unit_persist st = {41, {1, {{1, 2, 3}, {4, 5, 6}, {7, 8, 9}}}, 0, {0}}, back;
     int64_t ids[2];
     int n, i;
 
@@ -100,9 +100,8 @@ static void test_store_survives_reopen_and_fetches_in_order(void **state)
     assert_int_equal(gw_store_count(s), 6);
     assert_int_equal(gw_store_unit_load(s, "FU28", &back), 0);
     assert_int_equal(back.seq, 41);
-    assert_int_equal(back.have_baseline, 1);
-    assert_memory_equal(st.base_ug, back.base_ug, sizeof(st.base_ug));
-    assert_memory_equal(st.base_sigma_ug_q8, back.base_sigma_ug_q8, sizeof(st.base_sigma_ug_q8));
+    assert_int_equal(back.base.have, 1);
+    assert_memory_equal(&st.base.acc, &back.base.acc, sizeof(st.base.acc)); /* σ and flat too */
     assert_int_equal(gw_store_unit_load(s, "nobody", &back), 0);
     assert_int_equal(back.seq, 0);
 
@@ -314,7 +313,7 @@ static void test_store_alarm_state_and_old_schema(void **state)
 static void test_store_batch_writes_a_cycle_at_once(void **state)
 {
     struct gw_store *s = fresh_store(), *pub = open_store(100);
-    struct gw_unit_persist st = {7, 1, {1, 2, 3}, {4, 5, 6}}, back;
+    struct gw_unit_persist st = {7, {1, {{1, 2, 3}, {4, 5, 6}, {7, 8, 9}}}, 0, {0}}, back;
     struct gw_msg m[10];
     unsigned long before = gw_store_puts();
     char topic[64], payload[64], *big;

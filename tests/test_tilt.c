@@ -114,7 +114,7 @@ static void test_tilt_every_method_against_long_double(void **state)
 
     (void)state;
     for (k = 0; k < 3000; k++) {
-        struct smamid_acc3 acc;
+        struct smamid_acc3 acc = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
         long double th, ph;
         int i;
 
@@ -129,6 +129,40 @@ static void test_tilt_every_method_against_long_double(void **state)
             acc.sigma_ug_q8[i] = (uint32_t)(256 * (5 + i * 3)); /* 5, 8, 11 µg */
         check_all_methods(&level_z, &acc);
     }
+}
+
+/* A flat error through the propagation: on one axis alone (σ = h/√3, all
+ * of it flat) an angle's error is flat over ±|w|h, and 95 % of it lies
+ * within 0.95 |w| h: the σ reported is that over 1.96. Two equal flat axes
+ * through the bi-axial atan2 at 50 gon give a triangle, whose 95 % lies
+ * within 1.902 σ (the σ reported is 2.5 % less: the factor is that of a flat plus a
+ * Gaussian error of the same kurtosis, 1.857 σ). */
+static void test_tilt_flat_error_95(void **state)
+{
+    const long double w = 1 / sqrtl(1e12L - 300000.0L * 300000.0L); /* d asin(a/g)/da */
+    struct smamid_acc3 one = {{300000, 0, 953939}, {0, 0, 0}, {0, 0, 0}};
+    struct smamid_acc3 two = {{707107, 0, 707107}, {0, 0, 0}, {0, 0, 0}};
+    const uint32_t h = 256 * 500; /* ±500 µg */
+    int32_t a;
+    uint32_t sg, plain;
+    long double want;
+
+    (void)state;
+    one.sigma_ug_q8[0] = (uint32_t)lroundl(h / sqrtl(3));
+    assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_UNI_H1, &one, &a, &plain), 0);
+    one.flat_ug_q8[0] = h;
+    assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_UNI_H1, &one, &a, &sg), 0);
+    want = 0.95L * w * 500 * UGON_PER_RAD / 1.959964L;
+    assert_true(fabsl(sg - want) < 0.002L * want);
+    assert_true(plain > sg); /* the RMS alone: 100 % within 2σ */
+
+    two.sigma_ug_q8[0] = two.sigma_ug_q8[2] = (uint32_t)lroundl(h / sqrtl(3));
+    two.flat_ug_q8[0] = two.flat_ug_q8[2] = h;
+    assert_int_equal(smamid_tilt(&level_z, SMAMID_TILT_BI_H1, &two, &a, &sg), 0);
+    /* |w| = 1/√2 µg⁻¹ per axis at 1 g: σ_rms = √2 · (500/√3) / 10^6 / √2 rad */
+    want = 1.902L * (500 / sqrtl(3)) / 1e6L * UGON_PER_RAD / 1.959964L;
+    if (fabsl(sg - want) > 0.03L * want)
+        fail_msg("bi-axial: %u ugon, want %.1Lf", sg, want);
 }
 
 static void test_tilt_mounts_see_the_same_attitude(void **state)
@@ -146,7 +180,7 @@ static void test_tilt_mounts_see_the_same_attitude(void **state)
     for (k = 0; k < sizeof(mounts) / sizeof(mounts[0]); k++) {
         const struct smamid_mount *mt = &mounts[k];
         unsigned va = mt->vertical_axis;
-        struct smamid_acc3 acc = {{0, 0, 0}, {256, 256, 256}};
+        struct smamid_acc3 acc = {{0, 0, 0}, {256, 256, 256}, {0, 0, 0}};
         int32_t a;
 
         acc.ug[(va + 1) % 3] = frame[0];
@@ -162,8 +196,8 @@ static void test_tilt_auto_picks_smallest_uncertainty(void **state)
 {
     /* Near level the z axis sees nothing (the paper: nothing below 5-6 gon)
      * and the x axis is best; near 100 gon it is the other way round. */
-    struct smamid_acc3 level = {{15620, 0, 999878}, {2560, 2560, 2560}};
-    struct smamid_acc3 steep = {{999878, 0, 15620}, {2560, 2560, 2560}};
+    struct smamid_acc3 level = {{15620, 0, 999878}, {2560, 2560, 2560}, {0, 0, 0}};
+    struct smamid_acc3 steep = {{999878, 0, 15620}, {2560, 2560, 2560}, {0, 0, 0}};
     enum smamid_tilt_method m;
     int32_t a;
     uint32_t s, s_each;
@@ -219,8 +253,8 @@ static void test_tilt_singular_points(void **state)
 
     (void)state;
     for (k = 0; k < sizeof(pts) / sizeof(pts[0]); k++) {
-        struct smamid_acc3 acc = {{pts[k].ug[0], pts[k].ug[1], pts[k].ug[2]},
-                                  {2560, 2560, 2560}};
+        struct smamid_acc3 acc = {
+            {pts[k].ug[0], pts[k].ug[1], pts[k].ug[2]}, {2560, 2560, 2560}, {0, 0, 0}};
         int32_t a;
         uint32_t sg;
 
@@ -234,7 +268,7 @@ static void test_tilt_singular_points(void **state)
     }
     /* a uni-axial reading a hair past 1 g is out of its domain, not 0 */
     {
-        struct smamid_acc3 over = {{1000001, 0, 0}, {2560, 2560, 2560}};
+        struct smamid_acc3 over = {{1000001, 0, 0}, {2560, 2560, 2560}, {0, 0, 0}};
         int32_t a;
         uint32_t sg;
 
@@ -244,7 +278,7 @@ static void test_tilt_singular_points(void **state)
     /* auto never takes a method whose σ is infinite: 1 mg of x and exactly
      * 1 g of z is 0.0637 gon of tilt, not acos(1) = 0 with σ 0 */
     {
-        struct smamid_acc3 acc = {{1000, 0, 1000000}, {2560, 2560, 2560}};
+        struct smamid_acc3 acc = {{1000, 0, 1000000}, {2560, 2560, 2560}, {0, 0, 0}};
         enum smamid_tilt_method m;
         int32_t a;
         uint32_t sg;
@@ -259,6 +293,10 @@ static void test_tilt_singular_points(void **state)
 /* Monte Carlo of every method's σ, from windows of a 12-bit part (40 samples,
  * 1024 LSb/g) with 0.05 to 10 counts of noise, pitch and roll anywhere in
  * 0..100 gon: the share of angles within 2σ of the truth (long double).
+ * Each axis is estimated with the part's noise known (smamid_mean_estimate:
+ * de-quantized, its flat part carried to the angle): 95 ± 2 % for every
+ * method at every noise; without the noise (the mean as it is, the rule of
+ * smamid_sem_quantized) at least 93 %, up to 100 % below half a count.
  * Within 10 σ of a uni-axial method's singular point (asin at ±1 g, acos at
  * +1 g) what is reported is the first-order σ = σa/√(g² − a²) at the
  * measured value (UINT32_MAX at exactly 1 g, test_tilt_singular_points): the
@@ -267,25 +305,26 @@ static void test_tilt_singular_points(void **state)
  * A reading past ±1 g is SMAMID_EDOMAIN, no angle. */
 static void test_tilt_sigma_covers_the_truth(void **state)
 {
-    static const double noise[] = {0.05, 0.1, 0.3, 0.5, 0.7, 1, 2, 10};
+    static const double noise[] = {0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1, 2, 10};
     struct mc_rng rng = {0x71u};
     struct smamid_conv conv[3];
     size_t a;
-    int i;
+    int i, known;
 
     (void)state;
     for (i = 0; i < 3; i++)
         smamid_conv_init(&conv[i], 1024);
     for (a = 0; a < sizeof(noise) / sizeof(noise[0]); a++) {
-        int inside[SMAMID_TILT_METHOD_COUNT] = {0}, total[SMAMID_TILT_METHOD_COUNT] = {0};
+        int inside[2][SMAMID_TILT_METHOD_COUNT] = {{0}}, total[2][SMAMID_TILT_METHOD_COUNT] = {{0}};
         int near_in[SMAMID_TILT_METHOD_COUNT] = {0}, near_n[SMAMID_TILT_METHOD_COUNT] = {0};
+        uint32_t noise_q8 = (uint32_t)lround(noise[a] * 1e6 / 1024 * 256);
         int t, m;
 
         for (t = 0; t < 3000; t++) {
             double th = mc_uniform(&rng) * M_PI / 2, ph = mc_uniform(&rng) * M_PI / 2;
             long double f[3] = {1e6L * sin(th), 1e6L * cos(th) * sin(ph),
                                 1e6L * cos(th) * cos(ph)};
-            struct smamid_acc3 acc;
+            struct smamid_acc3 acc[2];
 
             for (i = 0; i < 3; i++) {
                 struct smamid_stats st;
@@ -293,46 +332,58 @@ static void test_tilt_sigma_covers_the_truth(void **state)
 
                 mc_window(&rng, &conv[i], (double)f[i], noise[a], 40, &st);
                 smamid_stats_get(&st, &r);
-                acc.ug[i] = r.mean_ug;
-                smamid_sem_quantized(r.std_ug_q8, r.count, smamid_conv_step_ug_q8(&conv[i]),
-                                     &acc.sigma_ug_q8[i]);
+                for (known = 0; known < 2; known++) {
+                    struct smamid_mean_est e;
+
+                    assert_int_equal(smamid_mean_estimate(&conv[i], r.mean_ug, r.std_ug_q8, r.count,
+                                                          known ? noise_q8 : 0, &e),
+                                     0);
+                    acc[known].ug[i] = e.mean_ug;
+                    acc[known].sigma_ug_q8[i] = e.sigma_ug_q8;
+                    acc[known].flat_ug_q8[i] = e.flat_ug_q8;
+                }
             }
             for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
                 long double truth = ref_angle((enum smamid_tilt_method)m, f) * UGON_PER_RAD;
                 /* the axis a uni-axial method reads (level_z: h1 x, h2 y, v z), and how
                  * far the truth is from ±1 g there, in σ of the reading */
                 int ax = m == SMAMID_TILT_UNI_H1 ? 0 : m == SMAMID_TILT_UNI_H2 ? 1 : 2;
-                double margin = (double)(1e6L - fabsl(f[ax])) /
-                                (acc.sigma_ug_q8[ax] / 256.0 + 1);
+                double margin =
+                    (double)(1e6L - fabsl(f[ax])) / (acc[1].sigma_ug_q8[ax] / 256.0 + 1);
                 int is_uni = m == SMAMID_TILT_UNI_H1 || m == SMAMID_TILT_UNI_H2 ||
                              m == SMAMID_TILT_UNI_V;
-                int32_t ang;
-                uint32_t sg;
-                int ok;
 
-                if (smamid_tilt(&level_z, (enum smamid_tilt_method)m, &acc, &ang, &sg) != 0)
-                    continue; /* past ±1 g: no angle */
-                ok = fabsl(remainderl(ang - truth, 4e8L)) <= 2.0L * sg;
-                if (is_uni && margin < 10) {
-                    near_in[m] += ok;
-                    near_n[m]++;
-                } else {
-                    inside[m] += ok;
-                    total[m]++;
+                for (known = 0; known < 2; known++) {
+                    int32_t ang;
+                    uint32_t sg;
+                    int ok;
+
+                    if (smamid_tilt(&level_z, (enum smamid_tilt_method)m, &acc[known], &ang, &sg) !=
+                        0)
+                        continue; /* past ±1 g: no angle */
+                    ok = fabsl(remainderl(ang - truth, 4e8L)) <= 2.0L * sg;
+                    if (is_uni && margin < 10) {
+                        if (known) {
+                            near_in[m] += ok;
+                            near_n[m]++;
+                        }
+                    } else {
+                        inside[known][m] += ok;
+                        total[known][m]++;
+                    }
                 }
             }
         }
         for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
-            double cov = (double)inside[m] / total[m];
+            double cov = (double)inside[1][m] / total[1][m];
+            double cov0 = (double)inside[0][m] / total[0][m];
 
-            print_message("noise %5.2f counts, method %d: %5.1f %% within 2 sigma (%d), near "
-                          "the singular point %5.1f %% (%d)\n",
-                          noise[a], m, 100 * cov, total[m],
+            print_message("noise %5.2f counts, method %d: %5.1f %% within 2 sigma (%d; noise "
+                          "unknown: %5.1f %%), near the singular point %5.1f %% (%d)\n",
+                          noise[a], m, 100 * cov, total[1][m], 100 * cov0,
                           near_n[m] ? 100.0 * near_in[m] / near_n[m] : 100.0, near_n[m]);
-            if (noise[a] >= 0.7)
-                assert_true(cov >= 0.93 && cov <= 0.97);
-            else
-                assert_true(cov >= 0.93);
+            assert_true(cov >= 0.93 && cov <= 0.97);
+            assert_true(cov0 >= 0.93);
             if (near_n[m] >= 20)
                 assert_true((double)near_in[m] / near_n[m] >= 0.6);
         }
@@ -346,10 +397,11 @@ static void test_tilt_change_paper_offset_method(void **state)
      * A unit with bias (+3000, −2000, +1500) µg, turned by 1 gon about y. */
     const long double t = PI_L / 200; /* 1 gon */
     const int32_t bias[3] = {3000, -2000, 1500};
-    struct smamid_acc3 ref = {{bias[0], bias[1], 1000000 + bias[2]}, {1280, 1280, 1280}};
+    struct smamid_acc3 ref = {{bias[0], bias[1], 1000000 + bias[2]}, {1280, 1280, 1280}, {0, 0, 0}};
     struct smamid_acc3 cur = {{(int32_t)lroundl(1e6L * sinl(t)) + bias[0], bias[1],
                                (int32_t)lroundl(1e6L * cosl(t)) + bias[2]},
-                              {1280, 1280, 1280}};
+                              {1280, 1280, 1280},
+                              {0, 0, 0}};
     int32_t d;
     uint32_t s;
 
@@ -370,12 +422,14 @@ static void test_tilt_change_angle_mode(void **state)
 {
     /* Angle differences need no level reference: from 20 gon to 25 gon. */
     const long double a0 = 20 * PI_L / 200, a1 = 25 * PI_L / 200;
-    struct smamid_acc3 ref = {{(int32_t)lroundl(1e6L * sinl(a0)), 0,
-                               (int32_t)lroundl(1e6L * cosl(a0))},
-                              {256, 256, 256}};
-    struct smamid_acc3 cur = {{(int32_t)lroundl(1e6L * sinl(a1)), 0,
-                               (int32_t)lroundl(1e6L * cosl(a1))},
-                              {256, 256, 256}};
+    struct smamid_acc3 ref = {
+        {(int32_t)lroundl(1e6L * sinl(a0)), 0, (int32_t)lroundl(1e6L * cosl(a0))},
+        {256, 256, 256},
+        {0, 0, 0}};
+    struct smamid_acc3 cur = {
+        {(int32_t)lroundl(1e6L * sinl(a1)), 0, (int32_t)lroundl(1e6L * cosl(a1))},
+        {256, 256, 256},
+        {0, 0, 0}};
     int32_t d;
     uint32_t s;
 
@@ -389,9 +443,9 @@ static void test_tilt_change_angle_mode(void **state)
 
 static void test_tilt_errors_leave_outputs_untouched(void **state)
 {
-    struct smamid_acc3 acc = {{1200000, 0, 0}, {0, 0, 0}};
-    struct smamid_acc3 zero = {{0, 0, 0}, {0, 0, 0}};
-    struct smamid_acc3 over_v = {{0, 0, -1000001}, {0, 0, 0}};
+    struct smamid_acc3 acc = {{1200000, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    struct smamid_acc3 zero = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    struct smamid_acc3 over_v = {{0, 0, -1000001}, {0, 0, 0}, {0, 0, 0}};
     const struct smamid_mount bad_axis = {3, 1}, bad_sign = {SMAMID_AXIS_Z, 0};
     enum smamid_tilt_method m = SMAMID_TILT_ROLL;
     int32_t a = 42;
@@ -427,6 +481,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_tilt_every_method_against_long_double),
+        cmocka_unit_test(test_tilt_flat_error_95),
         cmocka_unit_test(test_tilt_mounts_see_the_same_attitude),
         cmocka_unit_test(test_tilt_auto_picks_smallest_uncertainty),
         cmocka_unit_test(test_tilt_singular_points),

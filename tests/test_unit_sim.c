@@ -102,7 +102,7 @@ static void next_window(modbus_t *m, uint32_t after, struct smamid_reg_window *w
 static void window_pitch(const struct smamid_reg_window *w, double *gon, double *sigma_gon)
 {
     const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
-    struct smamid_acc3 acc;
+    struct smamid_acc3 acc = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     int32_t a;
     uint32_t s;
     int i;

@@ -46,7 +46,7 @@ int main(void)
     struct smamid_conv conv[3];
     struct smamid_cal cal;
     struct smamid_cal_prep prep;
-    struct smamid_acc3 acc = {{0, 0, 0}, {0, 0, 0}};
+    struct smamid_acc3 acc = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
     int32_t counts[3], ug[3], pitch;
     uint8_t blob[SMAMID_CAL_BLOB_SIZE];

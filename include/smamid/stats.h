@@ -14,6 +14,8 @@
 
 #include <stdint.h>
 
+#include "smamid/convert.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -63,9 +65,10 @@ int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *
 
 /**
  * @brief The standard uncertainty of a mean of n samples read through a
- *        converter whose step (one count) is step_ug: the noise's s²/n plus
- *        the rounding that averaging cannot remove. The rule every σ of
- *        libsmamid and its tools starts from.
+ *        converter whose step (one count) is step_ug, when the part's noise
+ *        is not known: the noise's s²/n plus the rounding that averaging
+ *        cannot remove. smamid_mean_estimate() uses it when it is given no
+ *        noise; with the noise it does better.
  *
  * Noise well above a count dithers the converter: the rounding is in s
  * already and averages out, σ = s/√n. Noise far below a count leaves every
@@ -74,7 +77,9 @@ int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *
  * of a quantized Gaussian (Widrow & Kollár) from the noise that s implies.
  * The result is a standard deviation: where the error is bounded (noise
  * below half a count) 95 to 100 % of means lie within 2σ; with 0.7 count of
- * noise or more, 95 ± 2 % (tests/test_stats.c).
+ * noise or more, 95 ± 2 % (tests/test_stats.c). A window's s cannot tell
+ * more: on two codes the truth sits u·Φ⁻¹(p) from their boundary, for a
+ * noise u that s does not give.
  *
  * @param[in] std_ug_q8 the samples' standard deviation, µg Q24.8 (smamid_stats_result)
  * @param[in] n the number of samples, ≥ 1
@@ -85,6 +90,55 @@ int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *
  */
 int smamid_sem_quantized(uint32_t std_ug_q8, uint32_t n, uint32_t step_ug_q8,
                          uint32_t *ret_sigma_ug_q8);
+
+/** A window's mean as an estimate of the truth, and its uncertainty. */
+struct smamid_mean_est {
+    /** µg: the window's mean, de-quantized when the part's noise is known and
+     *  below half a count (otherwise the mean as it is) */
+    int32_t mean_ug;
+    /** the standard uncertainty of mean_ug (the RMS of its error), µg Q24.8 */
+    uint32_t sigma_ug_q8;
+    /** of that error, the half-width of the part that is flat (a plateau of
+     *  one code that no sample left), µg Q24.8; 0 when it is Gaussian. The
+     *  tilt functions take it (smamid_acc3.flat_ug_q8) to make ±2σ hold 95 % */
+    uint32_t flat_ug_q8;
+};
+
+/**
+ * @brief The best estimate of the truth from a window of quantized samples,
+ *        given the part's noise, with an uncertainty of which 95 ± 2 % of
+ *        results lie within 2σ (smamid_sigma95_ug_q8) from 0.05 to 10 counts
+ *        of noise.
+ *
+ * A window whose noise is far below a count holds one, two or three codes,
+ * and its mean and s fix how many samples lie on each. With the noise u
+ * known (the part's, not the window's: a datasheet or a bench test), the
+ * shares tell where the truth lies: on two codes with a share P on the
+ * minority one, u·Q⁻¹(P) from their boundary (the maximum likelihood, with
+ * the binomial share's σ); on three, both boundaries' estimates combined;
+ * on one code, a plateau, flat to within about u·Q⁻¹(1/n) of either edge.
+ * With noise from 0.45 count up, or more than three codes, the mean stands,
+ * with σ² = (u² + 1/12)/n (the window's s² when it is twice that: the unit
+ * moved) plus the rounding bias B(u) q². The mean's own rounding to 1 µg is
+ * part of σ. Without the noise (noise_ug_q8 == 0) the mean stands and σ is
+ * smamid_sem_quantized()'s, conservative below half a count.
+ *
+ * @param[in] conv the axis's conversion (its step is the unit's own sensitivity)
+ * @param[in] mean_ug, std_ug_q8, n the window (smamid_stats_result, or the unit's registers)
+ * @param[in] noise_ug_q8 the part's noise, one sample's σ, µg Q24.8; 0 unknown
+ * @param[out] ret written only on success
+ * @return 0, SMAMID_ENULL, SMAMID_ETOOFEW (n == 0) or SMAMID_EINVAL (conv not prepared)
+ */
+int smamid_mean_estimate(const struct smamid_conv *conv, int32_t mean_ug, uint32_t std_ug_q8,
+                         uint32_t n, uint32_t noise_ug_q8, struct smamid_mean_est *ret);
+
+/**
+ * @brief The σ to print beside one axis: the σ of a Gaussian with the same
+ *        95 % interval as an error of RMS sigma whose flat part is ±flat
+ *        (smaller than sigma by up to 16 %, for an error that is all flat).
+ * @return µg Q24.8
+ */
+uint32_t smamid_sigma95_ug_q8(uint32_t sigma_ug_q8, uint32_t flat_ug_q8);
 
 #ifdef __cplusplus
 }

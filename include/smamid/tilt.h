@@ -39,6 +39,11 @@ struct smamid_mount {
 struct smamid_acc3 {
     int32_t ug[3];           /**< µg */
     uint32_t sigma_ug_q8[3]; /**< standard uncertainty of ug[i], µg in Q24.8 (e.g. sem_ug_q8) */
+    /** of that, the half-width of a flat part (a window on one code:
+     *  smamid_mean_est.flat_ug_q8), µg in Q24.8; 0 when the error is
+     *  Gaussian. With it, the σ of an angle is that of a Gaussian with the
+     *  same 95 % interval. */
+    uint32_t flat_ug_q8[3];
 };
 
 enum smamid_tilt_method {

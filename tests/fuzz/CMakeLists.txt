@@ -32,3 +32,6 @@ target_link_libraries(fuzz_reply PRIVATE smamid_gw)
 
 smamid_fuzz(command)
 target_link_libraries(fuzz_command PRIVATE smamid_gw)
+
+smamid_fuzz(quant)
+target_link_libraries(fuzz_quant PRIVATE smamid::smamid)

@@ -59,23 +59,28 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     if (r == HOST_IO_OK && k == 0) {
         struct smamid_reg_window w;
-        uint32_t steps[3], sigma[3];
+        struct smamid_conv conv[3];
+        struct smamid_acc3 acc;
         uint16_t sens[3] = {1024, 1024, 1024};
+        /* the noise unknown, and the paper's 0.1 mg (de-quantized): any
+         * mean, std and count a unit may send */
+        const uint32_t noise[3] = {25600, 25600, 25600};
         char why[160];
 
         if (smamid_reg_window_decode(regs, SMAMID_IREG_WINDOW_COUNT, &w) == 0 &&
             !gw_window_implausible(2, &w, why, sizeof(why))) {
-            host_steps_of(sens, steps);
-            host_window_sigma(&w, steps, sigma);
+            host_convs_of(sens, conv);
+            host_window_acc(&w, conv, NULL, &acc);
+            host_window_acc(&w, conv, noise, &acc);
         }
     }
     if (r == HOST_IO_OK && k == 1) {
         struct smamid_reg_identity id;
 
         if (smamid_reg_identity_decode(regs, SMAMID_IREG_IDENTITY_COUNT, &id) == 0) {
-            uint32_t steps[3];
+            struct smamid_conv conv[3];
 
-            host_steps_of(id.sens_lsb_per_g, steps);
+            host_convs_of(id.sens_lsb_per_g, conv);
         }
     }
     if (r == HOST_IO_OK && k == 2) {

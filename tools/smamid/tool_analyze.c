@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "host_ini.h"
+#include "host_window.h"
 #include "tool.h"
 
 #define MAX_PLATEAUS 1024
@@ -44,6 +45,8 @@ struct analysis {
     double pitch[MAX_PLATEAUS];            /* each plateau's own tri-axial pitch, gon */
     int nexp;
     double imposed[MAX_PLATEAUS];          /* change of plateau j, gon */
+    uint32_t noise_ug_q8[3];               /* the part's, for the σ (0 unknown) */
+    int calibrated;                        /* samples no longer on the code grid */
 };
 
 static int parse_methods(const char *s, struct analysis *a)
@@ -90,16 +93,65 @@ static int parse_expected(const char *s, int zenith, struct analysis *a)
     return 0;
 }
 
-static void acc_of(const struct smamid_static_interval *iv, const struct tool_series *r,
-                   struct smamid_acc3 *acc)
+/* A plateau as the library estimates it (smamid_mean_estimate): on the
+ * file's code grid, de-quantized when the part's noise is known; samples
+ * given in g are not quantized (σ = s/√n), and calibrated ones are off the
+ * grid (the mean stands, with the rounding of a count counted). */
+static void acc_of(const struct analysis *a, const struct smamid_static_interval *iv,
+                   const struct tool_series *r, struct smamid_acc3 *acc)
 {
     int i;
 
     for (i = 0; i < 3; i++) {
-        acc->ug[i] = iv->axis[i].mean_ug;
-        smamid_sem_quantized(iv->axis[i].std_ug_q8, iv->axis[i].count,
-                             (uint32_t)lround(r->step_ug[i] * 256), &acc->sigma_ug_q8[i]);
+        const struct smamid_stats_result *s = &iv->axis[i];
+        struct smamid_conv conv;
+        struct smamid_mean_est e = {s->mean_ug, 0, 0};
+
+        if (r->sens[i] != 0 && smamid_conv_init(&conv, r->sens[i]) == SMAMID_OK)
+            smamid_mean_estimate(&conv, s->mean_ug, s->std_ug_q8, s->count,
+                                 a->calibrated ? 0u : a->noise_ug_q8[i], &e);
+        else
+            smamid_sem_quantized(s->std_ug_q8, s->count, 0, &e.sigma_ug_q8);
+        acc->ug[i] = e.mean_ug;
+        acc->sigma_ug_q8[i] = e.sigma_ug_q8;
+        acc->flat_ug_q8[i] = e.flat_ug_q8;
     }
+}
+
+/* The noise the σ takes: --noise-mg, or where the file's own noise
+ * dithers the converter (0.6 count and more) Sheppard's √(s² − q²/12) of it;
+ * below, a window's s cannot tell the part's noise: unknown. */
+static void noise_of(struct analysis *a, const struct tool_series *r,
+                     const struct tool_still_info *info, int given)
+{
+    int i, hint = 0;
+
+    for (i = 0; i < 3 && !given; i++) {
+        double q = r->step_ug[i], s = info->noise_ug[i];
+
+        a->noise_ug_q8[i] =
+            q > 0 && s >= 0.6 * q ? (uint32_t)lround(256 * sqrt(s * s - q * q / 12)) : 0u;
+    }
+    if (a->calibrated) {
+        printf("uncertainty: the plateau means as they are (calibrated samples are off the code "
+               "grid)\n");
+        return;
+    }
+    printf("uncertainty from the noise per sample:");
+    for (i = 0; i < 3; i++) {
+        if (r->sens[i] == 0)
+            printf("  %c not quantized", 'x' + i);
+        else if (a->noise_ug_q8[i] != 0)
+            printf("  %c %.3f mg (%s)", 'x' + i, a->noise_ug_q8[i] / 256e3,
+                   given ? "given" : "the recording's");
+        else {
+            printf("  %c unknown", 'x' + i);
+            hint = 1;
+        }
+    }
+    printf("%s\n", hint ? "\n  (below 0.6 count a plateau cannot tell the part's noise: "
+                          "--noise-mg N de-quantizes the means)"
+                        : "");
 }
 
 /* A plateau's start, seconds from the first sample (the clock, not the index). */
@@ -145,11 +197,11 @@ static void compute(struct analysis *a, const struct tool_series *r)
     size_t j;
     int k;
 
-    acc_of(&a->iv[0], r, &ref);
+    acc_of(a, &a->iv[0], r, &ref);
     for (j = 0; j < a->n; j++) {
         struct smamid_acc3 cur;
 
-        acc_of(&a->iv[j], r, &cur);
+        acc_of(a, &a->iv[j], r, &cur);
         {
             int32_t p;
 
@@ -302,6 +354,7 @@ int tool_analyze(int argc, char **argv)
                                          {"min-still-s", required_argument, NULL, 's'},
                                          {"still-k", required_argument, NULL, 'k'},
                                          {"cal", required_argument, NULL, 'c'},
+                                         {"noise-mg", required_argument, NULL, 'N'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     static struct analysis a;
@@ -310,14 +363,24 @@ int tool_analyze(int argc, char **argv)
     struct tool_series rec;
     const char *plot_out = NULL, *cal_path = NULL;
     char err[512];
-    int c, rc, ex = TOOL_OK;
+    int c, rc, ex = TOOL_OK, noise_given = 0;
 
     memset(&a, 0, sizeof(a));
     parse_methods("x,z,biaxial,triaxial", &a);
-    while ((c = getopt_long(argc, argv, "e:t:m:o:s:k:c:h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "e:t:m:o:s:k:c:N:h", opts, NULL)) != -1) {
         switch (c) {
         case 'c':
             cal_path = optarg;
+            break;
+        case 'N':
+            if (host_parse_noise(optarg, a.noise_ug_q8) != 0) {
+                fprintf(stderr,
+                        "smamid analyze: --noise-mg %s: mg per sample, one number or "
+                        "\"X Y Z\", each 0 to 1000\n",
+                        optarg);
+                return TOOL_USAGE;
+            }
+            noise_given = 1;
             break;
         case 'e':
         case 't':
@@ -355,7 +418,11 @@ int tool_analyze(int argc, char **argv)
                    "  -s, --min-still-s S       shortest plateau (default 5)\n"
                    "  -k, --still-k K           a plateau's variance stays under K x the\n"
                    "                            sensor's own noise (default 6)\n"
-                   "  -c, --cal FILE            apply this calibration file first\n");
+                   "  -c, --cal FILE            apply this calibration file first\n"
+                   "  -N, --noise-mg N          the part's noise per sample, mg (or \"X Y Z\"):\n"
+                   "                            plateau means below a count of noise are\n"
+                   "                            de-quantized and their σ holds\n"
+                   "                            (docs/calibration.md, Uncertainty)\n");
             return TOOL_OK;
         default:
             fprintf(stderr, "smamid analyze: see smamid analyze --help\n");
@@ -386,6 +453,7 @@ int tool_analyze(int argc, char **argv)
             return TOOL_USAGE;
         }
         printf("calibrated with %s\n", cal_path);
+        a.calibrated = 1;
     }
     rc = tool_still_find(&rec, &still, a.iv, MAX_PLATEAUS, &a.n, &info);
     if (rc != SMAMID_OK) {
@@ -408,6 +476,7 @@ int tool_analyze(int argc, char **argv)
     printf("%zu plateaus (noise %.3f / %.3f / %.3f mg, still under %.3f mg per axis)\n\n", a.n,
            info.noise_ug[0] / 1000, info.noise_ug[1] / 1000, info.noise_ug[2] / 1000,
            info.thr_std_ug / 1000);
+    noise_of(&a, &rec, &info, noise_given);
     compute(&a, &rec);
     print_table(&a, &rec);
     summary(&a);

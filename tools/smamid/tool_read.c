@@ -12,20 +12,22 @@
 #include "tool.h"
 
 static void show_window(const struct smamid_reg_window *w, const struct smamid_reg_identity *id,
-                        const struct smamid_cal *cal, int has_cal, int tty)
+                        const struct smamid_cal *cal, int has_cal, const uint32_t noise_ug_q8[3],
+                        int tty)
 {
     static const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
     struct smamid_cal_prep prep;
+    struct smamid_conv conv[3];
     struct smamid_acc3 acc;
     int32_t cal_ug[3];
-    uint32_t step[3];
     double max_std = 0;
     int i, m;
 
+    /* as the gateway does it: de-quantized on the unit's grid, then calibrated */
+    host_convs_of(id->sens_lsb_per_g, conv);
+    host_window_acc(w, conv, noise_ug_q8, &acc);
     smamid_cal_prepare(cal, w->temp_mdegc, &prep);
-    smamid_cal_apply(&prep, w->mean_ug, cal_ug);
-    host_steps_of(id->sens_lsb_per_g, step);
-    host_window_sigma(w, step, acc.sigma_ug_q8);
+    smamid_cal_apply(&prep, acc.ug, cal_ug);
     for (i = 0; i < 3; i++) {
         double std = w->std_ug_q8[i] / 256.0;
 
@@ -79,20 +81,21 @@ int tool_read(int argc, char **argv)
     static const struct option opts[] = {TOOL_BUS_LONGOPTS,
                                          {"cal", required_argument, NULL, 'c'},
                                          {"count", required_argument, NULL, 'n'},
+                                         {"noise-mg", required_argument, NULL, 'N'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     struct tool_bus b;
     struct smamid_reg_identity id;
     struct smamid_cal cal;
     struct host_port *port;
-    uint32_t last_seq = 0;
+    uint32_t last_seq = 0, noise[3] = {0, 0, 0};
     long count = 0, shown = 0;
     int c, ex, has_cal = 0, tty = isatty(STDOUT_FILENO);
     char err[512];
 
     tool_bus_defaults(&b);
     smamid_cal_identity(&cal);
-    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "c:n:h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "c:n:N:h", opts, NULL)) != -1) {
         int rc = tool_bus_option(&b, c, optarg);
 
         if (rc < 0)
@@ -107,14 +110,26 @@ int tool_read(int argc, char **argv)
             has_cal = 1;
         } else if (c == 'n' && host_parse_long(optarg, 1, 100000000, &count) == 0) {
             continue;
+        } else if (c == 'N') {
+            if (host_parse_noise(optarg, noise) != 0) {
+                fprintf(stderr,
+                        "smamid read: --noise-mg %s: mg per sample, one number or "
+                        "\"X Y Z\", each 0 to 1000\n",
+                        optarg);
+                return TOOL_USAGE;
+            }
         } else if (c == 'h') {
-            printf("usage: smamid read --port DEV --unit N [--cal FILE] [--count N]\n"
+            printf("usage: smamid read --port DEV --unit N [--cal FILE] [--count N] "
+                   "[--noise-mg N]\n"
                    "A live view of one unit, refreshed in place on a terminal (one line per\n"
                    "window otherwise): counts, g, temperature, the tilt by each method with its\n"
                    "predicted uncertainty, and whether the unit is still.\n\n" TOOL_BUS_HELP
                    "  -u, --unit N         its address\n"
                    "  -c, --cal FILE       apply this calibration file\n"
-                   "  -n, --count N        stop after N windows\n");
+                   "  -n, --count N        stop after N windows\n"
+                   "  -N, --noise-mg N     the part's noise per sample, mg (or \"X Y Z\"):\n"
+                   "                       with it a mean below a count of noise is\n"
+                   "                       de-quantized and its σ holds (docs/calibration.md)\n");
             return TOOL_OK;
         } else {
             fprintf(stderr, "smamid read: see smamid read --help\n");
@@ -144,7 +159,7 @@ int tool_read(int argc, char **argv)
         }
         if (r == HOST_IO_OK && smamid_reg_window_decode(regs, SMAMID_IREG_WINDOW_COUNT, &w) == 0 &&
             w.seq != 0 && w.seq != last_seq) {
-            show_window(&w, &id, &cal, has_cal, tty);
+            show_window(&w, &id, &cal, has_cal, noise, tty);
             last_seq = w.seq;
             shown++;
             continue;

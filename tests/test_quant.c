@@ -1,0 +1,258 @@
+/* SPDX-License-Identifier: MIT */
+/* smamid_mean_estimate: a window's mean de-quantized with the part's noise,
+ * against long double on windows built code by code, and by Monte Carlo:
+ * 95 ± 2 % of results within 2σ from 0.05 to 10 counts of noise. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include <cmocka.h>
+
+#include "mc.h"
+#include "smamid/smamid.h"
+
+/* Q(z) = P(N(0,1) > z) and its inverse, in long double */
+static long double tail(long double z)
+{
+    return 0.5L * erfcl(z / sqrtl(2.0L));
+}
+
+static long double tail_inv(long double p)
+{
+    long double lo = -40, hi = 40;
+    int i;
+
+    for (i = 0; i < 200; i++) {
+        long double m = (lo + hi) / 2;
+
+        if (tail(m) > p)
+            lo = m;
+        else
+            hi = m;
+    }
+    return (lo + hi) / 2;
+}
+
+static long double pdf(long double z)
+{
+    return expl(-z * z / 2) / sqrtl(2 * 3.14159265358979323846L);
+}
+
+/* A window of n samples, k of them on code c + 1 and the rest on c, through
+ * conv and the library's accumulator, as a unit would report it. */
+static void two_code_window(const struct smamid_conv *conv, int32_t c, uint32_t k, uint32_t n,
+                            struct smamid_stats_result *r)
+{
+    struct smamid_stats st;
+    int32_t lo, hi;
+    uint32_t i;
+
+    smamid_counts_to_ug(conv, c, &lo);
+    smamid_counts_to_ug(conv, c + 1, &hi);
+    smamid_stats_reset(&st);
+    for (i = 0; i < n; i++)
+        smamid_stats_add(&st, i < k ? hi : lo);
+    smamid_stats_get(&st, r);
+}
+
+/* Two codes: the truth sits u·Φ⁻¹(p) from the boundary c + ½, with
+ * σ² = u² p(1 − p)/(n φ²) + (u/φ)² δ²/3, δ = ½ µg the mean's rounding.
+ * What the library sees of p is the mean, rounded to 1 µg from codes each
+ * rounded to ½ µg: p is known to within δp = 1 µg / q, and the reference
+ * is taken at p ± δp. */
+static void ref_two(long double p, uint32_t n, long double u, long double q, long double *x,
+                    long double *sg)
+{
+    long double z = -tail_inv(p), dc = 0.5L / q, g = u / pdf(z);
+
+    *x = (-713 + 0.5L + u * z) * q; /* the truth, µg */
+    *sg = q * sqrtl(u * u * p * (1 - p) / (n * pdf(z) * pdf(z)) + g * g * dc * dc / 3);
+}
+
+static void test_two_codes_against_long_double(void **state)
+{
+    static const uint32_t sens[] = {1024, 1000, 4069, 16384};
+    static const double noise[] = {0.05, 0.1, 0.2, 0.4};
+    static const uint32_t sizes[] = {20, 100, 400, 3000};
+    size_t a, b, c;
+
+    (void)state;
+    for (a = 0; a < sizeof(sens) / sizeof(sens[0]); a++)
+        for (b = 0; b < sizeof(noise) / sizeof(noise[0]); b++)
+            for (c = 0; c < sizeof(sizes) / sizeof(sizes[0]); c++) {
+                struct smamid_conv conv;
+                uint32_t n = sizes[c], k;
+                long double q = 1e6L / sens[a], u = noise[b];
+
+                smamid_conv_init(&conv, sens[a]);
+                for (k = 2; k < n - 1; k += n / 17 + 1) {
+                    struct smamid_stats_result r;
+                    struct smamid_mean_est e;
+                    long double p = (long double)k / n, dp = 1 / q, x0, x1, s0, s1, sg;
+
+                    if (p <= 2 * dp || p >= 1 - 2 * dp)
+                        continue; /* the rounding hides k: the plateau's case (Monte Carlo) */
+                    ref_two(p - dp, n, u, q, &x0, &s0);
+                    ref_two(p + dp, n, u, q, &x1, &s1);
+                    two_code_window(&conv, -713, k, n, &r);
+                    assert_int_equal(smamid_mean_estimate(&conv, r.mean_ug, r.std_ug_q8, r.count,
+                                                          (uint32_t)lroundl(u * q * 256), &e),
+                                     0);
+                    sg = e.sigma_ug_q8 / 256.0L;
+                    /* and the tables: z within 2e-4, G within 0.3 % near P = ½ */
+                    if (e.mean_ug < x0 - 1 - 2e-4L * u * q || e.mean_ug > x1 + 1 + 2e-4L * u * q ||
+                        sg < fminl(s0, s1) * 0.995L - 0.01L || sg > fmaxl(s0, s1) * 1.005L + 0.01L)
+                        fail_msg("sens %u noise %.2f n %u k %u: mean %d sigma %.3Lf, want "
+                                 "%.3Lf..%.3Lf %.3Lf..%.3Lf",
+                                 sens[a], noise[b], n, k, e.mean_ug, sg, x0, x1, s0, s1);
+                    assert_int_equal(e.flat_ug_q8, 0);
+                }
+            }
+}
+
+/* One code: flat to within u (t0 + γ_E/t0) of either edge, t0 = Q⁻¹(1/n)
+ * (with the samples the mean's rounding could hide), soft by π/√6 · u/t0. */
+static void test_one_code_is_a_plateau(void **state)
+{
+    static const double noise[] = {0.02, 0.05, 0.1};
+    static const uint32_t sizes[] = {10, 40, 400};
+    size_t b, c;
+
+    (void)state;
+    for (b = 0; b < sizeof(noise) / sizeof(noise[0]); b++)
+        for (c = 0; c < sizeof(sizes) / sizeof(sizes[0]); c++) {
+            struct smamid_conv conv;
+            struct smamid_stats_result r;
+            struct smamid_mean_est e;
+            uint32_t n = sizes[c];
+            long double q = 1e6L / 1024, u = noise[b];
+            long double t0 = tail_inv((1 + n * 0.5L / q) / n);
+            long double h = 0.5L - u * (t0 + 0.5772156649L / t0), soft = 1.2825498301L * u / t0;
+
+            smamid_conv_init(&conv, 1024);
+            two_code_window(&conv, 1000, 0, n, &r);
+            assert_int_equal(r.std_ug_q8, 0);
+            assert_int_equal(
+                smamid_mean_estimate(&conv, r.mean_ug, 0, n, (uint32_t)lroundl(u * q * 256), &e),
+                0);
+            assert_int_equal(e.mean_ug, r.mean_ug); /* the code itself */
+            assert_true(fabsl(e.flat_ug_q8 / 256.0L - h * q) < 0.003L * h * q + 0.05L);
+            assert_true(fabsl(e.sigma_ug_q8 / 256.0L - q * sqrtl(h * h / 3 + soft * soft)) <
+                        0.003L * q * h + 0.05L);
+        }
+}
+
+/* Without the noise, the mean stands with smamid_sem_quantized's σ, and a
+ * constant window is flat over ±½ count. */
+static void test_unknown_noise_keeps_the_mean(void **state)
+{
+    struct smamid_conv conv;
+    struct smamid_mean_est e;
+    uint32_t sg;
+
+    (void)state;
+    smamid_conv_init(&conv, 1024);
+    assert_int_equal(smamid_mean_estimate(&conv, 12345, 100000, 40, 0, &e), 0);
+    assert_int_equal(smamid_sem_quantized(100000, 40, smamid_conv_step_ug_q8(&conv), &sg), 0);
+    assert_int_equal(e.mean_ug, 12345);
+    assert_int_equal(e.sigma_ug_q8, sg);
+    assert_int_equal(e.flat_ug_q8, 0);
+    assert_int_equal(smamid_mean_estimate(&conv, 976563, 0, 40, 0, &e), 0);
+    assert_int_equal(e.flat_ug_q8, 125000); /* 976.5625 / 2 µg */
+}
+
+/* The 95 % factor: none for a Gaussian, k95/1.96 = 0.95·√3/1.96 for a
+ * flat error alone (σ = h/√3: 95 % lie within 0.95 h), 1.9174/1.96 with
+ * half the variance flat (scripts/gen-quant-tables integrates these). */
+static void test_sigma95_factor(void **state)
+{
+    (void)state;
+    assert_int_equal(smamid_sigma95_ug_q8(256000, 0), 256000);
+    assert_true(fabs(smamid_sigma95_ug_q8(256000, (uint32_t)lround(256000 * sqrt(3.0))) -
+                     256000 * 0.95 * sqrt(3.0) / 1.959964) < 30);
+    assert_true(fabs(smamid_sigma95_ug_q8(256000, (uint32_t)lround(256000 * sqrt(1.5))) -
+                     256000 * 1.9174 / 1.959964) < 200);
+}
+
+static void test_errors(void **state)
+{
+    struct smamid_conv conv, blank = {0, 0};
+    struct smamid_mean_est e = {7, 8, 9};
+
+    (void)state;
+    smamid_conv_init(&conv, 1024);
+    assert_int_equal(smamid_mean_estimate(NULL, 0, 0, 10, 100, &e), SMAMID_ENULL);
+    assert_int_equal(smamid_mean_estimate(&conv, 0, 0, 10, 100, NULL), SMAMID_ENULL);
+    assert_int_equal(smamid_mean_estimate(&conv, 0, 0, 0, 100, &e), SMAMID_ETOOFEW);
+    assert_int_equal(smamid_mean_estimate(&blank, 0, 0, 10, 100, &e), SMAMID_EINVAL);
+    assert_int_equal(e.mean_ug, 7);
+    assert_int_equal(e.sigma_ug_q8, 8);
+    assert_int_equal(e.flat_ug_q8, 9);
+    /* the extremes saturate, they do not wrap */
+    assert_int_equal(smamid_mean_estimate(&conv, INT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX, &e),
+                     0);
+    assert_int_equal(smamid_mean_estimate(&conv, INT32_MIN, 0, 1, 1, &e), 0);
+    assert_true(e.mean_ug <= INT32_MIN + 1000);
+}
+
+/* Monte Carlo: windows of a 12-bit part (1024 LSb/g), the truth anywhere in
+ * 100 codes, noise of 0.05 to 10 counts known to the rule: the share of
+ * estimates within 2σ (σ as smamid_sigma95_ug_q8 reports it) of the truth.
+ * Without the noise the old rule covered 96 to 100 % from 0.05 to 0.4 count
+ * (tests/test_stats.c); with it, 95 ± 2 % everywhere. */
+static void test_covers_the_truth(void **state)
+{
+    static const double noise[] = {0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1, 2, 5, 10};
+    static const uint32_t sizes[] = {40, 400, 4000};
+    struct mc_rng rng = {0x5eedu};
+    struct smamid_conv conv;
+    size_t a, b;
+
+    (void)state;
+    smamid_conv_init(&conv, 1024);
+    for (b = 0; b < sizeof(sizes) / sizeof(sizes[0]); b++)
+        for (a = 0; a < sizeof(noise) / sizeof(noise[0]); a++) {
+            const int trials = sizes[b] > 1000 ? 1500 : 6000;
+            int t, inside = 0;
+            double cov, err2 = 0, err2_raw = 0;
+            uint32_t noise_q8 = (uint32_t)lround(noise[a] * 1e6 / 1024 * 256);
+
+            for (t = 0; t < trials; t++) {
+                double truth = 1e6 * (0.2 + 0.1 * mc_uniform(&rng));
+                struct smamid_stats st;
+                struct smamid_stats_result r;
+                struct smamid_mean_est e;
+
+                mc_window(&rng, &conv, truth, noise[a], sizes[b], &st);
+                smamid_stats_get(&st, &r);
+                assert_int_equal(
+                    smamid_mean_estimate(&conv, r.mean_ug, r.std_ug_q8, r.count, noise_q8, &e), 0);
+                inside += fabs(e.mean_ug - truth) <=
+                          2 * smamid_sigma95_ug_q8(e.sigma_ug_q8, e.flat_ug_q8) / 256.0;
+                err2 += (e.mean_ug - truth) * (e.mean_ug - truth);
+                err2_raw += (r.mean_ug - truth) * (r.mean_ug - truth);
+            }
+            cov = (double)inside / trials;
+            print_message("noise %5.2f counts, n %4u: %5.1f %% within 2 sigma; RMS error %.1f "
+                          "ug (the mean as it is: %.1f)\n",
+                          noise[a], sizes[b], 100 * cov, sqrt(err2 / trials),
+                          sqrt(err2_raw / trials));
+            assert_true(cov >= 0.93 && cov <= 0.97);
+        }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_two_codes_against_long_double),
+        cmocka_unit_test(test_one_code_is_a_plateau),
+        cmocka_unit_test(test_unknown_noise_keeps_the_mean),
+        cmocka_unit_test(test_sigma95_factor),
+        cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_covers_the_truth),
+    };
+
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
