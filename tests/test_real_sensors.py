@@ -84,15 +84,15 @@ def schedule(rng, attitudes, hold_s, move_s, lead_move):
     return segs
 
 
-def samples(rng, unit, part, segs, drop=0.0):
+def samples(rng, unit, part, segs, drop=0.0, drift=DRIFT):
     """(t, reading in g, temp) at the part's rate: white noise plus a slow
-    drift of each axis (a random walk reaching DRIFT sigma, rms, at the end of
+    drift of each axis (a random walk reaching drift sigma, rms, at the end of
     the recording), and, when drop > 0, runs of lost samples."""
     rate, sigma = part["rate"], part["noise_mg"] * 1e-3
     end = segs[-1][1]
     n = int(end * rate)
     walk = [0.0, 0.0, 0.0]
-    step = DRIFT * sigma / math.sqrt(n)
+    step = drift * sigma / math.sqrt(n)
     out, k, lost_run = [], 0, 0
     for i in range(n):
         t = i / rate
@@ -389,6 +389,54 @@ class Synthetic(unittest.TestCase):
                         self.assertIn("samples lost", r.stderr)
                     else:
                         self.assertNotIn("lost", r.stderr)
+
+    def test_analyze_sigma_covers_every_noise(self):
+        """The share of analyze's changes within 2 sigma of the truth, per part.
+        An ideal unit (no bias, scale or cross-axis error, no drift: what the
+        sigma is of), level for 12 s (the paper's offset method takes the
+        first plateau as level), then turned to a tilt anywhere from 5 to 80
+        gon for 12 s, so the plateaus sit anywhere on the code grid: 40
+        recordings, 40 independent changes per method (the changes of one
+        recording would share its first plateau's error), which tell a share
+        of 95 % to +-3.4 %. The 0.1-mg part at 1024 LSb/g has a tenth of a
+        count of noise: given --noise-mg it de-quantizes the means
+        (docs/calibration.md, Uncertainty); the others dither or are not
+        quantized, and analyze takes their own noise."""
+        methods = ["x", "z", "biaxial", "triaxial"]
+        for n, part in enumerate(PARTS):
+            inside = dict((m, 0) for m in methods)
+            total = dict((m, 0) for m in methods)
+            for rec in range(40):
+                rng = random.Random(500 + 100 * n + rec)
+                unit = Unit(rng, cross=False)
+                unit.b, unit.s = [0, 0, 0], [0, 0, 0]
+                tilt = round(rng.uniform(5, 80), 3)
+                atts = [[0, 0, 1], [math.sin(tilt * math.pi / 200), 0,
+                                    math.cos(tilt * math.pi / 200)]]
+                csv = self.path(f"cover-{n}.csv")
+                write(csv, part, samples(rng, unit, part, schedule(rng, atts, 12, 3, False),
+                                         drift=0))
+                args = ["analyze", csv, "--expected-tilt", f"0:{tilt}:{tilt}", "-m",
+                        ",".join(methods)]
+                if part["noise_mg"] * 1e-3 < step_g(part):
+                    args += ["--noise-mg", str(part["noise_mg"])]
+                r = run(*args)
+                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                rows = [ln for ln in r.stdout.splitlines() if re.match(r"^\s+\d+\s+[\d.]+\s", ln)]
+                self.assertEqual(len(rows), 2, r.stdout)
+                cells = rows[1].split("|")[1:1 + len(methods)]
+                for m, c in zip(methods, cells):
+                    v = re.search(r"([-\d.]+) ± ([\d.]+|inf) ([-+][\d.]+)", c)
+                    if v is None:
+                        continue  # no angle from this plateau by this method
+                    total[m] += 1
+                    inside[m] += abs(float(v.group(3))) <= 2 * float(v.group(2))
+            shares = dict((m, inside[m] / total[m]) for m in methods if total[m])
+            print(f"{part['noise_mg']:>5} mg {part['rate']:>6} Hz: within 2 sigma " +
+                  ", ".join(f"{m} {100 * v:.0f} %" for m, v in shares.items()) +
+                  f" ({total['x']} changes)")
+            for m, v in shares.items():
+                self.assertGreaterEqual(v, 0.85, (part, m, shares))
 
     def test_six_position_with_cross_axis_terms(self):
         """The six faces cannot see the cross-axis terms; a multi-position fit

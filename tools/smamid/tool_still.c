@@ -151,10 +151,73 @@ struct found {
     struct tool_still_info *info;
     struct smamid_static_interval *iv;
     size_t max, n;
+    size_t w; /* the detector's window, samples */
 };
 
+/* The σ a mean of one sample has on each axis: the sensor's noise, never
+ * less than one count's rounding (a part far below a count reads a constant). */
+static void sample_sd(const struct found *f, double sd[3])
+{
+    int i;
+
+    for (i = 0; i < 3; i++) {
+        double q = f->s->step_ug[i] / sqrt(12.0);
+
+        sd[i] = f->info->noise_ug[i] > q ? f->info->noise_ug[i] : q;
+        if (sd[i] <= 0)
+            sd[i] = 1; /* samples in g that never change: 1 µg */
+    }
+}
+
+/* Whether the mean of [a, b) differs from that of [c, d) by more than z σ
+ * of the difference, and by more than a count, on any axis. */
+static int means_differ(const struct found *f, size_t a, size_t b, size_t c, size_t d, double z)
+{
+    double sd[3];
+    int i;
+
+    sample_sd(f, sd);
+    for (i = 0; i < 3; i++) {
+        double m1 = 0, m2 = 0, diff;
+        size_t k;
+
+        for (k = a; k < b; k++)
+            m1 += f->s->ug[k][i];
+        for (k = c; k < d; k++)
+            m2 += f->s->ug[k][i];
+        diff = fabs(m1 / (double)(b - a) - m2 / (double)(d - c));
+        if (diff > z * sd[i] * sqrt(1.0 / (double)(b - a) + 1.0 / (double)(d - c)) &&
+            diff > f->s->step_ug[i])
+            return 1;
+    }
+    return 0;
+}
+
+/* A turn starts and ends slowly: its first and last moments move less than
+ * a noisy part's noise, and a window's variance lets them in (a 40-gon turn
+ * in 3 s moves 0.2 g/s: within one second's window, under twice the
+ * variance of a 60-mg part). Such an end pulls the plateau's mean towards
+ * the turn, by many σ of a mean of 10^4 samples. Each end is cut back a
+ * quarter of a window at a time while its last window's mean differs from
+ * the rest's by over TRIM_Z σ of the difference. White noise passes but in
+ * 1 % of looks, and then loses a quarter of a window; 4 σ left the 60-mg
+ * part's changes within 2σ 9 times in 10, 3 σ 95 % (tests/test_real_sensors.py,
+ * test_analyze_sigma_covers_every_noise). */
+#define TRIM_Z 3.0
+
+static void trim_ends(const struct found *f, size_t *from, size_t *to, size_t w)
+{
+    size_t q = w / 4 ? w / 4 : 1;
+
+    while (*to - *from > 3 * w && means_differ(f, *from, *from + w, *from + w, *to, TRIM_Z))
+        *from += q;
+    while (*to - *from > 3 * w && means_differ(f, *to - w, *to, *from, *to - w, TRIM_Z))
+        *to -= q;
+}
+
 /* One still stretch [from, to): measured by the clock (lost samples
- * included), kept when long enough. */
+ * included), kept when long enough, and averaged without its ends where a
+ * turn leaks in (what is found does not change; its mean does). */
 static void emit(struct found *f, size_t from, size_t to)
 {
     const struct tool_series *s = f->s;
@@ -175,6 +238,7 @@ static void emit(struct found *f, size_t from, size_t to)
     f->info->found++;
     if (f->n == f->max)
         return;
+    trim_ends(f, &from, &to, f->w);
     cur.start = (uint32_t)from;
     cur.end = (uint32_t)to;
     for (i = 0; i < 3; i++) {
@@ -209,13 +273,7 @@ static void segment(struct found *f, size_t from, size_t to, size_t w)
         emit(f, from, to);
         return;
     }
-    for (i = 0; i < 3; i++) {
-        double q = s->step_ug[i] / sqrt(12.0);
-
-        sd[i] = f->info->noise_ug[i] > q ? f->info->noise_ug[i] : q;
-        if (sd[i] <= 0)
-            sd[i] = 1; /* samples in g that never change: 1 µg */
-    }
+    sample_sd(f, sd);
     for (k = from; k < to; k++)
         for (i = 0; i < 3; i++)
             total[i] += s->ug[k][i];
@@ -253,7 +311,7 @@ int tool_still_find(const struct tool_series *s, const struct tool_still_cfg *cf
     struct smamid_static_cfg dcfg;
     struct smamid_static det;
     struct smamid_static_interval cur;
-    struct found f = {s, cfg, info, iv, max, 0};
+    struct found f = {s, cfg, info, iv, max, 0, 0};
     int32_t(*ring)[3];
     size_t k;
     long w = lround(s->rate_hz);
@@ -263,6 +321,7 @@ int tool_still_find(const struct tool_series *s, const struct tool_still_cfg *cf
     *ret_n = 0;
     dcfg.window = (uint32_t)(w < 3 ? 3 : w > 65535 ? 65535 : w) | 1u; /* about 1 s, odd */
     info->window_s = dcfg.window / s->rate_hz;
+    f.w = dcfg.window;
     if (s->n < 3 * (size_t)dcfg.window)
         return SMAMID_ETOOFEW;
     rc = threshold(s, dcfg.window, cfg, info, &dcfg.threshold_q16);
