@@ -25,16 +25,6 @@ static int copy(struct host_ini *ini, char *dst, size_t n, const char *section, 
     return 1;
 }
 
-#define LONG_KEY(key, lo, hi, dst)                                                                 \
-    if (strcmp(name, key) == 0) {                                                                  \
-        long v_;                                                                                   \
-        if (host_parse_long(value, lo, hi, &v_) != 0)                                              \
-            return host_ini_fail(ini, "[%s] %s = %s: an integer %ld..%ld", section, name, value,   \
-                                 (long)(lo), (long)(hi));                                          \
-        dst = (int)v_;                                                                             \
-        return 1;                                                                                  \
-    }
-
 /* --- the simple sections, as tables (one line per key) --------------------- */
 
 #define CFG(field) HOST_KEY_AT(struct gw_config, field)
@@ -230,11 +220,6 @@ static int table_key(struct host_ini *ini, const struct host_key *keys, size_t n
 
 /* --- alarms ---------------------------------------------------------------- */
 
-static const char *const alarm_key_names[GW_AK_COUNT] = {
-    "change_x", "change_y", "change_total", "rate", "raise_hold_s", "clear_hold_s",
-    "rate_window_s", "rate_of", "offline_s", "saturation", "norm_mg", "temperature_c",
-    "forecast", "forecast_min_rate", "forecast_window_s"};
-
 #define MAX_HOLD_S (7 * 86400.0)
 
 /* "T[/H[/RAISE_HOLD[/CLEAR_HOLD]]] ..." separated by blanks or commas. */
@@ -289,146 +274,166 @@ static int level_spec(struct host_ini *ini, struct gw_level_spec *sp, const char
     return 1;
 }
 
-static int yes_no(struct host_ini *ini, int *dst, const char *section, const char *name,
-                  const char *value)
+static const struct host_key alarm_keys[GW_AK_COUNT];
+
+/* The field a level key of alarm_keys names */
+static struct gw_level_spec *level_of(void *base, const char *name)
 {
-    if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
-        return host_ini_fail(ini, "[%s] %s = %s: yes or no", section, name, value);
-    *dst = strcmp(value, "yes") == 0;
+    size_t i;
+
+    for (i = 0; i < GW_AK_COUNT && strcmp(alarm_keys[i].name, name) != 0; i++)
+        ;
+    return (struct gw_level_spec *)(void *)((char *)base + alarm_keys[i].off);
+}
+
+static int key_levels_gon(struct host_ini *ini, void *base, const char *section, const char *name,
+                          const char *value)
+{
+    return level_spec(ini, level_of(base, name), section, name, value, "gon", 200);
+}
+
+static int key_levels_rate(struct host_ini *ini, void *base, const char *section, const char *name,
+                           const char *value)
+{
+    return level_spec(ini, level_of(base, name), section, name, value, "gon/h", 10000);
+}
+
+static int key_levels_mg(struct host_ini *ini, void *base, const char *section, const char *name,
+                         const char *value)
+{
+    return level_spec(ini, level_of(base, name), section, name, value, "mg", 2000);
+}
+
+static int key_temperature(struct host_ini *ini, void *base, const char *section, const char *name,
+                           const char *value)
+{
+    struct gw_temp_range *t = &((struct gw_alarm_keys *)base)->temp;
+
+    t->from_cal = strcmp(value, "calibration") == 0;
+    if (!t->from_cal && (host_parse_doubles(value, t->c, 2) != 0 || t->c[0] >= t->c[1] ||
+                         t->c[0] < -100 || t->c[1] > 200))
+        return host_ini_fail(ini,
+                             "[%s] %s = %s: MIN MAX in °C (−100..200, MIN < MAX) or "
+                             "calibration (the calibration file's range)",
+                             section, name, value);
     return 1;
 }
 
-static int seconds(struct host_ini *ini, double *dst, const char *section, const char *name,
-                   const char *value, double lo, double hi)
-{
-    if (host_parse_double(value, lo, hi, dst) != 0)
-        return host_ini_fail(ini, "[%s] %s = %s: seconds, %g..%g", section, name, value, lo, hi);
-    return 1;
-}
+#define AK(field) HOST_KEY_AT(struct gw_alarm_keys, field)
+static const char *const rate_of_words[] = {"x", "y", "total", NULL};
+
+/* The alarm keys of [alarms] and of a unit (with its "alarm_" prefix), in
+ * the order of enum gw_alarm_key: bit i of gw_alarm_keys.set is key i, and a
+ * unit's key replaces [alarms]' by its field (unit_alarms). */
+static const struct host_key alarm_keys[GW_AK_COUNT] = {
+    {"change_x", HOST_KEY_FUNC, AK(change[0]), 0, 0, NULL, key_levels_gon, NULL},
+    {"change_y", HOST_KEY_FUNC, AK(change[1]), 0, 0, NULL, key_levels_gon, NULL},
+    {"change_total", HOST_KEY_FUNC, AK(change[2]), 0, 0, NULL, key_levels_gon, NULL},
+    {"rate", HOST_KEY_FUNC, AK(rate), 0, 0, NULL, key_levels_rate, NULL},
+    {"raise_hold_s", HOST_KEY_DOUBLE, AK(raise_hold_s), 0, MAX_HOLD_S, NULL, NULL,
+     "seconds, 0..604800"},
+    {"clear_hold_s", HOST_KEY_DOUBLE, AK(clear_hold_s), 0, MAX_HOLD_S, NULL, NULL,
+     "seconds, 0..604800"},
+    {"rate_window_s", HOST_KEY_DOUBLE, AK(rate_window_s), 10, 7 * 86400, NULL, NULL,
+     "seconds, 10..604800"},
+    {"rate_of", HOST_KEY_WORD, AK(rate_of), 0, 0, rate_of_words, NULL, NULL},
+    {"offline_s", HOST_KEY_DOUBLE, AK(offline_s), 0, MAX_HOLD_S, NULL, NULL, "seconds, 0..604800"},
+    {"saturation", HOST_KEY_YESNO, AK(saturation), 0, 0, NULL, NULL, NULL},
+    {"norm_mg", HOST_KEY_FUNC, AK(norm), 0, 0, NULL, key_levels_mg, NULL},
+    {"temperature_c", HOST_KEY_FUNC, AK(temp), 0, 0, NULL, key_temperature, NULL},
+    {"forecast", HOST_KEY_YESNO, AK(forecast), 0, 0, NULL, NULL, NULL},
+    {"forecast_min_rate", HOST_KEY_DOUBLE, AK(forecast_min_rate), 0.0001, 10000, NULL, NULL,
+     "gon/h, 0.0001..10000"},
+    {"forecast_window_s", HOST_KEY_DOUBLE, AK(forecast_window_s), 60, 24 * 86400, NULL, NULL,
+     "seconds, 60..2073600"},
+};
 
 /* One alarm key (without the unit's "alarm_" prefix); 1 ok, 0 error, -1 not an alarm key. */
 static int alarm_key(struct host_ini *ini, struct gw_alarm_keys *k, const char *section,
                      const char *name, const char *value)
 {
-    int i, ok;
+    size_t i;
+    int rc;
 
-    for (i = 0; i < GW_AK_COUNT; i++)
-        if (strcmp(name, alarm_key_names[i]) == 0)
-            break;
-    switch (i) {
-    case GW_AK_CHANGE_X:
-    case GW_AK_CHANGE_Y:
-    case GW_AK_CHANGE_TOTAL:
-        ok = level_spec(ini, &k->change[i - GW_AK_CHANGE_X], section, name, value, "gon", 200);
-        break;
-    case GW_AK_RATE:
-        ok = level_spec(ini, &k->rate, section, name, value, "gon/h", 10000);
-        break;
-    case GW_AK_NORM:
-        ok = level_spec(ini, &k->norm, section, name, value, "mg", 2000);
-        break;
-    case GW_AK_RAISE_HOLD:
-        ok = seconds(ini, &k->raise_hold_s, section, name, value, 0, MAX_HOLD_S);
-        break;
-    case GW_AK_CLEAR_HOLD:
-        ok = seconds(ini, &k->clear_hold_s, section, name, value, 0, MAX_HOLD_S);
-        break;
-    case GW_AK_RATE_WINDOW:
-        ok = seconds(ini, &k->rate_window_s, section, name, value, 10, 7 * 86400);
-        break;
-    case GW_AK_OFFLINE:
-        ok = seconds(ini, &k->offline_s, section, name, value, 0, MAX_HOLD_S);
-        break;
-    case GW_AK_FORECAST_WINDOW:
-        ok = seconds(ini, &k->forecast_window_s, section, name, value, 60, 24 * 86400);
-        break;
-    case GW_AK_RATE_OF:
-        k->rate_of = strcmp(value, "x") == 0 ? 0 : strcmp(value, "y") == 0 ? 1
-                   : strcmp(value, "total") == 0 ? 2 : -1;
-        ok = k->rate_of >= 0
-                 ? 1
-                 : host_ini_fail(ini, "[%s] %s = %s: x, y or total", section, name, value);
-        break;
-    case GW_AK_SATURATION:
-        ok = yes_no(ini, &k->saturation, section, name, value);
-        break;
-    case GW_AK_FORECAST:
-        ok = yes_no(ini, &k->forecast, section, name, value);
-        break;
-    case GW_AK_FORECAST_MIN_RATE:
-        if (host_parse_double(value, 0.0001, 10000, &k->forecast_min_rate) != 0)
-            return host_ini_fail(ini, "[%s] %s = %s: gon/h, 0.0001..10000", section, name, value);
-        ok = 1;
-        break;
-    case GW_AK_TEMPERATURE:
-        k->temp_from_cal = strcmp(value, "calibration") == 0;
-        if (!k->temp_from_cal &&
-            (host_parse_doubles(value, k->temp_c, 2) != 0 || k->temp_c[0] >= k->temp_c[1] ||
-             k->temp_c[0] < -100 || k->temp_c[1] > 200))
-            return host_ini_fail(ini,
-                                 "[%s] %s = %s: MIN MAX in °C (−100..200, MIN < MAX) or "
-                                 "calibration (the calibration file's range)",
-                                 section, name, value);
-        ok = 1;
-        break;
-    default:
+    for (i = 0; i < GW_AK_COUNT && strcmp(name, alarm_keys[i].name) != 0; i++)
+        ;
+    if (i == GW_AK_COUNT)
         return -1;
-    }
-    if (ok)
+    rc = host_ini_key(ini, &alarm_keys[i], 1, k, section, name, value);
+    if (rc == 1)
         k->set |= 1u << i;
-    return ok;
+    return rc;
 }
+
+static int key_level_names(struct host_ini *ini, void *base, const char *section, const char *name,
+                           const char *value)
+{
+    struct gw_config *c = base;
+    char buf[256], *save = NULL, *tok;
+    int n = 0;
+
+    (void)name;
+    snprintf(buf, sizeof(buf), "%s", value);
+    for (tok = strtok_r(buf, " \t,", &save); tok != NULL; tok = strtok_r(NULL, " \t,", &save)) {
+        if (n == SMAMID_ALARM_MAX_LEVELS || !host_name_ok(tok) ||
+            strlen(tok) >= sizeof(c->level_name[0]))
+            return host_ini_fail(ini,
+                                 "[%s] levels = %s: up to %d names (letters, digits, "
+                                 "'-', '_', '.'), lowest first",
+                                 section, value, SMAMID_ALARM_MAX_LEVELS);
+        snprintf(c->level_name[++n], sizeof(c->level_name[0]), "%s", tok);
+    }
+    return n > 0 ? 1 : host_ini_fail(ini, "[%s] levels: at least one name", section);
+}
+
+static int key_action(struct host_ini *ini, void *base, const char *section, const char *name,
+                      const char *value)
+{
+    struct gw_config *c = base;
+    char buf[GW_PATH_MAX], *argv[GW_ACTION_MAX_ARGS + 1];
+
+    if (!copy(ini, c->action, sizeof(c->action), section, name, value))
+        return 0;
+    if (gw_action_argv(c->action, buf, sizeof(buf), argv, GW_ACTION_MAX_ARGS) < 0 ||
+        argv[0][0] != '/')
+        return host_ini_fail(ini,
+                             "[%s] action = %s: an absolute program path and up to %d "
+                             "arguments, separated by blanks (no shell, no quoting)",
+                             section, value, GW_ACTION_MAX_ARGS - 1);
+    if (access(argv[0], X_OK) != 0)
+        return host_ini_fail(ini, "[%s] action = %s: %s: %s", section, value, argv[0],
+                             strerror(errno));
+    return 1;
+}
+
+/* [alarms]' own keys, besides the alarm keys a unit may give too */
+static const struct host_key alarms_only_keys[] = {
+    {"levels", HOST_KEY_FUNC, CFG(level_name), 0, 0, NULL, key_level_names, NULL},
+    {"action", HOST_KEY_FUNC, CFG(action), 0, 0, NULL, key_action, NULL},
+    {"action_timeout_s", HOST_KEY_DOUBLE, CFG(action_timeout_s), 0.1, 3600, NULL, NULL,
+     "seconds, 0.1..3600"},
+    {"action_min_level", HOST_KEY_INT, CFG(action_min_level), 1, SMAMID_ALARM_MAX_LEVELS, NULL,
+     NULL, NULL},
+};
 
 static int alarms_section_key(struct host_ini *ini, struct gw_config *c, const char *section,
                               const char *name, const char *value)
 {
+    const size_t n = sizeof(alarms_only_keys) / sizeof(alarms_only_keys[0]);
+    char more[256];
+    size_t i, len = 0;
     int rc = alarm_key(ini, &c->alarm_keys, section, name, value);
 
     if (c->alarms_line == 0)
         c->alarms_line = ini->line;
+    if (rc < 0)
+        rc = host_ini_key(ini, alarms_only_keys, n, c, section, name, value);
     if (rc >= 0)
         return rc;
-    if (strcmp(name, "levels") == 0) {
-        char buf[256], *save = NULL, *tok;
-        int n = 0;
-
-        snprintf(buf, sizeof(buf), "%s", value);
-        for (tok = strtok_r(buf, " \t,", &save); tok != NULL; tok = strtok_r(NULL, " \t,", &save)) {
-            if (n == SMAMID_ALARM_MAX_LEVELS || !host_name_ok(tok) ||
-                strlen(tok) >= sizeof(c->level_name[0]))
-                return host_ini_fail(ini,
-                                     "[%s] levels = %s: up to %d names (letters, digits, "
-                                     "'-', '_', '.'), lowest first",
-                                     section, value, SMAMID_ALARM_MAX_LEVELS);
-            snprintf(c->level_name[++n], sizeof(c->level_name[0]), "%s", tok);
-        }
-        return n > 0 ? 1 : host_ini_fail(ini, "[%s] levels: at least one name", section);
-    }
-    if (strcmp(name, "action") == 0) {
-        char buf[GW_PATH_MAX], *argv[GW_ACTION_MAX_ARGS + 1];
-
-        if (!copy(ini, c->action, sizeof(c->action), section, name, value))
-            return 0;
-        if (gw_action_argv(c->action, buf, sizeof(buf), argv, GW_ACTION_MAX_ARGS) < 0 ||
-            argv[0][0] != '/')
-            return host_ini_fail(ini,
-                                 "[%s] action = %s: an absolute program path and up to %d "
-                                 "arguments, separated by blanks (no shell, no quoting)",
-                                 section, value, GW_ACTION_MAX_ARGS - 1);
-        if (access(argv[0], X_OK) != 0)
-            return host_ini_fail(ini, "[%s] action = %s: %s: %s", section, value, argv[0],
-                                 strerror(errno));
-        return 1;
-    }
-    if (strcmp(name, "action_timeout_s") == 0)
-        return seconds(ini, &c->action_timeout_s, section, name, value, 0.1, 3600);
-    LONG_KEY("action_min_level", 1, SMAMID_ALARM_MAX_LEVELS, c->action_min_level)
-    return host_ini_fail(ini,
-                         "[%s] unknown key \"%s\" (change_x, change_y, change_total, rate, "
-                         "raise_hold_s, clear_hold_s, rate_window_s, rate_of, offline_s, "
-                         "saturation, norm_mg, temperature_c, forecast, forecast_min_rate, "
-                         "forecast_window_s, levels, action, action_timeout_s, action_min_level)",
-                         section, name);
+    for (i = 0; i < n && len < sizeof(more); i++)
+        len += (size_t)snprintf(more + len, sizeof(more) - len, "%s%s", i ? ", " : "",
+                                alarms_only_keys[i].name);
+    return host_ini_unknown(ini, alarm_keys, GW_AK_COUNT, section, name, more);
 }
 
 static void levels_to_cfg(const struct gw_level_spec *sp, double scale, double hold_r,
@@ -468,34 +473,12 @@ static int unit_alarms(const struct gw_config *c, struct gw_unit_cfg *u, char *e
     struct smamid_unit_alarm_cfg *a = &u->alarm;
     int i, q;
 
-    for (i = 0; i < GW_AK_COUNT; i++) {
-        if ((uk->set & (1u << i)) == 0)
-            continue;
-        switch (i) {
-        case GW_AK_CHANGE_X:
-        case GW_AK_CHANGE_Y:
-        case GW_AK_CHANGE_TOTAL:
-            k.change[i] = uk->change[i];
-            break;
-        case GW_AK_RATE: k.rate = uk->rate; break;
-        case GW_AK_NORM: k.norm = uk->norm; break;
-        case GW_AK_RAISE_HOLD: k.raise_hold_s = uk->raise_hold_s; break;
-        case GW_AK_CLEAR_HOLD: k.clear_hold_s = uk->clear_hold_s; break;
-        case GW_AK_RATE_WINDOW: k.rate_window_s = uk->rate_window_s; break;
-        case GW_AK_RATE_OF: k.rate_of = uk->rate_of; break;
-        case GW_AK_OFFLINE: k.offline_s = uk->offline_s; break;
-        case GW_AK_SATURATION: k.saturation = uk->saturation; break;
-        case GW_AK_TEMPERATURE:
-            k.temp_from_cal = uk->temp_from_cal;
-            k.temp_c[0] = uk->temp_c[0];
-            k.temp_c[1] = uk->temp_c[1];
-            break;
-        case GW_AK_FORECAST: k.forecast = uk->forecast; break;
-        case GW_AK_FORECAST_MIN_RATE: k.forecast_min_rate = uk->forecast_min_rate; break;
-        default: k.forecast_window_s = uk->forecast_window_s; break;
+    for (i = 0; i < GW_AK_COUNT; i++)
+        if (uk->set & (1u << i)) {
+            memcpy((char *)&k + alarm_keys[i].off, (const char *)uk + alarm_keys[i].off,
+                   alarm_keys[i].size);
+            k.set |= 1u << i;
         }
-        k.set |= 1u << i;
-    }
     memset(a, 0, sizeof(*a));
     for (q = 0; q < 3; q++)
         if (k.set & (1u << (GW_AK_CHANGE_X + q)))
@@ -511,12 +494,12 @@ static int unit_alarms(const struct gw_config *c, struct gw_unit_cfg *u, char *e
     if (k.set & (1u << GW_AK_TEMPERATURE)) {
         /* raised half a degree outside the range, cleared back inside */
         one_level(&a->q[SMAMID_AQ_TEMPERATURE], 500, 1, 0);
-        if (k.temp_from_cal) {
+        if (k.temp.from_cal) {
             a->temp_min_mdegc = u->cal.temp_min_mdegc;
             a->temp_max_mdegc = u->cal.temp_max_mdegc;
         } else {
-            a->temp_min_mdegc = (int32_t)llround(k.temp_c[0] * 1000);
-            a->temp_max_mdegc = (int32_t)llround(k.temp_c[1] * 1000);
+            a->temp_min_mdegc = (int32_t)llround(k.temp.c[0] * 1000);
+            a->temp_max_mdegc = (int32_t)llround(k.temp.c[1] * 1000);
         }
     }
     a->rate_of = (uint8_t)(k.set & (1u << GW_AK_RATE_OF) ? k.rate_of : u->axis);

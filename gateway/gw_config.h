@@ -40,13 +40,21 @@ enum gw_alarm_key {
     GW_AK_FORECAST_WINDOW, GW_AK_COUNT
 };
 
+struct gw_temp_range {
+    int from_cal; /* the calibration file's range, not c */
+    double c[2];  /* MIN MAX, °C */
+};
+
+/* One field per alarm key (gw_config.c, alarm_keys): a unit's key replaces
+ * [alarms]' by copying its field. */
 struct gw_alarm_keys {
     unsigned set; /* bit per enum gw_alarm_key given */
     struct gw_level_spec change[3], rate;
     struct gw_level_spec norm; /* mg */
     double raise_hold_s, clear_hold_s, rate_window_s, offline_s;
-    int rate_of, saturation, forecast, temp_from_cal; /* rate_of: 0 x, 1 y, 2 total */
-    double temp_c[2], forecast_min_rate, forecast_window_s;
+    int rate_of, saturation, forecast; /* rate_of: 0 x, 1 y, 2 total */
+    struct gw_temp_range temp;
+    double forecast_min_rate, forecast_window_s;
 };
 
 struct gw_unit_cfg {

@@ -9,7 +9,8 @@
 
 struct gw_unit_rt;
 
-/* A message's common head: schema, site, gateway, unit, time_ms, time. */
+/* A message's common head: schema, site, gateway, unit, time_ms, time;
+ * NULL when memory runs out. */
 cJSON *gw_json_head(const char *schema, const struct gw_unit_rt *u, int64_t now_ms);
 
 #endif

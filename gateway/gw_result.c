@@ -50,7 +50,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     struct gw_tilt t;
     uint64_t seq;
     double mean_g[3], std_g[3];
-    char when[40], tp[256], *json;
+    char tp[256], *json;
     cJSON *o, *q;
     int i, rc;
 
@@ -88,16 +88,9 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
 
     /* the next sequence number is taken only if the message is stored */
     seq = u->persist.seq + 1;
-    o = cJSON_CreateObject();
-    host_iso8601(now_ms, when, sizeof(when));
-    if (o == NULL || !cJSON_AddStringToObject(o, "schema", "smamid/v1/tilt") ||
-        !cJSON_AddStringToObject(o, "site", u->cfg->site) ||
-        !cJSON_AddStringToObject(o, "gateway", u->cfg->id) ||
-        !cJSON_AddStringToObject(o, "unit", c->name) ||
-        !cJSON_AddNumberToObject(o, "seq", (double)seq) ||
-        !cJSON_AddNumberToObject(o, "unit_window_seq", w->seq) ||
-        !cJSON_AddNumberToObject(o, "time_ms", (double)now_ms) ||
-        !cJSON_AddStringToObject(o, "time", when) || !add_vec(o, "acc_g", mean_g) ||
+    o = gw_json_head("smamid/v1/tilt", u, now_ms);
+    if (o == NULL || !cJSON_AddNumberToObject(o, "seq", (double)seq) ||
+        !cJSON_AddNumberToObject(o, "unit_window_seq", w->seq) || !add_vec(o, "acc_g", mean_g) ||
         !add_vec(o, "std_g", std_g) || !cJSON_AddNumberToObject(o, "samples", w->count) ||
         !cJSON_AddNumberToObject(o, "temperature_c", w->temp_mdegc / 1000.0) ||
         !cJSON_AddStringToObject(o, "method", host_method_name(t.method)) ||
@@ -155,14 +148,11 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smami
                 u->raw_lost += first - u->next_raw_seq; /* gone before we asked */
         }
     }
-    o = cJSON_CreateObject();
+    o = gw_json_head("smamid/v1/raw", u, now_ms);
     if (o == NULL)
         return -1;
-    cJSON_AddStringToObject(o, "schema", "smamid/v1/raw");
-    cJSON_AddStringToObject(o, "unit", u->ucfg->name);
     cJSON_AddNumberToObject(o, "first_seq", first + skip);
     cJSON_AddNumberToObject(o, "count", h->count - skip);
-    cJSON_AddNumberToObject(o, "time_ms", (double)now_ms);
     cJSON_AddNumberToObject(o, "temperature_c", h->temp_mdegc / 1000.0);
     cJSON_AddNumberToObject(o, "lost_samples", (double)u->raw_lost);
     arr = cJSON_AddArrayToObject(o, "counts");
@@ -189,22 +179,16 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smami
 int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
 {
     static const char *const st[] = {"unknown", "online", "offline", "fault"};
-    char tp[256], when[40], *json;
-    cJSON *o = cJSON_CreateObject(), *cnt;
+    char tp[256], *json;
+    cJSON *o = gw_json_head("smamid/v1/unit-status", u, now_ms), *cnt;
     int rc;
 
     if (o == NULL)
         return -1;
-    host_iso8601(now_ms, when, sizeof(when));
-    cJSON_AddStringToObject(o, "schema", "smamid/v1/unit-status");
-    cJSON_AddStringToObject(o, "unit", u->ucfg->name);
-    cJSON_AddStringToObject(o, "gateway", u->cfg->id);
     cJSON_AddStringToObject(o, "bus", bus->bcfg->name);
     cJSON_AddNumberToObject(o, "address", u->ucfg->address);
     cJSON_AddStringToObject(o, "status", st[u->status]);
     cJSON_AddStringToObject(o, "reason", u->reason);
-    cJSON_AddNumberToObject(o, "time_ms", (double)now_ms);
-    cJSON_AddStringToObject(o, "time", when);
     cnt = cJSON_AddObjectToObject(o, "counters");
     cJSON_AddNumberToObject(cnt, "requests", (double)u->requests);
     cJSON_AddNumberToObject(cnt, "timeouts", (double)u->timeouts);
