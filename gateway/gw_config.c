@@ -148,33 +148,16 @@ static const struct host_key store_keys[] = {
 static int key_baud(struct host_ini *ini, void *base, const char *section, const char *name,
                     const char *value)
 {
-    static const long bauds[] = {1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200};
-    long v;
-    size_t i;
-
-    if (host_parse_long(value, 1, 1000000, &v) == 0)
-        for (i = 0; i < sizeof(bauds) / sizeof(bauds[0]); i++)
-            if (v == bauds[i]) {
-                ((struct host_bus_cfg *)base)->baud = (int)v;
-                return 1;
-            }
-    return host_ini_fail(ini, "[%s] %s = %s: 1200, 2400, 4800, 9600, 19200, 38400, 57600 or 115200",
-                         section, name, value);
+    if (host_parse_baud(value, &((struct host_bus_cfg *)base)->baud) != 0)
+        return host_ini_fail(ini, "[%s] %s = %s: " HOST_BAUDS_ALLOWED, section, name, value);
+    return 1;
 }
 
 static int key_parity(struct host_ini *ini, void *base, const char *section, const char *name,
                       const char *value)
 {
-    struct host_bus_cfg *b = base;
-
-    if (strcmp(value, "none") == 0 || strcmp(value, "N") == 0)
-        b->parity = 'N';
-    else if (strcmp(value, "even") == 0 || strcmp(value, "E") == 0)
-        b->parity = 'E';
-    else if (strcmp(value, "odd") == 0 || strcmp(value, "O") == 0)
-        b->parity = 'O';
-    else
-        return host_ini_fail(ini, "[%s] %s = %s: none, even or odd", section, name, value);
+    if (host_parse_parity(value, &((struct host_bus_cfg *)base)->parity) != 0)
+        return host_ini_fail(ini, "[%s] %s = %s: " HOST_PARITY_ALLOWED, section, name, value);
     return 1;
 }
 

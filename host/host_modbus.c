@@ -90,6 +90,39 @@ void host_bus_defaults(struct host_bus_cfg *b, const char *name)
     b->frame_delay_ms = 2;
 }
 
+int host_parse_baud(const char *s, int *ret_baud)
+{
+    static const long bauds[] = {1200,  2400,   4800,   9600,   19200, 38400,
+                                 57600, 115200, 230400, 460800, 921600};
+    char *end;
+    long v;
+    size_t i;
+
+    errno = 0;
+    v = strtol(s, &end, 10);
+    if (errno != 0 || end == s || *end != '\0')
+        return -1;
+    for (i = 0; i < sizeof(bauds) / sizeof(bauds[0]); i++)
+        if (v == bauds[i]) {
+            *ret_baud = (int)v;
+            return 0;
+        }
+    return -1;
+}
+
+int host_parse_parity(const char *s, char *ret_parity)
+{
+    static const char *const words[][2] = {{"E", "even"}, {"O", "odd"}, {"N", "none"}};
+    size_t i;
+
+    for (i = 0; i < 3; i++)
+        if (strcmp(s, words[i][0]) == 0 || strcmp(s, words[i][1]) == 0) {
+            *ret_parity = words[i][0][0];
+            return 0;
+        }
+    return -1;
+}
+
 struct host_port *host_port_open(const struct host_bus_cfg *b, char *err, size_t errlen)
 {
     struct host_port *p = calloc(1, sizeof(*p));

@@ -28,6 +28,16 @@ struct host_bus_cfg {
  * need a little more to turn the line around). name may be NULL. */
 void host_bus_defaults(struct host_bus_cfg *b, const char *name);
 
+/* The serial line's settings as the gateway's config, the field tool and the
+ * simulator all take them, one parser each: a standard baud rate (what
+ * termios and USB adapters know, 1200 to 921600), and a parity E, O or N
+ * (or even, odd, none). 0, or -1 for a bad value. */
+#define HOST_BAUDS_ALLOWED                                                                         \
+    "1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400, 460800 or 921600"
+int host_parse_baud(const char *s, int *ret_baud);
+#define HOST_PARITY_ALLOWED "none, even or odd (N, E or O)"
+int host_parse_parity(const char *s, char *ret_parity);
+
 struct host_port;
 
 enum host_io_result {

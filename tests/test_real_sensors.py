@@ -282,35 +282,41 @@ class Synthetic(unittest.TestCase):
         return os.path.join(self.dir, name)
 
     def test_six_position_every_noise(self):
-        for n, part in enumerate(PARTS):
-            with self.subTest(noise_mg=part["noise_mg"]):
-                rng = random.Random(100 + n)
-                unit = Unit(rng, cross=False)
-                segs = schedule(rng, FACES, 30, 3, lead_move=False)
-                csv = self.path(f"six-{n}.csv")
-                write(csv, part, samples(rng, unit, part, segs))
-                out = self.path(f"six-{n}.cal")
-                r = run("calibrate", "six-position", "--from-csv", csv, "-o", out)
-                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-                rows = dict((a, tuple(map(float, v))) for a, *v in re.findall(
-                    r"^\s+([xyz])\s+([-+\d.]+)\s+([\d.]+)\s+([-+\d.]+)\s+([\d.]+)\s+([\d.]+)$",
-                    r.stdout, re.M))
-                cal = read_cal(out)
-                for i, a in enumerate("xyz"):
-                    bias_g = int(cal["bias_ug"].split()[i]) * 1e-6
-                    scale = int(cal["scale_ppb"].split()[i]) * 1e-9
-                    sb, ss = rows[a][1] * 1e-3, rows[a][3] * 1e-6
-                    eb, es = bias_g - unit.b[i], scale - unit.s[i]
-                    print(f"{part['noise_mg']:>5} mg {part['rate']:>6} Hz {a}: bias error "
-                          f"{eb * 1e3:+.4f} mg (sigma {sb * 1e3:.4f}), scale error "
-                          f"{es * 1e6:+.1f} ppm (sigma {ss * 1e6:.1f})")
-                    # 4 of the predicted sigma (18 comparisons; it counts the
-                    # rounding a noise below one count leaves, smamid_sem_quantized)
-                    # with the drift that sigma does not see (at most DRIFT sigma,
-                    # rms, on each face), plus the table's rounding
-                    d = DRIFT * part["noise_mg"] * 1e-3
-                    self.assertLessEqual(abs(eb), 4 * math.hypot(sb, d) + 1e-6, (a, r.stdout))
-                    self.assertLessEqual(abs(es), 4 * math.hypot(ss, d) + 1e-7, (a, r.stdout))
+        # each part with the drift the tool cannot see, and without: then the
+        # errors are the sigma's own business
+        for drift in (DRIFT, 0):
+            for n, part in enumerate(PARTS):
+                with self.subTest(noise_mg=part["noise_mg"], drift=drift):
+                    self.six_position(n, part, drift)
+
+    def six_position(self, n, part, drift):
+        rng = random.Random(100 + n)
+        unit = Unit(rng, cross=False)
+        segs = schedule(rng, FACES, 30, 3, lead_move=False)
+        csv = self.path(f"six-{n}.csv")
+        write(csv, part, samples(rng, unit, part, segs, drift=drift))
+        out = self.path(f"six-{n}.cal")
+        r = run("calibrate", "six-position", "--from-csv", csv, "-o", out)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        rows = dict((a, tuple(map(float, v))) for a, *v in re.findall(
+            r"^\s+([xyz])\s+([-+\d.]+)\s+([\d.]+)\s+([-+\d.]+)\s+([\d.]+)\s+([\d.]+)$",
+            r.stdout, re.M))
+        cal = read_cal(out)
+        for i, a in enumerate("xyz"):
+            bias_g = int(cal["bias_ug"].split()[i]) * 1e-6
+            scale = int(cal["scale_ppb"].split()[i]) * 1e-9
+            sb, ss = rows[a][1] * 1e-3, rows[a][3] * 1e-6
+            eb, es = bias_g - unit.b[i], scale - unit.s[i]
+            print(f"{part['noise_mg']:>5} mg {part['rate']:>6} Hz {a} drift {drift}: bias error "
+                  f"{eb * 1e3:+.4f} mg (sigma {sb * 1e3:.4f}), scale error "
+                  f"{es * 1e6:+.1f} ppm (sigma {ss * 1e6:.1f})")
+            # 4 of the predicted sigma (18 comparisons; it counts the
+            # rounding a noise below one count leaves, smamid_sem_quantized)
+            # with the drift that sigma does not see (at most drift sigma,
+            # rms, on each face), plus the table's rounding
+            d = drift * part["noise_mg"] * 1e-3
+            self.assertLessEqual(abs(eb), 4 * math.hypot(sb, d) + 1e-6, (a, r.stdout))
+            self.assertLessEqual(abs(es), 4 * math.hypot(ss, d) + 1e-7, (a, r.stdout))
 
     def test_multi_position_every_noise(self):
         for n, part in enumerate(PARTS):

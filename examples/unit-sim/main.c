@@ -21,6 +21,8 @@
 #include <unistd.h>
 
 #include "host_clock.h"
+#include "host_ini.h"
+#include "host_modbus.h"
 #include "host_signal.h"
 #include "scenario.h"
 #include "unit.h"
@@ -487,7 +489,7 @@ int main(int argc, char **argv)
         {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
     static struct bus b;
     const char *device = NULL, *control = NULL;
-    char parity = 'E', err[512], *end;
+    char parity = 'E', err[512];
     int c, check = 0, i;
 
     b.baud = 19200;
@@ -501,24 +503,19 @@ int main(int argc, char **argv)
             device = optarg;
             break;
         case 'b':
-            errno = 0;
-            b.baud = (int)strtol(optarg, &end, 10);
-            if (errno != 0 || *end != '\0' || b.baud < 1200 || b.baud > 921600) {
-                fprintf(stderr, "smamid-unit-sim: --baud %s: expected 1200..921600\n", optarg);
+            if (host_parse_baud(optarg, &b.baud) != 0) {
+                fprintf(stderr, "smamid-unit-sim: --baud %s: " HOST_BAUDS_ALLOWED "\n", optarg);
                 return 2;
             }
             break;
         case 'p':
-            if (strlen(optarg) != 1 || strchr("EON", optarg[0]) == NULL) {
-                fprintf(stderr, "smamid-unit-sim: --parity %s: expected E, O or N\n", optarg);
+            if (host_parse_parity(optarg, &parity) != 0) {
+                fprintf(stderr, "smamid-unit-sim: --parity %s: " HOST_PARITY_ALLOWED "\n", optarg);
                 return 2;
             }
-            parity = optarg[0];
             break;
         case 't':
-            errno = 0;
-            b.factor = strtod(optarg, &end);
-            if (errno != 0 || *end != '\0' || !(b.factor >= 0.01 && b.factor <= 10000)) {
+            if (host_parse_double(optarg, 0.01, 10000, &b.factor) != 0) {
                 fprintf(stderr, "smamid-unit-sim: --time-factor %s: expected 0.01..10000\n",
                         optarg);
                 return 2;

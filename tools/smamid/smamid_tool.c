@@ -66,19 +66,17 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg)
         snprintf(b->cfg.device, sizeof(b->cfg.device), "%s", arg);
         return 1;
     case 'b':
-        if (host_parse_long(arg, 1200, 921600, &v) != 0) {
-            fprintf(stderr, "smamid: --baud %s: 1200..921600\n", arg);
+        if (host_parse_baud(arg, &b->cfg.baud) != 0) {
+            fprintf(stderr, "smamid: --baud %s: " HOST_BAUDS_ALLOWED "\n", arg);
             return -1;
         }
-        b->cfg.baud = (int)v;
         return 1;
     case 'P':
-        if (strlen(arg) != 1 || strchr("EON", arg[0]) == NULL) {
-            fprintf(stderr, "smamid: --parity %s: E, O or N\n", arg);
+        if (host_parse_parity(arg, &b->cfg.parity) != 0) {
+            fprintf(stderr, "smamid: --parity %s: " HOST_PARITY_ALLOWED "\n", arg);
             return -1;
         }
-        b->cfg.parity = arg[0];
-        b->cfg.stop_bits = arg[0] == 'N' ? 2 : 1;
+        b->cfg.stop_bits = b->cfg.parity == 'N' ? 2 : 1;
         return 1;
     case 'T':
         if (host_parse_long(arg, 5, 10000, &v) != 0) {
