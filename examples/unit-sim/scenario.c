@@ -175,12 +175,229 @@ static int number_key(struct parse *p, struct unit_spec *u, const char *name, co
     return -1;
 }
 
+static int key_warmup(struct parse *p, struct unit_spec *u, const char *name, const char *value)
+{
+    double v[8];
+
+    (void)name; /* the message names its one key */
+    if (numbers(value, v, 2, 0) != 2 || !in_range(v[0], -20, 20) || !(v[1] > 0))
+        return fail(p, "warmup = %s: expected DELTA_C (±20) TAU_S (> 0)", value);
+    u->warmup_c = v[0];
+    u->warmup_tau_s = v[1];
+    return 1;
+}
+
+static int key_settle(struct parse *p, struct unit_spec *u, const char *name, const char *value)
+{
+    double v[8];
+
+    (void)name; /* the message names its one key */
+    if (numbers(value, v, 2, 0) != 2 || !in_range(v[0], 0, 10) || !(v[1] > 0))
+        return fail(p, "settle = %s: expected GON (0..10) TAU_S (> 0)", value);
+    u->settle_gon = v[0];
+    u->settle_tau_s = v[1];
+    return 1;
+}
+
+static int key_name(struct parse *p, struct unit_spec *u, const char *name, const char *value)
+{
+    (void)name; /* the message names its one key */
+    if (strlen(value) == 0 || strlen(value) >= sizeof(u->name))
+        return fail(p, "name = %s: 1..31 characters", value);
+    snprintf(u->name, sizeof(u->name), "%s", value);
+    return 1;
+}
+
+static int key_start(struct parse *p, struct unit_spec *u, const char *name, const char *value)
+{
+    double v[8];
+
+    if (numbers(value, v, 2, 0) != 2)
+        return fail(p, "start = %s: expected PITCH ROLL in gon", value);
+    if (!orientation_ok(p, v[0], v[1], name))
+        return 0;
+    u->start_pitch_gon = v[0];
+    u->start_roll_gon = v[1];
+    return 1;
+}
+
+static int key_loop(struct parse *p, struct unit_spec *u, const char *name, const char *value)
+{
+    (void)name; /* the message names its one key */
+    if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
+        return fail(p, "loop = %s: expected yes or no", value);
+    u->loop = strcmp(value, "yes") == 0;
+    return 1;
+}
+
+static int key_schedule(struct parse *p, struct unit_spec *u, const char *name, const char *value)
+{
+    double v[8];
+    int n;
+
+    struct segment *s;
+
+    if (u->nseg == SIM_MAX_SEGMENTS)
+        return fail(p, "more than %d schedule entries", SIM_MAX_SEGMENTS);
+    s = &u->seg[u->nseg];
+    memset(s, 0, sizeof(*s));
+    if (strcmp(name, "hold") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || !(v[0] > 0))
+            return fail(p, "hold = %s: expected SECONDS > 0", value);
+        s->kind = SEG_HOLD;
+    } else if (strcmp(name, "turn") == 0) {
+        n = numbers(value, v, 3, 1);
+        if (n < 0 || !(v[0] > 0))
+            return fail(p, "turn = %s: expected SECONDS PITCH ROLL [KNOCK_MG]", value);
+        if (!orientation_ok(p, v[1], v[2], name))
+            return 0;
+        s->kind = SEG_TURN;
+        s->pitch_gon = v[1];
+        s->roll_gon = v[2];
+        s->knock_mg = n == 4 ? v[3] : 0;
+        if (!in_range(s->knock_mg, 0, 2000))
+            return fail(p, "turn = %s: knock 0..2000 mg", value);
+    } else if (strcmp(name, "failure") == 0) {
+        if (numbers(value, v, 4, 0) != 4 || !(v[0] > 0) || !(v[1] > v[0]) ||
+            !in_range(v[2], -1000, 1000) || !in_range(v[3], -1000, 1000))
+            return fail(p,
+                        "failure = %s: expected SECONDS TIME_TO_FAILURE_S (> SECONDS) "
+                        "PITCH_GON_PER_H ROLL_GON_PER_H",
+                        value);
+        s->kind = SEG_FAILURE;
+        s->ttf_s = v[1];
+        s->pitch_gon = v[2];
+        s->roll_gon = v[3];
+    } else {
+        if (numbers(value, v, 3, 0) != 3 || !(v[0] > 0) || !in_range(v[1], -1000, 1000) ||
+            !in_range(v[2], -1000, 1000))
+            return fail(p, "creep = %s: expected SECONDS PITCH_GON_PER_H ROLL_GON_PER_H", value);
+        s->kind = SEG_CREEP;
+        s->pitch_gon = v[1];
+        s->roll_gon = v[2];
+    }
+    s->duration_s = v[0];
+    u->nseg++;
+    return 1;
+}
+
+static int key_temperature(struct parse *p, struct unit_spec *u, const char *name,
+                           const char *value)
+{
+    /* T:C pairs, times increasing */
+    const char *q = value;
+
+    (void)name; /* the message names its one key */
+    while (*q != '\0') {
+        double t, c;
+        char *end;
+
+        while (*q == ' ')
+            q++;
+        if (*q == '\0')
+            break;
+        t = strtod(q, &end);
+        if (end == q || *end != ':')
+            return fail(p, "temperature = %s: expected SECONDS:CELSIUS pairs", value);
+        q = end + 1;
+        c = strtod(q, &end);
+        if (end == q || !in_range(c, -40, 85) || !(t >= 0))
+            return fail(p, "temperature = %s: times ≥ 0 s, temperatures −40..85 °C", value);
+        q = end;
+        if (u->ntemp == SIM_MAX_TEMPS)
+            return fail(p, "more than %d temperature points", SIM_MAX_TEMPS);
+        if (u->ntemp > 0 && !(t > u->temp[u->ntemp - 1].t_s))
+            return fail(p, "temperature = %s: times must increase", value);
+        u->temp[u->ntemp].t_s = t;
+        u->temp[u->ntemp].temp_c = c;
+        u->ntemp++;
+    }
+    return 1;
+}
+
+static int key_fault(struct parse *p, struct unit_spec *u, const char *name, const char *value)
+{
+    static const char *const kinds[] = {"dead",        "late",     "crc",        "wrong_address",
+                                        "exception",   "stuck",    "saturation", "restart",
+                                        "implausible", "trailing", "drip",       "garbage",
+                                        "wrong_count"};
+    double v[8];
+    int n;
+    char kind[32];
+    const char *rest = value;
+    struct fault *fl;
+    size_t k;
+
+    (void)name; /* the message names its one key */
+    for (k = 0; rest[k] != '\0' && rest[k] != ' ' && k + 1 < sizeof(kind); k++)
+        kind[k] = rest[k];
+    kind[k] = '\0';
+    rest += k;
+    if (u->nfault == SIM_MAX_FAULTS)
+        return fail(p, "more than %d faults", SIM_MAX_FAULTS);
+    fl = &u->fault[u->nfault];
+    for (k = 0; k < sizeof(kinds) / sizeof(kinds[0]); k++)
+        if (strcmp(kind, kinds[k]) == 0)
+            break;
+    if (k == sizeof(kinds) / sizeof(kinds[0]))
+        return fail(p,
+                    "fault = %s: unknown kind (dead, late, crc, wrong_address, exception, "
+                    "stuck, saturation, restart, implausible, trailing, drip, garbage, "
+                    "wrong_count)",
+                    value);
+    fl->kind = (enum fault_kind)k;
+    n = numbers(rest, v, fl->kind == FAULT_RESTART ? 1 : 2, 1);
+    if (n < 0 || !(v[0] >= 0))
+        return fail(p, "fault = %s: expected KIND START_S END_S|- [PARAM] (restart: START_S)",
+                    value);
+    fl->start_s = v[0];
+    fl->end_s = fl->kind == FAULT_RESTART ? v[0] : v[1];
+    fl->param = n == 3 ? v[2] : default_param(fl->kind);
+    if (fl->end_s >= 0 && fl->end_s < fl->start_s)
+        return fail(p, "fault = %s: ends before it starts", value);
+    if ((fl->kind == FAULT_EXCEPTION && !in_range(fl->param, 1, 11)) ||
+        ((fl->kind == FAULT_LATE || fl->kind == FAULT_DRIP) && !in_range(fl->param, 1, 60000)) ||
+        ((fl->kind == FAULT_TRAILING || fl->kind == FAULT_GARBAGE) && !in_range(fl->param, 1, 256)))
+        return fail(p,
+                    "fault = %s: parameter out of range (exception 1..11, late and drip "
+                    "1..60000 ms, trailing and garbage 1..256 bytes)",
+                    value);
+    u->nfault++;
+    return 1;
+}
+
+/* The keys with more than numbers in them, one function each. */
+static const struct struct_key {
+    const char *key;
+    int (*func)(struct parse *p, struct unit_spec *u, const char *name, const char *value);
+} struct_keys[] = {
+    {"warmup", key_warmup},    {"settle", key_settle},
+    {"name", key_name},        {"start", key_start},
+    {"loop", key_loop},        {"hold", key_schedule},
+    {"turn", key_schedule},    {"creep", key_schedule},
+    {"failure", key_schedule}, {"temperature", key_temperature},
+    {"fault", key_fault},
+};
+
+/* "unknown key", and every key there is */
+static int unknown_key(struct parse *p, const char *name, const char *section)
+{
+    char list[1024];
+    size_t k, len = 0;
+
+    for (k = 0; k < sizeof(number_keys) / sizeof(number_keys[0]) && len < sizeof(list); k++)
+        len += (size_t)snprintf(list + len, sizeof(list) - len, "%s%s", k ? ", " : "",
+                                number_keys[k].key);
+    for (k = 0; k < sizeof(struct_keys) / sizeof(struct_keys[0]) && len < sizeof(list); k++)
+        len += (size_t)snprintf(list + len, sizeof(list) - len, ", %s", struct_keys[k].key);
+    return fail(p, "unknown key \"%s\" in [%s] (%s)", name, section, list);
+}
+
 static int handler(struct host_ini *ini, const char *section, const char *name, const char *value)
 {
     struct parse *p = ini->user;
     struct unit_spec *u;
-    double v[8];
-    int i, n, rc;
+    int i, rc;
 
     p->ini = ini;
     if (strncmp(section, "unit ", 5) != 0)
@@ -206,164 +423,10 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
     rc = number_key(p, u, name, value);
     if (rc >= 0)
         return rc;
-    if (strcmp(name, "warmup") == 0) {
-        if (numbers(value, v, 2, 0) != 2 || !in_range(v[0], -20, 20) || !(v[1] > 0))
-            return fail(p, "warmup = %s: expected DELTA_C (±20) TAU_S (> 0)", value);
-        u->warmup_c = v[0];
-        u->warmup_tau_s = v[1];
-        return 1;
-    }
-    if (strcmp(name, "settle") == 0) {
-        if (numbers(value, v, 2, 0) != 2 || !in_range(v[0], 0, 10) || !(v[1] > 0))
-            return fail(p, "settle = %s: expected GON (0..10) TAU_S (> 0)", value);
-        u->settle_gon = v[0];
-        u->settle_tau_s = v[1];
-        return 1;
-    }
-    if (strcmp(name, "name") == 0) {
-        if (strlen(value) == 0 || strlen(value) >= sizeof(u->name))
-            return fail(p, "name = %s: 1..31 characters", value);
-        snprintf(u->name, sizeof(u->name), "%s", value);
-        return 1;
-    }
-    if (strcmp(name, "start") == 0) {
-        if (numbers(value, v, 2, 0) != 2)
-            return fail(p, "start = %s: expected PITCH ROLL in gon", value);
-        if (!orientation_ok(p, v[0], v[1], name))
-            return 0;
-        u->start_pitch_gon = v[0];
-        u->start_roll_gon = v[1];
-        return 1;
-    }
-    if (strcmp(name, "loop") == 0) {
-        if (strcmp(value, "yes") != 0 && strcmp(value, "no") != 0)
-            return fail(p, "loop = %s: expected yes or no", value);
-        u->loop = strcmp(value, "yes") == 0;
-        return 1;
-    }
-    if (strcmp(name, "hold") == 0 || strcmp(name, "turn") == 0 || strcmp(name, "creep") == 0 ||
-        strcmp(name, "failure") == 0) {
-        struct segment *s;
-
-        if (u->nseg == SIM_MAX_SEGMENTS)
-            return fail(p, "more than %d schedule entries", SIM_MAX_SEGMENTS);
-        s = &u->seg[u->nseg];
-        memset(s, 0, sizeof(*s));
-        if (strcmp(name, "hold") == 0) {
-            if (numbers(value, v, 1, 0) != 1 || !(v[0] > 0))
-                return fail(p, "hold = %s: expected SECONDS > 0", value);
-            s->kind = SEG_HOLD;
-        } else if (strcmp(name, "turn") == 0) {
-            n = numbers(value, v, 3, 1);
-            if (n < 0 || !(v[0] > 0))
-                return fail(p, "turn = %s: expected SECONDS PITCH ROLL [KNOCK_MG]", value);
-            if (!orientation_ok(p, v[1], v[2], name))
-                return 0;
-            s->kind = SEG_TURN;
-            s->pitch_gon = v[1];
-            s->roll_gon = v[2];
-            s->knock_mg = n == 4 ? v[3] : 0;
-            if (!in_range(s->knock_mg, 0, 2000))
-                return fail(p, "turn = %s: knock 0..2000 mg", value);
-        } else if (strcmp(name, "failure") == 0) {
-            if (numbers(value, v, 4, 0) != 4 || !(v[0] > 0) || !(v[1] > v[0]) ||
-                !in_range(v[2], -1000, 1000) || !in_range(v[3], -1000, 1000))
-                return fail(p, "failure = %s: expected SECONDS TIME_TO_FAILURE_S (> SECONDS) "
-                               "PITCH_GON_PER_H ROLL_GON_PER_H",
-                            value);
-            s->kind = SEG_FAILURE;
-            s->ttf_s = v[1];
-            s->pitch_gon = v[2];
-            s->roll_gon = v[3];
-        } else {
-            if (numbers(value, v, 3, 0) != 3 || !(v[0] > 0) || !in_range(v[1], -1000, 1000) ||
-                !in_range(v[2], -1000, 1000))
-                return fail(p, "creep = %s: expected SECONDS PITCH_GON_PER_H ROLL_GON_PER_H",
-                            value);
-            s->kind = SEG_CREEP;
-            s->pitch_gon = v[1];
-            s->roll_gon = v[2];
-        }
-        s->duration_s = v[0];
-        u->nseg++;
-        return 1;
-    }
-    if (strcmp(name, "temperature") == 0) {
-        /* T:C pairs, times increasing */
-        const char *q = value;
-
-        while (*q != '\0') {
-            double t, c;
-            char *end;
-
-            while (*q == ' ')
-                q++;
-            if (*q == '\0')
-                break;
-            t = strtod(q, &end);
-            if (end == q || *end != ':')
-                return fail(p, "temperature = %s: expected SECONDS:CELSIUS pairs", value);
-            q = end + 1;
-            c = strtod(q, &end);
-            if (end == q || !in_range(c, -40, 85) || !(t >= 0))
-                return fail(p, "temperature = %s: times ≥ 0 s, temperatures −40..85 °C", value);
-            q = end;
-            if (u->ntemp == SIM_MAX_TEMPS)
-                return fail(p, "more than %d temperature points", SIM_MAX_TEMPS);
-            if (u->ntemp > 0 && !(t > u->temp[u->ntemp - 1].t_s))
-                return fail(p, "temperature = %s: times must increase", value);
-            u->temp[u->ntemp].t_s = t;
-            u->temp[u->ntemp].temp_c = c;
-            u->ntemp++;
-        }
-        return 1;
-    }
-    if (strcmp(name, "fault") == 0) {
-        static const char *const kinds[] = {"dead",      "late",  "crc",        "wrong_address",
-                                            "exception", "stuck", "saturation", "restart",
-                                            "implausible", "trailing", "drip", "garbage",
-                                            "wrong_count"};
-        char kind[32];
-        const char *rest = value;
-        struct fault *fl;
-        size_t k;
-
-        for (k = 0; rest[k] != '\0' && rest[k] != ' ' && k + 1 < sizeof(kind); k++)
-            kind[k] = rest[k];
-        kind[k] = '\0';
-        rest += k;
-        if (u->nfault == SIM_MAX_FAULTS)
-            return fail(p, "more than %d faults", SIM_MAX_FAULTS);
-        fl = &u->fault[u->nfault];
-        for (k = 0; k < sizeof(kinds) / sizeof(kinds[0]); k++)
-            if (strcmp(kind, kinds[k]) == 0)
-                break;
-        if (k == sizeof(kinds) / sizeof(kinds[0]))
-            return fail(p, "fault = %s: unknown kind (dead, late, crc, wrong_address, exception, "
-                           "stuck, saturation, restart, implausible, trailing, drip, garbage, "
-                           "wrong_count)",
-                        value);
-        fl->kind = (enum fault_kind)k;
-        n = numbers(rest, v, fl->kind == FAULT_RESTART ? 1 : 2, 1);
-        if (n < 0 || !(v[0] >= 0))
-            return fail(p, "fault = %s: expected KIND START_S END_S|- [PARAM] (restart: START_S)",
-                        value);
-        fl->start_s = v[0];
-        fl->end_s = fl->kind == FAULT_RESTART ? v[0] : v[1];
-        fl->param = n == 3 ? v[2] : default_param(fl->kind);
-        if (fl->end_s >= 0 && fl->end_s < fl->start_s)
-            return fail(p, "fault = %s: ends before it starts", value);
-        if ((fl->kind == FAULT_EXCEPTION && !in_range(fl->param, 1, 11)) ||
-            ((fl->kind == FAULT_LATE || fl->kind == FAULT_DRIP) && !in_range(fl->param, 1, 60000)) ||
-            ((fl->kind == FAULT_TRAILING || fl->kind == FAULT_GARBAGE) &&
-             !in_range(fl->param, 1, 256)))
-            return fail(p, "fault = %s: parameter out of range (exception 1..11, late and drip "
-                           "1..60000 ms, trailing and garbage 1..256 bytes)",
-                        value);
-        u->nfault++;
-        return 1;
-    }
-    return fail(p, "unknown key \"%s\" in [%s]", name, section);
+    for (i = 0; i < (int)(sizeof(struct_keys) / sizeof(struct_keys[0])); i++)
+        if (strcmp(name, struct_keys[i].key) == 0)
+            return struct_keys[i].func(p, u, name, value);
+    return unknown_key(p, name, section);
 }
 
 int scenario_load(const char *path, struct scenario *sc, char *err, size_t errlen)
