@@ -78,9 +78,11 @@ struct daemon {
 static char *status_json(const struct gw_config *c, const char *state)
 {
     cJSON *o = cJSON_CreateObject();
-    char hash[16], *s;
+    char hash[16], when[40], *s;
+    int64_t now = host_now_ms();
 
     snprintf(hash, sizeof(hash), "%08lx", gw_config_hash(c->path));
+    host_iso8601(now, when, sizeof(when));
     cJSON_AddStringToObject(o, "schema", "smamid/v1/gateway-status");
     cJSON_AddStringToObject(o, "gateway", c->id);
     cJSON_AddStringToObject(o, "site", c->site);
@@ -88,7 +90,8 @@ static char *status_json(const struct gw_config *c, const char *state)
     cJSON_AddStringToObject(o, "version", GW_VERSION);
     cJSON_AddStringToObject(o, "config_hash", hash);
     cJSON_AddNumberToObject(o, "units", c->nunits);
-    cJSON_AddNumberToObject(o, "time_ms", (double)host_now_ms());
+    cJSON_AddNumberToObject(o, "time_ms", (double)now);
+    cJSON_AddStringToObject(o, "time", when);
     s = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
     return s;
@@ -559,6 +562,9 @@ int main(int argc, char **argv)
     }
     gw_action_stop();
     host_log(LOG_NOTICE, "stopped with %ld message(s) kept in the outbox", gw_store_count(d.store));
+    /* the last will was built at the start: a clean stop says when it stopped */
+    free(offline);
+    offline = status_json(d.cfg, "offline");
     gw_mqtt_stop(d.mqtt, offline);
     gw_store_close(d.acks);
     gw_store_close(d.store);

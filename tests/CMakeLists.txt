@@ -45,6 +45,11 @@ add_test(NAME quant_tables COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/gen-quant-ta
          ${CMAKE_C_COMPILER})
 set_tests_properties(quant_tables PROPERTIES LABELS "unit" TIMEOUT 120)
 
+# Each JSON schema loads alone (a consumer's validator takes one file per
+# topic): the copies each embeds of the others are exactly those files.
+add_test(NAME schemas_bundled COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_schemas.py)
+set_tests_properties(schemas_bundled PROPERTIES LABELS "unit" TIMEOUT 60)
+
 # The layout's arrows (README, Layout): programs -> host/ -> the library, no
 # header of another program's folder, no circle between a folder's modules.
 add_test(NAME layout_include_graph

@@ -500,9 +500,15 @@ class Operation(unittest.TestCase):
             top = sysm.wait_for_every_seq("A", 30)  # nothing lost over the reloads
 
             self.assertEqual(sysm.stop("gateway"), 0)
-            time.sleep(1)
-            gw = [m for t, m in sysm.messages() if t == "smamid/v1/e2e/gateway/gw1/status"]
-            self.assertEqual(gw[-1]["status"], "offline")
+
+            def gw_status():
+                return [m for t, m in sysm.messages() if t == "smamid/v1/e2e/gateway/gw1/status"]
+            sysm.wait_for(lambda: gw_status()[-1]["status"] == "offline", 10, "the offline status")
+            gw = gw_status()
+            # a clean stop says when it stopped: after every birth (the last
+            # will, built at the start, would be older than them)
+            self.assertGreaterEqual(gw[-1]["time_ms"], max(m["time_ms"] for m in gw
+                                                           if m["status"] == "online"))
             print(f"reload refused then applied; {top} results in sequence; "
                   f"offline on SIGTERM")
         finally:
@@ -834,6 +840,8 @@ class Raw(unittest.TestCase):
             self.assertLess(abs(sum(xs) / len(xs) - 160), 3)
             print(f"{len(raws)} raw messages, samples {covered[0]}..{covered[-1]}, "
                   f"{missing} lost and counted")
+            counts = validate_messages(sysm.messages())
+            self.assertGreater(counts["raw"], 24)
         finally:
             sysm.close()
 

@@ -197,7 +197,8 @@ class System:
 
 
 SCHEMAS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs", "schemas")
-KINDS = ("tilt", "unit-status", "gateway-status", "alarm-event", "alarm-state", "command-event")
+KINDS = ("tilt", "unit-status", "gateway-status", "alarm-event", "alarm-state", "command-event",
+         "raw")
 
 
 def schema_kind(topic):
@@ -208,28 +209,26 @@ def schema_kind(topic):
     if "/gateway/" in topic:
         return "gateway-status"
     for leaf, kind in (("/tilt", "tilt"), ("/alarm/event", "alarm-event"), ("/alarm", "alarm-state"),
-                       ("/status", "unit-status")):
+                       ("/status", "unit-status"), ("/raw", "raw")):
         if topic.endswith(leaf):
             return kind
     return None
 
 
 def validate_messages(messages):
-    """Validate every message against docs/schemas/ (the schemas refer to each
-    other by their urn: ids); returns how many of each kind."""
+    """Validate every message against docs/schemas/ as a consumer would: the
+    one schema file of its topic, loaded alone (each file embeds what it
+    refers to: tests/test_schemas.py); returns how many of each kind."""
     import collections
     import jsonschema
-    schemas = {}
+    validators = {}
     for name in KINDS:
         with open(os.path.join(SCHEMAS, f"{name}.schema.json")) as f:
-            schemas[name] = json.load(f)
-        jsonschema.Draft202012Validator.check_schema(schemas[name])
-    store = {s["$id"]: s for s in schemas.values()}
-    validators = {
-        name: jsonschema.Draft202012Validator(
+            s = json.load(f)
+        jsonschema.Draft202012Validator.check_schema(s)
+        validators[name] = jsonschema.Draft202012Validator(
             s, format_checker=jsonschema.FormatChecker(),
-            resolver=jsonschema.RefResolver.from_schema(s, store=store))
-        for name, s in schemas.items()}
+            resolver=jsonschema.RefResolver.from_schema(s, store={}))
     counts = collections.Counter()
     for topic, m in messages:
         kind = schema_kind(topic)
