@@ -347,7 +347,8 @@ static void usage(FILE *f)
             "  read        a live view of one unit: counts, g, temperature, tilts, stability\n"
             "  record      raw samples of one unit to a CSV file\n"
             "  calibrate   six-position (guided, or --from-csv), multi-position, thermal\n"
-            "  analyze     the paper's variometric analysis of a recording, with --plot\n\n"
+            "  analyze     the paper's variometric analysis of a recording, with --plot\n"
+            "  --version   the version\n\n"
             "Exit status: 0 done; 1 failed during the run; 2 bad usage or input file;\n"
             "3 the port cannot be opened; 4 no smamid unit there (or another map version);\n"
             "5 the data give no result. See smamid(1).\n");
