@@ -1,4 +1,4 @@
-cmake_minimum_required(VERSION 3.20)
+cmake_minimum_required(VERSION 3.20...3.28)
 project(smamid VERSION 0.1.0 DESCRIPTION "MEMS accelerometer inclinometer library" LANGUAGES C)
 
 # GNUInstallDirs must come before any target so install paths are known.

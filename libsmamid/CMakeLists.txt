@@ -27,11 +27,17 @@ target_include_directories(smamid PUBLIC
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(smamid PUBLIC c_std_99)
 set_target_properties(smamid PROPERTIES
+    C_STANDARD 99
+    C_STANDARD_REQUIRED ON
     C_EXTENSIONS OFF
     VERSION ${PROJECT_VERSION}
     SOVERSION ${PROJECT_VERSION_MAJOR}
     EXPORT_NAME smamid)
 target_link_libraries(smamid PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
+# ISO C99 as declared (the policy range of the top CMakeLists.txt makes
+# C_EXTENSIONS OFF put -std=c99 on the line), and no fused multiply-adds:
+# the double-precision fit must round the same on every target.
+target_compile_options(smamid PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 
 # --- install: headers, library, CMake package, pkg-config -------------------
 include(CMakePackageConfigHelpers)
