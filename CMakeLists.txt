@@ -18,7 +18,11 @@ option(SMAMID_WERROR "Treat warnings as errors" OFF)
 set(SMAMID_ALARM_MAX_LEVELS 4 CACHE STRING "Alarm levels per quantity (1..15)")
 set(SMAMID_SERIES_MAX_POINTS 4096 CACHE STRING "Points of the longest alarm series (3..65535)")
 
-if(CMAKE_CROSSCOMPILING)
+# A bare-metal part builds the library alone. A Linux target (a Raspberry Pi:
+# aarch64-linux-gnu, arm-linux-gnueabihf, with Debian's multiarch libraries)
+# builds what it is asked to: its tests run under CMAKE_CROSSCOMPILING_EMULATOR
+# (qemu-user).
+if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_NAME STREQUAL "Generic")
     set(SMAMID_BUILD_TESTS OFF CACHE BOOL "" FORCE)
     set(SMAMID_BUILD_BENCH OFF CACHE BOOL "" FORCE)
     set(SMAMID_BUILD_EXAMPLES OFF CACHE BOOL "" FORCE)

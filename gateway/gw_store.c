@@ -771,7 +771,7 @@ static int64_t scalar(struct gw_store *s, const char *sql)
     return v;
 }
 
-long gw_store_count(struct gw_store *s)
+int64_t gw_store_count(struct gw_store *s)
 {
     return scalar(s, "SELECT count(*) FROM outbox");
 }
@@ -812,10 +812,10 @@ void gw_store_keep_reserve(struct gw_store *s)
     sqlite3_exec(s->db, "PRAGMA wal_checkpoint(PASSIVE)", NULL, NULL, NULL);
 }
 
-long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
+int64_t gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
 {
     char sql[256];
-    long before = gw_store_count(s), after;
+    int64_t before = gw_store_count(s), after;
     int kind;
 
     /* retention: what nobody could receive in time any more (alarms are kept);
@@ -836,7 +836,7 @@ long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)
             ;
     after = gw_store_count(s);
     if (after < before)
-        host_log(LOG_WARNING, "store: trimmed %ld messages (retention %d days, cap %lld MB)",
-                 before - after, retention_days, (long long)s->max_mb);
+        host_log(LOG_WARNING, "store: trimmed %lld messages (retention %d days, cap %lld MB)",
+                 (long long)(before - after), retention_days, (long long)s->max_mb);
     return before - after;
 }

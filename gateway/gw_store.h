@@ -103,10 +103,10 @@ int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, 
 /* Alarm messages only, id > after_id, oldest first: they go before anything else. */
 int gw_store_fetch_alarms(struct gw_store *s, int64_t after_id, struct gw_msg *out, int max);
 int gw_store_delete(struct gw_store *s, const int64_t *ids, int n);
-long gw_store_count(struct gw_store *s);
+int64_t gw_store_count(struct gw_store *s);
 /* Apply the size cap and the retention (retention_days 0: none by age, for a
  * clock not yet trusted); returns rows deleted. */
-long gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms);
+int64_t gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms);
 /* Keep free pages in the file (up to 4 MB) while the disk has room, for a
  * disk that others fill (gw_store_open does it; call it now and then). */
 void gw_store_keep_reserve(struct gw_store *s);

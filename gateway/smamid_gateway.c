@@ -503,9 +503,9 @@ int main(int argc, char **argv)
 
     host_log(LOG_NOTICE,
              "smamid-gateway %s: site %s, gateway %s, %d unit(s) on %d bus(es), "
-             "outbox %s (%ld waiting)",
+             "outbox %s (%lld waiting)",
              GW_VERSION, d.cfg->site, d.cfg->id, d.cfg->nunits, d.cfg->nbus, d.cfg->store_path,
-             gw_store_count(d.store));
+             (long long)gw_store_count(d.store));
     if (gw_action_start() != 0 || start_polling(&d) != 0) {
         stop_polling(&d);
         gw_action_stop();
@@ -561,7 +561,8 @@ int main(int argc, char **argv)
         flush_deletes(&d);
     }
     gw_action_stop();
-    host_log(LOG_NOTICE, "stopped with %ld message(s) kept in the outbox", gw_store_count(d.store));
+    host_log(LOG_NOTICE, "stopped with %lld message(s) kept in the outbox",
+             (long long)gw_store_count(d.store));
     /* the last will was built at the start: a clean stop says when it stopped */
     free(offline);
     offline = status_json(d.cfg, "offline");

@@ -40,9 +40,9 @@ add_test(NAME alarm_limits COMMAND test_alarm_limits)
 set_tests_properties(alarm_limits PROPERTIES LABELS "unit" TIMEOUT 300)
 
 # The library's tables of the normal tail, the rounding bias and the 95 %
-# factor are what their long-double source prints (scripts/gen-quant-tables).
-add_test(NAME quant_tables COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/gen-quant-tables --check
-         ${CMAKE_C_COMPILER})
+# factor are what their long-double source prints (scripts/gen-quant-tables,
+# built with the build machine's compiler: it runs here, also in a cross build).
+add_test(NAME quant_tables COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/gen-quant-tables --check cc)
 set_tests_properties(quant_tables PROPERTIES LABELS "unit" TIMEOUT 120)
 
 # Each JSON schema loads alone (a consumer's validator takes one file per

@@ -282,19 +282,21 @@ static void ref_fit(const int64_t *t, const int32_t *v, int n, long double *slop
     long double mt = 0, mv = 0, sxx = 0, sxy = 0, rss = 0, b;
     int i;
 
+    /* explicit: long double is only double on 32-bit ARM (times in ms stay
+     * far below 2^53, exact there too) */
     for (i = 0; i < n; i++) {
-        mt += t[i];
+        mt += (long double)t[i];
         mv += v[i];
     }
     mt /= n;
     mv /= n;
     for (i = 0; i < n; i++) {
-        sxx += (t[i] - mt) * (t[i] - mt);
-        sxy += (t[i] - mt) * (v[i] - mv);
+        sxx += ((long double)t[i] - mt) * ((long double)t[i] - mt);
+        sxy += ((long double)t[i] - mt) * (v[i] - mv);
     }
     b = sxy / sxx;
     for (i = 0; i < n; i++) {
-        long double r = v[i] - mv - b * (t[i] - mt);
+        long double r = v[i] - mv - b * ((long double)t[i] - mt);
         rss += r * r;
     }
     *slope_per_h = b * H_MS;

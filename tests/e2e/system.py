@@ -6,6 +6,7 @@ Each test makes its own in a temporary directory and stops it afterwards."""
 
 import json
 import os
+import shlex
 import shutil
 import signal
 import socket
@@ -115,8 +116,13 @@ class System:
     def start_gateway(self):
         # CI runs as root; the gateway refuses root unless told
         root = ["--allow-root"] if os.geteuid() == 0 else []
-        self._spawn("gateway", [os.path.join(self.build, "bin", "smamid-gateway"),
-                                "-c", self.path("gateway.ini"), *root], "gateway.log")
+        # SMAMID_E2E_GATEWAY: another build's gateway, e.g. a Raspberry Pi's under
+        # qemu-user against this machine's broker and simulated units
+        # (scripts/check-cross)
+        gateway = (shlex.split(os.environ["SMAMID_E2E_GATEWAY"])
+                   if os.environ.get("SMAMID_E2E_GATEWAY")
+                   else [os.path.join(self.build, "bin", "smamid-gateway")])
+        self._spawn("gateway", [*gateway, "-c", self.path("gateway.ini"), *root], "gateway.log")
 
     def start_subscriber(self):
         # a persistent QoS 1 session: what arrives while it is away is kept for it

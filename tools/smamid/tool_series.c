@@ -125,9 +125,11 @@ static int header_line(struct reader *rd, struct tool_series *s, char *line)
             return fail(rd, "address = %s: 0..255", val, "");
         s->address = (int)l;
     } else if (strcmp(key, "serial") == 0) {
-        if (host_parse_long(val, 0, 4294967295L, &l) != 0)
+        double v; /* 32 bits do not fit a long on a 32-bit target */
+
+        if (host_parse_double(val, 0, 4294967295.0, &v) != 0 || v != floor(v))
             return fail(rd, "serial = %s: 0..4294967295", val, "");
-        s->serial = (uint32_t)l;
+        s->serial = (uint32_t)v;
         s->has_serial = 1;
     }
     return 0;
