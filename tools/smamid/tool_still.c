@@ -169,25 +169,33 @@ static void sample_sd(const struct found *f, double sd[3])
     }
 }
 
-/* Whether the mean of [a, b) differs from that of [c, d) by more than z σ
- * of the difference, and by more than a count, on any axis. */
-static int means_differ(const struct found *f, size_t a, size_t b, size_t c, size_t d, double z)
+/* Σ of each axis over [a, b) */
+static void sums(const struct found *f, size_t a, size_t b, double ret[3])
+{
+    size_t k;
+    int i;
+
+    for (i = 0; i < 3; i++)
+        ret[i] = 0;
+    for (k = a; k < b; k++)
+        for (i = 0; i < 3; i++)
+            ret[i] += f->s->ug[k][i];
+}
+
+/* Whether an end window of n1 samples (sums e) and the rest of n2 (sums r)
+ * differ in mean by more than z σ of the difference, and by more than a
+ * count, on any axis. */
+static int means_differ(const struct found *f, const double e[3], double n1, const double r[3],
+                        double n2, double z)
 {
     double sd[3];
     int i;
 
     sample_sd(f, sd);
     for (i = 0; i < 3; i++) {
-        double m1 = 0, m2 = 0, diff;
-        size_t k;
+        double diff = fabs(e[i] / n1 - r[i] / n2);
 
-        for (k = a; k < b; k++)
-            m1 += f->s->ug[k][i];
-        for (k = c; k < d; k++)
-            m2 += f->s->ug[k][i];
-        diff = fabs(m1 / (double)(b - a) - m2 / (double)(d - c));
-        if (diff > z * sd[i] * sqrt(1.0 / (double)(b - a) + 1.0 / (double)(d - c)) &&
-            diff > f->s->step_ug[i])
+        if (diff > z * sd[i] * sqrt(1.0 / n1 + 1.0 / n2) && diff > f->s->step_ug[i])
             return 1;
     }
     return 0;
@@ -208,11 +216,29 @@ static int means_differ(const struct found *f, size_t a, size_t b, size_t c, siz
 static void trim_ends(const struct found *f, size_t *from, size_t *to, size_t w)
 {
     size_t q = w / 4 ? w / 4 : 1;
+    double total[3], e[3], r[3], cut[3];
+    int i, end;
 
-    while (*to - *from > 3 * w && means_differ(f, *from, *from + w, *from + w, *to, TRIM_Z))
-        *from += q;
-    while (*to - *from > 3 * w && means_differ(f, *to - w, *to, *from, *to - w, TRIM_Z))
-        *to -= q;
+    /* the stretch's sums kept as it shrinks: each look reads one window, not
+     * the whole stretch (a 10-minute plateau at 1 kHz is 600 000 samples) */
+    sums(f, *from, *to, total);
+    for (end = 0; end < 2; end++)
+        while (*to - *from > 3 * w) {
+            size_t a = end == 0 ? *from : *to - w;
+
+            sums(f, a, a + w, e);
+            for (i = 0; i < 3; i++)
+                r[i] = total[i] - e[i];
+            if (!means_differ(f, e, (double)w, r, (double)(*to - *from - w), TRIM_Z))
+                break;
+            sums(f, end == 0 ? *from : *to - q, end == 0 ? *from + q : *to, cut);
+            for (i = 0; i < 3; i++)
+                total[i] -= cut[i];
+            if (end == 0)
+                *from += q;
+            else
+                *to -= q;
+        }
 }
 
 /* One still stretch [from, to): measured by the clock (lost samples
