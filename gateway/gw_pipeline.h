@@ -2,7 +2,7 @@
 /* The gateway's computation, as data flows and nothing else: a unit's window
  * → calibrated acceleration with its σ → tilt and σ → change since the
  * baseline → what the alarms observe. No JSON, no store, no clock, no log:
- * gw_result.c formats and stores what this gives, and tests/test_gw_pipeline.c
+ * gw_result.c formats and stores what this gives, and tests/unit/test_gw_pipeline.c
  * checks it against long double like the library. */
 #ifndef GW_PIPELINE_H
 #define GW_PIPELINE_H

@@ -7,7 +7,6 @@
 #define _POSIX_C_SOURCE 200809L
 #include <cjson/cJSON.h>
 #include <errno.h>
-#include <getopt.h>
 #include <unistd.h>
 #include <signal.h>
 #include <stdio.h>
@@ -27,6 +26,7 @@
 #include "gw_wake.h"
 #include "host_clock.h"
 #include "host_log.h"
+#include "host_opt.h"
 #include "host_signal.h"
 
 #define GW_VERSION SMAMID_VERSION_STRING
@@ -371,29 +371,23 @@ static int read_password(const char *path, char *buf, size_t n)
     return 0;
 }
 
-static void usage(FILE *f)
-{
-    fprintf(f, "usage: smamid-gateway [-c FILE] [--check-config] [--foreground] [--allow-root]\n"
-               "Polls smamid units on RS485 and publishes their tilts over MQTT.\n\n"
-               "  -c, --config FILE   configuration (default /etc/smamid/gateway.ini)\n"
-               "      --check-config  check the configuration and exit (0 valid, 2 invalid)\n"
-               "  -f, --foreground    run in the foreground (the only mode; for systemd)\n"
-               "      --allow-root    run as root all the same (a test, a demo); the service\n"
-               "                      runs as the user smamid, in the group dialout\n"
-               "  -V, --version       print the version\n"
-               "  -h, --help          this help\n\n"
-               "Signals: SIGTERM/SIGINT finish the cycle, flush, publish offline, exit 0;\n"
-               "SIGHUP reloads the configuration (an invalid one is reported and the old kept).\n"
-               "Exit status: 0 stopped, 1 run-time failure, 2 bad usage or configuration.\n");
-}
+/* --check-config and --allow-root have no letter: neither is typed often */
+enum { OPT_CHECK = HOST_OPT_LONG, OPT_ALLOW_ROOT };
+
+static const struct host_opt opts[] = {
+    {'c', "config", "FILE", "configuration (default /etc/smamid/gateway.ini)"},
+    {OPT_CHECK, "check-config", NULL, "check the configuration and exit (0 valid, 2 invalid)"},
+    {'f', "foreground", NULL, "run in the foreground (the only mode; for systemd)"},
+    {OPT_ALLOW_ROOT, "allow-root", NULL,
+     "run as root all the same (a test, a demo); the service\n"
+     "runs as the user smamid, in the group dialout"},
+    {'V', "version", NULL, "print the version"},
+    HOST_OPT_HELP,
+    HOST_OPT_END};
 
 int main(int argc, char **argv)
 {
-    static const struct option opts[] = {
-        {"config", required_argument, NULL, 'c'}, {"check-config", no_argument, NULL, 'k'},
-        {"foreground", no_argument, NULL, 'f'},   {"version", no_argument, NULL, 'V'},
-        {"help", no_argument, NULL, 'h'},         {"allow-root", no_argument, NULL, 'R'},
-        {NULL, 0, NULL, 0}};
+    static struct host_getopt g;
     static struct daemon d;
     static struct gw_config cfg_a, cfg_b;
     const char *path = "/etc/smamid/gateway.ini";
@@ -402,32 +396,41 @@ int main(int argc, char **argv)
     int c, check = 0, allow_root = 0;
     double last_trim = 0;
 
-    while ((c = getopt_long(argc, argv, "c:fVh", opts, NULL)) != -1) {
+    while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
         case 'c':
             path = optarg;
             break;
-        case 'k':
+        case OPT_CHECK:
             check = 1;
             break;
         case 'f':
             break;
-        case 'R':
+        case OPT_ALLOW_ROOT:
             allow_root = 1;
             break;
         case 'V':
             printf("smamid-gateway %s\n", GW_VERSION);
             return 0;
         case 'h':
-            usage(stdout);
+            host_usage(
+                stdout,
+                "usage: smamid-gateway [-c FILE] [--check-config] [--foreground] [--allow-root]\n"
+                "Polls smamid units on RS485 and publishes their tilts over MQTT.\n\n",
+                opts,
+                "Signals: SIGTERM/SIGINT finish the cycle, flush, publish offline, exit 0;\n"
+                "SIGHUP reloads the configuration (an invalid one is reported and the old "
+                "kept).\n"
+                "Exit status: 0 stopped, 1 run-time failure, 2 bad usage or configuration.\n");
             return 0;
         default:
-            usage(stderr);
+            fprintf(stderr, "smamid-gateway: see smamid-gateway --help\n");
             return 2;
         }
     }
     if (optind != argc) {
-        usage(stderr);
+        fprintf(stderr, "smamid-gateway: unexpected %s (see smamid-gateway --help)\n",
+                argv[optind]);
         return 2;
     }
     if (gw_config_load(path, &cfg_a, err, sizeof(err)) != 0) {

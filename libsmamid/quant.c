@@ -4,7 +4,7 @@
  * (smamid_mean_estimate), and the 95 % factor of an error that is partly
  * flat (smamid_sigma95_ug_q8). Integers and the library's xf only: a gateway
  * and a Cortex-M0+ get the same numbers. docs/calibration.md, Uncertainty,
- * says what each case assumes; tests/test_quant.c checks them by Monte Carlo
+ * says what each case assumes; tests/unit/test_quant.c checks them by Monte Carlo
  * and against long double. */
 #include "internal.h"
 #include "smamid/convert.h"
@@ -126,7 +126,7 @@ static xf quant_bias(uint32_t u_q16)
  * the margin for which a Monte Carlo of 0.05 to 10 counts of noise, windows
  * of 40 and 400 samples, covers 95 ± 2 % of means within 2σ from 0.7 count
  * of noise up, 97 % at half a count and at least 95 % below
- * (tests/test_stats.c; 0.05 covers only 83 % at 0.1 count). */
+ * (tests/unit/test_stats.c; 0.05 covers only 83 % at 0.1 count). */
 #define NOISE_MARGIN_Q16 7209u
 
 int smamid_sem_quantized(uint32_t std_ug_q8, uint32_t n, uint32_t step_ug_q8,

@@ -8,7 +8,6 @@
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <fcntl.h>
-#include <getopt.h>
 #include <math.h>
 #include <modbus.h>
 #include <signal.h>
@@ -23,6 +22,7 @@
 #include "host_clock.h"
 #include "host_ini.h"
 #include "host_modbus.h"
+#include "host_opt.h"
 #include "host_signal.h"
 #include "scenario.h"
 #include "unit.h"
@@ -461,32 +461,22 @@ static void serve(struct bus *b)
     }
 }
 
-static void usage(FILE *f)
-{
-    fprintf(f,
-            "usage: smamid-unit-sim [options] SCENARIO\n"
-            "Simulated smamid units answering Modbus RTU on one serial line.\n\n"
-            "  -d, --device PATH       serial device or pseudo-terminal (required to run)\n"
-            "  -b, --baud N            baud rate (default 19200)\n"
-            "  -p, --parity E|O|N      parity (default E; N uses 2 stop bits)\n"
-            "  -t, --time-factor F     run the scenario F times faster (default 1)\n"
-            "  -C, --control FIFO      read \"turn ADDRESS PITCH_GON ROLL_GON\" lines from FIFO\n"
-            "                          (the unit then stays there, whatever its schedule)\n"
-            "  -c, --check             check the scenario file and exit\n"
-            "  -v, --verbose           log every fault and refused request\n"
-            "  -h, --help              this help\n\n"
-            "The scenario format is in docs/unit-sim.md. Exit status: 0 stopped by a\n"
-            "signal or --check passed, 1 run-time error, 2 bad usage or scenario.\n");
-}
+static const struct host_opt opts[] = {
+    {'d', "device", "PATH", "serial device or pseudo-terminal (required to run)"},
+    {'b', "baud", "N", "baud rate (default 19200)"},
+    {'p', "parity", "E|O|N", "parity (default E; N uses 2 stop bits)"},
+    {'t', "time-factor", "F", "run the scenario F times faster (default 1)"},
+    {'C', "control", "FIFO",
+     "read \"turn ADDRESS PITCH_GON ROLL_GON\" lines from FIFO\n"
+     "(the unit then stays there, whatever its schedule)"},
+    {'c', "check", NULL, "check the scenario file and exit"},
+    {'v', "verbose", NULL, "log every fault and refused request"},
+    HOST_OPT_HELP,
+    HOST_OPT_END};
 
 int main(int argc, char **argv)
 {
-    static const struct option opts[] = {
-        {"device", required_argument, NULL, 'd'}, {"baud", required_argument, NULL, 'b'},
-        {"parity", required_argument, NULL, 'p'}, {"time-factor", required_argument, NULL, 't'},
-        {"check", no_argument, NULL, 'c'},        {"verbose", no_argument, NULL, 'v'},
-        {"control", required_argument, NULL, 'C'},
-        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
+    static struct host_getopt g;
     static struct bus b;
     const char *device = NULL, *control = NULL;
     char parity = 'E', err[512];
@@ -494,7 +484,7 @@ int main(int argc, char **argv)
 
     b.baud = 19200;
     b.factor = 1;
-    while ((c = getopt_long(argc, argv, "d:b:p:t:C:cvh", opts, NULL)) != -1) {
+    while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
         case 'C':
             control = optarg;
@@ -528,15 +518,21 @@ int main(int argc, char **argv)
             b.verbose = 1;
             break;
         case 'h':
-            usage(stdout);
+            host_usage(stdout,
+                       "usage: smamid-unit-sim [options] SCENARIO\n"
+                       "Simulated smamid units answering Modbus RTU on one serial line.\n\n",
+                       opts,
+                       "The scenario format is in docs/unit-sim.md. Exit status: 0 stopped by a\n"
+                       "signal or --check passed, 1 run-time error, 2 bad usage or scenario.\n");
             return 0;
         default:
-            usage(stderr);
+            fprintf(stderr, "smamid-unit-sim: see smamid-unit-sim --help\n");
             return 2;
         }
     }
     if (optind != argc - 1) {
-        usage(stderr);
+        fprintf(stderr, "smamid-unit-sim: one SCENARIO file, not %d (see smamid-unit-sim --help)\n",
+                argc - optind);
         return 2;
     }
     if (scenario_load(argv[optind], &b.sc, err, sizeof(err)) != 0) {

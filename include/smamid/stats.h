@@ -77,7 +77,7 @@ int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *
  * of a quantized Gaussian (Widrow & Kollár) from the noise that s implies.
  * The result is a standard deviation: where the error is bounded (noise
  * below half a count) 95 to 100 % of means lie within 2σ; with 0.7 count of
- * noise or more, 95 ± 2 % (tests/test_stats.c). A window's s cannot tell
+ * noise or more, 95 ± 2 % (tests/unit/test_stats.c). A window's s cannot tell
  * more: on two codes the truth sits u·Φ⁻¹(p) from their boundary, for a
  * noise u that s does not give.
  *

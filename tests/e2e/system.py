@@ -224,7 +224,7 @@ def schema_kind(topic):
 def validate_messages(messages):
     """Validate every message against docs/schemas/ as a consumer would: the
     one schema file of its topic, loaded alone (each file embeds what it
-    refers to: tests/test_schemas.py); returns how many of each kind."""
+    refers to: tests/unit/test_schemas.py); returns how many of each kind."""
     import collections
     import jsonschema
     validators = {}

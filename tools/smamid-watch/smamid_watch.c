@@ -7,12 +7,12 @@
 #define _POSIX_C_SOURCE 200809L
 #include <MQTTAsync.h>
 #include <cjson/cJSON.h>
-#include <getopt.h>
 #include <signal.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
 
+#include "host_opt.h"
 #include "host_signal.h"
 
 static volatile sig_atomic_t stop;
@@ -92,23 +92,33 @@ static void on_connected(void *ctx, char *cause)
     MQTTAsync_subscribeMany(client, 2, filters, qos, &ro);
 }
 
+static const struct host_opt opts[] = {
+    {'u', "uri", "URI", "the broker (default tcp://127.0.0.1:1883)"},
+    {'s', "site", "SITE", "only this site's units (default: every site)"},
+    HOST_OPT_HELP,
+    HOST_OPT_END};
+
 int main(int argc, char **argv)
 {
+    static struct host_getopt g;
     const char *uri = "tcp://127.0.0.1:1883", *site = "+";
     MQTTAsync client;
     MQTTAsync_connectOptions co = MQTTAsync_connectOptions_initializer;
     char id[64];
     int c;
 
-    while ((c = getopt(argc, argv, "u:s:h")) != -1) {
-        if (c == 'u')
+    while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
+        FILE *f = c == 'h' ? stdout : stderr;
+
+        if (c == 'u') {
             uri = optarg;
-        else if (c == 's')
+        } else if (c == 's') {
             site = optarg;
-        else {
-            fprintf(c == 'h' ? stdout : stderr,
-                    "usage: smamid-watch [-u URI] [-s SITE]\n"
-                    "Prints each tilt and each alarm event as it arrives.\n");
+        } else {
+            host_usage(f,
+                       "usage: smamid-watch [-u URI] [-s SITE]\n"
+                       "Prints each tilt and each alarm event as it arrives.\n\n",
+                       opts, NULL);
             return c == 'h' ? 0 : 2;
         }
     }

@@ -53,7 +53,8 @@ void tool_bus_defaults(struct tool_bus *b)
     host_bus_defaults(&b->cfg, "field");
 }
 
-int tool_bus_option(struct tool_bus *b, int opt, const char *arg)
+/* One option of the line's; 1 taken, 0 not the line's, -1 a bad value (said). */
+static int bus_option(struct tool_bus *b, int opt, const char *arg)
 {
     long v;
 
@@ -84,6 +85,7 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg)
             return -1;
         }
         b->cfg.response_timeout_ms = (int)v;
+        b->timeout_set = 1;
         return 1;
     case 'u':
         if (host_parse_long(arg, 1, 247, &v) != 0) {
@@ -94,6 +96,22 @@ int tool_bus_option(struct tool_bus *b, int opt, const char *arg)
         return 1;
     default:
         return 0;
+    }
+}
+
+int tool_getopt(struct host_getopt *g, const struct host_opt *opts, struct tool_bus *b, int argc,
+                char **argv)
+{
+    for (;;) {
+        int c = host_getopt(g, opts, argc, argv), rc;
+
+        if (c == -1 || c == '?')
+            return c;
+        rc = bus_option(b, c, optarg);
+        if (rc < 0)
+            return '?';
+        if (rc == 0)
+            return c;
     }
 }
 

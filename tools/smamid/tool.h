@@ -10,6 +10,7 @@
 #include "host_calfile.h"
 #include "host_clock.h"
 #include "host_modbus.h"
+#include "host_opt.h"
 #include "host_signal.h"
 #include "host_window.h"
 #include "smamid/smamid.h"
@@ -27,25 +28,29 @@ enum tool_exit {
 /* The bus options every live subcommand takes. */
 struct tool_bus {
     struct host_bus_cfg cfg;
-    int unit; /* --unit, 0 when not given */
+    int unit;        /* --unit, 0 when not given */
+    int timeout_set; /* --timeout-ms given */
 };
 
 /* Defaults: 19200 8E1 (the units' factory setting), 300 ms. */
 void tool_bus_defaults(struct tool_bus *b);
-/* Handle one bus option (port, baud, parity, timeout-ms, unit); 1 taken, 0 not
- * a bus option, -1 a bad value (reported). */
-int tool_bus_option(struct tool_bus *b, int opt, const char *arg);
-#define TOOL_BUS_LONGOPTS                                                                        \
-    {"port", required_argument, NULL, 'p'}, {"baud", required_argument, NULL, 'b'},              \
-        {"parity", required_argument, NULL, 'P'}, {"timeout-ms", required_argument, NULL, 'T'}, \
-        {"unit", required_argument, NULL, 'u'}
-#define TOOL_BUS_SHORTOPTS "p:b:P:T:u:"
-/* scan has its own -T default, so the line options are listed apart */
-#define TOOL_LINE_HELP                                                                           \
-    "  -p, --port DEV       the serial port (USB-RS485 adapter), e.g. /dev/ttyUSB0\n"            \
-    "  -b, --baud N         1200..921600 (default 19200)\n"                                      \
-    "  -P, --parity E|O|N   default E (N: 2 stop bits)\n"
-#define TOOL_BUS_HELP TOOL_LINE_HELP "  -T, --timeout-ms N   reply timeout (default 300)\n"
+/* The options every command on the line shares (host_opt entries); scan
+ * has its own -T default, so the line and the timeout are apart. */
+/* clang-format off */
+#define TOOL_LINE_OPTS                                                                             \
+    {'p', "port", "DEV", "the serial port (USB-RS485 adapter), e.g. /dev/ttyUSB0"},                \
+        {'b', "baud", "N", "1200..921600 (default 19200)"},                                        \
+        {'P', "parity", "E|O|N", "default E (N: 2 stop bits)"}
+#define TOOL_BUS_OPTS                                                                              \
+    TOOL_LINE_OPTS, {'T', "timeout-ms", "N", "reply timeout (default 300)"},                       \
+        {'u', "unit", "N", "its address"}
+/* clang-format on */
+
+/* The next option of a command: the line's own (TOOL_BUS_OPTS) are taken
+ * into b. Returns the next other key, '?' for an unknown option or a bad
+ * value (said on stderr), -1 at the end, as getopt_long does. */
+int tool_getopt(struct host_getopt *g, const struct host_opt *opts, struct tool_bus *b, int argc,
+                char **argv);
 
 /* Open the port; on failure say why in words a technician can act on. */
 struct host_port *tool_open(const struct tool_bus *b, int *ret_exit);
@@ -117,9 +122,12 @@ struct tool_still_cfg {
     double min_s; /* shortest still stretch, seconds */
 };
 #define TOOL_STILL_K_DEFAULT 6.0 /* IMU-TK's best on its Xsens data (k swept 2..10) */
-#define TOOL_STILL_OPTS_HELP                                                                     \
-    "  -k, --still-k K      still: window variance under K x the sensor's own noise\n"           \
-    "                       (default 6; raise it for a unit that drifts or hums)\n"
+/* clang-format off */
+#define TOOL_STILL_K_OPT                                                                           \
+    {'k', "still-k", "K",                                                                          \
+     "still: window variance under K x the sensor's own noise\n"                                   \
+     "(default 6; raise it for a unit that drifts or hums)"}
+/* clang-format on */
 struct tool_still_info {
     double noise_ug[3];   /* per-axis standard deviation of the reference */
     double ref_s;         /* length of the initial still period used; 0: a robust estimate */

@@ -8,7 +8,6 @@
  * plateaus shaded).
  */
 #define _POSIX_C_SOURCE 200809L
-#include <getopt.h>
 #include <signal.h>
 #include <math.h>
 #include <stdio.h>
@@ -347,16 +346,28 @@ static int plot(const struct analysis *a, const struct tool_series *r, const cha
 
 int tool_analyze(int argc, char **argv)
 {
-    static const struct option opts[] = {{"expected", required_argument, NULL, 'e'},
-                                         {"expected-tilt", required_argument, NULL, 't'},
-                                         {"method", required_argument, NULL, 'm'},
-                                         {"plot", required_argument, NULL, 'o'},
-                                         {"min-still-s", required_argument, NULL, 's'},
-                                         {"still-k", required_argument, NULL, 'k'},
-                                         {"cal", required_argument, NULL, 'c'},
-                                         {"noise-mg", required_argument, NULL, 'N'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
+    static const struct host_opt opts[] = {
+        {'e', "expected", "A:B:S",
+         "imposed zenith angles (gon) of the plateaus, in\n"
+         "order: change j is A - angle j"},
+        {'t', "expected-tilt", "A:B:S", "imposed tilt angles: change j is angle j - A"},
+        {'m', "method", "LIST",
+         "x (eq.6), z (eq.8), biaxial (eq.9), triaxial, y\n"
+         "(default x,z,biaxial,triaxial)"},
+        {'o', "plot", "OUT.svg", "the figures, drawn by gnuplot"},
+        {'s', "min-still-s", "S", "shortest plateau (default 5)"},
+        {'k', "still-k", "K",
+         "a plateau's variance stays under K x the\n"
+         "sensor's own noise (default 6)"},
+        {'c', "cal", "FILE", "apply this calibration file first"},
+        {'N', "noise-mg", "N",
+         "the part's noise per sample, mg (or \"X Y Z\"):\n"
+         "plateau means below a count of noise are\n"
+         "de-quantized and their σ holds\n"
+         "(docs/calibration.md, Uncertainty)"},
+        HOST_OPT_HELP,
+        HOST_OPT_END};
+    static struct host_getopt g;
     static struct analysis a;
     struct tool_still_cfg still = {TOOL_STILL_K_DEFAULT, 5};
     struct tool_still_info info;
@@ -367,7 +378,7 @@ int tool_analyze(int argc, char **argv)
 
     memset(&a, 0, sizeof(a));
     parse_methods("x,z,biaxial,triaxial", &a);
-    while ((c = getopt_long(argc, argv, "e:t:m:o:s:k:c:N:h", opts, NULL)) != -1) {
+    while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
         case 'c':
             cal_path = optarg;
@@ -401,28 +412,16 @@ int tool_analyze(int argc, char **argv)
                 return TOOL_USAGE;
             break;
         case 'h':
-            printf("usage: smamid analyze FILE.csv [--expected 300:284:-1] [--method x,z,...]\n"
-                   "                      [--plot OUT.svg]\n"
-                   "The paper's variometric analysis of a recording (smamid record, or another\n"
-                   "logger's file: docs/recording-csv.md): finds the still plateaus, averages\n"
-                   "them, and computes the change of tilt of each against the first by each\n"
-                   "method, with its predicted uncertainty (and each plateau's own tri-axial\n"
-                   "pitch, as smamid read shows it live). Times come from t_s or seq; lost\n"
-                   "samples are reported.\n\n"
-                   "  -e, --expected A:B:S      imposed zenith angles (gon) of the plateaus, in\n"
-                   "                            order: change j is A - angle j\n"
-                   "  -t, --expected-tilt A:B:S imposed tilt angles: change j is angle j - A\n"
-                   "  -m, --method LIST         x (eq.6), z (eq.8), biaxial (eq.9), triaxial, y\n"
-                   "                            (default x,z,biaxial,triaxial)\n"
-                   "  -o, --plot OUT.svg        the figures, drawn by gnuplot\n"
-                   "  -s, --min-still-s S       shortest plateau (default 5)\n"
-                   "  -k, --still-k K           a plateau's variance stays under K x the\n"
-                   "                            sensor's own noise (default 6)\n"
-                   "  -c, --cal FILE            apply this calibration file first\n"
-                   "  -N, --noise-mg N          the part's noise per sample, mg (or \"X Y Z\"):\n"
-                   "                            plateau means below a count of noise are\n"
-                   "                            de-quantized and their σ holds\n"
-                   "                            (docs/calibration.md, Uncertainty)\n");
+            host_usage(stdout,
+                       "usage: smamid analyze FILE.csv [--expected 300:284:-1] [--method x,z,...]\n"
+                       "                      [--plot OUT.svg]\n"
+                       "The paper's variometric analysis of a recording (smamid record, or\n"
+                       "another logger's file: docs/recording-csv.md): finds the still plateaus,\n"
+                       "averages them, and computes the change of tilt of each against the first\n"
+                       "by each method, with its predicted uncertainty (and each plateau's own\n"
+                       "tri-axial pitch, as smamid read shows it live). Times come from t_s or\n"
+                       "seq; lost samples are reported.\n\n",
+                       opts, NULL);
             return TOOL_OK;
         default:
             fprintf(stderr, "smamid analyze: see smamid analyze --help\n");

@@ -5,7 +5,6 @@
  * the thermal terms from calibrations made at several temperatures.
  */
 #define _POSIX_C_SOURCE 200809L
-#include <getopt.h>
 #include <termios.h>
 #include <unistd.h>
 #include <math.h>
@@ -709,20 +708,32 @@ static int thermal(int n, char **paths, const char *out)
 
 int tool_calibrate(int argc, char **argv)
 {
-    static const struct option opts[] = {TOOL_BUS_LONGOPTS,
-                                         {"output", required_argument, NULL, 'o'},
-                                         {"seconds", required_argument, NULL, 's'},
-                                         {"from-csv", required_argument, NULL, 'F'},
-                                         {"write-unit", no_argument, NULL, 'w'},
-                                         {"save-csv", required_argument, NULL, 'S'},
-                                         {"min-still-s", required_argument, NULL, 'm'},
-                                         {"still-k", required_argument, NULL, 'k'},
-                                         {"temp-c", required_argument, NULL, 't'},
-                                         {"temp-band-c", required_argument, NULL, 'B'},
-                                         {"temp-range-c", required_argument, NULL, 'R'},
-                                         {"cross-from", required_argument, NULL, 'X'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
+    static const struct host_opt opts[] = {
+        {'o', "output", "FILE", "the calibration file to write"},
+        TOOL_BUS_OPTS,
+        {'s', "seconds", "S", "per face (default 900)"},
+        {'w', "write-unit", NULL, "also store it in the unit (applied and saved)"},
+        {'S', "save-csv", "FILE", "keep the faces' samples (for --from-csv)"},
+        {'F', "from-csv", "FILE",
+         "the same on a recording (the longest still stretch\n"
+         "of each face), without prompts"},
+        {'m', "min-still-s", "S",
+         "shortest still stretch of a recording (default 5;\n"
+         "multi-position 1)"},
+        TOOL_STILL_K_OPT,
+        {'t', "temp-c", "T",
+         "the session's temperature when the recording has\n"
+         "none (default 20)"},
+        {'B', "temp-band-c", "B",
+         "the calibration holds over the test temperature +- B\n"
+         "(default 10; the gateway flags readings outside it)"},
+        {'R', "temp-range-c", "LO,HI", "the range it holds over, declared instead"},
+        {'X', "cross-from", "FILE",
+         "six-position: keep the cross-axis terms of this\n"
+         "multi-position calibration of the same unit"},
+        HOST_OPT_HELP,
+        HOST_OPT_END};
+    static struct host_getopt g;
     struct tool_bus b;
     const char *kind = argc > 1 ? argv[1] : "", *out = NULL, *csv = NULL, *save = NULL;
     double seconds = 900;
@@ -735,49 +746,30 @@ int tool_calibrate(int argc, char **argv)
     tool_bus_defaults(&b);
     if (strcmp(kind, "six-position") != 0 && strcmp(kind, "multi-position") != 0 &&
         strcmp(kind, "thermal") != 0) {
-        FILE *f = strcmp(kind, "--help") == 0 || strcmp(kind, "-h") == 0 ? stdout : stderr;
+        static const char head[] =
+            "usage: smamid calibrate six-position --port DEV --unit N -o UNIT.cal\n"
+            "              [--seconds S] [--write-unit] [--save-csv FILE.csv]\n"
+            "       smamid calibrate six-position --from-csv FILE.csv -o UNIT.cal\n"
+            "       smamid calibrate multi-position --from-csv FILE.csv -o UNIT.cal\n"
+            "       smamid calibrate thermal A.cal B.cal ... -o UNIT.cal\n\n"
+            "six-position: the guided IEEE 517 test. It names the face to turn up, waits\n"
+            "for Enter and for the unit to be still, records each face (the paper: 15 min;\n"
+            "shorter allowed), rejects a face that moved or is the wrong way up, then\n"
+            "prints bias, scale factor and noise per axis and |g| on every face, and\n"
+            "writes the calibration file (docs/calibration-file.md).\n"
+            "multi-position: the still orientations of a recording, 9-parameter fit.\n"
+            "thermal: calibrations made at different temperatures -> thermal terms.\n\n";
 
-        fprintf(f,
-                "usage: smamid calibrate six-position --port DEV --unit N -o UNIT.cal\n"
-                "              [--seconds S] [--write-unit] [--save-csv FILE.csv]\n"
-                "       smamid calibrate six-position --from-csv FILE.csv -o UNIT.cal\n"
-                "       smamid calibrate multi-position --from-csv FILE.csv -o UNIT.cal\n"
-                "       smamid calibrate thermal A.cal B.cal ... -o UNIT.cal\n\n"
-                "six-position: the guided IEEE 517 test. It names the face to turn up, waits\n"
-                "for Enter and for the unit to be still, records each face (the paper: 15 min;\n"
-                "shorter allowed), rejects a face that moved or is the wrong way up, then\n"
-                "prints bias, scale factor and noise per axis and |g| on every face, and\n"
-                "writes the calibration file (docs/calibration-file.md).\n"
-                "multi-position: the still orientations of a recording, 9-parameter fit.\n"
-                "thermal: calibrations made at different temperatures -> thermal terms.\n\n"
-                "  -o, --output FILE    the calibration file to write\n" TOOL_BUS_HELP
-                "  -u, --unit N         its address\n"
-                "  -s, --seconds S      per face (default 900)\n"
-                "  -w, --write-unit     also store it in the unit (applied and saved)\n"
-                "  -S, --save-csv FILE  keep the faces' samples (for --from-csv)\n"
-                "  -F, --from-csv FILE  the same on a recording (the longest still stretch\n"
-                "                       of each face), without prompts\n"
-                "  -m, --min-still-s S  shortest still stretch of a recording (default 5;\n"
-                "                       multi-position 1)\n" TOOL_STILL_OPTS_HELP
-                "  -t, --temp-c T       the session's temperature when the recording has\n"
-                "                       none (default 20)\n"
-                "  -B, --temp-band-c B  the calibration holds over the test temperature +- B\n"
-                "                       (default 10; the gateway flags readings outside it)\n"
-                "  -R, --temp-range-c LO,HI  the range it holds over, declared instead\n"
-                "  -X, --cross-from FILE  six-position: keep the cross-axis terms of this\n"
-                "                       multi-position calibration of the same unit\n");
-        return f == stdout ? TOOL_OK : TOOL_USAGE;
+        if (strcmp(kind, "--help") == 0 || strcmp(kind, "-h") == 0) {
+            host_usage(stdout, head, opts, NULL);
+            return TOOL_OK;
+        }
+        host_usage(stderr, head, opts, NULL);
+        return TOOL_USAGE;
     }
     argc--;
     argv++;
-    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "o:s:F:wS:m:k:t:B:R:X:h", opts, NULL)) !=
-           -1) {
-        int rc = tool_bus_option(&b, c, optarg);
-
-        if (rc < 0)
-            return TOOL_USAGE;
-        if (rc > 0)
-            continue;
+    while ((c = tool_getopt(&g, opts, &b, argc, argv)) != -1) {
         switch (c) {
         case 'o':
             out = optarg;

@@ -1,7 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* smamid read: a unit's windows live, with their tilts. */
 #define _POSIX_C_SOURCE 200809L
-#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -78,12 +77,16 @@ static void show_window(const struct smamid_reg_window *w, const struct smamid_r
 
 int tool_read(int argc, char **argv)
 {
-    static const struct option opts[] = {TOOL_BUS_LONGOPTS,
-                                         {"cal", required_argument, NULL, 'c'},
-                                         {"count", required_argument, NULL, 'n'},
-                                         {"noise-mg", required_argument, NULL, 'N'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
+    static const struct host_opt opts[] = {TOOL_BUS_OPTS,
+                                           {'c', "cal", "FILE", "apply this calibration file"},
+                                           {'n', "count", "N", "stop after N windows"},
+                                           {'N', "noise-mg", "N",
+                                            "the part's noise per sample, mg (or \"X Y Z\"):\n"
+                                            "with it a mean below a count of noise is\n"
+                                            "de-quantized and its σ holds (docs/calibration.md)"},
+                                           HOST_OPT_HELP,
+                                           HOST_OPT_END};
+    static struct host_getopt g;
     struct tool_bus b;
     struct smamid_reg_identity id;
     struct smamid_cal cal;
@@ -95,13 +98,7 @@ int tool_read(int argc, char **argv)
 
     tool_bus_defaults(&b);
     smamid_cal_identity(&cal);
-    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "c:n:N:h", opts, NULL)) != -1) {
-        int rc = tool_bus_option(&b, c, optarg);
-
-        if (rc < 0)
-            return TOOL_USAGE;
-        if (rc > 0)
-            continue;
+    while ((c = tool_getopt(&g, opts, &b, argc, argv)) != -1) {
         if (c == 'c') {
             if (host_calfile_load(optarg, &cal, err, sizeof(err)) != 0) {
                 fprintf(stderr, "smamid read: %s\n", err);
@@ -119,17 +116,13 @@ int tool_read(int argc, char **argv)
                 return TOOL_USAGE;
             }
         } else if (c == 'h') {
-            printf("usage: smamid read --port DEV --unit N [--cal FILE] [--count N] "
-                   "[--noise-mg N]\n"
-                   "A live view of one unit, refreshed in place on a terminal (one line per\n"
-                   "window otherwise): counts, g, temperature, the tilt by each method with its\n"
-                   "predicted uncertainty, and whether the unit is still.\n\n" TOOL_BUS_HELP
-                   "  -u, --unit N         its address\n"
-                   "  -c, --cal FILE       apply this calibration file\n"
-                   "  -n, --count N        stop after N windows\n"
-                   "  -N, --noise-mg N     the part's noise per sample, mg (or \"X Y Z\"):\n"
-                   "                       with it a mean below a count of noise is\n"
-                   "                       de-quantized and its σ holds (docs/calibration.md)\n");
+            host_usage(stdout,
+                       "usage: smamid read --port DEV --unit N [--cal FILE] [--count N] "
+                       "[--noise-mg N]\n"
+                       "A live view of one unit, refreshed in place on a terminal (one line per\n"
+                       "window otherwise): counts, g, temperature, the tilt by each method with\n"
+                       "its predicted uncertainty, and whether the unit is still.\n\n",
+                       opts, NULL);
             return TOOL_OK;
         } else {
             fprintf(stderr, "smamid read: see smamid read --help\n");

@@ -1,7 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* smamid record: a unit's raw samples into a recording (docs/recording-csv.md). */
 #define _POSIX_C_SOURCE 200809L
-#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,11 +12,12 @@
 
 int tool_record(int argc, char **argv)
 {
-    static const struct option opts[] = {TOOL_BUS_LONGOPTS,
-                                         {"seconds", required_argument, NULL, 's'},
-                                         {"output", required_argument, NULL, 'o'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
+    static const struct host_opt opts[] = {TOOL_BUS_OPTS,
+                                           {'s', "seconds", "S", "how long"},
+                                           {'o', "output", "FILE", "the CSV file"},
+                                           HOST_OPT_HELP,
+                                           HOST_OPT_END};
+    static struct host_getopt g;
     struct tool_bus b;
     struct smamid_reg_identity id;
     struct tool_rec rec;
@@ -30,25 +30,18 @@ int tool_record(int argc, char **argv)
     char err[512], extra[64], cut[128];
 
     tool_bus_defaults(&b);
-    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "s:o:h", opts, NULL)) != -1) {
-        int rc = tool_bus_option(&b, c, optarg);
-
-        if (rc < 0)
-            return TOOL_USAGE;
-        if (rc > 0)
-            continue;
+    while ((c = tool_getopt(&g, opts, &b, argc, argv)) != -1) {
         if (c == 's' && host_parse_double(optarg, 0.1, 7 * 86400, &seconds) == 0) {
             continue;
         } else if (c == 'o') {
             out = optarg;
         } else if (c == 'h') {
-            printf("usage: smamid record --port DEV --unit N --seconds S -o FILE.csv\n"
-                   "Records raw samples (each once, in order, from the unit's ring) to a CSV\n"
-                   "file in the format calibrate --from-csv and analyze read\n"
-                   "(docs/recording-csv.md); a progress bar on a terminal.\n\n" TOOL_BUS_HELP
-                   "  -u, --unit N         its address\n"
-                   "  -s, --seconds S      how long\n"
-                   "  -o, --output FILE    the CSV file\n");
+            host_usage(stdout,
+                       "usage: smamid record --port DEV --unit N --seconds S -o FILE.csv\n"
+                       "Records raw samples (each once, in order, from the unit's ring) to a CSV\n"
+                       "file in the format calibrate --from-csv and analyze read\n"
+                       "(docs/recording-csv.md); a progress bar on a terminal.\n\n",
+                       opts, NULL);
             return TOOL_OK;
         } else {
             fprintf(stderr, "smamid record: see smamid record --help\n");

@@ -1,7 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* smamid scan: which units answer on a line, at which settings. */
 #define _POSIX_C_SOURCE 200809L
-#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -110,42 +109,37 @@ static int scan_once(struct tool_bus *b, int first, int last, int timeout_ms, in
 
 int tool_scan(int argc, char **argv)
 {
-    static const struct option opts[] = {TOOL_BUS_LONGOPTS,
-                                         {"all-bauds", no_argument, NULL, 'a'},
-                                         {"first", required_argument, NULL, 'f'},
-                                         {"last", required_argument, NULL, 'l'},
-                                         {"help", no_argument, NULL, 'h'},
-                                         {NULL, 0, NULL, 0}};
+    static const struct host_opt opts[] = {
+        TOOL_LINE_OPTS,
+        {'T', "timeout-ms", "N",
+         "reply timeout (default: the reply's wire time + 20 ms;\n"
+         "a USB adapter with a 16 ms latency timer wants 50)"},
+        {'a', "all-bauds", NULL, "try 9600, 19200, 38400, 57600 and 115200"},
+        {'f', "first", "N", "the first address to try (default 1)"},
+        {'l', "last", "N", "the last (default 247)"},
+        HOST_OPT_HELP,
+        HOST_OPT_END};
+    static struct host_getopt g;
     static const int bauds[] = {9600, 19200, 38400, 57600, 115200};
     struct tool_bus b;
     long first = 1, last = 247;
-    int c, all = 0, timeout_ms = 0, ex = TOOL_OK, total = 0;
+    int c, all = 0, ex = TOOL_OK, total = 0;
     size_t i;
 
     tool_bus_defaults(&b);
-    while ((c = getopt_long(argc, argv, TOOL_BUS_SHORTOPTS "afl:h", opts, NULL)) != -1) {
-        int rc = tool_bus_option(&b, c, optarg);
-
-        if (rc < 0)
-            return TOOL_USAGE;
-        if (rc > 0) {
-            if (c == 'T')
-                timeout_ms = b.cfg.response_timeout_ms;
-            continue;
-        }
+    while ((c = tool_getopt(&g, opts, &b, argc, argv)) != -1) {
         if (c == 'a') {
             all = 1;
         } else if ((c == 'f' || c == 'l') &&
                    host_parse_long(optarg, 1, 247, c == 'f' ? &first : &last) == 0) {
             continue;
         } else if (c == 'h') {
-            printf("usage: smamid scan --port DEV [--baud N] [--all-bauds] [options]\n"
-                   "Finds the smamid units on the bus: address, serial, firmware, map version,\n"
-                   "sample rate, status. A silent address costs one short timeout.\n\n" TOOL_LINE_HELP
-                   "  -T, --timeout-ms N   reply timeout (default: the reply's wire time + 20 ms;\n"
-                   "                       a USB adapter with a 16 ms latency timer wants 50)\n"
-                   "  -a, --all-bauds      try 9600, 19200, 38400, 57600 and 115200\n"
-                   "      --first N, --last N   the addresses to try (default 1-247)\n");
+            host_usage(stdout,
+                       "usage: smamid scan --port DEV [--baud N] [--all-bauds] [options]\n"
+                       "Finds the smamid units on the bus: address, serial, firmware, map\n"
+                       "version, sample rate, status. A silent address costs one short\n"
+                       "timeout.\n\n",
+                       opts, NULL);
             return TOOL_OK;
         } else {
             fprintf(stderr, "smamid scan: see smamid scan --help\n");
@@ -163,7 +157,8 @@ int tool_scan(int argc, char **argv)
             b.cfg.baud = bauds[i];
         /* a unit answers within its reply's wire time (9 bytes of 11 bits) and a
          * few ms of its own: waiting longer only makes the scan slow */
-        t = timeout_ms > 0 ? timeout_ms : (int)ceil(9 * 11 * 1000.0 / b.cfg.baud) + 20;
+        t = b.timeout_set ? b.cfg.response_timeout_ms
+                          : (int)ceil(9 * 11 * 1000.0 / b.cfg.baud) + 20;
         n = scan_once(&b, (int)first, (int)last, t, &ex);
         if (n < 0)
             return ex;

@@ -209,7 +209,7 @@ static int means_differ(const struct found *f, const double e[3], double n1, con
  * quarter of a window at a time while its last window's mean differs from
  * the rest's by over TRIM_Z σ of the difference. White noise passes but in
  * 1 % of looks, and then loses a quarter of a window; 4 σ left the 60-mg
- * part's changes within 2σ 9 times in 10, 3 σ 95 % (tests/test_real_sensors.py,
+ * part's changes within 2σ 9 times in 10, 3 σ 95 % (tests/e2e/test_real_sensors.py,
  * test_analyze_sigma_covers_every_noise). */
 #define TRIM_Z 3.0
 

@@ -20,7 +20,7 @@ import unittest
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
 TOOL = os.path.join(BUILD, "bin", "smamid")
-SHARED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data")
+SHARED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data")
 XSENS = os.path.join(SHARED, "imu_tk_xsens", "xsens_acc.csv")
 
 # The parts: noise (mg, per axis), rate (Hz), and how their logger writes the

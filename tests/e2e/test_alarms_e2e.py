@@ -18,7 +18,7 @@ import sys
 import time
 import unittest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "e2e"))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from system import System, validate_messages  # noqa: E402
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
@@ -98,7 +98,7 @@ class Creep(unittest.TestCase):
                       "change_x = " + " ".join(f"{t}/{h}" for t, h in self.LEVELS) + "\n"
                       "rate = 0.3/0.1\nrate_window_s = 600\n"
                       "action = " + os.path.join(os.path.dirname(os.path.abspath(__file__)),
-                                                 "e2e", "capture-action") + " {dir}\n")
+                                                 "capture-action") + " {dir}\n")
         try:
             os.mkdir(sysm.path("actions"))
             with open(sysm.path("gateway.ini")) as f:

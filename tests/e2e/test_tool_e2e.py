@@ -17,7 +17,7 @@ import unittest
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
 TOOL = os.path.join(BUILD, "bin", "smamid")
-SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples", "scenarios")
+SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "examples", "scenarios")
 # 460800 baud (an FTDI adapter's rate): at 8 times real time the unit's ring turns
 # every 125 ms, and one 125-register read must fit well within that
 BAUD = "460800"

@@ -201,7 +201,7 @@ static void test_errors(void **state)
  * 100 codes, noise of 0.05 to 10 counts known to the rule: the share of
  * estimates within 2σ (σ as smamid_sigma95_ug_q8 reports it) of the truth.
  * Without the noise the old rule covered 96 to 100 % from 0.05 to 0.4 count
- * (tests/test_stats.c); with it, 95 ± 2 % everywhere. */
+ * (tests/unit/test_stats.c); with it, 95 ± 2 % everywhere. */
 static void test_covers_the_truth(void **state)
 {
     static const double noise[] = {0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1, 2, 5, 10};

@@ -13,7 +13,7 @@ endfunction()
 
 run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${PREFIX})
 
-run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${WORK_DIR}/cmake -G ${GENERATOR}
+run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/integration/consumer -B ${WORK_DIR}/cmake -G ${GENERATOR}
     -DCMAKE_PREFIX_PATH=${PREFIX})
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/cmake)
 run(${WORK_DIR}/cmake/consumer)
@@ -29,5 +29,5 @@ if(NOT rc EQUAL 0)
     message(FATAL_ERROR "pkg-config does not know smamid")
 endif()
 separate_arguments(flags UNIX_COMMAND "${flags}")
-run(cc -std=c99 -o ${WORK_DIR}/consumer_pc ${SOURCE_DIR}/tests/consumer/consumer.c ${flags})
+run(cc -std=c99 -o ${WORK_DIR}/consumer_pc ${SOURCE_DIR}/tests/integration/consumer/consumer.c ${flags})
 run(${WORK_DIR}/consumer_pc)

@@ -14,11 +14,11 @@ import sys
 import time
 import unittest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "e2e"))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from system import System, calibration_file, validate_messages  # noqa: E402
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
-SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples", "scenarios")
+SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "examples", "scenarios")
 
 
 def seq_report(tilts):
@@ -270,7 +270,7 @@ class FullDisk(unittest.TestCase):
     results and alarm events are still delivered and the action runs."""
 
     def test_full_disk_keeps_alarms_and_results_flowing(self):
-        action = os.path.join(os.path.dirname(os.path.abspath(__file__)), "e2e", "capture-action")
+        action = os.path.join(os.path.dirname(os.path.abspath(__file__)), "capture-action")
         scenario = "".join(f"\n[unit {a}]\nnoise_mg = 1\n" for a in (1, 2, 3)) + \
             "\n[unit 4]\nnoise_mg = 1\nfault = dead 40 -\n"
         units = [(n, a, ["raw = yes"]) for n, a in (("A", 1), ("B", 2), ("C", 3), ("D", 4))]

@@ -17,7 +17,7 @@ import sys
 
 import jsonschema
 
-DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "schemas")
+DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs", "schemas")
 URN = "urn:smamid:schema:v1:"
 
 
@@ -90,7 +90,7 @@ def main():
             continue
         if want != s:
             print(f"{name}.schema.json: its embedded copies of {needs(name, owns)} differ from "
-                  f"the files (tests/test_schemas.py --write)")
+                  f"the files (tests/unit/test_schemas.py --write)")
             bad = 1
             continue
         jsonschema.Draft202012Validator.check_schema(s)

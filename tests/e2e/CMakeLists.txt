@@ -1,0 +1,34 @@
+# The gateway end to end: Mosquitto, socat, the simulated units, the gateway and
+# mosquitto_sub, orchestrated by Python (Debian's /usr/bin/python3, stdlib only).
+if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
+    foreach(case BadConfigs Operation Idle Baseline Polling Raw Links Paper Durability Faults
+                 Implausible Hostile FullDisk Restarts)
+        add_test(NAME gateway_${case}
+            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_gateway_e2e.py
+                    ${PROJECT_BINARY_DIR} ${case})
+        set_tests_properties(gateway_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
+    endforeach()
+    # FullDisk mounts a tmpfs: where that is not allowed it says so and is
+    # reported skipped, not passed
+    set_tests_properties(gateway_FullDisk PROPERTIES SKIP_RETURN_CODE 77)
+    foreach(case Scan Scan19200 DeadUnit MapVersion SixPosition MultiPosition Thermal Analyze
+                 Consumer)
+        add_test(NAME tool_${case}
+            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_tool_e2e.py
+                    ${PROJECT_BINARY_DIR} ${case})
+        set_tests_properties(tool_${case} PROPERTIES LABELS "e2e" TIMEOUT 300)
+    endforeach()
+    # real sensors' data: the shared Xsens recording and synthetic real-part noise
+    foreach(case Xsens Synthetic)
+        add_test(NAME real_${case}
+            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_real_sensors.py
+                    ${PROJECT_BINARY_DIR} ${case})
+        set_tests_properties(real_${case} PROPERTIES LABELS "e2e" TIMEOUT 300)
+    endforeach()
+    foreach(case Creep Forecast Outage Quality)
+        add_test(NAME alarms_${case}
+            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_alarms_e2e.py
+                    ${PROJECT_BINARY_DIR} ${case})
+        set_tests_properties(alarms_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
+    endforeach()
+endif()

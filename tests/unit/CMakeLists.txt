@@ -1,0 +1,103 @@
+function(smamid_test name)
+    add_executable(test_${name} test_${name}.c)
+    target_link_libraries(test_${name} PRIVATE smamid::smamid PkgConfig::CMOCKA m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    # Tests call internal helpers' effects only through the public API, but
+    # they may use long double references and assert-free release builds.
+    target_compile_definitions(test_${name} PRIVATE
+        SMAMID_SHARED_DATA_DIR="${SMAMID_SHARED_DATA_DIR}")
+    add_test(NAME ${name} COMMAND test_${name})
+    set_tests_properties(${name} PROPERTIES LABELS "unit" TIMEOUT 300)
+endfunction()
+
+foreach(t alarm angle calib convert crc error quant regmap static stats tilt)
+    smamid_test(${t})
+endforeach()
+if(SMAMID_HOST_FIT)
+    smamid_test(multipos)
+endif()
+
+# The build-time limits (smamid/version.h) can be set by a firmware build that
+# compiles the sources itself: the alarm tests again, against the library's
+# own sources built with 6 levels and 8192-point series.
+file(GLOB SMAMID_LIB_SOURCES ${PROJECT_SOURCE_DIR}/libsmamid/*.c)
+list(FILTER SMAMID_LIB_SOURCES EXCLUDE REGEX "multipos\\.c$")
+add_executable(test_alarm_limits test_alarm.c ${SMAMID_LIB_SOURCES})
+target_include_directories(test_alarm_limits PRIVATE ${PROJECT_SOURCE_DIR}/include
+                           ${PROJECT_BINARY_DIR}/include)
+target_compile_definitions(test_alarm_limits PRIVATE SMAMID_ALARM_MAX_LEVELS=6
+                           SMAMID_SERIES_MAX_POINTS=8192u)
+target_link_libraries(test_alarm_limits PRIVATE PkgConfig::CMOCKA m
+                      $<BUILD_INTERFACE:smamid_warnings>)
+add_test(NAME alarm_limits COMMAND test_alarm_limits)
+set_tests_properties(alarm_limits PROPERTIES LABELS "unit" TIMEOUT 300)
+
+# The library's tables of the normal tail, the rounding bias and the 95 %
+# factor are what their long-double source prints (scripts/gen-quant-tables,
+# built with the build machine's compiler: it runs here, also in a cross build).
+add_test(NAME quant_tables COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/gen-quant-tables --check cc)
+set_tests_properties(quant_tables PROPERTIES LABELS "unit" TIMEOUT 120)
+
+# Each JSON schema loads alone (a consumer's validator takes one file per
+# topic): the copies each embeds of the others are exactly those files.
+add_test(NAME schemas_bundled COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_schemas.py)
+set_tests_properties(schemas_bundled PROPERTIES LABELS "unit" TIMEOUT 60)
+
+# The layout's arrows (README, Layout): programs -> host/ -> the library, no
+# header of another program's folder, no circle between a folder's modules.
+add_test(NAME layout_include_graph
+    COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/include-graph ${PROJECT_BINARY_DIR})
+set_tests_properties(layout_include_graph PROPERTIES LABELS "unit" TIMEOUT 60)
+
+if(TARGET smamid_unit_firmware)
+# the unit firmware alone, as a vendor runs it
+add_executable(test_unit_firmware test_unit_firmware.c)
+target_link_libraries(test_unit_firmware PRIVATE smamid_unit_firmware PkgConfig::CMOCKA
+                      $<BUILD_INTERFACE:smamid_warnings>)
+add_test(NAME unit_firmware COMMAND test_unit_firmware)
+set_tests_properties(unit_firmware PROPERTIES LABELS "unit" TIMEOUT 60)
+endif()
+
+if(SMAMID_BUILD_GATEWAY)
+    add_executable(test_gw_store test_gw_store.c)
+    target_link_libraries(test_gw_store PRIVATE smamid_gw PkgConfig::CMOCKA)
+    add_test(NAME gw_store COMMAND test_gw_store)
+    set_tests_properties(gw_store PROPERTIES LABELS "unit" TIMEOUT 120)
+    add_executable(test_gw_pipeline test_gw_pipeline.c)
+    target_link_libraries(test_gw_pipeline PRIVATE smamid_gw PkgConfig::CMOCKA m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME gw_pipeline COMMAND test_gw_pipeline)
+    set_tests_properties(gw_pipeline PROPERTIES LABELS "unit" TIMEOUT 120)
+endif()
+
+
+if(SMAMID_BUILD_GATEWAY)
+    # the service's sandbox: systemd-analyze's exposure at "OK" or better (under 5.0;
+    # the threshold is in tenths); the unit is analysed offline, no systemd needed
+    add_test(NAME systemd_unit
+        COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
+                ${PROJECT_SOURCE_DIR}/gateway/smamid-gateway.service)
+    set_tests_properties(systemd_unit PROPERTIES LABELS "unit" TIMEOUT 60)
+    # 32-bit ARM (armhf): the gateway's own compile definitions give it a 64-bit
+    # time_t and off_t (host_log.c does not build otherwise); compiled with the
+    # cross compiler, as a Raspberry Pi build would be
+    find_program(SMAMID_ARMHF_CC arm-linux-gnueabihf-gcc REQUIRED)
+    add_test(NAME armhf_64bit_time
+        COMMAND sh -c "$0 -std=c99 -Wall -Wextra -Werror -D$<JOIN:$<TARGET_PROPERTY:smamid_host,INTERFACE_COMPILE_DEFINITIONS>, -D> -I$1/host -I$1/include -c $1/host/host_log.c -o armhf-host_log.o"
+                ${SMAMID_ARMHF_CC} ${PROJECT_SOURCE_DIR})
+    set_tests_properties(armhf_64bit_time PROPERTIES LABELS "unit" TIMEOUT 60)
+    # the man pages render without a single groff warning
+    add_test(NAME man_pages
+        COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$0\" \"$1\" 2>&1); echo \"$out\"; test -z \"$out\""
+                ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8)
+    set_tests_properties(man_pages PROPERTIES LABELS "unit" TIMEOUT 60)
+endif()
+
+# what every Linux program shares (host/)
+if(TARGET smamid_host)
+    add_executable(test_host_opt test_host_opt.c)
+    target_link_libraries(test_host_opt PRIVATE smamid_host PkgConfig::CMOCKA
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME host_opt COMMAND test_host_opt)
+    set_tests_properties(host_opt PROPERTIES LABELS "unit" TIMEOUT 60)
+endif()
