@@ -19,6 +19,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "m0plus/kernels.h"
 #include "smamid/smamid.h"
 
 #define KERNEL_CALLS 1000
@@ -53,15 +54,7 @@ static void setup(void)
     smamid_conv_init(&conv[0], 1024);
     smamid_conv_init(&conv[1], 1010);
     smamid_conv_init(&conv[2], 1040);
-    smamid_cal_identity(&cal);
-    for (i = 0; i < 3; i++) {
-        cal.axis[i].bias_ug = 1000 * (i + 1);
-        cal.axis[i].scale_ppb = 1000000;
-    }
-    cal.cross_q30[0][1] = -3607000;
-    cal.cross_q30[0][2] = 9563000;
-    cal.cross_q30[1][2] = -22907000;
-    cal.flags = SMAMID_CAL_HAS_CROSS;
+    bench_calibration(&cal);
     smamid_cal_prepare(&cal, 20000, &prep);
     for (i = 0; i < 3; i++) {
         bias_d[i] = prep.bias_ug[i];

@@ -1,0 +1,219 @@
+/* SPDX-License-Identifier: MIT */
+/* Inputs as bench/smamid_bench.c makes them: 12-bit counts from one LCG,
+ * three sensitivities, a calibration with cross-axis terms. The float twin of
+ * each kernel is the same work as a firmware without libsmamid would write
+ * it (float, newlib's libm); on the M0+ it runs on libgcc's soft float. */
+#include "kernels.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "smamid/smamid.h"
+
+#define UGON_PER_RAD_F 63661977.236758f /* 2e8/π */
+
+static int32_t counts_in[M0_CALLS][3];
+static int32_t ug_in[M0_CALLS][3];
+static struct smamid_conv conv[3];
+static struct smamid_cal_prep prep;
+static const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
+static float gain_f[3], cal_f[3][3], bias_f[3];
+
+void bench_calibration(struct smamid_cal *cal)
+{
+    int i;
+
+    smamid_cal_identity(cal);
+    for (i = 0; i < 3; i++) {
+        cal->axis[i].bias_ug = 1000 * (i + 1);
+        cal->axis[i].scale_ppb = 1000000;
+    }
+    cal->cross_q30[0][1] = -3607000;
+    cal->cross_q30[0][2] = 9563000;
+    cal->cross_q30[1][2] = -22907000;
+    cal->flags = SMAMID_CAL_HAS_CROSS;
+}
+
+void m0_setup(void)
+{
+    static const uint16_t sens[3] = {1024, 1010, 1040};
+    struct smamid_cal cal;
+    uint32_t s = 1;
+    int i, j;
+
+    for (i = 0; i < 3; i++) {
+        smamid_conv_init(&conv[i], sens[i]);
+        gain_f[i] = 1e6f / (float)sens[i];
+    }
+    bench_calibration(&cal);
+    smamid_cal_prepare(&cal, 20000, &prep);
+    for (i = 0; i < 3; i++) {
+        bias_f[i] = (float)prep.bias_ug[i];
+        for (j = 0; j < 3; j++)
+            cal_f[i][j] = (float)prep.gain_q30[i][j] / 1073741824.0f;
+    }
+    for (i = 0; i < M0_CALLS; i++) {
+        for (j = 0; j < 3; j++) {
+            s = s * 1664525u + 1013904223u;
+            counts_in[i][j] = (int32_t)(s >> 20) - 2048;
+        }
+        smamid_counts3_to_ug(conv, counts_in[i], ug_in[i]);
+    }
+}
+
+static int32_t ugon_of(float rad)
+{
+    return (int32_t)lroundf(rad * UGON_PER_RAD_F);
+}
+
+static int32_t convert3_smamid(int32_t i)
+{
+    int32_t out[3];
+
+    smamid_counts3_to_ug(conv, counts_in[i], out);
+    return out[0] + out[1] + out[2];
+}
+
+static int32_t convert3_float(int32_t i)
+{
+    int32_t sum = 0, j;
+
+    for (j = 0; j < 3; j++)
+        sum += (int32_t)lroundf((float)counts_in[i][j] * gain_f[j]);
+    return sum;
+}
+
+static int32_t calapply_smamid(int32_t i)
+{
+    int32_t out[3];
+
+    smamid_cal_apply(&prep, ug_in[i], out);
+    return out[0] + out[1] + out[2];
+}
+
+static void calapply_f(const float u[3], float a[3])
+{
+    int r;
+
+    for (r = 0; r < 3; r++)
+        a[r] = cal_f[r][0] * (u[0] - bias_f[0]) + cal_f[r][1] * (u[1] - bias_f[1]) +
+               cal_f[r][2] * (u[2] - bias_f[2]);
+}
+
+static int32_t calapply_float(int32_t i)
+{
+    float u[3] = {(float)ug_in[i][0], (float)ug_in[i][1], (float)ug_in[i][2]}, a[3];
+
+    calapply_f(u, a);
+    return (int32_t)lroundf(a[0] + a[1] + a[2]);
+}
+
+static int32_t atan2_smamid(int32_t i)
+{
+    int32_t a = 0;
+
+    smamid_atan2_ugon(ug_in[i][0], ug_in[i][2], &a);
+    return a;
+}
+
+static int32_t atan2_float(int32_t i)
+{
+    return ugon_of(atan2f((float)ug_in[i][0], (float)ug_in[i][2]));
+}
+
+/* asin and acos take x / 2.048 g, so the ratio stays within ±1 */
+static int32_t asin_smamid(int32_t i)
+{
+    int32_t a = 0;
+
+    smamid_asin_ugon(ug_in[i][0], 2048000, &a);
+    return a;
+}
+
+static int32_t asin_float(int32_t i)
+{
+    return ugon_of(asinf((float)ug_in[i][0] / 2048000.0f));
+}
+
+static int32_t acos_smamid(int32_t i)
+{
+    int32_t a = 0;
+
+    smamid_acos_ugon(ug_in[i][0], 2048000, &a);
+    return a;
+}
+
+static int32_t acos_float(int32_t i)
+{
+    return ugon_of(acosf((float)ug_in[i][0] / 2048000.0f));
+}
+
+/* One sample as a firmware takes it: three counts → µg → calibrated → one
+ * tilt, the angle only (smamid_tilt_angle: no uncertainty). */
+static int32_t sample(int32_t i, enum smamid_tilt_method method)
+{
+    int32_t ug[3], cal[3], a = 0;
+
+    smamid_counts3_to_ug(conv, counts_in[i], ug);
+    smamid_cal_apply(&prep, ug, cal);
+    smamid_tilt_angle(&mount, method, cal, &a);
+    return a;
+}
+
+static void sample_f(int32_t i, float a[3])
+{
+    float u[3];
+    int j;
+
+    for (j = 0; j < 3; j++)
+        u[j] = (float)counts_in[i][j] * gain_f[j];
+    calapply_f(u, a);
+}
+
+static int32_t sample_triaxial_smamid(int32_t i)
+{
+    return sample(i, SMAMID_TILT_PITCH);
+}
+
+static int32_t sample_triaxial_float(int32_t i)
+{
+    float a[3];
+
+    sample_f(i, a);
+    return ugon_of(atan2f(a[0], sqrtf(a[1] * a[1] + a[2] * a[2])));
+}
+
+static int32_t sample_biaxial_smamid(int32_t i)
+{
+    return sample(i, SMAMID_TILT_BI_H1);
+}
+
+static int32_t sample_biaxial_float(int32_t i)
+{
+    float a[3];
+
+    sample_f(i, a);
+    return ugon_of(atan2f(a[0], a[2]));
+}
+
+#define K(name, exact)                                                                             \
+    {                                                                                              \
+#name, name, exact                                                                         \
+    }
+const struct m0_kernel m0_kernels[] = {
+    K(convert3_smamid, 1),
+    K(convert3_float, 0),
+    K(calapply_smamid, 1),
+    K(calapply_float, 0),
+    K(atan2_smamid, 1),
+    K(atan2_float, 0),
+    K(asin_smamid, 1),
+    K(asin_float, 0),
+    K(acos_smamid, 1),
+    K(acos_float, 0),
+    K(sample_triaxial_smamid, 1),
+    K(sample_triaxial_float, 0),
+    K(sample_biaxial_smamid, 1),
+    K(sample_biaxial_float, 0),
+};
+const int m0_nkernels = (int)(sizeof(m0_kernels) / sizeof(m0_kernels[0]));

@@ -1,0 +1,32 @@
+/* SPDX-License-Identifier: MIT */
+/* The kernels counted on the Cortex-M0+ (scripts/bench): each does one call's
+ * work on input i of M0_CALLS, with libsmamid or with float and newlib's libm,
+ * and returns an integer of its result. The same source is built into the
+ * M0+ firmware and into the host counter, which checks that the M0+ gives the
+ * host's result for every smamid kernel. */
+#ifndef M0_KERNELS_H
+#define M0_KERNELS_H
+
+#include <stdint.h>
+
+#include "smamid/calib.h"
+
+#define M0_CALLS 200
+
+struct m0_kernel {
+    const char *name; /* "atan2_smamid", "atan2_float", ... */
+    int32_t (*fn)(int32_t i);
+    int exact; /* libsmamid: the M0+ must give the host's result */
+};
+
+/* The calibration every benchmark applies (bench/ and bench/m0plus/): bias,
+ * unit scale and cross-axis terms like a real part's. */
+void bench_calibration(struct smamid_cal *cal);
+
+/* The inputs, the calibration and the alarm history: once, before any kernel. */
+void m0_setup(void);
+
+extern const struct m0_kernel m0_kernels[];
+extern const int m0_nkernels;
+
+#endif
