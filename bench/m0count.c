@@ -150,7 +150,8 @@ int main(int argc, char **argv)
         uint32_t fn = word(uc, table + 12u * (uint32_t)k + 4u);
         uint64_t lo = UINT64_MAX, hi = 0, sum = 0;
 
-        for (i = 0; i < M0_CALLS; i++) {
+        /* a check-only kernel runs on a few inputs: what each covers is large */
+        for (i = 0; i < (kh->exact == 2 ? 4 : M0_CALLS); i++) {
             executed = 0;
             if (call(uc, fn, (uint32_t)i, sp, &r) != 0)
                 return 1;
@@ -166,6 +167,8 @@ int main(int argc, char **argv)
             }
         }
         mean_of[k] = (double)sum / M0_CALLS;
+        if (kh->exact == 2)
+            continue;
         printf("m0plus_%s_instructions: %llu %.0f %llu (min mean max)\n", kh->name,
                (unsigned long long)lo, mean_of[k], (unsigned long long)hi);
     }

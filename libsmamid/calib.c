@@ -138,7 +138,7 @@ static int32_t round_q30(int64_t v)
 int smamid_cal_apply(const struct smamid_cal_prep *prep, const int32_t raw_ug[3],
                      int32_t ret_ug[3])
 {
-    int64_t d[3];
+    int32_t d[3];
     int32_t out[3];
     int i;
 
@@ -148,17 +148,16 @@ int smamid_cal_apply(const struct smamid_cal_prep *prep, const int32_t raw_ug[3]
         int64_t v = (int64_t)raw_ug[i] - prep->bias_ug[i];
         const int64_t lim = INT64_C(1) << 30;
 
-        d[i] = v > lim ? lim : (v < -lim ? -lim : v);
+        d[i] = (int32_t)(v > lim ? lim : (v < -lim ? -lim : v));
     }
     for (i = 0; i < 3; i++) {
-        int64_t acc = 0;
-        int j;
+        const int32_t *g = prep->gain_q30[i];
 
         /* without cross-axis terms only the diagonal is multiplied */
-        for (j = 0; j < 3; j++)
-            if (j == i || !(prep->flags & SMAMID_CAL_PREP_DIAGONAL))
-                acc += d[j] * prep->gain_q30[i][j];
-        out[i] = round_q30(acc);
+        out[i] = round_q30(prep->flags & SMAMID_CAL_PREP_DIAGONAL
+                               ? smamid__smul32(d[i], g[i])
+                               : smamid__smul32(d[0], g[0]) + smamid__smul32(d[1], g[1]) +
+                                     smamid__smul32(d[2], g[2]));
     }
     for (i = 0; i < 3; i++)
         ret_ug[i] = out[i];

@@ -68,9 +68,18 @@ int smamid_conv_init(struct smamid_conv *ret_conv, uint32_t sens_lsb_per_g)
 
 static int32_t counts_to_ug(const struct smamid_conv *conv, int32_t counts)
 {
-    /* |counts| ≤ 2^15 and gain < 10^4 · 2^32, so the product is < 2^61. */
-    uint64_t mag = counts < 0 ? (uint64_t)(-(int64_t)counts) : (uint64_t)counts;
-    uint64_t ug = (mag * conv->gain_ug_q32 + ((uint64_t)1 << 31)) >> 32;
+    /* round(|counts| · gain / 2^32) with |counts| ≤ 2^15 and gain < 10^4 · 2^32,
+     * exactly; on an ARMv6-M part in 16 × 16-bit products, without the 64-bit
+     * multiply that is a libgcc call there (the same bits: bench/m0count.c) */
+    uint32_t m = counts < 0 ? 0u - (uint32_t)counts : (uint32_t)counts;
+#if !defined(__ARM_ARCH_6M__)
+    uint32_t ug = (uint32_t)((m * conv->gain_ug_q32 + (UINT64_C(1) << 31)) >> 32);
+#else
+    uint32_t lo = (uint32_t)conv->gain_ug_q32, hi = (uint32_t)(conv->gain_ug_q32 >> 32);
+    uint32_t p0 = m * (lo & 0xFFFFu), p1 = m * (lo >> 16); /* each < 2^31 */
+    uint32_t low = (p1 << 16) + p0, half = low + UINT32_C(0x80000000);
+    uint32_t ug = m * hi + (p1 >> 16) + (low < p0) + (half < low);
+#endif
 
     return counts < 0 ? -(int32_t)ug : (int32_t)ug;
 }

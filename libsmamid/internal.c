@@ -88,15 +88,72 @@ uint64_t smamid__isqrt64(uint64_t v)
     return res;
 }
 
-unsigned smamid__bitlen64(uint64_t v)
+uint64_t smamid__umul32(uint32_t a, uint32_t b)
+{
+#if !defined(__ARM_ARCH_6M__)
+    /* a part with a 32 × 32 → 64 multiply: the same exact product in one */
+    return (uint64_t)a * b;
+#else
+    uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
+    uint32_t lo = al * bl, lh = al * bh, hl = ah * bl, hi = ah * bh;
+    uint32_t mid = lh + hl, t;
+
+    hi += (uint32_t)(mid < lh) << 16; /* the middle sum's carry */
+    hi += mid >> 16;
+    t = lo + (mid << 16);
+    hi += t < lo;
+    return (uint64_t)hi << 32 | t;
+#endif
+}
+
+int64_t smamid__smul32(int32_t a, int32_t b)
+{
+#if !defined(__ARM_ARCH_6M__)
+    return (int64_t)a * b;
+#else
+    uint32_t ma = a < 0 ? 0u - (uint32_t)a : (uint32_t)a;
+    uint32_t mb = b < 0 ? 0u - (uint32_t)b : (uint32_t)b;
+    uint64_t p = smamid__umul32(ma, mb); /* ≤ 2^62 */
+
+    return (a < 0) != (b < 0) ? -(int64_t)p : (int64_t)p;
+#endif
+}
+
+/* Halving the range five times: a handful of instructions on a part without
+ * a count-leading-zeros one (Cortex-M0+), where a bit-by-bit loop on 64 bits
+ * cost up to 400. */
+unsigned smamid__bitlen32(uint32_t v)
 {
     unsigned n = 0;
 
-    while (v != 0) {
-        v >>= 1;
-        n++;
+    if (v >= UINT32_C(1) << 16) {
+        v >>= 16;
+        n = 16;
     }
-    return n;
+    if (v >= 1u << 8) {
+        v >>= 8;
+        n += 8;
+    }
+    if (v >= 1u << 4) {
+        v >>= 4;
+        n += 4;
+    }
+    if (v >= 1u << 2) {
+        v >>= 2;
+        n += 2;
+    }
+    if (v >= 2u) {
+        v >>= 1;
+        n += 1;
+    }
+    return n + v;
+}
+
+unsigned smamid__bitlen64(uint64_t v)
+{
+    uint32_t hi = (uint32_t)(v >> 32);
+
+    return hi != 0 ? 32u + smamid__bitlen32(hi) : smamid__bitlen32((uint32_t)v);
 }
 
 uint64_t smamid__udiv64(uint64_t n, uint64_t d)

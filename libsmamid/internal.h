@@ -26,6 +26,13 @@ int smamid__u128_cmp(struct smamid_u128 a, struct smamid_u128 b);
 /* Quotient of a / d (d != 0); *rem gets the remainder when rem != NULL. */
 struct smamid_u128 smamid__u128_div64(struct smamid_u128 a, uint64_t d, uint64_t *rem);
 uint64_t smamid__isqrt64(uint64_t v);
+/* a·b exactly; on an ARMv6-M part (Cortex-M0/M0+, no 32 × 32 → 64
+ * instruction, where a 64-bit multiply is a slow libgcc call) from four
+ * 16 × 16-bit products. Exact either way: the same bits on every target
+ * (bench/m0count.c checks the M0+ against the host). */
+uint64_t smamid__umul32(uint32_t a, uint32_t b);
+int64_t smamid__smul32(int32_t a, int32_t b);
+unsigned smamid__bitlen32(uint32_t v);
 unsigned smamid__bitlen64(uint64_t v);
 /* Round-half-away-from-zero division of a signed value by d > 0. */
 int64_t smamid__div_round(int64_t n, int64_t d);

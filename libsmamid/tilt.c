@@ -75,12 +75,13 @@ static void to_frame(const struct smamid_mount *mount, const int32_t ug[3], stru
     static const uint8_t next[3] = {1, 2, 0}, after[3] = {2, 0, 1};
     unsigned va = mount->vertical_axis;
     unsigned a1 = next[va], a2 = after[va];
-    int64_t s = mount->vertical_sign;
+    int flip = mount->vertical_sign < 0;
 
-    /* A 180° turn about h1 flips v and h2 together, keeping the frame right-handed. */
+    /* A 180° turn about h1 flips v and h2 together, keeping the frame right-handed
+     * (a negation, not a 64-bit multiply by ±1: that is a libgcc call on an M0+). */
     f->h1 = ug[a1];
-    f->h2 = s * ug[a2];
-    f->v = s * ug[va];
+    f->h2 = flip ? -(int64_t)ug[a2] : ug[a2];
+    f->v = flip ? -(int64_t)ug[va] : ug[va];
 }
 
 static int32_t atan2_64(int64_t y, int64_t x)
@@ -95,7 +96,9 @@ static int32_t atan2_64(int64_t y, int64_t x)
 static uint64_t sumsq2(int64_t a, int64_t b)
 {
     /* |a|, |b| ≤ 2^31 so the sum ≤ 2^63 */
-    return mag(a) * mag(a) + mag(b) * mag(b);
+    uint32_t ma = (uint32_t)mag(a), mb = (uint32_t)mag(b);
+
+    return smamid__umul32(ma, ma) + smamid__umul32(mb, mb);
 }
 
 /* σ of asin(a/g) or acos(a/g): σa / √(g² − a²). */
@@ -176,7 +179,7 @@ static int angle_frame(const struct frame *f, enum smamid_tilt_method method, in
         n = method == SMAMID_TILT_UNI_H1 ? f->h1 : (method == SMAMID_TILT_UNI_H2 ? f->h2 : f->v);
         if (mag(n) > g)
             return SMAMID_EDOMAIN;
-        u = (g - mag(n)) * (g + mag(n));
+        u = smamid__umul32((uint32_t)(g - mag(n)), (uint32_t)(g + mag(n)));
         root_over_n = method == SMAMID_TILT_UNI_V;
         break;
     case SMAMID_TILT_BI_H1:

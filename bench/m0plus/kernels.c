@@ -196,10 +196,71 @@ static int32_t sample_biaxial_float(int32_t i)
     return ugon_of(atan2f(a[0], a[2]));
 }
 
-#define K(name, exact)                                                                             \
-    {                                                                                              \
-#name, name, exact                                                                         \
+/* Not a figure: the bits of many results, hashed (FNV-1a), so that the M0+
+ * is checked against the host on far more than the kernels' 200 inputs:
+ * every count of a 12-bit part at three sensitivities, atan2 over a grid
+ * of every quadrant and 18 magnitudes each way, asin and acos across ±1,
+ * and a sample's every tilt method. i picks the part. */
+static uint32_t fnv(uint32_t h, int32_t v)
+{
+    int k;
+
+    for (k = 0; k < 4; k++)
+        h = (h ^ (((uint32_t)v >> (8 * k)) & 0xFFu)) * 16777619u;
+    return h;
+}
+
+static int32_t golden_smamid(int32_t i)
+{
+    uint32_t h = 2166136261u;
+    int32_t a = 0, c, k;
+
+    switch (i) {
+    case 0: /* convert */
+        for (k = 0; k < 3; k++)
+            for (c = -2048; c <= 2047; c++) {
+                smamid_counts_to_ug(&conv[k], c, &a);
+                h = fnv(h, a);
+            }
+        break;
+    case 1: /* atan2: y, x from 1 to 1.8e9 in 18 steps of about ×3.5 */
+        for (k = 0; k < 18 * 18 * 4; k++) {
+            int32_t m = k % 18, n = (k / 18) % 18, y = 1, x = 1, j;
+
+            for (j = 0; j < m; j++)
+                y = y / 2 * 7 + 3;
+            for (j = 0; j < n; j++)
+                x = x / 2 * 7 + 5;
+            smamid_atan2_ugon(k & 1 ? -y : y, k & 2 ? -x : x, &a);
+            h = fnv(h, a);
+        }
+        break;
+    case 2: /* asin and acos across ±1, 2001 steps */
+        for (c = -1000; c <= 1000; c++) {
+            smamid_asin_ugon(c * 997 + (c & 7), 997003, &a);
+            h = fnv(h, a);
+            smamid_acos_ugon(c * 997 + (c & 7), 997003, &a);
+            h = fnv(h, a);
+        }
+        break;
+    default: /* a sample's every tilt method, on every input */
+        for (c = 0; c < M0_CALLS; c++)
+            for (k = 0; k < SMAMID_TILT_METHOD_COUNT; k++) {
+                int32_t cal[3];
+
+                smamid_cal_apply(&prep, ug_in[c], cal);
+                if (smamid_tilt_angle(&mount, (enum smamid_tilt_method)k, cal, &a) != SMAMID_OK)
+                    a = -1;
+                h = fnv(h, a);
+            }
+        break;
     }
+    return (int32_t)(h >> 1);
+}
+
+/* clang-format off */
+#define K(name, exact) {#name, name, exact}
+/* clang-format on */
 const struct m0_kernel m0_kernels[] = {
     K(convert3_smamid, 1),
     K(convert3_float, 0),
@@ -215,5 +276,6 @@ const struct m0_kernel m0_kernels[] = {
     K(sample_triaxial_float, 0),
     K(sample_biaxial_smamid, 1),
     K(sample_biaxial_float, 0),
+    K(golden_smamid, 2),
 };
 const int m0_nkernels = (int)(sizeof(m0_kernels) / sizeof(m0_kernels[0]));

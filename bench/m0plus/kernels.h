@@ -16,7 +16,7 @@
 struct m0_kernel {
     const char *name; /* "atan2_smamid", "atan2_float", ... */
     int32_t (*fn)(int32_t i);
-    int exact; /* libsmamid: the M0+ must give the host's result */
+    int exact; /* 1: the M0+ must give the host's result; 2: that only, no figure */
 };
 
 /* The calibration every benchmark applies (bench/ and bench/m0plus/): bias,

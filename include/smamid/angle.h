@@ -8,11 +8,13 @@
  * turns and one µgon (1.57e-8 rad) is 30 times finer than the 0.06 gon one
  * LSb resolves near level, and 1/25 000 of the paper's best mean deviation.
  *
- * Accuracy: within 2 µgon of the exact value for every input (the tests
+ * Accuracy: within 1 µgon of the exact value for every input (the tests
  * check it against long double, exhaustively over all pairs of 12-bit counts
- * for atan2 and over ±1 g at 1 µg for asin/acos), exact at 0, ±50 (atan2),
- * ±100 and 200 gon, and monotonic. The method is 32 steps of CORDIC
- * vectoring on 64-bit integers, after folding the input into the first octant.
+ * for atan2 and over ±1 g at 1 µg for asin/acos: 0.56 at most), exact at 0,
+ * ±50 (atan2), ±100 and 200 gon, and monotonic. The method, after folding the
+ * input into the first octant: the ratio from a Newton reciprocal and atan
+ * from 16 polynomial pieces, in 32-bit fixed point (585 instructions for an
+ * atan2 on a Cortex-M0+; the error budget is in libsmamid/angle.c).
  */
 #ifndef SMAMID_ANGLE_H
 #define SMAMID_ANGLE_H

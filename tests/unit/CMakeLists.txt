@@ -37,6 +37,9 @@ set_tests_properties(alarm_limits PROPERTIES LABELS "unit" TIMEOUT 300)
 # built with the build machine's compiler: it runs here, also in a cross build).
 add_test(NAME quant_tables COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/gen-quant-tables --check cc)
 set_tests_properties(quant_tables PROPERTIES LABELS "unit" TIMEOUT 120)
+# the atan pieces of libsmamid/angle.c, the same way
+add_test(NAME angle_tables COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/gen-angle-tables --check cc)
+set_tests_properties(angle_tables PROPERTIES LABELS "unit" TIMEOUT 120)
 
 # Each JSON schema loads alone (a consumer's validator takes one file per
 # topic): the copies each embeds of the others are exactly those files.

@@ -11,7 +11,8 @@
 
 /* µgon per radian, from long double π */
 #define UGON_PER_RAD (2e8L / 3.141592653589793238462643383279502884L)
-#define MAX_ERR_UGON 2.0L
+/* the rounding to a µgon and under 0.1 µgon of arithmetic (libsmamid/angle.c) */
+#define MAX_ERR_UGON 1.0L
 
 static void test_atan2_every_pair_of_12bit_counts(void **state)
 {
