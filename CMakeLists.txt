@@ -14,6 +14,7 @@ option(SMAMID_HOST_FIT "Build the host-only multi-position fit (needs double)" O
 option(SMAMID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SMAMID_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang)" OFF)
 option(SMAMID_WERROR "Treat warnings as errors" OFF)
+option(SMAMID_BUILD_SHARED "Also build the shared libsmamid.so.1 (a distribution's package)" OFF)
 # Limits that size the library's public structs (written into smamid/version.h)
 set(SMAMID_ALARM_MAX_LEVELS 4 CACHE STRING "Alarm levels per quantity (1..15)")
 set(SMAMID_SERIES_MAX_POINTS 4096 CACHE STRING "Points of the longest alarm series (3..65535)")

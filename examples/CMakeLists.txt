@@ -14,3 +14,4 @@ target_link_libraries(smamid-unit-sim PRIVATE smamid_unit_firmware smamid_host
                       $<BUILD_INTERFACE:smamid_warnings>)
 set_target_properties(smamid-unit-sim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
 install(TARGETS smamid-unit-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-unit-sim.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)

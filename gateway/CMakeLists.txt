@@ -29,3 +29,13 @@ set_target_properties(smamid-gateway PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMI
 install(TARGETS smamid-gateway RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8
         DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)
+# What a site needs besides the program: the service (its sandbox is
+# ctest systemd_unit's), a commented configuration to start from (a
+# conffile in the Debian package), the schemas of what it publishes.
+set(SMAMID_SYSTEMD_UNIT_DIR lib/systemd/system CACHE STRING
+    "Where the systemd unit goes (relative to the prefix, or absolute: /lib/systemd/system)")
+install(FILES smamid-gateway.service DESTINATION ${SMAMID_SYSTEMD_UNIT_DIR})
+install(FILES ${PROJECT_SOURCE_DIR}/examples/gateway.ini
+        DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/smamid)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/schemas/
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/smamid/schemas FILES_MATCHING PATTERN "*.json")

@@ -39,6 +39,36 @@ target_link_libraries(smamid PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
 # the double-precision fit must round the same on every target.
 target_compile_options(smamid PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 
+# The shared library of a distribution's package (libsmamid1): the same
+# sources as a position-independent library with a soname, exporting the
+# public smamid_* names only (libsmamid.map), never the internal smamid__*.
+# Programs and find_package consumers keep the static library.
+# SMAMID_SOVERSION is the ABI's: raised when a public struct or function
+# changes incompatibly (the package is then libsmamid<N>).
+set(SMAMID_SOVERSION 1)
+if(SMAMID_BUILD_SHARED)
+    add_library(smamid_shared SHARED $<TARGET_PROPERTY:smamid,SOURCES>)
+    target_include_directories(smamid_shared PRIVATE ${PROJECT_SOURCE_DIR}/include
+                               ${PROJECT_BINARY_DIR}/include)
+    target_compile_definitions(smamid_shared PRIVATE
+                               $<TARGET_PROPERTY:smamid,COMPILE_DEFINITIONS>)
+    target_compile_options(smamid_shared PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
+    set_target_properties(smamid_shared PROPERTIES
+        OUTPUT_NAME smamid
+        C_STANDARD 99
+        C_STANDARD_REQUIRED ON
+        C_EXTENSIONS OFF
+        VERSION ${SMAMID_SOVERSION}.${PROJECT_VERSION_MINOR}.${PROJECT_VERSION_PATCH}
+        SOVERSION ${SMAMID_SOVERSION}
+        LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/libsmamid.map)
+    target_link_options(smamid_shared PRIVATE
+                        -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/libsmamid.map
+                        -Wl,--no-undefined)
+    target_link_libraries(smamid_shared PRIVATE $<BUILD_INTERFACE:smamid_warnings>
+                          $<$<BOOL:${SMAMID_HOST_FIT}>:m>)
+    install(TARGETS smamid_shared LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
+
 # --- install: headers, library, CMake package, pkg-config -------------------
 include(CMakePackageConfigHelpers)
 install(TARGETS smamid EXPORT smamidTargets

@@ -91,8 +91,10 @@ if(SMAMID_BUILD_GATEWAY)
     set_tests_properties(armhf_64bit_time PROPERTIES LABELS "unit" TIMEOUT 60)
     # the man pages render without a single groff warning
     add_test(NAME man_pages
-        COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$0\" \"$1\" 2>&1); echo \"$out\"; test -z \"$out\""
-                ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8)
+        COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$@\" 2>&1); echo \"$out\"; test -z \"$out\"" sh
+                ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8
+                ${PROJECT_SOURCE_DIR}/docs/man/smamid-watch.1
+                ${PROJECT_SOURCE_DIR}/docs/man/smamid-unit-sim.1)
     set_tests_properties(man_pages PROPERTIES LABELS "unit" TIMEOUT 60)
 endif()
 

@@ -9,3 +9,4 @@ target_link_libraries(smamid-watch PRIVATE smamid_host eclipse-paho-mqtt-c::paho
     $<BUILD_INTERFACE:smamid_warnings>)
 
 install(TARGETS smamid-watch RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-watch.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
