@@ -10,6 +10,10 @@
 #include "smamid/calib.h"
 #include "smamid/error.h"
 #include "smamid/multipos.h"
+
+/* the fit on IMU-TK's Xsens data on x86-64: see the test */
+#define GOLDEN_MODEL_HASH 0xefe409f0u
+#define GOLDEN_BLOB_CRC   0xd477d777u
 #include "smamid/static.h"
 #include "xsens.h"
 
@@ -203,6 +207,37 @@ static void test_multipos_xsens_reproduces_imu_tk(void **state)
                 worst = fabs(sqrt(norm) - 1e6);
             if (fabs(sqrt(norm_m) - 1e6) > worst_mixed)
                 worst_mixed = fabs(sqrt(norm_m) - 1e6);
+        }
+        /* The same bits on every target: the fit is double, compiled as ISO C99
+         * without fused multiply-adds (libsmamid/CMakeLists.txt), so x86-64,
+         * arm64 and armhf (scripts/check-cross runs this under qemu-user) must
+         * agree to the last bit. GOLDEN_* are this fit's result on x86-64 (gcc 12,
+         * -O2): the FNV-1a hash of the model's and the cost's doubles, and the
+         * CRC-32 of the calibration blob made from them. A change of the fit
+         * changes them: print_message says the new values. */
+        {
+            uint8_t blob[SMAMID_CAL_BLOB_SIZE];
+            const double d[10] = {r.model.mis_yz,   r.model.mis_zy,
+                                  r.model.mis_zx,   r.model.scale[0],
+                                  r.model.scale[1], r.model.scale[2],
+                                  r.model.bias[0],  r.model.bias[1],
+                                  r.model.bias[2],  r.cost};
+            uint32_t crc, h = 2166136261u;
+            int k, b;
+
+            for (k = 0; k < 10; k++) {
+                uint64_t u;
+
+                memcpy(&u, &d[k], sizeof(u));
+                for (b = 0; b < 8; b++)
+                    h = (h ^ (uint32_t)((u >> (8 * b)) & 0xFFu)) * 16777619u;
+            }
+            assert_int_equal(smamid_cal_pack(&cal, blob, sizeof(blob)), 0);
+            crc = (uint32_t)blob[sizeof(blob) - 4] | (uint32_t)blob[sizeof(blob) - 3] << 8 |
+                  (uint32_t)blob[sizeof(blob) - 2] << 16 | (uint32_t)blob[sizeof(blob) - 1] << 24;
+            print_message("fit golden: model hash 0x%08x, calibration blob CRC 0x%08x\n", h, crc);
+            assert_int_equal(h, GOLDEN_MODEL_HASH);
+            assert_int_equal(crc, GOLDEN_BLOB_CRC);
         }
         print_message("worst | |a| - 1 g | of the 38 static means: %.0f ug (mixed sensitivities "
                       "%.0f ug; largest difference of an axis %.1f ug)\n",
