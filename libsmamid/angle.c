@@ -11,16 +11,17 @@
  * Newton reciprocal of d, then atan(t) from 16 degree-4 polynomial pieces.
  *
  * Error budget (µgon, before the final rounding to the µgon; the exhaustive
- * tests of tests/unit/test_angle.c measure the sum, ≤ 0.6 after it):
- *   the inputs cut to 32 significant bits      ≤ 0.015 (2^-32 relative each)
- *   the reciprocal (three Newton steps)        ≤ 0.02  (≤ 6e-10 relative)
- *   t rounded to Q31                           ≤ 0.015
+ * tests of tests/unit/test_angle.c measure the whole, 0.556 after it):
+ *   legs of over 32 bits cut to 32 (a root leg)  ≤ 0.03  (2^-31 relative each)
+ *   the reciprocal (three Newton steps)          ≤ 0.02  (≤ 6e-10 relative)
+ *   t rounded to Q31                             ≤ 0.015
  *   the pieces (Chebyshev-node interpolation,
- *   coefficients rounded to µgon Q6)           ≤ 0.032
- *   Horner's four rounded products             ≤ 0.031 (half a Q6 unit each)
- * in all under 0.1 µgon, so the result is the rounded true angle or its
- * neighbour, and exact where the true angle is a whole µgon plus or minus
- * more than 0.1 (an axis, 50 gon, asin(1/2)).
+ *   coefficients rounded to µgon Q6)             ≤ 0.032
+ *   Horner's four rounded products               ≤ 0.031 (half a Q6 unit each)
+ * and for asin, acos and the tri-axial methods the root (sqrt_norm, 2^-31
+ * relative) ≤ 0.03 more: under 0.16 µgon in all, so the result is the
+ * rounded true angle or its neighbour, and exact where the true angle is a
+ * whole µgon plus or minus more than 0.16 (an axis, 50 gon, asin(1/2)).
  */
 
 /* ⌊(a·b + 2^31) / 2^32⌋, exactly: a·b rounded to its high word, from four
@@ -198,7 +199,7 @@ static uint32_t sqrt_norm(uint64_t v)
     int k;
 
     if (hi == UINT32_C(0x40000000))
-        return UINT32_C(0x80000000); /* v' = 1/4: the seed's interval would end there */
+        return UINT32_C(0x80000000); /* v' = 1/4 (a power of 4): the root is exact */
     y = (uint32_t)rsqrt_seed_q15[(hi >> 27) - 8] << 15;
     for (k = 0; k < 2; k++) {
         /* v'y² in Q28, then (3 − v'y²) in Q28: y' ≤ 2.1, so y² ≤ 4.4 · 2^28 */
