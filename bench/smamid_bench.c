@@ -292,14 +292,7 @@ static void alarm_setup(void)
     struct smamid_alarm_input in;
     int i;
 
-    memset(&alarm_cfg, 0, sizeof(alarm_cfg));
-    alarm_cfg.q[SMAMID_AQ_CHANGE_H1].nlevels = 1;
-    alarm_cfg.q[SMAMID_AQ_CHANGE_H1].flags = SMAMID_ALARM_ABS;
-    alarm_cfg.q[SMAMID_AQ_CHANGE_H1].level[0].raise = 300000;
-    alarm_cfg.q[SMAMID_AQ_CHANGE_H1].level[0].clear = 270000;
-    alarm_cfg.q[SMAMID_AQ_RATE] = alarm_cfg.q[SMAMID_AQ_CHANGE_H1];
-    alarm_cfg.rate_window_ms = (ALARM_POINTS - 1) * ALARM_STEP_MS;
-    alarm_cfg.rate_min_span_ms = alarm_cfg.rate_window_ms / 2;
+    bench_alarm_cfg(&alarm_cfg, ALARM_POINTS, ALARM_STEP_MS);
     smamid_unit_alarms_init(&alarms, &alarm_cfg, alarm_buf, ALARM_POINTS + 1, NULL, 0);
     memset(&in, 0, sizeof(in));
     in.online = in.have_change = 1;
@@ -363,32 +356,13 @@ static NOINLINE void kernel_alarm_double(void)
 
 static NOINLINE void kernel_alarm_float(void)
 {
-    int i, k, head = 0;
+    int i, head = 0;
 
     for (i = 0; i < KERNEL_CALLS; i++) {
-        float mt = 0, mv = 0, sxx = 0, sxy = 0, rss = 0, b;
-
         ring_f[head][0] = (float)(ALARM_POINTS + i) * 10.0f;
         ring_f[head][1] = (float)((ALARM_POINTS + i) * 1389 + counts_in[i][0] % 600);
+        sink_i = bench_refit_f(ring_f, ALARM_POINTS, head);
         head = (head + 1) % ALARM_POINTS;
-        for (k = 0; k < ALARM_POINTS; k++) {
-            mt += ring_f[k][0];
-            mv += ring_f[k][1];
-        }
-        mt /= ALARM_POINTS;
-        mv /= ALARM_POINTS;
-        for (k = 0; k < ALARM_POINTS; k++) {
-            sxx += (ring_f[k][0] - mt) * (ring_f[k][0] - mt);
-            sxy += (ring_f[k][0] - mt) * (ring_f[k][1] - mv);
-        }
-        b = sxy / sxx;
-        for (k = 0; k < ALARM_POINTS; k++) {
-            float r = ring_f[k][1] - mv - b * (ring_f[k][0] - mt);
-
-            rss += r * r;
-        }
-        sink_f = sqrtf(rss / (ALARM_POINTS - 2) / sxx);
-        sink_i = fabsf(b * 3600) >= 300000 || fabsf(ring_f[(head + ALARM_POINTS - 1) % ALARM_POINTS][1]) >= 300000;
     }
 }
 

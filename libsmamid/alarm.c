@@ -133,6 +133,86 @@ int smamid_alarm_update(const struct smamid_alarm_cfg *cfg, struct smamid_alarm 
 
 /* --- time series ------------------------------------------------------------ */
 
+static uint64_t mag64(int64_t v)
+{
+    return v < 0 ? 0u - (uint64_t)v : (uint64_t)v;
+}
+
+/* 128-bit two's complement helpers for the running sums (hi, lo pairs). */
+typedef struct smamid_u128 u128;
+
+static u128 u128_of(const uint64_t v[2])
+{
+    u128 r;
+
+    r.hi = v[0];
+    r.lo = v[1];
+    return r;
+}
+
+static void u128_store(uint64_t v[2], u128 a)
+{
+    v[0] = a.hi;
+    v[1] = a.lo;
+}
+
+static u128 u128_neg(u128 a)
+{
+    u128 z = {0, 0};
+
+    return smamid__u128_sub(z, a);
+}
+
+/* |a|·|b| with the sign of a·b, two's complement */
+static u128 s128_mul64(int64_t a, int64_t b)
+{
+    u128 p = smamid__u128_mul64(mag64(a), mag64(b));
+
+    return (a < 0) != (b < 0) ? u128_neg(p) : p;
+}
+
+/* a · k for k < 2^32, modulo 2^128 (so for two's complement too) */
+static u128 u128_mul_small(u128 a, uint32_t k)
+{
+    u128 r = smamid__u128_mul64(a.lo, k);
+
+    r.hi += a.hi * k;
+    return r;
+}
+
+static int s128_neg(u128 a)
+{
+    return (a.hi >> 63) != 0;
+}
+
+/* One point into (sign > 0) or out of (sign < 0) the sums: exact. */
+static void sums_step(struct smamid_series *s, const struct smamid_series_point *p, int sign)
+{
+    int64_t x = p->t_ms - s->t0, y = (int64_t)p->value - s->v0;
+    u128 xx = smamid__u128_mul64((uint64_t)x, (uint64_t)x), yy = s128_mul64(y, y);
+    u128 xy = s128_mul64(x, y);
+
+    if (sign > 0) {
+        s->sx += x;
+        s->sy += y;
+        u128_store(s->sxx, smamid__u128_add(u128_of(s->sxx), xx));
+        u128_store(s->syy, smamid__u128_add(u128_of(s->syy), yy));
+        u128_store(s->sxy, smamid__u128_add(u128_of(s->sxy), xy));
+    } else {
+        s->sx -= x;
+        s->sy -= y;
+        u128_store(s->sxx, smamid__u128_sub(u128_of(s->sxx), xx));
+        u128_store(s->syy, smamid__u128_sub(u128_of(s->syy), yy));
+        u128_store(s->sxy, smamid__u128_sub(u128_of(s->sxy), xy));
+    }
+}
+
+static void sums_clear(struct smamid_series *s)
+{
+    s->sx = s->sy = 0;
+    s->sxx[0] = s->sxx[1] = s->sxy[0] = s->sxy[1] = s->syy[0] = s->syy[1] = 0;
+}
+
 int smamid_series_init(struct smamid_series *s, struct smamid_series_point *buf, uint16_t cap,
                        uint32_t window_ms)
 {
@@ -146,13 +226,18 @@ int smamid_series_init(struct smamid_series *s, struct smamid_series_point *buf,
     s->window_ms = window_ms;
     s->head = 0;
     s->n = 0;
+    s->t0 = 0;
+    s->v0 = 0;
+    sums_clear(s);
     return SMAMID_OK;
 }
 
 void smamid_series_clear(struct smamid_series *s)
 {
-    if (s != NULL)
+    if (s != NULL) {
         s->head = s->n = 0;
+        sums_clear(s);
+    }
 }
 
 /* Ring index of the i-th oldest point, without a division. */
@@ -165,36 +250,37 @@ static unsigned at(const struct smamid_series *s, unsigned i)
 
 int smamid_series_add(struct smamid_series *s, int64_t t_ms, int32_t value)
 {
+    struct smamid_series_point *p;
+    unsigned i;
+
     if (s == NULL || s->buf == NULL)
         return SMAMID_ENULL;
     if (s->n > 0 && t_ms < s->buf[at(s, s->n - 1u)].t_ms)
         return SMAMID_EINVAL;
     while (s->n > 0 && (s->n == s->cap || t_ms - s->buf[s->head].t_ms > (int64_t)s->window_ms)) {
+        sums_step(s, &s->buf[s->head], -1);
         s->head = (uint16_t)at(s, 1);
         s->n--;
     }
-    s->buf[at(s, s->n)].t_ms = t_ms;
-    s->buf[at(s, s->n)].value = value;
+    if (s->n == 0) {
+        s->t0 = t_ms;
+        s->v0 = value;
+        sums_clear(s);
+    } else if (t_ms - s->t0 >= (INT64_C(1) << 32)) {
+        /* x must stay below 2^32 (x² in 64 bits): the origin moves to the
+         * oldest point, within window_ms < 2^31 of the newest, and the sums
+         * are made again: once in 2^31 ms at most */
+        s->t0 = s->buf[s->head].t_ms;
+        sums_clear(s);
+        for (i = 0; i < s->n; i++)
+            sums_step(s, &s->buf[at(s, i)], 1);
+    }
+    p = &s->buf[at(s, s->n)];
+    p->t_ms = t_ms;
+    p->value = value;
+    sums_step(s, p, 1);
     s->n++;
     return SMAMID_OK;
-}
-
-static uint64_t mag(int64_t v)
-{
-    return v < 0 ? 0u - (uint64_t)v : (uint64_t)v;
-}
-
-/* Shift that brings m below 2^24. */
-static unsigned shift_for(uint64_t m)
-{
-    unsigned b = smamid__bitlen64(m);
-
-    return b > 24 ? b - 24 : 0;
-}
-
-static int64_t shr_round(int64_t v, unsigned s)
-{
-    return s == 0 ? v : smamid__round_shift(v, s);
 }
 
 /* round(a), saturated to INT64_MAX. */
@@ -216,114 +302,90 @@ static int32_t signed_u32(uint32_t m, int neg)
     return neg ? -(int32_t)m : (int32_t)m;
 }
 
+/*
+ * The least-squares line from the running sums, in O(1): with n points,
+ *   D = n Σx² − (Σx)²,  N_xy = n Σxy − Σx Σy,  N_yy = n Σy² − (Σy)²
+ * exactly (128-bit integers: x < 2^32, |y| < 2^32, n < 2^16), then
+ *   slope = N_xy / D,  σ² = (N_yy − N_xy²/D) / ((n − 2) D),  r² = N_xy² / (D N_yy)
+ * in the library's float (32-bit mantissa). N_xy²/D is exact when both are
+ * below 2^64 (a short series, an exact line: σ = 0); beyond, the residual
+ * N_yy − N_xy²/D carries a relative error of about 2^-30 / (1 − r²), under
+ * 0.1 % of σ unless the points lie on a line to 1 part in 10^6, where σ is
+ * then within 2^-15 of the slope (tests/unit/test_alarm.c checks both
+ * against long double).
+ */
 int smamid_series_fit(const struct smamid_series *s, uint32_t min_span_ms,
                       struct smamid_series_fit *ret)
 {
-    const struct smamid_series_point *newest;
-    int64_t st = 0, sv = 0, mt, mv, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, span, c;
-    uint64_t maxx = 0, maxy = 0, q;
-    unsigned i, n, shx, shy;
-    struct smamid_u128 p;
-    xf scale, b, a0;
+    u128 d, nxy, nyy, nxy_mag;
+    int64_t span, mt, c;
+    unsigned n;
+    int neg;
+    xf scale = smamid__xf_from_u64(MS_PER_H), b, xd, xnxy, rss;
 
     if (s == NULL || s->buf == NULL || ret == NULL)
         return SMAMID_ENULL;
     n = s->n;
     if (n < 3)
         return SMAMID_ETOOFEW;
-    newest = &s->buf[at(s, n - 1u)];
-    span = newest->t_ms - s->buf[s->head].t_ms;
+    span = s->buf[at(s, n - 1u)].t_ms - s->buf[s->head].t_ms;
     if (span < (int64_t)min_span_ms)
         return SMAMID_ETOOFEW;
     if (span == 0)
         return SMAMID_EDEGENERATE;
 
-    /* centre on the means (rounded, exact sums) so that the products stay small */
-    for (i = 0; i < n; i++) {
-        const struct smamid_series_point *pt = &s->buf[at(s, i)];
-
-        st += pt->t_ms - newest->t_ms;
-        sv += (int64_t)pt->value - newest->value;
-    }
-    mt = smamid__div_round(st, (int64_t)n);
-    mv = smamid__div_round(sv, (int64_t)n);
-    for (i = 0; i < n; i++) {
-        const struct smamid_series_point *pt = &s->buf[at(s, i)];
-        uint64_t x = mag(pt->t_ms - newest->t_ms - mt), y = mag((int64_t)pt->value - newest->value - mv);
-
-        maxx = x > maxx ? x : maxx;
-        maxy = y > maxy ? y : maxy;
-    }
-    /* below 2^24 each, so n ≤ 2^12 products sum below 2^60 */
-    shx = shift_for(maxx);
-    shy = shift_for(maxy);
-    for (i = 0; i < n; i++) {
-        const struct smamid_series_point *pt = &s->buf[at(s, i)];
-        int64_t x = shr_round(pt->t_ms - newest->t_ms - mt, shx);
-        int64_t y = shr_round((int64_t)pt->value - newest->value - mv, shy);
-
-        sx += x;
-        sy += y;
-        sxx += x * x;
-        sxy += x * y;
-        syy += y * y;
-    }
-    /* what the rounding of the means left over */
-    sxx -= smamid__div_round(sx * sx, (int64_t)n);
-    sxy -= smamid__div_round(sx * sy, (int64_t)n);
-    syy -= smamid__div_round(sy * sy, (int64_t)n);
-    mt += smamid__div_round(sx * ((int64_t)1 << shx), (int64_t)n);
-    mv += smamid__div_round(sy * ((int64_t)1 << shy), (int64_t)n);
-    if (sxx <= 0)
+    d = smamid__u128_sub(u128_mul_small(u128_of(s->sxx), n), s128_mul64(s->sx, s->sx));
+    nxy = smamid__u128_sub(u128_mul_small(u128_of(s->sxy), n), s128_mul64(s->sx, s->sy));
+    nyy = smamid__u128_sub(u128_mul_small(u128_of(s->syy), n), s128_mul64(s->sy, s->sy));
+    if (d.hi == 0 && d.lo == 0)
         return SMAMID_EDEGENERATE;
-    if (syy < 0)
-        syy = 0;
+    neg = s128_neg(nxy);
+    nxy_mag = neg ? u128_neg(nxy) : nxy;
+    xd = smamid__xf_from_u128(d);
+    xnxy = smamid__xf_from_u128(nxy_mag);
 
-    /* slope = sxy / sxx · 2^(shy − shx) per ms */
-    scale = smamid__xf_shl(smamid__xf_from_u64(MS_PER_H), (int32_t)shy - (int32_t)shx);
-    b = smamid__xf_div(smamid__xf_from_u64(mag(sxy)), smamid__xf_from_u64((uint64_t)sxx));
-    ret->slope_per_h = signed_u32(smamid__xf_to_u32(smamid__xf_mul(b, scale)), sxy < 0);
+    b = smamid__xf_div(xnxy, xd); /* per ms */
+    ret->slope_per_h = signed_u32(smamid__xf_to_u32(smamid__xf_mul(b, scale)), neg);
 
-    /* residual sum of squares syy − sxy²/sxx, then σ_b² = RSS / ((n − 2) sxx) */
-    p = smamid__u128_mul64(mag(sxy), mag(sxy));
-    p = smamid__u128_div64(p, (uint64_t)sxx, NULL);
-    q = p.hi != 0 ? UINT64_MAX : p.lo;
+    if (nxy_mag.hi == 0 && d.hi == 0) {
+        u128 q = smamid__u128_div64(smamid__u128_mul64(nxy_mag.lo, nxy_mag.lo), d.lo, NULL);
+
+        rss = smamid__u128_cmp(q, nyy) >= 0 ? smamid__xf_from_u64(0)
+                                            : smamid__xf_from_u128(smamid__u128_sub(nyy, q));
+    } else {
+        xf q = smamid__xf_div(smamid__xf_mul(xnxy, xnxy), xd), y = smamid__xf_from_u128(nyy);
+
+        rss = smamid__xf_cmp(q, y) >= 0 ? smamid__xf_from_u64(0) : smamid__xf_sub(y, q);
+    }
     {
-        uint64_t rss = q >= (uint64_t)syy ? 0 : (uint64_t)syy - q;
-        xf var = smamid__xf_div(smamid__xf_from_u64(rss),
-                                smamid__xf_mul(smamid__xf_from_u64((uint64_t)sxx),
-                                               smamid__xf_from_u64(n - 2u)));
+        xf var = smamid__xf_div(rss, smamid__xf_mul(xd, smamid__xf_from_u64(n - 2u)));
 
         ret->sigma_slope_per_h = smamid__xf_to_u32(smamid__xf_mul(smamid__xf_sqrt(var), scale));
     }
-    if (syy == 0) {
+    if (nyy.hi == 0 && nyy.lo == 0) {
         ret->r2_q16 = 0; /* a constant: no line to speak of */
     } else {
-        xf r2 = smamid__xf_div(smamid__xf_from_u128(smamid__u128_mul64(mag(sxy), mag(sxy))),
-                               smamid__xf_mul(smamid__xf_from_u64((uint64_t)sxx),
-                                              smamid__xf_from_u64((uint64_t)syy)));
+        xf r2 = smamid__xf_div(smamid__xf_mul(xnxy, xnxy),
+                               smamid__xf_mul(xd, smamid__xf_from_u128(nyy)));
         uint32_t r = smamid__xf_to_u32(smamid__xf_shl(r2, 16));
 
         ret->r2_q16 = r > 65536u ? 65536u : r;
     }
 
-    /* the line is v_newest + mv + slope · (t − t_newest − mt): zero at
-     * t − t_newest = mt − (v_newest + mv) / slope */
-    c = (int64_t)newest->value + mv;
-    if (sxy == 0) {
+    /* the line passes through the means: x̄ = Σx/n, and the value there is
+     * c = v0 + Σy/n; it is zero at x̄ − c / slope = x̄ − (n v0 + Σy) D / (n N_xy) */
+    mt = smamid__div_round(s->sx, (int64_t)n);
+    c = (int64_t)n * s->v0 + s->sy;
+    if (nxy_mag.hi == 0 && nxy_mag.lo == 0) {
         ret->t_zero_ms = INT64_MIN;
     } else {
-        a0 = smamid__xf_div(smamid__xf_mul(smamid__xf_from_u64(mag(c)),
-                                           smamid__xf_from_u64((uint64_t)sxx)),
-                            smamid__xf_from_u64(mag(sxy)));
-        a0 = smamid__xf_shl(a0, (int32_t)shx - (int32_t)shy);
-        {
-            int64_t d = xf_to_i64(a0);
+        xf a0 = smamid__xf_div(smamid__xf_mul(smamid__xf_from_u64(mag64(c)), xd),
+                               smamid__xf_mul(smamid__xf_from_u64(n), xnxy));
+        int64_t dz = xf_to_i64(a0);
 
-            ret->t_zero_ms = newest->t_ms + mt + (((c < 0) != (sxy < 0)) ? d : -d);
-        }
+        ret->t_zero_ms = s->t0 + mt + (((c < 0) != neg) ? dz : -dz);
     }
-    ret->t_mid_ms = newest->t_ms + mt;
+    ret->t_mid_ms = s->t0 + mt;
     ret->points = (uint16_t)n;
     ret->span_ms = (uint32_t)span;
     return SMAMID_OK;
@@ -340,7 +402,7 @@ int smamid_norm_departure_ug(const int32_t ug[3], int32_t *ret_ug)
     if (ug == NULL || ret_ug == NULL)
         return SMAMID_ENULL;
     for (i = 0; i < 3; i++)
-        sum = smamid__u128_add(sum, smamid__u128_mul64(mag(ug[i]), mag(ug[i])));
+        sum = smamid__u128_add(sum, smamid__u128_mul64(mag64(ug[i]), mag64(ug[i])));
     norm = sum.hi != 0 ? UINT32_MAX : smamid__isqrt64(sum.lo); /* floor: within 1 µg */
     d = norm > g ? norm - g : g - norm;
     *ret_ug = d > (uint64_t)INT32_MAX ? INT32_MAX : (int32_t)d;
@@ -438,7 +500,7 @@ static int feed(struct smamid_unit_alarms *ua, const struct smamid_unit_alarm_cf
 static void forecast_step(struct smamid_unit_alarms *ua, const struct smamid_unit_alarm_cfg *cfg)
 {
     struct smamid_series_fit fit;
-    uint64_t v = mag(ua->rate_fit.slope_per_h), inv;
+    uint64_t v = mag64(ua->rate_fit.slope_per_h), inv;
 
     ua->have_forecast = 0;
     if (!ua->have_rate || v < (uint64_t)cfg->forecast_min_rate_ugon_h) {

@@ -19,6 +19,21 @@ static struct smamid_cal_prep prep;
 static const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
 static float gain_f[3], cal_f[3][3], bias_f[3];
 
+/* one unit's alarms: a change level and the velocity over the last hour of
+ * results every 10 s (360 points), as bench/smamid_bench.c's */
+#define ALARM_POINTS  360
+#define ALARM_STEP_MS 10000
+static struct smamid_unit_alarm_cfg alarm_cfg;
+static struct smamid_unit_alarms alarms;
+static struct smamid_series_point alarm_buf[ALARM_POINTS + 1];
+static float ring_f[ALARM_POINTS][2];
+static int ring_head;
+
+static int32_t alarm_value(int32_t k)
+{
+    return k * 1389 + (int32_t)(counts_in[k % M0_CALLS][0] % 600);
+}
+
 void bench_calibration(struct smamid_cal *cal)
 {
     int i;
@@ -32,6 +47,18 @@ void bench_calibration(struct smamid_cal *cal)
     cal->cross_q30[0][2] = 9563000;
     cal->cross_q30[1][2] = -22907000;
     cal->flags = SMAMID_CAL_HAS_CROSS;
+}
+
+void bench_alarm_cfg(struct smamid_unit_alarm_cfg *cfg, uint32_t points, uint32_t step_ms)
+{
+    memset(cfg, 0, sizeof(*cfg));
+    cfg->q[SMAMID_AQ_CHANGE_H1].nlevels = 1;
+    cfg->q[SMAMID_AQ_CHANGE_H1].flags = SMAMID_ALARM_ABS;
+    cfg->q[SMAMID_AQ_CHANGE_H1].level[0].raise = 300000;
+    cfg->q[SMAMID_AQ_CHANGE_H1].level[0].clear = 270000;
+    cfg->q[SMAMID_AQ_RATE] = cfg->q[SMAMID_AQ_CHANGE_H1];
+    cfg->rate_window_ms = (points - 1) * step_ms;
+    cfg->rate_min_span_ms = cfg->rate_window_ms / 2;
 }
 
 void m0_setup(void)
@@ -58,6 +85,21 @@ void m0_setup(void)
             counts_in[i][j] = (int32_t)(s >> 20) - 2048;
         }
         smamid_counts3_to_ug(conv, counts_in[i], ug_in[i]);
+    }
+    {
+        struct smamid_alarm_input in;
+
+        bench_alarm_cfg(&alarm_cfg, ALARM_POINTS, ALARM_STEP_MS);
+        smamid_unit_alarms_init(&alarms, &alarm_cfg, alarm_buf, ALARM_POINTS + 1, NULL, 0);
+        memset(&in, 0, sizeof(in));
+        in.online = in.have_change = 1;
+        for (i = 0; i < ALARM_POINTS; i++) {
+            in.time_ms = (int64_t)i * ALARM_STEP_MS;
+            in.change_ugon[0] = alarm_value(i);
+            smamid_unit_alarms_update(&alarms, &alarm_cfg, &in, NULL, SMAMID_AQ_COUNT);
+            ring_f[i][0] = (float)(i * (ALARM_STEP_MS / 1000));
+            ring_f[i][1] = (float)in.change_ugon[0];
+        }
     }
 }
 
@@ -196,6 +238,58 @@ static int32_t sample_biaxial_float(int32_t i)
     return ugon_of(atan2f(a[0], a[2]));
 }
 
+/* One more result into one unit's alarms (call i is result 360 + i): its
+ * change level and its velocity refitted over the hour; returns the events
+ * and the velocity. The float twin is the same least squares as a firmware
+ * without libsmamid would write it: the ring refitted on every result. */
+static int32_t alarm_smamid(int32_t i)
+{
+    struct smamid_alarm_input in;
+    struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
+    int n;
+
+    memset(&in, 0, sizeof(in));
+    in.online = in.have_change = 1;
+    in.time_ms = (int64_t)(ALARM_POINTS + i) * ALARM_STEP_MS;
+    in.change_ugon[0] = alarm_value(ALARM_POINTS + i);
+    n = smamid_unit_alarms_update(&alarms, &alarm_cfg, &in, ev, SMAMID_AQ_COUNT);
+    return n * 1000000 + alarms.rate_fit.slope_per_h % 1000000;
+}
+
+int32_t bench_refit_f(float (*ring)[2], int n, int newest)
+{
+    float mt = 0, mv = 0, sxx = 0, sxy = 0, rss = 0, b;
+    int k;
+
+    for (k = 0; k < n; k++) {
+        mt += ring[k][0];
+        mv += ring[k][1];
+    }
+    mt /= (float)n;
+    mv /= (float)n;
+    for (k = 0; k < n; k++) {
+        sxx += (ring[k][0] - mt) * (ring[k][0] - mt);
+        sxy += (ring[k][0] - mt) * (ring[k][1] - mv);
+    }
+    b = sxy / sxx;
+    for (k = 0; k < n; k++) {
+        float r = ring[k][1] - mv - b * (ring[k][0] - mt);
+
+        rss += r * r;
+    }
+    return (fabsf(b * 3600) >= 300000 || fabsf(ring[newest][1]) >= 300000) +
+           (int32_t)sqrtf(rss / (float)(n - 2) / sxx);
+}
+
+static int32_t alarm_float(int32_t i)
+{
+    ring_f[ring_head][0] = (float)((ALARM_POINTS + i) * (ALARM_STEP_MS / 1000));
+    ring_f[ring_head][1] = (float)alarm_value(ALARM_POINTS + i);
+    i = ring_head;
+    ring_head = (ring_head + 1) % ALARM_POINTS;
+    return bench_refit_f(ring_f, ALARM_POINTS, i);
+}
+
 /* Not a figure: the bits of many results, hashed (FNV-1a), so that the M0+
  * is checked against the host on far more than the kernels' 200 inputs:
  * every count of a 12-bit part at three sensitivities, atan2 over a grid
@@ -276,6 +370,8 @@ const struct m0_kernel m0_kernels[] = {
     K(sample_triaxial_float, 0),
     K(sample_biaxial_smamid, 1),
     K(sample_biaxial_float, 0),
+    K(alarm_smamid, 1),
+    K(alarm_float, 0),
     K(golden_smamid, 2),
 };
 const int m0_nkernels = (int)(sizeof(m0_kernels) / sizeof(m0_kernels[0]));

@@ -9,6 +9,7 @@
 
 #include <stdint.h>
 
+#include "smamid/alarm.h"
 #include "smamid/calib.h"
 
 #define M0_CALLS 200
@@ -22,6 +23,16 @@ struct m0_kernel {
 /* The calibration every benchmark applies (bench/ and bench/m0plus/): bias,
  * unit scale and cross-axis terms like a real part's. */
 void bench_calibration(struct smamid_cal *cal);
+
+/* The alarms every benchmark runs: a change level and the velocity over
+ * points − 1 steps of step_ms, both raised at 0.3 gon (or gon/h). */
+void bench_alarm_cfg(struct smamid_unit_alarm_cfg *cfg, uint32_t points, uint32_t step_ms);
+
+/* The velocity of the alarms' float twin, as a firmware without libsmamid
+ * refits it: least squares over the n points of ring (time s, value),
+ * residuals included; 1 when it or the newest value (ring[newest]) passes
+ * 0.3 gon(/h), plus the slope's σ. */
+int32_t bench_refit_f(float (*ring)[2], int n, int newest);
 
 /* The inputs, the calibration and the alarm history: once, before any kernel. */
 void m0_setup(void);

@@ -109,11 +109,18 @@ struct smamid_series_point {
     int32_t value;
 };
 
-/** The points of the last window_ms, in a ring the caller owns. */
+/** The points of the last window_ms, in a ring the caller owns, and their
+ *  sums, kept as points come and go so that a fit costs the same at 10 or
+ *  65535 points. Only smamid_series_* touch the fields after buf, cap,
+ *  head and n. */
 struct smamid_series {
     struct smamid_series_point *buf;
     uint32_t window_ms;
     uint16_t cap, head, n; /**< head: index of the oldest point */
+    int64_t t0;            /**< the sums are of x = t − t0 (ms) and y = value − v0 */
+    int32_t v0;
+    int64_t sx, sy;                  /**< Σx, Σy */
+    uint64_t sxx[2], sxy[2], syy[2]; /**< Σx², Σxy (two's complement), Σy²: 128 bits, hi lo */
 };
 
 /** The longest series: SMAMID_CONFIG_SERIES_MAX_POINTS (smamid/version.h) unless defined. */

@@ -340,6 +340,73 @@ static void series_fit_matches_long_double(void **state)
     assert_true(f.r2_q16 > 65000);
 }
 
+/* The fit is O(1) from running sums (libsmamid/alarm.c): points leave as
+ * the window slides, the sums' origin moves when the clock passes 2^32 ms
+ * (49.7 days) from it, and at every look the fit must still be the long
+ * double one of the points then in the window: slope within a unit, σ within
+ * 0.1 % (or a unit), the zero crossing within a few ms. 55 days of a point
+ * every 10 s, a velocity that changes every day, on a clock of a year. */
+static void series_fit_slides_and_rebases(void **state)
+{
+    static struct smamid_series_point buf[400];
+    struct smamid_series s;
+    struct smamid_series_fit f;
+    int64_t t[400], start = 365LL * 24 * H_MS;
+    int32_t v[400];
+    long double slope, sigma, tz;
+    int i, k, looks = 0;
+    double value = -2e6;
+
+    (void)state;
+    assert_int_equal(smamid_series_init(&s, buf, 400, (uint32_t)H_MS), 0);
+    for (i = 0; i < 55 * 24 * 360; i++) {
+        int64_t ti = start + 10000LL * i + (i % 5);
+        /* −0.6, −0.2, +0.2, +0.6 gon/h, a day each */
+        double rate = ((i / (24 * 360)) % 4 - 1.5) * 0.4e6;
+
+        value += rate * 10000.0 / H_MS;
+        assert_int_equal(smamid_series_add(&s, ti, (int32_t)lround(value + 800 * gauss())), 0);
+        if (i % 47111 != 47110)
+            continue;
+        for (k = 0; k < s.n; k++) {
+            t[k] = s.buf[(s.head + k) % s.cap].t_ms;
+            v[k] = s.buf[(s.head + k) % s.cap].value;
+        }
+        assert_int_equal(smamid_series_fit(&s, 0, &f), 0);
+        ref_fit(t, v, s.n, &slope, &sigma, &tz);
+        if (fabsl(f.slope_per_h - slope) > 1.0L ||
+            fabsl(f.sigma_slope_per_h - sigma) > 1.0L + 1e-3L * sigma ||
+            fabsl((long double)f.t_zero_ms - tz) > 4.0L)
+            fail_msg("look %d (%d points): slope %ld (%.3Lf), sigma %lu (%.3Lf), zero %lld (%.1Lf)",
+                     looks, s.n, (long)f.slope_per_h, slope, (unsigned long)f.sigma_slope_per_h,
+                     sigma, (long long)f.t_zero_ms, tz);
+        looks++;
+    }
+    assert_int_equal(looks, 10);
+    /* the sums' origin moved on: a rebase happened and the fits held */
+    assert_true(s.t0 > start);
+}
+
+/* A line with no noise over 360 points: N_xy² / D is past 2^64 there, so the
+ * residual comes from the library's float; σ stays within 2^-15 of the slope. */
+static void series_fit_of_a_clean_long_line(void **state)
+{
+    static struct smamid_series_point buf[400];
+    struct smamid_series s;
+    struct smamid_series_fit f;
+    int i;
+
+    (void)state;
+    assert_int_equal(smamid_series_init(&s, buf, 400, (uint32_t)H_MS), 0);
+    for (i = 0; i < 360; i++)
+        assert_int_equal(smamid_series_add(&s, 10000LL * i, -300000 + 1389 * i), 0);
+    assert_int_equal(smamid_series_fit(&s, 0, &f), 0);
+    /* 1389 µgon per 10 s = 500 040 µgon/h */
+    assert_int_equal(f.slope_per_h, 500040);
+    assert_true(f.sigma_slope_per_h <= 500040u / 32768u + 1u);
+    assert_int_equal(f.r2_q16, 65536);
+}
+
 static void series_exact_line_and_window(void **state)
 {
     struct smamid_series_point buf[8];
@@ -722,6 +789,8 @@ int main(void)
         cmocka_unit_test(restore_without_duplicate_raise),
         cmocka_unit_test(time_must_not_go_back),
         cmocka_unit_test(series_fit_matches_long_double),
+        cmocka_unit_test(series_fit_slides_and_rebases),
+        cmocka_unit_test(series_fit_of_a_clean_long_line),
         cmocka_unit_test(series_exact_line_and_window),
         cmocka_unit_test(data_quality_values),
         cmocka_unit_test(tilt_between_matches_long_double),
