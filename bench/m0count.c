@@ -8,7 +8,8 @@
  * the M0+ must be the host's (the same source compiled here): a difference is
  * an error, not a figure. Counts are exact and repeatable: no clock.
  *   smamid-m0count FIRMWARE.elf
- * prints "m0plus_<kernel>_instructions: min mean max" per kernel, and
+ * prints "m0plus_<kernel>_instructions: min mean max" and its deepest stack
+ * "m0plus_<kernel>_stack_bytes: N" per kernel, and
  * "m0plus_<work>_float_over_smamid: R" for each pair.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -28,14 +29,19 @@
 #define RETURN_TO (FLASH_BASE + FLASH_SIZE - 16u)
 
 static uint64_t executed;
+static uint32_t lowest_sp;
 
 static void count(uc_engine *uc, uint64_t address, uint32_t size, void *user)
 {
-    (void)uc;
+    uint32_t sp;
+
     (void)address;
     (void)size;
     (void)user;
     executed++;
+    uc_reg_read(uc, UC_ARM_REG_SP, &sp);
+    if (sp < lowest_sp)
+        lowest_sp = sp;
 }
 
 static int load(uc_engine *uc, const char *path)
@@ -150,6 +156,8 @@ int main(int argc, char **argv)
         uint32_t fn = word(uc, table + 12u * (uint32_t)k + 4u);
         uint64_t lo = UINT64_MAX, hi = 0, sum = 0;
 
+        lowest_sp = sp;
+
         /* a check-only kernel runs on a few inputs: what each covers is large */
         for (i = 0; i < (kh->exact == 2 ? 4 : M0_CALLS); i++) {
             executed = 0;
@@ -171,6 +179,8 @@ int main(int argc, char **argv)
             continue;
         printf("m0plus_%s_instructions: %llu %.0f %llu (min mean max)\n", kh->name,
                (unsigned long long)lo, mean_of[k], (unsigned long long)hi);
+        /* the deepest the stack went below the caller's, in any call */
+        printf("m0plus_%s_stack_bytes: %u\n", kh->name, (unsigned)(sp - lowest_sp));
     }
     for (k = 0; k + 1 < m0_nkernels; k++) {
         size_t len = strlen(m0_kernels[k].name);
