@@ -74,24 +74,30 @@ static void test_unknown_and_missing_argument(void **state)
     assert_string_equal(got, want);
 }
 
-static void test_help_is_aligned(void **state)
+/* host_opt_help's text for t, compared with want */
+static void expect_help(const struct host_opt *t, const char *want)
 {
     char *buf = NULL;
     size_t len = 0;
     FILE *f = open_memstream(&buf, &len);
 
-    (void)state;
     assert_non_null(f);
-    host_opt_help(f, opts);
+    host_opt_help(f, t);
     fclose(f);
-    /* the column is the widest left part ("      --check-config") + 2 */
-    assert_string_equal(buf, "  -c, --config FILE   configuration\n"
-                             "      --check-config  check and exit\n"
-                             "  -f, --foreground    in the foreground\n"
-                             "                      the only mode\n"
-                             "      --allow-root    as root\n"
-                             "  -h, --help          this help\n");
+    assert_string_equal(buf, want);
     free(buf);
+}
+
+static void test_help_is_aligned(void **state)
+{
+    (void)state;
+    /* the column is the widest left part ("      --check-config") + 2 */
+    expect_help(opts, "  -c, --config FILE   configuration\n"
+                      "      --check-config  check and exit\n"
+                      "  -f, --foreground    in the foreground\n"
+                      "                      the only mode\n"
+                      "      --allow-root    as root\n"
+                      "  -h, --help          this help\n");
 }
 
 static void test_a_long_left_part_does_not_push_the_column(void **state)
@@ -99,17 +105,10 @@ static void test_a_long_left_part_does_not_push_the_column(void **state)
     static const struct host_opt t[] = {{'o', "output", "FILE", "out"},
                                         {'R', "temp-range-of-the-calibration", "LO,HI", "range"},
                                         {0, NULL, NULL, NULL}};
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f = open_memstream(&buf, &len);
 
     (void)state;
-    assert_non_null(f);
-    host_opt_help(f, t);
-    fclose(f);
-    assert_string_equal(buf, "  -o, --output FILE  out\n"
-                             "  -R, --temp-range-of-the-calibration LO,HI  range\n");
-    free(buf);
+    expect_help(t, "  -o, --output FILE  out\n"
+                   "  -R, --temp-range-of-the-calibration LO,HI  range\n");
 }
 
 static void test_too_many_options_is_refused(void **state)
