@@ -198,8 +198,6 @@ static uint32_t sqrt_norm(uint64_t v)
     int32_t r;
     int k;
 
-    if (hi == UINT32_C(0x40000000))
-        return UINT32_C(0x80000000); /* v' = 1/4 (a power of 4): the root is exact */
     y = (uint32_t)rsqrt_seed_q15[(hi >> 27) - 8] << 15;
     for (k = 0; k < 2; k++) {
         /* v'y² in Q28, then (3 − v'y²) in Q28: y' ≤ 2.1, so y² ≤ 4.4 · 2^28 */

@@ -168,6 +168,24 @@ static void test_exact_values(void **state)
     /* asin(1/2) = 33.3333... gon */
     assert_int_equal(smamid_asin_ugon(500000, 1000000, &a), 0);
     assert_int_equal(a, 33333333);
+    {
+        /* a power of two as the denominator makes the root's input a power of
+         * four, the end of the root's seed table: still exact */
+        int k;
+
+        for (k = 1; k <= 30; k++) {
+            int32_t d = INT32_C(1) << k;
+
+            assert_int_equal(smamid_asin_ugon(0, d, &a), 0);
+            assert_int_equal(a, 0);
+            assert_int_equal(smamid_acos_ugon(0, d, &a), 0);
+            assert_int_equal(a, 100000000);
+            assert_int_equal(smamid_asin_ugon(d / 2, d, &a), 0);
+            assert_int_equal(a, 33333333);
+            assert_int_equal(smamid_acos_ugon(-d, d, &a), 0);
+            assert_int_equal(a, 200000000);
+        }
+    }
 }
 
 static void test_paper_first_step(void **state)
