@@ -159,7 +159,7 @@ int main(int argc, char **argv)
         lowest_sp = sp;
 
         /* a check-only kernel runs on a few inputs: what each covers is large */
-        for (i = 0; i < (kh->exact == 2 ? 4 : M0_CALLS); i++) {
+        for (i = 0; i < (kh->exact == 2 ? M0_GOLDEN_PARTS : M0_CALLS); i++) {
             executed = 0;
             if (call(uc, fn, (uint32_t)i, sp, &r) != 0)
                 return 1;

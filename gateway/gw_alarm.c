@@ -39,11 +39,11 @@ struct gw_alarm_rt {
 
 static const struct {
     const char *name, *units;
-    double scale; /* library value per unit */
-} quantity[SMAMID_AQ_COUNT] = {
-    {"change_x", "gon", 1e6},    {"change_y", "gon", 1e6},   {"change_total", "gon", 1e6},
-    {"rate", "gon/h", 1e6},      {"offline", "", 1},         {"saturation", "", 1},
-    {"norm", "mg", 1e3},         {"temperature", "degC", 1e3}};
+    unsigned decimals; /* the library's value is 10^decimals per unit */
+} quantity[SMAMID_AQ_COUNT] = {{"change_x", "gon", 6},     {"change_y", "gon", 6},
+                               {"change_total", "gon", 6}, {"rate", "gon/h", 6},
+                               {"offline", "", 0},         {"saturation", "", 0},
+                               {"norm", "mg", 3},          {"temperature", "degC", 3}};
 
 static int is_quality(int q)
 {
@@ -179,9 +179,9 @@ static void add_velocity_and_forecast(const struct gw_alarm_rt *a, cJSON *o)
     if (a->ua.have_rate) {
         cJSON *v = cJSON_AddObjectToObject(o, "velocity");
 
-        cJSON_AddNumberToObject(v, "gon_h", a->ua.rate_fit.slope_per_h / 1e6);
-        cJSON_AddNumberToObject(v, "sigma_gon_h", a->ua.rate_fit.sigma_slope_per_h / 1e6);
-        cJSON_AddNumberToObject(v, "window_s", a->ua.rate_fit.span_ms / 1000.0);
+        gw_json_fixed(v, "gon_h", a->ua.rate_fit.slope_per_h, 6);
+        gw_json_fixed(v, "sigma_gon_h", a->ua.rate_fit.sigma_slope_per_h, 6);
+        gw_json_fixed(v, "window_s", a->ua.rate_fit.span_ms, 3);
     } else {
         cJSON_AddNullToObject(o, "velocity");
     }
@@ -189,12 +189,12 @@ static void add_velocity_and_forecast(const struct gw_alarm_rt *a, cJSON *o)
         cJSON *f = cJSON_AddObjectToObject(o, "forecast");
 
         /* on the unit's clock: hours from now is what a reader can use */
-        cJSON_AddNumberToObject(f, "hours_to_failure",
-                                (double)(a->ua.forecast.failure_ms - a->clock_ms) / 3.6e6);
-        cJSON_AddNumberToObject(f, "r2", a->ua.forecast.r2_q16 / 65536.0);
-        cJSON_AddNumberToObject(f, "points", a->ua.forecast.points);
-        cJSON_AddNumberToObject(f, "inverse_velocity_h_per_gon",
-                                a->ua.forecast.inv_velocity / 1e6);
+        gw_json_real(f, "hours_to_failure",
+                     (double)(a->ua.forecast.failure_ms - a->clock_ms) / 3.6e6, 6);
+        /* q16: 1 / 65536 is 152587890625e-16 exactly */
+        gw_json_fixed(f, "r2", (int64_t)a->ua.forecast.r2_q16 * 152587890625, 16);
+        gw_json_int(f, "points", a->ua.forecast.points);
+        gw_json_fixed(f, "inverse_velocity_h_per_gon", a->ua.forecast.inv_velocity, 6);
         cJSON_AddStringToObject(f, "method", "inverse velocity (Fukuzono 1985)");
     } else {
         cJSON_AddNullToObject(o, "forecast");
@@ -224,7 +224,7 @@ void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON
     evaluate(u, &in);
     top = top_level(&a->ua);
     al = cJSON_AddObjectToObject(result, "alarm");
-    cJSON_AddNumberToObject(al, "level", top);
+    gw_json_int(al, "level", top);
     cJSON_AddStringToObject(al, "name", u->cfg->level_name[top]);
     add_velocity_and_forecast(a, result);
 }
@@ -247,7 +247,7 @@ static cJSON *level_json(const struct gw_config *c, int q, int level)
 {
     cJSON *o = cJSON_CreateObject();
 
-    cJSON_AddNumberToObject(o, "level", level);
+    gw_json_int(o, "level", level);
     cJSON_AddStringToObject(o, "name", level_name(c, q, level));
     return o;
 }
@@ -259,10 +259,10 @@ static cJSON *event_json(const struct gw_unit_rt *u, const struct smamid_alarm_e
     int q = ev->quantity;
     cJSON *o = gw_json_head("smamid/v1/alarm-event", u, now_ms);
 
-    cJSON_AddNumberToObject(o, "seq", (double)seq);
+    gw_json_int(o, "seq", (int64_t)seq);
     if (a->have_window) {
-        cJSON_AddNumberToObject(o, "unit_window_seq", a->window_seq);
-        cJSON_AddNumberToObject(o, "unit_uptime_s", a->last_uptime_ms / 1000.0);
+        gw_json_int(o, "unit_window_seq", a->window_seq);
+        gw_json_fixed(o, "unit_uptime_s", a->last_uptime_ms, 3);
     } else {
         /* no data: the event is on the gateway's clock only */
         cJSON_AddNullToObject(o, "unit_window_seq");
@@ -273,8 +273,8 @@ static cJSON *event_json(const struct gw_unit_rt *u, const struct smamid_alarm_e
     cJSON_AddItemToObject(o, "from", level_json(u->cfg, q, ev->from));
     cJSON_AddItemToObject(o, "to", level_json(u->cfg, q, ev->to));
     if (quantity[q].units[0] != '\0') {
-        cJSON_AddNumberToObject(o, "value", ev->value / quantity[q].scale);
-        cJSON_AddNumberToObject(o, "threshold", ev->threshold / quantity[q].scale);
+        gw_json_fixed(o, "value", ev->value, quantity[q].decimals);
+        gw_json_fixed(o, "threshold", ev->threshold, quantity[q].decimals);
         cJSON_AddStringToObject(o, "units", quantity[q].units);
     } else {
         cJSON_AddBoolToObject(o, "value", ev->value != 0);
@@ -291,7 +291,7 @@ static void add_summary(const struct gw_unit_rt *u, cJSON *o)
     cJSON *qs, *faults;
     int q, top = top_level(&a->ua);
 
-    cJSON_AddNumberToObject(o, "level", top);
+    gw_json_int(o, "level", top);
     cJSON_AddStringToObject(o, "name", u->cfg->level_name[top]);
     faults = cJSON_AddArrayToObject(o, "faults");
     qs = cJSON_AddObjectToObject(o, "quantities");
@@ -380,12 +380,14 @@ int gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
     u->persist = next;
     for (i = 0; i < n; i++) {
         const struct smamid_alarm_event *ev = &a->ev[i];
+        char value[GW_JSON_NUM_MAX];
 
         host_log(ev->to > ev->from ? LOG_WARNING : LOG_NOTICE,
-                 "unit %s: alarm %s %s: %s -> %s (value %g %s)%s", u->ucfg->name,
+                 "unit %s: alarm %s %s: %s -> %s (value %s %s)%s", u->ucfg->name,
                  quantity[ev->quantity].name, ev->to > ev->from ? "raised" : "cleared",
                  level_name(u->cfg, ev->quantity, ev->from),
-                 level_name(u->cfg, ev->quantity, ev->to), ev->value / quantity[ev->quantity].scale,
+                 level_name(u->cfg, ev->quantity, ev->to),
+                 gw_json_format_fixed(value, ev->value, quantity[ev->quantity].decimals),
                  quantity[ev->quantity].units, stored ? "" : " (NOT STORED: the event is lost)");
         if (wants_action(u->cfg, ev) && json[i] != NULL)
             gw_action_submit(u->cfg->action, u->cfg->action_timeout_s, u->ucfg->name, json[i]);

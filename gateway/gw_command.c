@@ -6,6 +6,7 @@
 #include <cjson/cJSON.h>
 #include <string.h>
 
+#include "gw_json.h"
 #include "host_clock.h"
 #include "host_log.h"
 
@@ -28,7 +29,7 @@ static char *command_event(const struct gw_config *cfg, const cJSON *cmd, const 
     cJSON_AddStringToObject(o, "schema", "smamid/v1/command-event");
     cJSON_AddStringToObject(o, "site", cfg->site);
     cJSON_AddStringToObject(o, "gateway", cfg->id);
-    cJSON_AddNumberToObject(o, "time_ms", (double)now_ms);
+    gw_json_int(o, "time_ms", now_ms);
     cJSON_AddStringToObject(o, "time", when);
     cJSON_AddStringToObject(o, "action", action);
     cJSON_AddStringToObject(o, "unit", unit);

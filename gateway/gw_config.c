@@ -694,7 +694,11 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
 {
     int i, j;
 
-    memset(cfg, 0, sizeof(*cfg));
+    /* All but the units, each zeroed when its section starts: the 247 of
+     * them are 456 kB, which a whole memset would make resident for a
+     * gateway of 32 (issue 14); nothing reads a unit past nunits. */
+    memset(cfg, 0, offsetof(struct gw_config, unit));
+    memset(&cfg->nunits, 0, sizeof(*cfg) - offsetof(struct gw_config, nunits));
     snprintf(cfg->path, sizeof(cfg->path), "%s", path);
     snprintf(cfg->site, sizeof(cfg->site), "site");
     snprintf(cfg->id, sizeof(cfg->id), "gateway");

@@ -20,21 +20,22 @@
 #include "host_log.h"
 #include "host_window.h"
 
-static int add_vec(cJSON *o, const char *name, const double v[3])
+/* x, y, z: v / 10^decimals each */
+static int add_vec(cJSON *o, const char *name, const int64_t v[3], unsigned decimals)
 {
     cJSON *a = cJSON_AddObjectToObject(o, name);
 
-    return a != NULL && cJSON_AddNumberToObject(a, "x", v[0]) &&
-           cJSON_AddNumberToObject(a, "y", v[1]) && cJSON_AddNumberToObject(a, "z", v[2]);
+    return a != NULL && gw_json_fixed(a, "x", v[0], decimals) &&
+           gw_json_fixed(a, "y", v[1], decimals) && gw_json_fixed(a, "z", v[2], decimals);
 }
 
 static int add_angle(cJSON *o, const char *name, int32_t ugon, uint32_t sigma_ugon)
 {
     cJSON *a = cJSON_AddObjectToObject(o, name);
 
-    return a != NULL && cJSON_AddNumberToObject(a, "gon", ugon / 1e6) &&
-           cJSON_AddNumberToObject(a, "deg", smamid_ugon_to_udeg(ugon) / 1e6) &&
-           cJSON_AddNumberToObject(a, "sigma_gon", sigma_ugon / 1e6);
+    return a != NULL && gw_json_fixed(a, "gon", ugon, 6) &&
+           gw_json_fixed(a, "deg", smamid_ugon_to_udeg(ugon), 6) &&
+           gw_json_fixed(a, "sigma_gon", sigma_ugon, 6);
 }
 
 static void topic(const struct gw_config *c, const char *unit, const char *leaf, char *buf,
@@ -49,7 +50,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     const struct gw_unit_cfg *c = u->ucfg;
     struct gw_tilt t;
     uint64_t seq;
-    double mean_g[3], std_g[3];
+    int64_t mean_ug[3], std_g_e14[3];
     char tp[256], *json;
     cJSON *o, *q;
     int i, rc;
@@ -82,17 +83,18 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         host_log(LOG_INFO, "unit %s: baseline from window %u", c->name, w->seq);
     }
     for (i = 0; i < 3; i++) {
-        mean_g[i] = t.acc.ug[i] / 1e6;
-        std_g[i] = w->std_ug_q8[i] / 256.0 / 1e6;
+        mean_ug[i] = t.acc.ug[i];
+        /* µg / 256 in g: 1 / 256 is 390625e-8 exactly, so 14 places hold it */
+        std_g_e14[i] = (int64_t)w->std_ug_q8[i] * 390625;
     }
 
     /* the next sequence number is taken only if the message is stored */
     seq = u->persist.seq + 1;
     o = gw_json_head("smamid/v1/tilt", u, now_ms);
-    if (o == NULL || !cJSON_AddNumberToObject(o, "seq", (double)seq) ||
-        !cJSON_AddNumberToObject(o, "unit_window_seq", w->seq) || !add_vec(o, "acc_g", mean_g) ||
-        !add_vec(o, "std_g", std_g) || !cJSON_AddNumberToObject(o, "samples", w->count) ||
-        !cJSON_AddNumberToObject(o, "temperature_c", w->temp_mdegc / 1000.0) ||
+    if (o == NULL || !gw_json_int(o, "seq", (int64_t)seq) ||
+        !gw_json_int(o, "unit_window_seq", w->seq) || !add_vec(o, "acc_g", mean_ug, 6) ||
+        !add_vec(o, "std_g", std_g_e14, 14) || !gw_json_int(o, "samples", w->count) ||
+        !gw_json_fixed(o, "temperature_c", w->temp_mdegc, 3) ||
         !cJSON_AddStringToObject(o, "method", host_method_name(t.method)) ||
         !add_angle(o, "angle", t.angle_ugon, t.sigma_ugon) ||
         (t.have_change ? !add_angle(o, "change", t.change_ugon, t.sigma_change_ugon)
@@ -105,8 +107,8 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     cJSON_AddBoolToObject(q, "saturated", (w->flags & SMAMID_WIN_SATURATED) != 0);
     cJSON_AddBoolToObject(q, "calibrated", u->ucfg->has_cal || (w->flags & SMAMID_WIN_CALIBRATED));
     cJSON_AddBoolToObject(q, "temp_clamped", t.temp_clamped);
-    cJSON_AddNumberToObject(q, "missed_windows", (double)u->missed_windows);
-    cJSON_AddNumberToObject(o, "unit_uptime_s", w->end_uptime_ms / 1000.0);
+    gw_json_int(q, "missed_windows", (int64_t)u->missed_windows);
+    gw_json_fixed(o, "unit_uptime_s", w->end_uptime_ms, 3);
     gw_alarm_window(u, &t.obs, o);
     json = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
@@ -151,10 +153,10 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smami
     o = gw_json_head("smamid/v1/raw", u, now_ms);
     if (o == NULL)
         return -1;
-    cJSON_AddNumberToObject(o, "first_seq", first + skip);
-    cJSON_AddNumberToObject(o, "count", h->count - skip);
-    cJSON_AddNumberToObject(o, "temperature_c", h->temp_mdegc / 1000.0);
-    cJSON_AddNumberToObject(o, "lost_samples", (double)u->raw_lost);
+    gw_json_int(o, "first_seq", first + skip);
+    gw_json_int(o, "count", h->count - skip);
+    gw_json_fixed(o, "temperature_c", h->temp_mdegc, 3);
+    gw_json_int(o, "lost_samples", (int64_t)u->raw_lost);
     arr = cJSON_AddArrayToObject(o, "counts");
     for (i = skip; i < h->count; i++) {
         const int v[3] = {samples[i][0], samples[i][1], samples[i][2]};
@@ -186,20 +188,20 @@ int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
     if (o == NULL)
         return -1;
     cJSON_AddStringToObject(o, "bus", bus->bcfg->name);
-    cJSON_AddNumberToObject(o, "address", u->ucfg->address);
+    gw_json_int(o, "address", u->ucfg->address);
     cJSON_AddStringToObject(o, "status", st[u->status]);
     cJSON_AddStringToObject(o, "reason", u->reason);
     cnt = cJSON_AddObjectToObject(o, "counters");
-    cJSON_AddNumberToObject(cnt, "requests", (double)u->requests);
-    cJSON_AddNumberToObject(cnt, "timeouts", (double)u->timeouts);
-    cJSON_AddNumberToObject(cnt, "crc_errors", (double)u->crc_errors);
-    cJSON_AddNumberToObject(cnt, "exceptions", (double)u->exceptions);
-    cJSON_AddNumberToObject(cnt, "other_errors", (double)u->other_errors);
-    cJSON_AddNumberToObject(cnt, "windows", (double)u->windows);
-    cJSON_AddNumberToObject(cnt, "missed_windows", (double)u->missed_windows);
-    cJSON_AddNumberToObject(cnt, "unit_restarts", (double)u->restarts);
-    cJSON_AddNumberToObject(cnt, "stray_bytes", (double)u->stray_bytes);
-    cJSON_AddNumberToObject(cnt, "line_busy_ms", (double)(int64_t)(u->line_busy_s * 1000));
+    gw_json_int(cnt, "requests", (int64_t)u->requests);
+    gw_json_int(cnt, "timeouts", (int64_t)u->timeouts);
+    gw_json_int(cnt, "crc_errors", (int64_t)u->crc_errors);
+    gw_json_int(cnt, "exceptions", (int64_t)u->exceptions);
+    gw_json_int(cnt, "other_errors", (int64_t)u->other_errors);
+    gw_json_int(cnt, "windows", (int64_t)u->windows);
+    gw_json_int(cnt, "missed_windows", (int64_t)u->missed_windows);
+    gw_json_int(cnt, "unit_restarts", (int64_t)u->restarts);
+    gw_json_int(cnt, "stray_bytes", (int64_t)u->stray_bytes);
+    gw_json_int(cnt, "line_busy_ms", (int64_t)(u->line_busy_s * 1000));
     gw_alarm_status(u, o);
     json = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);

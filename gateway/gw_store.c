@@ -59,7 +59,7 @@ struct gw_store {
     size_t pending_bytes;
     double pending_since; /* host_mono() of the oldest pending call */
     sqlite3_stmt *put, *supersede, *fetch_live, *fetch_old, *fetch_alarm, *del, *unit_put,
-        *unit_get;
+        *unit_get, *begin, *commit;
 };
 
 static const char schema[] =
@@ -96,8 +96,15 @@ static int open_db(const char *path, sqlite3 **db)
     int rc = sqlite3_open_v2(path, db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE |
                                            SQLITE_OPEN_FULLMUTEX, NULL);
 
-    if (rc == SQLITE_OK)
+    if (rc == SQLITE_OK) {
         sqlite3_busy_timeout(*db, 10000);
+        /* SQLite's default cache is 2 MB a handle, and the start's
+         * quick_check and reserve filled the first one: 2.7 MB of the
+         * gateway's 3.6 MB of heap at 32 units (issue 14). A handle works
+         * at the ends of the outbox (the newest rows, the oldest unsent):
+         * 256 kB holds those paths many times over. */
+        sqlite3_exec(*db, "PRAGMA cache_size = -256", NULL, NULL, NULL);
+    }
     return rc;
 }
 
@@ -196,6 +203,9 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
                 "SELECT id, kind, qos, retain, created_ms, topic, payload "
                 "FROM outbox WHERE id > ? AND created_ms < ? ORDER BY id LIMIT ?") ||
         prepare(s, &s->del, "DELETE FROM outbox WHERE id = ?") ||
+        /* prepared, not sqlite3_exec'd: compiling them took more
+         * instructions than the messages they wrap (issue 14) */
+        prepare(s, &s->begin, "BEGIN IMMEDIATE") || prepare(s, &s->commit, "COMMIT") ||
         prepare(s, &s->unit_put,
                 "INSERT OR REPLACE INTO unit_state(unit, seq, have_baseline, "
                 "bx, by, bz, sx, sy, sz, alarm_seq, alarms, fx, fy, fz) "
@@ -246,6 +256,8 @@ void gw_store_close(struct gw_store *s)
     sqlite3_finalize(s->del);
     sqlite3_finalize(s->unit_put);
     sqlite3_finalize(s->unit_get);
+    sqlite3_finalize(s->begin);
+    sqlite3_finalize(s->commit);
     sqlite3_close(s->db);
     free(s);
 }
@@ -275,6 +287,16 @@ static int step_done(struct gw_store *s, sqlite3_stmt *st)
         note(s);
     sqlite3_reset(st);
     return ok;
+}
+
+static int begin(struct gw_store *s)
+{
+    return step_done(s, s->begin) ? 0 : -1;
+}
+
+static int commit(struct gw_store *s)
+{
+    return step_done(s, s->commit) ? 0 : -1;
 }
 
 const char *gw_store_error(const struct gw_store *s)
@@ -495,12 +517,12 @@ static int write_pending(struct gw_store *s, unsigned long *n)
     int ok;
 
     *n = 0;
-    ok = exec(s, "BEGIN IMMEDIATE") == 0;
+    ok = begin(s) == 0;
     for (p = s->head; p != NULL && ok; p = p->next) {
         ok = put_body(s, p->msgs, p->n, p->unit, &p->state);
         *n += (unsigned long)p->n;
     }
-    if (ok && exec(s, "COMMIT") == 0)
+    if (ok && commit(s) == 0)
         return 0;
     sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
     return -1;
@@ -627,11 +649,11 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
             s->pending_since = host_mono();
         return enqueue(s, msgs, n, unit, state);
     }
-    if (exec(s, "BEGIN IMMEDIATE") != 0) {
+    if (begin(s) != 0) {
         host_log(LOG_ERR, "store: begin: %s", s->err);
         return -1;
     }
-    if (!put_body(s, msgs, n, unit, state) || exec(s, "COMMIT") != 0) {
+    if (!put_body(s, msgs, n, unit, state) || commit(s) != 0) {
         host_log(LOG_ERR, "store: cannot store %d message(s) for %s: %s", n,
                  n > 0 ? msgs[0].topic : unit, s->err);
         sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
@@ -729,13 +751,13 @@ static int delete_ids(struct gw_store *s, const int64_t *ids, int n)
 {
     int i, ok = 1;
 
-    if (exec(s, "BEGIN IMMEDIATE") != 0)
+    if (begin(s) != 0)
         return -1;
     for (i = 0; i < n && ok; i++) {
         sqlite3_bind_int64(s->del, 1, ids[i]);
         ok = step_done(s, s->del);
     }
-    if (!ok || exec(s, "COMMIT") != 0) {
+    if (!ok || commit(s) != 0) {
         sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
         return -1;
     }

@@ -19,6 +19,7 @@
 #include "gw_command.h"
 #include "gw_config.h"
 #include "gw_gateway.h"
+#include "gw_json.h"
 #include "gw_mqtt.h"
 #include "gw_poll.h"
 #include "gw_result.h"
@@ -89,8 +90,8 @@ static char *status_json(const struct gw_config *c, const char *state)
     cJSON_AddStringToObject(o, "status", state);
     cJSON_AddStringToObject(o, "version", GW_VERSION);
     cJSON_AddStringToObject(o, "config_hash", hash);
-    cJSON_AddNumberToObject(o, "units", c->nunits);
-    cJSON_AddNumberToObject(o, "time_ms", (double)now);
+    gw_json_int(o, "units", c->nunits);
+    gw_json_int(o, "time_ms", now);
     cJSON_AddStringToObject(o, "time", when);
     s = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);

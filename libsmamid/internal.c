@@ -158,6 +158,7 @@ unsigned smamid__bitlen64(uint64_t v)
 
 uint64_t smamid__udiv64(uint64_t n, uint64_t d)
 {
+#if defined(__ARM_ARCH_6M__)
     /* Shift-subtract: smaller on Cortex-M0+ than libgcc's 64-bit division,
      * and only used outside the per-sample path. */
     uint64_t q = 0, r = 0;
@@ -174,6 +175,14 @@ uint64_t smamid__udiv64(uint64_t n, uint64_t d)
         }
     }
     return q;
+#else
+    /* Elsewhere the divider's (one instruction on x86-64 and arm64, libgcc's
+     * on armhf): the same exact quotient, without 64 steps of a loop that
+     * took 600 host instructions a call (the gateway's calibration and
+     * uncertainty, issue 14). */
+    assert(d != 0);
+    return n / d;
+#endif
 }
 
 int64_t smamid__div_round(int64_t n, int64_t d)

@@ -294,7 +294,9 @@ static int32_t alarm_float(int32_t i)
  * is checked against the host on far more than the kernels' 200 inputs:
  * every count of a 12-bit part at three sensitivities, atan2 over a grid
  * of every quadrant and 18 magnitudes each way, asin and acos across ±1,
- * and a sample's every tilt method. i picks the part. */
+ * a calibration prepared at every degree from -45 to 90 °C (its divisions:
+ * a loop on the M0+, the divider's on the host), and a sample's every tilt
+ * method. i picks the part. */
 static uint32_t fnv(uint32_t h, int32_t v)
 {
     int k;
@@ -337,6 +339,30 @@ static int32_t golden_smamid(int32_t i)
             h = fnv(h, a);
         }
         break;
+    case 3: { /* a calibration with temperature terms, prepared across its range */
+        struct smamid_cal cal;
+        struct smamid_cal_prep p;
+
+        bench_calibration(&cal);
+        cal.temp_min_mdegc = -40000;
+        cal.temp_max_mdegc = 85000;
+        for (k = 0; k < 3; k++) {
+            cal.axis[k].bias_tc_ng_per_degc = 7001 * (k - 1) - 1234567;
+            cal.axis[k].scale_tc_ppb_per_degc = -31 * k + 17;
+        }
+        for (c = -45; c <= 90; c++) {
+            if (smamid_cal_prepare(&cal, c * 1000 + 7 * c, &p) != SMAMID_OK)
+                p.flags = 0xFF;
+            h = fnv(h, (int32_t)p.flags);
+            for (k = 0; k < 3; k++) {
+                h = fnv(h, p.bias_ug[k]);
+                h = fnv(h, p.gain_q30[k][0]);
+                h = fnv(h, p.gain_q30[k][1]);
+                h = fnv(h, p.gain_q30[k][2]);
+            }
+        }
+        break;
+    }
     default: /* a sample's every tilt method, on every input */
         for (c = 0; c < M0_CALLS; c++)
             for (k = 0; k < SMAMID_TILT_METHOD_COUNT; k++) {

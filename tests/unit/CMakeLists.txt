@@ -71,6 +71,11 @@ if(SMAMID_BUILD_GATEWAY)
                           $<BUILD_INTERFACE:smamid_warnings>)
     add_test(NAME gw_pipeline COMMAND test_gw_pipeline)
     set_tests_properties(gw_pipeline PROPERTIES LABELS "unit" TIMEOUT 120)
+    add_executable(test_gw_json test_gw_json.c)
+    target_link_libraries(test_gw_json PRIVATE smamid_gw PkgConfig::CMOCKA m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME gw_json COMMAND test_gw_json)
+    set_tests_properties(gw_json PROPERTIES LABELS "unit" TIMEOUT 60)
 endif()
 
 
