@@ -425,6 +425,7 @@ void *gw_poll_thread(void *arg)
     char err[512], last_err[512] = "";
     int i;
 
+    host_precise_timers(); /* the silence before a request is waited to the microsecond */
     while (!stopping(bus)) {
         int port_failed = 0;
         double now = host_mono();

@@ -4,6 +4,9 @@
 
 #include <stdio.h>
 #include <time.h>
+#ifdef __linux__
+#include <sys/prctl.h>
+#endif
 
 int64_t host_now_ms(void)
 {
@@ -19,6 +22,13 @@ double host_mono(void)
 
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
+}
+
+void host_precise_timers(void)
+{
+#ifdef __linux__
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL); /* 1 ns: as precise as the timer */
+#endif
 }
 
 void host_iso8601(int64_t ms, char *buf, size_t n)

@@ -87,7 +87,7 @@ void host_bus_defaults(struct host_bus_cfg *b, const char *name)
     b->parity = 'E';
     b->stop_bits = 1;
     b->response_timeout_ms = 300;
-    b->frame_delay_ms = 2;
+    b->frame_delay_ms = 0; /* the standard's 3.5 characters, no more (issue 14) */
 }
 
 int host_parse_baud(const char *s, int *ret_baud)

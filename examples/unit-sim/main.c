@@ -484,6 +484,7 @@ int main(int argc, char **argv)
 
     b.baud = 19200;
     b.factor = 1;
+    host_precise_timers(); /* the wire's time, not the wire's time and 50 µs */
     while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
         case 'C':
