@@ -295,8 +295,10 @@ static int32_t alarm_float(int32_t i)
  * every count of a 12-bit part at three sensitivities, atan2 over a grid
  * of every quadrant and 18 magnitudes each way, asin and acos across ±1,
  * a calibration prepared at every degree from -45 to 90 °C (its divisions:
- * a loop on the M0+, the divider's on the host), and a sample's every tilt
- * method. i picks the part. */
+ * a loop on the M0+, the divider's on the host), a calibration applied with
+ * any gains to inputs at and past its clamp (its products: halves on the
+ * M0+, one multiply on the host), and a sample's every tilt method. i
+ * picks the part. */
 static uint32_t fnv(uint32_t h, int32_t v)
 {
     int k;
@@ -360,6 +362,32 @@ static int32_t golden_smamid(int32_t i)
                 h = fnv(h, p.gain_q30[k][1]);
                 h = fnv(h, p.gain_q30[k][2]);
             }
+        }
+        break;
+    }
+    case 4: { /* calibration applied on the edges: any gain, inputs at and past the clamp */
+        static const int32_t edge[] = {INT32_MIN, INT32_MAX, -(1 << 30), 1 << 30, 0,
+                                       -1,        1,         65535,      -65536};
+        struct smamid_cal_prep p;
+        uint32_t s = 12345;
+        int32_t raw[3], out[3];
+        int j;
+
+        memset(&p, 0, sizeof(p));
+        for (c = 0; c < 3000; c++) {
+            for (k = 0; k < 3; k++) {
+                for (j = 0; j < 3; j++) {
+                    s = s * 1664525u + 1013904223u;
+                    p.gain_q30[k][j] = c % 7 == 0 ? edge[(s >> 8) % 9] : (int32_t)s;
+                }
+                s = s * 1664525u + 1013904223u;
+                raw[k] = c % 5 == 0 ? edge[(s >> 8) % 9] : (int32_t)s >> (s & 15);
+                p.bias_ug[k] = c % 3 == 0 ? (int32_t)(s << 7) >> 9 : 0;
+            }
+            smamid_cal_apply(&p, raw, out);
+            h = fnv(h, out[0]);
+            h = fnv(h, out[1]);
+            h = fnv(h, out[2]);
         }
         break;
     }

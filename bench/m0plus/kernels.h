@@ -13,8 +13,9 @@
 #include "smamid/calib.h"
 
 #define M0_CALLS 200
-/* golden_smamid's parts: convert, atan2, asin and acos, calibration, tilts */
-#define M0_GOLDEN_PARTS 5
+/* golden_smamid's parts: convert, atan2, asin and acos, calibration
+ * prepared, applied, tilts */
+#define M0_GOLDEN_PARTS 6
 
 struct m0_kernel {
     const char *name; /* "atan2_smamid", "atan2_float", ... */
