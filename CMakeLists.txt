@@ -15,6 +15,15 @@ option(SMAMID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitiz
 option(SMAMID_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang)" OFF)
 option(SMAMID_WERROR "Treat warnings as errors" OFF)
 option(SMAMID_BUILD_SHARED "Also build the shared libsmamid.so.1 (a distribution's package)" OFF)
+# The centre's ingest needs PostgreSQL's libpq: a monitoring centre's
+# machine, not a Raspberry Pi's build
+if(CMAKE_CROSSCOMPILING)
+    set(SMAMID_CENTRE_DEFAULT OFF)
+else()
+    set(SMAMID_CENTRE_DEFAULT ON)
+endif()
+option(SMAMID_BUILD_CENTRE "Build smamid-centre, the monitoring centre's ingest (needs libpq)"
+       ${SMAMID_CENTRE_DEFAULT})
 # Limits that size the library's public structs (written into smamid/version.h)
 set(SMAMID_ALARM_MAX_LEVELS 4 CACHE STRING "Alarm levels per quantity (1..15)")
 set(SMAMID_SERIES_MAX_POINTS 4096 CACHE STRING "Points of the longest alarm series (3..65535)")
@@ -63,6 +72,9 @@ endif()
 if(SMAMID_BUILD_GATEWAY)
     add_subdirectory(gateway)
     add_subdirectory(tools)
+endif()
+if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_CENTRE)
+    add_subdirectory(centre)
 endif()
 # The unit firmware: for the simulated unit, and cross-built for the parts.
 # The simulated unit comes with the gateway as well as with the examples: it

@@ -31,29 +31,13 @@ static int copy(struct host_ini *ini, char *dst, size_t n, const char *section, 
 #define BUS(field) HOST_KEY_AT(struct host_bus_cfg, field)
 #define UNIT(field) HOST_KEY_AT(struct gw_unit_cfg, field)
 
-static int key_log_level(struct host_ini *ini, void *base, const char *section, const char *name,
-                         const char *value)
-{
-    static const char *const lv[] = {"error", "warning", "notice", "info", "debug"};
-    static const int lvn[] = {LOG_ERR, LOG_WARNING, LOG_NOTICE, LOG_INFO, LOG_DEBUG};
-    size_t i;
-
-    for (i = 0; i < 5; i++)
-        if (strcmp(value, lv[i]) == 0) {
-            ((struct gw_config *)base)->log_level = lvn[i];
-            return 1;
-        }
-    return host_ini_fail(ini, "[%s] %s = %s: error, warning, notice, info or debug", section, name,
-                         value);
-}
-
 static const char *const log_words[] = {"stderr", "syslog", NULL};
 
 static const struct host_key gateway_keys[] = {
     {"site", HOST_KEY_NAME, CFG(site), 0, 0, NULL, NULL, NULL},
     {"id", HOST_KEY_NAME, CFG(id), 0, 0, NULL, NULL, NULL},
     {"log", HOST_KEY_WORD, CFG(use_syslog), 0, 0, log_words, NULL, NULL},
-    {"log_level", HOST_KEY_FUNC, CFG(log_level), 0, 0, NULL, key_log_level, NULL},
+    {"log_level", HOST_KEY_LOG_LEVEL, CFG(log_level), 0, 0, NULL, NULL, NULL},
     {"poll_interval_s", HOST_KEY_DOUBLE, CFG(poll_interval_s), 0.05, 3600, NULL, NULL,
      "seconds, 0.05..3600"},
 };
@@ -191,15 +175,7 @@ static struct host_bus_cfg *bus_of(struct host_ini *ini, struct gw_config *c, co
     }
 }
 
-static int table_key(struct host_ini *ini, const struct host_key *keys, size_t n, void *base,
-                     const char *section, const char *name, const char *value, const char *more)
-{
-    int rc = host_ini_key(ini, keys, n, base, section, name, value);
-
-    return rc >= 0 ? rc : host_ini_unknown(ini, keys, n, section, name, more);
-}
-#define TABLE_KEY(keys, base) \
-    table_key(ini, keys, sizeof(keys) / sizeof(keys[0]), base, section, name, value, NULL)
+#define TABLE_KEY(keys, base) HOST_INI_TABLE(ini, keys, base, section, name, value)
 
 /* --- alarms ---------------------------------------------------------------- */
 

@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <syslog.h>
 
 struct ctx {
     struct host_ini ini;
@@ -155,6 +156,9 @@ int host_name_ok(const char *s)
     return 1;
 }
 
+static const char *const yesno[] = {"no", "yes", NULL};
+static const char *const log_levels[] = {"error", "warning", "notice", "info", "debug", NULL};
+
 static int bad(struct host_ini *ini, const struct host_key *k, const char *section,
                const char *value)
 {
@@ -162,9 +166,11 @@ static int bad(struct host_ini *ini, const struct host_key *k, const char *secti
 
     if (k->allowed != NULL) {
         snprintf(allowed, sizeof(allowed), "%s", k->allowed);
-    } else if (k->type == HOST_KEY_WORD || k->type == HOST_KEY_YESNO) {
-        static const char *const yesno[] = {"no", "yes", NULL};
-        const char *const *w = k->type == HOST_KEY_YESNO ? yesno : k->words;
+    } else if (k->type == HOST_KEY_WORD || k->type == HOST_KEY_YESNO ||
+               k->type == HOST_KEY_LOG_LEVEL) {
+        const char *const *w = k->type == HOST_KEY_YESNO       ? yesno
+                               : k->type == HOST_KEY_LOG_LEVEL ? log_levels
+                                                               : k->words;
         size_t len = 0;
 
         allowed[0] = '\0';
@@ -187,7 +193,6 @@ static int bad(struct host_ini *ini, const struct host_key *k, const char *secti
 int host_ini_key(struct host_ini *ini, const struct host_key *keys, size_t n, void *base,
                  const char *section, const char *name, const char *value)
 {
-    static const char *const yesno[] = {"no", "yes", NULL};
     const struct host_key *k;
     char *f;
     size_t i;
@@ -223,13 +228,17 @@ int host_ini_key(struct host_ini *ini, const struct host_key *keys, size_t n, vo
         memcpy(f, value, strlen(value) + 1);
         return 1;
     case HOST_KEY_YESNO:
-    case HOST_KEY_WORD: {
-        const char *const *w = k->type == HOST_KEY_YESNO ? yesno : k->words;
+    case HOST_KEY_WORD:
+    case HOST_KEY_LOG_LEVEL: {
+        const char *const *w = k->type == HOST_KEY_YESNO       ? yesno
+                               : k->type == HOST_KEY_LOG_LEVEL ? log_levels
+                                                               : k->words;
         int j;
 
         for (j = 0; w[j] != NULL; j++)
             if (strcmp(value, w[j]) == 0) {
-                *(int *)(void *)f = j;
+                /* the words are syslog's levels in order, from LOG_ERR */
+                *(int *)(void *)f = k->type == HOST_KEY_LOG_LEVEL ? LOG_ERR + j : j;
                 return 1;
             }
         return bad(ini, k, section, value);
@@ -252,4 +261,12 @@ int host_ini_unknown(struct host_ini *ini, const struct host_key *keys, size_t n
                                 keys[i].name);
     return host_ini_fail(ini, "[%s] unknown key \"%s\" (%s%s%s)", section, name, list,
                          more != NULL ? ", " : "", more != NULL ? more : "");
+}
+
+int host_ini_table(struct host_ini *ini, const struct host_key *keys, size_t n, void *base,
+                   const char *section, const char *name, const char *value, const char *more)
+{
+    int rc = host_ini_key(ini, keys, n, base, section, name, value);
+
+    return rc >= 0 ? rc : host_ini_unknown(ini, keys, n, section, name, more);
 }

@@ -27,14 +27,15 @@ int host_ini_fail(struct host_ini *ini, const char *fmt, ...) __attribute__((for
 /* A section's keys as a table, one line per key: what the key is called,
  * what it holds, where in the struct it goes and what is allowed. */
 enum host_key_type {
-    HOST_KEY_INT,    /* int: an integer in [lo, hi] */
-    HOST_KEY_LONG,   /* long: an integer in [lo, hi] */
-    HOST_KEY_DOUBLE, /* double in [lo, hi] */
-    HOST_KEY_TEXT,   /* char[size]: 1..size-1 characters */
-    HOST_KEY_NAME,   /* char[size]: the same, of host_name_ok()'s characters only */
-    HOST_KEY_YESNO,  /* int: yes 1, no 0 */
-    HOST_KEY_WORD,   /* int: the index of the value in words (NULL-terminated) */
-    HOST_KEY_FUNC    /* func handles it (a key that is more than a value) */
+    HOST_KEY_INT,       /* int: an integer in [lo, hi] */
+    HOST_KEY_LONG,      /* long: an integer in [lo, hi] */
+    HOST_KEY_DOUBLE,    /* double in [lo, hi] */
+    HOST_KEY_TEXT,      /* char[size]: 1..size-1 characters */
+    HOST_KEY_NAME,      /* char[size]: the same, of host_name_ok()'s characters only */
+    HOST_KEY_YESNO,     /* int: yes 1, no 0 */
+    HOST_KEY_WORD,      /* int: the index of the value in words (NULL-terminated) */
+    HOST_KEY_LOG_LEVEL, /* int: error, warning, notice, info, debug as syslog's LOG_ERR.. */
+    HOST_KEY_FUNC       /* func handles it (a key that is more than a value) */
 };
 
 struct host_key {
@@ -58,6 +59,12 @@ int host_ini_key(struct host_ini *ini, const struct host_key *keys, size_t n, vo
 /* "[section] unknown key "name" (every key of the table, then more)"; 0. */
 int host_ini_unknown(struct host_ini *ini, const struct host_key *keys, size_t n,
                      const char *section, const char *name, const char *more);
+/* A section that is one table: host_ini_key, and host_ini_unknown for a key
+ * not in it. 1 taken, 0 an error. */
+int host_ini_table(struct host_ini *ini, const struct host_key *keys, size_t n, void *base,
+                   const char *section, const char *name, const char *value, const char *more);
+#define HOST_INI_TABLE(ini, keys, base, section, name, value)                                      \
+    host_ini_table(ini, keys, sizeof(keys) / sizeof(keys[0]), base, section, name, value, NULL)
 
 /* 1 if s is letters, digits, '-', '_' and '.' only: a name that goes into
  * MQTT topics and file names (no wildcards, separators or spaces). */

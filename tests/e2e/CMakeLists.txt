@@ -25,6 +25,14 @@ if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
                     ${PROJECT_BINARY_DIR} ${case})
         set_tests_properties(real_${case} PROPERTIES LABELS "e2e" TIMEOUT 300)
     endforeach()
+    if(TARGET smamid-centre)
+        foreach(case Chaos Rejects)
+            add_test(NAME centre_${case}
+                COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_centre_e2e.py
+                        ${PROJECT_BINARY_DIR} ${case})
+            set_tests_properties(centre_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
+        endforeach()
+    endif()
     foreach(case Creep Forecast Outage Quality)
         add_test(NAME alarms_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_alarms_e2e.py

@@ -24,7 +24,7 @@ def free_port():
 class System:
     def __init__(self, build, scenario, units, factor=2.0, poll_interval=0.2, extra_units="",
                  mqtt_uri=None, mqtt_extra=(), keepalive=10, broker_extra="",
-                 anonymous=True, sub_auth=None):
+                 anonymous=True, sub_auth=None, site="e2e"):
         self.build = build
         self.dir = tempfile.mkdtemp(prefix="smamid-e2e.")
         self.port = free_port()
@@ -40,7 +40,8 @@ class System:
                     f"allow_anonymous {'true' if anonymous else 'false'}\n"
                     f"persistence true\npersistence_location {self.dir}/\nuser root\n"
                     + broker_extra)
-        lines = ["[gateway]", "site = e2e", "id = gw1", f"poll_interval_s = {poll_interval}",
+        # several Systems may share one broker (mqtt_uri): each its own site
+        lines = ["[gateway]", f"site = {site}", "id = gw1", f"poll_interval_s = {poll_interval}",
                  "[mqtt]", f"uri = {mqtt_uri or f'tcp://127.0.0.1:{self.port}'}",
                  f"keepalive_s = {keepalive}", *mqtt_extra,
                  "[store]", f"path = {self.path('outbox.sqlite')}",

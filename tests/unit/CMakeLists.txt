@@ -71,6 +71,13 @@ if(SMAMID_BUILD_GATEWAY)
                           $<BUILD_INTERFACE:smamid_warnings>)
     add_test(NAME gw_pipeline COMMAND test_gw_pipeline)
     set_tests_properties(gw_pipeline PROPERTIES LABELS "unit" TIMEOUT 120)
+    if(TARGET smamid_centre)
+        add_executable(test_ct_ingest test_ct_ingest.c)
+        target_link_libraries(test_ct_ingest PRIVATE smamid_centre PkgConfig::CMOCKA
+                              $<BUILD_INTERFACE:smamid_warnings>)
+        add_test(NAME ct_ingest COMMAND test_ct_ingest)
+        set_tests_properties(ct_ingest PROPERTIES LABELS "unit" TIMEOUT 60)
+    endif()
     add_executable(test_gw_json test_gw_json.c)
     target_link_libraries(test_gw_json PRIVATE smamid_gw PkgConfig::CMOCKA m
                           $<BUILD_INTERFACE:smamid_warnings>)

@@ -1,0 +1,19 @@
+# smamid-centre: a monitoring centre's ingest, MQTT (paho) into PostgreSQL
+# (libpq). Its checks and its configuration are a library, for the tests.
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+# paho's exported SSL target names OpenSSL::SSL without finding it: find it first.
+find_package(OpenSSL REQUIRED)
+find_package(eclipse-paho-mqtt-c REQUIRED)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
+
+add_library(smamid_centre STATIC ct_config.c ct_db.c ct_ingest.c)
+target_include_directories(smamid_centre PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(smamid_centre PUBLIC smamid_host PkgConfig::CJSON PkgConfig::LIBPQ m
+    PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
+
+add_executable(smamid-centre smamid_centre.c)
+target_link_libraries(smamid-centre PRIVATE smamid_centre eclipse-paho-mqtt-c::paho-mqtt3a
+    Threads::Threads $<BUILD_INTERFACE:smamid_warnings>)
+set_target_properties(smamid-centre PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})

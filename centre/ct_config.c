@@ -1,0 +1,107 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "ct_config.h"
+
+#include <stdio.h>
+#include <string.h>
+#include <syslog.h>
+
+#include "host_ini.h"
+
+#define CFG(field) HOST_KEY_AT(struct ct_config, field)
+
+static const char *const log_words[] = {"stderr", "syslog", NULL};
+
+static const struct host_key centre_keys[] = {
+    {"id", HOST_KEY_NAME, CFG(id), 0, 0, NULL, NULL, NULL},
+    {"log", HOST_KEY_WORD, CFG(use_syslog), 0, 0, log_words, NULL, NULL},
+    {"log_level", HOST_KEY_LOG_LEVEL, CFG(log_level), 0, 0, NULL, NULL, NULL},
+};
+
+/* Plain TCP only in this first version: a broker on the centre's own
+ * network (docs/centre.md says how to reach one elsewhere). */
+static int key_uri(struct host_ini *ini, void *base, const char *section, const char *name,
+                   const char *value)
+{
+    struct ct_config *c = base;
+
+    if ((strncmp(value, "tcp://", 6) != 0 && strncmp(value, "mqtt://", 7) != 0) ||
+        strlen(value) >= sizeof(c->mqtt_uri))
+        return host_ini_fail(ini, "[%s] %s = %s: tcp:// or mqtt://HOST:PORT", section, name, value);
+    snprintf(c->mqtt_uri, sizeof(c->mqtt_uri), "%s", value);
+    return 1;
+}
+
+/* a filter of smamid/v1's topics: what the ingest understands */
+static int key_topic(struct host_ini *ini, void *base, const char *section, const char *name,
+                     const char *value)
+{
+    struct ct_config *c = base;
+
+    if (strncmp(value, "smamid/v1/", 10) != 0 || strlen(value) >= sizeof(c->topic))
+        return host_ini_fail(ini, "[%s] %s = %s: a filter under smamid/v1/ (smamid/v1/#)", section,
+                             name, value);
+    snprintf(c->topic, sizeof(c->topic), "%s", value);
+    return 1;
+}
+
+static const struct host_key mqtt_keys[] = {
+    {"uri", HOST_KEY_FUNC, CFG(mqtt_uri), 0, 0, NULL, key_uri, NULL},
+    {"client_id", HOST_KEY_NAME, CFG(client_id), 0, 0, NULL, NULL, NULL},
+    {"share_group", HOST_KEY_NAME, CFG(share_group), 0, 0, NULL, NULL, NULL},
+    {"topic", HOST_KEY_FUNC, CFG(topic), 0, 0, NULL, key_topic, NULL},
+    {"keepalive_s", HOST_KEY_INT, CFG(keepalive_s), 5, 300, NULL, NULL, NULL},
+    {"state_dir", HOST_KEY_TEXT, CFG(state_dir), 0, 0, NULL, NULL, NULL},
+};
+
+static const struct host_key database_keys[] = {
+    {"conninfo", HOST_KEY_TEXT, CFG(conninfo), 0, 0, NULL, NULL, NULL},
+};
+
+static const struct host_key gaps_keys[] = {
+    {"settle_s", HOST_KEY_INT, CFG(settle_s), 1, 7 * 86400, NULL, NULL, NULL},
+};
+
+static int handler(struct host_ini *ini, const char *section, const char *name, const char *value)
+{
+    struct ct_config *c = ini->user;
+
+    if (strcmp(section, "centre") == 0)
+        return HOST_INI_TABLE(ini, centre_keys, c, section, name, value);
+    if (strcmp(section, "mqtt") == 0)
+        return HOST_INI_TABLE(ini, mqtt_keys, c, section, name, value);
+    if (strcmp(section, "database") == 0)
+        return HOST_INI_TABLE(ini, database_keys, c, section, name, value);
+    if (strcmp(section, "gaps") == 0)
+        return HOST_INI_TABLE(ini, gaps_keys, c, section, name, value);
+    return host_ini_fail(ini, "[%s]: unknown section (centre, mqtt, database, gaps)", section);
+}
+
+int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
+{
+    memset(c, 0, sizeof(*c));
+    snprintf(c->path, sizeof(c->path), "%s", path);
+    snprintf(c->id, sizeof(c->id), "centre");
+    c->log_level = LOG_INFO;
+    snprintf(c->mqtt_uri, sizeof(c->mqtt_uri), "tcp://127.0.0.1:1883");
+    snprintf(c->topic, sizeof(c->topic), "smamid/v1/#");
+    snprintf(c->state_dir, sizeof(c->state_dir), "/var/lib/smamid-centre");
+    c->keepalive_s = 20;
+    snprintf(c->conninfo, sizeof(c->conninfo), "dbname=smamid");
+    c->settle_s = 600;
+    if (host_ini_parse(path, handler, c, err, n) != 0)
+        return -1;
+    /* a fixed client id: the broker keeps the session (and what arrives
+     * meanwhile) while the ingest is away */
+    if (c->client_id[0] == '\0')
+        snprintf(c->client_id, sizeof(c->client_id), "smamid-centre-%s", c->id);
+    return 0;
+}
+
+void ct_config_filter(const struct ct_config *c, char *buf, size_t n)
+{
+    if (c->share_group[0] != '\0')
+        snprintf(buf, n, "$share/%s/%s", c->share_group, c->topic);
+    else
+        snprintf(buf, n, "%s", c->topic);
+}

@@ -1,0 +1,36 @@
+/* SPDX-License-Identifier: MIT */
+/* The centre's PostgreSQL (libpq): the tables and views of docs/centre.md,
+ * created when missing, and one statement per kind of message, each its own
+ * transaction, committed before the message is acknowledged. */
+#ifndef CT_DB_H
+#define CT_DB_H
+
+#include <stddef.h>
+
+#include "ct_ingest.h"
+
+struct ct_db;
+
+/* Connect and create what is missing; NULL with err when the database
+ * cannot be reached or refuses the tables. settle_s goes into the settings
+ * the real_gaps view reads. */
+struct ct_db *ct_db_open(const char *conninfo, int settle_s, char *err, size_t n);
+void ct_db_close(struct ct_db *db);
+
+enum ct_stored { CT_STORED, CT_DUPLICATE, CT_REFUSED, CT_DB_DOWN };
+
+/* One checked message (ct_check gave 0). CT_DB_DOWN when it is not committed
+ * (the database is away: the caller keeps the message and tries again; the
+ * connection is re-opened at most once a second); CT_REFUSED when the
+ * database refuses this message itself (its words in ct_db_error: the
+ * caller rejects it). */
+enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char *payload,
+                           size_t len);
+/* A message that failed its checks, kept with the reason. */
+enum ct_stored ct_db_reject(struct ct_db *db, const char *topic, const char *payload, size_t len,
+                            const char *why);
+
+/* The database's words for the last failure. */
+const char *ct_db_error(const struct ct_db *db);
+
+#endif

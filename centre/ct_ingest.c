@@ -1,0 +1,255 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "ct_ingest.h"
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "host_ini.h"
+
+static const char *const leaf_schema[] = {"smamid/v1/tilt", "smamid/v1/alarm-event",
+                                          "smamid/v1/alarm-state", "smamid/v1/unit-status",
+                                          "smamid/v1/gateway-status"};
+
+static int fail(char *why, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+static int fail(char *why, size_t n, const char *fmt, ...)
+{
+    va_list ap;
+
+    va_start(ap, fmt);
+    vsnprintf(why, n, fmt, ap);
+    va_end(ap);
+    return -1;
+}
+
+/* One level of a topic into dst: its length, or -1 when it is empty or too long. */
+static int level(const char **p, char *dst, size_t n)
+{
+    size_t len = strcspn(*p, "/");
+
+    if (len == 0 || len >= n)
+        return -1;
+    memcpy(dst, *p, len);
+    dst[len] = '\0';
+    *p += len + ((*p)[len] == '/');
+    return (int)len;
+}
+
+int ct_topic(const char *topic, struct ct_msg *m, char *why, size_t n)
+{
+    const char *p = topic, *rest;
+    char a[CT_NAME_MAX];
+
+    memset(m, 0, sizeof(*m));
+    if (strncmp(p, "smamid/v1/", 10) != 0)
+        return fail(why, n, "not a smamid/v1 topic");
+    p += 10;
+    if (level(&p, m->site, sizeof(m->site)) < 0 || !host_name_ok(m->site) ||
+        level(&p, m->unit, sizeof(m->unit)) < 0 || !host_name_ok(m->unit))
+        return fail(why, n, "no site and unit (or gateway) in the topic");
+    rest = p;
+    if (strcmp(m->unit, "gateway") == 0) {
+        /* smamid/v1/SITE/gateway/ID/...: the gateway's own topics */
+        if (level(&p, a, sizeof(a)) < 0 || !host_name_ok(a))
+            return fail(why, n, "no gateway id in the topic");
+        snprintf(m->unit, sizeof(m->unit), "%s", a);
+        m->kind = strcmp(p, "status") == 0 ? CT_GATEWAY_STATUS : CT_IGNORED;
+        return 0;
+    }
+    if (strcmp(rest, "tilt") == 0)
+        m->kind = CT_RESULT;
+    else if (strcmp(rest, "alarm/event") == 0)
+        m->kind = CT_ALARM_EVENT;
+    else if (strcmp(rest, "alarm") == 0)
+        m->kind = CT_ALARM_STATE;
+    else if (strcmp(rest, "status") == 0)
+        m->kind = CT_UNIT_STATUS;
+    else
+        m->kind = CT_IGNORED;
+    return 0;
+}
+
+/* --- the checks: each names the field and what it must be ----------------- */
+
+struct chk {
+    const cJSON *root;
+    char *why;
+    size_t n;
+    int bad;
+};
+
+/* "a.b": a member of a member */
+static const cJSON *at(const struct chk *c, const char *path)
+{
+    char part[64];
+    const cJSON *o = c->root;
+
+    while (o != NULL && *path != '\0') {
+        size_t len = strcspn(path, ".");
+
+        if (len >= sizeof(part))
+            return NULL;
+        memcpy(part, path, len);
+        part[len] = '\0';
+        o = cJSON_GetObjectItemCaseSensitive(o, part);
+        path += len + (path[len] == '.');
+    }
+    return o;
+}
+
+static void bad(struct chk *c, const char *path, const char *what)
+{
+    if (!c->bad)
+        snprintf(c->why, c->n, "%s: %s", path, what);
+    c->bad = 1;
+}
+
+static double number(struct chk *c, const char *path, double lo, double hi, const char *what)
+{
+    const cJSON *x = at(c, path);
+
+    if (!cJSON_IsNumber(x) || !(x->valuedouble >= lo && x->valuedouble <= hi)) {
+        bad(c, path, what);
+        return 0;
+    }
+    return x->valuedouble;
+}
+
+/* an integer a double holds exactly (below 2^53) */
+static int64_t integer(struct chk *c, const char *path, double lo, const char *what)
+{
+    double v = number(c, path, lo, 9007199254740991.0, what);
+
+    if (!c->bad && v != floor(v))
+        bad(c, path, what);
+    return (int64_t)v;
+}
+
+static void text(struct chk *c, const char *path, const char *equal)
+{
+    const cJSON *x = at(c, path);
+
+    if (!cJSON_IsString(x))
+        bad(c, path, "a string");
+    else if (equal != NULL && strcmp(x->valuestring, equal) != 0)
+        bad(c, path, "not the topic's");
+}
+
+static void one_of(struct chk *c, const char *path, const char *const *words)
+{
+    const cJSON *x = at(c, path);
+
+    for (; cJSON_IsString(x) && *words != NULL; words++)
+        if (strcmp(x->valuestring, *words) == 0)
+            return;
+    bad(c, path, "not one of the schema's words");
+}
+
+static void boolean(struct chk *c, const char *path)
+{
+    if (!cJSON_IsBool(at(c, path)))
+        bad(c, path, "true or false");
+}
+
+/* an angle object: gon, deg, sigma_gon (schema tilt, $defs angle) */
+static void angle(struct chk *c, const char *name)
+{
+    char p[64];
+
+    snprintf(p, sizeof(p), "%s.gon", name);
+    number(c, p, -400, 400, "a number in [-400, 400] gon");
+    snprintf(p, sizeof(p), "%s.deg", name);
+    number(c, p, -360, 360, "a number in [-360, 360] degrees");
+    snprintf(p, sizeof(p), "%s.sigma_gon", name);
+    number(c, p, 0, 1e9, "a number >= 0 gon");
+}
+
+static void result(struct chk *c, struct ct_msg *m)
+{
+    static const char *const axes[] = {"x", "y", "z"};
+    char p[32];
+    int i;
+
+    m->seq = integer(c, "seq", 1, "an integer >= 1");
+    integer(c, "unit_window_seq", 0, "an integer >= 0");
+    integer(c, "samples", 1, "an integer >= 1");
+    for (i = 0; i < 3; i++) {
+        /* the gateway publishes nothing beyond 1.5 x a unit's range, 16 g at most */
+        snprintf(p, sizeof(p), "acc_g.%s", axes[i]);
+        number(c, p, -24, 24, "a number in [-24, 24] g");
+        snprintf(p, sizeof(p), "std_g.%s", axes[i]);
+        number(c, p, 0, 24, "a number in [0, 24] g");
+    }
+    number(c, "temperature_c", -60, 150, "a number in [-60, 150] degC");
+    text(c, "method", NULL);
+    angle(c, "angle");
+    if (!cJSON_IsNull(at(c, "change")))
+        angle(c, "change");
+    boolean(c, "quality.still");
+    boolean(c, "quality.saturated");
+}
+
+static void alarm_event(struct chk *c, struct ct_msg *m)
+{
+    static const char *const kinds[] = {"raise", "clear", NULL};
+    const cJSON *v = at(c, "value"), *t = at(c, "threshold");
+
+    m->seq = integer(c, "seq", 1, "an integer >= 1");
+    text(c, "quantity", NULL);
+    one_of(c, "kind", kinds);
+    integer(c, "from.level", 0, "a level >= 0");
+    integer(c, "to.level", 0, "a level >= 0");
+    if (!cJSON_IsNumber(v) && !cJSON_IsBool(v))
+        bad(c, "value", "a number, or true or false");
+    if (!cJSON_IsNumber(t) && !cJSON_IsNull(t))
+        bad(c, "threshold", "a number or null");
+    text(c, "units", NULL);
+}
+
+int ct_check(const char *topic, const char *payload, size_t len, struct ct_msg *m, char *why,
+             size_t n)
+{
+    static const char *const unit_status[] = {"unknown", "online", "offline", "fault", NULL};
+    struct chk c = {NULL, why, n, 0};
+    cJSON *o;
+
+    if (ct_topic(topic, m, why, n) != 0)
+        return -1;
+    if (m->kind == CT_IGNORED)
+        return 0;
+    o = cJSON_ParseWithLength(payload, len);
+    if (!cJSON_IsObject(o)) {
+        cJSON_Delete(o);
+        return fail(why, n, "not a JSON object");
+    }
+    c.root = o;
+    text(&c, "schema", leaf_schema[m->kind]);
+    text(&c, "site", m->site);
+    text(&c, m->kind == CT_GATEWAY_STATUS ? "gateway" : "unit", m->unit);
+    m->time_ms = integer(&c, "time_ms", 0, "an integer >= 0 (ms since 1970)");
+    switch (m->kind) {
+    case CT_RESULT:
+        result(&c, m);
+        break;
+    case CT_ALARM_EVENT:
+        alarm_event(&c, m);
+        break;
+    case CT_ALARM_STATE:
+        integer(&c, "level", 0, "a level >= 0");
+        text(&c, "name", NULL);
+        break;
+    case CT_UNIT_STATUS:
+        one_of(&c, "status", unit_status);
+        text(&c, "reason", NULL);
+        break;
+    default: /* CT_GATEWAY_STATUS */
+        text(&c, "status", NULL);
+        break;
+    }
+    cJSON_Delete(o);
+    return c.bad ? -1 : 0;
+}

@@ -1,0 +1,42 @@
+/* SPDX-License-Identifier: MIT */
+/* What a message from a gateway is, before it goes into the database: its
+ * kind from the topic (docs/gateway.md, Topics), and the checks of its
+ * schema (docs/schemas/) that a monitoring centre relies on: the types, the
+ * ranges and units of the numbers it stores in columns, and that the
+ * message says the site and unit its topic says. No database, no MQTT:
+ * tests/unit/test_ct_ingest.c checks it alone. */
+#ifndef CT_INGEST_H
+#define CT_INGEST_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+enum ct_kind {
+    CT_RESULT,         /* smamid/v1/SITE/UNIT/tilt */
+    CT_ALARM_EVENT,    /* smamid/v1/SITE/UNIT/alarm/event */
+    CT_ALARM_STATE,    /* smamid/v1/SITE/UNIT/alarm (retained) */
+    CT_UNIT_STATUS,    /* smamid/v1/SITE/UNIT/status (retained) */
+    CT_GATEWAY_STATUS, /* smamid/v1/SITE/gateway/ID/status (retained) */
+    CT_IGNORED         /* raw samples, command events, anything else of smamid/v1 */
+};
+
+#define CT_NAME_MAX 64
+
+struct ct_msg {
+    enum ct_kind kind;
+    char site[CT_NAME_MAX], unit[CT_NAME_MAX]; /* unit: the gateway's id for CT_GATEWAY_STATUS */
+    int64_t seq;                               /* results and alarm events; 0 otherwise */
+    int64_t time_ms;                           /* when the gateway made it */
+};
+
+/* The topic's kind, site and unit: 0, or -1 with why (not smamid/v1, a
+ * name no gateway gives). */
+int ct_topic(const char *topic, struct ct_msg *m, char *why, size_t n);
+
+/* The topic and the payload checked together: 0 with m filled, or -1 with
+ * why ("angle.gon: a number in [-400, 400]"): such a message is kept apart
+ * (rejected), never stored as a result. An ignored kind is 0 unchecked. */
+int ct_check(const char *topic, const char *payload, size_t len, struct ct_msg *m, char *why,
+             size_t n);
+
+#endif

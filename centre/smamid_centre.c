@@ -1,0 +1,309 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * smamid-centre: a monitoring centre's ingest. Subscribes to the gateways'
+ * messages (smamid/v1/#) with a persistent session at QoS 1, or with its
+ * share of an MQTT shared subscription ($share/GROUP/...) beside other
+ * ingests, checks each message (ct_ingest.c) and writes it into PostgreSQL
+ * (ct_db.c), committed before it is acknowledged (docs/centre.md).
+ *
+ * Nothing is lost between the broker and the database: paho calls the
+ * message callback before it sends the PUBACK, and the callback returns
+ * only once the row is committed. While the database is away the callback
+ * waits for it, holding the message unacknowledged: the broker keeps it and
+ * what follows (the persistent session), and sends it again if the
+ * connection drops meanwhile. Declining it instead (returning 0) would have
+ * paho acknowledge it, keep it in a file without fsync and offer it again
+ * once per second of its receive loop: an outage's backlog would take
+ * minutes to drain.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <MQTTAsync.h>
+#include <errno.h>
+#include <signal.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "ct_config.h"
+#include "ct_db.h"
+#include "ct_ingest.h"
+#include "host_clock.h"
+#include "host_log.h"
+#include "host_opt.h"
+#include "host_signal.h"
+#include "smamid/version.h"
+
+static volatile sig_atomic_t stop_requested;
+
+static struct {
+    const struct ct_config *cfg;
+    struct ct_db *db; /* used by paho's thread only, once running */
+    MQTTAsync client;
+    char filter[512];
+    atomic_int connected, connecting, ever; /* ever: paho reconnects by itself from then on */
+    atomic_ulong stored, duplicates, rejected, ignored, waits;
+} C;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    stop_requested = 1;
+}
+
+/* A message kept apart, with the reason. */
+static enum ct_stored reject(const char *topic, const char *payload, size_t len, const char *why)
+{
+    enum ct_stored r = ct_db_reject(C.db, topic, payload, len, why);
+
+    if (r != CT_DB_DOWN) {
+        atomic_fetch_add(&C.rejected, 1);
+        host_log(LOG_WARNING, "rejected %s: %s (kept in table rejected)", topic, why);
+    }
+    return r;
+}
+
+/* One message into the database: CT_DB_DOWN when it could not be. */
+static enum ct_stored take(const char *topic, const char *payload, size_t len)
+{
+    struct ct_msg m;
+    char why[256];
+    enum ct_stored r;
+
+    if (ct_check(topic, payload, len, &m, why, sizeof(why)) != 0)
+        return reject(topic, payload, len, why);
+    if (m.kind == CT_IGNORED) {
+        atomic_fetch_add(&C.ignored, 1);
+        return CT_STORED;
+    }
+    r = ct_db_store(C.db, &m, payload, len);
+    if (r == CT_REFUSED) {
+        snprintf(why, sizeof(why), "%s", ct_db_error(C.db));
+        r = reject(topic, payload, len, why);
+    } else if (r == CT_STORED) {
+        atomic_fetch_add(&C.stored, 1);
+    } else if (r == CT_DUPLICATE) {
+        atomic_fetch_add(&C.duplicates, 1);
+    }
+    return r;
+}
+
+/* The message callback: 1 once the message is in the database (or kept
+ * apart as rejected, or not ours to keep). While the database is away it
+ * waits, unacknowledged (the database is tried once a second); 0 only when
+ * the ingest stops meanwhile: paho keeps it in state_dir for the next start. */
+static int on_message(void *ctx, char *topic, int topic_len, MQTTAsync_message *msg)
+{
+    (void)ctx;
+    (void)topic_len; /* smamid topics have no NUL in them */
+    if (take(topic, msg->payload, (size_t)msg->payloadlen) == CT_DB_DOWN) {
+        atomic_fetch_add(&C.waits, 1);
+        do {
+            struct timespec ts = {0, 250000000};
+
+            if (stop_requested)
+                return 0;
+            nanosleep(&ts, NULL);
+        } while (take(topic, msg->payload, (size_t)msg->payloadlen) == CT_DB_DOWN);
+    }
+    MQTTAsync_freeMessage(&msg);
+    MQTTAsync_free(topic);
+    return 1;
+}
+
+static void on_subscribed(void *ctx, MQTTAsync_successData *resp)
+{
+    (void)ctx;
+    (void)resp;
+    host_log(LOG_NOTICE, "subscribed to %s (QoS 1)", C.filter);
+}
+
+static void on_subscribe_failed(void *ctx, MQTTAsync_failureData *resp)
+{
+    (void)ctx;
+    host_log(LOG_ERR, "subscribing to %s refused (code %d): check the broker's ACL", C.filter,
+             resp ? resp->code : 0);
+}
+
+/* On every connection, the first and each automatic reconnection: the
+ * session keeps the subscription, but a broker that lost its state (no
+ * persistence) would not, so it is asked again. */
+static void on_connected(void *ctx, char *cause)
+{
+    MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
+
+    (void)ctx;
+    (void)cause;
+    atomic_store(&C.connected, 1);
+    atomic_store(&C.connecting, 0);
+    atomic_store(&C.ever, 1);
+    host_log(LOG_NOTICE, "connected to %s as %s", C.cfg->mqtt_uri, C.cfg->client_id);
+    ro.onSuccess = on_subscribed;
+    ro.onFailure = on_subscribe_failed;
+    if (MQTTAsync_subscribe(C.client, C.filter, 1, &ro) != MQTTASYNC_SUCCESS)
+        host_log(LOG_ERR, "cannot subscribe to %s", C.filter);
+}
+
+static void on_lost(void *ctx, char *cause)
+{
+    (void)ctx;
+    atomic_store(&C.connected, 0);
+    host_log(LOG_WARNING,
+             "broker connection lost%s%s (reconnecting; the session keeps what "
+             "arrives meanwhile)",
+             cause ? ": " : "", cause ? cause : "");
+}
+
+static void on_connect_failed(void *ctx, MQTTAsync_failureData *resp)
+{
+    (void)ctx;
+    atomic_store(&C.connecting, 0);
+    host_log(LOG_WARNING, "cannot connect to %s (code %d): retrying", C.cfg->mqtt_uri,
+             resp ? resp->code : 0);
+}
+
+static void on_connect_ok(void *ctx, MQTTAsync_successData *resp)
+{
+    (void)ctx;
+    (void)resp;
+    atomic_store(&C.ever, 1);
+    atomic_store(&C.connecting, 0);
+}
+
+static int start_connect(void)
+{
+    MQTTAsync_connectOptions co = MQTTAsync_connectOptions_initializer;
+
+    co.keepAliveInterval = C.cfg->keepalive_s;
+    co.cleansession = 0; /* the broker keeps the session while the ingest is away */
+    co.automaticReconnect = 1;
+    /* a broker back after an outage is found within 4 s: the queue it kept
+     * for the session starts draining then, not a long backoff later */
+    co.minRetryInterval = 1;
+    co.maxRetryInterval = 4;
+    co.onSuccess = on_connect_ok;
+    co.onFailure = on_connect_failed;
+    atomic_store(&C.connecting, 1);
+    return MQTTAsync_connect(C.client, &co);
+}
+
+static const struct host_opt opts[] = {
+    {'c', "config", "FILE", "the configuration (default /etc/smamid/centre.ini)"},
+    {HOST_OPT_LONG, "check-config", NULL, "check the configuration and the database, then exit"},
+    {'V', "version", NULL, "print the version"},
+    HOST_OPT_HELP,
+    HOST_OPT_END};
+
+int main(int argc, char **argv)
+{
+    static struct host_getopt g;
+    static struct ct_config cfg;
+    const char *path = "/etc/smamid/centre.ini";
+    char err[1024];
+    int c, check = 0, rc;
+    double last_report = 0, next_connect = 0;
+
+    while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
+        switch (c) {
+        case 'c':
+            path = optarg;
+            break;
+        case HOST_OPT_LONG:
+            check = 1;
+            break;
+        case 'V':
+            printf("smamid-centre %s\n", SMAMID_VERSION_STRING);
+            return 0;
+        case 'h':
+            host_usage(stdout,
+                       "usage: smamid-centre [-c FILE] [--check-config]\n"
+                       "Takes the gateways' results, alarms and statuses from MQTT into "
+                       "PostgreSQL.\n\n",
+                       opts,
+                       "Signals: SIGTERM/SIGINT finish the message in hand and exit 0.\n"
+                       "Exit status: 0 stopped, 1 run-time failure, 2 bad usage or "
+                       "configuration.\n");
+            return 0;
+        default:
+            fprintf(stderr, "smamid-centre: see smamid-centre --help\n");
+            return 2;
+        }
+    }
+    if (optind != argc) {
+        fprintf(stderr, "smamid-centre: unexpected %s (see smamid-centre --help)\n", argv[optind]);
+        return 2;
+    }
+    if (ct_config_load(path, &cfg, err, sizeof(err)) != 0) {
+        fprintf(stderr, "smamid-centre: %s\n", err);
+        return 2;
+    }
+    C.cfg = &cfg;
+    ct_config_filter(&cfg, C.filter, sizeof(C.filter));
+    host_log_open("smamid-centre", cfg.use_syslog, cfg.log_level);
+    C.db = ct_db_open(cfg.conninfo, cfg.settle_s, err, sizeof(err));
+    if (C.db == NULL) {
+        host_log(LOG_ERR, "database (%s): %s", cfg.conninfo, err);
+        return check ? 2 : 1;
+    }
+    if (check) {
+        printf("%s: valid: subscribes to %s as %s on %s; database ready\n", path, C.filter,
+               cfg.client_id, cfg.mqtt_uri);
+        ct_db_close(C.db);
+        return 0;
+    }
+    if (mkdir(cfg.state_dir, 0700) != 0 && errno != EEXIST) {
+        host_log(LOG_ERR, "[mqtt] state_dir %s: %s", cfg.state_dir, strerror(errno));
+        return 1;
+    }
+    {
+        static const int sigs[] = {SIGTERM, SIGINT, 0};
+
+        host_catch_signals(on_signal, sigs);
+    }
+    /* paho's own persistence (files under state_dir) keeps only a message
+     * declined at a stop during a database outage, for the next start */
+    rc = MQTTAsync_create(&C.client, cfg.mqtt_uri, cfg.client_id, MQTTCLIENT_PERSISTENCE_DEFAULT,
+                          cfg.state_dir);
+    if (rc != MQTTASYNC_SUCCESS ||
+        MQTTAsync_setCallbacks(C.client, NULL, on_lost, on_message, NULL) != MQTTASYNC_SUCCESS ||
+        MQTTAsync_setConnected(C.client, NULL, on_connected) != MQTTASYNC_SUCCESS) {
+        host_log(LOG_ERR, "MQTT client for %s: code %d", cfg.mqtt_uri, rc);
+        return 1;
+    }
+    host_log(LOG_NOTICE, "smamid-centre %s: %s from %s into %s", SMAMID_VERSION_STRING, C.filter,
+             cfg.mqtt_uri, cfg.conninfo);
+    while (!stop_requested) {
+        struct timespec ts = {0, 200000000};
+
+        /* the first connection, every 2 s until it works (paho reconnects
+         * by itself once one has) */
+        if (!atomic_load(&C.ever) && !atomic_load(&C.connecting) && host_mono() >= next_connect) {
+            next_connect = host_mono() + 2;
+            if (start_connect() != MQTTASYNC_SUCCESS)
+                atomic_store(&C.connecting, 0);
+        }
+        if (host_mono() - last_report >= 60) {
+            host_log(LOG_INFO,
+                     "stored %lu, repeats %lu, rejected %lu, ignored %lu, database waits %lu",
+                     atomic_load(&C.stored), atomic_load(&C.duplicates), atomic_load(&C.rejected),
+                     atomic_load(&C.ignored), atomic_load(&C.waits));
+            last_report = host_mono();
+        }
+        nanosleep(&ts, NULL);
+    }
+    host_log(LOG_NOTICE, "stopping: stored %lu, repeats %lu, rejected %lu, database waits %lu",
+             atomic_load(&C.stored), atomic_load(&C.duplicates), atomic_load(&C.rejected),
+             atomic_load(&C.waits));
+    {
+        MQTTAsync_disconnectOptions dopt = MQTTAsync_disconnectOptions_initializer;
+
+        dopt.timeout = 2000;
+        MQTTAsync_disconnect(C.client, &dopt);
+        sleep(1);
+    }
+    MQTTAsync_destroy(&C.client);
+    ct_db_close(C.db);
+    return 0;
+}

@@ -1,0 +1,257 @@
+# SPDX-License-Identifier: MIT
+"""smamid-centre end to end: a real Mosquitto, three gateways (three sites) with
+simulated units on pseudo-terminal buses, a real PostgreSQL started here
+(initdb, pg_ctl), and two ingests sharing one MQTT subscription. Through a
+SIGKILL of an ingest, a minute without the broker and a PostgreSQL restart,
+the database must hold every result exactly once, with no gap.
+
+usage: test_centre_e2e.py BUILD_DIR [unittest args, e.g. Chaos]"""
+
+import glob
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from system import System, free_port  # noqa: E402
+
+BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
+STILL3 = "".join(f"\n[unit {a}]\nnoise_mg = 1\nstart = 5 0\n" for a in (1, 2, 3))
+# docs/centre.md's settings that keep a centre's data (System's broker has persistence)
+KEEP = ("autosave_interval 60\npersistent_client_expiration 14d\n"
+        "max_queued_messages 2500000\nmax_queued_bytes 0\n")
+
+
+class Postgres:
+    """A PostgreSQL of its own: a data directory and a socket in a temporary
+    directory, no TCP. As root (CI) the server runs as the user postgres,
+    which Debian's package makes: PostgreSQL refuses to run as root."""
+
+    def __init__(self):
+        bins = sorted(glob.glob("/usr/lib/postgresql/*/bin/pg_ctl"))
+        if not bins:
+            raise unittest.SkipTest("no PostgreSQL server (postgresql package)")
+        self.bin = os.path.dirname(bins[-1])
+        self.dir = tempfile.mkdtemp(prefix="smamid-pg.")
+        self.data = os.path.join(self.dir, "data")
+        self.port = free_port()
+        self.as_user = []
+        if os.geteuid() == 0:
+            self.as_user = ["runuser", "-u", "postgres", "--"]
+            shutil.chown(self.dir, "postgres", "postgres")
+        self._run("initdb", "-D", self.data, "-U", "postgres", "-A", "trust", "--no-sync")
+        self.start()
+        self.psql("CREATE DATABASE smamid", db="postgres")
+
+    def _run(self, tool, *args):
+        subprocess.run([*self.as_user, os.path.join(self.bin, tool), *args], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+
+    def start(self):
+        self._run("pg_ctl", "-D", self.data, "-l", os.path.join(self.dir, "server.log"), "-w",
+                  "-o", f"-k {self.dir} -p {self.port} -c listen_addresses=''", "start")
+
+    def stop(self):
+        if os.path.exists(os.path.join(self.data, "postmaster.pid")):
+            self._run("pg_ctl", "-D", self.data, "-m", "fast", "-w", "stop")
+
+    def conninfo(self):
+        return f"host={self.dir} port={self.port} user=postgres dbname=smamid"
+
+    def psql(self, sql, db="smamid"):
+        """The rows of a query, each a list of its columns' text."""
+        out = subprocess.run(["psql", "-h", self.dir, "-p", str(self.port), "-U", "postgres",
+                              "-d", db, "-At", "-F", "|", "-v", "ON_ERROR_STOP=1", "-c", sql],
+                             check=True, capture_output=True, text=True).stdout
+        return [line.split("|") for line in out.splitlines() if line]
+
+    def close(self):
+        self.stop()
+        if os.environ.get("SMAMID_KEEP_E2E"):
+            print("kept", self.dir)
+        else:
+            shutil.rmtree(self.dir, ignore_errors=True)
+
+
+class Centre:
+    """smamid-centre processes against one System's broker and one Postgres."""
+
+    def __init__(self, sysm, pg):
+        self.sysm, self.pg = sysm, pg
+
+    def write_config(self, name, share_group="ingest", settle_s=5):
+        path = self.sysm.path(f"{name}.ini")
+        with open(path, "w") as f:
+            f.write(f"[centre]\nid = {name}\n"
+                    f"[mqtt]\nuri = tcp://127.0.0.1:{self.sysm.port}\n"                    + (f"share_group = {share_group}\n" if share_group else "") +
+                    "keepalive_s = 5\n"
+                    f"state_dir = {self.sysm.path(name + '-state')}\n"
+                    f"[database]\nconninfo = {self.pg.conninfo()}\n"
+                    f"[gaps]\nsettle_s = {settle_s}\n")
+        return path
+
+    def start(self, name, **kw):
+        path = self.write_config(name, **kw)
+        self.sysm._spawn(name, [os.path.join(BUILD, "bin", "smamid-centre"), "-c", path],
+                         f"{name}.log")
+
+
+def seq_counts(pg):
+    """Per (site, unit): (rows, lowest seq, highest seq)."""
+    return {(r[0], r[1]): (int(r[2]), int(r[3]), int(r[4])) for r in pg.psql(
+        "SELECT site, unit, count(*), min(seq), max(seq) FROM results GROUP BY site, unit")}
+
+
+class Chaos(unittest.TestCase):
+    """Three gateways on one broker, two ingests on one shared subscription;
+    one ingest killed, the broker stopped for a minute, PostgreSQL restarted:
+    every result once, no real gap."""
+
+    SITES = ("site1", "site2", "site3")
+
+    def test_everything_once_through_failures(self):
+        units = [("A", 1, []), ("B", 2, []), ("C", 3, [])]
+        first = System(BUILD, STILL3, units, factor=4, poll_interval=0.1, broker_extra=KEEP,
+                       site=self.SITES[0])
+        # the other sites' gateways publish to the first one's broker
+        systems = [first] + [System(BUILD, STILL3, units, factor=4, poll_interval=0.1,
+                                    site=site, mqtt_uri=f"tcp://127.0.0.1:{first.port}")
+                             for site in self.SITES[1:]]
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(first, pg)
+            first.start_broker()
+            first.start_subscriber()
+            # the centre's sessions first: what is published before a session
+            # exists is not kept for it (a centre subscribes once, for good)
+            centre.start("c1")
+            centre.start("c2")
+            # each ingest made its tables (under one lock) and took its share
+            for n in ("c1", "c2"):
+                first.wait_for(lambda: "subscribed to $share/ingest/smamid/v1/#" in
+                               first.log(f"{n}.log"), 30, f"{n}'s subscription")
+            for s in systems:
+                s.start_line()
+                s.start_units()
+                s.wait_for(lambda: "unit(s) on" in s.log("sim.log"), 20, "the units")
+                s.start_gateway()
+            first.wait_for(lambda: len(seq_counts(pg)) == 9 and
+                           sum(n for n, _, _ in seq_counts(pg).values()) > 120, 60,
+                           "the first results of every unit in the database")
+
+            first.stop("c1", signal.SIGKILL)  # mid-stream, no goodbye
+            time.sleep(3)
+            centre.start("c1")
+            time.sleep(3)
+            first.stop("broker")
+            time.sleep(60)  # the gateways keep their results meanwhile
+            first.start_broker()
+            time.sleep(3)
+            pg.stop()  # the ingests find the database gone: messages wait
+            time.sleep(5)
+            pg.start()
+            time.sleep(5)
+            for s in systems:
+                s.stop("sim")  # no more windows: everything drains
+            for s in systems:
+                s.wait_for(lambda: s.outbox_count() == 0, 120, "a gateway's outbox to drain")
+
+            def complete():
+                c = seq_counts(pg)
+                return len(c) == 9 and all(lo == 1 and n == hi for n, lo, hi in c.values())
+            try:
+                first.wait_for(complete, 120, "every result in the database")
+            except AssertionError:
+                for key, v in sorted(seq_counts(pg).items()):
+                    print(key, v)
+                print(pg.psql("SELECT * FROM gaps"))
+                raise
+            counts = seq_counts(pg)
+            published = {}
+            for m in first.tilts():  # the first broker's subscriber sees every site
+                key = (m["site"], m["unit"])
+                published[key] = max(published.get(key, 0), m["seq"])
+            for key, (n, lo, hi) in sorted(counts.items()):
+                print(f"{key[0]}/{key[1]}: {n} results, seq {lo}..{hi} (published up to "
+                      f"{published.get(key)})")
+                self.assertEqual(hi, published[key], f"{key}: the last result missing")
+                self.assertGreater(n, 100)
+            # exactly once: the key makes a repeat a no-op, and none slipped past it
+            self.assertEqual(pg.psql("SELECT count(*) FROM (SELECT site, unit, seq FROM results"
+                                     " GROUP BY 1, 2, 3 HAVING count(*) > 1) d"), [["0"]])
+            self.assertEqual(pg.psql("SELECT count(*) FROM gaps"), [["0"]])
+            self.assertEqual(pg.psql("SELECT count(*) FROM rejected"), [["0"]])
+            # the live results went first after the outage: the backlog came late
+            late = int(pg.psql("SELECT count(*) FROM results WHERE late")[0][0])
+            print(f"late arrivals (the backlog behind live results): {late}")
+            # the statuses and the gateways' own, newest kept
+            self.assertEqual(len(pg.psql("SELECT unit, status FROM unit_status")), 9)
+            self.assertEqual(pg.psql("SELECT site, gateway FROM gateway_status ORDER BY site"),
+                             [[site, "gw1"] for site in self.SITES])
+            for n in ("c1", "c2"):
+                self.assertEqual(first.stop(n), 0, n)
+            # the database's outage was met, not missed: messages waited for it
+            waits = sum(int(ln.rsplit("database waits ", 1)[1]) for n in ("c1", "c2")
+                        for ln in first.log(f"{n}.log").splitlines() if "stopping:" in ln)
+            print(f"messages held while the database was away: {waits}")
+            self.assertGreater(waits, 0)
+        finally:
+            for n in ("c1", "c2"):
+                first.stop(n)
+            for s in systems:
+                s.close()
+            if pg is not None:
+                pg.close()
+
+
+class Rejects(unittest.TestCase):
+    """A message that breaks the schema's rules is kept apart, with the reason,
+    and the ingest goes on."""
+
+    def test_bad_messages_kept_apart(self):
+        sysm = System(BUILD, STILL3, [("A", 1, [])], factor=4, poll_interval=0.1)
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            centre.start("c1", share_group="")
+            sysm.wait_for(lambda: "subscribed to smamid/v1/#" in sysm.log("c1.log"), 20,
+                          "the ingest's subscription")
+            good = ('{"schema":"smamid/v1/unit-status","site":"s","unit":"U","gateway":"g",'
+                    '"bus":"b","address":1,"status":"online","reason":"","time_ms":1,'
+                    '"time":"x","counters":{}}')
+            bad = [
+                ("smamid/v1/s/U/tilt", '{"schema":"smamid/v1/tilt"'),  # cut
+                ("smamid/v1/s/U/tilt", '{"schema":"smamid/v1/tilt","site":"s","unit":"U",'
+                 '"time_ms":1,"seq":0}'),  # seq 0
+                ("smamid/v1/s/U/status", good.replace('"site":"s"', '"site":"t"')),
+            ]
+            for topic, payload in bad + [("smamid/v1/s/U/status", good)]:
+                subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port),
+                                "-q", "1", "-t", topic, "-m", payload], check=True)
+            sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM unit_status") == [["1"]], 20,
+                          "the good status")
+            sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM rejected") == [["3"]], 20,
+                          "the three rejects")
+            reasons = [r[0] for r in pg.psql("SELECT reason FROM rejected ORDER BY id")]
+            print("reasons:", reasons)
+            self.assertEqual(reasons[0], "not a JSON object")
+            self.assertTrue(reasons[1].startswith("seq:"), reasons[1])
+            self.assertTrue(reasons[2].startswith("site:"), reasons[2])
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            sysm.stop("c1")
+            sysm.close()
+            if pg is not None:
+                pg.close()
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
