@@ -17,3 +17,8 @@ add_executable(smamid-centre smamid_centre.c)
 target_link_libraries(smamid-centre PRIVATE smamid_centre eclipse-paho-mqtt-c::paho-mqtt3a
     Threads::Threads $<BUILD_INTERFACE:smamid_warnings>)
 set_target_properties(smamid-centre PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
+
+install(TARGETS smamid-centre RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-centre.8 DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)
+install(FILES smamid-centre.service DESTINATION ${SMAMID_SYSTEMD_UNIT_DIR})
+install(FILES ${PROJECT_SOURCE_DIR}/examples/centre.ini DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/smamid)

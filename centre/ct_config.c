@@ -16,6 +16,7 @@ static const struct host_key centre_keys[] = {
     {"id", HOST_KEY_NAME, CFG(id), 0, 0, NULL, NULL, NULL},
     {"log", HOST_KEY_WORD, CFG(use_syslog), 0, 0, log_words, NULL, NULL},
     {"log_level", HOST_KEY_LOG_LEVEL, CFG(log_level), 0, 0, NULL, NULL, NULL},
+    {"status_interval_s", HOST_KEY_INT, CFG(status_interval_s), 1, 86400, NULL, NULL, NULL},
 };
 
 /* Plain TCP only in this first version: a broker on the centre's own
@@ -83,6 +84,7 @@ int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
     snprintf(c->path, sizeof(c->path), "%s", path);
     snprintf(c->id, sizeof(c->id), "centre");
     c->log_level = LOG_INFO;
+    c->status_interval_s = 60;
     snprintf(c->mqtt_uri, sizeof(c->mqtt_uri), "tcp://127.0.0.1:1883");
     snprintf(c->topic, sizeof(c->topic), "smamid/v1/#");
     snprintf(c->state_dir, sizeof(c->state_dir), "/var/lib/smamid-centre");

@@ -11,6 +11,7 @@ struct ct_config {
     /* [centre] */
     char id[64];
     int use_syslog, log_level;
+    int status_interval_s; /* the status topic's period */
     /* [mqtt] */
     char mqtt_uri[256], client_id[128], share_group[64], topic[256], state_dir[512];
     int keepalive_s;

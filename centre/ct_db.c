@@ -2,6 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "ct_db.h"
 
+#include <cjson/cJSON.h>
 #include <libpq-fe.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -36,6 +37,8 @@ static const char schema[] =
     " still boolean, saturated boolean, alarm_level integer,"
     " payload jsonb NOT NULL, PRIMARY KEY (site, unit, seq));"
     "CREATE INDEX IF NOT EXISTS results_time ON results (site, unit, time);"
+    /* the status report looks at the last two days only (ct_db_report) */
+    "CREATE INDEX IF NOT EXISTS results_received ON results (received);"
     "CREATE TABLE IF NOT EXISTS alarm_events ("
     " site text NOT NULL, unit text NOT NULL, seq bigint NOT NULL,"
     " time_ms bigint NOT NULL, time timestamptz NOT NULL,"
@@ -300,4 +303,63 @@ enum ct_stored ct_db_reject(struct ct_db *db, const char *topic, const char *pay
     const int lengths[3] = {0, (int)len, 0}, formats[3] = {0, 1, 0}; /* the payload as bytes */
 
     return exec_prepared(db, ST_REJECT, values, lengths, formats);
+}
+
+/* The real gaps and the late arrivals of the last two days: what the
+ * status topic says. The whole table's view (real_gaps) would scan every
+ * result ever stored at each report. */
+static const char report_gaps[] =
+    "SELECT site, unit, prev + 1, seq - 1 FROM ("
+    " SELECT site, unit, seq, received,"
+    "  lag(seq) OVER (PARTITION BY site, unit ORDER BY seq) AS prev"
+    " FROM results WHERE received > now() - interval '2 days') s"
+    " WHERE seq - prev > 1 AND received < now() - make_interval(secs => $1::float8)"
+    " ORDER BY site, unit, prev LIMIT 100";
+static const char report_late[] =
+    "SELECT site, unit, count(*) FROM results"
+    " WHERE late AND received > now() - interval '2 days' GROUP BY site, unit ORDER BY 1, 2";
+
+static int report_rows(struct ct_db *db, const char *sql, cJSON *arr, int gaps)
+{
+    char settle[16];
+    const char *values[1] = {settle};
+    PGresult *r;
+    int i;
+
+    snprintf(settle, sizeof(settle), "%d", db->settle_s);
+    r = PQexecParams(db->pg, sql, gaps ? 1 : 0, NULL, gaps ? values : NULL, NULL, NULL, 0);
+    if (PQresultStatus(r) != PGRES_TUPLES_OK) {
+        note(db, "report");
+        PQclear(r);
+        return -1;
+    }
+    for (i = 0; i < PQntuples(r); i++) {
+        cJSON *o = cJSON_CreateObject();
+
+        cJSON_AddStringToObject(o, "site", PQgetvalue(r, i, 0));
+        cJSON_AddStringToObject(o, "unit", PQgetvalue(r, i, 1));
+        if (gaps) {
+            cJSON_AddRawToObject(o, "first_missing", PQgetvalue(r, i, 2));
+            cJSON_AddRawToObject(o, "last_missing", PQgetvalue(r, i, 3));
+        } else {
+            cJSON_AddRawToObject(o, "late", PQgetvalue(r, i, 2));
+        }
+        cJSON_AddItemToArray(arr, o);
+    }
+    PQclear(r);
+    return 0;
+}
+
+int ct_db_report(struct ct_db *db, cJSON *o)
+{
+    if (!usable(db) ||
+        report_rows(db, report_gaps, cJSON_AddArrayToObject(o, "real_gaps"), 1) != 0 ||
+        report_rows(db, report_late, cJSON_AddArrayToObject(o, "late_2d"), 0) != 0) {
+        cJSON_DeleteItemFromObject(o, "real_gaps");
+        cJSON_DeleteItemFromObject(o, "late_2d");
+        cJSON_AddStringToObject(o, "database", "down");
+        return -1;
+    }
+    cJSON_AddStringToObject(o, "database", "up");
+    return 0;
 }

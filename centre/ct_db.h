@@ -30,6 +30,12 @@ enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char 
 enum ct_stored ct_db_reject(struct ct_db *db, const char *topic, const char *payload, size_t len,
                             const char *why);
 
+/* The real gaps (open settle_s after they were seen, at most 100) and the
+ * late arrivals per unit of the last two days, into o as "real_gaps" and
+ * "late_2d", and "database": "up"; or "database": "down" and -1. */
+struct cJSON;
+int ct_db_report(struct ct_db *db, struct cJSON *o);
+
 /* The database's words for the last failure. */
 const char *ct_db_error(const struct ct_db *db);
 

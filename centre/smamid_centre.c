@@ -18,6 +18,7 @@
  */
 #define _POSIX_C_SOURCE 200809L
 #include <MQTTAsync.h>
+#include <cjson/cJSON.h>
 #include <errno.h>
 #include <signal.h>
 #include <stdatomic.h>
@@ -40,7 +41,9 @@ static volatile sig_atomic_t stop_requested;
 
 static struct {
     const struct ct_config *cfg;
-    struct ct_db *db; /* used by paho's thread only, once running */
+    struct ct_db *db;     /* used by paho's thread only, once running */
+    struct ct_db *report; /* the main thread's, for the status topic */
+    char status_topic[128];
     MQTTAsync client;
     char filter[512];
     atomic_int connected, connecting, ever; /* ever: paho reconnects by itself from then on */
@@ -189,6 +192,40 @@ static int start_connect(void)
     return MQTTAsync_connect(C.client, &co);
 }
 
+/* smamid-centre/ID/status, retained: the ingest's counters, the database's
+ * state, the real gaps and the late arrivals per unit (docs/centre.md). */
+static void publish_status(void)
+{
+    MQTTAsync_message msg = MQTTAsync_message_initializer;
+    cJSON *o = cJSON_CreateObject(), *cnt;
+    char when[40], *text;
+    int64_t now = host_now_ms();
+
+    host_iso8601(now, when, sizeof(when));
+    cJSON_AddStringToObject(o, "schema", "smamid-centre/v1/status");
+    cJSON_AddStringToObject(o, "centre", C.cfg->id);
+    cJSON_AddNumberToObject(o, "time_ms", (double)now);
+    cJSON_AddStringToObject(o, "time", when);
+    cnt = cJSON_AddObjectToObject(o, "counters");
+    cJSON_AddNumberToObject(cnt, "stored", (double)atomic_load(&C.stored));
+    cJSON_AddNumberToObject(cnt, "repeats", (double)atomic_load(&C.duplicates));
+    cJSON_AddNumberToObject(cnt, "rejected", (double)atomic_load(&C.rejected));
+    cJSON_AddNumberToObject(cnt, "ignored", (double)atomic_load(&C.ignored));
+    cJSON_AddNumberToObject(cnt, "database_waits", (double)atomic_load(&C.waits));
+    ct_db_report(C.report, o);
+    text = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    if (text == NULL)
+        return;
+    msg.payload = text;
+    msg.payloadlen = (int)strlen(text);
+    msg.qos = 1;
+    msg.retained = 1;
+    if (MQTTAsync_sendMessage(C.client, C.status_topic, &msg, NULL) != MQTTASYNC_SUCCESS)
+        host_log(LOG_WARNING, "status not sent to %s", C.status_topic);
+    cJSON_free(text);
+}
+
 static const struct host_opt opts[] = {
     {'c', "config", "FILE", "the configuration (default /etc/smamid/centre.ini)"},
     {HOST_OPT_LONG, "check-config", NULL, "check the configuration and the database, then exit"},
@@ -203,7 +240,7 @@ int main(int argc, char **argv)
     const char *path = "/etc/smamid/centre.ini";
     char err[1024];
     int c, check = 0, rc;
-    double last_report = 0, next_connect = 0;
+    double last_report = 0, next_connect = 0, next_status = 0;
 
     while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
@@ -253,6 +290,12 @@ int main(int argc, char **argv)
         ct_db_close(C.db);
         return 0;
     }
+    C.report = ct_db_open(cfg.conninfo, cfg.settle_s, err, sizeof(err));
+    if (C.report == NULL) {
+        host_log(LOG_ERR, "database (%s): %s", cfg.conninfo, err);
+        return 1;
+    }
+    snprintf(C.status_topic, sizeof(C.status_topic), "smamid-centre/%s/status", cfg.id);
     if (mkdir(cfg.state_dir, 0700) != 0 && errno != EEXIST) {
         host_log(LOG_ERR, "[mqtt] state_dir %s: %s", cfg.state_dir, strerror(errno));
         return 1;
@@ -284,6 +327,10 @@ int main(int argc, char **argv)
             if (start_connect() != MQTTASYNC_SUCCESS)
                 atomic_store(&C.connecting, 0);
         }
+        if (atomic_load(&C.connected) && host_mono() >= next_status) {
+            publish_status();
+            next_status = host_mono() + cfg.status_interval_s;
+        }
         if (host_mono() - last_report >= 60) {
             host_log(LOG_INFO,
                      "stored %lu, repeats %lu, rejected %lu, ignored %lu, database waits %lu",
@@ -305,5 +352,6 @@ int main(int argc, char **argv)
     }
     MQTTAsync_destroy(&C.client);
     ct_db_close(C.db);
+    ct_db_close(C.report);
     return 0;
 }

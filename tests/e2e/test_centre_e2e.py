@@ -8,6 +8,7 @@ the database must hold every result exactly once, with no gap.
 usage: test_centre_e2e.py BUILD_DIR [unittest args, e.g. Chaos]"""
 
 import glob
+import json
 import os
 import shutil
 import signal
@@ -84,10 +85,10 @@ class Centre:
     def __init__(self, sysm, pg):
         self.sysm, self.pg = sysm, pg
 
-    def write_config(self, name, share_group="ingest", settle_s=5):
+    def write_config(self, name, share_group="ingest", settle_s=5, status_interval_s=60):
         path = self.sysm.path(f"{name}.ini")
         with open(path, "w") as f:
-            f.write(f"[centre]\nid = {name}\n"
+            f.write(f"[centre]\nid = {name}\nstatus_interval_s = {status_interval_s}\n"
                     f"[mqtt]\nuri = tcp://127.0.0.1:{self.sysm.port}\n"                    + (f"share_group = {share_group}\n" if share_group else "") +
                     "keepalive_s = 5\n"
                     f"state_dir = {self.sysm.path(name + '-state')}\n"
@@ -107,10 +108,49 @@ def seq_counts(pg):
         "SELECT site, unit, count(*), min(seq), max(seq) FROM results GROUP BY site, unit")}
 
 
+def assert_every_result_once(test, sysm, pg, units, least):
+    """Every result of each of the units (site, unit) from seq 1 to the last one
+    sysm's subscriber saw published, in the database once, with no gap."""
+    def complete():
+        c = seq_counts(pg)
+        return len(c) == units and all(lo == 1 and n == hi for n, lo, hi in c.values())
+    try:
+        sysm.wait_for(complete, 120, "every result in the database")
+    except AssertionError:
+        for key, v in sorted(seq_counts(pg).items()):
+            print(key, v)
+        print(pg.psql("SELECT * FROM gaps"))
+        raise
+    published = {}
+    for m in sysm.tilts():
+        key = (m["site"], m["unit"])
+        published[key] = max(published.get(key, 0), m["seq"])
+    for key, (n, lo, hi) in sorted(seq_counts(pg).items()):
+        print(f"{key[0]}/{key[1]}: {n} results, seq {lo}..{hi} (published up to "
+              f"{published.get(key)})")
+        test.assertEqual(hi, published[key], f"{key}: the last result missing")
+        test.assertGreater(n, least)
+    # exactly once: the key makes a repeat a no-op, and none slipped past it
+    test.assertEqual(pg.psql("SELECT count(*) FROM (SELECT site, unit, seq FROM results"
+                             " GROUP BY 1, 2, 3 HAVING count(*) > 1) d"), [["0"]])
+    test.assertEqual(pg.psql("SELECT count(*) FROM gaps"), [["0"]])
+
+
+def close_all(systems, pg, ingests=("c1", "c2")):
+    for n in ingests:
+        systems[0].stop(n)
+    for s in systems:
+        s.close()
+    if pg is not None:
+        pg.close()
+
+
 class Chaos(unittest.TestCase):
     """Three gateways on one broker, two ingests on one shared subscription;
-    one ingest killed, the broker stopped for a minute, PostgreSQL restarted:
-    every result once, no real gap."""
+    one ingest killed, the broker stopped (frozen, SIGSTOP) for a minute,
+    PostgreSQL restarted: every result once, no real gap. (A broker restart
+    is Restart's: Mosquitto 2.0 does not keep shared subscriptions over one,
+    docs/centre.md.)"""
 
     SITES = ("site1", "site2", "site3")
 
@@ -149,9 +189,12 @@ class Chaos(unittest.TestCase):
             time.sleep(3)
             centre.start("c1")
             time.sleep(3)
-            first.stop("broker")
-            time.sleep(60)  # the gateways keep their results meanwhile
-            first.start_broker()
+            # the broker stops answering for a minute (a hung host, a cut
+            # link): every client's keepalive runs out, the gateways keep their
+            # results, the sessions stay
+            first.procs["broker"].send_signal(signal.SIGSTOP)
+            time.sleep(60)
+            first.procs["broker"].send_signal(signal.SIGCONT)
             time.sleep(3)
             pg.stop()  # the ingests find the database gone: messages wait
             time.sleep(5)
@@ -162,30 +205,8 @@ class Chaos(unittest.TestCase):
             for s in systems:
                 s.wait_for(lambda: s.outbox_count() == 0, 120, "a gateway's outbox to drain")
 
-            def complete():
-                c = seq_counts(pg)
-                return len(c) == 9 and all(lo == 1 and n == hi for n, lo, hi in c.values())
-            try:
-                first.wait_for(complete, 120, "every result in the database")
-            except AssertionError:
-                for key, v in sorted(seq_counts(pg).items()):
-                    print(key, v)
-                print(pg.psql("SELECT * FROM gaps"))
-                raise
-            counts = seq_counts(pg)
-            published = {}
-            for m in first.tilts():  # the first broker's subscriber sees every site
-                key = (m["site"], m["unit"])
-                published[key] = max(published.get(key, 0), m["seq"])
-            for key, (n, lo, hi) in sorted(counts.items()):
-                print(f"{key[0]}/{key[1]}: {n} results, seq {lo}..{hi} (published up to "
-                      f"{published.get(key)})")
-                self.assertEqual(hi, published[key], f"{key}: the last result missing")
-                self.assertGreater(n, 100)
-            # exactly once: the key makes a repeat a no-op, and none slipped past it
-            self.assertEqual(pg.psql("SELECT count(*) FROM (SELECT site, unit, seq FROM results"
-                                     " GROUP BY 1, 2, 3 HAVING count(*) > 1) d"), [["0"]])
-            self.assertEqual(pg.psql("SELECT count(*) FROM gaps"), [["0"]])
+            # the first broker's subscriber sees every site
+            assert_every_result_once(self, first, pg, 9, 100)
             self.assertEqual(pg.psql("SELECT count(*) FROM rejected"), [["0"]])
             # the live results went first after the outage: the backlog came late
             late = int(pg.psql("SELECT count(*) FROM results WHERE late")[0][0])
@@ -202,12 +223,46 @@ class Chaos(unittest.TestCase):
             print(f"messages held while the database was away: {waits}")
             self.assertGreater(waits, 0)
         finally:
-            for n in ("c1", "c2"):
-                first.stop(n)
-            for s in systems:
-                s.close()
-            if pg is not None:
-                pg.close()
+            close_all(systems, pg)
+
+
+class Restart(unittest.TestCase):
+    """The broker restarted (persistence on) while an ingest with a plain
+    persistent subscription is killed and started again: every result once."""
+
+    def test_broker_restart_loses_nothing(self):
+        sysm = System(BUILD, STILL3, [("A", 1, []), ("B", 2, []), ("C", 3, [])], factor=4,
+                      poll_interval=0.1, broker_extra=KEEP)
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            sysm.start_subscriber()
+            centre.start("c1", share_group="")
+            sysm.wait_for(lambda: "subscribed to smamid/v1/#" in sysm.log("c1.log"), 30,
+                          "the ingest's subscription")
+            sysm.start_line()
+            sysm.start_units()
+            sysm.wait_for(lambda: "unit(s) on" in sysm.log("sim.log"), 20, "the units")
+            sysm.start_gateway()
+            sysm.wait_for(lambda: sum(n for n, _, _ in seq_counts(pg).values()) > 60, 60,
+                          "the first results in the database")
+            sysm.stop("c1", signal.SIGKILL)
+            time.sleep(3)
+            sysm.stop("broker")  # saves the sessions and their queues
+            time.sleep(20)
+            sysm.start_broker()
+            time.sleep(3)
+            centre.start("c1", share_group="")
+            time.sleep(5)
+            sysm.stop("sim")
+            sysm.wait_for(lambda: sysm.outbox_count() == 0, 120, "the gateway's outbox to drain")
+
+            assert_every_result_once(self, sysm, pg, 3, 50)
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm], pg)
 
 
 class Rejects(unittest.TestCase):
@@ -247,10 +302,106 @@ class Rejects(unittest.TestCase):
             self.assertTrue(reasons[2].startswith("site:"), reasons[2])
             self.assertEqual(sysm.stop("c1"), 0)
         finally:
-            sysm.stop("c1")
-            sysm.close()
+            close_all([sysm], pg)
+
+
+class Config(unittest.TestCase):
+    """A wrong line is named by file and line, and nothing starts; --check-config
+    checks the file and the database."""
+
+    def test_errors_name_the_line_and_check_config(self):
+        exe = os.path.join(BUILD, "bin", "smamid-centre")
+        d = tempfile.mkdtemp(prefix="smamid-centre-cfg.")
+        pg = None
+        try:
+            cases = [
+                ("[mqtt]\nuri = ssl://x:8883\n", ":2: [mqtt] uri = ssl://x:8883: tcp:// or mqtt://"),
+                ("[centre]\nid = c1\nlog_level = loud\n", ":3: [centre] log_level = loud: error, "
+                 "warning, notice, info or debug"),
+                ("[gaps]\nsettle_s = 0\n", ":2: [gaps] settle_s = 0: an integer 1..604800"),
+                ("[mqtt]\ntopic = other/#\n", ":2: [mqtt] topic = other/#: a filter under"),
+                ("[mqtt]\nshare_group = a/b\n", ":2: [mqtt] share_group = a/b: 1..63 letters"),
+                ("[database]\nconninfo_x = 1\n", ":2: [database] unknown key"),
+                ("[broker]\nhost = x\n", ":2: [broker]: unknown section"),
+            ]
+            for text, want in cases:
+                path = os.path.join(d, "bad.ini")
+                with open(path, "w") as f:
+                    f.write(text)
+                r = subprocess.run([exe, "-c", path, "--check-config"], capture_output=True,
+                                   text=True)
+                self.assertEqual(r.returncode, 2, text)
+                self.assertIn(path + want, r.stderr, text)
+            pg = Postgres()
+            path = os.path.join(d, "good.ini")
+            with open(path, "w") as f:
+                f.write(f"[database]\nconninfo = {pg.conninfo()}\n")
+            r = subprocess.run([exe, "-c", path, "--check-config"], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("valid: subscribes to smamid/v1/# as smamid-centre-centre", r.stdout)
+            # the tables are there
+            self.assertEqual(pg.psql("SELECT count(*) FROM results"), [["0"]])
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
             if pg is not None:
                 pg.close()
+
+
+def tilt(site, unit, seq):
+    """A result as the gateway writes it (docs/schemas/tilt.schema.json)."""
+    return json.dumps({
+        "schema": "smamid/v1/tilt", "site": site, "gateway": "gw", "unit": unit,
+        "time_ms": 1734567890000 + 1000 * seq, "time": "t", "seq": seq,
+        "unit_window_seq": seq, "acc_g": {"x": 0.012, "y": -0.004, "z": 0.99993},
+        "std_g": {"x": 0.0001, "y": 0.0001, "z": 0.0001}, "samples": 40,
+        "temperature_c": 21.5, "method": "tri-axial",
+        "angle": {"gon": 0.764, "deg": 0.6876, "sigma_gon": 0.0021}, "change": None,
+        "quality": {"still": True, "saturated": False}})
+
+
+class Gaps(unittest.TestCase):
+    """A unit's results 1, 2, 5, then 3: 3 is late, 4 a real gap once it has
+    stayed open settle_s; the table, the view and the status topic say so."""
+
+    def test_late_and_real_gap_reported(self):
+        sysm = System(BUILD, STILL3, [("A", 1, [])])
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            centre.start("c1", share_group="", settle_s=2, status_interval_s=1)
+            sysm.wait_for(lambda: "subscribed to smamid/v1/#" in sysm.log("c1.log"), 20,
+                          "the ingest's subscription")
+            for seq in (1, 2, 5, 3):
+                subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port),
+                                "-q", "1", "-t", "smamid/v1/s/U/tilt", "-m", tilt("s", "U", seq)],
+                               check=True)
+            sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM results") == [["4"]], 20,
+                          "the four results")
+            self.assertEqual(pg.psql("SELECT seq FROM results WHERE late"), [["3"]])
+            self.assertEqual(pg.psql("SELECT first_missing, last_missing FROM gaps"),
+                             [["4", "4"]])
+
+            def status():
+                out = subprocess.run(["mosquitto_sub", "-h", "127.0.0.1", "-p", str(sysm.port),
+                                      "-t", "smamid-centre/c1/status", "-C", "1", "-W", "5"],
+                                     capture_output=True, text=True).stdout
+                return json.loads(out) if out.strip() else {}
+
+            # real once open settle_s (2 s) after it was seen; the status is every second
+            sysm.wait_for(lambda: status().get("real_gaps"), 30, "the real gap in the status")
+            st = status()
+            print("status:", json.dumps(st))
+            self.assertEqual(st["real_gaps"], [{"site": "s", "unit": "U", "first_missing": 4,
+                                                "last_missing": 4}])
+            self.assertEqual(st["late_2d"], [{"site": "s", "unit": "U", "late": 1}])
+            self.assertEqual(st["database"], "up")
+            self.assertEqual(st["counters"]["stored"], 4)
+            self.assertEqual(pg.psql("SELECT first_missing FROM real_gaps"), [["4"]])
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm], pg)
 
 
 if __name__ == "__main__":

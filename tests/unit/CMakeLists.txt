@@ -93,6 +93,12 @@ if(SMAMID_BUILD_GATEWAY)
         COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
                 ${PROJECT_SOURCE_DIR}/gateway/smamid-gateway.service)
     set_tests_properties(systemd_unit PROPERTIES LABELS "unit" TIMEOUT 60)
+    if(SMAMID_BUILD_CENTRE)
+        add_test(NAME systemd_unit_centre
+            COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
+                    ${PROJECT_SOURCE_DIR}/centre/smamid-centre.service)
+        set_tests_properties(systemd_unit_centre PROPERTIES LABELS "unit" TIMEOUT 60)
+    endif()
     # 32-bit ARM (armhf): the gateway's own compile definitions give it a 64-bit
     # time_t and off_t (host_log.c does not build otherwise); compiled with the
     # cross compiler, as a Raspberry Pi build would be
@@ -106,6 +112,7 @@ if(SMAMID_BUILD_GATEWAY)
         COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$@\" 2>&1); echo \"$out\"; test -z \"$out\"" sh
                 ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8
                 ${PROJECT_SOURCE_DIR}/docs/man/smamid-watch.1
+                ${PROJECT_SOURCE_DIR}/docs/man/smamid-centre.8
                 ${PROJECT_SOURCE_DIR}/docs/man/smamid-unit-sim.1)
     set_tests_properties(man_pages PROPERTIES LABELS "unit" TIMEOUT 60)
 endif()
