@@ -149,8 +149,8 @@ static void quiet(void *arg, const char *message)
     (void)message;
 }
 
-/* Connect, create what is missing, prepare the statements: 0, or -1 with db->err. */
-static int connect_db(struct ct_db *db)
+/* connect_db's steps; a failure leaves the connection to it */
+static int connect_steps(struct ct_db *db)
 {
     char sql[160], name[8];
     int i;
@@ -184,6 +184,17 @@ static int connect_db(struct ct_db *db)
         PQclear(r);
     }
     return 0;
+}
+
+/* Connect, create what is missing, prepare the statements: 0, or -1 with
+ * db->err and no connection (one half set up would look usable). */
+static int connect_db(struct ct_db *db)
+{
+    if (connect_steps(db) == 0)
+        return 0;
+    PQfinish(db->pg);
+    db->pg = NULL;
+    return -1;
 }
 
 struct ct_db *ct_db_open(const char *conninfo, int settle_s, char *err, size_t n)

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* What a message from a gateway is, before it goes into the database: its
- * kind from the topic (docs/gateway.md, Topics), and the checks of its
+ * kind from the topic (docs/gateway.md, MQTT), and the checks of its
  * schema (docs/schemas/) that a monitoring centre relies on: the types, the
  * ranges and units of the numbers it stores in columns, and that the
  * message says the site and unit its topic says. No database, no MQTT:

@@ -645,6 +645,13 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
             if (!host_name_ok(uname) || strlen(uname) == 0 || strlen(uname) >= GW_NAME_MAX)
                 return host_ini_fail(ini, "[%s]: a unit name of letters, digits, '-', '_', '.'",
                                      section);
+            /* smamid/v1/SITE/gateway/... are the gateway's own topics: a unit of
+             * that name would be read as it (docs/gateway.md, MQTT) */
+            if (strcmp(uname, "gateway") == 0)
+                return host_ini_fail(ini,
+                                     "[%s]: \"gateway\" names the gateway's own topics; "
+                                     "another unit name",
+                                     section);
             for (i = 0; i < c->nunits; i++)
                 if (strcmp(c->unit[i].name, uname) == 0)
                     return host_ini_fail(ini, "[%s]: a second section for this unit", section);

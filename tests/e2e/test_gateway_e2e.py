@@ -876,6 +876,7 @@ class BadConfigs(unittest.TestCase):
         ("[bus a]\ndevice = /dev/null\n[unit u1]\nbus = a\naddress = 1\n"
          "calibration = /nonexistent.cal\n", 6, "nonexistent"),
         ("this is not ini\n" + GOOD, 1, "key = value"),
+        (GOOD + "[unit gateway]\nbus = a\naddress = 2\n", 7, "the gateway's own topics"),
         # a line longer than inih's buffer is refused on its own line, and the
         # lines after it keep their numbers
         ("[gateway]\n# " + "x" * 300 + "\n" + GOOD, 2, "the limit is 198"),
