@@ -1,9 +1,12 @@
 /* SPDX-License-Identifier: MIT */
 /* The gateway's numbers in JSON (gw_json.c): v / 10^d written exactly. The
- * reference is the exact rational itself: v and 10^d (d <= 18: 5^18 < 2^64)
- * are exact in long double, so (long double)v / 10^d and strtold of an exact
- * decimal of it are the same correctly rounded value; and a consumer's
- * parse (cJSON, strtod) gives the double nearest to v / 10^d. */
+ * reference is the exact rational itself: with v and 10^d exact in long
+ * double (v below 2^LDBL_MANT_DIG: 64 bits on x86, 113 on arm64, 53 on armhf
+ * where long double is double; 10^d for d <= 18 since 5^18 < 2^53),
+ * (long double)v / 10^d and strtold of an exact decimal of it are the same
+ * correctly rounded value; and a consumer's parse (cJSON, strtod) gives the
+ * double nearest to v / 10^d. */
+#include <float.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -60,8 +63,10 @@ static void exact_over_random_values(void **state)
     (void)state;
     for (i = 0; i < 200000; i++) {
         unsigned d = (unsigned)(next() % 19);
-        /* every magnitude, not only the large ones a uniform draw gives */
-        int64_t v = (int64_t)(next() >> (next() % 64));
+        /* every magnitude, not only the large ones a uniform draw gives, each
+         * exact in long double */
+        unsigned bits = LDBL_MANT_DIG < 63 ? LDBL_MANT_DIG : 63;
+        int64_t v = (int64_t)((next() >> (64 - bits)) >> (next() % bits));
         char text[GW_JSON_NUM_MAX];
 
         if (next() & 1)
