@@ -341,6 +341,18 @@ class Config(unittest.TestCase):
             self.assertIn("valid: subscribes to smamid/v1/# as smamid-centre-centre", r.stdout)
             # the tables are there
             self.assertEqual(pg.psql("SELECT count(*) FROM results"), [["0"]])
+            # the commented example is a valid configuration (its database aside)
+            example = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
+                                   "examples", "centre.ini")
+            with open(example) as f:
+                text = f.read().replace("conninfo = dbname=smamid", f"conninfo = {pg.conninfo()}")
+            self.assertIn(pg.conninfo(), text)
+            with open(path, "w") as f:
+                f.write(text)
+            r = subprocess.run([exe, "-c", path, "--check-config"], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("subscribes to $share/ingest/smamid/v1/# as smamid-centre-centre1",
+                          r.stdout)
         finally:
             shutil.rmtree(d, ignore_errors=True)
             if pg is not None:
