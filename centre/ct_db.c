@@ -289,14 +289,16 @@ enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char 
                            size_t len)
 {
     static const int kind_st[] = {ST_RESULT, ST_EVENT, ST_ALARM, ST_STATUS, ST_GATEWAY};
-    char *text = malloc(len + 1);
     const char *values[3];
     enum ct_stored rc;
+    char *text;
 
-    if (text == NULL || m->kind >= CT_IGNORED) {
-        free(text);
-        return m->kind >= CT_IGNORED ? CT_DUPLICATE : CT_DB_DOWN;
-    }
+    if (m->kind >= CT_IGNORED)
+        return CT_DUPLICATE; /* nothing of it has a table */
+    /* libpq takes text NUL-terminated; paho's payload is not */
+    text = malloc(len + 1);
+    if (text == NULL)
+        return CT_DB_DOWN; /* kept and tried again, as when the database is away */
     memcpy(text, payload, len);
     text[len] = '\0';
     values[0] = text;
