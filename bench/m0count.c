@@ -11,6 +11,9 @@
  * prints "m0plus_<kernel>_instructions: min mean max" and its deepest stack
  * "m0plus_<kernel>_stack_bytes: N" per kernel, and
  * "m0plus_<work>_float_over_smamid: R" for each pair.
+ * With SMAMID_M0_PROFILE=KERNEL (e.g. sample_triaxial_smamid) it also prints,
+ * to stderr, that kernel's instructions per call in each function of the
+ * firmware (from its symbol table), the busiest first: where to look.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <elf.h>
@@ -30,6 +33,8 @@
 
 static uint64_t executed;
 static uint32_t lowest_sp;
+/* instructions per halfword address of flash, while the profiled kernel runs */
+static uint32_t *profile;
 
 static void count(uc_engine *uc, uint64_t address, uint32_t size, void *user)
 {
@@ -39,6 +44,8 @@ static void count(uc_engine *uc, uint64_t address, uint32_t size, void *user)
     (void)size;
     (void)user;
     executed++;
+    if (profile != NULL && address < FLASH_SIZE)
+        profile[address >> 1]++;
     uc_reg_read(uc, UC_ARM_REG_SP, &sp);
     if (sp < lowest_sp)
         lowest_sp = sp;
@@ -85,6 +92,85 @@ static int load(uc_engine *uc, const char *path)
     return 0;
 }
 
+struct fsym {
+    uint32_t start, end;
+    char name[48];
+};
+
+/* The firmware's functions from its .symtab: malloc'd, *ret_n of them. */
+static struct fsym *load_functions(const char *path, int *ret_n)
+{
+    FILE *f = fopen(path, "rb");
+    Elf32_Ehdr eh;
+    Elf32_Shdr *sh = NULL;
+    struct fsym *out = NULL;
+    int i, n = 0;
+
+    *ret_n = 0;
+    if (f == NULL || fread(&eh, sizeof(eh), 1, f) != 1)
+        goto done;
+    sh = calloc(eh.e_shnum, sizeof(*sh));
+    if (sh == NULL || fseek(f, (long)eh.e_shoff, SEEK_SET) != 0 ||
+        fread(sh, sizeof(*sh), eh.e_shnum, f) != eh.e_shnum)
+        goto done;
+    for (i = 0; i < eh.e_shnum; i++) {
+        Elf32_Shdr *strs = &sh[sh[i].sh_link];
+        size_t k, count = sh[i].sh_size / sizeof(Elf32_Sym);
+
+        if (sh[i].sh_type != SHT_SYMTAB)
+            continue;
+        out = calloc(count, sizeof(*out));
+        for (k = 0; out != NULL && k < count; k++) {
+            Elf32_Sym sym;
+
+            if (fseek(f, (long)(sh[i].sh_offset + k * sizeof(sym)), SEEK_SET) != 0 ||
+                fread(&sym, sizeof(sym), 1, f) != 1)
+                break;
+            if (ELF32_ST_TYPE(sym.st_info) != STT_FUNC || sym.st_size == 0)
+                continue;
+            out[n].start = sym.st_value & ~1u;
+            out[n].end = out[n].start + sym.st_size;
+            if (fseek(f, (long)(strs->sh_offset + sym.st_name), SEEK_SET) != 0 ||
+                fgets(out[n].name, sizeof(out[n].name), f) == NULL)
+                strcpy(out[n].name, "?");
+            n++;
+        }
+        break;
+    }
+done:
+    free(sh);
+    if (f != NULL)
+        fclose(f);
+    *ret_n = n;
+    return out;
+}
+
+/* Instructions per call in each function, the busiest first, to stderr. */
+static void print_profile(const char *path, const char *kernel, int calls)
+{
+    int n, i, j;
+    struct fsym *fs = load_functions(path, &n);
+    uint64_t *in = calloc((size_t)(n > 0 ? n : 1), sizeof(*in));
+
+    for (i = 0; fs != NULL && in != NULL && i < n; i++)
+        for (j = (int)(fs[i].start >> 1); j < (int)(fs[i].end >> 1); j++)
+            in[i] += profile[j];
+    for (;;) {
+        int best = -1;
+
+        for (i = 0; fs != NULL && in != NULL && i < n; i++)
+            if (in[i] != 0 && (best < 0 || in[i] > in[best]))
+                best = i;
+        if (best < 0)
+            break;
+        fprintf(stderr, "m0profile %s: %8.1f %s\n", kernel, (double)in[best] / calls,
+                fs[best].name);
+        in[best] = 0;
+    }
+    free(in);
+    free(fs);
+}
+
 static uint32_t word(uc_engine *uc, uint32_t address)
 {
     uint32_t v = 0;
@@ -121,6 +207,7 @@ int main(int argc, char **argv)
     uint32_t sp, setup, table, n, r;
     double mean_of[64];
     int k, i, bad = 0;
+    const char *profiled = getenv("SMAMID_M0_PROFILE");
 
     if (argc != 2) {
         fprintf(stderr, "usage: smamid-m0count M0PLUS_BENCH.elf\n");
@@ -157,6 +244,8 @@ int main(int argc, char **argv)
         uint64_t lo = UINT64_MAX, hi = 0, sum = 0;
 
         lowest_sp = sp;
+        if (profiled != NULL && strcmp(profiled, kh->name) == 0)
+            profile = calloc(FLASH_SIZE >> 1, sizeof(*profile));
 
         /* a check-only kernel runs on a few inputs: what each covers is large */
         for (i = 0; i < (kh->exact == 2 ? M0_GOLDEN_PARTS : M0_CALLS); i++) {
@@ -175,6 +264,11 @@ int main(int argc, char **argv)
             }
         }
         mean_of[k] = (double)sum / M0_CALLS;
+        if (profile != NULL) {
+            print_profile(argv[1], kh->name, M0_CALLS);
+            free(profile);
+            profile = NULL;
+        }
         if (kh->exact == 2)
             continue;
         printf("m0plus_%s_instructions: %llu %.0f %llu (min mean max)\n", kh->name,

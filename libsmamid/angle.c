@@ -8,20 +8,25 @@
 /*
  * atan2 in 32-bit integer arithmetic, for a part without a divider or a
  * 64-bit multiplier (Cortex-M0+): the octant's ratio t = n/d in Q31 from a
- * Newton reciprocal of d, then atan(t) from 16 degree-4 polynomial pieces.
+ * 16-bit reciprocal and one correction from the remainder (div_q31), then
+ * atan(t) from 16 degree-4 polynomial pieces. Most products are 16 × 16-bit
+ * ones (one instruction there); four-product high words only where the
+ * error budget needs them.
  *
  * Error budget (µgon, before the final rounding to the µgon; the exhaustive
  * tests of tests/unit/test_angle.c measure the whole, 0.556 after it):
  *   legs of over 32 bits cut to 32 (a root leg)  ≤ 0.03  (2^-31 relative each)
- *   the reciprocal (three Newton steps)          ≤ 0.02  (≤ 6e-10 relative)
- *   t rounded to Q31                             ≤ 0.015
+ *   the quotient (div_q31, ≤ 1.85 units of 2^-31,
+ *   measured; bounded by 4)                      ≤ 0.06
  *   the pieces (Chebyshev-node interpolation,
  *   coefficients rounded to µgon Q6)             ≤ 0.032
- *   Horner's four rounded products               ≤ 0.031 (half a Q6 unit each)
- * and for asin, acos and the tri-axial methods the root (sqrt_norm, 2^-31
- * relative) ≤ 0.03 more: under 0.16 µgon in all, so the result is the
- * rounded true angle or its neighbour, and exact where the true angle is a
- * whole µgon plus or minus more than 0.16 (an axis, 50 gon, asin(1/2)).
+ *   Horner's products (the first within 0.7 of a
+ *   Q6 unit, the three others half a unit)       ≤ 0.034
+ * and for asin, acos and the tri-axial methods the root (sqrt_norm, ≤ 2^-29.8
+ * relative, measured) ≤ 0.033 more: under 0.19 µgon in all, so the result
+ * is the rounded true angle or its neighbour, and exactly the rounded true
+ * angle where that is more than 0.19 µgon from a half µgon (an axis, 50 gon,
+ * asin(1/2) = 33 333 333.33 µgon).
  */
 
 /* ⌊(a·b + 2^31) / 2^32⌋, exactly: a·b rounded to its high word, from four
@@ -52,26 +57,58 @@ static inline int32_t mulhi_s(int32_t a, uint32_t b)
     return to_s32(a < 0 ? h - b : h);
 }
 
-/* 2^63 / d in Q31 for d in (2^31, 2^32): the linear seed 48/17 − 32/17·d'
- * (d' = d / 2^32, relative error ≤ 1/17), then three Newton steps
- * r += r·(1 − d'r): 1/17 → 3.5e-3 → 1.2e-5 → 1.5e-10, and the products'
- * rounding adds a unit or two in 2^31. Newton approaches 1/d' from below;
- * only for d just above 2^31, where 2^63/d is 2^32 − 2, could a rounding
- * carry it past 2^32: such a wrap is caught. */
-static uint32_t recip_q31(uint32_t d)
+/* a·b / 2^16 rounded (halves up), exactly, for b < 2^16: two products under
+ * 2^32 each (two one-cycle multiplies on the M0+ where mulhi takes four). */
+static inline uint32_t mul_hi16(uint32_t a, uint32_t b)
 {
-    uint32_t r = (UINT32_C(3031741621) - mulhi(UINT32_C(2021161080), d)) << 1;
-    int k;
+    return (a >> 16) * b + (((a & 0xFFFFu) * b + 0x8000u) >> 16);
+}
 
-    for (k = 0; k < 3; k++) {
-        uint32_t p = mulhi(d, r); /* d'r in Q31 */
-        /* 1 − d'r in Q31, ≤ 0.06 in magnitude after the seed */
-        int32_t e = p <= UINT32_C(0x80000000) ? (int32_t)(UINT32_C(0x80000000) - p)
-                                              : -(int32_t)(p - UINT32_C(0x80000000));
+/* ⌊v / 2^k⌋ for a signed v, without C's implementation-defined shift of a
+ * negative value (gcc makes it one arithmetic shift). */
+static inline int32_t sar32(int32_t v, unsigned k)
+{
+    return v >= 0 ? v >> k : ~(~v >> k);
+}
 
-        r += (uint32_t)mulhi_s(2 * e, r);
-    }
-    return r < UINT32_C(0x80000000) ? UINT32_MAX : r;
+/* n/d in Q31 for n < d, d in (2^31, 2^32): no divider, no 64-bit arithmetic.
+ * A reciprocal r = 1/d' (d' = d/2^32) to 16 bits in one-cycle products,
+ * then one correction of the quotient from its remainder:
+ *   r0 = 48/17 − 32/17·d' on 16 bits of d, relative error ≤ 1/17;
+ *   a Newton step r·(2 − d'r) on 16 bits of d (→ 2^-8.2), a second on 17
+ *   (→ 2^-16.4), and r rounded to Q15: ε(r) ≤ 2^-14.8 with d's cut;
+ *   q0 = n·r, then q = q0 + (n·2^31 − d·q0)·r: the remainder's bits 18 and
+ *   up from four products modulo 2^32 (it is under 2^48.2, so its value
+ *   over 2^18 is a 32-bit number that wraps back), and what the correction
+ *   leaves is ε(r)² of q (≤ 2.6 units of 2^-31) and the roundings.
+ * Measured over 5·10^7 pairs (n small and large): within 1.85 units of
+ * 2^-31 of n/d, so ≤ 0.06 µgon of atan. */
+static uint32_t div_q31(uint32_t n, uint32_t d)
+{
+    uint32_t d16 = d >> 16, dl = d & 0xFFFFu, r, p, q, qh, ql, m;
+    int32_t e, rho;
+
+    r = 92521u - ((d16 * 61681u) >> 16);  /* Q15 of 1/d' */
+    p = d16 * r;                          /* d'r in Q31, near 2^31 */
+    r = (r * ((0u - p) >> 16)) >> 16;     /* r·(2 − d'r): Q15·Q15 → Q30 → Q14 */
+    p = (d >> 15) * r;                    /* d'r in Q31 again, d' on 17 bits */
+    e = to_s32(UINT32_C(0x80000000) - p); /* 1 − d'r in Q31, within ±2^24 */
+    /* r + r·(1 − d'r) in Q30, then rounded to Q15 */
+    r = (r << 16) + (uint32_t)sar32((int32_t)r * sar32(e, 9), 6);
+    r = (r + (1u << 14)) >> 15;
+    if (r > 0xFFFFu)
+        r = 0xFFFFu; /* d' just above 1/2: 1/d' can round to 2 */
+    /* n·(1/d')/2 = n/d in Q31, within 2^-14 */
+    q = mul_hi16(n, r);
+    qh = q >> 16;
+    ql = q & 0xFFFFu;
+    /* (n·2^31 − d·q) / 2^18 modulo 2^32, the floors within 3 units of it */
+    rho = to_s32((n << 13) - ((d16 * qh) << 14) - ((d16 * ql) >> 2) - ((dl * qh) >> 2) -
+                 ((dl * ql) >> 18));
+    /* the remainder over d, ρ·2^18 · r/2^47, rounded */
+    m = rho < 0 ? 0u - (uint32_t)rho : (uint32_t)rho;
+    m = (mul_hi16(m, r) + (1u << 12)) >> 13;
+    return rho < 0 ? q - m : q + m;
 }
 
 /* atan on [0, 1]: piece i of 16 covers [i/16, (i+1)/16) as
@@ -114,9 +151,11 @@ static int32_t atan_unit(uint32_t t)
 {
     const struct atan_piece *p = &atan_pieces[t >> 27];
     uint32_t u = t << 5; /* Q32 */
-    int32_t acc = p->c4;
+    int32_t acc;
 
-    acc = p->c3 + mulhi_s(acc, u);
+    /* c4 ≤ 12 047 (positive in every piece): its product on u's high 16
+     * bits, rounded, is within 0.7 of a Q6 unit, one product */
+    acc = p->c3 + (int32_t)(((uint32_t)p->c4 * (u >> 16) + 0x8000u) >> 16);
     acc = p->c2 + mulhi_s(acc, u);
     acc = p->c1 + mulhi_s(acc, u);
     /* c1·u dominates the rest: the sum is positive */
@@ -142,8 +181,8 @@ static int32_t atan_octant(uint64_t n, uint64_t d)
         n32 = (uint32_t)n << sh;
         d32 = (uint32_t)d << sh;
     }
-    /* d' = 1/2 exactly: 2^63 / d is 2^32, one past the range */
-    t = d32 == UINT32_C(0x80000000) ? n32 : mulhi(n32, recip_q31(d32));
+    /* d' = 1/2 exactly (div_q31 takes d above it): n/d in Q31 is n */
+    t = d32 == UINT32_C(0x80000000) ? n32 : div_q31(n32, d32);
     if (t > INT32_MAX)
         t = INT32_MAX; /* n just below d: rounded up to 1 */
     return atan_unit(t);
@@ -187,28 +226,40 @@ int smamid_atan2_ugon(int32_t y, int32_t x, int32_t *ret_ugon)
     return SMAMID_OK;
 }
 
-/* √v for v in [2^62, 2^64), to 2^-31 relative: the high word v' = v / 2^64
- * in [1/4, 1) is enough. y ≈ 1/√v' (Q30) from the seed table (≤ 3.1 %),
- * two Newton steps y·(3 − v'y²)/2 (→ 1.4e-3 → 3e-6; their products keep
- * 27 bits), s = v'y, then one step on s itself, s + y(v' − s²)/2, which
- * squares the error (1e-11) and leaves the products' rounding (2^-31). */
+/* √v for v in [2^62, 2^64), to 2^-29.8 relative: the high word v' = v / 2^64
+ * in [1/4, 1) is enough (its cut is at most 2^-31 of the root). y ≈ 1/√v'
+ * (Q15) from the seed table (≤ 3.1 %); a Newton step y·(3 − v'y²)/2 in
+ * one-cycle 16-bit products (→ 1.4e-3 and the Q15 cut), a second with v'y²
+ * to a unit of 2^-30 (→ 2^-18.4); then s = v'y on y rounded to Q15 (2^-16),
+ * and one step on s itself, s + y(v' − s²)/2 with v' − s² exact to a unit:
+ * what it leaves, about ε(y)·ε(s) + ε(s)²/2, is 2^-33, and the roundings a
+ * unit or two of 2^-32 (measured over 5·10^7 values: 1.04e-9 at most).
+ * Newton's steps approach 1/√v' from below, so y stays under 2 and s
+ * under 1 but for a rounding, which is clamped. */
 static uint32_t sqrt_norm(uint64_t v)
 {
-    uint32_t hi = (uint32_t)(v >> 32), y, s;
+    uint32_t hi = (uint32_t)(v >> 32), y, g, s, m;
     int32_t r;
-    int k;
 
-    y = (uint32_t)rsqrt_seed_q15[(hi >> 27) - 8] << 15;
-    for (k = 0; k < 2; k++) {
-        /* v'y² in Q28, then (3 − v'y²) in Q28: y' ≤ 2.1, so y² ≤ 4.4 · 2^28 */
-        uint32_t h = (UINT32_C(3) << 28) - mulhi(hi, mulhi(y, y));
-
-        y = mulhi(y, h) << 3; /* Q30 · Q28 → Q26; ×16, ÷2 */
-    }
-    s = mulhi(hi, y) << 2; /* Q32 */
-    /* v' − s² in Q32: small, of either sign */
+    y = rsqrt_seed_q15[(hi >> 27) - 8];
+    /* v'y² in Q31, ≤ 1.07 · 2^31 after the seed; g = (3 − v'y²)/2 in Q31 */
+    g = UINT32_C(0xC0000000) - (((hi >> 16) * ((y * y) >> 15)) >> 1);
+    y = (y * (g >> 16)) >> 15; /* Q15·Q15 → Q30 → Q15 */
+    /* y² exact in Q30 (y < 2^16), v'y² in Q30 to a unit */
+    g = UINT32_C(0xC0000000) - mulhi(hi, y * y);
+    y = mul_hi16(g, y);         /* Q31·Q15 → Q30, below 2^31 */
+    y = (y + (1u << 14)) >> 15; /* Q15, rounded: at most 2^16 */
+    if (y > 0xFFFFu)
+        y = 0xFFFFu;
+    s = mul_hi16(hi, y);                                 /* v'y: Q32·Q15 → Q31 */
+    s = s >= UINT32_C(0x80000000) ? UINT32_MAX : s << 1; /* Q32; v' near 1 */
+    /* v' − s² in Q32: small, of either sign; y(v' − s²)/2, rounded:
+     * Q15·Q32 → Q31 → Q32 */
     r = to_s32(hi - mulhi(s, s));
-    return s + ((uint32_t)mulhi_s(r, y) << 1); /* ·y (Q30) → Q30; ÷2 → ×2 for Q32 */
+    m = mul_hi16(r < 0 ? 0u - (uint32_t)r : (uint32_t)r, y);
+    if (r < 0)
+        return s - m;
+    return s + m < s ? UINT32_MAX : s + m; /* √v' just below 1 */
 }
 
 void smamid__root_leg(uint64_t u, uint64_t n, uint64_t *ret_n, uint64_t *ret_root)

@@ -72,7 +72,8 @@ int smamid_cal_prepare(const struct smamid_cal *cal, int32_t temp_mdegc,
                        struct smamid_cal_prep *ret_prep)
 {
     struct smamid_cal_prep p;
-    int64_t dt, s[3];
+    int64_t s[3];
+    int32_t dt;
     int32_t t = temp_mdegc;
     int i, j, diagonal = 1;
     int rc;
@@ -91,14 +92,17 @@ int smamid_cal_prepare(const struct smamid_cal *cal, int32_t temp_mdegc,
         t = cal->temp_max_mdegc;
         p.flags |= SMAMID_CAL_PREP_CLAMPED;
     }
-    dt = (int64_t)t - cal->ref_temp_mdegc; /* |dt| ≤ 4·10^5 m°C */
+    dt = t - cal->ref_temp_mdegc; /* both checked within ±2·10^5 m°C */
 
     for (i = 0; i < 3; i++) {
         const struct smamid_cal_axis *ax = &cal->axis[i];
 
-        /* ng/°C · m°C = 1e-6 µg; |tc · dt| < 2^31 · 2^19, so 64 bits suffice */
-        p.bias_ug[i] = sat32(ax->bias_ug + smamid__div_round(ax->bias_tc_ng_per_degc * dt, 1000000));
-        s[i] = ax->scale_ppb + smamid__div_round(ax->scale_tc_ppb_per_degc * dt, 1000);
+        /* ng/°C · m°C = 1e-6 µg; the exact 32 × 32-bit products (no libgcc
+         * 64-bit multiply on the M0+) */
+        p.bias_ug[i] = sat32(
+            ax->bias_ug + smamid__div_round(smamid__smul32(ax->bias_tc_ng_per_degc, dt), 1000000));
+        s[i] =
+            ax->scale_ppb + smamid__div_round(smamid__smul32(ax->scale_tc_ppb_per_degc, dt), 1000);
         if (s[i] <= SCALE_MIN_PPB || s[i] >= SCALE_MAX_PPB)
             return SMAMID_EINVAL;
     }
@@ -107,7 +111,8 @@ int smamid_cal_prepare(const struct smamid_cal *cal, int32_t temp_mdegc,
 
         for (j = 0; j < 3; j++) {
             /* |M| < 2^31 and 10^9 < 2^30: the product fits 64 bits */
-            int64_t g = smamid__div_round(cal->cross_q30[i][j] * PPB, PPB + s[j]);
+            int64_t g =
+                smamid__div_round(smamid__smul32(cal->cross_q30[i][j], (int32_t)PPB), PPB + s[j]);
 
             if (g > INT32_MAX || g < INT32_MIN)
                 return SMAMID_EINVAL;
@@ -145,10 +150,17 @@ int smamid_cal_apply(const struct smamid_cal_prep *prep, const int32_t raw_ug[3]
     if (prep == NULL || raw_ug == NULL || ret_ug == NULL)
         return SMAMID_ENULL;
     for (i = 0; i < 3; i++) {
-        int64_t v = (int64_t)raw_ug[i] - prep->bias_ug[i];
-        const int64_t lim = INT64_C(1) << 30;
+        /* raw − bias clamped to ±2^30 in 32-bit arithmetic (a 64-bit
+         * subtraction and compare cost twice as much on the M0+): the
+         * difference wraps only when the signs differ and it has the
+         * bias's sign, and then it is beyond ±2^31 */
+        const int32_t r = raw_ug[i], b = prep->bias_ug[i], lim = INT32_C(1) << 30;
+        uint32_t u = (uint32_t)r - (uint32_t)b;
+        int32_t v = u <= INT32_MAX ? (int32_t)u : -(int32_t)~u - 1;
 
-        d[i] = (int32_t)(v > lim ? lim : (v < -lim ? -lim : v));
+        if ((r < 0) != (b < 0) && (v < 0) == (b < 0))
+            v = r < 0 ? -lim : lim;
+        d[i] = v > lim ? lim : (v < -lim ? -lim : v);
     }
     for (i = 0; i < 3; i++) {
         const int32_t *g = prep->gain_q30[i];

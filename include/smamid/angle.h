@@ -12,9 +12,10 @@
  * check it against long double, exhaustively over all pairs of 12-bit counts
  * for atan2 and over ±1 g at 1 µg for asin/acos: 0.56 at most), exact at 0,
  * ±50 (atan2), ±100 and 200 gon, and monotonic. The method, after folding the
- * input into the first octant: the ratio from a Newton reciprocal and atan
- * from 16 polynomial pieces, in 32-bit fixed point (585 instructions for an
- * atan2 on a Cortex-M0+; the error budget is in libsmamid/angle.c).
+ * input into the first octant: the ratio from a 16-bit reciprocal corrected
+ * by its remainder, and atan from 16 polynomial pieces, in 32-bit fixed
+ * point (349 instructions for an atan2 on a Cortex-M0+; the error budget is
+ * in libsmamid/angle.c).
  */
 #ifndef SMAMID_ANGLE_H
 #define SMAMID_ANGLE_H

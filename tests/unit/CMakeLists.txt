@@ -32,6 +32,16 @@ target_link_libraries(test_alarm_limits PRIVATE PkgConfig::CMOCKA m
 add_test(NAME alarm_limits COMMAND test_alarm_limits)
 set_tests_properties(alarm_limits PROPERTIES LABELS "unit" TIMEOUT 300)
 
+# angle.c's quotient and root kernels (static) at their stated bounds: the
+# test compiles angle.c itself, with the helpers it needs.
+add_executable(test_angle_kernels test_angle_kernels.c ${PROJECT_SOURCE_DIR}/libsmamid/internal.c)
+target_include_directories(test_angle_kernels PRIVATE ${PROJECT_SOURCE_DIR}/libsmamid
+                           ${PROJECT_SOURCE_DIR}/include ${PROJECT_BINARY_DIR}/include)
+target_link_libraries(test_angle_kernels PRIVATE PkgConfig::CMOCKA m
+                      $<BUILD_INTERFACE:smamid_warnings>)
+add_test(NAME angle_kernels COMMAND test_angle_kernels)
+set_tests_properties(angle_kernels PROPERTIES LABELS "unit" TIMEOUT 300)
+
 # The library's tables of the normal tail, the rounding bias and the 95 %
 # factor are what their long-double source prints (scripts/gen-quant-tables,
 # built with the build machine's compiler: it runs here, also in a cross build).

@@ -133,6 +133,71 @@ static void test_cal_clamps_outside_calibrated_range(void **state)
     assert_int_equal(edge.bias_ug[0], 1000 + 2000);
 }
 
+/* round(Σ clamp(raw − bias, ±2^30) · gain / 2^30), halves up, saturated to
+ * int32: the documented apply, in plain 64-bit arithmetic */
+static int32_t apply_reference(const struct smamid_cal_prep *p, const int32_t raw[3], int row)
+{
+    int64_t sum = 0, q;
+    int j;
+
+    for (j = 0; j < 3; j++) {
+        int64_t d = (int64_t)raw[j] - p->bias_ug[j];
+
+        d = d > (INT64_C(1) << 30) ? INT64_C(1) << 30 : d;
+        d = d < -(INT64_C(1) << 30) ? -(INT64_C(1) << 30) : d;
+        if (!(p->flags & SMAMID_CAL_PREP_DIAGONAL) || j == row)
+            sum += d * p->gain_q30[row][j];
+    }
+    sum += INT64_C(1) << 29;
+    q = sum / (INT64_C(1) << 30);
+    if (q * (INT64_C(1) << 30) > sum)
+        q--; /* the floor of a negative quotient */
+    return q > INT32_MAX ? INT32_MAX : (q < INT32_MIN ? INT32_MIN : (int32_t)q);
+}
+
+static void test_cal_apply_extreme_inputs_and_biases(void **state)
+{
+    /* every sign and side of the clamp and of int32's ends, as input and as
+     * bias: the difference wraps a 32-bit subtraction in some of them */
+    static const int32_t v[] = {INT32_MIN,
+                                INT32_MIN + 1,
+                                -(INT32_C(1) << 30) - 1,
+                                -(INT32_C(1) << 30),
+                                -1000000,
+                                -1,
+                                0,
+                                1,
+                                1000000,
+                                INT32_C(1) << 30,
+                                (INT32_C(1) << 30) + 1,
+                                INT32_MAX - 1,
+                                INT32_MAX};
+    const size_t n = sizeof(v) / sizeof(v[0]);
+    struct smamid_cal c = sample_cal();
+    struct smamid_cal_prep p;
+    size_t a, b, k;
+    int pass, i;
+
+    (void)state;
+    for (pass = 0; pass < 2; pass++) {
+        assert_int_equal(smamid_cal_prepare(&c, 25000, &p), 0);
+        if (pass == 1)
+            p.flags |= SMAMID_CAL_PREP_DIAGONAL; /* the diagonal's own path */
+        for (a = 0; a < n; a++)
+            for (b = 0; b < n; b++) {
+                int32_t raw[3], out[3];
+
+                for (k = 0; k < 3; k++) {
+                    raw[k] = v[(a + k) % n];
+                    p.bias_ug[k] = v[(b + 2 * k) % n];
+                }
+                assert_int_equal(smamid_cal_apply(&p, raw, out), 0);
+                for (i = 0; i < 3; i++)
+                    assert_int_equal(out[i], apply_reference(&p, raw, i));
+            }
+    }
+}
+
 static void test_cal_blob_round_trip(void **state)
 {
     struct smamid_cal c = sample_cal(), back;
@@ -379,6 +444,7 @@ int main(void)
         cmocka_unit_test(test_cal_identity_is_a_no_op),
         cmocka_unit_test(test_cal_apply_inverts_the_model_with_temperature_and_cross_axis),
         cmocka_unit_test(test_cal_clamps_outside_calibrated_range),
+        cmocka_unit_test(test_cal_apply_extreme_inputs_and_biases),
         cmocka_unit_test(test_cal_blob_round_trip),
         cmocka_unit_test(test_cal_blob_every_bit_flip_is_rejected),
         cmocka_unit_test(test_cal_blob_errors),
