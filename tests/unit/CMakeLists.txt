@@ -42,6 +42,16 @@ target_link_libraries(test_angle_kernels PRIVATE PkgConfig::CMOCKA m
 add_test(NAME angle_kernels COMMAND test_angle_kernels)
 set_tests_properties(angle_kernels PROPERTIES LABELS "unit" TIMEOUT 300)
 
+# The integer library's results hashed (the M0+ counter's exact kernels,
+# bench/m0plus/kernels.c), against the stored hashes: the same bits on every
+# build, the cross builds' under qemu.
+add_executable(test_kernels_golden kernels_golden.c ${PROJECT_SOURCE_DIR}/bench/m0plus/kernels.c)
+target_include_directories(test_kernels_golden PRIVATE ${PROJECT_SOURCE_DIR}/bench)
+target_link_libraries(test_kernels_golden PRIVATE smamid::smamid m $<BUILD_INTERFACE:smamid_warnings>)
+add_test(NAME kernels_golden COMMAND test_kernels_golden
+         ${CMAKE_CURRENT_SOURCE_DIR}/kernels_golden.txt)
+set_tests_properties(kernels_golden PROPERTIES LABELS "unit" TIMEOUT 300)
+
 # The library's tables of the normal tail, the rounding bias and the 95 %
 # factor are what their long-double source prints (scripts/gen-quant-tables,
 # built with the build machine's compiler: it runs here, also in a cross build).
