@@ -3,7 +3,7 @@
 # cmake/aarch64-linux-gnu.cmake and cmake/arm-linux-gnueabihf.cmake, which set
 # SMAMID_CROSS_TRIPLE (a file per target: CMake reads a toolchain file again
 # for every try_compile, without the cache). Programs and tests run under
-# qemu-user with the target's libraries.
+# qemu-user with the target's multiarch libraries.
 string(REGEX MATCH "^[^-]+" SMAMID_CROSS_CPU "${SMAMID_CROSS_TRIPLE}")
 set(CMAKE_SYSTEM_NAME Linux)
 set(CMAKE_SYSTEM_PROCESSOR ${SMAMID_CROSS_CPU})
@@ -21,4 +21,8 @@ if(SMAMID_CROSS_CPU STREQUAL "arm")
 else()
     set(SMAMID_QEMU qemu-${SMAMID_CROSS_CPU})
 endif()
-set(CMAKE_CROSSCOMPILING_EMULATOR ${SMAMID_QEMU} -L /usr/${SMAMID_CROSS_TRIPLE})
+# -L /: the target's multiarch libc6 (the one the -dev:ARCH packages pull in)
+# with its own ld.so. The cross toolchain's /usr/TRIPLE holds another build
+# of glibc whose ld.so, mixed with that libc.so.6, hangs in pthread_create
+# (scripts/check-cross says more).
+set(CMAKE_CROSSCOMPILING_EMULATOR ${SMAMID_QEMU} -L /)
