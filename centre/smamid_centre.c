@@ -30,6 +30,7 @@
 
 #include "ct_config.h"
 #include "ct_db.h"
+#include "ct_export.h"
 #include "ct_ingest.h"
 #include "host_clock.h"
 #include "host_log.h"
@@ -233,6 +234,117 @@ static const struct host_opt opts[] = {
     HOST_OPT_HELP,
     HOST_OPT_END};
 
+static const struct host_opt export_opts[] = {
+    {'c', "config", "FILE",
+     "the configuration whose [database] to read (default\n"
+     "/etc/smamid/centre.ini)"},
+    {'w', "what", "WHAT", "results (default), alarms (the events) or gaps (the real ones)"},
+    {'s', "site", "SITE", "this site's only"},
+    {'u', "unit", "UNIT", "this unit's only"},
+    {'f', "from", "TIME",
+     "from this time on (what PostgreSQL reads: 2026-12-01,\n"
+     "2026-12-01T06:00Z, ...)"},
+    {'t', "to", "TIME", "before this time"},
+    {'o', "output", "FILE", "into FILE (written whole, then renamed); default stdout"},
+    HOST_OPT_HELP,
+    HOST_OPT_END};
+
+/* smamid-centre export [OPTIONS]: a table as CSV for a report. */
+static int export_main(int argc, char **argv)
+{
+    static struct host_getopt g;
+    static struct ct_config cfg;
+    struct ct_export_req req = {CT_EXPORT_RESULTS, NULL, NULL, NULL, NULL};
+    const char *path = "/etc/smamid/centre.ini", *output = NULL;
+    char err[1024], part[600];
+    FILE *out = stdout;
+    long rows;
+    int c;
+
+    while ((c = host_getopt(&g, export_opts, argc, argv)) != -1) {
+        switch (c) {
+        case 'c':
+            path = optarg;
+            break;
+        case 'w':
+            if (ct_export_what_parse(optarg, &req.what) != 0) {
+                fprintf(stderr, "smamid-centre export: --what %s: results, alarms or gaps\n",
+                        optarg);
+                return 2;
+            }
+            break;
+        case 's':
+            req.site = optarg;
+            break;
+        case 'u':
+            req.unit = optarg;
+            break;
+        case 'f':
+            req.from = optarg;
+            break;
+        case 't':
+            req.to = optarg;
+            break;
+        case 'o':
+            output = optarg;
+            break;
+        case 'h':
+            host_usage(stdout,
+                       "usage: smamid-centre export [-c FILE] [-w WHAT] [-s SITE] [-u UNIT]\n"
+                       "                            [-f TIME] [-t TIME] [-o FILE]\n"
+                       "The centre's results, alarm events or real gaps as CSV with a header "
+                       "line,\nin site, unit and sequence order; times in UTC.\n\n",
+                       export_opts,
+                       "Times without a zone are UTC's. Exit status: 0 written, 1 the database\n"
+                       "failed, 2 bad usage (a time PostgreSQL cannot read among them).\n");
+            return 0;
+        default:
+            fprintf(stderr, "smamid-centre export: see smamid-centre export --help\n");
+            return 2;
+        }
+    }
+    if (optind != argc) {
+        fprintf(stderr, "smamid-centre export: unexpected %s (see smamid-centre export --help)\n",
+                argv[optind]);
+        return 2;
+    }
+    if (ct_config_load(path, &cfg, err, sizeof(err)) != 0) {
+        fprintf(stderr, "smamid-centre export: %s\n", err);
+        return 2;
+    }
+    if (output != NULL) {
+        /* a half-written report never takes the name: FILE.part until done */
+        if ((size_t)snprintf(part, sizeof(part), "%s.part", output) >= sizeof(part) ||
+            (out = fopen(part, "w")) == NULL) {
+            fprintf(stderr, "smamid-centre export: %s: %s\n", output, strerror(errno));
+            return 1;
+        }
+    }
+    rows = ct_export(cfg.conninfo, &req, out, err, sizeof(err));
+    if (output != NULL) {
+        if (fclose(out) != 0 && rows >= 0) {
+            snprintf(err, sizeof(err), "%s: %s", part, strerror(errno));
+            rows = -1;
+        }
+        if (rows >= 0 && rename(part, output) != 0) {
+            snprintf(err, sizeof(err), "%s: %s", output, strerror(errno));
+            rows = -1;
+        }
+        if (rows < 0)
+            remove(part);
+    } else if (fflush(stdout) != 0 && rows >= 0) {
+        snprintf(err, sizeof(err), "stdout: %s", strerror(errno));
+        rows = -1;
+    }
+    if (rows < 0) {
+        fprintf(stderr, "smamid-centre export: %s\n", err);
+        return rows == -2 ? 2 : 1;
+    }
+    fprintf(stderr, "smamid-centre export: %ld rows%s%s\n", rows, output ? " to " : "",
+            output ? output : "");
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static struct host_getopt g;
@@ -242,6 +354,8 @@ int main(int argc, char **argv)
     int c, check = 0, rc;
     double last_report = 0, next_connect = 0, next_status = 0;
 
+    if (argc > 1 && strcmp(argv[1], "export") == 0)
+        return export_main(argc - 1, argv + 1);
     while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
         case 'c':
@@ -256,6 +370,7 @@ int main(int argc, char **argv)
         case 'h':
             host_usage(stdout,
                        "usage: smamid-centre [-c FILE] [--check-config]\n"
+                       "       smamid-centre export [OPTIONS]  (see smamid-centre export --help)\n"
                        "Takes the gateways' results, alarms and statuses from MQTT into "
                        "PostgreSQL.\n\n",
                        opts,

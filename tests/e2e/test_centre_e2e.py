@@ -416,5 +416,118 @@ class Gaps(unittest.TestCase):
             close_all([sysm], pg)
 
 
+def alarm_event(site, unit, seq):
+    """A raise as the gateway writes it (docs/schemas/alarm-event.schema.json)."""
+    return json.dumps({
+        "schema": "smamid/v1/alarm-event", "site": site, "gateway": "gw", "unit": unit,
+        "time_ms": 1734567890000 + 1000 * seq, "time": "t", "seq": seq,
+        "quantity": "change_x", "kind": "raise", "from": {"level": 0, "name": "normal"},
+        "to": {"level": 1, "name": "attention"}, "value": 0.31, "threshold": 0.3,
+        "units": "gon"})
+
+
+def iso_utc(ms):
+    """time_ms as the export writes it: ISO 8601, UTC, milliseconds."""
+    t = time.gmtime(ms // 1000)
+    return time.strftime("%Y-%m-%dT%H:%M:%S", t) + f".{ms % 1000:03d}Z"
+
+
+class Export(unittest.TestCase):
+    """smamid-centre export: the results, the alarm events and the real gaps the
+    ingest stored, as CSV a spreadsheet reads, chosen by site, unit and time;
+    a time PostgreSQL cannot read is refused by name and writes no file."""
+
+    def test_results_alarms_and_gaps_as_csv(self):
+        import csv
+        import io
+
+        sysm = System(BUILD, STILL3, [("A", 1, [])])
+        pg = None
+        exe = os.path.join(BUILD, "bin", "smamid-centre")
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            centre.start("c1", share_group="", settle_s=1)
+            sysm.wait_for(lambda: "subscribed to smamid/v1/#" in sysm.log("c1.log"), 20,
+                          "the ingest's subscription")
+            pubs = [("smamid/v1/s/U/tilt", tilt("s", "U", q)) for q in (1, 2, 3, 4, 7)]
+            pubs += [("smamid/v1/s/V/tilt", tilt("s", "V", 1)),
+                     ("smamid/v1/t/U/tilt", tilt("t", "U", 1)),
+                     ("smamid/v1/s/U/alarm/event", alarm_event("s", "U", 1))]
+            for topic, payload in pubs:
+                subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port),
+                                "-q", "1", "-t", topic, "-m", payload], check=True)
+            sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM results") == [["7"]] and
+                          pg.psql("SELECT count(*) FROM alarm_events") == [["1"]], 20,
+                          "the seven results and the event")
+            cfg = centre.write_config("c1", share_group="", settle_s=1)
+
+            def export(*args):
+                r = subprocess.run([exe, "export", "-c", cfg, *args], capture_output=True,
+                                   text=True)
+                return r.returncode, list(csv.DictReader(io.StringIO(r.stdout))), r.stderr
+
+            rc, rows, err = export("--site", "s", "--unit", "U")
+            self.assertEqual(rc, 0, err)
+            self.assertIn("5 rows", err)
+            self.assertEqual([int(r["seq"]) for r in rows], [1, 2, 3, 4, 7])
+            first = json.loads(tilt("s", "U", 1))
+            self.assertEqual(rows[0]["site"], "s")
+            self.assertEqual(rows[0]["time"], iso_utc(first["time_ms"]))
+            self.assertEqual(int(rows[0]["time_ms"]), first["time_ms"])
+            self.assertEqual(float(rows[0]["angle_gon"]), first["angle"]["gon"])
+            self.assertEqual(float(rows[0]["sigma_gon"]), first["angle"]["sigma_gon"])
+            self.assertEqual(float(rows[0]["acc_z_g"]), first["acc_g"]["z"])
+            self.assertEqual(rows[0]["change_gon"], "")  # no baseline: null, an empty cell
+            self.assertEqual((rows[0]["still"], rows[0]["late"]), ("true", "false"))
+            # a time range: [seq 2's time, seq 4's time), no zone given: UTC
+            t2 = iso_utc(json.loads(tilt("s", "U", 2))["time_ms"]).replace("T", " ")[:-1]
+            t4 = iso_utc(json.loads(tilt("s", "U", 4))["time_ms"])
+            rc, rows, err = export("-s", "s", "-u", "U", "--from", t2, "--to", t4)
+            self.assertEqual(rc, 0, err)
+            self.assertEqual([int(r["seq"]) for r in rows], [2, 3])
+            # every site and unit, in order
+            rc, rows, err = export()
+            self.assertEqual([(r["site"], r["unit"], r["seq"]) for r in rows],
+                             [("s", "U", "1"), ("s", "U", "2"), ("s", "U", "3"), ("s", "U", "4"),
+                              ("s", "U", "7"), ("s", "V", "1"), ("t", "U", "1")])
+            # a site with nothing: the header only
+            rc, rows, err = export("--site", "nowhere")
+            self.assertEqual((rc, rows), (0, []))
+            self.assertIn("0 rows", err)
+            # the alarm events
+            rc, rows, err = export("--what", "alarms")
+            self.assertEqual(rc, 0, err)
+            self.assertEqual(len(rows), 1)
+            self.assertEqual((rows[0]["kind"], rows[0]["quantity"], rows[0]["to_level"],
+                              float(rows[0]["value"]), float(rows[0]["threshold"])),
+                             ("raise", "change_x", "1", 0.31, 0.3))
+            # the real gap 5..6 of (s, U), once settle_s (1 s) has passed
+            sysm.wait_for(lambda: export("--what", "gaps")[1], 20, "the real gap")
+            rc, rows, err = export("--what", "gaps")
+            self.assertEqual([(r["site"], r["unit"], r["first_missing"], r["last_missing"])
+                              for r in rows], [("s", "U", "5", "6")])
+            # into a file, written whole then renamed
+            out = sysm.path("report.csv")
+            rc, _, err = export("-u", "V", "-o", out)
+            self.assertEqual(rc, 0, err)
+            with open(out) as f:
+                self.assertEqual([r["unit"] for r in csv.DictReader(f)], ["V"])
+            self.assertFalse(os.path.exists(out + ".part"))
+            # a time PostgreSQL cannot read: refused by name, no file, no part
+            bad = sysm.path("bad.csv")
+            rc, _, err = export("--from", "the first of May", "-o", bad)
+            self.assertEqual(rc, 2)
+            self.assertIn("--from the first of May: invalid input syntax", err)
+            self.assertFalse(os.path.exists(bad) or os.path.exists(bad + ".part"))
+            rc, _, err = export("--what", "everything")
+            self.assertEqual(rc, 2)
+            self.assertIn("--what everything: results, alarms or gaps", err)
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm], pg)
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)
