@@ -14,7 +14,8 @@ target_link_libraries(smamid_centre PUBLIC smamid_host PkgConfig::CJSON PkgConfi
     PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
 
 add_executable(smamid-centre smamid_centre.c)
-target_link_libraries(smamid-centre PRIVATE smamid_centre eclipse-paho-mqtt-c::paho-mqtt3a
+# the TLS-capable client: a centre's broker is often another machine's
+target_link_libraries(smamid-centre PRIVATE smamid_centre eclipse-paho-mqtt-c::paho-mqtt3as
     Threads::Threads $<BUILD_INTERFACE:smamid_warnings>)
 set_target_properties(smamid-centre PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
 

@@ -7,6 +7,7 @@
 #include <syslog.h>
 
 #include "host_ini.h"
+#include "host_mqtt_auth.h"
 
 #define CFG(field) HOST_KEY_AT(struct ct_config, field)
 
@@ -19,16 +20,14 @@ static const struct host_key centre_keys[] = {
     {"status_interval_s", HOST_KEY_INT, CFG(status_interval_s), 1, 86400, NULL, NULL, NULL},
 };
 
-/* Plain TCP only in this first version: a broker on the centre's own
- * network (docs/centre.md says how to reach one elsewhere). */
 static int key_uri(struct host_ini *ini, void *base, const char *section, const char *name,
                    const char *value)
 {
     struct ct_config *c = base;
 
-    if ((strncmp(value, "tcp://", 6) != 0 && strncmp(value, "mqtt://", 7) != 0) ||
-        strlen(value) >= sizeof(c->mqtt_uri))
-        return host_ini_fail(ini, "[%s] %s = %s: tcp:// or mqtt://HOST:PORT", section, name, value);
+    if (host_mqtt_uri_scheme(value) == 0 || strlen(value) >= sizeof(c->mqtt_uri))
+        return host_ini_fail(ini, "[%s] %s = %s: tcp://, mqtt://, ssl:// or mqtts://HOST:PORT",
+                             section, name, value);
     snprintf(c->mqtt_uri, sizeof(c->mqtt_uri), "%s", value);
     return 1;
 }
@@ -70,7 +69,8 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
     if (strcmp(section, "centre") == 0)
         return HOST_INI_TABLE(ini, centre_keys, c, section, name, value);
     if (strcmp(section, "mqtt") == 0)
-        return HOST_INI_TABLE(ini, mqtt_keys, c, section, name, value);
+        return host_mqtt_section_key(ini, mqtt_keys, sizeof(mqtt_keys) / sizeof(mqtt_keys[0]), c,
+                                     &c->auth, section, name, value);
     if (strcmp(section, "database") == 0)
         return HOST_INI_TABLE(ini, database_keys, c, section, name, value);
     if (strcmp(section, "gaps") == 0)
@@ -91,7 +91,8 @@ int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
     c->keepalive_s = 20;
     snprintf(c->conninfo, sizeof(c->conninfo), "dbname=smamid");
     c->settle_s = 600;
-    if (host_ini_parse(path, handler, c, err, n) != 0)
+    if (host_ini_parse(path, handler, c, err, n) != 0 ||
+        host_mqtt_auth_check(&c->auth, c->mqtt_uri, path, err, n) != 0)
         return -1;
     /* a fixed client id: the broker keeps the session (and what arrives
      * meanwhile) while the ingest is away */

@@ -6,6 +6,8 @@
 
 #include <stddef.h>
 
+#include "host_mqtt_auth.h"
+
 struct ct_config {
     char path[512];
     /* [centre] */
@@ -15,6 +17,7 @@ struct ct_config {
     /* [mqtt] */
     char mqtt_uri[256], client_id[128], share_group[64], topic[256], state_dir[512];
     int keepalive_s;
+    struct host_mqtt_auth auth; /* TLS and credentials, as the gateway's */
     /* [database] */
     char conninfo[1024];
     /* [gaps] */

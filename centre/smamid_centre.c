@@ -34,6 +34,7 @@
 #include "ct_ingest.h"
 #include "host_clock.h"
 #include "host_log.h"
+#include "host_mqtt_auth.h"
 #include "host_opt.h"
 #include "host_signal.h"
 #include "smamid/version.h"
@@ -49,7 +50,9 @@ static struct {
     char filter[512];
     atomic_int connected, connecting, ever; /* ever: paho reconnects by itself from then on */
     atomic_ulong stored, duplicates, rejected, ignored, waits;
-} C;
+    char password[256]; /* [mqtt] password_file's, read at start */
+    MQTTAsync_SSLOptions ssl;
+} C = {.ssl = MQTTAsync_SSLOptions_initializer};
 
 static void on_signal(int sig)
 {
@@ -164,8 +167,11 @@ static void on_connect_failed(void *ctx, MQTTAsync_failureData *resp)
 {
     (void)ctx;
     atomic_store(&C.connecting, 0);
-    host_log(LOG_WARNING, "cannot connect to %s (code %d): retrying", C.cfg->mqtt_uri,
-             resp ? resp->code : 0);
+    host_log(
+        LOG_WARNING, "cannot connect to %s (code %d%s%s)%s: retrying", C.cfg->mqtt_uri,
+        resp ? resp->code : 0, resp && resp->message ? ": " : "",
+        resp && resp->message ? resp->message : "",
+        host_mqtt_connect_hint(C.cfg->mqtt_uri, C.cfg->auth.cert_file, resp ? resp->code : -1));
 }
 
 static void on_connect_ok(void *ctx, MQTTAsync_successData *resp)
@@ -189,6 +195,17 @@ static int start_connect(void)
     co.maxRetryInterval = 4;
     co.onSuccess = on_connect_ok;
     co.onFailure = on_connect_failed;
+    co.username = C.cfg->auth.username[0] ? C.cfg->auth.username : NULL;
+    co.password = C.password[0] ? C.password : NULL;
+    if (host_mqtt_uri_scheme(C.cfg->mqtt_uri) == 2) {
+        /* the broker's certificate verified against ca_file, its name too */
+        C.ssl.trustStore = C.cfg->auth.ca_file;
+        C.ssl.keyStore = C.cfg->auth.cert_file[0] ? C.cfg->auth.cert_file : NULL;
+        C.ssl.privateKey = C.cfg->auth.key_file[0] ? C.cfg->auth.key_file : NULL;
+        C.ssl.enableServerCertAuth = 1;
+        C.ssl.verify = 1;
+        co.ssl = &C.ssl;
+    }
     atomic_store(&C.connecting, 1);
     return MQTTAsync_connect(C.client, &co);
 }
@@ -392,6 +409,11 @@ int main(int argc, char **argv)
         return 2;
     }
     C.cfg = &cfg;
+    if (host_mqtt_password(&cfg.auth, C.password, sizeof(C.password)) != 0) {
+        fprintf(stderr, "smamid-centre: [mqtt] password_file %s: %s\n", cfg.auth.password_file,
+                strerror(errno));
+        return 2;
+    }
     ct_config_filter(&cfg, C.filter, sizeof(C.filter));
     host_log_open("smamid-centre", cfg.use_syslog, cfg.log_level);
     C.db = ct_db_open(cfg.conninfo, cfg.settle_s, err, sizeof(err));

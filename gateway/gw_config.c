@@ -45,78 +45,17 @@ static const struct host_key gateway_keys[] = {
 static int key_uri(struct host_ini *ini, void *base, const char *section, const char *name,
                    const char *value)
 {
-    static const char *const schemes[] = {"tcp://", "mqtt://", "ssl://", "mqtts://"};
     struct gw_config *c = base;
-    size_t i;
 
-    for (i = 0; i < 4; i++)
-        if (strncmp(value, schemes[i], strlen(schemes[i])) == 0)
-            return copy(ini, c->mqtt_uri, sizeof(c->mqtt_uri), section, name, value);
+    if (host_mqtt_uri_scheme(value) != 0)
+        return copy(ini, c->mqtt_uri, sizeof(c->mqtt_uri), section, name, value);
     return host_ini_fail(ini, "[%s] %s = %s: tcp://, mqtt://, ssl:// or mqtts://HOST:PORT",
                          section, name, value);
-}
-
-static int key_ca_file(struct host_ini *ini, void *base, const char *section, const char *name,
-                       const char *value)
-{
-    struct gw_config *c = base;
-
-    c->ca_line = ini->line; /* where it was given, for the TLS checks after the file */
-    return copy(ini, c->ca_file, sizeof(c->ca_file), section, name, value);
-}
-
-static int key_password_file(struct host_ini *ini, void *base, const char *section,
-                             const char *name, const char *value)
-{
-    struct gw_config *c = base;
-    struct stat st;
-
-    /* a secret: the gateway's own, nobody else's to read, and there */
-    if (stat(value, &st) != 0)
-        return host_ini_fail(ini, "[%s] %s = %s: %s", section, name, value, strerror(errno));
-    if (!S_ISREG(st.st_mode) || st.st_size == 0)
-        return host_ini_fail(ini, "[%s] %s = %s: %s", section, name, value,
-                             S_ISREG(st.st_mode) ? "empty" : "not a regular file");
-    if (st.st_mode & 077)
-        return host_ini_fail(ini,
-                             "[%s] %s = %s: readable by others (mode %04o): "
-                             "chmod 600 it, owned by the gateway's user",
-                             section, name, value, (unsigned)(st.st_mode & 07777));
-    c->password_line = ini->line;
-    return copy(ini, c->password_file, sizeof(c->password_file), section, name, value);
-}
-
-static int key_password(struct host_ini *ini, void *base, const char *section, const char *name,
-                        const char *value)
-{
-    (void)base;
-    (void)value;
-    return host_ini_fail(ini, "[%s] %s: not in the config file; use password_file", section, name);
-}
-
-/* true/false as well as yes/no: written both ways in the field */
-static int key_insecure(struct host_ini *ini, void *base, const char *section, const char *name,
-                        const char *value)
-{
-    int yes = strcmp(value, "true") == 0 || strcmp(value, "yes") == 0;
-
-    if (!yes && strcmp(value, "false") != 0 && strcmp(value, "no") != 0)
-        return host_ini_fail(ini, "[%s] %s = %s: true or false", section, name, value);
-    ((struct gw_config *)base)->allow_insecure_credentials = yes;
-    return 1;
 }
 
 static const struct host_key mqtt_keys[] = {
     {"uri", HOST_KEY_FUNC, CFG(mqtt_uri), 0, 0, NULL, key_uri, NULL},
     {"client_id", HOST_KEY_NAME, CFG(client_id), 0, 0, NULL, NULL, NULL},
-    {"ca_file", HOST_KEY_FUNC, CFG(ca_file), 0, 0, NULL, key_ca_file, NULL},
-    {"cert_file", HOST_KEY_TEXT, CFG(cert_file), 0, 0, NULL, NULL, NULL},
-    {"key_file", HOST_KEY_TEXT, CFG(key_file), 0, 0, NULL, NULL, NULL},
-    {"username", HOST_KEY_TEXT, CFG(username), 0, 0, NULL, NULL, NULL},
-    {"password_file", HOST_KEY_FUNC, CFG(password_file), 0, 0, NULL, key_password_file, NULL},
-    {"password", HOST_KEY_FUNC, 0, 0, 0, 0, NULL, key_password, NULL},
-    {"allow_insecure_credentials", HOST_KEY_FUNC, CFG(allow_insecure_credentials), 0, 0, NULL,
-     key_insecure, NULL},
     {"commands", HOST_KEY_YESNO, CFG(commands), 0, 0, NULL, NULL, "yes or no"},
     {"keepalive_s", HOST_KEY_INT, CFG(keepalive_s), 5, 30, NULL, NULL, NULL},
     {"qos", HOST_KEY_INT, CFG(qos), 0, 1, NULL, NULL, NULL},
@@ -620,7 +559,8 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
     if (strcmp(section, "gateway") == 0)
         return TABLE_KEY(gateway_keys, c);
     if (strcmp(section, "mqtt") == 0)
-        return TABLE_KEY(mqtt_keys, c);
+        return host_mqtt_section_key(ini, mqtt_keys, sizeof(mqtt_keys) / sizeof(mqtt_keys[0]), c,
+                                     &c->auth, section, name, value);
     if (strcmp(section, "store") == 0)
         return TABLE_KEY(store_keys, c);
     if (strcmp(section, "alarms") == 0)
@@ -739,29 +679,7 @@ int gw_config_load(const char *path, struct gw_config *cfg, char *err, size_t er
     for (i = 0; i < cfg->nunits; i++)
         if (unit_alarms(cfg, &cfg->unit[i], err, errlen) != 0)
             return -1;
-    if ((strncmp(cfg->mqtt_uri, "ssl://", 6) == 0 || strncmp(cfg->mqtt_uri, "mqtts://", 8) == 0) &&
-        cfg->ca_file[0] == '\0') {
-        snprintf(err, errlen, "%s: [mqtt] uri %s needs ca_file to verify the broker", path,
-                 cfg->mqtt_uri);
-        return -1;
-    }
-    if (strncmp(cfg->mqtt_uri, "ssl://", 6) != 0 && strncmp(cfg->mqtt_uri, "mqtts://", 8) != 0) {
-        /* a password over plain TCP can be read by anyone on the path; a CA
-         * with it means someone believed the link was encrypted */
-        if (cfg->password_file[0] != '\0' && !cfg->allow_insecure_credentials) {
-            snprintf(err, errlen,
-                     "%s:%d: [mqtt] password_file over %s would send the password in clear: use "
-                     "ssl:// with ca_file (or allow_insecure_credentials = true, on a trusted "
-                     "link)", path, cfg->password_line, cfg->mqtt_uri);
-            return -1;
-        }
-        if (cfg->ca_file[0] != '\0') {
-            snprintf(err, errlen, "%s:%d: [mqtt] ca_file with uri %s: that link is not encrypted; "
-                     "use ssl://HOST:8883", path, cfg->ca_line, cfg->mqtt_uri);
-            return -1;
-        }
-    }
-    return 0;
+    return host_mqtt_auth_check(&cfg->auth, cfg->mqtt_uri, path, err, errlen);
 }
 
 const char *gw_config_fixed_change(const struct gw_config *run, const struct gw_config *next)
@@ -776,11 +694,11 @@ const char *gw_config_fixed_change(const struct gw_config *run, const struct gw_
         {"[gateway] id", offsetof(struct gw_config, id)},
         {"[mqtt] uri", offsetof(struct gw_config, mqtt_uri)},
         {"[mqtt] client_id", offsetof(struct gw_config, client_id)},
-        {"[mqtt] ca_file", offsetof(struct gw_config, ca_file)},
-        {"[mqtt] cert_file", offsetof(struct gw_config, cert_file)},
-        {"[mqtt] key_file", offsetof(struct gw_config, key_file)},
-        {"[mqtt] username", offsetof(struct gw_config, username)},
-        {"[mqtt] password_file", offsetof(struct gw_config, password_file)},
+        {"[mqtt] ca_file", offsetof(struct gw_config, auth.ca_file)},
+        {"[mqtt] cert_file", offsetof(struct gw_config, auth.cert_file)},
+        {"[mqtt] key_file", offsetof(struct gw_config, auth.key_file)},
+        {"[mqtt] username", offsetof(struct gw_config, auth.username)},
+        {"[mqtt] password_file", offsetof(struct gw_config, auth.password_file)},
         {"[store] path", offsetof(struct gw_config, store_path)},
     };
     size_t i;
@@ -792,7 +710,7 @@ const char *gw_config_fixed_change(const struct gw_config *run, const struct gw_
         return "[mqtt] keepalive_s";
     if (run->commands != next->commands)
         return "[mqtt] commands";
-    if (run->allow_insecure_credentials != next->allow_insecure_credentials)
+    if (run->auth.allow_insecure_credentials != next->auth.allow_insecure_credentials)
         return "[mqtt] allow_insecure_credentials";
     if (run->store_max_mb != next->store_max_mb)
         return "[store] max_mb";

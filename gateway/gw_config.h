@@ -8,6 +8,7 @@
 #include "gw_action.h"
 #include "host_calfile.h"
 #include "host_modbus.h"
+#include "host_mqtt_auth.h"
 #include "smamid/smamid.h"
 
 #define GW_MAX_BUSES 8
@@ -86,10 +87,7 @@ struct gw_config {
     int use_syslog, log_level;
     double poll_interval_s;
     char mqtt_uri[GW_PATH_MAX], client_id[80];
-    char ca_file[GW_PATH_MAX], cert_file[GW_PATH_MAX], key_file[GW_PATH_MAX];
-    char username[64], password_file[GW_PATH_MAX];
-    int password_line, ca_line;       /* where they were given, for errors */
-    int allow_insecure_credentials;   /* a password over plain TCP, by name only */
+    struct host_mqtt_auth auth;       /* TLS and credentials (host_mqtt_auth.h) */
     int commands;                     /* take commands from the command topic (default no) */
     int keepalive_s, qos;
     char store_path[GW_PATH_MAX];

@@ -12,6 +12,7 @@
 
 #include "host_clock.h"
 #include "host_log.h"
+#include "host_mqtt_auth.h"
 
 #define ACKQ 4096
 #define ACK_TELL 16 /* PUBACKs waiting that wake the main thread: a quarter of its window */
@@ -166,20 +167,7 @@ static int on_message(void *context, char *topic, int topic_len, MQTTAsync_messa
 
 static int is_tls(const char *uri)
 {
-    return strncmp(uri, "ssl://", 6) == 0 || strncmp(uri, "mqtts://", 8) == 0;
-}
-
-/* paho reports a refused TLS handshake only as a connect failure: name the
- * usual causes, which the operator can check. */
-static const char *tls_hint(const struct gw_mqtt_cfg *cfg)
-{
-    if (!is_tls(cfg->uri))
-        return "";
-    if (cfg->cert_file == NULL || cfg->cert_file[0] == '\0')
-        return "; over TLS: did ca_file sign the broker's certificate, and does the broker "
-               "require a client certificate (cert_file, key_file)?";
-    return "; over TLS: did ca_file sign the broker's certificate, and does the broker trust "
-           "the CA that signed cert_file?";
+    return host_mqtt_uri_scheme(uri) == 2;
 }
 
 static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
@@ -193,7 +181,7 @@ static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
     pthread_mutex_unlock(&m->lock);
     host_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (again in %.0f s)%s", m->cfg.uri,
              resp && resp->message ? resp->message : paho.strerror(resp ? resp->code : -1), in,
-             tls_hint(&m->cfg));
+             host_mqtt_connect_hint(m->cfg.uri, m->cfg.cert_file, resp ? resp->code : -1));
     tell(m);
 }
 

@@ -355,23 +355,6 @@ static double idle_s(struct daemon *d, double last_trim)
     return s > 0.001 ? s : 0.001;
 }
 
-static int read_password(const char *path, char *buf, size_t n)
-{
-    FILE *f = fopen(path, "r");
-    size_t len;
-
-    if (f == NULL || fgets(buf, (int)n, f) == NULL) {
-        if (f != NULL)
-            fclose(f);
-        return -1;
-    }
-    fclose(f);
-    len = strlen(buf);
-    while (len > 0 && (buf[len - 1] == '\n' || buf[len - 1] == '\r'))
-        buf[--len] = '\0';
-    return 0;
-}
-
 /* --check-config and --allow-root have no letter: neither is typed often */
 enum { OPT_CHECK = HOST_OPT_LONG, OPT_ALLOW_ROOT };
 
@@ -458,9 +441,9 @@ int main(int argc, char **argv)
         return 1;
     }
     gw_store_on_stored(gw_wake);
-    if (d.cfg->password_file[0] != '\0' &&
-        read_password(d.cfg->password_file, password, sizeof(password)) != 0) {
-        host_log(LOG_ERR, "[mqtt] password_file %s: %s", d.cfg->password_file, strerror(errno));
+    if (host_mqtt_password(&d.cfg->auth, password, sizeof(password)) != 0) {
+        host_log(LOG_ERR, "[mqtt] password_file %s: %s", d.cfg->auth.password_file,
+                 strerror(errno));
         return 2;
     }
     if (gw_store_open(d.cfg->store_path, d.cfg->store_max_mb, &d.store, err, sizeof(err)) != 0 ||
@@ -479,11 +462,11 @@ int main(int argc, char **argv)
     memset(&mc, 0, sizeof(mc));
     mc.uri = d.cfg->mqtt_uri;
     mc.client_id = d.cfg->client_id;
-    mc.username = d.cfg->username[0] ? d.cfg->username : NULL;
+    mc.username = d.cfg->auth.username[0] ? d.cfg->auth.username : NULL;
     mc.password = password[0] ? password : NULL;
-    mc.ca_file = d.cfg->ca_file[0] ? d.cfg->ca_file : NULL;
-    mc.cert_file = d.cfg->cert_file[0] ? d.cfg->cert_file : NULL;
-    mc.key_file = d.cfg->key_file[0] ? d.cfg->key_file : NULL;
+    mc.ca_file = d.cfg->auth.ca_file[0] ? d.cfg->auth.ca_file : NULL;
+    mc.cert_file = d.cfg->auth.cert_file[0] ? d.cfg->auth.cert_file : NULL;
+    mc.key_file = d.cfg->auth.key_file[0] ? d.cfg->auth.key_file : NULL;
     mc.keepalive_s = d.cfg->keepalive_s;
     mc.will_topic = d.status_topic;
     mc.will_payload = offline;

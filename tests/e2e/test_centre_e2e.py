@@ -19,7 +19,7 @@ import time
 import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from system import System, free_port  # noqa: E402
+from system import System, free_port, make_ca  # noqa: E402
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
 STILL3 = "".join(f"\n[unit {a}]\nnoise_mg = 1\nstart = 5 0\n" for a in (1, 2, 3))
@@ -315,13 +315,23 @@ class Config(unittest.TestCase):
         pg = None
         try:
             cases = [
-                ("[mqtt]\nuri = ssl://x:8883\n", ":2: [mqtt] uri = ssl://x:8883: tcp:// or mqtt://"),
+                ("[mqtt]\nuri = http://x:80\n", ":2: [mqtt] uri = http://x:80: tcp://, mqtt://, "
+                 "ssl:// or mqtts://HOST:PORT"),
+                ("[mqtt]\nuri = ssl://x:8883\n", ": [mqtt] uri ssl://x:8883 needs ca_file to "
+                 "verify the broker"),
+                ("[mqtt]\nusername = c1\npassword = secret\n", ":3: [mqtt] password: not in the "
+                 "config file; use password_file"),
+                ("[mqtt]\nca_file = /etc/ssl/certs/ca-certificates.crt\n", ":2: [mqtt] ca_file "
+                 "with uri tcp://127.0.0.1:1883: that link is not encrypted"),
                 ("[centre]\nid = c1\nlog_level = loud\n", ":3: [centre] log_level = loud: error, "
                  "warning, notice, info or debug"),
                 ("[gaps]\nsettle_s = 0\n", ":2: [gaps] settle_s = 0: an integer 1..604800"),
                 ("[mqtt]\ntopic = other/#\n", ":2: [mqtt] topic = other/#: a filter under"),
                 ("[mqtt]\nshare_group = a/b\n", ":2: [mqtt] share_group = a/b: 1..63 letters"),
                 ("[database]\nconninfo_x = 1\n", ":2: [database] unknown key"),
+                ("[mqtt]\nuser = c1\n", ":2: [mqtt] unknown key \"user\" (uri, client_id, "
+                 "share_group, topic, keepalive_s, state_dir, ca_file, cert_file, key_file, "
+                 "username, password_file, allow_insecure_credentials)"),
                 ("[broker]\nhost = x\n", ":2: [broker]: unknown section"),
             ]
             for text, want in cases:
@@ -332,6 +342,23 @@ class Config(unittest.TestCase):
                                    text=True)
                 self.assertEqual(r.returncode, 2, text)
                 self.assertIn(path + want, r.stderr, text)
+            # a password others may read, and one over plain TCP
+            pw = os.path.join(d, "c1.pw")
+            with open(pw, "w") as f:
+                f.write("secret\n")
+            os.chmod(pw, 0o644)
+            path = os.path.join(d, "bad.ini")
+            with open(path, "w") as f:
+                f.write(f"[mqtt]\nusername = c1\npassword_file = {pw}\n")
+            r = subprocess.run([exe, "-c", path, "--check-config"], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 2)
+            self.assertIn(f"{path}:3: [mqtt] password_file = {pw}: readable by others (mode 0644)",
+                          r.stderr)
+            os.chmod(pw, 0o600)
+            r = subprocess.run([exe, "-c", path, "--check-config"], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 2)
+            self.assertIn(f"{path}:3: [mqtt] password_file over tcp://127.0.0.1:1883 would send "
+                          "the password in clear", r.stderr)
             pg = Postgres()
             path = os.path.join(d, "good.ini")
             with open(path, "w") as f:
@@ -414,6 +441,85 @@ class Gaps(unittest.TestCase):
             self.assertEqual(sysm.stop("c1"), 0)
         finally:
             close_all([sysm], pg)
+
+
+class Tls(unittest.TestCase):
+    """The centre on a broker it must verify and log in to: TLS against the
+    broker's CA, a user and a password file; with another CA, or a wrong
+    password, nothing gets in and the log says what to check."""
+
+    def test_tls_and_password(self):
+        d = tempfile.mkdtemp(prefix="smamid-centre-tls.")
+        pg = None
+        sysm = None
+        try:
+            ca, _, crt, key = make_ca(d, "good")
+            other_ca, _, _, _ = make_ca(d, "other")
+            passwd = os.path.join(d, "passwd")
+            for i, (user, password) in enumerate((("gw1", "gw-pass"), ("c1", "c1-pass"),
+                                                  ("sub", "sub-pass"))):
+                subprocess.run(["mosquitto_passwd", "-b"] + (["-c"] if i == 0 else []) +
+                               [passwd, user, password], check=True, capture_output=True)
+            os.chmod(passwd, 0o644)  # the broker runs as root here; it reads it
+            pws = {}
+            for user, password in (("gw1", "gw-pass"), ("c1", "c1-pass"), ("bad", "wrong")):
+                pws[user] = os.path.join(d, f"{user}.pw")
+                with open(pws[user], "w") as f:
+                    f.write(password + "\n")
+                os.chmod(pws[user], 0o600)
+            tls_port = free_port()
+            sysm = System(BUILD, STILL3, [("A", 1, [])], anonymous=False,
+                          sub_auth=("sub", "sub-pass"), site="tls",
+                          mqtt_extra=["username = gw1", f"password_file = {pws['gw1']}",
+                                      "allow_insecure_credentials = true"],
+                          broker_extra=(f"password_file {passwd}\n"
+                                        f"listener {tls_port} 127.0.0.1\n"
+                                        f"cafile {ca}\ncertfile {crt}\nkeyfile {key}\n"))
+            pg = Postgres()
+            sysm.start()
+            exe = os.path.join(BUILD, "bin", "smamid-centre")
+
+            def run(name, trusted, pwfile):
+                path = sysm.path(f"{name}.ini")
+                with open(path, "w") as f:
+                    f.write(f"[centre]\nid = {name}\n"
+                            f"[mqtt]\nuri = ssl://127.0.0.1:{tls_port}\nca_file = {trusted}\n"
+                            f"username = c1\npassword_file = {pwfile}\n"
+                            f"state_dir = {sysm.path(name + '-state')}\n"
+                            f"[database]\nconninfo = {pg.conninfo()}\n")
+                sysm._spawn(name, [exe, "-c", path], f"{name}.log")
+
+            # another CA: the broker is not believed; a wrong password: refused
+            run("c_other_ca", other_ca, pws["c1"])
+            run("c_bad_pw", ca, pws["bad"])
+            sysm.wait_for(lambda: "cannot connect" in sysm.log("c_other_ca.log") and
+                          "cannot connect" in sysm.log("c_bad_pw.log"), 30, "the refusals")
+            self.assertIn("did ca_file sign the broker's certificate", sysm.log("c_other_ca.log"))
+            self.assertIn("the broker refused the login: check [mqtt] username and password_file",
+                          sysm.log("c_bad_pw.log"))
+            print("another CA:", [ln for ln in sysm.log("c_other_ca.log").splitlines()
+                                  if "cannot connect" in ln][:1])
+            print("wrong password:", [ln for ln in sysm.log("c_bad_pw.log").splitlines()
+                                      if "cannot connect" in ln][:1])
+            self.assertEqual(sysm.stop("c_other_ca"), 0)
+            self.assertEqual(sysm.stop("c_bad_pw"), 0)
+            self.assertEqual(pg.psql("SELECT count(*) FROM results"), [["0"]])
+            # the broker's CA and the right password: the results arrive, every one
+            # from the first after its subscription (no session before it)
+            run("c1", ca, pws["c1"])
+            sysm.wait_for(lambda: int(pg.psql("SELECT count(*) FROM results")[0][0]) >= 5, 60,
+                          "five results over TLS")
+            n, lo, hi = (int(v) for v in pg.psql(
+                "SELECT count(*), min(seq), max(seq) FROM results WHERE site = 'tls'")[0])
+            print(f"over TLS with a password: {n} results, seq {lo} to {hi}")
+            self.assertEqual(n, hi - lo + 1)
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            if sysm is not None:
+                close_all([sysm], pg, ingests=())
+            elif pg is not None:
+                pg.close()
+            shutil.rmtree(d, ignore_errors=True)
 
 
 def alarm_event(site, unit, seq):

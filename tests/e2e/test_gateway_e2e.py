@@ -15,7 +15,7 @@ import time
 import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from system import System, calibration_file, validate_messages  # noqa: E402
+from system import System, calibration_file, issue_cert, make_ca, validate_messages  # noqa: E402
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
 SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "examples", "scenarios")
@@ -513,36 +513,6 @@ class Operation(unittest.TestCase):
                   f"offline on SIGTERM")
         finally:
             sysm.close()
-
-
-def openssl(*args):
-    import subprocess
-    subprocess.run(("openssl",) + args, check=True, capture_output=True)
-
-
-def issue_cert(d, stem, cn, ca, ca_key, san=None):
-    """A key and a certificate for cn signed by the CA ca/ca_key; returns (cert, key)."""
-    key, csr, crt = (os.path.join(d, f"{stem}{x}") for x in (".key", ".csr", ".pem"))
-    openssl("req", "-newkey", "rsa:2048", "-nodes", "-subj", f"/CN={cn}", "-keyout", key,
-            "-out", csr)
-    ext = []
-    if san is not None:
-        ext = ["-extfile", os.path.join(d, f"{stem}.ext")]
-        with open(ext[1], "w") as f:
-            f.write(f"subjectAltName = {san}\n")
-    openssl("x509", "-req", "-in", csr, "-CA", ca, "-CAkey", ca_key, "-CAcreateserial",
-            "-days", "2", *ext, "-out", crt)
-    return crt, key
-
-
-def make_ca(d, name):
-    """A CA and a broker certificate for 127.0.0.1 signed by it (openssl CLI):
-    (ca, ca_key, server cert, server key)."""
-    ca, key = os.path.join(d, f"{name}-ca.pem"), os.path.join(d, f"{name}-ca.key")
-    openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2",
-            "-subj", f"/CN={name} test CA", "-keyout", key, "-out", ca)
-    crt, skey = issue_cert(d, f"{name}-server", "127.0.0.1", ca, key, san="IP:127.0.0.1")
-    return ca, key, crt, skey
 
 
 class Links(unittest.TestCase):
