@@ -321,14 +321,15 @@ static int32_t golden_smamid(int32_t i)
                 h = fnv(h, a);
             }
         break;
-    case 1: /* atan2: y, x from 1 to 1.8e9 in 18 steps of about ×3.5 */
+    case 1: /* atan2: y, x from 1 to 2^31 - 1 in 18 steps of about ×3.5 (the
+             * last one saturates rather than overflow) */
         for (k = 0; k < 18 * 18 * 4; k++) {
             int32_t m = k % 18, n = (k / 18) % 18, y = 1, x = 1, j;
 
             for (j = 0; j < m; j++)
-                y = y / 2 * 7 + 3;
+                y = y < INT32_MAX / 4 ? y / 2 * 7 + 3 : INT32_MAX;
             for (j = 0; j < n; j++)
-                x = x / 2 * 7 + 5;
+                x = x < INT32_MAX / 4 ? x / 2 * 7 + 5 : INT32_MAX;
             smamid_atan2_ugon(k & 1 ? -y : y, k & 2 ? -x : x, &a);
             h = fnv(h, a);
         }
