@@ -195,7 +195,10 @@ class System:
             return f.read()
 
     def close(self):
-        for name in ["gateway", "sim", "sub", "socat", "broker"]:
+        # what a test spawned besides (ingests, a second gateway), then the system's own: a
+        # failed test leaves no process behind
+        own = ["gateway", "sim", "sub", "socat", "broker"]
+        for name in [n for n in self.procs if n not in own] + own:
             self.stop(name)
         if os.environ.get("SMAMID_KEEP_E2E"):
             print("kept", self.dir)
