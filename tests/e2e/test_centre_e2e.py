@@ -222,6 +222,18 @@ class Chaos(unittest.TestCase):
                         for ln in first.log(f"{n}.log").splitlines() if "stopping:" in ln)
             print(f"messages held while the database was away: {waits}")
             self.assertGreater(waits, 0)
+            # the counts: sent (the last seq of each unit: every one from 1), stored, the
+            # repeats the key absorbed (the ingests that stopped cleanly say theirs), gaps
+            sent = sum(max(m["seq"] for m in first.tilts() if (m["site"], m["unit"]) == k)
+                       for k in seq_counts(pg))
+            stored = int(pg.psql("SELECT count(*) FROM results")[0][0])
+            repeats = sum(int(ln.split("repeats ", 1)[1].split(",", 1)[0]) for n in ("c1", "c2")
+                          for ln in first.log(f"{n}.log").splitlines() if "stopping:" in ln)
+            gaps = int(pg.psql("SELECT count(*) FROM gaps")[0][0])
+            print(f"results sent {sent}, stored {stored}, repeats absorbed {repeats}, "
+                  f"gaps {gaps}, real gaps "
+                  f"{int(pg.psql('SELECT count(*) FROM real_gaps')[0][0])}")
+            self.assertEqual((stored, gaps), (sent, 0))
         finally:
             close_all(systems, pg)
 
