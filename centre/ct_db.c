@@ -376,3 +376,21 @@ int ct_db_report(struct ct_db *db, cJSON *o)
     cJSON_AddStringToObject(o, "database", "up");
     return 0;
 }
+
+void ct_conninfo_shown(const char *conninfo, char *buf, size_t n)
+{
+    PQconninfoOption *opts = PQconninfoParse(conninfo, NULL), *o;
+    size_t len = 0;
+
+    if (opts == NULL) {
+        snprintf(buf, n, "%s", conninfo);
+        return;
+    }
+    buf[0] = '\0';
+    for (o = opts; o->keyword != NULL && len < n; o++) {
+        if (o->val == NULL || o->val[0] == '\0' || strcmp(o->keyword, "password") == 0)
+            continue;
+        len += (size_t)snprintf(buf + len, n - len, "%s%s=%s", len ? " " : "", o->keyword, o->val);
+    }
+    PQconninfoFree(opts);
+}

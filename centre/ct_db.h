@@ -36,6 +36,11 @@ enum ct_stored ct_db_reject(struct ct_db *db, const char *topic, const char *pay
 struct cJSON;
 int ct_db_report(struct ct_db *db, struct cJSON *o);
 
+/* conninfo as a log may show it: every keyword but password (a libpq
+ * connection string may hold one), or conninfo itself if libpq cannot read
+ * it (it will say why on connecting). */
+void ct_conninfo_shown(const char *conninfo, char *buf, size_t n);
+
 /* The database's words for the last failure. */
 const char *ct_db_error(const struct ct_db *db);
 

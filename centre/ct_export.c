@@ -1,6 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 #include "ct_export.h"
 
+#include "ct_db.h"
+
 #include <errno.h>
 #include <libpq-fe.h>
 #include <stdio.h>
@@ -75,8 +77,11 @@ static int check_time(PGconn *c, const char *opt, const char *value, char *err, 
         return 0;
     res = PQexecParams(c, "SELECT $1::timestamptz", 1, NULL, params, NULL, NULL, 0);
     ok = PQresultStatus(res) == PGRES_TUPLES_OK;
-    if (!ok)
-        snprintf(err, n, "%s %s: %s", opt, value, PQresultErrorField(res, PG_DIAG_MESSAGE_PRIMARY));
+    if (!ok) {
+        const char *why = PQresultErrorField(res, PG_DIAG_MESSAGE_PRIMARY);
+
+        snprintf(err, n, "%s %s: %s", opt, value, why != NULL ? why : PQresultErrorMessage(res));
+    }
     PQclear(res);
     return ok ? 0 : -1;
 }
@@ -94,7 +99,10 @@ long ct_export(const char *conninfo, const struct ct_export_req *r, FILE *out, c
     int got;
 
     if (PQstatus(c) != CONNECTION_OK) {
-        snprintf(err, n, "database (%s): %s", conninfo, PQerrorMessage(c));
+        char shown[512];
+
+        ct_conninfo_shown(conninfo, shown, sizeof(shown));
+        snprintf(err, n, "database (%s): %s", shown, PQerrorMessage(c));
         err[strcspn(err, "\n")] = '\0';
         PQfinish(c);
         return -1;

@@ -50,7 +50,8 @@ static struct {
     char filter[512];
     atomic_int connected, connecting, ever; /* ever: paho reconnects by itself from then on */
     atomic_ulong stored, duplicates, rejected, ignored, waits;
-    char password[256]; /* [mqtt] password_file's, read at start */
+    char password[256];       /* [mqtt] password_file's, read at start */
+    char conninfo_shown[512]; /* the database, for the log: no password */
     MQTTAsync_SSLOptions ssl;
 } C = {.ssl = MQTTAsync_SSLOptions_initializer};
 
@@ -416,9 +417,10 @@ int main(int argc, char **argv)
     }
     ct_config_filter(&cfg, C.filter, sizeof(C.filter));
     host_log_open("smamid-centre", cfg.use_syslog, cfg.log_level);
+    ct_conninfo_shown(cfg.conninfo, C.conninfo_shown, sizeof(C.conninfo_shown));
     C.db = ct_db_open(cfg.conninfo, cfg.settle_s, err, sizeof(err));
     if (C.db == NULL) {
-        host_log(LOG_ERR, "database (%s): %s", cfg.conninfo, err);
+        host_log(LOG_ERR, "database (%s): %s", C.conninfo_shown, err);
         return check ? 2 : 1;
     }
     if (check) {
@@ -429,7 +431,7 @@ int main(int argc, char **argv)
     }
     C.report = ct_db_open(cfg.conninfo, cfg.settle_s, err, sizeof(err));
     if (C.report == NULL) {
-        host_log(LOG_ERR, "database (%s): %s", cfg.conninfo, err);
+        host_log(LOG_ERR, "database (%s): %s", C.conninfo_shown, err);
         return 1;
     }
     snprintf(C.status_topic, sizeof(C.status_topic), "smamid-centre/%s/status", cfg.id);
@@ -453,7 +455,7 @@ int main(int argc, char **argv)
         return 1;
     }
     host_log(LOG_NOTICE, "smamid-centre %s: %s from %s into %s", SMAMID_VERSION_STRING, C.filter,
-             cfg.mqtt_uri, cfg.conninfo);
+             cfg.mqtt_uri, C.conninfo_shown);
     while (!stop_requested) {
         struct timespec ts = {0, 200000000};
 

@@ -354,6 +354,14 @@ class Config(unittest.TestCase):
                                    text=True)
                 self.assertEqual(r.returncode, 2, text)
                 self.assertIn(path + want, r.stderr, text)
+            # a database that is not there: said, its password not
+            path = os.path.join(d, "nodb.ini")
+            with open(path, "w") as f:
+                f.write(f"[database]\nconninfo = host={d} port=1 dbname=x password=hunter2\n")
+            r = subprocess.run([exe, "-c", path, "--check-config"], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 2)
+            self.assertIn(f"database (dbname=x host={d} port=1)", r.stderr)  # libpq's order
+            self.assertNotIn("hunter2", r.stderr)
             # a password others may read, and one over plain TCP
             pw = os.path.join(d, "c1.pw")
             with open(pw, "w") as f:
