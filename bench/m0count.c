@@ -153,8 +153,9 @@ static void print_profile(const char *path, const char *kernel, int calls)
     uint64_t *in = calloc((size_t)(n > 0 ? n : 1), sizeof(*in));
 
     for (i = 0; fs != NULL && in != NULL && i < n; i++)
-        for (j = (int)(fs[i].start >> 1); j < (int)(fs[i].end >> 1); j++)
-            in[i] += profile[j];
+        for (j = (int)(fs[i].start >> 1); j < (int)(fs[i].end >> 1) && j < (int)(FLASH_SIZE >> 1);
+             j++)
+            in[i] += profile[j]; /* a function outside flash (none here) counts nothing */
     for (;;) {
         int best = -1;
 
