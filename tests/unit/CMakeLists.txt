@@ -43,14 +43,16 @@ add_test(NAME angle_kernels COMMAND test_angle_kernels)
 set_tests_properties(angle_kernels PROPERTIES LABELS "unit" TIMEOUT 300)
 
 # The integer library's results hashed (the M0+ counter's exact kernels,
-# bench/m0plus/kernels.c), against the stored hashes: the same bits on every
-# build, the cross builds' under qemu.
+# bench/m0plus/kernels.c): scripts/check-cross compares the host's lines with
+# arm64's and armhf's under qemu. Under the sanitizers a test of its own:
+# every kernel on every input, undefined behaviour fails it.
 add_executable(test_kernels_golden kernels_golden.c ${PROJECT_SOURCE_DIR}/bench/m0plus/kernels.c)
 target_include_directories(test_kernels_golden PRIVATE ${PROJECT_SOURCE_DIR}/bench)
 target_link_libraries(test_kernels_golden PRIVATE smamid::smamid m $<BUILD_INTERFACE:smamid_warnings>)
-add_test(NAME kernels_golden COMMAND test_kernels_golden
-         ${CMAKE_CURRENT_SOURCE_DIR}/kernels_golden.txt)
-set_tests_properties(kernels_golden PROPERTIES LABELS "unit" TIMEOUT 300)
+if(SMAMID_SANITIZE)
+    add_test(NAME kernels_sanitized COMMAND test_kernels_golden)
+    set_tests_properties(kernels_sanitized PROPERTIES LABELS "unit" TIMEOUT 300)
+endif()
 
 # The library's tables of the normal tail, the rounding bias and the 95 %
 # factor are what their long-double source prints (scripts/gen-quant-tables,
