@@ -7,7 +7,6 @@ the database must hold every result exactly once, with no gap.
 
 usage: test_centre_e2e.py BUILD_DIR [unittest args, e.g. Chaos]"""
 
-import glob
 import json
 import os
 import shutil
@@ -29,37 +28,24 @@ KEEP = ("autosave_interval 60\npersistent_client_expiration 14d\n"
 
 
 class Postgres:
-    """A PostgreSQL of its own: a data directory and a socket in a temporary
-    directory, no TCP. As root (CI) the server runs as the user postgres,
-    which Debian's package makes: PostgreSQL refuses to run as root."""
+    """A PostgreSQL of its own (scripts/pg-scratch: a data directory and a
+    socket in a temporary directory, no TCP, the database smamid)."""
+
+    SCRATCH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts",
+                           "pg-scratch")
 
     def __init__(self):
-        bins = sorted(glob.glob("/usr/lib/postgresql/*/bin/pg_ctl"))
-        if not bins:
-            raise unittest.SkipTest("no PostgreSQL server (postgresql package)")
-        self.bin = os.path.dirname(bins[-1])
+        # no server installed: pg-scratch says so and the test fails (never skips)
         self.dir = tempfile.mkdtemp(prefix="smamid-pg.")
-        self.data = os.path.join(self.dir, "data")
         self.port = free_port()
-        self.as_user = []
-        if os.geteuid() == 0:
-            self.as_user = ["runuser", "-u", "postgres", "--"]
-            shutil.chown(self.dir, "postgres", "postgres")
-        self._run("initdb", "-D", self.data, "-U", "postgres", "-A", "trust", "--no-sync")
         self.start()
-        self.psql("CREATE DATABASE smamid", db="postgres")
-
-    def _run(self, tool, *args):
-        subprocess.run([*self.as_user, os.path.join(self.bin, tool), *args], check=True,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
 
     def start(self):
-        self._run("pg_ctl", "-D", self.data, "-l", os.path.join(self.dir, "server.log"), "-w",
-                  "-o", f"-k {self.dir} -p {self.port} -c listen_addresses=''", "start")
+        subprocess.run(["sh", self.SCRATCH, "start", self.dir, str(self.port)], check=True,
+                       stdout=subprocess.DEVNULL)
 
     def stop(self):
-        if os.path.exists(os.path.join(self.data, "postmaster.pid")):
-            self._run("pg_ctl", "-D", self.data, "-m", "fast", "-w", "stop")
+        subprocess.run(["sh", self.SCRATCH, "stop", self.dir], check=True)
 
     def conninfo(self):
         return f"host={self.dir} port={self.port} user=postgres dbname=smamid"
@@ -101,6 +87,13 @@ class Centre:
         self.sysm._spawn(name, [os.path.join(BUILD, "bin", "smamid-centre"), "-c", path],
                          f"{name}.log")
 
+    def start_subscribed(self, name, **kw):
+        """An ingest with a subscription of its own, once the broker has it: what is
+        published from then on is its."""
+        self.start(name, share_group="", **kw)
+        self.sysm.wait_for(lambda: "subscribed to smamid/v1/#" in self.sysm.log(f"{name}.log"),
+                           30, "the ingest's subscription")
+
 
 def seq_counts(pg):
     """Per (site, unit): (rows, lowest seq, highest seq)."""
@@ -111,20 +104,26 @@ def seq_counts(pg):
 def assert_every_result_once(test, sysm, pg, units, least):
     """Every result of each of the units (site, unit) from seq 1 to the last one
     sysm's subscriber saw published, in the database once, with no gap."""
+    def last_published():
+        last = {}
+        for m in sysm.tilts():
+            key = (m["site"], m["unit"])
+            last[key] = max(last.get(key, 0), m["seq"])
+        return last
+
     def complete():
-        c = seq_counts(pg)
-        return len(c) == units and all(lo == 1 and n == hi for n, lo, hi in c.values())
+        # the database whole, and the subscriber's file caught up with it
+        c, last = seq_counts(pg), last_published()
+        return len(c) == units and all(lo == 1 and n == hi and last.get(k) == hi
+                                       for k, (n, lo, hi) in c.items())
     try:
-        sysm.wait_for(complete, 120, "every result in the database")
+        sysm.wait_for(complete, 120, "every result in the database and at the subscriber")
     except AssertionError:
         for key, v in sorted(seq_counts(pg).items()):
-            print(key, v)
+            print(key, v, "published up to", last_published().get(key))
         print(pg.psql("SELECT * FROM gaps"))
         raise
-    published = {}
-    for m in sysm.tilts():
-        key = (m["site"], m["unit"])
-        published[key] = max(published.get(key, 0), m["seq"])
+    published = last_published()
     for key, (n, lo, hi) in sorted(seq_counts(pg).items()):
         print(f"{key[0]}/{key[1]}: {n} results, seq {lo}..{hi} (published up to "
               f"{published.get(key)})")
@@ -251,9 +250,7 @@ class Restart(unittest.TestCase):
             centre = Centre(sysm, pg)
             sysm.start_broker()
             sysm.start_subscriber()
-            centre.start("c1", share_group="")
-            sysm.wait_for(lambda: "subscribed to smamid/v1/#" in sysm.log("c1.log"), 30,
-                          "the ingest's subscription")
+            centre.start_subscribed("c1")
             sysm.start_line()
             sysm.start_units()
             sysm.wait_for(lambda: "unit(s) on" in sysm.log("sim.log"), 20, "the units")
@@ -288,9 +285,7 @@ class Rejects(unittest.TestCase):
             pg = Postgres()
             centre = Centre(sysm, pg)
             sysm.start_broker()
-            centre.start("c1", share_group="")
-            sysm.wait_for(lambda: "subscribed to smamid/v1/#" in sysm.log("c1.log"), 20,
-                          "the ingest's subscription")
+            centre.start_subscribed("c1")
             good = ('{"schema":"smamid/v1/unit-status","site":"s","unit":"U","gateway":"g",'
                     '"bus":"b","address":1,"status":"online","reason":"","time_ms":1,'
                     '"time":"x","counters":{}}')
@@ -429,9 +424,7 @@ class Gaps(unittest.TestCase):
             pg = Postgres()
             centre = Centre(sysm, pg)
             sysm.start_broker()
-            centre.start("c1", share_group="", settle_s=2, status_interval_s=1)
-            sysm.wait_for(lambda: "subscribed to smamid/v1/#" in sysm.log("c1.log"), 20,
-                          "the ingest's subscription")
+            centre.start_subscribed("c1", settle_s=2, status_interval_s=1)
             for seq in (1, 2, 5, 3):
                 subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port),
                                 "-q", "1", "-t", "smamid/v1/s/U/tilt", "-m", tilt("s", "U", seq)],
@@ -542,6 +535,57 @@ class Tls(unittest.TestCase):
             shutil.rmtree(d, ignore_errors=True)
 
 
+class Noise(unittest.TestCase):
+    """The gateway's results at real parts' noise (0.1, 20 and 60 mg: a
+    laboratory part to a cheap one) and tilts from level to upside down, as
+    the centre stores them: none rejected by its checks, each the one the
+    subscriber saw (angle, sigma, acceleration, still), every seq once."""
+
+    def test_real_noise_stored_as_published(self):
+        scn = ("[unit 1]\nnoise_mg = 0.1\nstart = 1.5 0\n"
+               "[unit 2]\nnoise_mg = 20\nstart = -60 30\n"
+               "[unit 3]\nnoise_mg = 60\nstart = 95 -80\n")
+        sysm = System(BUILD, scn, [("Q", 1, []), ("M", 2, []), ("N", 3, [])], factor=4,
+                      poll_interval=0.1, site="noise")
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            centre.start_subscribed("c1")
+            sysm.start_subscriber()
+            sysm.start_line()
+            sysm.start_units()
+            sysm.wait_for(lambda: "unit(s) on" in sysm.log("sim.log"), 20, "the units")
+            sysm.start_gateway()
+            sysm.wait_for(lambda: len(seq_counts(pg)) == 3 and
+                          min(n for n, _, _ in seq_counts(pg).values()) >= 20, 90,
+                          "20 results of each unit in the database")
+            sysm.stop("sim")
+            sysm.wait_for(lambda: sysm.outbox_count() == 0, 60, "the gateway's outbox to drain")
+            assert_every_result_once(self, sysm, pg, 3, 19)
+            self.assertEqual(pg.psql("SELECT count(*) FROM rejected"), [["0"]])
+            rows = {(r[0], int(r[1])): r[2:] for r in pg.psql(
+                "SELECT unit, seq, angle_gon, sigma_gon, acc_x_g, acc_z_g, still FROM results")}
+            sigmas = {}
+            for m in sysm.tilts():
+                got = rows[(m["unit"], m["seq"])]
+                want = (m["angle"]["gon"], m["angle"]["sigma_gon"], m["acc_g"]["x"],
+                        m["acc_g"]["z"])
+                self.assertEqual(tuple(float(v) for v in got[:4]), want, m)
+                self.assertEqual(got[4], "t" if m["quality"]["still"] else "f", m)
+                sigmas.setdefault(m["unit"], []).append(m["angle"]["sigma_gon"])
+            # the noise shows in the stored sigma: the 60 mg part's is the largest
+            mean = {u: sum(v) / len(v) for u, v in sigmas.items()}
+            print("mean sigma_gon per unit (0.1, 20, 60 mg):",
+                  {u: round(mean[u], 5) for u in ("Q", "M", "N")})
+            self.assertLess(mean["Q"], mean["M"])
+            self.assertLess(mean["M"], mean["N"])
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm], pg, ingests=())
+
+
 def alarm_event(site, unit, seq):
     """A raise as the gateway writes it (docs/schemas/alarm-event.schema.json)."""
     return json.dumps({
@@ -574,9 +618,7 @@ class Export(unittest.TestCase):
             pg = Postgres()
             centre = Centre(sysm, pg)
             sysm.start_broker()
-            centre.start("c1", share_group="", settle_s=1)
-            sysm.wait_for(lambda: "subscribed to smamid/v1/#" in sysm.log("c1.log"), 20,
-                          "the ingest's subscription")
+            centre.start_subscribed("c1", settle_s=1)
             pubs = [("smamid/v1/s/U/tilt", tilt("s", "U", q)) for q in (1, 2, 3, 4, 7)]
             pubs += [("smamid/v1/s/V/tilt", tilt("s", "V", 1)),
                      ("smamid/v1/t/U/tilt", tilt("t", "U", 1)),
@@ -641,6 +683,13 @@ class Export(unittest.TestCase):
             with open(out) as f:
                 self.assertEqual([r["unit"] for r in csv.DictReader(f)], ["V"])
             self.assertFalse(os.path.exists(out + ".part"))
+            # a full disk (stdout on /dev/full): a failure that says so, not "7 rows"
+            with open("/dev/full", "w") as full:
+                r = subprocess.run([exe, "export", "-c", cfg], stdout=full, stderr=subprocess.PIPE,
+                                   text=True)
+            self.assertEqual(r.returncode, 1, r.stderr)
+            self.assertIn("No space left on device", r.stderr)
+            self.assertNotIn("rows", r.stderr)
             # a time PostgreSQL cannot read: refused by name, no file, no part
             bad = sysm.path("bad.csv")
             rc, _, err = export("--from", "the first of May", "-o", bad)
