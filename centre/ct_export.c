@@ -12,20 +12,22 @@
 /* Times as the gateways' messages write them (ISO 8601, UTC, ms), booleans
  * as true and false, and the columns a report reads; the payload stays in
  * the database. */
-#define ISO_TIME "to_char(time AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"') AS time"
+#define ISO(column)                                                                                \
+    "to_char(" column " AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"') AS " column
+#define TIME_ISO ISO("time")
+#define SEEN_ISO ISO("seen_after")
 
 static const char *const select_of[] = {
-    [CT_EXPORT_RESULTS] = "SELECT site, unit, seq, " ISO_TIME ", time_ms, gateway, method,"
+    [CT_EXPORT_RESULTS] = "SELECT site, unit, seq, " TIME_ISO ", time_ms, gateway, method,"
                           " angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon,"
                           " acc_x_g, acc_y_g, acc_z_g, temperature_c, still::text AS still,"
                           " saturated::text AS saturated, alarm_level, late::text AS late"
                           " FROM results",
-    [CT_EXPORT_ALARMS] = "SELECT site, unit, seq, " ISO_TIME ", time_ms, kind, quantity,"
+    [CT_EXPORT_ALARMS] = "SELECT site, unit, seq, " TIME_ISO ", time_ms, kind, quantity,"
                          " from_level, to_level, value, threshold, units FROM alarm_events",
     /* a gap has no time of its own: it is filtered by when it was seen */
-    [CT_EXPORT_GAPS] = "SELECT site, unit, first_missing, last_missing, missing,"
-                       " to_char(seen_after AT TIME ZONE 'UTC',"
-                       " 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"') AS seen_after FROM real_gaps",
+    [CT_EXPORT_GAPS] =
+        "SELECT site, unit, first_missing, last_missing, missing, " SEEN_ISO " FROM real_gaps",
 };
 static const char *const order_of[] = {
     [CT_EXPORT_RESULTS] = " ORDER BY site, unit, seq",

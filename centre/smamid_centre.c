@@ -48,7 +48,7 @@ static struct {
     char status_topic[128];
     MQTTAsync client;
     char filter[512];
-    atomic_int connected, connecting, ever; /* ever: paho reconnects by itself from then on */
+    atomic_int connecting, ever; /* ever: paho reconnects by itself from then on */
     atomic_ulong stored, duplicates, rejected, ignored, waits;
     char password[256];       /* [mqtt] password_file's, read at start */
     char conninfo_shown[512]; /* the database, for the log: no password */
@@ -144,7 +144,6 @@ static void on_connected(void *ctx, char *cause)
 
     (void)ctx;
     (void)cause;
-    atomic_store(&C.connected, 1);
     atomic_store(&C.connecting, 0);
     atomic_store(&C.ever, 1);
     host_log(LOG_NOTICE, "connected to %s as %s", C.cfg->mqtt_uri, C.cfg->client_id);
@@ -157,7 +156,6 @@ static void on_connected(void *ctx, char *cause)
 static void on_lost(void *ctx, char *cause)
 {
     (void)ctx;
-    atomic_store(&C.connected, 0);
     host_log(LOG_WARNING,
              "broker connection lost%s%s (reconnecting; the session keeps what "
              "arrives meanwhile)",
@@ -466,7 +464,7 @@ int main(int argc, char **argv)
             if (start_connect() != MQTTASYNC_SUCCESS)
                 atomic_store(&C.connecting, 0);
         }
-        if (atomic_load(&C.connected) && host_mono() >= next_status) {
+        if (MQTTAsync_isConnected(C.client) && host_mono() >= next_status) {
             publish_status();
             next_status = host_mono() + cfg.status_interval_s;
         }
