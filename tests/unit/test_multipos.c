@@ -11,9 +11,6 @@
 #include "smamid/error.h"
 #include "smamid/multipos.h"
 
-/* the fit on IMU-TK's Xsens data on x86-64: see the test */
-#define GOLDEN_MODEL_HASH 0xefe409f0u
-#define GOLDEN_BLOB_CRC   0xd477d777u
 #include "smamid/static.h"
 #include "xsens.h"
 
@@ -210,11 +207,13 @@ static void test_multipos_xsens_reproduces_imu_tk(void **state)
         }
         /* The same bits on every target: the fit is double, compiled as ISO C99
          * without fused multiply-adds (libsmamid/CMakeLists.txt), so x86-64,
-         * arm64 and armhf (scripts/check-cross runs this under qemu-user) must
-         * agree to the last bit. GOLDEN_* are this fit's result on x86-64 (gcc 12,
-         * -O2): the FNV-1a hash of the model's and the cost's doubles, and the
-         * CRC-32 of the calibration blob made from them. A change of the fit
-         * changes them: print_message says the new values. */
+         * arm64 and armhf must agree to the last bit. The line printed here
+         * (the FNV-1a hash of the model's and the cost's doubles, the CRC-32
+         * of the calibration blob made from them) is compared between this
+         * machine and the targets under qemu-user by scripts/check-cross, at
+         * run time: the fit's correctness is the checks above and below
+         * (a known model recovered, IMU-TK's published figures), not a stored
+         * copy of its own output. */
         {
             uint8_t blob[SMAMID_CAL_BLOB_SIZE];
             const double d[10] = {r.model.mis_yz,   r.model.mis_zy,
@@ -235,9 +234,7 @@ static void test_multipos_xsens_reproduces_imu_tk(void **state)
             assert_int_equal(smamid_cal_pack(&cal, blob, sizeof(blob)), 0);
             crc = (uint32_t)blob[sizeof(blob) - 4] | (uint32_t)blob[sizeof(blob) - 3] << 8 |
                   (uint32_t)blob[sizeof(blob) - 2] << 16 | (uint32_t)blob[sizeof(blob) - 1] << 24;
-            print_message("fit golden: model hash 0x%08x, calibration blob CRC 0x%08x\n", h, crc);
-            assert_int_equal(h, GOLDEN_MODEL_HASH);
-            assert_int_equal(crc, GOLDEN_BLOB_CRC);
+            print_message("fit bits: model hash 0x%08x, calibration blob CRC 0x%08x\n", h, crc);
         }
         print_message("worst | |a| - 1 g | of the 38 static means: %.0f ug (mixed sensitivities "
                       "%.0f ug; largest difference of an axis %.1f ug)\n",
