@@ -12,3 +12,16 @@ if(UNICORN_FOUND)
     target_link_libraries(smamid-m0count PRIVATE smamid::smamid PkgConfig::UNICORN m
                           $<BUILD_INTERFACE:smamid_warnings>)
 endif()
+
+# The gateway's floor (scripts/bench-gateway): its Modbus exchanges alone and
+# its QoS 1 publishing alone, through the same port code and the same client.
+if(SMAMID_BUILD_GATEWAY)
+    add_executable(smamid-gateway-floor gateway_floor.c)
+    pkg_check_modules(FLOOR_CJSON REQUIRED IMPORTED_TARGET libcjson)
+    pkg_check_modules(FLOOR_SQLITE REQUIRED IMPORTED_TARGET sqlite3)
+    target_link_libraries(smamid-gateway-floor PRIVATE smamid_host PkgConfig::FLOOR_CJSON
+                          PkgConfig::FLOOR_SQLITE ${SMAMID_PAHO_3A}
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    set_target_properties(smamid-gateway-floor PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                          ${SMAMID_BIN_DIR})
+endif()

@@ -59,7 +59,8 @@ struct gw_store {
     size_t pending_bytes;
     double pending_since; /* host_mono() of the oldest pending call */
     sqlite3_stmt *put, *supersede, *fetch_live, *fetch_old, *fetch_alarm, *del, *unit_put,
-        *unit_get, *begin, *commit;
+        *unit_get, *begin, *commit, *begin_read;
+    int reading; /* a read transaction of gw_store_read_begin() is open */
 };
 
 static const char schema[] =
@@ -91,10 +92,25 @@ static int prepare(struct gw_store *s, sqlite3_stmt **st, const char *sql)
     return sqlite3_prepare_v2(s->db, sql, -1, st, NULL);
 }
 
+/* SQLite's process-wide memory settings, before its first handle: each
+ * handle would take 20 pages of cache in one block at its first transaction
+ * (87 kB) and 120 kB of lookaside slots, whether it needs them or not; the
+ * gateway holds four handles (issue 14: 0.3 MB of its RSS). Without the
+ * block, cache pages are taken as they are used. */
+static void sqlite_memory_once(void)
+{
+    sqlite3_config(SQLITE_CONFIG_PAGECACHE, NULL, 0, 0);
+    sqlite3_config(SQLITE_CONFIG_LOOKASIDE, 128, 32);
+}
+
 static int open_db(const char *path, sqlite3 **db)
 {
-    int rc = sqlite3_open_v2(path, db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE |
-                                           SQLITE_OPEN_FULLMUTEX, NULL);
+    static pthread_once_t once = PTHREAD_ONCE_INIT;
+    int rc;
+
+    pthread_once(&once, sqlite_memory_once);
+    rc = sqlite3_open_v2(path, db,
+                         SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, NULL);
 
     if (rc == SQLITE_OK) {
         sqlite3_busy_timeout(*db, 10000);
@@ -206,6 +222,7 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
         /* prepared, not sqlite3_exec'd: compiling them took more
          * instructions than the messages they wrap (issue 14) */
         prepare(s, &s->begin, "BEGIN IMMEDIATE") || prepare(s, &s->commit, "COMMIT") ||
+        prepare(s, &s->begin_read, "BEGIN") ||
         prepare(s, &s->unit_put,
                 "INSERT OR REPLACE INTO unit_state(unit, seq, have_baseline, "
                 "bx, by, bz, sx, sy, sz, alarm_seq, alarms, fx, fy, fz) "
@@ -258,6 +275,7 @@ void gw_store_close(struct gw_store *s)
     sqlite3_finalize(s->unit_get);
     sqlite3_finalize(s->begin);
     sqlite3_finalize(s->commit);
+    sqlite3_finalize(s->begin_read);
     sqlite3_close(s->db);
     free(s);
 }
@@ -738,6 +756,22 @@ int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, 
     sqlite3_bind_int64(st, 2, live_since_ms >= 0 ? live_since_ms : -live_since_ms);
     sqlite3_bind_int(st, 3, max);
     return fetch_rows(st, out, max);
+}
+
+/* One snapshot for a look's three fetches: each fetch alone is a read
+ * transaction of its own, with its locks and its check of the WAL (issue
+ * 14). Only when the handle has no transaction open: one a batch of puts
+ * holds is not this function's to end. */
+void gw_store_read_begin(struct gw_store *s)
+{
+    s->reading = sqlite3_get_autocommit(s->db) && step_done(s, s->begin_read);
+}
+
+void gw_store_read_end(struct gw_store *s)
+{
+    if (s->reading && !step_done(s, s->commit))
+        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
+    s->reading = 0;
 }
 
 int gw_store_fetch_alarms(struct gw_store *s, int64_t after_id, struct gw_msg *out, int max)

@@ -100,6 +100,10 @@ int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_pers
  * -live_since_ms (the backlog). Returns how many, or -1. */
 int gw_store_fetch(struct gw_store *s, int64_t after_id, int64_t live_since_ms, struct gw_msg *out,
                    int max);
+/* Fetches between these two see one snapshot of the outbox, at the cost of
+ * one read transaction (none is begun while the handle holds another). */
+void gw_store_read_begin(struct gw_store *s);
+void gw_store_read_end(struct gw_store *s);
 /* Alarm messages only, id > after_id, oldest first: they go before anything else. */
 int gw_store_fetch_alarms(struct gw_store *s, int64_t after_id, struct gw_msg *out, int max);
 int gw_store_delete(struct gw_store *s, const int64_t *ids, int n);

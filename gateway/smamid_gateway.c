@@ -7,6 +7,9 @@
 #define _POSIX_C_SOURCE 200809L
 #include <cjson/cJSON.h>
 #include <errno.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <unistd.h>
 #include <signal.h>
 #include <stdio.h>
@@ -36,6 +39,17 @@
 #define MAX_DELETES 1024
 
 static volatile sig_atomic_t stop_requested, reload_requested;
+
+/* What the process took and let go of (the start's parsing and checks, a
+ * reload, a backlog's batches) stays in it unless handed back: malloc keeps
+ * freed memory below its top. Once a minute (issue 14: 0.12 MB of the RSS
+ * at 32 units). */
+static void give_back_freed_memory(void)
+{
+#ifdef __GLIBC__
+    malloc_trim(0);
+#endif
+}
 
 static void on_signal(int sig)
 {
@@ -202,6 +216,7 @@ static void publish_some(struct daemon *d)
     int pass;
 
     d->blocked = 0;
+    gw_store_read_begin(d->store);
     for (pass = 0; pass < 3 && d->nfl < MAX_INFLIGHT; pass++) {
         int64_t since = host_now_ms() - LIVE_WINDOW_MS;
         int64_t *cursor = pass == 0 ? &d->cursor_alarm : pass == 1 ? &d->cursor_live : &d->cursor_old;
@@ -224,6 +239,7 @@ static void publish_some(struct daemon *d)
                 for (; i < n; i++)
                     free(msgs[i].payload);
                 d->blocked = 1; /* more to send once PUBACKs make room */
+                gw_store_read_end(d->store);
                 return;
             }
             if (!skip) {
@@ -236,6 +252,7 @@ static void publish_some(struct daemon *d)
             free(msgs[i].payload);
         }
     }
+    gw_store_read_end(d->store);
 }
 
 /* Returns how many acknowledgements there were. Their rows are deleted in
@@ -530,6 +547,7 @@ int main(int argc, char **argv)
              * (the cap still bounds the file). */
             gw_store_trim(d.store, d.delivered ? d.cfg->retention_days : 0, host_now_ms());
             gw_store_keep_reserve(d.store);
+            give_back_freed_memory();
             last_trim = host_mono();
         }
         gw_wake_wait(idle_s(&d, last_trim));

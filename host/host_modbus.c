@@ -32,6 +32,11 @@ struct host_port {
     int prev_addr; /* the unit asked last, whose reply stray bytes may trail; -1 */
     double last_busy; /* when the line was last busy (host_mono): the silence counts from there */
     struct host_io_info info;
+    /* bytes read after the end of the last reply (a reply is read whole in
+     * one read() where it can be: two system calls fewer a result, issue
+     * 14): they are the line's next bytes, and the next drain counts them */
+    uint8_t surplus[5 + 255];
+    unsigned nsurplus;
 };
 
 /* Read and drop what arrives until the line has been quiet for quiet_s (at
@@ -42,8 +47,9 @@ static unsigned drain(struct host_port *p, double quiet_s, int max_ms)
 {
     double end = host_mono() + max_ms / 1e3;
     uint8_t buf[256];
-    unsigned n = 0;
+    unsigned n = p->nsurplus;
 
+    p->nsurplus = 0;
     for (;;) {
         double left = end - host_mono(), wait = quiet_s > 0 ? quiet_s : 0;
         struct timespec ts;
@@ -279,7 +285,10 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
         }
         if (rc == 0)
             continue; /* the loop's deadline test ends it */
-        got = read(p->fd, rsp + len, (size_t)((need > 0 ? need : 3) - len));
+        /* the whole reply at once, as it usually comes: as much as the
+         * frame needs, or what this request's reply is when that is not
+         * known yet */
+        got = read(p->fd, rsp + len, (size_t)((need > 0 ? need : want) - len));
         if (got < 0 && (errno == EINTR || errno == EAGAIN))
             continue;
         if (got <= 0) {
@@ -290,6 +299,11 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
         need = frame_need(rsp, len, fn);
         if (need < 0 || (need > 0 && len >= need))
             break;
+    }
+    if (need > 0 && len > need) { /* what came after a shorter frame (an exception) */
+        p->nsurplus = (unsigned)(len - need);
+        memcpy(p->surplus, rsp + need, p->nsurplus);
+        len = need;
     }
     in->got = (unsigned)len;
     in->want = (unsigned)want;

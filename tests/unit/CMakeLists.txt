@@ -146,4 +146,11 @@ if(TARGET smamid_host)
                           $<BUILD_INTERFACE:smamid_warnings>)
     add_test(NAME host_opt COMMAND test_host_opt)
     set_tests_properties(host_opt PROPERTIES LABELS "unit" TIMEOUT 60)
+    # the port's reading of replies, on a real pseudo-terminal
+    find_package(Threads REQUIRED)
+    add_executable(test_host_modbus test_host_modbus.c)
+    target_link_libraries(test_host_modbus PRIVATE smamid_host PkgConfig::CMOCKA Threads::Threads
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME host_modbus COMMAND test_host_modbus)
+    set_tests_properties(host_modbus PROPERTIES LABELS "unit" TIMEOUT 60)
 endif()
