@@ -204,7 +204,7 @@ static int libraries_floor(const char *host, const char *port, const char *dir)
     sqlite3 *db;
     cJSON *o = cJSON_CreateObject();
     modbus_t *mb = modbus_new_rtu("/dev/null", 115200, 'N', 8, 2);
-    MQTTAsync c;
+    MQTTAsync c = NULL;
     int ok;
 
     snprintf(path, sizeof(path), "%s/floor.sqlite", dir);
@@ -224,6 +224,15 @@ static int libraries_floor(const char *host, const char *port, const char *dir)
         print_rss();
     else
         fprintf(stderr, "smamid-gateway-floor: a library failed (%s)\n", sqlite3_errmsg(db));
+    if (ok) {
+        MQTTAsync_disconnect(c, NULL);
+        MQTTAsync_destroy(&c);
+    }
+    cJSON_free(text);
+    cJSON_Delete(o);
+    if (mb != NULL)
+        modbus_free(mb);
+    sqlite3_close(db);
     return ok ? 0 : 1;
 }
 
