@@ -18,6 +18,7 @@ static const struct host_key centre_keys[] = {
     {"log", HOST_KEY_WORD, CFG(use_syslog), 0, 0, log_words, NULL, NULL},
     {"log_level", HOST_KEY_LOG_LEVEL, CFG(log_level), 0, 0, NULL, NULL, NULL},
     {"status_interval_s", HOST_KEY_INT, CFG(status_interval_s), 1, 86400, NULL, NULL, NULL},
+    {"stale_s", HOST_KEY_INT, CFG(stale_s), 2, 7 * 86400, NULL, NULL, NULL},
 };
 
 static int key_uri(struct host_ini *ini, void *base, const char *section, const char *name,
@@ -85,6 +86,7 @@ int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
     snprintf(c->id, sizeof(c->id), "centre");
     c->log_level = LOG_INFO;
     c->status_interval_s = 60;
+    c->stale_s = 300;
     snprintf(c->mqtt_uri, sizeof(c->mqtt_uri), "tcp://127.0.0.1:1883");
     snprintf(c->topic, sizeof(c->topic), "smamid/v1/#");
     snprintf(c->state_dir, sizeof(c->state_dir), "/var/lib/smamid-centre");

@@ -14,6 +14,7 @@ struct ct_config {
     char id[64];
     int use_syslog, log_level;
     int status_interval_s; /* the status topic's period */
+    int stale_s;           /* a unit or gateway silent this long is stale */
     /* [mqtt] */
     char mqtt_uri[256], client_id[128], share_group[64], topic[256], state_dir[512];
     int keepalive_s;

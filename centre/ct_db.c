@@ -14,10 +14,15 @@
 struct ct_db {
     PGconn *pg;
     char conninfo[1024];
-    int settle_s;
+    int settle_s, stale_s;
     double next_try; /* host_mono() of the next reconnection */
     int down_told;
     char err[512];
+    /* the gateways' states the last report saw, to log each change once */
+    struct seen {
+        char key[2 * CT_NAME_MAX + 1], state[24];
+    } seen[256];
+    int nseen;
 };
 
 /* Results and alarm events are rows keyed by (site, unit, seq): a QoS 1
@@ -58,6 +63,9 @@ static const char schema[] =
     " site text NOT NULL, gateway text NOT NULL, time_ms bigint NOT NULL,"
     " received timestamptz NOT NULL DEFAULT now(), status text,"
     " payload jsonb NOT NULL, PRIMARY KEY (site, gateway));"
+    /* a database made before the incarnations (gateway-status boot_ms, connection) */
+    "ALTER TABLE gateway_status ADD COLUMN IF NOT EXISTS boot_ms bigint,"
+    " ADD COLUMN IF NOT EXISTS connection integer;"
     "CREATE TABLE IF NOT EXISTS rejected ("
     " id bigserial PRIMARY KEY, received timestamptz NOT NULL DEFAULT now(),"
     " topic text NOT NULL, payload bytea NOT NULL, reason text NOT NULL);"
@@ -75,53 +83,92 @@ static const char schema[] =
     " SELECT g.* FROM gaps g WHERE g.seen_after < now() - make_interval(secs =>"
     "  coalesce((SELECT value::float8 FROM settings WHERE key = 'settle_s'), 600));"
     "CREATE OR REPLACE VIEW last_tilt AS"
-    " SELECT DISTINCT ON (site, unit) * FROM results ORDER BY site, unit, seq DESC;";
+    " SELECT DISTINCT ON (site, unit) * FROM results ORDER BY site, unit, seq DESC;"
+    /* What is true now, on the centre's own clock: a unit whose gateway said
+     * offline (its last will: a power cut, a cut link) is not "online" for
+     * having said so before; one that sent no result for stale_s is stale,
+     * whatever its last status said. Each unit's newest result is one probe
+     * of the primary key. */
+    "CREATE OR REPLACE VIEW unit_health AS"
+    " SELECT u.site, u.unit, u.payload->>'gateway' AS gateway, u.status AS unit_status,"
+    "  l.seq AS last_seq, l.time AS last_time, l.received AS last_received,"
+    "  g.status AS gateway_status,"
+    "  CASE WHEN g.status = 'offline' THEN 'gateway offline'"
+    "   WHEN u.status IS DISTINCT FROM 'online' THEN u.status"
+    "   WHEN l.received IS NULL OR l.received < now() - make_interval(secs => st.s) THEN 'stale'"
+    "   ELSE 'online' END AS state"
+    " FROM unit_status u"
+    " CROSS JOIN (SELECT coalesce((SELECT value::float8 FROM settings WHERE key = 'stale_s'),"
+    "  300) AS s) st"
+    " LEFT JOIN LATERAL (SELECT r.seq, r.time, r.received FROM results r"
+    "  WHERE r.site = u.site AND r.unit = u.unit ORDER BY r.seq DESC LIMIT 1) l ON true"
+    " LEFT JOIN gateway_status g ON g.site = u.site AND g.gateway = u.payload->>'gateway';"
+    /* a gateway is stale when neither its status nor any of its units'
+     * results came for stale_s: alive to the broker, silent to the centre */
+    "CREATE OR REPLACE VIEW gateway_health AS"
+    " SELECT g.site, g.gateway, g.status, g.boot_ms, g.connection,"
+    "  greatest(g.received, h.last_received) AS last_seen,"
+    "  CASE WHEN g.status = 'offline' THEN 'offline'"
+    "   WHEN greatest(g.received, h.last_received) < now() - make_interval(secs => st.s)"
+    "   THEN 'stale' ELSE g.status END AS state"
+    " FROM gateway_status g"
+    " CROSS JOIN (SELECT coalesce((SELECT value::float8 FROM settings WHERE key = 'stale_s'),"
+    "  300) AS s) st"
+    " LEFT JOIN LATERAL (SELECT max(u.last_received) AS last_received FROM unit_health u"
+    "  WHERE u.site = g.site AND u.gateway = g.gateway) h ON true;";
 
 enum { ST_RESULT, ST_EVENT, ST_ALARM, ST_STATUS, ST_GATEWAY, ST_REJECT, ST_COUNT };
 
-/* Each takes $1 the payload (jsonb), $2 the site, $3 the unit or gateway. */
-static const char *const statement[ST_COUNT] = {
-    "INSERT INTO results (site, unit, seq, time_ms, time, gateway, unit_window_seq, method,"
-    " angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon, acc_x_g, acc_y_g, acc_z_g,"
-    " temperature_c, still, saturated, alarm_level, late, payload)"
-    " SELECT $2, $3, (p->>'seq')::bigint, (p->>'time_ms')::bigint,"
-    "  to_timestamp((p->>'time_ms')::bigint / 1000.0), p->>'gateway',"
-    "  (p->>'unit_window_seq')::bigint, p->>'method',"
-    "  (p#>>'{angle,gon}')::float8, (p#>>'{angle,deg}')::float8,"
-    "  (p#>>'{angle,sigma_gon}')::float8, (p#>>'{change,gon}')::float8,"
-    "  (p#>>'{change,sigma_gon}')::float8, (p#>>'{acc_g,x}')::float8,"
-    "  (p#>>'{acc_g,y}')::float8, (p#>>'{acc_g,z}')::float8, (p->>'temperature_c')::float8,"
-    "  (p#>>'{quality,still}')::boolean, (p#>>'{quality,saturated}')::boolean,"
-    "  (p#>>'{alarm,level}')::integer,"
-    /* late: a newer result of the unit was here first (the backlog after an outage) */
-    "  EXISTS (SELECT 1 FROM results r WHERE r.site = $2 AND r.unit = $3"
-    "   AND r.seq > (p->>'seq')::bigint), p"
-    " FROM (SELECT $1::jsonb AS p) s ON CONFLICT (site, unit, seq) DO NOTHING",
-    "INSERT INTO alarm_events (site, unit, seq, time_ms, time, quantity, kind, from_level,"
-    " to_level, value, threshold, units, payload)"
-    " SELECT $2, $3, (p->>'seq')::bigint, (p->>'time_ms')::bigint,"
-    "  to_timestamp((p->>'time_ms')::bigint / 1000.0), p->>'quantity', p->>'kind',"
-    "  (p#>>'{from,level}')::integer, (p#>>'{to,level}')::integer,"
-    "  CASE jsonb_typeof(p->'value') WHEN 'number' THEN (p->>'value')::float8"
-    "   WHEN 'boolean' THEN CASE WHEN (p->>'value')::boolean THEN 1 ELSE 0 END END,"
-    "  (p->>'threshold')::float8, p->>'units', p"
-    " FROM (SELECT $1::jsonb AS p) s ON CONFLICT (site, unit, seq) DO NOTHING",
-    "INSERT INTO alarm_state (site, unit, time_ms, level, name, payload)"
-    " SELECT $2, $3, (p->>'time_ms')::bigint, (p->>'level')::integer, p->>'name', p"
-    " FROM (SELECT $1::jsonb AS p) s ON CONFLICT (site, unit) DO UPDATE SET"
-    " time_ms = EXCLUDED.time_ms, level = EXCLUDED.level, name = EXCLUDED.name,"
-    " payload = EXCLUDED.payload, received = now() WHERE alarm_state.time_ms <= EXCLUDED.time_ms",
-    "INSERT INTO unit_status (site, unit, time_ms, status, reason, payload)"
-    " SELECT $2, $3, (p->>'time_ms')::bigint, p->>'status', p->>'reason', p"
-    " FROM (SELECT $1::jsonb AS p) s ON CONFLICT (site, unit) DO UPDATE SET"
-    " time_ms = EXCLUDED.time_ms, status = EXCLUDED.status, reason = EXCLUDED.reason,"
-    " payload = EXCLUDED.payload, received = now() WHERE unit_status.time_ms <= EXCLUDED.time_ms",
-    "INSERT INTO gateway_status (site, gateway, time_ms, status, payload)"
-    " SELECT $2, $3, (p->>'time_ms')::bigint, p->>'status', p"
-    " FROM (SELECT $1::jsonb AS p) s ON CONFLICT (site, gateway) DO UPDATE SET"
-    " time_ms = EXCLUDED.time_ms, status = EXCLUDED.status, payload = EXCLUDED.payload,"
-    " received = now() WHERE gateway_status.time_ms <= EXCLUDED.time_ms",
-    "INSERT INTO rejected (topic, payload, reason) VALUES ($1, $2, $3)"};
+/* Each takes $1 the payload (jsonb), $2 the site, $3 the unit or gateway,
+ * then the columns ct_check read from the payload, in its order
+ * (ct_ingest.c, cols_*): bound as parameters, the payload is parsed once, in
+ * C, not once per column in SQL. */
+static const struct {
+    int nparams;
+    const char *sql;
+} statement[ST_COUNT] = {
+    {20, "INSERT INTO results (site, unit, payload, seq, time_ms, time, gateway, unit_window_seq,"
+         " method, angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon, acc_x_g,"
+         " acc_y_g, acc_z_g, temperature_c, still, saturated, alarm_level, late)"
+         " VALUES ($2, $3, $1::jsonb, $4::bigint, $5::bigint, to_timestamp($5::bigint / 1000.0),"
+         "  $6, $7::bigint, $8, $9::float8, $10::float8, $11::float8, $12::float8, $13::float8,"
+         "  $14::float8, $15::float8, $16::float8, $17::float8, $18::boolean, $19::boolean,"
+         "  $20::integer,"
+         /* late: a newer result of the unit was here first (the backlog after an
+          * outage). seq as its own parameter makes this one probe of the
+          * primary key's index, the same cost at row 10 million as at row 1 */
+         "  EXISTS (SELECT 1 FROM results r WHERE r.site = $2 AND r.unit = $3"
+         "   AND r.seq > $4::bigint))"
+         " ON CONFLICT (site, unit, seq) DO NOTHING"},
+    {12, "INSERT INTO alarm_events (site, unit, payload, seq, time_ms, time, quantity, kind,"
+         " from_level, to_level, value, threshold, units)"
+         " VALUES ($2, $3, $1::jsonb, $4::bigint, $5::bigint, to_timestamp($5::bigint / 1000.0),"
+         "  $6, $7, $8::integer, $9::integer, $10::float8, $11::float8, $12)"
+         " ON CONFLICT (site, unit, seq) DO NOTHING"},
+    {6, "INSERT INTO alarm_state AS a (site, unit, payload, time_ms, level, name)"
+        " VALUES ($2, $3, $1::jsonb, $4::bigint, $5::integer, $6)"
+        " ON CONFLICT (site, unit) DO UPDATE SET time_ms = EXCLUDED.time_ms,"
+        " level = EXCLUDED.level, name = EXCLUDED.name, payload = EXCLUDED.payload,"
+        " received = now() WHERE a.time_ms <= EXCLUDED.time_ms"},
+    {6, "INSERT INTO unit_status AS u (site, unit, payload, time_ms, status, reason)"
+        " VALUES ($2, $3, $1::jsonb, $4::bigint, $5, $6)"
+        " ON CONFLICT (site, unit) DO UPDATE SET time_ms = EXCLUDED.time_ms,"
+        " status = EXCLUDED.status, reason = EXCLUDED.reason, payload = EXCLUDED.payload,"
+        " received = now() WHERE u.time_ms <= EXCLUDED.time_ms"},
+    /* A gateway's status is ordered by the connection it is about, never by
+     * its time: a last will is built before its connection's online, so by
+     * time the will of a dead gateway would lose to the online it ends
+     * (issue 26). Newer incarnation, then newer connection, then offline
+     * after online within one connection; a repeat changes nothing. */
+    {7, "INSERT INTO gateway_status AS g (site, gateway, payload, time_ms, status, boot_ms,"
+        " connection) VALUES ($2, $3, $1::jsonb, $4::bigint, $5, $6::bigint, $7::integer)"
+        " ON CONFLICT (site, gateway) DO UPDATE SET time_ms = EXCLUDED.time_ms,"
+        " status = EXCLUDED.status, boot_ms = EXCLUDED.boot_ms, connection = EXCLUDED.connection,"
+        " payload = EXCLUDED.payload, received = now()"
+        " WHERE (EXCLUDED.boot_ms, EXCLUDED.connection, EXCLUDED.status = 'offline') >"
+        "  (coalesce(g.boot_ms, g.time_ms), coalesce(g.connection, 0),"
+        "   coalesce(g.status = 'offline', false))"},
+    {3, "INSERT INTO rejected (topic, payload, reason) VALUES ($1, $2, $3)"}};
 
 static void note(struct ct_db *db, const char *what)
 {
@@ -152,7 +199,7 @@ static void quiet(void *arg, const char *message)
 /* connect_db's steps; a failure leaves the connection to it */
 static int connect_steps(struct ct_db *db)
 {
-    char sql[160], name[8];
+    char sql[256], name[8];
     int i;
 
     if (db->pg != NULL)
@@ -165,9 +212,9 @@ static int connect_steps(struct ct_db *db)
     PQsetNoticeProcessor(db->pg, quiet, NULL);
     /* two ingests starting together must not race on CREATE: one at a time */
     snprintf(sql, sizeof(sql),
-             "INSERT INTO settings VALUES ('settle_s', '%d') ON CONFLICT (key) DO UPDATE "
-             "SET value = EXCLUDED.value",
-             db->settle_s);
+             "INSERT INTO settings VALUES ('settle_s', '%d'), ('stale_s', '%d') "
+             "ON CONFLICT (key) DO UPDATE SET value = EXCLUDED.value",
+             db->settle_s, db->stale_s);
     if (run(db, "BEGIN") != 0 || run(db, "SELECT pg_advisory_xact_lock(580120)") != 0 ||
         run(db, schema) != 0 || run(db, sql) != 0 || run(db, "COMMIT") != 0)
         return -1;
@@ -175,7 +222,7 @@ static int connect_steps(struct ct_db *db)
         PGresult *r;
 
         snprintf(name, sizeof(name), "s%d", i);
-        r = PQprepare(db->pg, name, statement[i], 3, NULL);
+        r = PQprepare(db->pg, name, statement[i].sql, statement[i].nparams, NULL);
         if (PQresultStatus(r) != PGRES_COMMAND_OK) {
             note(db, "prepare");
             PQclear(r);
@@ -197,7 +244,7 @@ static int connect_db(struct ct_db *db)
     return -1;
 }
 
-struct ct_db *ct_db_open(const char *conninfo, int settle_s, char *err, size_t n)
+struct ct_db *ct_db_open(const char *conninfo, int settle_s, int stale_s, char *err, size_t n)
 {
     struct ct_db *db = calloc(1, sizeof(*db));
 
@@ -207,6 +254,7 @@ struct ct_db *ct_db_open(const char *conninfo, int settle_s, char *err, size_t n
     }
     snprintf(db->conninfo, sizeof(db->conninfo), "%s", conninfo);
     db->settle_s = settle_s;
+    db->stale_s = stale_s;
     if (connect_db(db) != 0) {
         snprintf(err, n, "%s", db->err);
         ct_db_close(db);
@@ -261,7 +309,7 @@ static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const 
     snprintf(name, sizeof(name), "s%d", st);
     /* autocommit: the row is durable when this returns (synchronous_commit
      * as the database has it) */
-    r = PQexecPrepared(db->pg, name, 3, values, lengths, formats, 0);
+    r = PQexecPrepared(db->pg, name, statement[st].nparams, values, lengths, formats, 0);
     if (PQresultStatus(r) != PGRES_COMMAND_OK) {
         const char *state = PQresultErrorField(r, PG_DIAG_SQLSTATE);
 
@@ -289,12 +337,18 @@ enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char 
                            size_t len)
 {
     static const int kind_st[] = {ST_RESULT, ST_EVENT, ST_ALARM, ST_STATUS, ST_GATEWAY};
-    const char *values[3];
+    const char *values[3 + CT_COLS];
     enum ct_stored rc;
     char *text;
+    int i;
 
     if (m->kind >= CT_IGNORED)
         return CT_DUPLICATE; /* nothing of it has a table */
+    if (m->ncol != statement[kind_st[m->kind]].nparams - 3) {
+        snprintf(db->err, sizeof(db->err), "%d columns for a statement of %d (a bug)", m->ncol,
+                 statement[kind_st[m->kind]].nparams - 3);
+        return CT_REFUSED;
+    }
     /* libpq takes text NUL-terminated; paho's payload is not */
     text = malloc(len + 1);
     if (text == NULL)
@@ -304,6 +358,8 @@ enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char 
     values[0] = text;
     values[1] = m->site;
     values[2] = m->unit;
+    for (i = 0; i < m->ncol; i++)
+        values[3 + i] = ct_col(m, i);
     rc = exec_prepared(db, kind_st[m->kind], values, NULL, NULL);
     free(text);
     return rc;
@@ -332,6 +388,18 @@ static const char report_late[] =
     "SELECT site, unit, count(*) FROM results"
     " WHERE late AND received > now() - interval '2 days' GROUP BY site, unit ORDER BY 1, 2";
 
+/* A report's rows, or NULL with db->err */
+static PGresult *report_query(struct ct_db *db, const char *sql, int n, const char *const *values)
+{
+    PGresult *r = PQexecParams(db->pg, sql, n, NULL, values, NULL, NULL, 0);
+
+    if (PQresultStatus(r) == PGRES_TUPLES_OK)
+        return r;
+    note(db, "report");
+    PQclear(r);
+    return NULL;
+}
+
 static int report_rows(struct ct_db *db, const char *sql, cJSON *arr, int gaps)
 {
     char settle[16];
@@ -340,12 +408,8 @@ static int report_rows(struct ct_db *db, const char *sql, cJSON *arr, int gaps)
     int i;
 
     snprintf(settle, sizeof(settle), "%d", db->settle_s);
-    r = PQexecParams(db->pg, sql, gaps ? 1 : 0, NULL, gaps ? values : NULL, NULL, NULL, 0);
-    if (PQresultStatus(r) != PGRES_TUPLES_OK) {
-        note(db, "report");
-        PQclear(r);
+    if ((r = report_query(db, sql, gaps ? 1 : 0, gaps ? values : NULL)) == NULL)
         return -1;
-    }
     for (i = 0; i < PQntuples(r); i++) {
         cJSON *o = cJSON_CreateObject();
 
@@ -363,11 +427,72 @@ static int report_rows(struct ct_db *db, const char *sql, cJSON *arr, int gaps)
     return 0;
 }
 
+/* A gateway's state as the last report saw it, and a log line when it
+ * changed: the operator hears of a dead gateway without a query. */
+static void tell_change(struct ct_db *db, const char *site, const char *gw, const char *state,
+                        const char *last_seen)
+{
+    char key[sizeof(db->seen[0].key)];
+    int i;
+
+    snprintf(key, sizeof(key), "%s/%s", site, gw);
+    for (i = 0; i < db->nseen && strcmp(db->seen[i].key, key) != 0; i++)
+        ;
+    if (i < db->nseen && strcmp(db->seen[i].state, state) == 0)
+        return;
+    if (i == db->nseen) {
+        if (db->nseen == (int)(sizeof(db->seen) / sizeof(db->seen[0])))
+            return; /* the status topic still says it */
+        db->nseen++;
+        snprintf(db->seen[i].key, sizeof(db->seen[i].key), "%s", key);
+        /* at the start, or a gateway new to it: only what needs a look */
+        if (strcmp(state, "online") != 0)
+            host_log(LOG_WARNING, "gateway %s of site %s: %s (last heard %s)", gw, site, state,
+                     last_seen[0] ? last_seen : "never");
+    } else {
+        host_log(strcmp(state, "online") == 0 ? LOG_NOTICE : LOG_WARNING,
+                 "gateway %s of site %s: %s (was %s; last heard %s)", gw, site, state,
+                 db->seen[i].state, last_seen[0] ? last_seen : "never");
+    }
+    snprintf(db->seen[i].state, sizeof(db->seen[i].state), "%s", state);
+}
+
+static int report_gateways(struct ct_db *db, cJSON *arr)
+{
+    PGresult *r = report_query(db,
+                               "SELECT site, gateway, state, coalesce(to_char(last_seen AT TIME"
+                               " ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"'), '')"
+                               " FROM gateway_health ORDER BY 1, 2 LIMIT 1000",
+                               0, NULL);
+    int i;
+
+    if (r == NULL)
+        return -1;
+    for (i = 0; i < PQntuples(r); i++) {
+        cJSON *o = cJSON_CreateObject();
+
+        cJSON_AddStringToObject(o, "site", PQgetvalue(r, i, 0));
+        cJSON_AddStringToObject(o, "gateway", PQgetvalue(r, i, 1));
+        cJSON_AddStringToObject(o, "state", PQgetvalue(r, i, 2));
+        if (PQgetvalue(r, i, 3)[0])
+            cJSON_AddStringToObject(o, "last_seen", PQgetvalue(r, i, 3));
+        else
+            cJSON_AddNullToObject(o, "last_seen");
+        cJSON_AddItemToArray(arr, o);
+        tell_change(db, PQgetvalue(r, i, 0), PQgetvalue(r, i, 1), PQgetvalue(r, i, 2),
+                    PQgetvalue(r, i, 3));
+    }
+    PQclear(r);
+    return 0;
+}
+
 int ct_db_report(struct ct_db *db, cJSON *o)
 {
     if (!usable(db) ||
         report_rows(db, report_gaps, cJSON_AddArrayToObject(o, "real_gaps"), 1) != 0 ||
-        report_rows(db, report_late, cJSON_AddArrayToObject(o, "late_2d"), 0) != 0) {
+        report_rows(db, report_late, cJSON_AddArrayToObject(o, "late_2d"), 0) != 0 ||
+        report_gateways(db, cJSON_AddArrayToObject(o, "gateways")) != 0) {
+        cJSON_DeleteItemFromObject(o, "gateways");
         cJSON_DeleteItemFromObject(o, "real_gaps");
         cJSON_DeleteItemFromObject(o, "late_2d");
         cJSON_AddStringToObject(o, "database", "down");

@@ -12,9 +12,9 @@
 struct ct_db;
 
 /* Connect and create what is missing; NULL with err when the database
- * cannot be reached or refuses the tables. settle_s goes into the settings
- * the real_gaps view reads. */
-struct ct_db *ct_db_open(const char *conninfo, int settle_s, char *err, size_t n);
+ * cannot be reached or refuses the tables. settle_s and stale_s go into the
+ * settings the real_gaps, unit_health and gateway_health views read. */
+struct ct_db *ct_db_open(const char *conninfo, int settle_s, int stale_s, char *err, size_t n);
 void ct_db_close(struct ct_db *db);
 
 enum ct_stored { CT_STORED, CT_DUPLICATE, CT_REFUSED, CT_DB_DOWN };

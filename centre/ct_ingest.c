@@ -80,6 +80,7 @@ struct chk {
     char *why;
     size_t n;
     int bad;
+    struct ct_msg *m; /* the row's columns go here once the checks pass */
 };
 
 /* "a.b": a member of a member */
@@ -191,6 +192,9 @@ static void result(struct chk *c, struct ct_msg *m)
         angle(c, "change");
     boolean(c, "quality.still");
     boolean(c, "quality.saturated");
+    /* the level is a column: absent and null are no level, anything else an integer */
+    if (at(c, "alarm") != NULL && !cJSON_IsNull(at(c, "alarm")))
+        integer(c, "alarm.level", 0, "a level >= 0");
 }
 
 static void alarm_event(struct chk *c, struct ct_msg *m)
@@ -210,11 +214,153 @@ static void alarm_event(struct chk *c, struct ct_msg *m)
     text(c, "units", NULL);
 }
 
+/* --- the row's columns, in the statements' orders (ct_db.c) --------------- */
+
+const char *ct_col(const struct ct_msg *m, int i)
+{
+    return i < m->ncol && m->col[i] >= 0 ? m->pool + m->col[i] : NULL;
+}
+
+static void col_text(struct chk *c, const char *v)
+{
+    struct ct_msg *m = c->m;
+    size_t len = v != NULL ? strlen(v) : 0;
+
+    if (m->ncol >= CT_COLS) {
+        bad(c, "message", "more columns than its table has"); /* a bug here, not the sender's */
+        return;
+    }
+    if (v == NULL) {
+        m->col[m->ncol++] = -1;
+        return;
+    }
+    if (len >= sizeof(m->pool) - m->used) {
+        bad(c, "message", "its strings are longer than 4 kB together");
+        return;
+    }
+    memcpy(m->pool + m->used, v, len + 1);
+    m->col[m->ncol++] = (int)m->used;
+    m->used += len + 1;
+}
+
+/* a number as text PostgreSQL reads back to the same double (17 digits) */
+static void col_number(struct chk *c, const char *path)
+{
+    const cJSON *x = at(c, path);
+    char t[32];
+
+    if (!cJSON_IsNumber(x)) {
+        col_text(c, NULL);
+        return;
+    }
+    if (x->valuedouble == floor(x->valuedouble) && fabs(x->valuedouble) < 9007199254740992.0)
+        snprintf(t, sizeof(t), "%.0f", x->valuedouble);
+    else
+        snprintf(t, sizeof(t), "%.17g", x->valuedouble);
+    col_text(c, t);
+}
+
+static void col_string(struct chk *c, const char *path)
+{
+    const cJSON *x = at(c, path);
+
+    col_text(c, cJSON_IsString(x) ? x->valuestring : NULL);
+}
+
+static void col_bool(struct chk *c, const char *path)
+{
+    const cJSON *x = at(c, path);
+
+    col_text(c, cJSON_IsBool(x) ? (cJSON_IsTrue(x) ? "t" : "f") : NULL);
+}
+
+static void col_int(struct chk *c, int64_t v)
+{
+    char t[24];
+
+    snprintf(t, sizeof(t), "%lld", (long long)v);
+    col_text(c, t);
+}
+
+/* results: seq, time_ms, gateway, unit_window_seq, method, angle gon, deg,
+ * sigma, change gon, sigma, acc x, y, z, temperature, still, saturated, alarm level */
+static void cols_result(struct chk *c)
+{
+    col_int(c, c->m->seq);
+    col_int(c, c->m->time_ms);
+    col_string(c, "gateway");
+    col_number(c, "unit_window_seq");
+    col_string(c, "method");
+    col_number(c, "angle.gon");
+    col_number(c, "angle.deg");
+    col_number(c, "angle.sigma_gon");
+    col_number(c, "change.gon");
+    col_number(c, "change.sigma_gon");
+    col_number(c, "acc_g.x");
+    col_number(c, "acc_g.y");
+    col_number(c, "acc_g.z");
+    col_number(c, "temperature_c");
+    col_bool(c, "quality.still");
+    col_bool(c, "quality.saturated");
+    col_number(c, "alarm.level");
+}
+
+/* alarm events: seq, time_ms, quantity, kind, from, to, value, threshold, units */
+static void cols_event(struct chk *c)
+{
+    const cJSON *v = at(c, "value");
+
+    col_int(c, c->m->seq);
+    col_int(c, c->m->time_ms);
+    col_string(c, "quantity");
+    col_string(c, "kind");
+    col_number(c, "from.level");
+    col_number(c, "to.level");
+    if (cJSON_IsBool(v))
+        col_text(c, cJSON_IsTrue(v) ? "1" : "0");
+    else
+        col_number(c, "value");
+    col_number(c, "threshold");
+    col_string(c, "units");
+}
+
+/* the retained states of a unit: time_ms, then level and name, or status and reason */
+static void cols_state(struct chk *c, const char *a, const char *b, int a_is_number)
+{
+    col_int(c, c->m->time_ms);
+    if (a_is_number)
+        col_number(c, a);
+    else
+        col_string(c, a);
+    col_string(c, b);
+}
+
+/* A gateway's: time_ms, status, its incarnation and connection
+ * (docs/schemas/gateway-status.schema.json); one made before those existed
+ * had neither, and stands as its time with connection 0. */
+static void gateway_status(struct chk *c)
+{
+    const cJSON *boot = at(c, "boot_ms");
+    int64_t b = c->m->time_ms, conn = 0;
+
+    text(c, "status", NULL);
+    if (boot != NULL) {
+        b = integer(c, "boot_ms", 0, "an integer >= 0 (ms since 1970)");
+        conn = integer(c, "connection", 1, "an integer >= 1");
+    }
+    if (c->bad)
+        return;
+    col_int(c, c->m->time_ms);
+    col_string(c, "status");
+    col_int(c, b);
+    col_int(c, conn);
+}
+
 int ct_check(const char *topic, const char *payload, size_t len, struct ct_msg *m, char *why,
              size_t n)
 {
     static const char *const unit_status[] = {"unknown", "online", "offline", "fault", NULL};
-    struct chk c = {NULL, why, n, 0};
+    struct chk c = {NULL, why, n, 0, m};
     cJSON *o;
 
     if (ct_topic(topic, m, why, n) != 0)
@@ -234,20 +380,28 @@ int ct_check(const char *topic, const char *payload, size_t len, struct ct_msg *
     switch (m->kind) {
     case CT_RESULT:
         result(&c, m);
+        if (!c.bad)
+            cols_result(&c);
         break;
     case CT_ALARM_EVENT:
         alarm_event(&c, m);
+        if (!c.bad)
+            cols_event(&c);
         break;
     case CT_ALARM_STATE:
         integer(&c, "level", 0, "a level >= 0");
         text(&c, "name", NULL);
+        if (!c.bad)
+            cols_state(&c, "level", "name", 1);
         break;
     case CT_UNIT_STATUS:
         one_of(&c, "status", unit_status);
         text(&c, "reason", NULL);
+        if (!c.bad)
+            cols_state(&c, "status", "reason", 0);
         break;
     default: /* CT_GATEWAY_STATUS */
-        text(&c, "status", NULL);
+        gateway_status(&c);
         break;
     }
     cJSON_Delete(o);

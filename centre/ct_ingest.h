@@ -21,13 +21,26 @@ enum ct_kind {
 };
 
 #define CT_NAME_MAX 64
+#define CT_COLS 20    /* a row's columns beside the site, unit and payload, at most */
+#define CT_POOL 4096  /* their text, together */
 
 struct ct_msg {
     enum ct_kind kind;
     char site[CT_NAME_MAX], unit[CT_NAME_MAX]; /* unit: the gateway's id for CT_GATEWAY_STATUS */
     int64_t seq;                               /* results and alarm events; 0 otherwise */
     int64_t time_ms;                           /* when the gateway made it */
+    /* The row's columns as the database takes them, text in the order of its
+     * kind's statement (ct_db.c, which names them): read once here, from the
+     * tree the checks parsed, so that PostgreSQL does not parse the payload
+     * again for each column. col[i] is an offset into pool, or -1 for NULL. */
+    int ncol;
+    int col[CT_COLS];
+    char pool[CT_POOL];
+    size_t used;
 };
+
+/* Column i's text, or NULL for SQL's NULL. */
+const char *ct_col(const struct ct_msg *m, int i);
 
 /* The topic's kind, site and unit: 0, or -1 with why (not smamid/v1, a
  * name no gateway gives). */

@@ -32,7 +32,8 @@ struct gw_mqtt {
     pthread_mutex_t lock;
     int connected, connecting;
     double retry_at, retry_s; /* our own backoff: 1 s doubling to 30 s */
-    unsigned generation;
+    unsigned generation, attempt; /* the connection made; the last attempt's number */
+    char *will_payload;           /* the last attempt's will, ours */
     int64_t acks[ACKQ];
     int nacks;
     char cmd[CMDQ][512];
@@ -124,7 +125,7 @@ static void on_connected(void *context, MQTTAsync_successData *resp)
     m->connected = 1;
     m->connecting = 0;
     m->retry_s = 1;
-    m->generation++;
+    m->generation = m->attempt; /* attempts are one at a time */
     pthread_mutex_unlock(&m->lock);
     host_log(LOG_NOTICE, "mqtt: connected to %s", m->cfg.uri);
     if (m->cfg.command_topic != NULL)
@@ -222,7 +223,7 @@ static const char **strings_of(struct gw_mqtt_cfg *c, int i)
 {
     const char **f[] = {&c->uri,          &c->client_id,    &c->username, &c->password,
                         &c->ca_file,      &c->cert_file,    &c->key_file, &c->will_topic,
-                        &c->will_payload, &c->command_topic};
+                        &c->command_topic};
 
     return i < (int)(sizeof(f) / sizeof(f[0])) ? f[i] : NULL;
 }
@@ -307,10 +308,8 @@ int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
     m->opts.username = cfg->username;
     m->opts.password = cfg->password;
     m->will.topicName = cfg->will_topic;
-    m->will.message = cfg->will_payload;
     m->will.retained = 1;
     m->will.qos = 1;
-    m->opts.will = &m->will;
     if (is_tls(cfg->uri)) {
         m->ssl.trustStore = cfg->ca_file;
         m->ssl.keyStore = cfg->cert_file;
@@ -339,15 +338,27 @@ double gw_mqtt_next_tick_s(struct gw_mqtt *m)
 
 void gw_mqtt_tick(struct gw_mqtt *m)
 {
+    unsigned attempt = 0;
     int go, rc;
+    char *will;
 
     pthread_mutex_lock(&m->lock);
     go = !m->connected && !m->connecting && host_mono() >= m->retry_at;
-    if (go)
+    if (go) {
         m->connecting = 1;
+        attempt = ++m->attempt;
+    }
     pthread_mutex_unlock(&m->lock);
     if (!go)
         return;
+    /* paho copies the will at connect: the last attempt's may go now */
+    will = m->cfg.will != NULL ? m->cfg.will(m->cfg.will_ctx, attempt) : NULL;
+    if (will != NULL) {
+        free(m->will_payload);
+        m->will_payload = will;
+    }
+    m->will.message = m->will_payload;
+    m->opts.will = m->will_payload != NULL ? &m->will : NULL;
     rc = paho.connect(m->client, &m->opts);
     if (rc != MQTTASYNC_SUCCESS) {
         host_log(LOG_WARNING, "mqtt: connect %s: %s", m->cfg.uri, paho.strerror(rc));
@@ -466,5 +477,6 @@ void gw_mqtt_stop(struct gw_mqtt *m, const char *offline_payload)
     paho.destroy(&m->client);
     pthread_mutex_destroy(&m->lock);
     free_strings(&m->cfg);
+    free(m->will_payload);
     free(m);
 }

@@ -14,7 +14,13 @@ struct gw_mqtt_cfg {
     const char *username, *password; /* password read from a file, never logged */
     const char *ca_file, *cert_file, *key_file;
     int keepalive_s;
-    const char *will_topic, *will_payload; /* retained */
+    const char *will_topic; /* the last will's, retained */
+    /* The last will of one connection: called before each attempt with the
+     * number it will have (1, 2, ... as gw_mqtt_connected's generation), a
+     * string of malloc's the client frees. A will names the connection it
+     * ends, so a centre never takes one connection's will for another's. */
+    char *(*will)(void *ctx, unsigned connection);
+    void *will_ctx;
     const char *command_topic;             /* subscribed; may be NULL */
     void (*notify)(void); /* called from paho's thread when there is news: a PUBACK, a
                            * command, a connection made, lost or failed; may be NULL */
@@ -27,8 +33,9 @@ int gw_mqtt_publish(struct gw_mqtt *m, const char *topic, const char *payload, s
                     int retain, int64_t id);
 /* Acknowledged ids since the last call (up to max). */
 int gw_mqtt_acks(struct gw_mqtt *m, int64_t *ids, int max);
-/* 1 if connected. *generation counts (re)connections, so a caller can tell
- * a new connection from the old one and resend what was in flight. */
+/* 1 if connected. *generation is the connection's number (the attempt that
+ * made it: it grows with each one), so a caller can tell a new connection
+ * from the old one and resend what was in flight. */
 int gw_mqtt_connected(struct gw_mqtt *m, unsigned *generation);
 /* Call from the main loop: (re)connects when it is time to. */
 void gw_mqtt_tick(struct gw_mqtt *m);

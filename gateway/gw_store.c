@@ -75,7 +75,9 @@ static const char schema[] =
     "CREATE INDEX IF NOT EXISTS outbox_alarm ON outbox(id) WHERE kind = 0;"
     "CREATE TABLE IF NOT EXISTS unit_state ("
     "  unit TEXT PRIMARY KEY, seq INTEGER NOT NULL, have_baseline INTEGER NOT NULL,"
-    "  bx INTEGER, by INTEGER, bz INTEGER, sx INTEGER, sy INTEGER, sz INTEGER);";
+    "  bx INTEGER, by INTEGER, bz INTEGER, sx INTEGER, sy INTEGER, sz INTEGER);"
+    /* the gateway's incarnations (gw_store_boot): one row, the last one's number */
+    "CREATE TABLE IF NOT EXISTS boot (id INTEGER PRIMARY KEY CHECK (id = 1), boot_ms INTEGER);";
 
 /* Columns added after the first release: a store made before gets them here
  * (the error for a column that exists already is expected and ignored). */
@@ -139,6 +141,7 @@ static int healthy(sqlite3 *db)
 }
 
 static int exec(struct gw_store *s, const char *sql);
+static int step_done(struct gw_store *s, sqlite3_stmt *st);
 
 /* first: the process's first handle on the file, which checks every page,
  * sets a corrupt file aside and keeps the reserve; the others (one per bus,
@@ -244,6 +247,29 @@ int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char 
                   size_t errlen)
 {
     return store_open(path, max_mb, 1, ret, err, errlen);
+}
+
+int64_t gw_store_boot(struct gw_store *s, int64_t now_ms)
+{
+    sqlite3_stmt *st;
+    int64_t last = 0, boot;
+
+    if (prepare(s, &st, "SELECT boot_ms FROM boot WHERE id = 1") == SQLITE_OK) {
+        if (sqlite3_step(st) == SQLITE_ROW)
+            last = sqlite3_column_int64(st, 0);
+        sqlite3_finalize(st);
+    }
+    /* the clock when it is right; one past the last when it went back (a box
+     * without RTC starts in 1970 until NTP): a centre orders incarnations by it */
+    boot = now_ms > last ? now_ms : last + 1;
+    if (prepare(s, &st, "INSERT INTO boot VALUES (1, ?) ON CONFLICT (id) DO UPDATE SET "
+                        "boot_ms = excluded.boot_ms") != SQLITE_OK)
+        return boot;
+    sqlite3_bind_int64(st, 1, boot);
+    if (!step_done(s, st))
+        host_log(LOG_WARNING, "store: the boot number is not kept: %s", s->err);
+    sqlite3_finalize(st);
+    return boot;
 }
 
 int gw_store_attach(const char *path, int64_t max_mb, struct gw_store **ret, char *err,

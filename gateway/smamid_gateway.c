@@ -81,6 +81,7 @@ struct daemon {
     int nfl;
     int64_t cursor_alarm, cursor_live, cursor_old;
     unsigned generation;
+    int64_t boot_ms; /* this run's incarnation (gw_store_boot) */
     unsigned long seen_puts; /* gw_store_puts() when the outbox was last looked at */
     double last_look;
     int delivered; /* a broker acknowledged a message in this run: the clock may be trusted */
@@ -90,8 +91,14 @@ struct daemon {
     double last_delete;
 };
 
-static char *status_json(const struct gw_config *c, const char *state)
+/* The gateway's status: online when a connection is made, offline as its
+ * last will and at a clean stop. boot_ms and connection name the
+ * incarnation and the connection it is about: a monitoring centre orders
+ * them by those, not by time_ms (a will is built before its connection's
+ * online, docs/gateway.md, MQTT). */
+static char *status_json(const struct daemon *d, const char *state, unsigned connection)
 {
+    const struct gw_config *c = d->cfg;
     cJSON *o = cJSON_CreateObject();
     char hash[16], when[40], *s;
     int64_t now = host_now_ms();
@@ -105,11 +112,18 @@ static char *status_json(const struct gw_config *c, const char *state)
     cJSON_AddStringToObject(o, "version", GW_VERSION);
     cJSON_AddStringToObject(o, "config_hash", hash);
     gw_json_int(o, "units", c->nunits);
+    gw_json_int(o, "boot_ms", d->boot_ms);
+    gw_json_int(o, "connection", connection);
     gw_json_int(o, "time_ms", now);
     cJSON_AddStringToObject(o, "time", when);
     s = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
     return s;
+}
+
+static char *will_json(void *ctx, unsigned connection)
+{
+    return status_json(ctx, "offline", connection);
 }
 
 static int start_polling(struct daemon *d)
@@ -314,7 +328,7 @@ static void publisher_step(struct daemon *d)
         return;
     if (gen != d->generation) {
         /* a new connection: what was in flight is lost with the old one */
-        char *birth = status_json(d->cfg, "online");
+        char *birth = status_json(d, "online", gen);
 
         d->generation = gen;
         d->nfl = 0;
@@ -393,6 +407,7 @@ int main(int argc, char **argv)
     static struct gw_config cfg_a, cfg_b;
     const char *path = "/etc/smamid/gateway.ini";
     char err[1024], password[256] = "", *offline;
+    unsigned gen = 0;
     struct gw_mqtt_cfg mc;
     int c, check = 0, allow_root = 0;
     double last_trim = 0;
@@ -475,7 +490,7 @@ int main(int argc, char **argv)
              d.cfg->site, d.cfg->id);
     snprintf(d.command_topic, sizeof(d.command_topic), "smamid/v1/%s/gateway/%s/command",
              d.cfg->site, d.cfg->id);
-    offline = status_json(d.cfg, "offline");
+    d.boot_ms = gw_store_boot(d.store, host_now_ms());
     memset(&mc, 0, sizeof(mc));
     mc.uri = d.cfg->mqtt_uri;
     mc.client_id = d.cfg->client_id;
@@ -486,7 +501,8 @@ int main(int argc, char **argv)
     mc.key_file = d.cfg->auth.key_file[0] ? d.cfg->auth.key_file : NULL;
     mc.keepalive_s = d.cfg->keepalive_s;
     mc.will_topic = d.status_topic;
-    mc.will_payload = offline;
+    mc.will = will_json;
+    mc.will_ctx = &d;
     /* Commands change results (a baseline reset clears raised alarms): off
      * unless the site says so, and then only as safe as the broker's ACL on
      * the command topic (docs/gateway.md, Commands). */
@@ -568,9 +584,9 @@ int main(int argc, char **argv)
     gw_action_stop();
     host_log(LOG_NOTICE, "stopped with %lld message(s) kept in the outbox",
              (long long)gw_store_count(d.store));
-    /* the last will was built at the start: a clean stop says when it stopped */
-    free(offline);
-    offline = status_json(d.cfg, "offline");
+    /* the will of the connection it ends, said now: a clean stop says when */
+    gw_mqtt_connected(d.mqtt, &gen);
+    offline = status_json(&d, "offline", gen);
     gw_mqtt_stop(d.mqtt, offline);
     gw_store_close(d.acks);
     gw_store_close(d.store);

@@ -18,7 +18,7 @@ import time
 import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from system import System, free_port, make_ca  # noqa: E402
+from system import FreezingProxy, System, free_port, make_ca  # noqa: E402
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
 STILL3 = "".join(f"\n[unit {a}]\nnoise_mg = 1\nstart = 5 0\n" for a in (1, 2, 3))
@@ -71,10 +71,12 @@ class Centre:
     def __init__(self, sysm, pg):
         self.sysm, self.pg = sysm, pg
 
-    def write_config(self, name, share_group="ingest", settle_s=5, status_interval_s=60):
+    def write_config(self, name, share_group="ingest", settle_s=5, status_interval_s=60,
+                     stale_s=300):
         path = self.sysm.path(f"{name}.ini")
         with open(path, "w") as f:
             f.write(f"[centre]\nid = {name}\nstatus_interval_s = {status_interval_s}\n"
+                    f"stale_s = {stale_s}\n"
                     f"[mqtt]\nuri = tcp://127.0.0.1:{self.sysm.port}\n"                    + (f"share_group = {share_group}\n" if share_group else "") +
                     "keepalive_s = 5\n"
                     f"state_dir = {self.sysm.path(name + '-state')}\n"
@@ -584,6 +586,185 @@ class Noise(unittest.TestCase):
             self.assertEqual(sysm.stop("c1"), 0)
         finally:
             close_all([sysm], pg, ingests=())
+
+
+def publish(sysm, topic, payload, retain=False):
+    subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port), "-q", "1",
+                    *(["-r"] if retain else []), "-t", topic, "-m", payload], check=True)
+
+
+def gw_status(site, gw, status, boot_ms, connection, time_ms):
+    """A gateway's status as the gateway writes it (docs/schemas/gateway-status.schema.json)."""
+    return json.dumps({"schema": "smamid/v1/gateway-status", "gateway": gw, "site": site,
+                       "status": status, "version": "x", "config_hash": "00000000", "units": 1,
+                       "boot_ms": boot_ms, "connection": connection, "time_ms": time_ms,
+                       "time": "t"})
+
+
+def unit_status(site, gw, unit, status):
+    return json.dumps({"schema": "smamid/v1/unit-status", "site": site, "unit": unit,
+                       "gateway": gw, "bus": "b", "address": 1, "status": status, "reason": "",
+                       "time_ms": int(time.time() * 1000), "time": "t", "counters": {}})
+
+
+class DeadGateway(unittest.TestCase):
+    """A gateway killed with SIGKILL (a power cut): its last will, built
+    before the connection's online, must still end that connection at the
+    centre, within keepalive x 1.5 (the broker's wait) + 10 s; its units are
+    then "gateway offline", not "online"; and the gateway back is online
+    again, its incarnation newer (issue 26, point 1)."""
+
+    KEEPALIVE = 10
+
+    def test_sigkill_shows_offline_and_back(self):
+        sysm = System(BUILD, STILL3, [("A", 1, []), ("B", 2, [])], factor=4, poll_interval=0.2,
+                      keepalive=self.KEEPALIVE, site="dead")
+        proxy = FreezingProxy(sysm.port)
+        sysm.set_mqtt_uri(f"tcp://127.0.0.1:{proxy.port}")
+        self.offlines = 0
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            centre.start_subscribed("c1", status_interval_s=1)
+            sysm.start_line()
+            sysm.start_units()
+            sysm.wait_for(lambda: "unit(s) on" in sysm.log("sim.log"), 20, "the units")
+            sysm.start_gateway()
+
+            def gateway():
+                rows = pg.psql("SELECT status, boot_ms, connection FROM gateway_status"
+                               " WHERE site = 'dead' AND gateway = 'gw1'")
+                return (rows[0][0], int(rows[0][1]), int(rows[0][2])) if rows else None
+
+            def states(view, key):
+                return {r[0]: r[1] for r in pg.psql(f"SELECT {key}, state FROM {view}")}
+
+            sysm.wait_for(lambda: gateway() is not None and gateway()[0] == "online" and
+                          states("unit_health", "unit") == {"A": "online", "B": "online"}, 60,
+                          "the gateway and both units online at the centre")
+            _, boot1, conn1 = gateway()
+            self.assertEqual(conn1, 1)
+            self.assertEqual(states("gateway_health", "gateway"), {"gw1": "online"})
+
+            # a power cut: the link goes silent (the proxy holds it open, no FIN
+            # reaches the broker) and the gateway dies; the broker publishes the
+            # will once 1.5 x keepalive pass without a packet
+            proxy.freeze_all()
+            sysm.stop("gateway", signal.SIGKILL)
+            self.offline_in_time(sysm, pg, gateway, states, (boot1, conn1), "power cut")
+            # back, straight to the broker this time
+            sysm.set_mqtt_uri(f"tcp://127.0.0.1:{sysm.port}")
+            boot = self.back_online(sysm, gateway, states, boot1)
+            # a plain SIGKILL: the kernel closes the socket, the will goes at once
+            sysm.stop("gateway", signal.SIGKILL)
+            self.offline_in_time(sysm, pg, gateway, states, (boot, 1), "SIGKILL")
+            self.back_online(sysm, gateway, states, boot)
+            proxy.close()
+            self.assertEqual(pg.psql("SELECT count(*) FROM rejected"), [["0"]])
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm], pg, ingests=())
+
+    def offline_in_time(self, sysm, pg, gateway, states, incarnation, how):
+        t0 = time.monotonic()
+        deadline = self.KEEPALIVE * 1.5 + 10
+        sysm.wait_for(lambda: gateway()[0] == "offline", deadline,
+                      f"offline at the centre within {deadline} s of the {how}")
+        took = time.monotonic() - t0
+        print(f"{how} to offline at the centre: {took:.1f} s (keepalive {self.KEEPALIVE} s, "
+              f"limit {deadline:.0f} s)")
+        # the will of the connection it ends, the same incarnation
+        self.assertEqual(gateway(), ("offline",) + incarnation)
+        self.assertEqual(states("gateway_health", "gateway"), {"gw1": "offline"})
+        self.assertEqual(states("unit_health", "unit"),
+                         {"A": "gateway offline", "B": "gateway offline"})
+        sysm.wait_for(lambda: sysm.log("c1.log").count("gateway gw1 of site dead: offline (")
+                      == self.offlines + 1, 10,
+                      "the centre's log line")
+        self.offlines += 1
+
+    def back_online(self, sysm, gateway, states, boot_before):
+        sysm.start_gateway()
+        sysm.wait_for(lambda: gateway()[0] == "online", 30, "the gateway back online")
+        _, boot, conn = gateway()
+        print(f"incarnations: {boot_before} then {boot}")
+        self.assertGreater(boot, boot_before)
+        self.assertEqual(conn, 1)
+        sysm.wait_for(lambda: states("unit_health", "unit") == {"A": "online", "B": "online"},
+                      30, "both units online again")
+        sysm.wait_for(lambda: sysm.log("c1.log").count("gateway gw1 of site dead: online (was "
+                                                       "offline") == self.offlines, 10,
+                      "the centre's log line of the return")
+        return boot
+
+
+class Incarnations(unittest.TestCase):
+    """The order of a gateway's statuses at the centre is the connection's,
+    whatever their times and arrival: a newer incarnation wins, then a newer
+    connection, then offline after online within one; a replay of an older
+    one changes nothing. And a unit silent for stale_s is stale on the
+    centre's clock, its gateway too, until a result comes."""
+
+    def test_order_by_incarnation_and_stale(self):
+        sysm = System(BUILD, STILL3, [("A", 1, [])])
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            stale_s = 10
+            centre.start_subscribed("c1", stale_s=stale_s, status_interval_s=1)
+            topic = "smamid/v1/s/gateway/g/status"
+            # (status, boot, connection, time_ms) sent in this order, and what the
+            # centre must hold after each, by the rule above
+            steps = [
+                (("online", 100, 1, 5000), ("online", 100, 1)),
+                # the will of connection 1, built at the start: older time, still ends it
+                (("offline", 100, 1, 4000), ("offline", 100, 1)),
+                (("online", 100, 2, 9000), ("online", 100, 2)),
+                (("offline", 100, 1, 4000), ("online", 100, 2)),   # a replay: nothing
+                (("online", 99, 7, 99000), ("online", 100, 2)),    # an older run: nothing
+                (("offline", 100, 2, 4000), ("offline", 100, 2)),
+                (("online", 200, 1, 3000), ("online", 200, 1)),    # a new run, clock behind
+            ]
+            for i, ((st, boot, conn, t), want) in enumerate(steps):
+                publish(sysm, topic, gw_status("s", "g", st, boot, conn, t))
+                # each message acknowledged before the next: the ingest has taken it
+                sysm.wait_for(lambda: self._taken(sysm, i + 1), 20, f"step {i + 1} taken")
+                self.assertEqual(pg.psql("SELECT count(*) FROM rejected"), [["0"]])
+                got = pg.psql("SELECT status, boot_ms, connection FROM gateway_status")
+                self.assertEqual([(r[0], int(r[1]), int(r[2])) for r in got], [want], i + 1)
+            # staleness: a unit with a fresh result is online; silent stale_s, stale
+            publish(sysm, "smamid/v1/s/U/status", unit_status("s", "g", "U", "online"))
+            publish(sysm, "smamid/v1/s/U/tilt", tilt("s", "U", 1).replace('"gw"', '"g"'))
+            sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM results") == [["1"]], 20,
+                          "the result")
+            t0 = time.monotonic()
+            health = lambda: pg.psql("SELECT state FROM unit_health WHERE unit = 'U'")
+            self.assertEqual(health(), [["online"]])
+            self.assertEqual(pg.psql("SELECT state FROM gateway_health"), [["online"]])
+            sysm.wait_for(lambda: health() == [["stale"]], stale_s + 10, "the unit stale")
+            self.assertGreaterEqual(time.monotonic() - t0, stale_s - 1)
+            self.assertEqual(pg.psql("SELECT state FROM gateway_health"), [["stale"]])
+            publish(sysm, "smamid/v1/s/U/tilt", tilt("s", "U", 2).replace('"gw"', '"g"'))
+            sysm.wait_for(lambda: health() == [["online"]], 20, "the unit online again")
+            self.assertEqual(pg.psql("SELECT state FROM gateway_health"), [["online"]])
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm], pg, ingests=())
+
+    @staticmethod
+    def _taken(sysm, n):
+        """n messages stored or repeated, by the ingest's counters on its status topic."""
+        out = subprocess.run(["mosquitto_sub", "-h", "127.0.0.1", "-p", str(sysm.port),
+                              "-t", "smamid-centre/c1/status", "-C", "1", "-W", "3"],
+                             capture_output=True, text=True).stdout
+        if not out.strip():
+            return False
+        c = json.loads(out)["counters"]
+        return c["stored"] + c["repeats"] >= n
 
 
 def alarm_event(site, unit, seq):

@@ -78,6 +78,23 @@ static void valid_tilt(void **state)
     assert_int_equal(check("smamid/v1/s1/FU28/tilt", tilt, &m, why), 0);
     assert_int_equal(m.seq, 42);
     assert_true(m.time_ms == 1734567890123);
+    /* the row's columns in the results statement's order (centre/ct_db.c),
+     * each the payload's value as text PostgreSQL reads back exactly */
+    {
+        static const char *const want[] = {
+            "42",  "1734567890123", "gw",      "40",      "tri-axial", "0.76400000000000001",
+            "0.68759999999999999", "0.0020999999999999999", NULL, NULL, "0.012",
+            "-0.0040000000000000001", "0.99992999999999999", "21.5", "t", "f", NULL};
+        size_t i;
+
+        assert_int_equal(m.ncol, (int)(sizeof(want) / sizeof(want[0])));
+        for (i = 0; i < sizeof(want) / sizeof(want[0]); i++) {
+            if (want[i] == NULL)
+                assert_null(ct_col(&m, (int)i));
+            else
+                assert_string_equal(ct_col(&m, (int)i), want[i]);
+        }
+    }
     /* a change since the baseline is an angle like the tilt */
     assert_int_equal(check("smamid/v1/s1/FU28/tilt",
                            with("\"change\":null",
@@ -142,6 +159,36 @@ static void other_kinds(void **state)
     assert_int_equal(m.seq, 3);
     assert_int_equal(check("smamid/v1/s1/gateway/gw1/status", gw, &m, why), 0);
     assert_int_equal(m.kind, CT_GATEWAY_STATUS);
+    /* one made before incarnations: its time stands for one, connection 0 */
+    assert_int_equal(m.ncol, 4);
+    assert_string_equal(ct_col(&m, 1), "online");
+    assert_string_equal(ct_col(&m, 2), "9");
+    assert_string_equal(ct_col(&m, 3), "0");
+    {
+        char now[512];
+
+        snprintf(now, sizeof(now), "%.*s,\"boot_ms\":1798000000000,\"connection\":3}",
+                 (int)strlen(gw) - 1, gw);
+        assert_int_equal(check("smamid/v1/s1/gateway/gw1/status", now, &m, why), 0);
+        assert_string_equal(ct_col(&m, 0), "9");
+        assert_string_equal(ct_col(&m, 2), "1798000000000");
+        assert_string_equal(ct_col(&m, 3), "3");
+        /* an incarnation needs its connection, a whole number from 1 */
+        snprintf(now, sizeof(now), "%.*s,\"boot_ms\":1798000000000}", (int)strlen(gw) - 1, gw);
+        assert_int_equal(check("smamid/v1/s1/gateway/gw1/status", now, &m, why), -1);
+        assert_string_equal(why, "connection: an integer >= 1");
+        snprintf(now, sizeof(now), "%.*s,\"boot_ms\":-1,\"connection\":1}", (int)strlen(gw) - 1,
+                 gw);
+        assert_int_equal(check("smamid/v1/s1/gateway/gw1/status", now, &m, why), -1);
+        assert_string_equal(why, "boot_ms: an integer >= 0 (ms since 1970)");
+    }
+    /* the event's boolean value as a number, its null threshold a NULL */
+    assert_int_equal(check("smamid/v1/s1/FU28/alarm/event", event, &m, why), 0);
+    assert_int_equal(m.ncol, 9);
+    assert_string_equal(ct_col(&m, 6), "1");
+    assert_null(ct_col(&m, 7));
+    assert_string_equal(ct_col(&m, 8), "");
+    assert_int_equal(check("smamid/v1/s1/gateway/gw1/status", gw, &m, why), 0);
     /* the gateway status of another gateway's topic */
     assert_int_equal(check("smamid/v1/s1/gateway/gw2/status", gw, &m, why), -1);
     assert_string_equal(why, "gateway: not the topic's");
