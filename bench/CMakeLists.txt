@@ -25,3 +25,13 @@ if(SMAMID_BUILD_GATEWAY)
     set_target_properties(smamid-gateway-floor PROPERTIES RUNTIME_OUTPUT_DIRECTORY
                           ${SMAMID_BIN_DIR})
 endif()
+
+# The open field (scripts/bench-field): the unit firmware's windows, the
+# gateway's pipeline and alarms, over simulated unit-years.
+if(SMAMID_BUILD_GATEWAY AND TARGET smamid_unit_firmware)
+    add_executable(smamid-bench-field field.c)
+    target_link_libraries(smamid-bench-field PRIVATE smamid_gw smamid_unit_firmware m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    set_target_properties(smamid-bench-field PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                          ${SMAMID_BIN_DIR})
+endif()

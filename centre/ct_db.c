@@ -135,10 +135,12 @@ static const struct {
          "  $14::float8, $15::float8, $16::float8, $17::float8, $18::boolean, $19::boolean,"
          "  $20::integer,"
          /* late: a newer result of the unit was here first (the backlog after an
-          * outage). seq as its own parameter makes this one probe of the
-          * primary key's index, the same cost at row 10 million as at row 1 */
-         "  EXISTS (SELECT 1 FROM results r WHERE r.site = $2 AND r.unit = $3"
-         "   AND r.seq > $4::bigint))"
+          * outage). As the unit's highest seq it is one probe of the primary
+          * key's end whatever the plan: an EXISTS (... seq > $4) under the cached
+          * generic plan is a sequential scan that expects a third of the rows
+          * to match and reads them all when none does (issue 27) */
+         "  coalesce((SELECT max(r.seq) FROM results r WHERE r.site = $2 AND r.unit = $3)"
+         "   > $4::bigint, false))"
          " ON CONFLICT (site, unit, seq) DO NOTHING"},
     {12, "INSERT INTO alarm_events (site, unit, payload, seq, time_ms, time, quantity, kind,"
          " from_level, to_level, value, threshold, units)"

@@ -201,6 +201,19 @@ static void add_velocity_and_forecast(const struct gw_alarm_rt *a, cJSON *o)
     }
 }
 
+void gw_alarm_input(const struct gw_alarm_obs *obs, int64_t time_ms, struct smamid_alarm_input *in)
+{
+    memset(in, 0, sizeof(*in));
+    in->time_ms = time_ms;
+    in->online = 1;
+    in->have_change = obs->have_change != 0;
+    in->new_baseline = obs->new_baseline != 0;
+    memcpy(in->change_ugon, obs->change_ugon, sizeof(in->change_ugon));
+    memcpy(in->acc_ug, obs->acc_ug, sizeof(in->acc_ug));
+    in->temp_mdegc = obs->temp_mdegc;
+    in->saturated = obs->saturated != 0;
+}
+
 void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON *result)
 {
     struct gw_alarm_rt *a = u->alarm;
@@ -210,15 +223,7 @@ void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON
 
     if (a == NULL)
         return;
-    memset(&in, 0, sizeof(in));
-    in.time_ms = clock_at_window(a, u, obs->end_uptime_ms);
-    in.online = 1;
-    in.have_change = obs->have_change != 0;
-    in.new_baseline = obs->new_baseline != 0;
-    memcpy(in.change_ugon, obs->change_ugon, sizeof(in.change_ugon));
-    memcpy(in.acc_ug, obs->acc_ug, sizeof(in.acc_ug));
-    in.temp_mdegc = obs->temp_mdegc;
-    in.saturated = obs->saturated != 0;
+    gw_alarm_input(obs, clock_at_window(a, u, obs->end_uptime_ms), &in);
     a->window_seq = obs->window_seq;
     a->have_window = 1;
     evaluate(u, &in);

@@ -27,6 +27,12 @@ struct gw_alarm_obs {
     uint32_t window_seq, end_uptime_ms;
 };
 
+/* What the library's alarms take of one result at time_ms on the alarm
+ * clock: the gateway's mapping, which scripts/bench-field runs too. */
+struct smamid_alarm_input;
+void gw_alarm_input(const struct gw_alarm_obs *obs, int64_t time_ms,
+                    struct smamid_alarm_input *in);
+
 /* Set up (or not, when nothing is watched) and resume the saved levels. */
 int gw_alarm_start(struct gw_unit_rt *u);
 void gw_alarm_stop(struct gw_unit_rt *u);

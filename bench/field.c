@@ -1,0 +1,414 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * smamid-bench-field: the decision "this slope moves" measured in the open
+ * field (issue 28; scripts/bench-field runs it). Units drawn from the field
+ * set (host_field.h: daily cycles, sun and shade, fronts, seasons, a lagging
+ * sensor whose bias and scale follow its temperature unknown to the gateway,
+ * white, flicker and random-walk noise, missed windows and restarts) go
+ * through what a real one does: each sample through the unit firmware's
+ * window, each window through the gateway's own pipeline (gw_pipeline_window)
+ * and alarms (gw_alarm_input, libsmamid), with the gateway's configuration
+ * read by the gateway's own loader from the shipped [alarms]. Time is
+ * simulated: a unit-year in about a second.
+ *
+ * Figures, as field_<figure>: value lines: false alarms per unit-year at
+ * each level on stable units; for each creep rate, the delay from its start
+ * to each level (median, 90th percentile); the apparent daily tilt swing
+ * the alarms see (after compensation / before); the coverage of the σ of a
+ * change over 1 h, 1 day and 7 days for each kind of noise.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "firmware.h"
+#include "gw_alarm.h"
+#include "gw_config.h"
+#include "gw_pipeline.h"
+#include "host_field.h"
+#include "host_window.h"
+#include "smamid/smamid.h"
+
+#define DAY_S 86400.0
+#define LEVELS 3
+#define RATES 5
+#define SPANS 3
+
+static const double rates_gon_day[RATES] = {0.01, 0.02, 0.05, 0.1, 0.2};
+static const double spans_s[SPANS] = {3600, DAY_S, 7 * DAY_S};
+static const char *const span_name[SPANS] = {"1h", "1d", "7d"};
+
+static struct {
+    double cadence_s;   /* one result per this */
+    int window;         /* samples per window, at 40 Hz */
+    double years;       /* each unit's time */
+    int stable, creep, kind_units;
+    double kind_years;
+    uint64_t seed;
+    const char *alarms; /* the gateway.ini whose [alarms] the units take */
+} opt = {600, 40, 1, 60, 20, 12, 0.25, 1, "examples/gateway.ini"};
+
+/* The gateway's configuration of one unit, by the gateway's own loader: the
+ * shipped [alarms] as they stand, one unit as examples/gateway.ini's FU28
+ * (mounting z+, method auto, axis x) with the part's noise declared. */
+static struct gw_config cfg;
+
+static int load_unit_config(double noise_mg)
+{
+    char path[] = "/tmp/smamid-bench-field.XXXXXX", line[512], err[1024];
+    FILE *src = fopen(opt.alarms, "r"), *ini;
+    int fd = mkstemp(path), in_alarms = 0, rc;
+
+    if (src == NULL || fd < 0 || (ini = fdopen(fd, "w")) == NULL) {
+        fprintf(stderr, "smamid-bench-field: %s: cannot read or make the configuration\n",
+                opt.alarms);
+        exit(1);
+    }
+    fprintf(ini, "[gateway]\nsite = field\nid = gw1\n[store]\npath = %s.sqlite\n"
+                 "[bus b]\ndevice = /dev/null\n",
+            path);
+    while (fgets(line, sizeof(line), src) != NULL) {
+        if (line[0] == '[')
+            in_alarms = strncmp(line, "[alarms]", 8) == 0;
+        if (in_alarms)
+            fputs(line, ini);
+    }
+    fclose(src);
+    fprintf(ini, "[unit U]\nbus = b\naddress = 1\nmounting = z+\nmethod = auto\naxis = x\n"
+                 "noise_mg = %.3f\n",
+            noise_mg);
+    fclose(ini);
+    rc = gw_config_load(path, &cfg, err, sizeof(err));
+    unlink(path);
+    if (rc != 0) {
+        fprintf(stderr, "smamid-bench-field: %s\n", err);
+        exit(1);
+    }
+    return 0;
+}
+
+/* What one unit's run gives. */
+struct outcome {
+    double years;
+    int false_alarms[LEVELS]; /* rises to >= level before any creep */
+    double delay_s[LEVELS];   /* creep start to level, INFINITY if never */
+    double swing_sum_gon;     /* the daily swings of the change the alarms see */
+    long swing_days;
+    long covered[SPANS], pairs[SPANS];
+    int baseline; /* the gateway took one: without it no change, no change alarm */
+};
+
+/* A result slot: the change about x and its window's angle σ (NAN: none). */
+struct slot {
+    float change_gon, sigma_gon;
+};
+
+static struct slot *slots;
+static long nslots;
+
+static struct smamid_series_point rate_buf[SMAMID_SERIES_MAX_POINTS];
+static struct smamid_series_point inv_buf[SMAMID_SERIES_MAX_POINTS];
+
+static void alarms_start(struct smamid_unit_alarms *ua, const struct gw_unit_cfg *c,
+                         const uint8_t levels[SMAMID_AQ_COUNT])
+{
+    int q;
+
+    smamid_unit_alarms_init(ua, &c->alarm, rate_buf, SMAMID_SERIES_MAX_POINTS, inv_buf,
+                            SMAMID_SERIES_MAX_POINTS);
+    for (q = 0; q < SMAMID_AQ_COUNT; q++) /* as gw_alarm_start after a restart */
+        smamid_alarm_restore(&c->alarm.q[q], &ua->st[q], levels[q]);
+}
+
+static int tilt_level(const struct smamid_unit_alarms *ua)
+{
+    int q, top = 0;
+
+    for (q = 0; q <= SMAMID_AQ_RATE; q++)
+        if (ua->st[q].level > top)
+            top = ua->st[q].level;
+    return top;
+}
+
+static void run_unit(struct host_field_unit *fu, struct outcome *o, double years)
+{
+    struct fw_identity id = {1, 0x0100, {1024, 1024, 1024}, 1, 40, 2, 0};
+    static struct fw_unit fw;
+    struct smamid_unit_alarms ua;
+    struct gw_baseline base = {0};
+    uint8_t levels[SMAMID_AQ_COUNT] = {0};
+    const struct gw_unit_cfg *c;
+    double t, end = years * 365.25 * DAY_S, outage_until = -1, day_lo = INFINITY,
+              day_hi = -INFINITY;
+    long day = 0, k;
+    int top = 0, i, q;
+
+    memset(o, 0, sizeof(*o));
+    o->years = years;
+    for (i = 0; i < LEVELS; i++)
+        o->delay_s[i] = INFINITY;
+    load_unit_config(fu->white_mg);
+    c = &cfg.unit[0];
+    id.window_samples = (uint16_t)opt.window;
+    fw_init(&fw, &id);
+    alarms_start(&ua, c, levels);
+    nslots = (long)(end / opt.cadence_s) + 1;
+    for (k = 0; k < nslots; k++)
+        slots[k].change_gon = slots[k].sigma_gon = NAN;
+    for (k = 0, t = 0; t < end; k++, t = (double)k * opt.cadence_s) {
+        struct smamid_reg_window w;
+        struct smamid_alarm_input in;
+        struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
+        struct gw_tilt tl;
+        int16_t counts[3];
+        int n, closed = 0;
+
+        host_field_advance(fu, t);
+        /* a site's life: an outage of 1-24 h four times a year, a window
+         * lost now and then, and the gateway restarted twice a year (the
+         * levels resume from its store, the velocity's series start again) */
+        if (host_field_uniform(&fu->rng) < 4 * opt.cadence_s / (365.25 * DAY_S))
+            outage_until = t + 3600 * (1 + 23 * host_field_uniform(&fu->rng));
+        if (t < outage_until || host_field_uniform(&fu->rng) < 0.01)
+            continue;
+        if (host_field_uniform(&fu->rng) < 2 * opt.cadence_s / (365.25 * DAY_S)) {
+            for (q = 0; q < SMAMID_AQ_COUNT; q++)
+                levels[q] = ua.st[q].level;
+            alarms_start(&ua, c, levels);
+        }
+        for (i = 0; i < opt.window && !closed; i++) {
+            host_field_sample(fu, counts);
+            closed = fw_sample(&fw, counts, (int32_t)lround(host_field_air_c(fu) * 1000),
+                               (uint32_t)((int64_t)(t * 1000) + i * 25));
+        }
+        if (!closed)
+            continue;
+        w = fw.window;
+        if (gw_pipeline_window(c, &base, fw.conv, &w, &tl) != SMAMID_OK)
+            continue;
+        if (tl.new_baseline)
+            gw_baseline_take(&tl, &base);
+        o->baseline |= base.have;
+        gw_alarm_input(&tl.obs, (int64_t)(t * 1000), &in);
+        n = smamid_unit_alarms_update(&ua, &c->alarm, &in, ev, SMAMID_AQ_COUNT);
+        (void)n;
+        {
+            int now = tilt_level(&ua);
+
+            for (i = 0; i < LEVELS; i++) {
+                if (now > i && top <= i && t < fu->creep_start_s)
+                    o->false_alarms[i]++;
+                if (now > i && t >= fu->creep_start_s && isinf(o->delay_s[i]))
+                    o->delay_s[i] = t - fu->creep_start_s;
+            }
+            top = now;
+        }
+        if (!tl.obs.have_change)
+            continue;
+        slots[k].change_gon = (float)(tl.obs.change_ugon[0] / 1e6);
+        slots[k].sigma_gon = (float)(tl.sigma_ugon / 1e6);
+        /* the day's swing of what the alarms see, on stable units */
+        if ((long)(t / DAY_S) != day) {
+            if (day_hi > day_lo) {
+                o->swing_sum_gon += day_hi - day_lo;
+                o->swing_days++;
+            }
+            day = (long)(t / DAY_S);
+            day_lo = INFINITY;
+            day_hi = -INFINITY;
+        }
+        if (t < fu->creep_start_s) {
+            double v = slots[k].change_gon;
+
+            day_lo = v < day_lo ? v : day_lo;
+            day_hi = v > day_hi ? v : day_hi;
+        }
+    }
+    /* the σ of a change between two results span apart, on a stable slope:
+     * the true change is 0, so |Δ| ≤ 2σ should hold 95 % of the time */
+    for (i = 0; i < SPANS; i++) {
+        long d = lround(spans_s[i] / opt.cadence_s);
+
+        for (k = 0; k + d < nslots; k++) {
+            const struct slot *a = &slots[k], *b = &slots[k + d];
+            double s;
+
+            if (isnan(a->change_gon) || isnan(b->change_gon) ||
+                (double)(k + d) * opt.cadence_s >= fu->creep_start_s)
+                continue;
+            s = sqrt((double)a->sigma_gon * a->sigma_gon + (double)b->sigma_gon * b->sigma_gon);
+            o->pairs[i]++;
+            o->covered[i] += fabs((double)b->change_gon - a->change_gon) <= 2 * s;
+        }
+    }
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+
+    return (x > y) - (x < y);
+}
+
+static double quantile(double *v, int n, double p)
+{
+    int i;
+
+    qsort(v, (size_t)n, sizeof(*v), cmp_double);
+    i = (int)ceil(p * n) - 1;
+    return v[i < 0 ? 0 : (i >= n ? n - 1 : i)];
+}
+
+static void print_days(const char *name, double s)
+{
+    if (isinf(s))
+        printf("%s: inf\n", name);
+    else
+        printf("%s: %.2f\n", name, s / DAY_S);
+}
+
+static void usage(void)
+{
+    printf("usage: smamid-bench-field [-a GATEWAY_INI] [-s STABLE] [-c CREEP] [-y YEARS]\n"
+           "                          [-k KIND_UNITS] [-r CADENCE_S] [-w WINDOW] [-S SEED]\n"
+           "The gateway's processing over simulated unit-years in the open field\n"
+           "(docs/benchmarks.md, The open field); prints field_<figure>: value lines.\n"
+           "  -a FILE  the [alarms] of this gateway.ini (default examples/gateway.ini)\n"
+           "  -s N     stable units of the field set (default 60)\n"
+           "  -c N     creeping units per rate (default 20)\n"
+           "  -y Y     years of each (default 1)\n"
+           "  -k N     units of each noise kind for the σ coverage (default 12, 0.25 years)\n"
+           "  -r S     one result every S seconds (default 600)\n"
+           "  -w N     samples per window at 40 Hz (default 40)\n"
+           "  -S N     the seed (default 1)\n");
+}
+
+int main(int argc, char **argv)
+{
+    static const char *const kinds[] = {"white", "flicker", "rw", "field"};
+    struct host_field_ranges field, r;
+    struct outcome o;
+    double fa[LEVELS] = {0}, years = 0, swing = 0, cov_min = 100, cov_max = 0;
+    int no_baseline = 0;
+    double *delays;
+    long swing_days = 0;
+    int ch, i, j, l;
+    struct timespec t0, t1;
+
+    while ((ch = getopt(argc, argv, "a:s:c:y:k:r:w:S:h")) != -1) {
+        switch (ch) {
+        case 'a': opt.alarms = optarg; break;
+        case 's': opt.stable = atoi(optarg); break;
+        case 'c': opt.creep = atoi(optarg); break;
+        case 'y': opt.years = atof(optarg); break;
+        case 'k': opt.kind_units = atoi(optarg); break;
+        case 'r': opt.cadence_s = atof(optarg); break;
+        case 'w': opt.window = atoi(optarg); break;
+        case 'S': opt.seed = strtoull(optarg, NULL, 10); break;
+        case 'h': usage(); return 0;
+        default: usage(); return 2;
+        }
+    }
+    if (opt.stable < 1 || opt.creep < 1 || opt.years <= 0 || opt.cadence_s < 1 ||
+        opt.window < 2 || opt.window > 65535) {
+        usage();
+        return 2;
+    }
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    slots = malloc(sizeof(*slots) * ((size_t)(opt.years * 365.25 * DAY_S / opt.cadence_s) + 2));
+    delays = malloc(sizeof(*delays) * (size_t)opt.creep * LEVELS);
+    if (slots == NULL || delays == NULL)
+        return 1;
+    host_field_defaults(&field);
+    printf("field_cadence_s: %.0f\nfield_window_samples: %d\n", opt.cadence_s, opt.window);
+
+    /* stable units of the field set: false alarms, the daily swing, σ */
+    for (i = 0; i < opt.stable; i++) {
+        struct host_field_unit u;
+
+        host_field_draw(&u, &field, opt.seed * 1000003 + (uint64_t)i);
+        run_unit(&u, &o, opt.years);
+        years += o.years;
+        for (l = 0; l < LEVELS; l++)
+            fa[l] += o.false_alarms[l];
+        swing += o.swing_sum_gon;
+        swing_days += o.swing_days;
+        no_baseline += !o.baseline;
+    }
+    printf("field_unit_years_stable: %.1f\n", years);
+    printf("field_units_without_baseline_percent: %.1f\n", 100.0 * no_baseline / opt.stable);
+    for (l = 0; l < LEVELS; l++)
+        printf("field_false_alarms_per_unit_year_level%d: %.2f\n", l + 1, fa[l] / years);
+    printf("field_daily_swing_gon_before: %.4f\n", swing / (double)swing_days);
+    /* nothing compensates the heat yet: what the alarms see is the raw change */
+    printf("field_daily_swing_gon_after: %.4f\n", swing / (double)swing_days);
+    printf("field_residual_daily_amplitude_ratio: %.3f\n", 1.0);
+
+    /* creep from a random day between 30 and 240, to the end of the year */
+    for (j = 0; j < RATES; j++) {
+        char name[96];
+
+        for (i = 0; i < opt.creep; i++) {
+            struct host_field_unit u;
+
+            host_field_draw(&u, &field, opt.seed * 7000003 + (uint64_t)(j * 10000 + i));
+            u.creep_gon_day = rates_gon_day[j];
+            u.creep_start_s = DAY_S * (30 + 210 * host_field_uniform(&u.rng));
+            run_unit(&u, &o, opt.years);
+            for (l = 0; l < LEVELS; l++)
+                delays[l * opt.creep + i] = o.delay_s[l];
+        }
+        for (l = 0; l < LEVELS; l++) {
+            const char *sfx = l == 0 ? "" : (l == 1 ? "_level2" : "_level3");
+
+            snprintf(name, sizeof(name), "field_delay_days_median_%g%s", rates_gon_day[j], sfx);
+            print_days(name, quantile(delays + l * opt.creep, opt.creep, 0.5));
+            snprintf(name, sizeof(name), "field_delay_days_p90_%g%s", rates_gon_day[j], sfx);
+            print_days(name, quantile(delays + l * opt.creep, opt.creep, 0.9));
+        }
+    }
+
+    /* the σ of a change, by kind of noise: white only, with flicker, with a
+     * random walk (each without thermal terms), and the whole field set */
+    for (j = 0; j < 4; j++) {
+        long cov[SPANS] = {0}, pairs[SPANS] = {0};
+
+        r = field;
+        if (j < 3) {
+            r.bias_mg_per_c[0] = r.bias_mg_per_c[1] = 0;
+            r.scale_ppm_per_c[0] = r.scale_ppm_per_c[1] = 0;
+            if (j != 1)
+                r.flicker_mg[0] = r.flicker_mg[1] = 0;
+            if (j != 2)
+                r.rw_mg_per_sqrt_day[0] = r.rw_mg_per_sqrt_day[1] = 0;
+        }
+        for (i = 0; i < opt.kind_units; i++) {
+            struct host_field_unit u;
+
+            host_field_draw(&u, &r, opt.seed * 9000011 + (uint64_t)(j * 10000 + i));
+            run_unit(&u, &o, opt.kind_years);
+            for (l = 0; l < SPANS; l++) {
+                cov[l] += o.covered[l];
+                pairs[l] += o.pairs[l];
+            }
+        }
+        for (l = 0; l < SPANS; l++) {
+            double pct = pairs[l] ? 100.0 * (double)cov[l] / (double)pairs[l] : NAN;
+
+            printf("field_sigma_coverage_%s_%s: %.1f\n", kinds[j], span_name[l], pct);
+            cov_min = pct < cov_min ? pct : cov_min;
+            cov_max = pct > cov_max ? pct : cov_max;
+        }
+    }
+    printf("field_sigma_coverage_min: %.1f\nfield_sigma_coverage_max: %.1f\n", cov_min, cov_max);
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    printf("field_run_s: %.1f\n", (double)(t1.tv_sec - t0.tv_sec) +
+                                      (double)(t1.tv_nsec - t0.tv_nsec) / 1e9);
+    free(slots);
+    free(delays);
+    return 0;
+}
