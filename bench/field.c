@@ -50,7 +50,10 @@ static struct {
     double kind_years;
     uint64_t seed;
     const char *alarms; /* the gateway.ini whose [alarms] the units take */
-} opt = {600, 40, 1, 60, 20, 12, 0.25, 1, "examples/gateway.ini"};
+    double fit_days;    /* the in-place thermal fit's learning period (0: none) */
+    int verbose;        /* each stable unit's drawing and outcome on stderr */
+    double rate_window_s; /* replaces [alarms] rate_window_s (0: as shipped) */
+} opt = {600, 40, 1, 60, 20, 12, 0.25, 1, "examples/gateway.ini", 7, 0, 86400};
 
 /* The gateway's configuration of one unit, by the gateway's own loader: the
  * shipped [alarms] as they stand, one unit as examples/gateway.ini's FU28
@@ -74,7 +77,11 @@ static int load_unit_config(double noise_mg)
     while (fgets(line, sizeof(line), src) != NULL) {
         if (line[0] == '[')
             in_alarms = strncmp(line, "[alarms]", 8) == 0;
-        if (in_alarms)
+        /* the velocity's window in results, not seconds: the shipped 30 min
+         * is 1800 results of a 1 Hz unit, and 3 of one every 10 minutes */
+        if (in_alarms && strncmp(line, "rate_window_s", 13) == 0 && opt.rate_window_s > 0)
+            fprintf(ini, "rate_window_s = %.0f\n", opt.rate_window_s);
+        else if (in_alarms)
             fputs(line, ini);
     }
     fclose(src);
@@ -95,19 +102,27 @@ static int load_unit_config(double noise_mg)
 struct outcome {
     double years;
     int false_alarms[LEVELS]; /* rises to >= level before any creep */
+    int rises[SMAMID_AQ_RATE + 1]; /* from level 0, by quantity */
     double delay_s[LEVELS];   /* creep start to level, INFINITY if never */
     double swing_sum_gon;     /* the daily swings of the change the alarms see */
+    double raw_swing_sum_gon; /* ... and of the raw change */
+    int refusals, fitted;     /* thermal fits refused; one made */
+    double tau_h, k[2];       /* the fit's */
     long swing_days;
+    double amp_sum_gon[2]; /* the days' 24-hour amplitudes: raw, compensated */
+    long amp_days;
     long covered[SPANS], pairs[SPANS];
     int baseline; /* the gateway took one: without it no change, no change alarm */
 };
 
 /* A result slot: the change about x and its window's angle σ (NAN: none). */
 struct slot {
-    float change_gon, sigma_gon;
+    float change_gon, sigma_gon, raw_gon;
+    float thermal_gon; /* the fit's σ of k times (T lagged - its mean): its error here */
 };
 
 static struct slot *slots;
+static FILE *dump; /* FIELD_DUMP=FILE: the first stable unit's results, for a look */
 static long nslots;
 
 static struct smamid_series_point rate_buf[SMAMID_SERIES_MAX_POINTS];
@@ -140,10 +155,12 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
     static struct fw_unit fw;
     struct smamid_unit_alarms ua;
     struct gw_baseline base = {0};
+    struct host_thermal th;
     uint8_t levels[SMAMID_AQ_COUNT] = {0};
     const struct gw_unit_cfg *c;
     double t, end = years * 365.25 * DAY_S, outage_until = -1, day_lo = INFINITY,
-              day_hi = -INFINITY;
+              day_hi = -INFINITY, rday_lo = INFINITY, rday_hi = -INFINITY, dft_re[2] = {0, 0},
+              dft_im[2] = {0, 0}, dft_n = 0;
     long day = 0, k;
     int top = 0, i, q;
 
@@ -156,6 +173,8 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
     id.window_samples = (uint16_t)opt.window;
     fw_init(&fw, &id);
     alarms_start(&ua, c, levels);
+    if (opt.fit_days > 0)
+        host_thermal_start(&th, opt.fit_days * DAY_S, 3, 0.02);
     nslots = (long)(end / opt.cadence_s) + 1;
     for (k = 0; k < nslots; k++)
         slots[k].change_gon = slots[k].sigma_gon = NAN;
@@ -193,9 +212,14 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
         if (tl.new_baseline)
             gw_baseline_take(&tl, &base);
         o->baseline |= base.have;
+        if (opt.fit_days > 0 && gw_pipeline_thermal(c, &th, t, &w, &tl) && !th.valid)
+            o->refusals++;
         gw_alarm_input(&tl.obs, (int64_t)(t * 1000), &in);
         n = smamid_unit_alarms_update(&ua, &c->alarm, &in, ev, SMAMID_AQ_COUNT);
-        (void)n;
+        for (i = 0; i < n; i++) /* first-level rises by quantity, before any creep */
+            if (ev[i].quantity <= SMAMID_AQ_RATE && ev[i].from == 0 && ev[i].to > 0 &&
+                t < fu->creep_start_s)
+                o->rises[ev[i].quantity]++;
         {
             int now = tilt_level(&ua);
 
@@ -210,23 +234,56 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
         if (!tl.obs.have_change)
             continue;
         slots[k].change_gon = (float)(tl.obs.change_ugon[0] / 1e6);
+        slots[k].raw_gon = (float)(tl.raw_change_ugon / 1e6);
         slots[k].sigma_gon = (float)(tl.sigma_ugon / 1e6);
+        slots[k].thermal_gon =
+            opt.fit_days > 0 && (th.valid || th.provisional)
+                ? (float)(th.sigma_k[0] * (th.lag_c[th.tau_index] - th.tmean_c))
+                : 0;
+        o->fitted |= opt.fit_days > 0 && th.valid;
+        if (dump != NULL)
+            fprintf(dump, "%.0f %.5f %.5f %.3f %.3f %d\n", t, slots[k].raw_gon, slots[k].change_gon,
+                    w.temp_mdegc / 1000.0, fu->sensor_temp_c, top);
         /* the day's swing of what the alarms see, on stable units */
         if ((long)(t / DAY_S) != day) {
-            if (day_hi > day_lo) {
+            if (day_hi > day_lo && rday_hi > rday_lo) {
                 o->swing_sum_gon += day_hi - day_lo;
+                o->raw_swing_sum_gon += rday_hi - rday_lo;
                 o->swing_days++;
             }
+            /* the day's 24-hour component (one DFT bin), of a day mostly there */
+            if (dft_n > 0.8 * DAY_S / opt.cadence_s) {
+                for (i = 0; i < 2; i++)
+                    o->amp_sum_gon[i] += 2 / dft_n * hypot(dft_re[i], dft_im[i]);
+                o->amp_days++;
+            }
+            dft_n = 0;
+            memset(dft_re, 0, sizeof(dft_re));
+            memset(dft_im, 0, sizeof(dft_im));
             day = (long)(t / DAY_S);
-            day_lo = INFINITY;
-            day_hi = -INFINITY;
+            day_lo = rday_lo = INFINITY;
+            day_hi = rday_hi = -INFINITY;
         }
         if (t < fu->creep_start_s) {
-            double v = slots[k].change_gon;
+            double v = slots[k].change_gon, r = slots[k].raw_gon;
 
             day_lo = v < day_lo ? v : day_lo;
             day_hi = v > day_hi ? v : day_hi;
+            rday_lo = r < rday_lo ? r : rday_lo;
+            rday_hi = r > rday_hi ? r : rday_hi;
+            for (i = 0; i < 2; i++) {
+                double x = i == 0 ? r : v, ph = 2 * 3.14159265358979323846 * t / DAY_S;
+
+                dft_re[i] += x * cos(ph);
+                dft_im[i] += x * sin(ph);
+            }
+            dft_n++;
         }
+    }
+    if (opt.fit_days > 0 && th.valid) {
+        o->tau_h = host_thermal_tau_s(&th) / 3600;
+        o->k[0] = th.k_gon_per_c[0];
+        o->k[1] = th.k_gon_per_c[1];
     }
     /* the σ of a change between two results span apart, on a stable slope:
      * the true change is 0, so |Δ| ≤ 2σ should hold 95 % of the time */
@@ -240,7 +297,9 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
             if (isnan(a->change_gon) || isnan(b->change_gon) ||
                 (double)(k + d) * opt.cadence_s >= fu->creep_start_s)
                 continue;
-            s = sqrt((double)a->sigma_gon * a->sigma_gon + (double)b->sigma_gon * b->sigma_gon);
+            s = sqrt((double)a->sigma_gon * a->sigma_gon + (double)b->sigma_gon * b->sigma_gon +
+                     ((double)b->thermal_gon - a->thermal_gon) *
+                         ((double)b->thermal_gon - a->thermal_gon));
             o->pairs[i]++;
             o->covered[i] += fabs((double)b->change_gon - a->change_gon) <= 2 * s;
         }
@@ -284,7 +343,11 @@ static void usage(void)
            "  -k N     units of each noise kind for the σ coverage (default 12, 0.25 years)\n"
            "  -r S     one result every S seconds (default 600)\n"
            "  -w N     samples per window at 40 Hz (default 40)\n"
-           "  -S N     the seed (default 1)\n");
+           "  -S N     the seed (default 1)\n"
+           "  -f DAYS  the in-place thermal fit's learning period (default 7; 0: none)\n"
+           "  -R S     the velocity's window instead of [alarms] rate_window_s (default 86400:\n"
+           "           the shipped 30 min is meant for a result a second; 0: as shipped)\n"
+           "  -v       each stable unit's drawing and outcome on stderr\n");
 }
 
 int main(int argc, char **argv)
@@ -292,14 +355,17 @@ int main(int argc, char **argv)
     static const char *const kinds[] = {"white", "flicker", "rw", "field"};
     struct host_field_ranges field, r;
     struct outcome o;
-    double fa[LEVELS] = {0}, years = 0, swing = 0, cov_min = 100, cov_max = 0;
-    int no_baseline = 0;
+    double fa[LEVELS] = {0}, years = 0, swing = 0, raw_swing = 0, cov_min = 100, cov_max = 0;
+    int no_baseline = 0, refusals = 0, fitted = 0;
+    double rises[SMAMID_AQ_RATE + 1] = {0};
+    static const char *const qname[] = {"change_x", "change_y", "change_total", "rate"};
     double *delays;
-    long swing_days = 0;
+    long swing_days = 0, amp_days = 0;
+    double amp[2] = {0, 0};
     int ch, i, j, l;
     struct timespec t0, t1;
 
-    while ((ch = getopt(argc, argv, "a:s:c:y:k:r:w:S:h")) != -1) {
+    while ((ch = getopt(argc, argv, "a:s:c:y:k:r:w:S:f:R:vh")) != -1) {
         switch (ch) {
         case 'a': opt.alarms = optarg; break;
         case 's': opt.stable = atoi(optarg); break;
@@ -309,6 +375,9 @@ int main(int argc, char **argv)
         case 'r': opt.cadence_s = atof(optarg); break;
         case 'w': opt.window = atoi(optarg); break;
         case 'S': opt.seed = strtoull(optarg, NULL, 10); break;
+        case 'f': opt.fit_days = atof(optarg); break;
+        case 'v': opt.verbose = 1; break;
+        case 'R': opt.rate_window_s = atof(optarg); break;
         case 'h': usage(); return 0;
         default: usage(); return 2;
         }
@@ -324,29 +393,60 @@ int main(int argc, char **argv)
     if (slots == NULL || delays == NULL)
         return 1;
     host_field_defaults(&field);
-    printf("field_cadence_s: %.0f\nfield_window_samples: %d\n", opt.cadence_s, opt.window);
+    printf("field_cadence_s: %.0f\nfield_window_samples: %d\nfield_rate_window_s: %.0f\n",
+           opt.cadence_s, opt.window, opt.rate_window_s);
 
     /* stable units of the field set: false alarms, the daily swing, σ */
     for (i = 0; i < opt.stable; i++) {
         struct host_field_unit u;
 
         host_field_draw(&u, &field, opt.seed * 1000003 + (uint64_t)i);
+        if (i == 0 && getenv("FIELD_DUMP") != NULL)
+            dump = fopen(getenv("FIELD_DUMP"), "w");
         run_unit(&u, &o, opt.years);
+        if (dump != NULL) {
+            fclose(dump);
+            dump = NULL;
+        }
+        if (opt.verbose)
+            fprintf(stderr,
+                    "unit %d: white %.2f mg, lag %.2f h, swing %.1f C, sun %.1f C, bias/C %.2f "
+                    "%.2f %.2f mg, scale/C %.0f ppm, rw %.3f, flicker %.3f: false %d %d %d, "
+                    "swing %.3f -> %.3f gon, last fit tau %.1f h k %.5f %.5f gon/C\n",
+                    i, u.white_mg, u.lag_s / 3600, u.daily_swing_c, u.sun_c, u.bias_mg_per_c[0],
+                    u.bias_mg_per_c[1], u.bias_mg_per_c[2], u.scale_ppm_per_c[0],
+                    u.rw_mg_per_sqrt_day, u.flicker_mg, o.false_alarms[0], o.false_alarms[1],
+                    o.false_alarms[2], o.raw_swing_sum_gon / (double)(o.swing_days ? o.swing_days : 1),
+                    o.swing_sum_gon / (double)(o.swing_days ? o.swing_days : 1), o.tau_h, o.k[0], o.k[1]);
         years += o.years;
         for (l = 0; l < LEVELS; l++)
             fa[l] += o.false_alarms[l];
+        for (l = 0; l <= SMAMID_AQ_RATE; l++)
+            rises[l] += o.rises[l];
         swing += o.swing_sum_gon;
+        raw_swing += o.raw_swing_sum_gon;
         swing_days += o.swing_days;
+        amp[0] += o.amp_sum_gon[0];
+        amp[1] += o.amp_sum_gon[1];
+        amp_days += o.amp_days;
         no_baseline += !o.baseline;
+        refusals += o.refusals;
+        fitted += o.fitted;
     }
     printf("field_unit_years_stable: %.1f\n", years);
     printf("field_units_without_baseline_percent: %.1f\n", 100.0 * no_baseline / opt.stable);
     for (l = 0; l < LEVELS; l++)
         printf("field_false_alarms_per_unit_year_level%d: %.2f\n", l + 1, fa[l] / years);
-    printf("field_daily_swing_gon_before: %.4f\n", swing / (double)swing_days);
-    /* nothing compensates the heat yet: what the alarms see is the raw change */
+    for (l = 0; l <= SMAMID_AQ_RATE; l++)
+        printf("field_false_rises_per_unit_year_%s: %.2f\n", qname[l], rises[l] / years);
+    printf("field_thermal_fit_days: %g\n", opt.fit_days);
+    printf("field_units_fitted_percent: %.1f\n", 100.0 * fitted / opt.stable);
+    printf("field_fits_refused_per_unit: %.2f\n", (double)refusals / opt.stable);
+    printf("field_daily_swing_gon_before: %.4f\n", raw_swing / (double)swing_days);
     printf("field_daily_swing_gon_after: %.4f\n", swing / (double)swing_days);
-    printf("field_residual_daily_amplitude_ratio: %.3f\n", 1.0);
+    printf("field_daily_amplitude_gon_before: %.4f\n", amp[0] / (double)amp_days);
+    printf("field_daily_amplitude_gon_after: %.4f\n", amp[1] / (double)amp_days);
+    printf("field_residual_daily_amplitude_ratio: %.3f\n", amp[1] / amp[0]);
 
     /* creep from a random day between 30 and 240, to the end of the year */
     for (j = 0; j < RATES; j++) {

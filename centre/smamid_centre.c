@@ -367,11 +367,24 @@ int main(int argc, char **argv)
     static struct ct_config cfg;
     const char *path = "/etc/smamid/centre.ini";
     char err[1024];
-    int c, check = 0, rc;
+    int c, check = 0, rc, i;
     double last_report = 0, next_connect = 0, next_status = 0;
 
-    if (argc > 1 && strcmp(argv[1], "export") == 0)
-        return export_main(argc - 1, argv + 1);
+    /* smamid-centre -c FILE export ...: the options before the word are the
+     * export's too (it takes -c; any other is refused by its own usage) */
+    for (i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "export") == 0) {
+            char *word = argv[i];
+
+            memmove(&argv[2], &argv[1], (size_t)(i - 1) * sizeof(*argv));
+            argv[1] = word;
+            return export_main(argc - 1, argv + 1);
+        }
+        if ((strcmp(argv[i], "-c") == 0 || strcmp(argv[i], "--config") == 0) && i + 1 < argc)
+            i++;
+        else if (argv[i][0] != '-')
+            break;
+    }
     while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
         case 'c':

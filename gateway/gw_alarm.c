@@ -24,12 +24,7 @@ typedef char gw_alarm_quantities_match[GW_ALARM_QUANTITIES == SMAMID_AQ_COUNT ? 
 struct gw_alarm_rt {
     struct smamid_unit_alarms ua;
     struct smamid_series_point *rate_buf, *inv_buf;
-    int64_t clock_ms;     /* the alarm clock: last time fed */
-    int64_t win_clock_ms; /* its value at the last window */
-    uint32_t last_uptime_ms;
-    int have_uptime;
-    unsigned long restarts_seen;
-    double last_mono; /* host_mono() at the last window */
+    struct gw_unit_clock clk; /* the alarm clock */
     /* the last evaluation's transitions, until committed */
     struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
     int nev;
@@ -102,8 +97,7 @@ int gw_alarm_start(struct gw_unit_rt *u)
             host_log(LOG_NOTICE, "unit %s: alarm %s resumes at level %d (%s)", c->name,
                      quantity[q].name, lv, level_name(u->cfg, q, lv));
     }
-    a->last_mono = host_mono();
-    a->restarts_seen = u->restarts;
+    gw_unit_clock_start(&a->clk, u->restarts);
     u->alarm = a;
     return 0;
 }
@@ -118,36 +112,48 @@ void gw_alarm_stop(struct gw_unit_rt *u)
     u->alarm = NULL;
 }
 
+void gw_unit_clock_start(struct gw_unit_clock *c, unsigned long restarts)
+{
+    memset(c, 0, sizeof(*c));
+    c->last_mono = host_mono();
+    c->restarts_seen = restarts;
+}
+
 /* The unit's own time: its uptime at the end of each window, so a run
  * faster or slower than the wall (a simulator, a late poll) keeps the
  * physics' time; the gateway's clock bridges restarts and silences. */
-static int64_t clock_at_window(struct gw_alarm_rt *a, const struct gw_unit_rt *u, uint32_t uptime)
+int64_t gw_unit_clock_window(struct gw_unit_clock *c, unsigned long restarts, uint32_t uptime)
 {
     double now = host_mono();
     int64_t t;
 
-    if (a->have_uptime && u->restarts == a->restarts_seen &&
-        (int32_t)(uptime - a->last_uptime_ms) >= 0)
-        t = a->win_clock_ms + (uint32_t)(uptime - a->last_uptime_ms);
+    if (c->have_uptime && restarts == c->restarts_seen &&
+        (int32_t)(uptime - c->last_uptime_ms) >= 0)
+        t = c->win_clock_ms + (uint32_t)(uptime - c->last_uptime_ms);
     else
-        t = a->win_clock_ms + (int64_t)((now - a->last_mono) * 1000);
-    if (t < a->clock_ms)
-        t = a->clock_ms;
-    a->clock_ms = a->win_clock_ms = t;
-    a->last_uptime_ms = uptime;
-    a->have_uptime = 1;
-    a->restarts_seen = u->restarts;
-    a->last_mono = now;
+        t = c->win_clock_ms + (int64_t)((now - c->last_mono) * 1000);
+    if (t < c->clock_ms)
+        t = c->clock_ms;
+    c->clock_ms = c->win_clock_ms = t;
+    c->last_uptime_ms = uptime;
+    c->have_uptime = 1;
+    c->restarts_seen = restarts;
+    c->last_mono = now;
     return t;
+}
+
+static int64_t clock_at_window(struct gw_alarm_rt *a, const struct gw_unit_rt *u, uint32_t uptime)
+{
+    return gw_unit_clock_window(&a->clk, u->restarts, uptime);
 }
 
 static int64_t clock_now(struct gw_alarm_rt *a)
 {
-    int64_t t = a->win_clock_ms + (int64_t)((host_mono() - a->last_mono) * 1000);
+    int64_t t = a->clk.win_clock_ms + (int64_t)((host_mono() - a->clk.last_mono) * 1000);
 
-    if (t < a->clock_ms)
-        t = a->clock_ms;
-    a->clock_ms = t;
+    if (t < a->clk.clock_ms)
+        t = a->clk.clock_ms;
+    a->clk.clock_ms = t;
     return t;
 }
 
@@ -190,7 +196,7 @@ static void add_velocity_and_forecast(const struct gw_alarm_rt *a, cJSON *o)
 
         /* on the unit's clock: hours from now is what a reader can use */
         gw_json_real(f, "hours_to_failure",
-                     (double)(a->ua.forecast.failure_ms - a->clock_ms) / 3.6e6, 6);
+                     (double)(a->ua.forecast.failure_ms - a->clk.clock_ms) / 3.6e6, 6);
         /* q16: 1 / 65536 is 152587890625e-16 exactly */
         gw_json_fixed(f, "r2", (int64_t)a->ua.forecast.r2_q16 * 152587890625, 16);
         gw_json_int(f, "points", a->ua.forecast.points);
@@ -267,7 +273,7 @@ static cJSON *event_json(const struct gw_unit_rt *u, const struct smamid_alarm_e
     gw_json_int(o, "seq", (int64_t)seq);
     if (a->have_window) {
         gw_json_int(o, "unit_window_seq", a->window_seq);
-        gw_json_fixed(o, "unit_uptime_s", a->last_uptime_ms, 3);
+        gw_json_fixed(o, "unit_uptime_s", a->clk.last_uptime_ms, 3);
     } else {
         /* no data: the event is on the gateway's clock only */
         cJSON_AddNullToObject(o, "unit_window_seq");

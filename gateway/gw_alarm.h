@@ -27,6 +27,21 @@ struct gw_alarm_obs {
     uint32_t window_seq, end_uptime_ms;
 };
 
+/* A unit's own clock, ms: its uptime from window to window, the gateway's
+ * monotonic clock across its restarts and silences; never goes back. */
+struct gw_unit_clock {
+    int64_t clock_ms;     /* last time given */
+    int64_t win_clock_ms; /* its value at the last window */
+    uint32_t last_uptime_ms;
+    int have_uptime;
+    unsigned long restarts_seen;
+    double last_mono; /* host_mono() at the last window */
+};
+void gw_unit_clock_start(struct gw_unit_clock *c, unsigned long restarts);
+/* The time of a window that ended at the unit's uptime_ms (restarts: the
+ * unit's restart count, a new one breaks the uptime's thread). */
+int64_t gw_unit_clock_window(struct gw_unit_clock *c, unsigned long restarts, uint32_t uptime_ms);
+
 /* What the library's alarms take of one result at time_ms on the alarm
  * clock: the gateway's mapping, which scripts/bench-field runs too. */
 struct smamid_alarm_input;

@@ -533,6 +533,12 @@ static const struct host_key unit_keys[] = {
     {"raw", HOST_KEY_YESNO, UNIT(raw), 0, 0, NULL, NULL, "yes or no"},
     {"baseline_gon", HOST_KEY_FUNC, UNIT(baseline_gon), 0, 0, NULL, key_baseline, NULL},
     {"noise_mg", HOST_KEY_FUNC, UNIT(noise_ug_q8), 0, 0, NULL, key_noise, NULL},
+    {"thermal_fit_days", HOST_KEY_DOUBLE, UNIT(thermal_fit_days), 0, 365, NULL, NULL,
+     "days, 0..365 (0: no in-place thermal fit)"},
+    {"thermal_min_range_c", HOST_KEY_DOUBLE, UNIT(thermal_min_range_c), 0.5, 100, NULL, NULL,
+     "degC, 0.5..100"},
+    {"thermal_max_trend", HOST_KEY_DOUBLE, UNIT(thermal_max_trend), 0, 10, NULL, NULL,
+     "gon/day, 0..10"},
 };
 
 static int unit_key(struct host_ini *ini, struct gw_unit_cfg *u, const char *section,
@@ -605,6 +611,11 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
             u->mount.vertical_axis = SMAMID_AXIS_Z;
             u->mount.vertical_sign = 1;
             u->average = 1;
+            /* a week of the unit's own heat and cold; refused under 3 degC of it,
+             * or when the slope moved 0.02 gon/day meanwhile (docs/calibration.md) */
+            u->thermal_fit_days = 7;
+            u->thermal_min_range_c = 3;
+            u->thermal_max_trend = 0.02;
             u->line = ini->line;
         }
         return unit_key(ini, u, section, name, value);

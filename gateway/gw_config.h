@@ -72,6 +72,9 @@ struct gw_unit_cfg {
     double publish_interval_s; /* at most one result per interval: windows merged (0: off) */
     int raw;               /* also poll the raw ring and publish its samples */
     uint32_t noise_ug_q8[3]; /* the part's noise per axis, one sample's σ (0: unknown) */
+    double thermal_fit_days;    /* the in-place thermal fit's learning period (0: off) */
+    double thermal_min_range_c; /* refused below this temperature swing in it */
+    double thermal_max_trend;   /* refused beyond this trend in it, gon/day (and 3 σ) */
     int baseline_set;      /* baseline given in the config */
     double baseline_gon;
     struct gw_alarm_keys alarm_keys; /* this unit's alarm_* keys */

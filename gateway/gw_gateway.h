@@ -8,8 +8,10 @@
 #include <stdatomic.h>
 #include <stdint.h>
 
+#include "gw_alarm.h"
 #include "gw_config.h"
 #include "gw_store.h"
+#include "host_thermal.h"
 
 enum gw_unit_status { GW_UNIT_UNKNOWN, GW_UNIT_ONLINE, GW_UNIT_OFFLINE, GW_UNIT_FAULT };
 
@@ -45,6 +47,8 @@ struct gw_unit_rt {
     int have_raw;
     unsigned long raw_lost;      /* samples that left the ring before a read */
     struct gw_alarm_rt *alarm;   /* NULL when nothing is watched (gw_alarm.c) */
+    struct host_thermal thermal; /* the in-place thermal fit (gw_result.c) */
+    struct gw_unit_clock thermal_clock;
 };
 
 /* How the main thread stops the poll threads: they sleep on cond until their

@@ -89,7 +89,16 @@ int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *ba
     for (i = 0; i < 3; i++)
         if (w->std_ug_q8[i] > max_std)
             max_std = w->std_ug_q8[i];
-    t->still = max_std / 256.0 < GW_STILL_STD_UG;
+    /* still: no more spread than the part's own noise gives (a cheap part
+     * has 6 mg of it), and never less than GW_STILL_STD_UG */
+    {
+        double lim = GW_STILL_STD_UG;
+
+        for (i = 0; i < 3; i++)
+            if (GW_STILL_NOISE_TIMES * c->noise_ug_q8[i] / 256.0 > lim)
+                lim = GW_STILL_NOISE_TIMES * c->noise_ug_q8[i] / 256.0;
+        t->still = max_std / 256.0 < lim;
+    }
     t->sigma_change_ugon = UINT32_MAX;
 
     if (c->method == GW_METHOD_AUTO)
@@ -122,7 +131,47 @@ int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *ba
         }
     }
     alarm_obs(c, &base, w, t);
+    t->raw_change_ugon = t->change_ugon;
+    t->raw_sigma_change_ugon = t->sigma_change_ugon;
     return SMAMID_OK;
+}
+
+static int32_t ugon_of(double gon)
+{
+    double u = gon * 1e6;
+
+    return u >= INT32_MAX ? INT32_MAX : (u <= -INT32_MAX ? -INT32_MAX : (int32_t)llround(u));
+}
+
+int gw_pipeline_thermal(const struct gw_unit_cfg *c, struct host_thermal *th, double t_s,
+                        const struct smamid_reg_window *w, struct gw_tilt *t)
+{
+    double raw[2], comp[2], sig[2], r, k;
+    int ended, a;
+
+    t->raw_change_ugon = t->change_ugon;
+    t->raw_sigma_change_ugon = t->sigma_change_ugon;
+    if (!t->have_change || !t->obs.have_change)
+        return 0;
+    for (a = 0; a < 2; a++)
+        raw[a] = t->obs.change_ugon[a] / 1e6;
+    ended = host_thermal_update(th, t_s, w->temp_mdegc / 1000.0, raw, comp, sig);
+    if (!th->valid && !th->provisional)
+        return ended;
+    for (a = 0; a < 2; a++)
+        t->obs.change_ugon[a] = ugon_of(comp[a]);
+    /* the total, an angle between two gravity vectors: about x and y together
+     * for the small changes it alarms on, scaled as they are */
+    r = hypot(raw[0], raw[1]);
+    k = r > 0 ? hypot(comp[0], comp[1]) / r : 1;
+    t->obs.change_ugon[2] = ugon_of(t->obs.change_ugon[2] / 1e6 * k);
+    t->change_ugon = t->obs.change_ugon[c->axis ? 1 : 0];
+    if (t->sigma_change_ugon != UINT32_MAX) {
+        double s = hypot(t->sigma_change_ugon / 1e6, sig[c->axis ? 1 : 0]) * 1e6;
+
+        t->sigma_change_ugon = s >= UINT32_MAX - 1.0 ? UINT32_MAX - 1 : (uint32_t)llround(s);
+    }
+    return ended;
 }
 
 void gw_baseline_take(const struct gw_tilt *t, struct gw_baseline *base)

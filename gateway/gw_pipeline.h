@@ -12,11 +12,16 @@
 #include "gw_alarm.h"
 #include "gw_baseline.h"
 #include "gw_config.h"
+#include "host_thermal.h"
 #include "smamid/smamid.h"
 
-/* A window whose axes move more than this (standard deviation, µg) is not a
- * still plateau: no baseline is taken from it, and its result says so. */
+/* A window whose axes move more than this (standard deviation, µg), or more
+ * than GW_STILL_NOISE_TIMES the part's declared noise when that is larger,
+ * is not a still plateau: no baseline is taken from it, and its result says
+ * so. (A fixed 2 mg alone left every part noisier than that without a
+ * baseline, and so without change alarms: docs/benchmarks.md, The open field.) */
 #define GW_STILL_STD_UG 2000.0
+#define GW_STILL_NOISE_TIMES 3
 
 
 struct gw_tilt {
@@ -30,6 +35,10 @@ struct gw_tilt {
     int have_change;                /* a baseline is known: change is one */
     int32_t change_ugon;
     uint32_t sigma_change_ugon;     /* UINT32_MAX when no change is known */
+    /* before the in-place thermal fit (gw_pipeline_thermal): the change as
+     * measured; change_ugon is then the change less the thermal part */
+    int32_t raw_change_ugon;
+    uint32_t raw_sigma_change_ugon;
     struct gw_alarm_obs obs;        /* what the alarms see of this window */
 };
 
@@ -41,6 +50,15 @@ struct gw_tilt {
 int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *base,
                        const struct smamid_conv conv[3], const struct smamid_reg_window *w,
                        struct gw_tilt *ret);
+
+/* The unit's thermal response learned in place (host_thermal.h) on one
+ * result with a change, at t_s on the unit's clock: the raw changes about x
+ * and y go to the fit; once it is made, the unit's change, its σ (with the
+ * fit's) and what the alarms see are the changes less the thermal part, the
+ * raw change kept beside. Returns host_thermal_update's: 1 when this result
+ * ended a learning period (a fit made, or refused: th->why). */
+int gw_pipeline_thermal(const struct gw_unit_cfg *c, struct host_thermal *th, double t_s,
+                        const struct smamid_reg_window *w, struct gw_tilt *t);
 
 /* The baseline this result asks for (new_baseline): its acceleration, σ and flat parts. */
 void gw_baseline_take(const struct gw_tilt *t, struct gw_baseline *base);

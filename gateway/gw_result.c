@@ -44,6 +44,105 @@ static void topic(const struct gw_config *c, const char *unit, const char *leaf,
     snprintf(buf, n, "smamid/v1/%s/%s/%s", c->site, unit, leaf);
 }
 
+/* The fit's numbers between the runtime's and the saved state's. */
+static void fit_copy(struct host_thermal *th, struct gw_thermal_fit *f, int to_saved)
+{
+    int a;
+
+    if (to_saved) {
+        f->valid = 1;
+        f->tau_index = th->tau_index;
+        f->tmean_c = th->tmean_c;
+    } else {
+        th->valid = 1;
+        th->learning = 0;
+        th->tau_index = f->tau_index;
+        th->tmean_c = f->tmean_c;
+    }
+    for (a = 0; a < 2; a++) {
+        double *src[3] = {&th->k_gon_per_c[a], &th->sigma_k[a], &th->zero_gon[a]};
+        double *dst[3] = {&f->k_gon_per_c[a], &f->sigma_k[a], &f->zero_gon[a]};
+        int i;
+
+        for (i = 0; i < 3; i++) {
+            if (to_saved)
+                *dst[i] = *src[i];
+            else
+                *src[i] = *dst[i];
+        }
+    }
+}
+
+void gw_thermal_start(struct gw_unit_rt *u, int forget)
+{
+    const struct gw_unit_cfg *c = u->ucfg;
+    struct gw_thermal_fit *f = &u->persist.thermal;
+    struct host_thermal *th = &u->thermal;
+
+    if (forget)
+        memset(&u->persist.thermal, 0, sizeof(u->persist.thermal));
+    host_thermal_start(th, c->thermal_fit_days * 86400, c->thermal_min_range_c,
+                       c->thermal_max_trend);
+    gw_unit_clock_start(&u->thermal_clock, u->restarts);
+    if (c->thermal_fit_days > 0 && f->valid && f->tau_index < HOST_THERMAL_TAUS)
+        fit_copy(th, f, 0);
+}
+
+/* The fit learns from this result and gives the change less the heat (the
+ * raw one beside it); a fit made or refused is said once, and a fit made is
+ * kept with the unit's state from this result on. */
+static void thermal(struct gw_unit_rt *u, const struct smamid_reg_window *w, struct gw_tilt *t)
+{
+    const struct gw_unit_cfg *c = u->ucfg;
+    struct host_thermal *th = &u->thermal;
+    double t_s;
+
+    if (c->thermal_fit_days <= 0 || c->baseline_set)
+        return;
+    t_s = (double)gw_unit_clock_window(&u->thermal_clock, u->restarts, w->end_uptime_ms) / 1000.0;
+    if (!gw_pipeline_thermal(c, th, t_s, w, t))
+        return;
+    if (!th->valid) {
+        host_log(LOG_WARNING, "unit %s: thermal fit refused: %s (learning again for %g days)",
+                 c->name, th->why, c->thermal_fit_days);
+        return;
+    }
+    host_log(LOG_NOTICE,
+             "unit %s: thermal fit over %g days: %+.5f gon/degC about x, %+.5f about y, lag "
+             "%.2f h, trend %+.4f gon/day, residual %.4f gon",
+             c->name, c->thermal_fit_days, th->k_gon_per_c[0], th->k_gon_per_c[1],
+             host_thermal_tau_s(th) / 3600, th->trend_gon_day[c->axis ? 1 : 0],
+             th->resid_gon[c->axis ? 1 : 0]);
+    fit_copy(th, &u->persist.thermal, 1);
+}
+
+/* What the result says of the fit: its state, the change before it, and
+ * what it found (docs/schemas/tilt.schema.json, thermal). */
+static int add_thermal(cJSON *o, const struct gw_unit_rt *u, const struct gw_tilt *t)
+{
+    const struct host_thermal *th = &u->thermal;
+    const char *state;
+    cJSON *j;
+
+    if (u->ucfg->thermal_fit_days <= 0 || u->ucfg->baseline_set)
+        return cJSON_AddNullToObject(o, "thermal") != NULL;
+    state = th->valid ? "fitted" : (th->provisional ? "provisional" : "learning");
+    j = cJSON_AddObjectToObject(o, "thermal");
+    if (j == NULL || !cJSON_AddStringToObject(j, "state", state))
+        return 0;
+    if (t->have_change ? !add_angle(j, "change_raw", t->raw_change_ugon, t->raw_sigma_change_ugon)
+                       : !cJSON_AddNullToObject(j, "change_raw"))
+        return 0;
+    if (th->valid || th->provisional) {
+        gw_json_real(j, "gon_per_degc_x", th->k_gon_per_c[0], 6);
+        gw_json_real(j, "gon_per_degc_y", th->k_gon_per_c[1], 6);
+        gw_json_real(j, "lag_h", host_thermal_tau_s(th) / 3600, 2);
+    }
+    if (th->why[0] != '\0')
+        cJSON_AddStringToObject(j, "refused", th->why);
+    return 1;
+}
+
 int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_window *w,
                     int64_t now_ms)
 {
@@ -57,7 +156,10 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
 
     if (atomic_exchange(&u->reset_baseline, 0)) { /* a second command meanwhile is not lost */
         u->persist.base.have = 0;
-        host_log(LOG_NOTICE, "unit %s: baseline reset on command", c->name);
+        /* a new reference: its heat is learnt again from it */
+        gw_thermal_start(u, 1);
+        host_log(LOG_NOTICE, "unit %s: baseline reset on command (thermal fit learnt again)",
+                 c->name);
     }
     rc = gw_pipeline_window(c, &u->persist.base, u->conv, w, &t);
     if (!t.have_acc) {
@@ -82,6 +184,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         gw_baseline_take(&t, &u->persist.base);
         host_log(LOG_INFO, "unit %s: baseline from window %u", c->name, w->seq);
     }
+    thermal(u, w, &t);
     for (i = 0; i < 3; i++) {
         mean_ug[i] = t.acc.ug[i];
         /* µg / 256 in g: 1 / 256 is 390625e-8 exactly, so 14 places hold it */
@@ -98,7 +201,8 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         !cJSON_AddStringToObject(o, "method", host_method_name(t.method)) ||
         !add_angle(o, "angle", t.angle_ugon, t.sigma_ugon) ||
         (t.have_change ? !add_angle(o, "change", t.change_ugon, t.sigma_change_ugon)
-                       : !cJSON_AddNullToObject(o, "change"))) {
+                       : !cJSON_AddNullToObject(o, "change")) ||
+        !add_thermal(o, u, &t)) {
         cJSON_Delete(o);
         return -1;
     }

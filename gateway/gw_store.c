@@ -87,7 +87,9 @@ static const char *const migrations[] = {
     /* the baseline's flat parts (smamid_acc3.flat_ug_q8): 0, Gaussian, before */
     "ALTER TABLE unit_state ADD COLUMN fx INTEGER NOT NULL DEFAULT 0",
     "ALTER TABLE unit_state ADD COLUMN fy INTEGER NOT NULL DEFAULT 0",
-    "ALTER TABLE unit_state ADD COLUMN fz INTEGER NOT NULL DEFAULT 0"};
+    "ALTER TABLE unit_state ADD COLUMN fz INTEGER NOT NULL DEFAULT 0",
+    /* the in-place thermal fit: "" or its numbers (put_unit) */
+    "ALTER TABLE unit_state ADD COLUMN thermal TEXT NOT NULL DEFAULT ''"};
 
 static int prepare(struct gw_store *s, sqlite3_stmt **st, const char *sql)
 {
@@ -228,11 +230,11 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
         prepare(s, &s->begin_read, "BEGIN") ||
         prepare(s, &s->unit_put,
                 "INSERT OR REPLACE INTO unit_state(unit, seq, have_baseline, "
-                "bx, by, bz, sx, sy, sz, alarm_seq, alarms, fx, fy, fz) "
-                "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?)") ||
+                "bx, by, bz, sx, sy, sz, alarm_seq, alarms, fx, fy, fz, thermal) "
+                "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)") ||
         prepare(s, &s->unit_get,
                 "SELECT seq, have_baseline, bx, by, bz, sx, sy, sz, alarm_seq, "
-                "alarms, fx, fy, fz FROM unit_state WHERE unit = ?")) {
+                "alarms, fx, fy, fz, thermal FROM unit_state WHERE unit = ?")) {
         snprintf(err, errlen, "store %s: %s", path, sqlite3_errmsg(s->db));
         gw_store_close(s);
         return -1;
@@ -383,6 +385,17 @@ static int put_unit(struct gw_store *s, const char *unit, const struct gw_unit_p
     }
     sqlite3_bind_int64(s->unit_put, 10, (sqlite3_int64)state->alarm_seq);
     sqlite3_bind_text(s->unit_put, 11, levels, -1, SQLITE_TRANSIENT);
+    {
+        const struct gw_thermal_fit *f = &state->thermal;
+        char th[256] = "";
+
+        /* %.17g: the numbers come back as they went */
+        if (f->valid)
+            snprintf(th, sizeof(th), "1 %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g",
+                     f->tau_index, f->k_gon_per_c[0], f->k_gon_per_c[1], f->sigma_k[0],
+                     f->sigma_k[1], f->tmean_c, f->zero_gon[0], f->zero_gon[1]);
+        sqlite3_bind_text(s->unit_put, 15, th, -1, SQLITE_TRANSIENT);
+    }
     return step_done(s, s->unit_put);
 }
 
@@ -737,6 +750,18 @@ int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_pers
 
             for (i = 0; lv != NULL && i < GW_ALARM_QUANTITIES && lv[i] >= '0' && lv[i] <= '9'; i++)
                 st->alarm_level[i] = (uint8_t)(lv[i] - '0');
+        }
+        {
+            const char *th = (const char *)sqlite3_column_text(s->unit_get, 13);
+            struct gw_thermal_fit *f = &st->thermal;
+
+            /* anything but a whole fit is none: the unit learns again */
+            if (th == NULL ||
+                sscanf(th, "%d %d %lf %lf %lf %lf %lf %lf %lf", &f->valid, &f->tau_index,
+                       &f->k_gon_per_c[0], &f->k_gon_per_c[1], &f->sigma_k[0], &f->sigma_k[1],
+                       &f->tmean_c, &f->zero_gon[0], &f->zero_gon[1]) != 9 ||
+                f->valid != 1 || f->tau_index < 0 || f->tau_index >= 64)
+                memset(f, 0, sizeof(*f));
         }
     } else if (rc != SQLITE_DONE) {
         note(s);

@@ -29,11 +29,19 @@ struct gw_msg {
 
 #define GW_ALARM_QUANTITIES 8 /* SMAMID_AQ_COUNT */
 
+/* The in-place thermal fit a unit has made (host_thermal.h), kept across restarts. */
+struct gw_thermal_fit {
+    int valid;
+    int tau_index;
+    double k_gon_per_c[2], sigma_k[2], tmean_c, zero_gon[2];
+};
+
 struct gw_unit_persist {
     uint64_t seq;           /* last per-unit sequence number used */
     struct gw_baseline base;
     uint64_t alarm_seq;     /* last alarm event number used */
     uint8_t alarm_level[GW_ALARM_QUANTITIES]; /* current level per quantity */
+    struct gw_thermal_fit thermal;
 };
 
 /* One message to store. A retained one replaces any retained message on the

@@ -7,11 +7,9 @@
 
 #define DAY_S 86400.0
 
-static const double tau_h[HOST_THERMAL_TAUS] = {0, 0.5, 1, 1.5, 2, 3, 4};
-
 double host_thermal_tau_s(const struct host_thermal *th)
 {
-    return tau_h[th->tau_index] * 3600;
+    return th->tau_index * 900.0;
 }
 
 static void restart_learning(struct host_thermal *th)
@@ -41,7 +39,7 @@ void host_thermal_start(struct host_thermal *th, double period_s, double min_ran
 /* One lag's least squares, both axes: k, v, their σ and the residuals'
  * sum of squares; 0, or -1 when the temperature and time do not separate. */
 struct solved {
-    double k[2], v[2], sk[2], sv[2], sse, rms[2], tmean;
+    double k[2], v[2], sk[2], sv[2], sse, rms[2], tmean, zero[2];
 };
 
 static int solve(const struct host_thermal_sums *s, struct solved *o)
@@ -71,23 +69,51 @@ static int solve(const struct host_thermal_sums *s, struct solved *o)
         o->sk[a] = sqrt(s2 * ctt / det);
         o->sv[a] = sqrt(s2 * cTT / det);
         o->rms[a] = sqrt(sse / n);
+        /* the line at the period's start (t = 0) and the mean temperature */
+        o->zero[a] = s->sc[a] / n - o->v[a] * s->st / n;
         o->sse += sse;
     }
     return 0;
 }
 
+/* The lag that fits best: its index, or -1 */
+static int best_lag(const struct host_thermal *th, struct solved *best)
+{
+    struct solved o;
+    int j, jb = -1;
+
+    memset(best, 0, sizeof(*best));
+    for (j = 0; j < HOST_THERMAL_TAUS; j++)
+        if (solve(&th->sum[j], &o) == 0 && (jb < 0 || o.sse < best->sse)) {
+            *best = o;
+            jb = j;
+        }
+    return jb;
+}
+
+static void take(struct host_thermal *th, const struct solved *best, int jb)
+{
+    int a;
+
+    th->tau_index = jb;
+    th->tmean_c = best->tmean;
+    for (a = 0; a < 2; a++) {
+        th->k_gon_per_c[a] = best->k[a];
+        th->sigma_k[a] = best->sk[a];
+        th->trend_gon_day[a] = best->v[a];
+        th->sigma_trend[a] = best->sv[a];
+        th->resid_gon[a] = best->rms[a];
+        th->zero_gon[a] = best->zero[a];
+    }
+}
+
 /* The period is over: the lag that fits best, then the checks. */
 static void fit(struct host_thermal *th)
 {
-    struct solved best, o;
-    int j, jb = -1, a;
+    struct solved best;
+    int jb = best_lag(th, &best), a;
 
-    memset(&best, 0, sizeof(best));
-    for (j = 0; j < HOST_THERMAL_TAUS; j++)
-        if (solve(&th->sum[j], &o) == 0 && (jb < 0 || o.sse < best.sse)) {
-            best = o;
-            jb = j;
-        }
+    th->provisional = 0;
     th->refusals++;
     if (jb < 0) {
         snprintf(th->why, sizeof(th->why), "too few results, or the temperature did not move");
@@ -112,15 +138,22 @@ static void fit(struct host_thermal *th)
     th->refusals--;
     th->valid = 1;
     th->why[0] = '\0';
-    th->tau_index = jb;
-    th->tmean_c = best.tmean;
-    for (a = 0; a < 2; a++) {
-        th->k_gon_per_c[a] = best.k[a];
-        th->sigma_k[a] = best.sk[a];
-        th->trend_gon_day[a] = best.v[a];
-        th->sigma_trend[a] = best.sv[a];
-        th->resid_gon[a] = best.rms[a];
-    }
+    take(th, &best, jb);
+}
+
+/* While learning, from a day on: the period so far, when its temperature
+ * moved enough (no trend check: a day says little of one). */
+static void provisional(struct host_thermal *th, double elapsed_s)
+{
+    struct solved best;
+    int jb;
+
+    th->provisional = 0;
+    if (elapsed_s < 86400 || (jb = best_lag(th, &best)) < 0 ||
+        th->tmax_c[jb] - th->tmin_c[jb] < th->min_range_c)
+        return;
+    take(th, &best, jb);
+    th->provisional = 1;
 }
 
 int host_thermal_update(struct host_thermal *th, double t_s, double temp_c,
@@ -129,7 +162,7 @@ int host_thermal_update(struct host_thermal *th, double t_s, double temp_c,
     int j, a, ended = 0;
 
     for (j = 0; j < HOST_THERMAL_TAUS; j++) {
-        double tau = tau_h[j] * 3600;
+        double tau = j * 900.0;
 
         if (!th->have_last || tau <= 0 || t_s <= th->last_s)
             th->lag_c[j] = !th->have_last || tau <= 0 ? temp_c : th->lag_c[j];
@@ -167,14 +200,17 @@ int host_thermal_update(struct host_thermal *th, double t_s, double temp_c,
             else
                 restart_learning(th);
             ended = 1;
+        } else if (!th->valid) {
+            provisional(th, t_s - th->start_s);
         }
     }
     for (a = 0; a < 2; a++) {
-        double d = th->valid ? th->lag_c[th->tau_index] - th->tmean_c : 0;
+        int on = th->valid || th->provisional;
+        double d = on ? th->lag_c[th->tau_index] - th->tmean_c : 0;
 
-        comp_gon[a] = change_gon[a] - (th->valid ? th->k_gon_per_c[a] * d : 0);
+        comp_gon[a] = change_gon[a] - (on ? th->k_gon_per_c[a] * d + th->zero_gon[a] : 0);
         if (sigma_gon != NULL)
-            sigma_gon[a] = th->valid ? th->sigma_k[a] * fabs(d) : 0;
+            sigma_gon[a] = on ? th->sigma_k[a] * fabs(d) : 0;
     }
     return ended;
 }

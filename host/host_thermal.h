@@ -11,13 +11,18 @@
  * a slope that moves during the period is not taken for heat. The fit is
  * refused, with the reason, when the temperature moved too little to tell
  * its effect, or the unit moved (a trend well beyond its standard error).
- * Once fitted, every later change is given less k · (T_τ − T̄), and the
- * fit's own uncertainty enters its σ. O(1) memory a unit: sums, no series.
+ * Once fitted, every later change is given less k · (T_τ − T̄) and less the
+ * fit's value at the period's start at T̄ (a − v · t̄): the baseline itself
+ * was taken at some temperature, and its thermal part goes too, so the
+ * compensated change is the movement since the period began. The fit's own
+ * uncertainty enters its σ. While it learns, from the first day on, the
+ * period so far compensates provisionally (a week of raw changes on a hot
+ * slope is a week of false alarms). O(1) memory a unit: sums, no series.
  * Host code (double), for the gateway and the field tool. */
 #ifndef HOST_THERMAL_H
 #define HOST_THERMAL_H
 
-#define HOST_THERMAL_TAUS 7 /* 0, 0.5, 1, 1.5, 2, 3 and 4 hours */
+#define HOST_THERMAL_TAUS 17 /* 0 to 4 hours a quarter apart */
 
 struct host_thermal_sums {
     double n, st, sT, sc[2], stt, sTT, stT, stc[2], sTc[2], scc[2];
@@ -32,10 +37,11 @@ struct host_thermal {
     double lag_c[HOST_THERMAL_TAUS]; /* T through each lag, now */
     double tmin_c[HOST_THERMAL_TAUS], tmax_c[HOST_THERMAL_TAUS];
     struct host_thermal_sums sum[HOST_THERMAL_TAUS];
-    /* the fit (valid), kept across restarts by the caller */
-    int valid;
+    /* the fit (valid), kept across restarts by the caller; while learning,
+     * from the first day on, the period so far (provisional) */
+    int valid, provisional;
     int tau_index;
-    double k_gon_per_c[2], sigma_k[2], tmean_c;
+    double k_gon_per_c[2], sigma_k[2], tmean_c, zero_gon[2];
     double trend_gon_day[2], sigma_trend[2], resid_gon[2];
     double range_c;
     int refusals;

@@ -820,6 +820,12 @@ class Export(unittest.TestCase):
             rc, rows, err = export("--site", "s", "--unit", "U")
             self.assertEqual(rc, 0, err)
             self.assertIn("5 rows", err)
+            # the configuration before the word works as after it
+            r = subprocess.run([exe, "-c", cfg, "export", "--site", "s", "--unit", "U"],
+                               capture_output=True, text=True)
+            self.assertEqual((r.returncode, r.stdout), (0, subprocess.run(
+                [exe, "export", "-c", cfg, "--site", "s", "--unit", "U"], capture_output=True,
+                text=True).stdout), r.stderr)
             self.assertEqual([int(r["seq"]) for r in rows], [1, 2, 3, 4, 7])
             first = json.loads(tilt("s", "U", 1))
             self.assertEqual(rows[0]["site"], "s")

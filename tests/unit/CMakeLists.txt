@@ -141,6 +141,12 @@ endif()
 
 # what every Linux program shares (host/)
 if(TARGET smamid_host)
+    # the in-place thermal fit on series with known truths
+    add_executable(test_host_thermal test_host_thermal.c)
+    target_link_libraries(test_host_thermal PRIVATE smamid_host PkgConfig::CMOCKA m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME host_thermal COMMAND test_host_thermal)
+    set_tests_properties(host_thermal PROPERTIES LABELS "unit" TIMEOUT 60)
     add_executable(test_host_opt test_host_opt.c)
     target_link_libraries(test_host_opt PRIVATE smamid_host PkgConfig::CMOCKA
                           $<BUILD_INTERFACE:smamid_warnings>)

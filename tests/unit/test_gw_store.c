@@ -90,6 +90,16 @@ static void test_store_survives_reopen_and_fetches_in_order(void **state)
     int n, i;
 
     (void)state;
+    /* a thermal fit with numbers no short decimal holds: they come back bit for bit */
+    st.thermal.valid = 1;
+    st.thermal.tau_index = 5;
+    st.thermal.k_gon_per_c[0] = 1.0 / 3;
+    st.thermal.k_gon_per_c[1] = -0.1;
+    st.thermal.sigma_k[0] = 1e-300;
+    st.thermal.sigma_k[1] = 2.5e-5;
+    st.thermal.tmean_c = -17.125;
+    st.thermal.zero_gon[0] = 0.3;
+    st.thermal.zero_gon[1] = -1.0 / 7;
     for (i = 0; i < 5; i++)
         put(s, GW_KIND_RESULT, 1000 + i, 10);
     assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{}", 2, 1, 0, 2000, "FU28", &st), 0);
@@ -102,6 +112,7 @@ static void test_store_survives_reopen_and_fetches_in_order(void **state)
     assert_int_equal(back.seq, 41);
     assert_int_equal(back.base.have, 1);
     assert_memory_equal(&st.base.acc, &back.base.acc, sizeof(st.base.acc)); /* σ and flat too */
+    assert_memory_equal(&st.thermal, &back.thermal, sizeof(st.thermal));
     assert_int_equal(gw_store_unit_load(s, "nobody", &back), 0);
     assert_int_equal(back.seq, 0);
 
