@@ -118,7 +118,7 @@ struct outcome {
 /* A result slot: the change about x and its window's angle σ (NAN: none). */
 struct slot {
     float change_gon, sigma_gon, raw_gon;
-    float thermal_gon; /* the fit's σ of k times (T lagged - its mean): its error here */
+    float slow_gon[3]; /* the gateway's slow σ of a change over each span, learned so far */
 };
 
 static struct slot *slots;
@@ -156,6 +156,7 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
     struct smamid_unit_alarms ua;
     struct gw_baseline base = {0};
     struct host_thermal th;
+    static struct gw_noise nz;
     uint8_t levels[SMAMID_AQ_COUNT] = {0};
     const struct gw_unit_cfg *c;
     double t, end = years * 365.25 * DAY_S, outage_until = -1, day_lo = INFINITY,
@@ -175,6 +176,7 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
     alarms_start(&ua, c, levels);
     if (opt.fit_days > 0)
         host_thermal_start(&th, opt.fit_days * DAY_S, 3, 0.02);
+    gw_noise_start(&nz, (uint32_t)llround(opt.cadence_s * 1000));
     nslots = (long)(end / opt.cadence_s) + 1;
     for (k = 0; k < nslots; k++)
         slots[k].change_gon = slots[k].sigma_gon = NAN;
@@ -198,6 +200,9 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
             for (q = 0; q < SMAMID_AQ_COUNT; q++)
                 levels[q] = ua.st[q].level;
             alarms_start(&ua, c, levels);
+            /* as gw_thermal_start at the gateway's start: the fit is kept, the
+             * noise learned again */
+            gw_noise_start(&nz, (uint32_t)llround(opt.cadence_s * 1000));
         }
         for (i = 0; i < opt.window && !closed; i++) {
             host_field_sample(fu, counts);
@@ -212,8 +217,12 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
         if (tl.new_baseline)
             gw_baseline_take(&tl, &base);
         o->baseline |= base.have;
-        if (opt.fit_days > 0 && gw_pipeline_thermal(c, &th, t, &w, &tl) && !th.valid)
-            o->refusals++;
+        {
+            int ended = opt.fit_days > 0 && gw_pipeline_thermal(c, &th, t, &w, &tl);
+
+            o->refusals += ended && !th.valid;
+            gw_pipeline_noise(&nz, (int64_t)(t * 1000), ended && th.valid, &tl);
+        }
         gw_alarm_input(&tl.obs, (int64_t)(t * 1000), &in);
         n = smamid_unit_alarms_update(&ua, &c->alarm, &in, ev, SMAMID_AQ_COUNT);
         for (i = 0; i < n; i++) /* first-level rises by quantity, before any creep */
@@ -236,10 +245,12 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
         slots[k].change_gon = (float)(tl.obs.change_ugon[0] / 1e6);
         slots[k].raw_gon = (float)(tl.raw_change_ugon / 1e6);
         slots[k].sigma_gon = (float)(tl.sigma_ugon / 1e6);
-        slots[k].thermal_gon =
-            opt.fit_days > 0 && (th.valid || th.provisional)
-                ? (float)(th.sigma_k[0] * (th.lag_c[th.tau_index] - th.tmean_c))
-                : 0;
+        /* what the gateway knows of the slow noise now, over each span */
+        for (i = 0; i < SPANS; i++) {
+            double v = gw_noise_slow_ugon(&nz, spans_s[i]);
+
+            slots[k].slow_gon[i] = v < 0 ? 0 : (float)(v / 1e6);
+        }
         o->fitted |= opt.fit_days > 0 && th.valid;
         if (dump != NULL)
             fprintf(dump, "%.0f %.5f %.5f %.3f %.3f %d\n", t, slots[k].raw_gon, slots[k].change_gon,
@@ -286,7 +297,9 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
         o->k[1] = th.k_gon_per_c[1];
     }
     /* the σ of a change between two results span apart, on a stable slope:
-     * the true change is 0, so |Δ| ≤ 2σ should hold 95 % of the time */
+     * the true change is 0, so |Δ| ≤ 2σ should hold 95 % of the time. The σ
+     * is the two results' own and the slow noise the gateway had learned by
+     * the later one (smamid/noise.h) */
     for (i = 0; i < SPANS; i++) {
         long d = lround(spans_s[i] / opt.cadence_s);
 
@@ -298,8 +311,7 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
                 (double)(k + d) * opt.cadence_s >= fu->creep_start_s)
                 continue;
             s = sqrt((double)a->sigma_gon * a->sigma_gon + (double)b->sigma_gon * b->sigma_gon +
-                     ((double)b->thermal_gon - a->thermal_gon) *
-                         ((double)b->thermal_gon - a->thermal_gon));
+                     (double)b->slow_gon[i] * b->slow_gon[i]);
             o->pairs[i]++;
             o->covered[i] += fabs((double)b->change_gon - a->change_gon) <= 2 * s;
         }

@@ -10,6 +10,7 @@
 
 #include "gw_alarm.h"
 #include "gw_config.h"
+#include "gw_pipeline.h"
 #include "gw_store.h"
 #include "host_thermal.h"
 
@@ -49,6 +50,8 @@ struct gw_unit_rt {
     struct gw_alarm_rt *alarm;   /* NULL when nothing is watched (gw_alarm.c) */
     struct host_thermal thermal; /* the in-place thermal fit (gw_result.c) */
     struct gw_unit_clock thermal_clock;
+    struct gw_noise noise;       /* the slow noise learned in place (gw_result.c) */
+    struct gw_unit_clock noise_clock;
 };
 
 /* How the main thread stops the poll threads: they sleep on cond until their

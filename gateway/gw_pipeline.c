@@ -174,6 +174,80 @@ int gw_pipeline_thermal(const struct gw_unit_cfg *c, struct host_thermal *th, do
     return ended;
 }
 
+const double gw_noise_span_s[GW_NOISE_SPANS] = {3600, 86400, 7 * 86400};
+
+/* The slow noise is used once it has been learned over at least this lag
+ * (GW_NOISE_MIN_LAG_S, SMAMID_NOISE_MIN_PAIRS pairs of it: 12 hours of still
+ * results): a lab's staircase of plateaus a few seconds long, or a unit's
+ * first hours, teach it nothing to trust. */
+static int learned(const struct gw_noise *n)
+{
+    unsigned j;
+
+    for (j = 0; j < SMAMID_NOISE_LEVELS; j++)
+        if (smamid_noise_lag_ms(&n->nz, j) >= GW_NOISE_MIN_LAG_S * 1000 &&
+            smamid_noise_pairs(&n->nz, j) >= SMAMID_NOISE_MIN_PAIRS)
+            return 1;
+    return 0;
+}
+
+void gw_noise_start(struct gw_noise *n, uint32_t period_ms)
+{
+    memset(n, 0, sizeof(*n));
+    if (smamid_noise_init(&n->nz, period_ms ? period_ms : 1) != SMAMID_OK)
+        smamid_noise_init(&n->nz, (uint32_t)SMAMID_NOISE_DAY_MS);
+}
+
+void gw_pipeline_noise(struct gw_noise *n, int64_t t_ms, int relearn, struct gw_tilt *t)
+{
+    uint64_t slow;
+    int64_t age;
+    double s;
+
+    t->white_sigma_change_ugon = t->sigma_change_ugon;
+    if (relearn)
+        gw_noise_start(n, n->nz.period_ms);
+    if (t->new_baseline) {
+        /* the changes start again from another origin: no pair across it */
+        smamid_noise_break(&n->nz);
+        n->base_ms = t_ms;
+        n->have_base = 1;
+    }
+    if (!t->have_change || t->sigma_change_ugon == UINT32_MAX)
+        return;
+    if (!n->have_first) {
+        n->first_ms = t_ms;
+        n->have_first = 1;
+    }
+    /* each result's own σ is its window's (the baseline's error is common
+     * to every change, so no difference between two results holds it). A
+     * window that is not still is motion, not noise: no pair spans it (a
+     * slope that slips, a unit turned on a table, would otherwise teach the
+     * model that the unit is noisy and hide its next move behind that σ) */
+    if (t->still)
+        smamid_noise_add(&n->nz, t_ms, t->change_ugon, t->sigma_ugon);
+    else
+        smamid_noise_break(&n->nz);
+    /* the baseline's age: from the store after a restart it is not known,
+     * and at least the time this run has learned */
+    age = t_ms - (n->have_base ? n->base_ms : n->first_ms);
+    if (!learned(n) ||
+        smamid_noise_change_var(&n->nz, age > 0 ? (uint64_t)age : 0, &slow) != SMAMID_OK)
+        return;
+    s = sqrt((double)t->sigma_change_ugon * t->sigma_change_ugon + (double)slow);
+    t->sigma_change_ugon = s >= UINT32_MAX - 1.0 ? UINT32_MAX - 1 : (uint32_t)llround(s);
+}
+
+double gw_noise_slow_ugon(const struct gw_noise *n, double span_s)
+{
+    uint64_t v;
+
+    if (!learned(n) ||
+        smamid_noise_change_var(&n->nz, (uint64_t)llround(span_s * 1000), &v) != SMAMID_OK)
+        return -1;
+    return sqrt((double)v);
+}
+
 void gw_baseline_take(const struct gw_tilt *t, struct gw_baseline *base)
 {
     base->have = 1;

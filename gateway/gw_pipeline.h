@@ -39,6 +39,8 @@ struct gw_tilt {
      * measured; change_ugon is then the change less the thermal part */
     int32_t raw_change_ugon;
     uint32_t raw_sigma_change_ugon;
+    /* the change's σ before the slow noise is added (gw_pipeline_noise) */
+    uint32_t white_sigma_change_ugon;
     struct gw_alarm_obs obs;        /* what the alarms see of this window */
 };
 
@@ -59,6 +61,30 @@ int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *ba
  * ended a learning period (a fit made, or refused: th->why). */
 int gw_pipeline_thermal(const struct gw_unit_cfg *c, struct host_thermal *th, double t_s,
                         const struct smamid_reg_window *w, struct gw_tilt *t);
+
+/* A unit's slow noise (smamid/noise.h), learned from the change the alarms
+ * see (after the thermal fit): flicker, a bias random walk and what the fit
+ * leaves, which a window's own σ cannot show. */
+struct gw_noise {
+    struct smamid_noise nz;
+    int64_t base_ms; /* when the baseline was taken, on the unit's clock */
+    int64_t first_ms; /* the first result learned from (the baseline's age when not known) */
+    int have_base, have_first;
+};
+#define GW_NOISE_SPANS 3
+#define GW_NOISE_MIN_LAG_S 3600
+extern const double gw_noise_span_s[GW_NOISE_SPANS]; /* 1 h, 1 day, 7 days */
+
+/* Start learning a unit's noise, one result every period_ms. */
+void gw_noise_start(struct gw_noise *n, uint32_t period_ms);
+
+/* One result with a change at t_ms on the unit's clock: learns from it and
+ * adds the slow variance over the baseline's age to the change's σ. relearn:
+ * the change's meaning moved (a thermal fit made): what was learned goes. */
+void gw_pipeline_noise(struct gw_noise *n, int64_t t_ms, int relearn, struct gw_tilt *t);
+
+/* The slow σ of a change over span_s, µgon; -1 while nothing is learned. */
+double gw_noise_slow_ugon(const struct gw_noise *n, double span_s);
 
 /* The baseline this result asks for (new_baseline): its acceleration, σ and flat parts. */
 void gw_baseline_take(const struct gw_tilt *t, struct gw_baseline *base);

@@ -84,6 +84,14 @@ void gw_thermal_start(struct gw_unit_rt *u, int forget)
     host_thermal_start(th, c->thermal_fit_days * 86400, c->thermal_min_range_c,
                        c->thermal_max_trend);
     gw_unit_clock_start(&u->thermal_clock, u->restarts);
+    /* the noise is learned again with the fit: a change less another heat is another series */
+    {
+        double p = c->publish_interval_s > u->cfg->poll_interval_s ? c->publish_interval_s
+                                                                    : u->cfg->poll_interval_s;
+
+        gw_noise_start(&u->noise, (uint32_t)llround(p * (c->average > 1 ? c->average : 1) * 1000));
+        gw_unit_clock_start(&u->noise_clock, u->restarts);
+    }
     if (c->thermal_fit_days > 0 && f->valid && f->tau_index < HOST_THERMAL_TAUS)
         fit_copy(th, f, 0);
 }
@@ -91,21 +99,21 @@ void gw_thermal_start(struct gw_unit_rt *u, int forget)
 /* The fit learns from this result and gives the change less the heat (the
  * raw one beside it); a fit made or refused is said once, and a fit made is
  * kept with the unit's state from this result on. */
-static void thermal(struct gw_unit_rt *u, const struct smamid_reg_window *w, struct gw_tilt *t)
+static int thermal(struct gw_unit_rt *u, const struct smamid_reg_window *w, struct gw_tilt *t)
 {
     const struct gw_unit_cfg *c = u->ucfg;
     struct host_thermal *th = &u->thermal;
     double t_s;
 
     if (c->thermal_fit_days <= 0 || c->baseline_set)
-        return;
+        return 0;
     t_s = (double)gw_unit_clock_window(&u->thermal_clock, u->restarts, w->end_uptime_ms) / 1000.0;
     if (!gw_pipeline_thermal(c, th, t_s, w, t))
-        return;
+        return 0;
     if (!th->valid) {
         host_log(LOG_WARNING, "unit %s: thermal fit refused: %s (learning again for %g days)",
                  c->name, th->why, c->thermal_fit_days);
-        return;
+        return 0;
     }
     host_log(LOG_NOTICE,
              "unit %s: thermal fit over %g days: %+.5f gon/degC about x, %+.5f about y, lag "
@@ -114,6 +122,29 @@ static void thermal(struct gw_unit_rt *u, const struct smamid_reg_window *w, str
              host_thermal_tau_s(th) / 3600, th->trend_gon_day[c->axis ? 1 : 0],
              th->resid_gon[c->axis ? 1 : 0]);
     fit_copy(th, &u->persist.thermal, 1);
+    return 1;
+}
+
+/* What the result says of the slow noise: the σ of a change over 1 hour, 1
+ * day and 7 days beyond the two results' own (docs/schemas/tilt.schema.json,
+ * noise), null while too little is learned. */
+static int add_noise(cJSON *o, const struct gw_unit_rt *u)
+{
+    static const char *const name[GW_NOISE_SPANS] = {"slow_gon_1h", "slow_gon_1d",
+                                                      "slow_gon_7d"};
+    cJSON *j = cJSON_AddObjectToObject(o, "noise");
+    int i;
+
+    if (j == NULL)
+        return 0;
+    for (i = 0; i < GW_NOISE_SPANS; i++) {
+        double v = gw_noise_slow_ugon(&u->noise, gw_noise_span_s[i]);
+
+        if (v < 0 ? cJSON_AddNullToObject(j, name[i]) == NULL
+                  : !gw_json_real(j, name[i], v / 1e6, 6))
+            return 0;
+    }
+    return 1;
 }
 
 /* What the result says of the fit: its state, the change before it, and
@@ -184,7 +215,12 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         gw_baseline_take(&t, &u->persist.base);
         host_log(LOG_INFO, "unit %s: baseline from window %u", c->name, w->seq);
     }
-    thermal(u, w, &t);
+    {
+        int refit = thermal(u, w, &t);
+        int64_t t_ms = gw_unit_clock_window(&u->noise_clock, u->restarts, w->end_uptime_ms);
+
+        gw_pipeline_noise(&u->noise, t_ms, refit, &t);
+    }
     for (i = 0; i < 3; i++) {
         mean_ug[i] = t.acc.ug[i];
         /* µg / 256 in g: 1 / 256 is 390625e-8 exactly, so 14 places hold it */
@@ -202,7 +238,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         !add_angle(o, "angle", t.angle_ugon, t.sigma_ugon) ||
         (t.have_change ? !add_angle(o, "change", t.change_ugon, t.sigma_change_ugon)
                        : !cJSON_AddNullToObject(o, "change")) ||
-        !add_thermal(o, u, &t)) {
+        !add_thermal(o, u, &t) || !add_noise(o, u)) {
         cJSON_Delete(o);
         return -1;
     }

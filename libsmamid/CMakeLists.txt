@@ -11,6 +11,7 @@ add_library(smamid
     regmap.c
     static.c
     quant.c
+    noise.c
     stats.c
     tilt.c
     alarm.c)

@@ -16,6 +16,7 @@
 #include "smamid/convert.h"
 #include "smamid/crc.h"
 #include "smamid/error.h"
+#include "smamid/noise.h"
 #include "smamid/regmap.h"
 #include "smamid/static.h"
 #include "smamid/stats.h"

@@ -10,7 +10,7 @@ function(smamid_test name)
     set_tests_properties(${name} PROPERTIES LABELS "unit" TIMEOUT 300)
 endfunction()
 
-foreach(t alarm angle calib convert crc error quant regmap static stats tilt)
+foreach(t alarm angle calib convert crc error noise quant regmap static stats tilt)
     smamid_test(${t})
 endforeach()
 if(SMAMID_HOST_FIT)

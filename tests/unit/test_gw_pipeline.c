@@ -216,6 +216,71 @@ static void no_angle_and_bad_calibration(void **state)
     assert_false(t.have_acc);
 }
 
+/* The slow noise in the change's σ (gw_pipeline_noise): a unit whose bias
+ * walks at q = 10^8 µgon² a day (10 mgon/√day) and whose windows have 2 mgon
+ * of their own. Once 12 hours are learned, the σ of the change since the
+ * baseline holds q·age (the random walk's variance, Var = q·Δ) beside the
+ * window's: within the sampling error of 12 to 256 pairs (±40 %) of it.
+ * Before, and across a window that moved, nothing is added or learned. */
+static void slow_noise_in_sigma(void **state)
+{
+    static struct gw_noise n;
+    struct gw_tilt t;
+    uint64_t seed = 7;
+    double x = 0, q = 1e8, white = 2000;
+    int i, before = 0;
+
+    (void)state;
+    gw_noise_start(&n, 600000);
+    for (i = 0; i < 30 * 144; i++) {
+        double u1, u2;
+
+        memset(&t, 0, sizeof(t));
+        seed = seed * 6364136223846793005u + 1442695040888963407u;
+        u1 = ((double)(seed >> 11) + 0.5) / 9007199254740992.0;
+        seed = seed * 6364136223846793005u + 1442695040888963407u;
+        u2 = ((double)(seed >> 11) + 0.5) / 9007199254740992.0;
+        x += sqrt(q / 144) * sqrt(-2 * log(u1)) * cos(6.283185307179586 * u2);
+        t.have_change = 1;
+        t.still = 1;
+        t.new_baseline = i == 0;
+        t.change_ugon = (int32_t)lround(x);
+        t.sigma_ugon = (uint32_t)white;
+        t.sigma_change_ugon = (uint32_t)(white * 1.4142);
+        gw_pipeline_noise(&n, (int64_t)i * 600000, 0, &t);
+        assert_int_equal(t.white_sigma_change_ugon, (uint32_t)(white * 1.4142));
+        if (i < 6 * 12) /* under 12 hours: the white σ alone */
+            before += t.sigma_change_ugon == t.white_sigma_change_ugon;
+    }
+    assert_int_equal(before, 6 * 12);
+    {
+        double age_d = (30 * 144 - 1) / 144.0, want = sqrt(2 * white * white + q * age_d);
+        double got = t.sigma_change_ugon, slow = gw_noise_slow_ugon(&n, 86400);
+
+        print_message("after 30 days: σ %.0f µgon, the walk's %.0f; slow 1 d %.0f (q: %.0f)\n",
+                      got, want, slow, sqrt(q));
+        assert_true(got > 0.6 * want && got < 1.4 * want);
+        assert_true(slow > 0.6 * sqrt(q) && slow < 1.4 * sqrt(q));
+    }
+    /* a thermal fit made: learned again from nothing */
+    gw_pipeline_noise(&n, (int64_t)(30 * 144) * 600000, 1, &t);
+    assert_true(gw_noise_slow_ugon(&n, 86400) < 0);
+    /* a window that moved breaks the series: the still one after it pairs
+     * with nothing (the fit's result and a still one: one pair at 10
+     * minutes; then moving, still: none; still again: the second) */
+    for (i = 0; i < 3; i++) {
+        t.still = i != 1;
+        t.change_ugon += i == 1 ? 1000000 : 0;
+        gw_pipeline_noise(&n, (int64_t)(30 * 144 + 1 + i) * 600000, 0, &t);
+    }
+    assert_int_equal(smamid_noise_pairs(&n.nz, 0), 1);
+    /* 20 minutes: the fit's result would pair with the last, across the move */
+    assert_int_equal(smamid_noise_pairs(&n.nz, 1), 0);
+    t.still = 1;
+    gw_pipeline_noise(&n, (int64_t)(30 * 144 + 4) * 600000, 0, &t);
+    assert_int_equal(smamid_noise_pairs(&n.nz, 0), 2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -224,6 +289,7 @@ int main(void)
         cmocka_unit_test(baseline_and_change),
         cmocka_unit_test(configured_baseline),
         cmocka_unit_test(no_angle_and_bad_calibration),
+        cmocka_unit_test(slow_noise_in_sigma),
     };
 
     return cmocka_run_group_tests(tests, NULL, NULL);

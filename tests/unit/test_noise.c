@@ -1,0 +1,231 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * The slow noise learned in place (smamid/noise.h), by Monte Carlo: series of
+ * results (one every 10 minutes, each with its own white σ) with the noise a
+ * real MEMS part adds over hours and weeks: flicker (a sum of
+ * Ornstein-Uhlenbeck processes a decade apart from a minute to a week, a
+ * 1/f spectrum over that band), a bias random walk, a daily residual the
+ * thermal correction leaves, and a steady creep (which must not be taken for
+ * noise). Each unit learns for 30 days, then every change over 1 hour, 1 day
+ * and 7 days is compared with its 2σ (a velocity's σ is not learned here yet:
+ * its noise is a small difference of large sums of D, see docs/alarms.md).
+ *
+ * The expected share is a Gaussian's: 95.45 % within 2σ, held to 95 ± 2 %
+ * (issue 28). Each noisy case also checks that the σ of the white part alone
+ * (what the library gave before this) falls short, so the case can fail.
+ * Exact formulas for the references: none are needed, only the truth, which
+ * the generator knows (a change of 0, or the creep's).
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "mc.h"
+#include "smamid/error.h"
+#include "smamid/noise.h"
+
+#define PERIOD_S 600.0
+#define DAY 144 /* results a day */
+#define UNITS 24
+#define YEAR (365 * DAY)
+#define LEARN (30 * DAY)
+#define POLES 5
+
+struct kind {
+    const char *name;
+    double white;       /* µgon, each result's σ (known to the model) */
+    double flicker;     /* µgon, each pole's σ */
+    double rw_per_day;  /* µgon per √day */
+    double daily;       /* µgon, amplitude of a daily residual (random phase per day-ish) */
+    double creep_per_day; /* µgon per day, the truth moves */
+    int white_only_fails; /* the white σ alone covers < 93 % at 7 days */
+};
+
+static double series[YEAR], truth[YEAR];
+static uint32_t sig[YEAR];
+
+static void draw(struct mc_rng *r, const struct kind *k)
+{
+    double ou[POLES], rw = 0, phase = 0;
+    int i, p;
+
+    for (p = 0; p < POLES; p++)
+        ou[p] = k->flicker * mc_gauss(r);
+    for (i = 0; i < YEAR; i++) {
+        double t = i * PERIOD_S, slow = rw, w = k->white * (0.7 + 0.6 * mc_uniform(r));
+
+        for (p = 0; p < POLES; p++) {
+            double a = exp(-PERIOD_S / (60 * pow(10, p)));
+
+            ou[p] = ou[p] * a + k->flicker * sqrt(1 - a * a) * mc_gauss(r);
+            slow += ou[p];
+        }
+        rw += k->rw_per_day * sqrt(PERIOD_S / 86400) * mc_gauss(r);
+        if (i % DAY == 0) /* the residual's phase wanders from day to day */
+            phase += 0.5 * mc_gauss(r);
+        slow += k->daily * sin(2 * M_PI * t / 86400 + phase);
+        truth[i] = k->creep_per_day * t / 86400;
+        series[i] = truth[i] + slow + w * mc_gauss(r);
+        sig[i] = (uint32_t)lround(w);
+    }
+}
+
+struct tally {
+    long in[3], n[3], in_white[3];
+};
+
+static void run_kind(const struct kind *k, struct tally *ta)
+{
+    static const int lags[3] = {6, DAY, 7 * DAY};
+    struct mc_rng r = {0x9E3779B97F4A7C15u};
+    struct smamid_noise nz;
+    int u, i, l;
+
+    memset(ta, 0, sizeof(*ta));
+    for (u = 0; u < UNITS; u++) {
+        draw(&r, k);
+        assert_int_equal(smamid_noise_init(&nz, (uint32_t)(PERIOD_S * 1000)), SMAMID_OK);
+        for (i = 0; i < YEAR; i++) {
+            int64_t t = (int64_t)i * (int64_t)(PERIOD_S * 1000);
+
+            if (i % 97 == 13) /* a missed result now and then */
+                continue;
+            assert_int_equal(smamid_noise_add(&nz, t, (int32_t)lround(series[i]), sig[i]),
+                             SMAMID_OK);
+            if (i < LEARN || i % 7 != 0)
+                continue;
+            /* changes ending now, against the truth's */
+            for (l = 0; l < 3; l++) {
+                int a = i - lags[l];
+                uint64_t d;
+                double s2w = (double)sig[a] * sig[a] + (double)sig[i] * sig[i], e;
+
+                smamid_noise_change_var(&nz, (uint64_t)lags[l] * (uint64_t)(PERIOD_S * 1000),
+                                        &d);
+                e = fabs((series[i] - series[a]) - (truth[i] - truth[a]));
+                ta->in[l] += e <= 2 * sqrt(s2w + (double)d);
+                ta->in_white[l] += e <= 2 * sqrt(s2w);
+                ta->n[l]++;
+            }
+        }
+    }
+}
+
+static void check_kind(const struct kind *k)
+{
+    static const char *const what[3] = {"change 1 h", "change 1 day", "change 7 days"};
+    struct tally ta;
+    int l;
+
+    run_kind(k, &ta);
+    for (l = 0; l < 3; l++) {
+        double p = 100.0 * (double)ta.in[l] / (double)ta.n[l],
+               pw = 100.0 * (double)ta.in_white[l] / (double)ta.n[l];
+
+        print_message("%-16s %-15s within 2σ %5.1f %% (white σ alone %5.1f %%), %ld\n", k->name,
+                      what[l], p, pw, ta.n[l]);
+        assert_true(p >= 93.0 && p <= 97.0);
+    }
+    if (k->white_only_fails)
+        assert_true(100.0 * (double)ta.in_white[2] / (double)ta.n[2] < 93.0);
+}
+
+/* 3 mgon of white noise per result: a 0.5 mg part averaged over a window */
+static void white(void **state)
+{
+    const struct kind k = {"white", 3000, 0, 0, 0, 0, 0};
+
+    (void)state;
+    check_kind(&k);
+}
+
+/* flicker of 1.5 mgon per pole: 3.4 mgon in all, the Allan floor of a
+ * consumer part (0.05 mg) */
+static void white_flicker(void **state)
+{
+    const struct kind k = {"white+flicker", 3000, 1500, 0, 0, 0, 1};
+
+    (void)state;
+    check_kind(&k);
+}
+
+/* a bias random walk of 6 mgon/√day (0.1 mg/√day, the field set's top) */
+static void white_random_walk(void **state)
+{
+    const struct kind k = {"white+rw", 3000, 0, 6000, 0, 0, 1};
+
+    (void)state;
+    check_kind(&k);
+}
+
+/* what a thermal fit leaves: 5 mgon a day, with flicker and a random walk */
+static void field_residual(void **state)
+{
+    const struct kind k = {"field", 2000, 1000, 3000, 5000, 0, 1};
+
+    (void)state;
+    check_kind(&k);
+}
+
+/* a slope creeping at 0.05 gon/day under flicker: the creep is the truth,
+ * not noise, and its σ stays the noise's */
+static void creep_is_not_noise(void **state)
+{
+    const struct kind k = {"creep", 3000, 1500, 0, 0, 50000, 0};
+
+    (void)state;
+    check_kind(&k);
+}
+
+/* The structure function of a pure random walk is q·Δ: at level j the
+ * learned D is within its sampling error of it, and beyond the last level
+ * it grows as a random walk would. */
+static void random_walk_is_linear(void **state)
+{
+    struct mc_rng r = {12345};
+    struct smamid_noise nz;
+    double x = 0, q = 1e6; /* µgon² per result */
+    uint64_t d;
+    int i;
+
+    (void)state;
+    smamid_noise_init(&nz, 1000);
+    for (i = 0; i < 2000000; i++) {
+        x += sqrt(q) * mc_gauss(&r);
+        smamid_noise_add(&nz, (int64_t)i * 1000, (int32_t)lround(x), 0);
+    }
+    for (i = 0; i < 12; i++) {
+        double lag = (double)(1 << i), rel;
+
+        smamid_noise_change_var(&nz, (uint64_t)(lag * 1000), &d);
+        rel = (double)d / (q * lag);
+        /* pairs: min(256, 2e6 / 2^i); the sample variance of p pairs is
+         * within 4·√(2/p) of the truth */
+        print_message("lag %5.0f: D / (q·lag) = %.3f\n", lag, rel);
+        assert_true(fabs(rel - 1) < 4 * sqrt(2.0 / 256) + 0.02);
+    }
+    /* not learned yet: nothing, and said so */
+    smamid_noise_init(&nz, 1000);
+    assert_int_equal(smamid_noise_change_var(&nz, 5000, &d), SMAMID_ETOOFEW);
+    assert_int_equal((int)d, 0);
+    /* time going back is refused */
+    smamid_noise_add(&nz, 5000, 0, 0);
+    assert_int_equal(smamid_noise_add(&nz, 4000, 0, 0), SMAMID_EINVAL);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(random_walk_is_linear),
+        cmocka_unit_test(white),               cmocka_unit_test(white_flicker),
+        cmocka_unit_test(white_random_walk),   cmocka_unit_test(field_residual),
+        cmocka_unit_test(creep_is_not_noise),
+    };
+
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
