@@ -53,7 +53,7 @@ static struct {
     double fit_days;    /* the in-place thermal fit's learning period (0: none) */
     int verbose;        /* each stable unit's drawing and outcome on stderr */
     double rate_window_s; /* replaces [alarms] rate_window_s (0: as shipped) */
-} opt = {600, 40, 1, 60, 20, 12, 0.25, 1, "examples/gateway.ini", 7, 0, 86400};
+} opt = {600, 40, 1, 60, 20, 12, 0.25, 1, "examples/open-field.ini", 7, 0, 0};
 
 /* The gateway's configuration of one unit, by the gateway's own loader: the
  * shipped [alarms] as they stand, one unit as examples/gateway.ini's FU28
@@ -156,7 +156,8 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
     struct smamid_unit_alarms ua;
     struct gw_baseline base = {0};
     struct host_thermal th;
-    static struct gw_noise nz;
+    static struct gw_noise nz, saved_nz;
+    double saved_at = -1;
     uint8_t levels[SMAMID_AQ_COUNT] = {0};
     const struct gw_unit_cfg *c;
     double t, end = years * 365.25 * DAY_S, outage_until = -1, day_lo = INFINITY,
@@ -176,7 +177,8 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
     alarms_start(&ua, c, levels);
     if (opt.fit_days > 0)
         host_thermal_start(&th, opt.fit_days * DAY_S, 3, 0.02);
-    gw_noise_start(&nz, (uint32_t)llround(opt.cadence_s * 1000));
+    gw_noise_start(&nz, 0, (uint32_t)llround(opt.cadence_s * 1000), c->alarm.rate_window_ms);
+    saved_nz = nz;
     nslots = (long)(end / opt.cadence_s) + 1;
     for (k = 0; k < nslots; k++)
         slots[k].change_gon = slots[k].sigma_gon = NAN;
@@ -199,10 +201,10 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
         if (host_field_uniform(&fu->rng) < 2 * opt.cadence_s / (365.25 * DAY_S)) {
             for (q = 0; q < SMAMID_AQ_COUNT; q++)
                 levels[q] = ua.st[q].level;
+            /* as the gateway's start: the thermal fit and the learned noise
+             * are kept in its store (the noise as of its last hourly save) */
             alarms_start(&ua, c, levels);
-            /* as gw_thermal_start at the gateway's start: the fit is kept, the
-             * noise learned again */
-            gw_noise_start(&nz, (uint32_t)llround(opt.cadence_s * 1000));
+            nz = saved_nz;
         }
         for (i = 0; i < opt.window && !closed; i++) {
             host_field_sample(fu, counts);
@@ -222,13 +224,23 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
 
             o->refusals += ended && !th.valid;
             gw_pipeline_noise(&nz, (int64_t)(t * 1000), ended && th.valid, &tl);
+            if (saved_at < 0 || t - saved_at >= GW_NOISE_SAVE_MS / 1000.0) {
+                saved_nz = nz;
+                saved_at = t;
+            }
         }
         gw_alarm_input(&tl.obs, (int64_t)(t * 1000), &in);
-        n = smamid_unit_alarms_update(&ua, &c->alarm, &in, ev, SMAMID_AQ_COUNT);
+        n = gw_alarm_update(&ua, &c->alarm, &c->alarm_sigma, &nz.rate, &tl.obs, &in, ev,
+                            SMAMID_AQ_COUNT);
         for (i = 0; i < n; i++) /* first-level rises by quantity, before any creep */
             if (ev[i].quantity <= SMAMID_AQ_RATE && ev[i].from == 0 && ev[i].to > 0 &&
-                t < fu->creep_start_s)
+                t < fu->creep_start_s) {
                 o->rises[ev[i].quantity]++;
+                if (getenv("FIELD_WHY") != NULL)
+                    fprintf(stderr, "rise q%d t %.1f d value %d thr %d rate_sigma %u sigx %u\n",
+                            ev[i].quantity, t / DAY_S, ev[i].value, ev[i].threshold,
+                            gw_alarm_rate_sigma(&nz.rate), tl.obs.sigma_change_ugon[0]);
+            }
         {
             int now = tilt_level(&ua);
 
@@ -240,6 +252,14 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
             }
             top = now;
         }
+        if (getenv("FIELD_TRACE") != NULL && t > fu->creep_start_s - DAY_S &&
+            t < fu->creep_start_s + 6 * DAY_S && k % 6 == 0)
+            fprintf(stderr, "trace %.2f d: change %d sig %u rate %d (have %d span %.1f h) "
+                            "rate_sigma %u n %u level %d/%d still %d\n",
+                    (t - fu->creep_start_s) / DAY_S, tl.obs.change_ugon[0],
+                    tl.obs.sigma_change_ugon[0], ua.rate_fit.slope_per_h, ua.have_rate,
+                    ua.rate_fit.span_ms / 3.6e6, gw_alarm_rate_sigma(&nz.rate), nz.rate.n,
+                    ua.st[SMAMID_AQ_CHANGE_H1].level, ua.st[SMAMID_AQ_RATE].level, tl.still);
         if (!tl.obs.have_change)
             continue;
         slots[k].change_gon = (float)(tl.obs.change_ugon[0] / 1e6);
@@ -291,6 +311,12 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
             dft_n++;
         }
     }
+    if (getenv("FIELD_WHY") != NULL && !isinf(fu->creep_start_s))
+        fprintf(stderr, "creep %.2f from %.1f d: delay %.2f d, fits refused %d, fitted %d, "
+                        "white %.2f mg rw %.3f\n",
+                fu->creep_gon_day, fu->creep_start_s / DAY_S, o->delay_s[0] / DAY_S,
+                o->refusals, opt.fit_days > 0 && th.valid, fu->white_mg,
+                fu->rw_mg_per_sqrt_day);
     if (opt.fit_days > 0 && th.valid) {
         o->tau_h = host_thermal_tau_s(&th) / 3600;
         o->k[0] = th.k_gon_per_c[0];
@@ -348,7 +374,7 @@ static void usage(void)
            "                          [-k KIND_UNITS] [-r CADENCE_S] [-w WINDOW] [-S SEED]\n"
            "The gateway's processing over simulated unit-years in the open field\n"
            "(docs/benchmarks.md, The open field); prints field_<figure>: value lines.\n"
-           "  -a FILE  the [alarms] of this gateway.ini (default examples/gateway.ini)\n"
+           "  -a FILE  the [alarms] of this file (default examples/open-field.ini)\n"
            "  -s N     stable units of the field set (default 60)\n"
            "  -c N     creeping units per rate (default 20)\n"
            "  -y Y     years of each (default 1)\n"
@@ -357,9 +383,13 @@ static void usage(void)
            "  -w N     samples per window at 40 Hz (default 40)\n"
            "  -S N     the seed (default 1)\n"
            "  -f DAYS  the in-place thermal fit's learning period (default 7; 0: none)\n"
-           "  -R S     the velocity's window instead of [alarms] rate_window_s (default 86400:\n"
-           "           the shipped 30 min is meant for a result a second; 0: as shipped)\n"
-           "  -v       each stable unit's drawing and outcome on stderr\n");
+           "  -R S     the velocity's window instead of [alarms] rate_window_s (default 0:\n"
+           "           as in the file; examples/gateway.ini's 30 min is meant for a result\n"
+           "           a second, -R 86400 gives its units a day)\n"
+           "  -v       each stable unit's drawing and outcome on stderr\n"
+           "Diagnostics on stderr: FIELD_WHY=1 each false rise and each creeping unit's\n"
+           "delay; FIELD_ONLY=J*100+I only creeping unit I of rate J; FIELD_TRACE=1 its\n"
+           "results around the creep's start; FIELD_DUMP=FILE the first stable unit's.\n");
 }
 
 int main(int argc, char **argv)
@@ -467,6 +497,11 @@ int main(int argc, char **argv)
         for (i = 0; i < opt.creep; i++) {
             struct host_field_unit u;
 
+            if (getenv("FIELD_ONLY") != NULL && atoi(getenv("FIELD_ONLY")) != j * 100 + i) {
+                for (l = 0; l < LEVELS; l++)
+                    delays[l * opt.creep + i] = INFINITY;
+                continue;
+            }
             host_field_draw(&u, &field, opt.seed * 7000003 + (uint64_t)(j * 10000 + i));
             u.creep_gon_day = rates_gon_day[j];
             u.creep_start_s = DAY_S * (30 + 210 * host_field_uniform(&u.rng));

@@ -2,6 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "gw_alarm.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -157,12 +158,44 @@ static int64_t clock_now(struct gw_alarm_rt *a)
     return t;
 }
 
-static void evaluate(struct gw_unit_rt *u, const struct smamid_alarm_input *in)
+uint32_t gw_alarm_rate_sigma(const struct smamid_noise_spread *sp)
+{
+    uint64_t v;
+
+    if (sp == NULL || smamid_noise_spread_var(sp, &v) != SMAMID_OK)
+        return 0;
+    v = (uint64_t)llround(sqrt((double)v));
+    return v > UINT32_MAX ? UINT32_MAX : (uint32_t)v;
+}
+
+int gw_alarm_update(struct smamid_unit_alarms *ua, const struct smamid_unit_alarm_cfg *cfg,
+                    const struct smamid_alarm_sigma *times, struct smamid_noise_spread *sp,
+                    const struct gw_alarm_obs *obs, const struct smamid_alarm_input *in,
+                    struct smamid_alarm_event *ev, unsigned max)
+{
+    struct smamid_alarm_sigma sg = *times;
+    int n, q;
+
+    for (q = 0; q <= SMAMID_AQ_CHANGE_TOTAL; q++)
+        sg.sigma[q] = obs != NULL ? obs->sigma_change_ugon[q] : 0;
+    /* the velocity's: what it was learned to be, not the fit's residuals
+     * (which take flicker and the heat for signal: 20-40 % within 2σ) */
+    sg.sigma[SMAMID_AQ_RATE] = gw_alarm_rate_sigma(sp);
+    n = smamid_unit_alarms_update_sigma(ua, cfg, &sg, in, ev, max);
+    if (n >= 0 && sp != NULL && in->online && in->have_change && ua->have_rate &&
+        ua->rate_fit.span_ms >= cfg->rate_window_ms / 4u * 3u)
+        (void)smamid_noise_spread_add(sp, in->time_ms, ua->rate_fit.slope_per_h);
+    return n;
+}
+
+static void evaluate(struct gw_unit_rt *u, const struct gw_alarm_obs *obs,
+                     const struct smamid_alarm_input *in)
 {
     struct gw_alarm_rt *a = u->alarm;
     int n;
 
-    n = smamid_unit_alarms_update(&a->ua, &u->ucfg->alarm, in, a->ev, SMAMID_AQ_COUNT);
+    n = gw_alarm_update(&a->ua, &u->ucfg->alarm, &u->ucfg->alarm_sigma, &u->noise.rate, obs, in,
+                        a->ev, SMAMID_AQ_COUNT);
     if (n < 0) {
         host_log(LOG_ERR, "unit %s: alarms not evaluated: %s", u->ucfg->name, smamid_strerror(n));
         n = 0;
@@ -180,13 +213,18 @@ static int top_level(const struct smamid_unit_alarms *ua)
     return top;
 }
 
-static void add_velocity_and_forecast(const struct gw_alarm_rt *a, cJSON *o)
+static void add_velocity_and_forecast(const struct gw_alarm_rt *a,
+                                      const struct smamid_noise_spread *rate_spread, cJSON *o)
 {
     if (a->ua.have_rate) {
         cJSON *v = cJSON_AddObjectToObject(o, "velocity");
 
         gw_json_fixed(v, "gon_h", a->ua.rate_fit.slope_per_h, 6);
-        gw_json_fixed(v, "sigma_gon_h", a->ua.rate_fit.sigma_slope_per_h, 6);
+        uint32_t learned = gw_alarm_rate_sigma(rate_spread);
+
+        /* the σ learned from the velocity itself once it is, the fit's
+         * residuals' before (white noise only) */
+        gw_json_fixed(v, "sigma_gon_h", learned ? learned : a->ua.rate_fit.sigma_slope_per_h, 6);
         gw_json_fixed(v, "window_s", a->ua.rate_fit.span_ms, 3);
     } else {
         cJSON_AddNullToObject(o, "velocity");
@@ -232,12 +270,12 @@ void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON
     gw_alarm_input(obs, clock_at_window(a, u, obs->end_uptime_ms), &in);
     a->window_seq = obs->window_seq;
     a->have_window = 1;
-    evaluate(u, &in);
+    evaluate(u, obs, &in);
     top = top_level(&a->ua);
     al = cJSON_AddObjectToObject(result, "alarm");
     gw_json_int(al, "level", top);
     cJSON_AddStringToObject(al, "name", u->cfg->level_name[top]);
-    add_velocity_and_forecast(a, result);
+    add_velocity_and_forecast(a, &u->noise.rate, result);
 }
 
 int gw_alarm_no_data(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
@@ -250,7 +288,7 @@ int gw_alarm_no_data(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms
     in.time_ms = clock_now(u->alarm);
     in.online = 0;
     u->alarm->have_window = 0;
-    evaluate(u, &in);
+    evaluate(u, NULL, &in);
     return gw_alarm_commit(bus, u, now_ms);
 }
 
@@ -327,7 +365,7 @@ static char *state_json(const struct gw_unit_rt *u, cJSON *last_event, int64_t n
     char *s;
 
     add_summary(u, o);
-    add_velocity_and_forecast(u->alarm, o);
+    add_velocity_and_forecast(u->alarm, &u->noise.rate, o);
     cJSON_AddItemToObject(o, "last_event", last_event);
     s = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);

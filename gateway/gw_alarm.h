@@ -21,6 +21,10 @@ struct gw_alarm_obs {
     int have_change;  /* 0: hold the change and velocity alarms */
     int new_baseline; /* the baseline was taken from this window */
     int32_t change_ugon[3]; /* about x (h1), about y (h2), total */
+    /* their σ for the levels stated in σ, with the slow noise once learned
+     * (gw_pipeline_noise); 0 while it is not, and for the total: such a
+     * level then holds */
+    uint32_t sigma_change_ugon[3];
     int32_t acc_ug[3];
     int32_t temp_mdegc;
     int saturated;
@@ -47,6 +51,22 @@ int64_t gw_unit_clock_window(struct gw_unit_clock *c, unsigned long restarts, ui
 struct smamid_alarm_input;
 void gw_alarm_input(const struct gw_alarm_obs *obs, int64_t time_ms,
                     struct smamid_alarm_input *in);
+
+/* The library's update with the σ of gw_alarm_obs (levels stated in σ,
+ * smamid_unit_alarms_update_sigma) and the velocity's σ learned from the
+ * velocity itself (sp: sampled once per velocity window after the update;
+ * NULL: not learned). The gateway's and scripts/bench-field's. */
+struct smamid_unit_alarms;
+struct smamid_unit_alarm_cfg;
+struct smamid_alarm_sigma;
+struct smamid_alarm_event;
+struct smamid_noise_spread;
+int gw_alarm_update(struct smamid_unit_alarms *ua, const struct smamid_unit_alarm_cfg *cfg,
+                    const struct smamid_alarm_sigma *times, struct smamid_noise_spread *sp,
+                    const struct gw_alarm_obs *obs, const struct smamid_alarm_input *in,
+                    struct smamid_alarm_event *ev, unsigned max);
+/* The velocity's σ (µgon/h) learned in sp, or 0 while it is not. */
+uint32_t gw_alarm_rate_sigma(const struct smamid_noise_spread *sp);
 
 /* Set up (or not, when nothing is watched) and resume the saved levels. */
 int gw_alarm_start(struct gw_unit_rt *u);

@@ -174,6 +174,31 @@ static int level_spec(struct host_ini *ini, struct gw_level_spec *sp, const char
 
 static const struct host_key alarm_keys[GW_AK_COUNT];
 
+/* change_x_sigma = 5 6 7: each level's threshold in σ too, lowest first
+ * (0: that level in its unit alone); the levels' count is its quantity's. */
+static int key_sigma(struct host_ini *ini, void *base, const char *section, const char *name,
+                     const char *value)
+{
+    struct gw_alarm_keys *k = base;
+    double v[SMAMID_ALARM_MAX_LEVELS] = {0};
+    int q = strncmp(name, "change_x", 8) == 0   ? 0
+            : strncmp(name, "change_y", 8) == 0 ? 1
+            : strncmp(name, "change_t", 8) == 0 ? 2
+                                                : 3,
+        n = host_parse_numbers(value, v, 1, SMAMID_ALARM_MAX_LEVELS - 1, NULL), i;
+
+    for (i = 0; i < n; i++)
+        if (v[i] < 0 || v[i] > 100 || (i > 0 && v[i] > 0 && v[i] <= v[i - 1]))
+            n = -1;
+    if (n < 1)
+        return host_ini_fail(ini,
+                             "[%s] %s = %s: up to %d multiples of σ, one per level, rising "
+                             "(0..100; 0: that level in its own unit alone)",
+                             section, name, value, SMAMID_ALARM_MAX_LEVELS);
+    memcpy(k->sigma[q], v, sizeof(v));
+    return 1;
+}
+
 /* The field a level key of alarm_keys names */
 static struct gw_level_spec *level_of(void *base, const char *name)
 {
@@ -244,6 +269,10 @@ static const struct host_key alarm_keys[GW_AK_COUNT] = {
      "gon/h, 0.0001..10000"},
     {"forecast_window_s", HOST_KEY_DOUBLE, AK(forecast_window_s), 60, 24 * 86400, NULL, NULL,
      "seconds, 60..2073600"},
+    {"change_x_sigma", HOST_KEY_FUNC, AK(sigma[0]), 0, 0, NULL, key_sigma, NULL},
+    {"change_y_sigma", HOST_KEY_FUNC, AK(sigma[1]), 0, 0, NULL, key_sigma, NULL},
+    {"change_total_sigma", HOST_KEY_FUNC, AK(sigma[2]), 0, 0, NULL, key_sigma, NULL},
+    {"rate_sigma", HOST_KEY_FUNC, AK(sigma[3]), 0, 0, NULL, key_sigma, NULL},
 };
 
 /* One alarm key (without the unit's "alarm_" prefix); 1 ok, 0 error, -1 not an alarm key. */
@@ -400,6 +429,14 @@ static int unit_alarms(const struct gw_config *c, struct gw_unit_cfg *u, char *e
             a->temp_max_mdegc = (int32_t)llround(k.temp.c[1] * 1000);
         }
     }
+    memset(&u->alarm_sigma, 0, sizeof(u->alarm_sigma));
+    for (q = 0; q < 4; q++)
+        if (k.set & (1u << (GW_AK_CHANGE_X_SIGMA + q))) {
+            int l;
+
+            for (l = 0; l < SMAMID_ALARM_MAX_LEVELS; l++)
+                u->alarm_sigma.times_q4[q][l] = (uint16_t)llround(k.sigma[q][l] * 16);
+        }
     a->rate_of = (uint8_t)(k.set & (1u << GW_AK_RATE_OF) ? k.rate_of : u->axis);
     a->rate_window_ms = (uint32_t)llround(k.rate_window_s * 1000);
     a->rate_min_span_ms = a->rate_window_ms / 2;

@@ -38,7 +38,8 @@ enum gw_alarm_key {
     GW_AK_CHANGE_X, GW_AK_CHANGE_Y, GW_AK_CHANGE_TOTAL, GW_AK_RATE, GW_AK_RAISE_HOLD,
     GW_AK_CLEAR_HOLD, GW_AK_RATE_WINDOW, GW_AK_RATE_OF, GW_AK_OFFLINE, GW_AK_SATURATION,
     GW_AK_NORM, GW_AK_TEMPERATURE, GW_AK_FORECAST, GW_AK_FORECAST_MIN_RATE,
-    GW_AK_FORECAST_WINDOW, GW_AK_COUNT
+    GW_AK_FORECAST_WINDOW, GW_AK_CHANGE_X_SIGMA, GW_AK_CHANGE_Y_SIGMA, GW_AK_CHANGE_TOTAL_SIGMA,
+    GW_AK_RATE_SIGMA, GW_AK_COUNT
 };
 
 struct gw_temp_range {
@@ -56,6 +57,8 @@ struct gw_alarm_keys {
     int rate_of, saturation, forecast; /* rate_of: 0 x, 1 y, 2 total */
     struct gw_temp_range temp;
     double forecast_min_rate, forecast_window_s;
+    /* change_x_sigma .. rate_sigma: each level's threshold in σ as well (0: its unit alone) */
+    double sigma[4][SMAMID_ALARM_MAX_LEVELS];
 };
 
 struct gw_unit_cfg {
@@ -80,6 +83,7 @@ struct gw_unit_cfg {
     struct gw_alarm_keys alarm_keys; /* this unit's alarm_* keys */
     int alarms;                      /* anything watched */
     struct smamid_unit_alarm_cfg alarm; /* the merged limits, in library units */
+    struct smamid_alarm_sigma alarm_sigma; /* their σ multiples (the σ are the runtime's) */
     int line;         /* first key of the section */
     int address_line; /* the address key */
 };

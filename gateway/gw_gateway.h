@@ -51,6 +51,10 @@ struct gw_unit_rt {
     struct host_thermal thermal; /* the in-place thermal fit (gw_result.c) */
     struct gw_unit_clock thermal_clock;
     struct gw_noise noise;       /* the slow noise learned in place (gw_result.c) */
+    struct gw_noise_saved noise_pack; /* what the store was last given of it */
+    int64_t noise_saved_ms;
+    /* its clock: the unit's time (a simulated unit's physics too), going on
+     * after a restart from the saved state's by the wall time missed */
     struct gw_unit_clock noise_clock;
 };
 

@@ -39,18 +39,20 @@ static void alarm_obs(const struct gw_unit_cfg *c, const struct gw_baseline *bas
     obs->have_change = t->have_change;
     obs->new_baseline = t->new_baseline;
     for (k = 0; k < 2 && obs->have_change; k++) {
-        struct smamid_acc3 b = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-
         if (k == c->axis) {
             obs->change_ugon[k] = t->change_ugon;
+            obs->sigma_change_ugon[k] =
+                t->sigma_change_ugon == UINT32_MAX ? 0 : t->sigma_change_ugon;
             continue;
         }
         if (!base->have)
             continue;
-        memcpy(b.ug, base->acc.ug, sizeof(b.ug)); /* the angle only: no σ */
-        if (smamid_tilt_change(&c->mount, other[k], SMAMID_REF_ANGLE, &b, &t->acc,
-                               &obs->change_ugon[k], NULL) != SMAMID_OK)
+        /* the baseline's σ too: the other axis's levels may be stated in σ */
+        if (smamid_tilt_change(&c->mount, other[k], SMAMID_REF_ANGLE, &base->acc, &t->acc,
+                               &obs->change_ugon[k], &obs->sigma_change_ugon[k]) != SMAMID_OK) {
             obs->change_ugon[k] = 0;
+            obs->sigma_change_ugon[k] = 0;
+        }
     }
     if (base->have && !c->baseline_set &&
         smamid_tilt_between(base->acc.ug, t->acc.ug, &obs->change_ugon[2]) != SMAMID_OK)
@@ -101,10 +103,22 @@ int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *ba
     }
     t->sigma_change_ugon = UINT32_MAX;
 
-    if (c->method == GW_METHOD_AUTO)
+    if (c->method == GW_METHOD_AUTO && base.have && !c->baseline_set) {
+        /* the method the baseline's own window gives, for as long as it is
+         * the baseline: a change is measured by one method. Chosen window
+         * by window, a noisy unit with some roll flipped between methods
+         * whose angles differ by gon, and each flip was a spike of change */
+        int32_t ignored;
+        uint32_t ignored_sigma;
+
+        rc = smamid_tilt_auto(&c->mount, c->axis ? SMAMID_TILT_ABOUT_H2 : SMAMID_TILT_ABOUT_H1,
+                              &base.acc, &t->method, &ignored, &ignored_sigma);
+        if (rc == SMAMID_OK)
+            rc = smamid_tilt(&c->mount, t->method, &t->acc, &t->angle_ugon, &t->sigma_ugon);
+    } else if (c->method == GW_METHOD_AUTO) {
         rc = smamid_tilt_auto(&c->mount, c->axis ? SMAMID_TILT_ABOUT_H2 : SMAMID_TILT_ABOUT_H1,
                               &t->acc, &t->method, &t->angle_ugon, &t->sigma_ugon);
-    else {
+    } else {
         t->method = fixed_method(c);
         rc = smamid_tilt(&c->mount, t->method, &t->acc, &t->angle_ugon, &t->sigma_ugon);
     }
@@ -180,70 +194,126 @@ const double gw_noise_span_s[GW_NOISE_SPANS] = {3600, 86400, 7 * 86400};
  * (GW_NOISE_MIN_LAG_S, SMAMID_NOISE_MIN_PAIRS pairs of it: 12 hours of still
  * results): a lab's staircase of plateaus a few seconds long, or a unit's
  * first hours, teach it nothing to trust. */
-static int learned(const struct gw_noise *n)
+static int learned(const struct smamid_noise *nz)
 {
     unsigned j;
 
     for (j = 0; j < SMAMID_NOISE_LEVELS; j++)
-        if (smamid_noise_lag_ms(&n->nz, j) >= GW_NOISE_MIN_LAG_S * 1000 &&
-            smamid_noise_pairs(&n->nz, j) >= SMAMID_NOISE_MIN_PAIRS)
+        if (smamid_noise_lag_ms(nz, j) >= GW_NOISE_MIN_LAG_S * 1000 &&
+            smamid_noise_pairs(nz, j) >= SMAMID_NOISE_MIN_PAIRS)
             return 1;
     return 0;
 }
 
-void gw_noise_start(struct gw_noise *n, uint32_t period_ms)
+void gw_noise_start(struct gw_noise *n, int axis, uint32_t period_ms, uint32_t rate_window_ms)
 {
+    int a;
+
     memset(n, 0, sizeof(*n));
-    if (smamid_noise_init(&n->nz, period_ms ? period_ms : 1) != SMAMID_OK)
-        smamid_noise_init(&n->nz, (uint32_t)SMAMID_NOISE_DAY_MS);
+    n->axis = axis ? 1 : 0;
+    for (a = 0; a < 2; a++)
+        if (smamid_noise_init(&n->nz[a], period_ms ? period_ms : 1) != SMAMID_OK)
+            smamid_noise_init(&n->nz[a], (uint32_t)SMAMID_NOISE_DAY_MS);
+    smamid_noise_spread_init(&n->rate, rate_window_ms ? rate_window_ms : 1);
+}
+
+#define GW_NOISE_MAGIC 0x5A4E4D53u /* "SMNZ" */
+
+void gw_noise_pack(const struct gw_noise *n, int64_t wall_ms, struct gw_noise_saved *out)
+{
+    memset(out, 0, sizeof(*out));
+    out->magic = GW_NOISE_MAGIC;
+    out->version = 1;
+    out->size = (uint32_t)sizeof(*n);
+    out->wall_ms = wall_ms;
+    out->n = *n;
+}
+
+int gw_noise_unpack(struct gw_noise *n, const struct gw_noise_saved *saved, long len)
+{
+    if (len != (long)sizeof(*saved) || saved->magic != GW_NOISE_MAGIC || saved->version != 1 ||
+        saved->size != sizeof(*n) || saved->n.axis != n->axis ||
+        saved->n.nz[0].period_ms != n->nz[0].period_ms ||
+        saved->n.rate.every_ms != n->rate.every_ms)
+        return 0;
+    *n = saved->n;
+    return 1;
 }
 
 void gw_pipeline_noise(struct gw_noise *n, int64_t t_ms, int relearn, struct gw_tilt *t)
 {
-    uint64_t slow;
+    struct gw_alarm_obs *obs = &t->obs;
     int64_t age;
-    double s;
+    int a;
 
     t->white_sigma_change_ugon = t->sigma_change_ugon;
     if (relearn)
-        gw_noise_start(n, n->nz.period_ms);
+        gw_noise_start(n, n->axis, n->nz[0].period_ms, n->rate.every_ms);
     if (t->new_baseline) {
         /* the changes start again from another origin: no pair across it */
-        smamid_noise_break(&n->nz);
+        smamid_noise_break(&n->nz[0]);
+        smamid_noise_break(&n->nz[1]);
         n->base_ms = t_ms;
         n->have_base = 1;
     }
+    if (t_ms > n->last_ms)
+        n->last_ms = t_ms;
     if (!t->have_change || t->sigma_change_ugon == UINT32_MAX)
         return;
     if (!n->have_first) {
         n->first_ms = t_ms;
         n->have_first = 1;
     }
-    /* each result's own σ is its window's (the baseline's error is common
-     * to every change, so no difference between two results holds it). A
-     * window that is not still is motion, not noise: no pair spans it (a
-     * slope that slips, a unit turned on a table, would otherwise teach the
-     * model that the unit is noisy and hide its next move behind that σ) */
-    if (t->still)
-        smamid_noise_add(&n->nz, t_ms, t->change_ugon, t->sigma_ugon);
-    else
-        smamid_noise_break(&n->nz);
     /* the baseline's age: from the store after a restart it is not known,
      * and at least the time this run has learned */
     age = t_ms - (n->have_base ? n->base_ms : n->first_ms);
-    if (!learned(n) ||
-        smamid_noise_change_var(&n->nz, age > 0 ? (uint64_t)age : 0, &slow) != SMAMID_OK)
-        return;
-    s = sqrt((double)t->sigma_change_ugon * t->sigma_change_ugon + (double)slow);
-    t->sigma_change_ugon = s >= UINT32_MAX - 1.0 ? UINT32_MAX - 1 : (uint32_t)llround(s);
+    obs->sigma_change_ugon[n->axis] = t->sigma_change_ugon; /* with the thermal fit's own */
+    for (a = 0; a < 2; a++) {
+        uint32_t white = obs->sigma_change_ugon[a];
+        uint64_t slow;
+        double s;
+
+        if (white == 0)
+            continue; /* no change about this axis (a baseline given as an angle) */
+        /* each result's own σ is its window's (the baseline's error is
+         * common to every change, so no difference between two results
+         * holds it; about the other axis, half the change's variance). A
+         * window that is not still is motion, not noise: no pair spans it
+         * (a slope that slips, a unit turned on a table, would otherwise
+         * teach the model that the unit is noisy and hide its next move) */
+        if (t->still) {
+            uint32_t own = a == n->axis ? t->sigma_ugon : (uint32_t)(white / 1.41421356);
+
+            /* a clock set back: no pair spans it either */
+            if (smamid_noise_add(&n->nz[a], t_ms, obs->change_ugon[a], own) == SMAMID_EINVAL) {
+                smamid_noise_break(&n->nz[a]);
+                smamid_noise_add(&n->nz[a], t_ms, obs->change_ugon[a], own);
+            }
+        } else {
+            smamid_noise_break(&n->nz[a]);
+        }
+        if (!learned(&n->nz[a]) ||
+            smamid_noise_change_var(&n->nz[a], age > 0 ? (uint64_t)age : 0, &slow) != SMAMID_OK) {
+            /* not known yet: a level stated in σ holds until it is (the
+             * white part alone would let the heat of a unit's first day
+             * through) */
+            obs->sigma_change_ugon[a] = 0;
+            continue;
+        }
+        s = sqrt((double)white * white + (double)slow);
+        obs->sigma_change_ugon[a] = s >= UINT32_MAX - 1.0 ? UINT32_MAX - 1 : (uint32_t)llround(s);
+    }
+    if (obs->sigma_change_ugon[n->axis] != 0)
+        t->sigma_change_ugon = obs->sigma_change_ugon[n->axis];
 }
 
 double gw_noise_slow_ugon(const struct gw_noise *n, double span_s)
 {
     uint64_t v;
 
-    if (!learned(n) ||
-        smamid_noise_change_var(&n->nz, (uint64_t)llround(span_s * 1000), &v) != SMAMID_OK)
+    if (!learned(&n->nz[n->axis]) ||
+        smamid_noise_change_var(&n->nz[n->axis], (uint64_t)llround(span_s * 1000), &v) !=
+            SMAMID_OK)
         return -1;
     return sqrt((double)v);
 }

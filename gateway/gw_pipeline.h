@@ -66,21 +66,40 @@ int gw_pipeline_thermal(const struct gw_unit_cfg *c, struct host_thermal *th, do
  * see (after the thermal fit): flicker, a bias random walk and what the fit
  * leaves, which a window's own σ cannot show. */
 struct gw_noise {
-    struct smamid_noise nz;
+    struct smamid_noise nz[2]; /* about x (h1) and about y (h2) */
+    struct smamid_noise_spread rate; /* the velocity's, sampled by gw_alarm_update */
+    int axis;                  /* the unit's: its result's σ and noise */
     int64_t base_ms; /* when the baseline was taken, on the unit's clock */
     int64_t first_ms; /* the first result learned from (the baseline's age when not known) */
+    int64_t last_ms;  /* the last result's time: where the clock goes on after a restart */
     int have_base, have_first;
 };
 #define GW_NOISE_SPANS 3
 #define GW_NOISE_MIN_LAG_S 3600
+#define GW_NOISE_SAVE_MS 3600000 /* the store keeps the learned noise once an hour */
 extern const double gw_noise_span_s[GW_NOISE_SPANS]; /* 1 h, 1 day, 7 days */
 
-/* Start learning a unit's noise, one result every period_ms. */
-void gw_noise_start(struct gw_noise *n, uint32_t period_ms);
+/* Start learning a unit's noise, one result every period_ms, its velocity
+ * over rate_window_ms; axis the unit's (0 x, 1 y). */
+void gw_noise_start(struct gw_noise *n, int axis, uint32_t period_ms, uint32_t rate_window_ms);
 
-/* One result with a change at t_ms on the unit's clock: learns from it and
- * adds the slow variance over the baseline's age to the change's σ. relearn:
- * the change's meaning moved (a thermal fit made): what was learned goes. */
+/* What the store keeps of it (gw_unit_persist.noise): a header and the
+ * state as it is in memory, so a file is read back only by the build that
+ * wrote it; another, or another unit's configuration, learns again. */
+struct gw_noise_saved {
+    uint32_t magic, version, size;
+    int64_t wall_ms; /* when it was packed (host_now_ms): the time a restart missed */
+    struct gw_noise n;
+};
+void gw_noise_pack(const struct gw_noise *n, int64_t wall_ms, struct gw_noise_saved *out);
+/* 1 when saved (len bytes) is a state of n's configuration, now in n; 0 when not. */
+int gw_noise_unpack(struct gw_noise *n, const struct gw_noise_saved *saved, long len);
+
+/* One result with a change at t_ms on the unit's clock: learns from the
+ * changes about x and y the alarms see and adds each one's slow variance
+ * over the baseline's age to its σ (obs.sigma_change_ugon, and the unit's
+ * sigma_change_ugon). relearn: the change's meaning moved (a thermal fit
+ * made): what was learned goes. */
 void gw_pipeline_noise(struct gw_noise *n, int64_t t_ms, int relearn, struct gw_tilt *t);
 
 /* The slow σ of a change over span_s, µgon; -1 while nothing is learned. */

@@ -73,7 +73,7 @@ static void fit_copy(struct host_thermal *th, struct gw_thermal_fit *f, int to_s
     }
 }
 
-void gw_thermal_start(struct gw_unit_rt *u, int forget)
+void gw_thermal_start(struct gw_unit_rt *u, struct gw_store *store, int forget)
 {
     const struct gw_unit_cfg *c = u->ucfg;
     struct gw_thermal_fit *f = &u->persist.thermal;
@@ -84,13 +84,27 @@ void gw_thermal_start(struct gw_unit_rt *u, int forget)
     host_thermal_start(th, c->thermal_fit_days * 86400, c->thermal_min_range_c,
                        c->thermal_max_trend);
     gw_unit_clock_start(&u->thermal_clock, u->restarts);
-    /* the noise is learned again with the fit: a change less another heat is another series */
+    /* the noise learned so far, kept in the store (learnt again with a new
+     * fit: a change less another heat is another series) */
     {
         double p = c->publish_interval_s > u->cfg->poll_interval_s ? c->publish_interval_s
                                                                     : u->cfg->poll_interval_s;
+        static struct gw_noise_saved saved; /* the poll threads start one by one */
 
-        gw_noise_start(&u->noise, (uint32_t)llround(p * (c->average > 1 ? c->average : 1) * 1000));
+        gw_noise_start(&u->noise, c->axis,
+                       (uint32_t)llround(p * (c->average > 1 ? c->average : 1) * 1000),
+                       c->alarm.rate_window_ms);
         gw_unit_clock_start(&u->noise_clock, u->restarts);
+        if (!forget && store != NULL &&
+            gw_noise_unpack(&u->noise, &saved,
+                            gw_store_noise_load(store, c->name, &saved, sizeof(saved)))) {
+            int64_t missed = host_now_ms() - saved.wall_ms;
+
+            u->noise_clock.clock_ms = u->noise_clock.win_clock_ms =
+                u->noise.last_ms + (missed > 0 ? missed : 0);
+            host_log(LOG_INFO, "unit %s: its noise as learned before", c->name);
+        }
+        u->noise_saved_ms = 0;
     }
     if (c->thermal_fit_days > 0 && f->valid && f->tau_index < HOST_THERMAL_TAUS)
         fit_copy(th, f, 0);
@@ -188,7 +202,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     if (atomic_exchange(&u->reset_baseline, 0)) { /* a second command meanwhile is not lost */
         u->persist.base.have = 0;
         /* a new reference: its heat is learnt again from it */
-        gw_thermal_start(u, 1);
+        gw_thermal_start(u, bus->store, 1);
         host_log(LOG_NOTICE, "unit %s: baseline reset on command (thermal fit learnt again)",
                  c->name);
     }
@@ -256,8 +270,17 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         return -1;
     topic(u->cfg, c->name, "tilt", tp, sizeof(tp));
     u->persist.seq = seq;
+    /* the learned noise with the unit's state once an hour: kilobytes */
+    if (now_ms - u->noise_saved_ms >= GW_NOISE_SAVE_MS || now_ms < u->noise_saved_ms) {
+        gw_noise_pack(&u->noise, host_now_ms(), &u->noise_pack);
+        u->persist.noise = &u->noise_pack;
+        u->persist.noise_len = sizeof(u->noise_pack);
+    }
     rc = gw_store_put(bus->store, GW_KIND_RESULT, tp, json, strlen(json), u->cfg->qos, 0, now_ms,
                       c->name, &u->persist);
+    if (rc == 0 && u->persist.noise != NULL)
+        u->noise_saved_ms = now_ms;
+    u->persist.noise = NULL;
     if (rc != 0)
         u->persist.seq = seq - 1; /* not stored: the number is used again */
     free(json);

@@ -20,8 +20,10 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u,
                  const struct smamid_reg_ring_header *h, const int16_t (*samples)[3],
                  int64_t now_ms);
 /* The unit's in-place thermal fit at its start: learning, or the fit kept
- * in its saved state (u->persist.thermal); again from scratch when forget. */
-void gw_thermal_start(struct gw_unit_rt *u, int forget);
+ * in its saved state (u->persist.thermal); again from scratch when forget.
+ * Its learned noise too, from store (NULL: none). */
+struct gw_store;
+void gw_thermal_start(struct gw_unit_rt *u, struct gw_store *store, int forget);
 /* Store the unit's retained status message. */
 int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
 

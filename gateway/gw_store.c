@@ -59,7 +59,7 @@ struct gw_store {
     size_t pending_bytes;
     double pending_since; /* host_mono() of the oldest pending call */
     sqlite3_stmt *put, *supersede, *fetch_live, *fetch_old, *fetch_alarm, *del, *unit_put,
-        *unit_get, *begin, *commit, *begin_read;
+        *unit_get, *begin, *commit, *begin_read, *noise_put, *noise_get;
     int reading; /* a read transaction of gw_store_read_begin() is open */
 };
 
@@ -77,7 +77,9 @@ static const char schema[] =
     "  unit TEXT PRIMARY KEY, seq INTEGER NOT NULL, have_baseline INTEGER NOT NULL,"
     "  bx INTEGER, by INTEGER, bz INTEGER, sx INTEGER, sy INTEGER, sz INTEGER);"
     /* the gateway's incarnations (gw_store_boot): one row, the last one's number */
-    "CREATE TABLE IF NOT EXISTS boot (id INTEGER PRIMARY KEY CHECK (id = 1), boot_ms INTEGER);";
+    "CREATE TABLE IF NOT EXISTS boot (id INTEGER PRIMARY KEY CHECK (id = 1), boot_ms INTEGER);"
+    /* each unit's learned slow noise (gw_noise_pack), written now and then */
+    "CREATE TABLE IF NOT EXISTS unit_noise (unit TEXT PRIMARY KEY, noise BLOB NOT NULL);";
 
 /* Columns added after the first release: a store made before gets them here
  * (the error for a column that exists already is expected and ignored). */
@@ -234,7 +236,9 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
                 "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)") ||
         prepare(s, &s->unit_get,
                 "SELECT seq, have_baseline, bx, by, bz, sx, sy, sz, alarm_seq, "
-                "alarms, fx, fy, fz, thermal FROM unit_state WHERE unit = ?")) {
+                "alarms, fx, fy, fz, thermal FROM unit_state WHERE unit = ?") ||
+        prepare(s, &s->noise_put, "INSERT OR REPLACE INTO unit_noise(unit, noise) VALUES(?,?)") ||
+        prepare(s, &s->noise_get, "SELECT noise FROM unit_noise WHERE unit = ?")) {
         snprintf(err, errlen, "store %s: %s", path, sqlite3_errmsg(s->db));
         gw_store_close(s);
         return -1;
@@ -301,6 +305,8 @@ void gw_store_close(struct gw_store *s)
     sqlite3_finalize(s->del);
     sqlite3_finalize(s->unit_put);
     sqlite3_finalize(s->unit_get);
+    sqlite3_finalize(s->noise_put);
+    sqlite3_finalize(s->noise_get);
     sqlite3_finalize(s->begin);
     sqlite3_finalize(s->commit);
     sqlite3_finalize(s->begin_read);
@@ -396,7 +402,13 @@ static int put_unit(struct gw_store *s, const char *unit, const struct gw_unit_p
                      f->sigma_k[1], f->tmean_c, f->zero_gon[0], f->zero_gon[1]);
         sqlite3_bind_text(s->unit_put, 15, th, -1, SQLITE_TRANSIENT);
     }
-    return step_done(s, s->unit_put);
+    if (!step_done(s, s->unit_put))
+        return 0;
+    if (state->noise == NULL)
+        return 1;
+    sqlite3_bind_text(s->noise_put, 1, unit, -1, SQLITE_STATIC);
+    sqlite3_bind_blob(s->noise_put, 2, state->noise, (int)state->noise_len, SQLITE_TRANSIENT);
+    return step_done(s, s->noise_put);
 }
 
 static int put_body(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
@@ -468,7 +480,8 @@ static int make_room(struct gw_store *s, size_t bytes, int rank)
 
         while ((p = *pp) != NULL && s->pending_bytes + bytes > PENDING_MAX) {
             struct pending *keep = NULL;
-            size_t was = pending_size(p->msgs, p->n, p->unit);
+            size_t was = pending_size(p->msgs, p->n, p->unit) +
+                         (p->unit != NULL && p->state.noise != NULL ? p->state.noise_len : 0);
 
             if (rank_of(p) != r) {
                 pp = &p->next;
@@ -484,6 +497,7 @@ static int make_room(struct gw_store *s, size_t bytes, int rank)
                 keep->msgs = (struct gw_put *)(keep + 1);
                 keep->unit = strcpy((char *)(keep + 1), p->unit);
                 keep->state = p->state;
+                keep->state.noise = NULL; /* it went with p: written again later */
                 keep->next = p->next;
                 s->pending_bytes += pending_size(NULL, 0, keep->unit);
             }
@@ -513,10 +527,14 @@ static int make_room(struct gw_store *s, size_t bytes, int rank)
 static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
                    const struct gw_unit_persist *state)
 {
-    size_t bytes = pending_size(msgs, n, unit);
+    size_t bytes = pending_size(msgs, n, unit), noise_len = 0;
     struct pending *p;
     char *at;
     int i, rank = GW_KIND_RAW;
+
+    if (unit != NULL && state->noise != NULL)
+        noise_len = state->noise_len;
+    bytes += noise_len;
 
     for (i = 0; i < n; i++)
         if (msgs[i].kind < rank)
@@ -555,7 +573,10 @@ static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const c
     p->unit = NULL;
     if (unit != NULL) {
         p->unit = strcpy(at, unit);
+        at += strlen(unit) + 1;
         p->state = *state;
+        if (noise_len > 0)
+            p->state.noise = memcpy(at, state->noise, noise_len);
     }
     *s->tail = p;
     s->tail = &p->next;
@@ -727,6 +748,29 @@ int gw_store_put(struct gw_store *s, int kind, const char *topic, const char *pa
     const struct gw_put m = {kind, qos, retain, topic, payload, len, created_ms};
 
     return gw_store_put_many(s, &m, 1, unit, state);
+}
+
+long gw_store_noise_load(struct gw_store *s, const char *unit, void *buf, size_t len)
+{
+    long got = 0;
+    int rc;
+
+    sqlite3_bind_text(s->noise_get, 1, unit, -1, SQLITE_STATIC);
+    rc = sqlite3_step(s->noise_get);
+    if (rc == SQLITE_ROW) {
+        int n = sqlite3_column_bytes(s->noise_get, 0);
+        const void *b = sqlite3_column_blob(s->noise_get, 0);
+
+        if (b != NULL && n > 0 && (size_t)n <= len) {
+            memcpy(buf, b, (size_t)n);
+            got = n;
+        }
+    } else if (rc != SQLITE_DONE) {
+        note(s);
+        got = -1;
+    }
+    sqlite3_reset(s->noise_get);
+    return got;
 }
 
 int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_persist *st)

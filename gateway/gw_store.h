@@ -42,6 +42,10 @@ struct gw_unit_persist {
     uint64_t alarm_seq;     /* last alarm event number used */
     uint8_t alarm_level[GW_ALARM_QUANTITIES]; /* current level per quantity */
     struct gw_thermal_fit thermal;
+    /* the unit's learned noise (gw_noise_pack), written with this state when
+     * not NULL: now and then, not with every result (it is kilobytes) */
+    const void *noise;
+    size_t noise_len;
 };
 
 /* One message to store. A retained one replaces any retained message on the
@@ -106,6 +110,9 @@ unsigned long gw_store_puts(void);
 /* Call notify (from the storing thread) each time messages are stored. */
 void gw_store_on_stored(void (*notify)(void));
 int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_persist *st);
+/* The unit's learned noise as last written, into buf: its length (0: none
+ * kept, or longer than len), or -1. */
+long gw_store_noise_load(struct gw_store *s, const char *unit, void *buf, size_t len);
 
 /* Up to max messages with id > after_id, oldest first; live_since_ms ≥ 0
  * restricts to messages created since then, < 0 to those created before

@@ -146,7 +146,7 @@ static int start_polling(struct daemon *d)
                      u->ucfg->name, gw_store_error(d->store));
             return -1;
         }
-        gw_thermal_start(u, 0);
+        gw_thermal_start(u, d->store, 0);
         if (gw_alarm_start(u) != 0) {
             host_log(LOG_ERR, "unit %s: cannot set up its alarms", u->ucfg->name);
             return -1;

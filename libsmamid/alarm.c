@@ -588,6 +588,62 @@ int smamid_unit_alarms_update(struct smamid_unit_alarms *ua,
     return (int)nev;
 }
 
+int smamid_unit_alarms_update_sigma(struct smamid_unit_alarms *ua,
+                                    const struct smamid_unit_alarm_cfg *cfg,
+                                    const struct smamid_alarm_sigma *sg,
+                                    const struct smamid_alarm_input *in,
+                                    struct smamid_alarm_event *events, unsigned max)
+{
+    struct smamid_unit_alarm_cfg eff;
+    unsigned q, k;
+
+    if (ua == NULL || cfg == NULL || sg == NULL)
+        return SMAMID_ENULL;
+    eff = *cfg;
+    for (q = SMAMID_AQ_CHANGE_H1; q <= SMAMID_AQ_RATE; q++) {
+        struct smamid_alarm_cfg *a = &eff.q[q];
+        int in_sigma = 0;
+
+        for (k = 0; k < a->nlevels; k++)
+            in_sigma |= sg->times_q4[q][k] != 0;
+        if (in_sigma && sg->sigma[q] == 0) {
+            /* stated in σ, and σ not known (still being learned): the
+             * level holds, neither raised nor cleared, and its hold timers
+             * start afresh when σ is known */
+            a->nlevels = 0;
+            if (ua != NULL)
+                ua->st[q].pending = 0;
+            continue;
+        }
+        for (k = 0; k < a->nlevels; k++) {
+            struct smamid_alarm_level *l = &a->level[k];
+            uint64_t thr = ((uint64_t)sg->times_q4[q][k] * sg->sigma[q] + 8u) >> 4;
+
+            /* room for every level above to rise by one */
+            if (thr > (uint64_t)INT32_MAX - SMAMID_ALARM_MAX_LEVELS)
+                thr = (uint64_t)INT32_MAX - SMAMID_ALARM_MAX_LEVELS;
+            if (thr > 0 && (int64_t)thr > l->raise) {
+                int64_t up = (int64_t)thr - l->raise;
+
+                l->raise = (int32_t)thr;
+                l->clear = (int32_t)((int64_t)l->clear + up);
+            }
+            /* each level above the one below it, and clearing above its raise */
+            if (k > 0 && l->raise <= a->level[k - 1].raise) {
+                int64_t up = (int64_t)a->level[k - 1].raise + 1 - l->raise;
+
+                l->raise = (int32_t)((int64_t)l->raise + up);
+                l->clear = (int32_t)((int64_t)l->clear + up);
+            }
+            if (k > 0 && l->clear <= a->level[k - 1].raise)
+                l->clear = a->level[k - 1].raise + 1;
+            if (l->clear > l->raise)
+                l->clear = l->raise;
+        }
+    }
+    return smamid_unit_alarms_update(ua, &eff, in, events, max);
+}
+
 unsigned smamid_unit_alarms_room(const struct smamid_unit_alarm_cfg *cfg)
 {
     unsigned q, n = 0;

@@ -93,16 +93,22 @@ static int64_t sdiv(int64_t a, uint64_t d)
     return a < 0 ? -(int64_t)smamid__udiv64(mag(a), d) : (int64_t)smamid__udiv64((uint64_t)a, d);
 }
 
-/* The differences' variance about their mean (n − 1), with the results'
- * own σ² in it. */
+/* The variance about their mean (n − 1) of n values whose sum and sum of
+ * squares are given (n ≥ 2). */
+static uint64_t centred(int64_t sum, uint64_t sum2, uint64_t n)
+{
+    struct smamid_u128 m2 = smamid__u128_mul64(mag(sum), mag(sum));
+    uint64_t c;
+
+    m2 = smamid__u128_div64(m2, n, NULL); /* (Σd)²/n ≤ Σd² */
+    c = m2.hi != 0 || m2.lo > sum2 ? 0 : sum2 - m2.lo;
+    return smamid__udiv64(c, n - 1u);
+}
+
+/* A level's differences' variance about their mean, with the results' own σ² in it. */
 static uint64_t centred_var(const struct smamid_noise_level *l)
 {
-    struct smamid_u128 m2 = smamid__u128_mul64(mag(l->sum_d), mag(l->sum_d));
-    uint64_t p = l->pairs, centred;
-
-    m2 = smamid__u128_div64(m2, p, NULL); /* (Σd)²/p ≤ Σd² */
-    centred = m2.hi != 0 || m2.lo > l->sum_d2 ? 0 : l->sum_d2 - m2.lo;
-    return smamid__udiv64(centred, p - 1u);
+    return centred(l->sum_d, l->sum_d2, l->pairs);
 }
 
 static void pair(struct smamid_noise_level *l, uint64_t mem, int64_t t_ms, int32_t value,
@@ -241,4 +247,82 @@ int smamid_noise_change_var(const struct smamid_noise *nz, uint64_t lag_ms, uint
     d = d_at(&t, lag_ms > (UINT64_C(1) << 50) ? UINT64_C(1) << 50 : lag_ms);
     *ret_var = d > 0 ? (uint64_t)d : 0;
     return t.n == 0 ? SMAMID_ETOOFEW : SMAMID_OK;
+}
+
+int smamid_noise_spread_init(struct smamid_noise_spread *sp, uint32_t every_ms)
+{
+    if (sp == NULL)
+        return SMAMID_ENULL;
+    if (every_ms == 0)
+        return SMAMID_EINVAL;
+    sp->every_ms = every_ms;
+    sp->last_ms = 0;
+    sp->have_last = 0;
+    sp->n = 0;
+    sp->ref = 0;
+    sp->sum = 0;
+    sp->sum2 = 0;
+    return SMAMID_OK;
+}
+
+static uint64_t spread_centred(const struct smamid_noise_spread *sp)
+{
+    return centred(sp->sum, sp->sum2, sp->n);
+}
+
+int smamid_noise_spread_add(struct smamid_noise_spread *sp, int64_t t_ms, int32_t value)
+{
+    int64_t v, mean;
+
+    if (sp == NULL)
+        return SMAMID_ENULL;
+    if (sp->have_last && t_ms - sp->last_ms < (int64_t)sp->every_ms)
+        return 0;
+    sp->last_ms = t_ms;
+    sp->have_last = 1;
+    if (value > SMAMID_NOISE_SPREAD_MAX)
+        value = SMAMID_NOISE_SPREAD_MAX;
+    if (value < -SMAMID_NOISE_SPREAD_MAX)
+        value = -SMAMID_NOISE_SPREAD_MAX;
+    if (sp->n == 0)
+        sp->ref = value;
+    v = (int64_t)value - sp->ref;
+    if (sp->n >= SMAMID_NOISE_SPREAD_MIN) {
+        /* beyond 4σ of the mean counts as 4σ: a creep's onset, a slip */
+        uint64_t lim = 4 * smamid__xf_to_u64(smamid__xf_sqrt(smamid__xf_from_u64(spread_centred(sp))));
+
+        mean = sdiv(sp->sum, sp->n);
+        if (lim > 0 && mag(v - mean) > lim)
+            v = v > mean ? mean + (int64_t)lim : mean - (int64_t)lim;
+    }
+    if (sp->n >= SMAMID_NOISE_SPREAD_MEMORY) {
+        sp->sum -= sdiv(sp->sum, SMAMID_NOISE_SPREAD_MEMORY);
+        sp->sum2 -= sp->sum2 / SMAMID_NOISE_SPREAD_MEMORY;
+    } else {
+        sp->n++;
+    }
+    sp->sum += v;
+    sp->sum2 += mag(v) * mag(v);
+    /* the origin to the mean: Σ(d − δ)² = Σd² − 2δΣd + nδ², exact */
+    mean = sdiv(sp->sum, sp->n);
+    if (mean != 0) {
+        int64_t s2 = (int64_t)sp->sum2 - 2 * mean * sp->sum + (int64_t)sp->n * mean * mean;
+
+        sp->ref = (int32_t)(sp->ref + mean);
+        sp->sum -= (int64_t)sp->n * mean;
+        sp->sum2 = s2 > 0 ? (uint64_t)s2 : 0;
+    }
+    return 1;
+}
+
+int smamid_noise_spread_var(const struct smamid_noise_spread *sp, uint64_t *ret_var)
+{
+    if (sp == NULL || ret_var == NULL)
+        return SMAMID_ENULL;
+    if (sp->n < SMAMID_NOISE_SPREAD_MIN) {
+        *ret_var = 0;
+        return SMAMID_ETOOFEW;
+    }
+    *ret_var = spread_centred(sp);
+    return SMAMID_OK;
 }

@@ -289,6 +289,39 @@ unsigned smamid_unit_alarms_room(const struct smamid_unit_alarm_cfg *cfg);
 /** @brief The highest current level over every quantity. */
 uint8_t smamid_unit_alarms_level(const struct smamid_unit_alarms *ua);
 
+/* --- levels stated in σ ---------------------------------------------------- */
+
+/**
+ * The change and velocity levels stated in σ as well as in their unit: level
+ * k of quantity q is raised only when the value is at or above both its own
+ * `raise` and times_q4[q][k − 1]/16 of this update's σ, and it clears below
+ * that threshold less its hysteresis. With the σ of the noise that the
+ * value really has (smamid/noise.h: the change's slow part, the velocity's
+ * learned spread), k σ gives a false-alarm rate that follows from k, and
+ * the level in gon can come down to what the quietest units can tell.
+ * While a quantity's σ is not known (0) and any of its levels is stated in
+ * σ, the quantity holds its level: neither raised nor cleared.
+ */
+struct smamid_alarm_sigma {
+    /** per quantity (SMAMID_AQ_CHANGE_H1 .. SMAMID_AQ_RATE) and level: k·16; 0: its raise alone */
+    uint16_t times_q4[SMAMID_AQ_RATE + 1][SMAMID_ALARM_MAX_LEVELS];
+    /** this update's σ of each quantity, in its unit; 0: not known (still
+     *  learned): a quantity with a level stated in σ then holds its level */
+    uint32_t sigma[SMAMID_AQ_RATE + 1];
+};
+
+/**
+ * @brief smamid_unit_alarms_update() with the thresholds of sg: each level's
+ *        raise and clear moved up to times·σ where that is higher (and kept
+ *        rising from level to level). The events carry the thresholds used.
+ * @return as smamid_unit_alarms_update(); SMAMID_ENULL when sg is NULL
+ */
+int smamid_unit_alarms_update_sigma(struct smamid_unit_alarms *ua,
+                                    const struct smamid_unit_alarm_cfg *cfg,
+                                    const struct smamid_alarm_sigma *sg,
+                                    const struct smamid_alarm_input *in,
+                                    struct smamid_alarm_event *events, unsigned max);
+
 #ifdef __cplusplus
 }
 #endif

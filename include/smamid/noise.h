@@ -114,6 +114,50 @@ uint64_t smamid_noise_lag_ms(const struct smamid_noise *nz, unsigned j);
 /** @brief Pairs learned at level j (0 when j is out of range or nz NULL). */
 uint32_t smamid_noise_pairs(const struct smamid_noise *nz, unsigned j);
 
+/* --- the σ of a velocity, learned from the velocity itself ----------------- */
+
+/**
+ * A velocity over a window of results is a weighted sum of them whose
+ * weights nearly cancel: its σ from a learned D would be a small difference
+ * of large sums, and D's own sampling error would swamp it. So the
+ * velocity's variance is learned from the velocity: the estimator the
+ * alarms use, sampled once per window (samples that do not overlap), its
+ * spread about a faded mean (a steady creep is not noise) over the last
+ * SMAMID_NOISE_SPREAD_MEMORY samples, a sample beyond 4σ counting as 4σ.
+ * Whatever makes a velocity wander (white noise, flicker, a random walk,
+ * the heat a fit leaves, a gap, a restart) is in it.
+ */
+#define SMAMID_NOISE_SPREAD_MEMORY 64u
+#define SMAMID_NOISE_SPREAD_MIN 8u
+/** Samples are clipped to ±this, the value's unit (16 gon/h in µgon/h). */
+#define SMAMID_NOISE_SPREAD_MAX 16777216
+
+struct smamid_noise_spread {
+    uint32_t every_ms;  /**< one sample per this (the velocity's window) */
+    int64_t last_ms;    /**< when the last sample was taken */
+    uint8_t have_last;
+    uint32_t n;         /**< ≤ SMAMID_NOISE_SPREAD_MEMORY (faded) */
+    int32_t ref;        /**< the sums are of value − ref, ref kept at their mean: a
+                             fade's rounding then costs nothing however far from 0 */
+    int64_t sum;
+    uint64_t sum2;
+};
+
+/** @brief Start: one sample per every_ms. @return 0, SMAMID_ENULL or SMAMID_EINVAL (0) */
+int smamid_noise_spread_init(struct smamid_noise_spread *sp, uint32_t every_ms);
+
+/**
+ * @brief Offer a value at t_ms: taken when every_ms have passed since the
+ *        last one taken. @return 1 taken, 0 not, SMAMID_ENULL
+ */
+int smamid_noise_spread_add(struct smamid_noise_spread *sp, int64_t t_ms, int32_t value);
+
+/**
+ * @brief The samples' variance about their mean (n − 1), the value's unit squared.
+ * @return 0, SMAMID_ENULL, SMAMID_ETOOFEW (fewer than SMAMID_NOISE_SPREAD_MIN samples: 0)
+ */
+int smamid_noise_spread_var(const struct smamid_noise_spread *sp, uint64_t *ret_var);
+
 #ifdef __cplusplus
 }
 #endif

@@ -776,10 +776,73 @@ static void fukuzono_silent_on_steady_creep(void **state)
     assert_true(forecasts <= updates / 20);
 }
 
+/* Levels stated in σ as well (smamid_unit_alarms_update_sigma): change
+ * levels at 0.3/0.6/1.0 gon (clear 0.05 below) and 5/6/7 σ. With σ = 0.1
+ * gon the first level needs max(0.3, 0.5) = 0.5 gon and clears below 0.45,
+ * the second max(0.6, 0.6) = 0.6, the third 1.0 (7σ = 0.7 is below it);
+ * with σ unknown (0) the level holds: neither raised nor cleared. */
+static void levels_in_sigma(void **state)
+{
+    struct smamid_unit_alarm_cfg c = unit_cfg();
+    struct smamid_alarm_sigma sg;
+    struct smamid_unit_alarms ua;
+    struct smamid_alarm_event ev[SMAMID_AQ_COUNT];
+    static const int32_t v[] = {400000, 520000, 610000, 460000, 440000};
+    static const int lvl[] = {0, 1, 2, 1, 0};
+    int i, n;
+
+    (void)state;
+    memset(&sg, 0, sizeof(sg));
+    sg.times_q4[SMAMID_AQ_CHANGE_H1][0] = 5 * 16;
+    sg.times_q4[SMAMID_AQ_CHANGE_H1][1] = 6 * 16;
+    sg.times_q4[SMAMID_AQ_CHANGE_H1][2] = 7 * 16;
+    sg.sigma[SMAMID_AQ_CHANGE_H1] = 100000;
+    assert_int_equal(smamid_unit_alarms_init(&ua, &c, rate_buf, 720, NULL, 0), 0);
+    for (i = 0; i < 5; i++) {
+        struct smamid_alarm_input in = still_input((int64_t)i * 1000, v[i]);
+
+        n = smamid_unit_alarms_update_sigma(&ua, &c, &sg, &in, ev, SMAMID_AQ_COUNT);
+        assert_true(n >= 0);
+        assert_int_equal(ua.st[SMAMID_AQ_CHANGE_H1].level, lvl[i]);
+        if (i == 1) { /* the event says the threshold used */
+            assert_int_equal(n, 1);
+            assert_int_equal(ev[0].threshold, 500000);
+        }
+    }
+    /* σ not known: level 0 stays at 0.7 gon (above every gon threshold but
+     * the third), and level 1, once raised, stays at 0 gon */
+    sg.sigma[SMAMID_AQ_CHANGE_H1] = 0;
+    assert_int_equal(smamid_unit_alarms_init(&ua, &c, rate_buf, 720, NULL, 0), 0);
+    {
+        struct smamid_alarm_input in = still_input(0, 700000);
+
+        assert_int_equal(smamid_unit_alarms_update_sigma(&ua, &c, &sg, &in, ev, SMAMID_AQ_COUNT), 0);
+        assert_int_equal(ua.st[SMAMID_AQ_CHANGE_H1].level, 0);
+        sg.sigma[SMAMID_AQ_CHANGE_H1] = 100000;
+        in = still_input(1000, 520000);
+        assert_int_equal(smamid_unit_alarms_update_sigma(&ua, &c, &sg, &in, ev, SMAMID_AQ_COUNT), 1);
+        sg.sigma[SMAMID_AQ_CHANGE_H1] = 0;
+        in = still_input(2000, 0);
+        assert_int_equal(smamid_unit_alarms_update_sigma(&ua, &c, &sg, &in, ev, SMAMID_AQ_COUNT), 0);
+        assert_int_equal(ua.st[SMAMID_AQ_CHANGE_H1].level, 1);
+    }
+    /* a σ so large every threshold saturates: the levels stay apart, no overflow */
+    sg.sigma[SMAMID_AQ_CHANGE_H1] = UINT32_MAX;
+    assert_int_equal(smamid_unit_alarms_init(&ua, &c, rate_buf, 720, NULL, 0), 0);
+    {
+        struct smamid_alarm_input in = still_input(0, INT32_MAX - 1);
+
+        assert_int_equal(smamid_unit_alarms_update_sigma(&ua, &c, &sg, &in, ev, SMAMID_AQ_COUNT), 1);
+        assert_int_equal(ua.st[SMAMID_AQ_CHANGE_H1].level, 3);
+    }
+    assert_int_equal(smamid_unit_alarms_update_sigma(&ua, &c, NULL, NULL, ev, 8), SMAMID_ENULL);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(check_rejects_bad_configs),
+        cmocka_unit_test(levels_in_sigma),
         cmocka_unit_test(build_time_limits),
         cmocka_unit_test(level_thresholds_and_hysteresis),
         cmocka_unit_test(escalation_and_deescalation_in_one_event),

@@ -231,7 +231,7 @@ static void slow_noise_in_sigma(void **state)
     int i, before = 0;
 
     (void)state;
-    gw_noise_start(&n, 600000);
+    gw_noise_start(&n, 0, 600000, 86400000);
     for (i = 0; i < 30 * 144; i++) {
         double u1, u2;
 
@@ -247,6 +247,9 @@ static void slow_noise_in_sigma(void **state)
         t.change_ugon = (int32_t)lround(x);
         t.sigma_ugon = (uint32_t)white;
         t.sigma_change_ugon = (uint32_t)(white * 1.4142);
+        t.obs.have_change = 1;
+        t.obs.change_ugon[0] = t.change_ugon;
+        t.obs.sigma_change_ugon[0] = t.sigma_change_ugon;
         gw_pipeline_noise(&n, (int64_t)i * 600000, 0, &t);
         assert_int_equal(t.white_sigma_change_ugon, (uint32_t)(white * 1.4142));
         if (i < 6 * 12) /* under 12 hours: the white σ alone */
@@ -262,6 +265,24 @@ static void slow_noise_in_sigma(void **state)
         assert_true(got > 0.6 * want && got < 1.4 * want);
         assert_true(slow > 0.6 * sqrt(q) && slow < 1.4 * sqrt(q));
     }
+    /* what the store keeps comes back to the same configuration only */
+    {
+        static struct gw_noise_saved saved;
+        static struct gw_noise other;
+        double slow = gw_noise_slow_ugon(&n, 86400);
+
+        gw_noise_pack(&n, 0, &saved);
+        gw_noise_start(&other, 0, 600000, 86400000);
+        assert_int_equal(gw_noise_unpack(&other, &saved, (long)sizeof(saved)), 1);
+        assert_true(gw_noise_slow_ugon(&other, 86400) == slow);
+        gw_noise_start(&other, 0, 60000, 86400000); /* another cadence: learned again */
+        assert_int_equal(gw_noise_unpack(&other, &saved, (long)sizeof(saved)), 0);
+        gw_noise_start(&other, 1, 600000, 86400000); /* another axis */
+        assert_int_equal(gw_noise_unpack(&other, &saved, (long)sizeof(saved)), 0);
+        gw_noise_start(&other, 0, 600000, 86400000);
+        assert_int_equal(gw_noise_unpack(&other, &saved, 100), 0); /* a part */
+        assert_true(gw_noise_slow_ugon(&other, 86400) < 0);
+    }
     /* a thermal fit made: learned again from nothing */
     gw_pipeline_noise(&n, (int64_t)(30 * 144) * 600000, 1, &t);
     assert_true(gw_noise_slow_ugon(&n, 86400) < 0);
@@ -273,12 +294,12 @@ static void slow_noise_in_sigma(void **state)
         t.change_ugon += i == 1 ? 1000000 : 0;
         gw_pipeline_noise(&n, (int64_t)(30 * 144 + 1 + i) * 600000, 0, &t);
     }
-    assert_int_equal(smamid_noise_pairs(&n.nz, 0), 1);
+    assert_int_equal(smamid_noise_pairs(&n.nz[0], 0), 1);
     /* 20 minutes: the fit's result would pair with the last, across the move */
-    assert_int_equal(smamid_noise_pairs(&n.nz, 1), 0);
+    assert_int_equal(smamid_noise_pairs(&n.nz[0], 1), 0);
     t.still = 1;
     gw_pipeline_noise(&n, (int64_t)(30 * 144 + 4) * 600000, 0, &t);
-    assert_int_equal(smamid_noise_pairs(&n.nz, 0), 2);
+    assert_int_equal(smamid_noise_pairs(&n.nz[0], 0), 2);
 }
 
 int main(void)

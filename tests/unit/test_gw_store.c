@@ -626,10 +626,43 @@ static void test_store_memory_keeps_alarms_while_the_file_refuses(void **state)
     gw_store_close(pub);
 }
 
+/* The learned noise goes with the unit's state when given (a batch copies
+ * it: the caller's buffer is reused at once), is read back byte for byte,
+ * and a state put without it leaves what was kept. */
+static void test_store_keeps_the_learned_noise(void **state)
+{
+    struct gw_store *s = fresh_store();
+    struct gw_unit_persist st = {3, {0, {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}}, 0, {0}};
+    unsigned char blob[3000], back[4000];
+    int i;
+
+    (void)state;
+    for (i = 0; i < (int)sizeof(blob); i++)
+        blob[i] = (unsigned char)(i * 7 + 1);
+    assert_int_equal(gw_store_noise_load(s, "U", back, sizeof(back)), 0); /* none yet */
+    gw_store_batch(s);
+    st.noise = blob;
+    st.noise_len = sizeof(blob);
+    assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{}", 2, 1, 0, 1000, "U", &st), 0);
+    memset(blob, 0, sizeof(blob));
+    st.noise = NULL;
+    assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", "{}", 2, 1, 0, 1001, "U", &st), 0);
+    assert_int_equal(gw_store_flush(s), 0);
+    gw_store_close(s);
+    s = open_store(100);
+    assert_int_equal(gw_store_noise_load(s, "U", back, sizeof(back)), (long)sizeof(blob));
+    for (i = 0; i < (int)sizeof(blob); i++)
+        assert_int_equal(back[i], (unsigned char)(i * 7 + 1));
+    /* a buffer too short for it: none, rather than a part */
+    assert_int_equal(gw_store_noise_load(s, "U", back, 100), 0);
+    gw_store_close(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_store_survives_reopen_and_fetches_in_order),
+        cmocka_unit_test(test_store_keeps_the_learned_noise),
         cmocka_unit_test(test_store_cap_drops_raw_first_and_never_alarms),
         cmocka_unit_test(test_store_retention_keeps_alarms),
         cmocka_unit_test(test_store_corrupt_file_is_set_aside),

@@ -7,8 +7,9 @@
  * 1/f spectrum over that band), a bias random walk, a daily residual the
  * thermal correction leaves, and a steady creep (which must not be taken for
  * noise). Each unit learns for 30 days, then every change over 1 hour, 1 day
- * and 7 days is compared with its 2σ (a velocity's σ is not learned here yet:
- * its noise is a small difference of large sums of D, see docs/alarms.md).
+ * and 7 days is compared with its 2σ from the structure function, and every
+ * least-squares velocity over 1 and 3 days with its 2σ from the velocity's
+ * own learned spread (smamid_noise_spread).
  *
  * The expected share is a Gaussian's: 95.45 % within 2σ, held to 95 ± 2 %
  * (issue 28). Each noisy case also checks that the σ of the white part alone
@@ -31,7 +32,7 @@
 
 #define PERIOD_S 600.0
 #define DAY 144 /* results a day */
-#define UNITS 24
+#define UNITS 16
 #define YEAR (365 * DAY)
 #define LEARN (30 * DAY)
 #define POLES 5
@@ -76,22 +77,71 @@ static void draw(struct mc_rng *r, const struct kind *k)
 }
 
 struct tally {
-    long in[3], n[3], in_white[3];
+    long in[5], n[5], in_white[5];
 };
+
+/* The least-squares velocity of the n results ending at i, per hour, and its
+ * σ for white noise alone (12 σ² / (n (n² − 1) τ²)). */
+static double velocity(int i, int n, double *ret_white_sigma)
+{
+    double st = 0, sx = 0, sxx = 0, sxy = 0, w2 = 0, tau = PERIOD_S / 3600;
+    int j;
+
+    for (j = 0; j < n; j++) {
+        st += j * tau;
+        sx += series[i - n + 1 + j];
+        w2 += (double)sig[i - n + 1 + j] * sig[i - n + 1 + j];
+    }
+    for (j = 0; j < n; j++) {
+        double t = j * tau - st / n;
+
+        sxx += t * t;
+        sxy += t * (series[i - n + 1 + j] - sx / n);
+    }
+    *ret_white_sigma = sqrt(w2 / n / sxx);
+    return sxy / sxx;
+}
 
 static void run_kind(const struct kind *k, struct tally *ta)
 {
     static const int lags[3] = {6, DAY, 7 * DAY};
+    static const int vel[2] = {DAY, 3 * DAY};
     struct mc_rng r = {0x9E3779B97F4A7C15u};
     struct smamid_noise nz;
+    struct smamid_noise_spread sp[2];
     int u, i, l;
 
     memset(ta, 0, sizeof(*ta));
     for (u = 0; u < UNITS; u++) {
         draw(&r, k);
         assert_int_equal(smamid_noise_init(&nz, (uint32_t)(PERIOD_S * 1000)), SMAMID_OK);
+        for (l = 0; l < 2; l++)
+            smamid_noise_spread_init(&sp[l], (uint32_t)(vel[l] * PERIOD_S * 1000));
         for (i = 0; i < YEAR; i++) {
             int64_t t = (int64_t)i * (int64_t)(PERIOD_S * 1000);
+
+            /* each result's velocities, as the alarms compute them; the
+             * spread takes one per window */
+            for (l = 0; l < 2; l++) {
+                double v, ws, e;
+                uint64_t var;
+
+                if (i < vel[l])
+                    continue;
+                /* only where it is used: the spread's samples and the checks */
+                if ((i < LEARN || i % 13 != 0) && sp[l].have_last &&
+                    t - sp[l].last_ms < (int64_t)sp[l].every_ms)
+                    continue;
+                v = velocity(i, vel[l], &ws);
+                smamid_noise_spread_add(&sp[l], t, (int32_t)lround(v));
+                if (i < LEARN || i % 13 != 0 ||
+                    smamid_noise_spread_var(&sp[l], &var) != SMAMID_OK)
+                    continue;
+                e = fabs(v - k->creep_per_day / 24);
+                ta->in[3 + l] += e <= 2 * sqrt((double)var);
+                ta->in_white[3 + l] += e <= 2 * ws;
+                ta->n[3 + l]++;
+            }
 
             if (i % 97 == 13) /* a missed result now and then */
                 continue;
@@ -118,12 +168,13 @@ static void run_kind(const struct kind *k, struct tally *ta)
 
 static void check_kind(const struct kind *k)
 {
-    static const char *const what[3] = {"change 1 h", "change 1 day", "change 7 days"};
+    static const char *const what[5] = {"change 1 h", "change 1 day", "change 7 days",
+                                        "velocity 1 day", "velocity 3 days"};
     struct tally ta;
     int l;
 
     run_kind(k, &ta);
-    for (l = 0; l < 3; l++) {
+    for (l = 0; l < 5; l++) {
         double p = 100.0 * (double)ta.in[l] / (double)ta.n[l],
                pw = 100.0 * (double)ta.in_white[l] / (double)ta.n[l];
 
