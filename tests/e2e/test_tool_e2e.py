@@ -345,6 +345,54 @@ class SixPosition(unittest.TestCase):
             bus.close()
 
 
+class Clock(unittest.TestCase):
+    """A logger's clock, read from t_s: one that stamps samples in bursts is
+    not taken for lost samples, and real gaps on an even clock still are."""
+
+    def write(self, name, times):
+        d = tempfile.mkdtemp(prefix="smamid-clock.")
+        self.addCleanup(shutil.rmtree, d)
+        path = os.path.join(d, name)
+        with open(path, "w") as f:
+            f.write("# sens_lsb_per_g = 1024\nt_s,x,y,z\n")
+            for i, t in enumerate(times):
+                # a unit at rest, a count of noise (a fixed pattern: no randomness needed)
+                f.write(f"{t:.6f},{(i * 7) % 3 - 1},{(i * 5) % 3 - 1},1024\n")
+        return path
+
+    def analyze(self, path):
+        r = subprocess.run([TOOL, "analyze", path], capture_output=True, text=True, timeout=60)
+        m = re.search(r"(\d+) samples at ([\d.]+) Hz \(from t_s\)", r.stdout)
+        self.assertIsNotNone(m, r.stdout + r.stderr)
+        return int(m.group(1)), float(m.group(2)), r.stderr
+
+    def test_burst_clock_is_not_lost_samples(self):
+        # the issue's case: a true 99.3 Hz unit whose host reads every 50 ms and
+        # stamps each read's samples 2 ms apart (median step 2 ms): 60 s of it
+        rate, times, k = 99.3, [], 0
+        for read in range(1200):
+            t_read = 0.05 * (read + 1)
+            while k / rate < t_read - 0.001:
+                times.append(t_read + 0.002 * (len(times) - sum(1 for x in times if x < t_read)))
+                k += 1
+        n, got, err = self.analyze(self.write("burst.csv", times))
+        print(f"burst clock: {n} samples read at {got} Hz")
+        self.assertAlmostEqual(got, rate, delta=0.2)  # the file's mean rate
+        self.assertNotIn("samples lost in", err)
+        self.assertIn("comes in bursts", err)
+        # the still window is the second it says (at the median step's rate it
+        # was five seconds of real time)
+        self.assertIn("a window of 1.00 s", err)
+
+    def test_even_clock_with_gaps_is(self):
+        # 100 Hz, 60 s, with two real gaps of 200 samples each: 400 lost in 2 gaps
+        times = [i / 100 for i in range(6000) if not (1000 <= i < 1200 or 4000 <= i < 4200)]
+        n, got, err = self.analyze(self.write("gaps.csv", times))
+        self.assertAlmostEqual(got, 100, delta=0.01)
+        self.assertIn("400 samples lost in 2 gaps", err)
+        self.assertNotIn("comes in bursts", err)
+
+
 class Analyze(unittest.TestCase):
     """The paper's test recorded with `record` and analyzed: the table, the
     uni-axial mean deviation, and the figures."""

@@ -93,8 +93,12 @@ struct tool_series {
     char unit_name[32];    /* "serial-N" or "address-N" from the header, or "" */
     int address, has_serial;
     uint32_t serial;
-    double rate_hz;        /* the header's, or the median step of t_s */
+    double rate_hz;        /* the header's, or the median step of t_s (the mean one of a
+                              clock that comes in bursts) */
     int rate_from_t;
+    int burst_clock;       /* t_s comes in bursts: the rate is the file's mean, and no
+                              sample is counted lost from t_s */
+    double median_step_s;  /* t_s's median step (0 when the rate was given) */
     unsigned sens[3];      /* counts per g of samples given in counts; 0 in g or m/s² */
     double step_ug[3];     /* one count, µg (the quantization step); 0 in g or m/s² */
     double offset_counts[3];

@@ -281,9 +281,41 @@ static int cmp_double(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* A logger's clock that stamps samples in bursts (read by the host a few at
+ * a time: steps of a fraction of the period, then one of several) has a
+ * median step far below the period: taken as the rate, it read a 99.3 Hz
+ * recording at 460-490 Hz and called 80 % of it lost. Real gaps are rare
+ * steps on an even clock, and each one puts the samples behind a line at
+ * the mean rate for good; bursts keep them within a few periods of it. So:
+ * when many steps look like gaps (more than one in ten) and the samples
+ * stay within BURST_MAX_PERIODS of the mean rate's line, the clock is
+ * bursty and the rate is the file's mean. */
+#define BURST_GAP_SHARE 0.1
+#define BURST_MAX_PERIODS 50.0
+
+static int bursty(const struct tool_series *s, double median_rate)
+{
+    double span = s->t_s[s->n - 1] - s->t_s[0], mean_rate, worst = 0;
+    size_t i, gaps = 0;
+
+    if (!(span > 0))
+        return 0;
+    mean_rate = (double)(s->n - 1) / span;
+    for (i = 1; i < s->n; i++)
+        gaps += (s->t_s[i] - s->t_s[i - 1]) * median_rate >= 1.5;
+    if ((double)gaps < BURST_GAP_SHARE * (double)(s->n - 1) || mean_rate * 1.5 > median_rate)
+        return 0;
+    for (i = 0; i < s->n; i++) {
+        double off = fabs(s->t_s[i] - s->t_s[0] - (double)i / mean_rate) * mean_rate;
+
+        worst = off > worst ? off : worst;
+    }
+    return worst <= BURST_MAX_PERIODS;
+}
+
 /* The rate from the timestamps (their median step: jitter and gaps do not
- * move it), then the samples lost: seq jumps, or steps of the clock well
- * over one period. */
+ * move it; the mean one of a bursty clock), then the samples lost: seq
+ * jumps, or steps of an even clock well over one period. */
 static int timing(struct reader *rd, struct tool_series *s)
 {
     size_t i;
@@ -300,8 +332,13 @@ static int timing(struct reader *rd, struct tool_series *s)
         for (i = 1; i < s->n; i++)
             dt[i - 1] = s->t_s[i] - s->t_s[i - 1];
         qsort(dt, s->n - 1, sizeof(*dt), cmp_double);
-        s->rate_hz = dt[(s->n - 1) / 2] > 0 ? 1.0 / dt[(s->n - 1) / 2] : 0;
+        s->median_step_s = dt[(s->n - 1) / 2];
+        s->rate_hz = s->median_step_s > 0 ? 1.0 / s->median_step_s : 0;
         free(dt);
+        if (s->rate_hz > 0 && bursty(s, s->rate_hz)) {
+            s->burst_clock = 1;
+            s->rate_hz = (double)(s->n - 1) / (s->t_s[s->n - 1] - s->t_s[0]);
+        }
         if (!(s->rate_hz > 0 && s->rate_hz <= MAX_RATE_HZ))
             return fail(rd, "t_s does not give a rate (the median step is 0): give "
                             "# sample_rate_hz", "", "");
@@ -311,7 +348,7 @@ static int timing(struct reader *rd, struct tool_series *s)
         double jump = s->has_seq ? (double)(s->seq[i] - s->seq[i - 1])
                                  : (s->t_s[i] - s->t_s[i - 1]) * s->rate_hz;
 
-        if (jump >= 1.5) {
+        if (jump >= 1.5 && (s->has_seq || !s->burst_clock)) {
             s->lost += (unsigned long)llround(jump) - 1;
             s->gaps++;
         }
@@ -419,6 +456,12 @@ void tool_series_report(const char *prog, const char *path, const struct tool_se
 
     printf("%s: %zu samples at %.6g Hz%s over %.1f s%s\n", path, s->n, s->rate_hz,
            s->rate_from_t ? " (from t_s)" : "", span, s->has_temp ? "" : ", no temperature");
+    if (s->burst_clock)
+        fprintf(stderr,
+                "%s: NOTE: %s: t_s comes in bursts (median step %.3g ms, mean rate %.6g Hz): "
+                "the rate is the mean over the file, and short and long steps are the "
+                "logger's reads, not lost samples (give # sample_rate_hz to say otherwise)\n",
+                prog, path, s->median_step_s * 1000, s->rate_hz);
     if (s->cut[0] != '\0')
         fprintf(stderr, "%s: WARNING: %s: the recording was cut: %s\n", prog, path, s->cut);
     if (s->lost > 0)
