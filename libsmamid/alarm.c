@@ -180,6 +180,60 @@ static u128 u128_mul_small(u128 a, uint32_t k)
     return r;
 }
 
+/* 256 bits, for one exact difference of products (smamid_series_fit). */
+typedef struct {
+    u128 hi, lo;
+} u256;
+
+static u256 u128_mul_u128(u128 a, u128 b)
+{
+    u128 ll = smamid__u128_mul64(a.lo, b.lo), lh = smamid__u128_mul64(a.lo, b.hi),
+         hl = smamid__u128_mul64(a.hi, b.lo), hh = smamid__u128_mul64(a.hi, b.hi), mid, t;
+    u256 r;
+    uint64_t carry = 0;
+
+    /* mid = lh + hl (129 bits: the carry goes to hh) */
+    mid = smamid__u128_add(lh, hl);
+    if (smamid__u128_cmp(mid, lh) < 0)
+        carry = 1;
+    r.lo.lo = ll.lo;
+    t.hi = 0;
+    t.lo = ll.hi;
+    t = smamid__u128_add(t, (u128){0, mid.lo});
+    r.lo.hi = t.lo;
+    /* what is left of mid's low word's sum, mid's high word and the carry go up */
+    r.hi = smamid__u128_add(hh, (u128){carry, mid.hi});
+    r.hi = smamid__u128_add(r.hi, (u128){0, t.hi});
+    return r;
+}
+
+static int u256_cmp(u256 a, u256 b)
+{
+    int c = smamid__u128_cmp(a.hi, b.hi);
+
+    return c != 0 ? c : smamid__u128_cmp(a.lo, b.lo);
+}
+
+/* a − b, a ≥ b */
+static u256 u256_sub(u256 a, u256 b)
+{
+    u256 r;
+
+    r.lo = smamid__u128_sub(a.lo, b.lo);
+    r.hi = smamid__u128_sub(a.hi, b.hi);
+    if (smamid__u128_cmp(a.lo, b.lo) < 0)
+        r.hi = smamid__u128_sub(r.hi, (u128){0, 1});
+    return r;
+}
+
+static xf xf_from_u256(u256 a)
+{
+    if (a.hi.hi == 0 && a.hi.lo == 0)
+        return smamid__xf_from_u128(a.lo);
+    /* the high half's 128 bits hold the value to far more than a float's 32 */
+    return smamid__xf_shl(smamid__xf_from_u128(a.hi), 128);
+}
+
 static int s128_neg(u128 a)
 {
     return (a.hi >> 63) != 0;
@@ -353,9 +407,13 @@ int smamid_series_fit(const struct smamid_series *s, uint32_t min_span_ms,
         rss = smamid__u128_cmp(q, nyy) >= 0 ? smamid__xf_from_u64(0)
                                             : smamid__xf_from_u128(smamid__u128_sub(nyy, q));
     } else {
-        xf q = smamid__xf_div(smamid__xf_mul(xnxy, xnxy), xd), y = smamid__xf_from_u128(nyy);
+        /* n·RSS·D = nyy·D − nxy², exactly in 256 bits: in a float's 32 bits
+         * a clean long line's residuals were lost in the difference of two
+         * nearly equal terms, and its σ came out 0 (issue 30) */
+        u256 a = u128_mul_u128(nyy, d), q = u128_mul_u128(nxy_mag, nxy_mag);
 
-        rss = smamid__xf_cmp(q, y) >= 0 ? smamid__xf_from_u64(0) : smamid__xf_sub(y, q);
+        rss = u256_cmp(q, a) >= 0 ? smamid__xf_from_u64(0)
+                                  : smamid__xf_div(xf_from_u256(u256_sub(a, q)), xd);
     }
     {
         xf var = smamid__xf_div(rss, smamid__xf_mul(xd, smamid__xf_from_u64(n - 2u)));

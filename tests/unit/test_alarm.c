@@ -776,6 +776,62 @@ static void fukuzono_silent_on_steady_creep(void **state)
     assert_true(forecasts <= updates / 20);
 }
 
+/* The velocity's σ from the running sums against a two-pass long-double
+ * reference (the residuals about the fitted line, then
+ * σ_b = √(RSS / (n − 2) / Σ(t − t̄)²)): clean long windows of a fast line
+ * (20 gon/h, 4096 points a second apart, ±60 µgon of noise), whose residual
+ * part is below 2^-32 of the sums. In a float's 32 bits the difference of
+ * two nearly equal sums lost it, and σ came out 0 where it is 2-4 /h. */
+static void slope_sigma_of_clean_long_windows(void **state)
+{
+    static struct smamid_series_point buf[4096];
+    struct smamid_series s;
+    struct smamid_series_fit f;
+    int w, i, zeros = 0;
+    double worst = 0;
+
+    (void)state;
+    for (w = 0; w < 200; w++) {
+        long double st = 0, sy = 0, sxx = 0, sxy = 0, rss = 0, b, ref;
+        static int32_t y[4096];
+        uint64_t r = 88172645463325252u + (uint64_t)w;
+
+        assert_int_equal(smamid_series_init(&s, buf, 4096, 5000000), 0);
+        for (i = 0; i < 4096; i++) {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            y[i] = (int32_t)(20000000.0 * i / 3600 + (double)(r % 121) - 60 + 1000 * w);
+            assert_int_equal(smamid_series_add(&s, (int64_t)i * 1000 + 7 * w, y[i]), 0);
+            st += i;
+            sy += y[i];
+        }
+        for (i = 0; i < 4096; i++) {
+            long double dt = i - st / 4096;
+
+            sxx += dt * dt;
+            sxy += dt * (y[i] - sy / 4096);
+        }
+        b = sxy / sxx;
+        for (i = 0; i < 4096; i++) {
+            long double e = (y[i] - sy / 4096) - b * (i - st / 4096);
+
+            rss += e * e;
+        }
+        /* per second in the sums' time (1 point a second): ·3600 per hour */
+        ref = sqrtl(rss / 4094 / sxx) * 3600;
+        assert_int_equal(smamid_series_fit(&s, 0, &f), 0);
+        zeros += f.sigma_slope_per_h == 0;
+        if (fabsl((long double)f.sigma_slope_per_h - ref) > worst)
+            worst = (double)fabsl((long double)f.sigma_slope_per_h - ref);
+        assert_true(ref > 1.5);
+        /* the library's σ is rounded to a whole unit an hour */
+        assert_true(fabsl((long double)f.sigma_slope_per_h - ref) <= 0.5 + 1e-6 * ref);
+    }
+    print_message("200 windows: σ 0 in %d, worst |σ − reference| %.3f /h\n", zeros, worst);
+    assert_int_equal(zeros, 0);
+}
+
 /* Levels stated in σ as well (smamid_unit_alarms_update_sigma): change
  * levels at 0.3/0.6/1.0 gon (clear 0.05 below) and 5/6/7 σ. With σ = 0.1
  * gon the first level needs max(0.3, 0.5) = 0.5 gon and clears below 0.45,
@@ -843,6 +899,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(check_rejects_bad_configs),
         cmocka_unit_test(levels_in_sigma),
+        cmocka_unit_test(slope_sigma_of_clean_long_windows),
         cmocka_unit_test(build_time_limits),
         cmocka_unit_test(level_thresholds_and_hysteresis),
         cmocka_unit_test(escalation_and_deescalation_in_one_event),
