@@ -345,9 +345,10 @@ class SixPosition(unittest.TestCase):
             bus.close()
 
 
-class Clock(unittest.TestCase):
-    """A logger's clock, read from t_s: one that stamps samples in bursts is
-    not taken for lost samples, and real gaps on an even clock still are."""
+class Files(unittest.TestCase):
+    """Recordings read from files, at their edges: a logger's clock that stamps
+    samples in bursts is not taken for lost samples (real gaps on an even
+    clock still are), and a six-position file that lacks faces says which."""
 
     def write(self, name, times):
         d = tempfile.mkdtemp(prefix="smamid-clock.")
@@ -383,6 +384,33 @@ class Clock(unittest.TestCase):
         # the still window is the second it says (at the median step's rate it
         # was five seconds of real time)
         self.assertIn("a window of 1.00 s", err)
+
+    def test_six_position_names_the_missing_faces(self):
+        # 60 s with +Z up only, at 100 Hz: the test needs the other five faces,
+        # not a shorter --min-still-s
+        d = tempfile.mkdtemp(prefix="smamid-faces.")
+        self.addCleanup(shutil.rmtree, d)
+        path = os.path.join(d, "one-face.csv")
+        with open(path, "w") as f:
+            f.write("# sens_lsb_per_g = 1024\n# sample_rate_hz = 100\nx,y,z\n")
+            for i in range(6000):
+                f.write(f"{(i * 7) % 3 - 1},{(i * 5) % 3 - 1},1024\n")
+        r = subprocess.run([TOOL, "calibrate", "six-position", "--from-csv", path, "-o",
+                            os.path.join(d, "out.cal")], capture_output=True, text=True,
+                           timeout=60)
+        print(r.stderr)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("with -Z +X -X +Y -Y up", r.stderr)
+        self.assertIn("does not hold every face", r.stderr)
+        self.assertNotIn("--min-still-s", r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(d, "out.cal")))
+        # a band of 0 °C would write a range of one point: refused, with the way out
+        r = subprocess.run([TOOL, "calibrate", "six-position", "--from-csv", path, "-o",
+                            os.path.join(d, "out.cal"), "--temp-band-c", "0"],
+                           capture_output=True, text=True, timeout=60)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("--temp-band-c 0: 0.5..200", r.stderr)
+        self.assertIn("--temp-range-c", r.stderr)
 
     def test_even_clock_with_gaps_is(self):
         # 100 Hz, 60 s, with two real gaps of 200 samples each: 400 lost in 2 gaps

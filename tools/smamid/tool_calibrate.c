@@ -263,14 +263,45 @@ static int sixpos_from_csv(const char *path, const char *out, const struct cal_o
             best[f] = k;
         }
     }
-    for (f = 0; f < 6; f++) {
-        if (!s->have[f]) {
-            fprintf(stderr, "smamid calibrate: %s: no still stretch of %.1f s with %s up\n", path,
-                    o->still.min_s, faces[f].name);
+    {
+        /* every face missing at once, and said as what it is: with some faces
+         * still for long enough, the others were not recorded (telling to
+         * change --min-still-s beside a still stretch of minutes misled) */
+        char missing[64] = "", found[160] = "";
+        int nmiss = 0, nfound = 0;
+
+        for (f = 0; f < 6; f++) {
+            size_t used = strlen(missing), fu = strlen(found);
+
+            if (!s->have[f]) {
+                snprintf(missing + used, sizeof(missing) - used, "%s%s", nmiss ? " " : "",
+                         faces[f].name);
+                nmiss++;
+            } else {
+                snprintf(found + fu, sizeof(found) - fu, "%s%s %.1f s", nfound ? ", " : "",
+                         faces[f].name, span_s(&rec, &iv[best[f]]));
+                nfound++;
+            }
+        }
+        if (nmiss > 0 && nfound > 0) {
+            fprintf(stderr,
+                    "smamid calibrate: %s: no still stretch of %.1f s with %s up; still with %s "
+                    "up (%s): the recording does not hold every face. The six-position test "
+                    "needs each of +Z -Z +X -X +Y -Y up and still for %.1f s or more\n",
+                    path, o->still.min_s, missing, nfound == 1 ? "one face" : "others", found,
+                    o->still.min_s);
+            tool_series_free(&rec);
+            return TOOL_NO_RESULT;
+        }
+        if (nmiss > 0) {
+            fprintf(stderr, "smamid calibrate: %s: no still stretch of %.1f s with any face up\n",
+                    path, o->still.min_s);
             tool_still_explain("smamid calibrate", path, &o->still, &info);
             tool_series_free(&rec);
             return TOOL_NO_RESULT;
         }
+    }
+    for (f = 0; f < 6; f++) {
         printf("  %s: t = %.1f..%.1f s (%.1f s)\n", faces[f].name,
                rec.t_s[iv[best[f]].start] - rec.t_s[0], rec.t_s[iv[best[f]].end - 1] - rec.t_s[0],
                span_s(&rec, &iv[best[f]]));
@@ -802,8 +833,14 @@ int tool_calibrate(int argc, char **argv)
             }
             break;
         case 'B':
-            if (host_parse_double(optarg, 0, 200, &o.band_c) != 0) {
-                fprintf(stderr, "smamid calibrate: --temp-band-c %s: 0..200 °C\n", optarg);
+            /* a band under half a degree is a range of about one point: every
+             * later reading would be flagged clamped (set_range) */
+            if (host_parse_double(optarg, 0.5, 200, &o.band_c) != 0) {
+                fprintf(stderr,
+                        "smamid calibrate: --temp-band-c %s: 0.5..200 °C (a narrower band "
+                        "flags every later reading as outside the calibration; give "
+                        "--temp-range-c LO,HI for a declared range)\n",
+                        optarg);
                 return TOOL_USAGE;
             }
             break;
