@@ -348,7 +348,8 @@ class SixPosition(unittest.TestCase):
 class Files(unittest.TestCase):
     """Recordings read from files, at their edges: a logger's clock that stamps
     samples in bursts is not taken for lost samples (real gaps on an even
-    clock still are), and a six-position file that lacks faces says which."""
+    clock still are), a six-position file that lacks faces says which, and
+    rests shorter than a second are found."""
 
     def write(self, name, times):
         d = tempfile.mkdtemp(prefix="smamid-clock.")
@@ -411,6 +412,53 @@ class Files(unittest.TestCase):
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("--temp-band-c 0: 0.5..200", r.stderr)
         self.assertIn("--temp-range-c", r.stderr)
+
+    def positions(self, name, rests, turn_s, rate=100):
+        # a unit turned about x through len(rests) positions 10 gon apart, at rest
+        # rests[i] seconds at each, turning turn_s between; 1 count of noise
+        import math
+        import random
+        rnd = random.Random(7)
+        d = tempfile.mkdtemp(prefix="smamid-rests.")
+        self.addCleanup(shutil.rmtree, d)
+        path = os.path.join(d, name)
+        angles = []
+        for i, rest in enumerate(rests):
+            angles += [-55 + 10 * i] * round(rest * rate)
+            if i + 1 < len(rests):
+                n = round(turn_s * rate)
+                angles += [-55 + 10 * i + 10 * (k + 1) / (n + 1) for k in range(n)]
+        with open(path, "w") as f:
+            f.write(f"# sens_lsb_per_g = 1024\n# sample_rate_hz = {rate}\nx,y,z\n")
+            for a in angles:
+                t = a * math.pi / 200
+                f.write(f"{round(1024 * math.sin(t) + rnd.gauss(0, 1))},"
+                        f"{round(rnd.gauss(0, 1))},{round(1024 * math.cos(t) + rnd.gauss(0, 1))}\n")
+        return path
+
+    def plateaus(self, path, *opts):
+        r = subprocess.run([TOOL, "analyze", path, *opts], capture_output=True, text=True,
+                           timeout=60)
+        m = re.search(r"(\d+) plateaus", r.stdout + r.stderr)
+        return (int(m.group(1)) if m else 0), r
+
+    def test_short_rests_are_found(self):
+        # 12 positions of 1.0 s (a 1-s window never fitted in them: exit 5 at
+        # every --min-still-s), and a hand-held set with rests of 0.3-0.4 s
+        twelve = self.positions("twelve.csv", [1.0] * 12, 0.5)
+        n, r = self.plateaus(twelve, "--min-still-s", "0.5")
+        print(r.stdout, r.stderr)
+        self.assertEqual(n, 12, r.stdout + r.stderr)
+        hand = self.positions("hand.csv", [0.3, 0.4, 0.35, 0.3, 0.4, 0.35, 0.3, 0.4], 0.3)
+        n, r = self.plateaus(hand, "--min-still-s", "0.1")
+        self.assertEqual(n, 8, r.stdout + r.stderr)
+        # what cannot work says why: rests of 0.1 s at 100 Hz are shorter than two
+        # of the fewest samples a window's variance is judged on (9)
+        brief = self.positions("brief.csv", [0.1] * 8, 0.3)
+        n, r = self.plateaus(brief, "--min-still-s", "0.05")
+        self.assertEqual(n, 0)
+        self.assertIn("a still window needs 9 samples", r.stderr)
+        self.assertIn("rest the unit at least", r.stderr)
 
     def test_even_clock_with_gaps_is(self):
         # 100 Hz, 60 s, with two real gaps of 200 samples each: 400 lost in 2 gaps

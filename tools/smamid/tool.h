@@ -136,7 +136,9 @@ struct tool_still_info {
     double noise_ug[3];   /* per-axis standard deviation of the reference */
     double ref_s;         /* length of the initial still period used; 0: a robust estimate */
     double thr_std_ug;    /* the threshold as a per-axis standard deviation */
-    double window_s;
+    double window_s;      /* a second, or a quarter of min_s when that is less */
+    double rate_hz;
+    int window_floor;     /* the window is its fewest samples, more than a quarter of min_s */
     int quant_floor;      /* the threshold was raised to the quantization step's */
     int no_reference;     /* even the quietest seconds move: nothing is still */
     size_t found;         /* stretches at least min_s long */

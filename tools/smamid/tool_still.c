@@ -19,6 +19,7 @@
 #define INIT_MIN_S 10.0  /* an initial still period shorter than this is not a reference */
 #define INIT_MAX_S 50.0  /* IMU-TK's reference: the first 50 s */
 #define STILL_LIKE 4.0   /* a 1-s block within 4x the quietest tenth is still */
+#define STILL_MIN_WINDOW 9 /* samples: the fewest a window's variance is judged on */
 /* No still MEMS part is this noisy (the noisiest consumer parts at full rate
  * have about 60 mg): a recording whose quietest seconds vary more never stops. */
 #define MAX_NOISE_UG 150000.0
@@ -340,13 +341,23 @@ int tool_still_find(const struct tool_series *s, const struct tool_still_cfg *cf
     struct found f = {s, cfg, info, iv, max, 0, 0};
     int32_t(*ring)[3];
     size_t k;
-    long w = lround(s->rate_hz);
+    /* the window: a second, or a quarter of the shortest stretch wanted when
+     * that is less (a 1-s window never fits in a rest of 0.4 s; a stretch
+     * found is its rest less a window, less half a window trimmed at each
+     * end), and never under STILL_MIN_WINDOW samples (a variance needs a few) */
+    double want_s = cfg->min_s / 4 < 1.0 ? cfg->min_s / 4 : 1.0;
+    long w = lround(s->rate_hz * want_s);
     int rc;
 
     memset(info, 0, sizeof(*info));
     *ret_n = 0;
-    dcfg.window = (uint32_t)(w < 3 ? 3 : w > 65535 ? 65535 : w) | 1u; /* about 1 s, odd */
+    if (w < STILL_MIN_WINDOW) {
+        w = STILL_MIN_WINDOW;
+        info->window_floor = (double)w / s->rate_hz > want_s * 1.01;
+    }
+    dcfg.window = (uint32_t)(w > 65535 ? 65535 : w) | 1u; /* odd */
     info->window_s = dcfg.window / s->rate_hz;
+    info->rate_hz = s->rate_hz;
     f.w = dcfg.window;
     if (s->n < 3 * (size_t)dcfg.window)
         return SMAMID_ETOOFEW;
@@ -379,14 +390,21 @@ void tool_still_explain(const char *prog, const char *path, const struct tool_st
     if (info->no_reference) {
         fprintf(stderr,
                 "%s: %s: nothing is still: the sensor's noise is %.1f / %.1f / %.1f mg (x / y / "
-                "z) even in its quietest 1-s windows, more than a still MEMS part has (up to "
+                "z) even in its quietest %.2g-s windows, more than a still MEMS part has (up to "
                 "about 60 mg); the longest still stretch is 0 s.\n"
                 "  Record the unit resting, or for a part really that noisy give a still start "
                 "of 10 s or more (then --still-k and --min-still-s apply to it).\n",
                 prog, path, info->noise_ug[0] / 1000, info->noise_ug[1] / 1000,
-                info->noise_ug[2] / 1000);
+                info->noise_ug[2] / 1000, info->window_s);
         return;
     }
+    if (info->window_floor)
+        fprintf(stderr,
+                "%s: %s: at %.4g Hz a still window needs %d samples (%.2f s), more than a "
+                "quarter of --min-still-s %.2f: stretches that short cannot be told still; "
+                "record faster, or rest the unit at least %.2f s.\n",
+                prog, path, info->rate_hz, STILL_MIN_WINDOW, info->window_s, cfg->min_s,
+                4 * info->window_s);
     fprintf(stderr,
             "%s: %s: the sensor's noise is %.3f / %.3f / %.3f mg (x / y / z, %s); a window of "
             "%.2f s is still when its variance stays under %.3g x that (about %.3f mg per "
@@ -396,7 +414,7 @@ void tool_still_explain(const char *prog, const char *path, const struct tool_st
             prog, path, info->noise_ug[0] / 1000, info->noise_ug[1] / 1000,
             info->noise_ug[2] / 1000,
             info->ref_s > 0 ? "from the still start of the recording"
-                            : "from its quietest 1-s windows",
+                            : "from its quietest windows",
             info->window_s, cfg->k, info->thr_std_ug / 1000,
             info->quant_floor ? ", the quantization step's" : "", info->longest_s,
             info->longest_t0, info->found, cfg->min_s, cfg->min_s, cfg->k);
