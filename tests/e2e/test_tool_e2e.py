@@ -366,6 +366,7 @@ class Files(unittest.TestCase):
         r = subprocess.run([TOOL, "analyze", path], capture_output=True, text=True, timeout=60)
         m = re.search(r"(\d+) samples at ([\d.]+) Hz \(from t_s\)", r.stdout)
         self.assertIsNotNone(m, r.stdout + r.stderr)
+        self.out = r.stdout
         return int(m.group(1)), float(m.group(2)), r.stderr
 
     def test_burst_clock_is_not_lost_samples(self):
@@ -382,9 +383,10 @@ class Files(unittest.TestCase):
         self.assertAlmostEqual(got, rate, delta=0.2)  # the file's mean rate
         self.assertNotIn("samples lost in", err)
         self.assertIn("comes in bursts", err)
-        # the still window is the second it says (at the median step's rate it
-        # was five seconds of real time)
-        self.assertIn("a window of 1.00 s", err)
+        # its one still stretch lasts what the clock says (at the median step's
+        # rate the still window was five seconds of real time): all of it but
+        # the window and the trims at its ends
+        self.assertRegex(self.out, r"one plateau, t = [\d.]+\.\.[\d.]+ s \(5[89]\.\d s\)")
 
     def test_six_position_names_the_missing_faces(self):
         # 60 s with +Z up only, at 100 Hz: the test needs the other five faces,
@@ -405,6 +407,22 @@ class Files(unittest.TestCase):
         self.assertIn("does not hold every face", r.stderr)
         self.assertNotIn("--min-still-s", r.stderr)
         self.assertFalse(os.path.exists(os.path.join(d, "out.cal")))
+        # the same file analyzed: one still stretch is a reading to check (a level
+        # table), not a failure: its mean, |a| and every tilt with σ. The file's
+        # x and y average 0 counts and z is 1024 counts, 1 g: pitch and roll 0,
+        # |a| 1 g
+        r = subprocess.run([TOOL, "analyze", path], capture_output=True, text=True, timeout=60)
+        print(r.stdout)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("one plateau", r.stdout)
+        m = re.search(r"\|a\| ([\d.]+) mg, ([+-][\d.]+) mg from 1 g", r.stdout)
+        self.assertIsNotNone(m, r.stdout)
+        self.assertLess(abs(float(m.group(2))), 0.05)
+        for name in ("pitch", "roll"):
+            m = re.search(name + r" \(tri-axial, about h[12]\)\s+([+-][\d.]+) gon ± ([\d.]+)",
+                          r.stdout)
+            self.assertIsNotNone(m, r.stdout)
+            self.assertLessEqual(abs(float(m.group(1))), 3 * float(m.group(2)) + 1e-4)
         # a band of 0 °C would write a range of one point: refused, with the way out
         r = subprocess.run([TOOL, "calibrate", "six-position", "--from-csv", path, "-o",
                             os.path.join(d, "out.cal"), "--temp-band-c", "0"],

@@ -221,6 +221,52 @@ static void compute(struct analysis *a, const struct tool_series *r)
     }
 }
 
+/* One plateau (a unit on a level table, to check a calibration): its mean
+ * acceleration with σ, |a| against 1 g, and every tilt with its σ. There is
+ * nothing to compare it with, but everything to look at. */
+static void single(struct analysis *a, const struct tool_series *r)
+{
+    static const struct {
+        const char *name;
+        enum smamid_tilt_method m;
+    } tilt[] = {{"x (eq.6, about h1)", SMAMID_TILT_UNI_H1},
+                {"y (about h2)", SMAMID_TILT_UNI_H2},
+                {"z (eq.8)", SMAMID_TILT_UNI_V},
+                {"bi-axial (eq.9, about h1)", SMAMID_TILT_BI_H1},
+                {"bi-axial (about h2)", SMAMID_TILT_BI_H2},
+                {"pitch (tri-axial, about h1)", SMAMID_TILT_PITCH},
+                {"roll (tri-axial, about h2)", SMAMID_TILT_TRI_H2}};
+    const struct smamid_mount mount = {SMAMID_AXIS_Z, 1};
+    const struct smamid_static_interval *iv = &a->iv[0];
+    struct smamid_acc3 acc;
+    double norm = 0;
+    size_t k;
+    int i;
+
+    acc_of(a, iv, r, &acc);
+    printf("one plateau, t = %.1f..%.1f s (%.1f s), %s:\n", r->t_s[iv->start] - r->t_s[0],
+           r->t_s[iv->end - 1] - r->t_s[0], r->t_s[iv->end - 1] - r->t_s[iv->start],
+           a->calibrated ? "calibrated" : "as recorded");
+    for (i = 0; i < 3; i++) {
+        printf("  %c  %+10.4f mg ± %.4f\n", 'x' + i, acc.ug[i] / 1000.0,
+               acc.sigma_ug_q8[i] / 256000.0);
+        norm += (double)acc.ug[i] * acc.ug[i];
+    }
+    printf("  |a| %.4f mg, %+.4f mg from 1 g\n", sqrt(norm) / 1000, sqrt(norm) / 1000 - 1000);
+    for (k = 0; k < sizeof(tilt) / sizeof(tilt[0]); k++) {
+        int32_t ugon;
+        uint32_t sg;
+        int rc = smamid_tilt(&mount, tilt[k].m, &acc, &ugon, &sg);
+
+        if (rc == SMAMID_OK && sg == UINT32_MAX) /* e.g. z at level: no sensitivity */
+            printf("  %-28s %+10.4f gon ± inf\n", tilt[k].name, ugon / 1e6);
+        else if (rc == SMAMID_OK)
+            printf("  %-28s %+10.4f gon ± %.4f\n", tilt[k].name, ugon / 1e6, sg / 1e6);
+        else
+            printf("  %-28s          - (%s)\n", tilt[k].name, smamid_strerror(rc));
+    }
+}
+
 static void summary(const struct analysis *a)
 {
     size_t j, n = a->n < (size_t)a->nexp ? a->n : (size_t)a->nexp;
@@ -465,9 +511,23 @@ int tool_analyze(int argc, char **argv)
     if (info.found > MAX_PLATEAUS)
         fprintf(stderr, "smamid analyze: %zu plateaus: the first %d analysed\n", info.found,
                 MAX_PLATEAUS);
+    if (a.n == 1) {
+        /* a single still stretch is a reading to check (a calibration on a
+         * level table); with imposed angles to compare, still no result */
+        noise_of(&a, &rec, &info, noise_given);
+        single(&a, &rec);
+        tool_series_free(&rec);
+        if (a.nexp > 0) {
+            fprintf(stderr, "smamid analyze: %s: only one plateau of %.1f s: nothing to compare "
+                            "with --expected\n",
+                    argv[optind], still.min_s);
+            return TOOL_NO_RESULT;
+        }
+        return TOOL_OK;
+    }
     if (a.n < 2) {
-        fprintf(stderr, "smamid analyze: %s: %s plateau of %.1f s: nothing to compare\n",
-                argv[optind], a.n ? "only one" : "no", still.min_s);
+        fprintf(stderr, "smamid analyze: %s: no plateau of %.1f s: nothing to compare\n",
+                argv[optind], still.min_s);
         tool_still_explain("smamid analyze", argv[optind], &still, &info);
         tool_series_free(&rec);
         return TOOL_NO_RESULT;
