@@ -214,7 +214,7 @@ static void run_unit(struct host_field_unit *fu, struct outcome *o, double years
         if (!closed)
             continue;
         w = fw.window;
-        if (gw_pipeline_window(c, &base, fw.conv, &w, &tl) != SMAMID_OK)
+        if (gw_pipeline_window(c, c->noise_ug_q8, &base, fw.conv, &w, &tl) != SMAMID_OK)
             continue;
         if (tl.new_baseline)
             gw_baseline_take(&tl, &base);

@@ -56,6 +56,9 @@ struct gw_unit_rt {
     /* its clock: the unit's time (a simulated unit's physics too), going on
      * after a restart from the saved state's by the wall time missed */
     struct gw_unit_clock noise_clock;
+    /* the part's noise as its windows show it, beside the declared (relearnt
+     * after a restart: 8 still windows tell it) */
+    struct gw_noise_check noise_check;
 };
 
 /* How the main thread stops the poll threads: they sleep on cond until their

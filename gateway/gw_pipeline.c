@@ -64,9 +64,56 @@ static void alarm_obs(const struct gw_unit_cfg *c, const struct gw_baseline *bas
     obs->end_uptime_ms = w->end_uptime_ms;
 }
 
-int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *base_in,
-                       const struct smamid_conv conv[3], const struct smamid_reg_window *w,
-                       struct gw_tilt *t)
+void gw_noise_check_start(struct gw_noise_check *k, const uint32_t declared_ug_q8[3])
+{
+    int i;
+
+    memset(k, 0, sizeof(*k));
+    for (i = 0; i < 3; i++)
+        k->verdict[i] = smamid_noise_choose(&k->seen[i], declared_ug_q8[i], &k->used_ug_q8[i],
+                                            &k->seen_ug_q8[i]);
+}
+
+int gw_noise_check_update(struct gw_noise_check *k, const uint32_t declared_ug_q8[3],
+                          const struct smamid_conv conv[3], const struct smamid_reg_window *w)
+{
+    int i, changed = 0;
+
+    for (i = 0; i < 3; i++) {
+        enum smamid_noise_verdict v;
+        double step_ug = smamid_conv_step_ug_q8(&conv[i]) / 256.0, d = w->mean_ug[i] - k->prev_ug[i];
+        uint32_t x;
+
+        /* Only a window whose mean is where the last one's was (within a
+         * count and a half and 6σ of two means): a part far below a count
+         * shows its noise in no window, and then the only windows that can
+         * tell are those with a turn or a knock in them, still by their
+         * spread (a gon in 3 s: 1.5 mg) but not by their neighbours. */
+        if (k->have_prev && fabs(d) <= 1.5 * step_ug + 6 * k->used_ug_q8[i] / 256.0 *
+                                                        sqrt(2.0 / (w->count ? w->count : 1)) &&
+            smamid_window_noise(&conv[i], w->mean_ug[i], w->std_ug_q8[i], w->count, &x) ==
+                SMAMID_OK)
+            smamid_noise_seen_add(&k->seen[i], x);
+        k->prev_ug[i] = w->mean_ug[i];
+        v = smamid_noise_choose(&k->seen[i], declared_ug_q8[i], &k->used_ug_q8[i],
+                                &k->seen_ug_q8[i]);
+        changed |= v != k->verdict[i];
+        k->verdict[i] = v;
+    }
+    k->have_prev = 1;
+    return changed;
+}
+
+const char *gw_noise_verdict_name(enum smamid_noise_verdict v)
+{
+    static const char *const name[] = {"unseen", "agrees", "more", "less", "undeclared"};
+
+    return (unsigned)v < sizeof(name) / sizeof(name[0]) ? name[v] : "unseen";
+}
+
+int gw_pipeline_window(const struct gw_unit_cfg *c, const uint32_t noise_ug_q8[3],
+                       const struct gw_baseline *base_in, const struct smamid_conv conv[3],
+                       const struct smamid_reg_window *w, struct gw_tilt *t)
 {
     struct smamid_cal_prep prep;
     struct smamid_acc3 raw;
@@ -78,7 +125,7 @@ int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *ba
     /* on the unit's own code grid: each mean de-quantized with the part's
      * noise, with its σ and flat part; then the unit's calibration file, at
      * the window's temperature */
-    host_window_acc(w, conv, c->noise_ug_q8, &raw);
+    host_window_acc(w, conv, noise_ug_q8, &raw);
     rc = smamid_cal_prepare(&c->cal, w->temp_mdegc, &prep);
     if (rc == SMAMID_OK)
         rc = smamid_cal_apply(&prep, raw.ug, t->acc.ug);
@@ -97,8 +144,8 @@ int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *ba
         double lim = GW_STILL_STD_UG;
 
         for (i = 0; i < 3; i++)
-            if (GW_STILL_NOISE_TIMES * c->noise_ug_q8[i] / 256.0 > lim)
-                lim = GW_STILL_NOISE_TIMES * c->noise_ug_q8[i] / 256.0;
+            if (GW_STILL_NOISE_TIMES * noise_ug_q8[i] / 256.0 > lim)
+                lim = GW_STILL_NOISE_TIMES * noise_ug_q8[i] / 256.0;
         t->still = max_std / 256.0 < lim;
     }
     t->sigma_change_ugon = UINT32_MAX;

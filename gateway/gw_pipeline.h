@@ -45,13 +45,34 @@ struct gw_tilt {
 };
 
 /* One window of unit c, read through conv (the unit's own sensitivities:
- * one count is its quantization step), against its baseline. Returns SMAMID_OK; a negative
+ * one count is its quantization step) with the part's noise noise_ug_q8 (the
+ * declared, or what gw_noise_check found larger), against its baseline. Returns SMAMID_OK; a negative
  * smamid_error when the calibration cannot be applied (have_acc 0, nothing
  * else filled) or no angle comes from the window (then acc, still and obs
  * are filled, have_change 0: the data-quality alarms still see it). */
-int gw_pipeline_window(const struct gw_unit_cfg *c, const struct gw_baseline *base,
-                       const struct smamid_conv conv[3], const struct smamid_reg_window *w,
-                       struct gw_tilt *ret);
+int gw_pipeline_window(const struct gw_unit_cfg *c, const uint32_t noise_ug_q8[3],
+                       const struct gw_baseline *base, const struct smamid_conv conv[3],
+                       const struct smamid_reg_window *w, struct gw_tilt *ret);
+
+/* The part's noise as its still windows show it (smamid_noise_seen), beside
+ * the declared noise_mg: the noise the next window is read with is the
+ * larger (smamid_noise_choose). */
+struct gw_noise_check {
+    struct smamid_noise_seen seen[3];
+    uint32_t used_ug_q8[3], seen_ug_q8[3];
+    enum smamid_noise_verdict verdict[3];
+    int32_t prev_ug[3]; /* the last window's means: a window that moved teaches nothing */
+    int have_prev;
+};
+/* Start from the declared noise (nothing seen yet). */
+void gw_noise_check_start(struct gw_noise_check *k, const uint32_t declared_ug_q8[3]);
+/* Learn from one window on the unit's code grid (conv), still by its spread
+ * (gw_tilt.still) and by its neighbour (its mean where the last one's was);
+ * 1 when an axis's verdict changed (the unit's status says it), else 0. */
+int gw_noise_check_update(struct gw_noise_check *k, const uint32_t declared_ug_q8[3],
+                          const struct smamid_conv conv[3], const struct smamid_reg_window *w);
+/* The verdict's name in the unit's status: "unseen", "agrees", "more", "less", "undeclared" */
+const char *gw_noise_verdict_name(enum smamid_noise_verdict v);
 
 /* The unit's thermal response learned in place (host_thermal.h) on one
  * result with a change, at t_s on the unit's clock: the raw changes about x

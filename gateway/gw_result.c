@@ -206,7 +206,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         host_log(LOG_NOTICE, "unit %s: baseline reset on command (thermal fit learnt again)",
                  c->name);
     }
-    rc = gw_pipeline_window(c, &u->persist.base, u->conv, w, &t);
+    rc = gw_pipeline_window(c, u->noise_check.used_ug_q8, &u->persist.base, u->conv, w, &t);
     if (!t.have_acc) {
         host_log(LOG_ERR, "unit %s: calibration cannot be applied", c->name);
         return -1;
@@ -224,6 +224,21 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         if (gw_alarm_commit(bus, u, now_ms))
             gw_status_store(bus, u, now_ms);
         return -1;
+    }
+    if (!t.still)
+        u->noise_check.have_prev = 0; /* the next window's neighbour moved */
+    else if (gw_noise_check_update(&u->noise_check, c->noise_ug_q8, u->conv, w)) {
+        const struct gw_noise_check *k = &u->noise_check;
+
+        for (i = 0; i < 3; i++)
+            if (k->verdict[i] == SMAMID_NOISE_MORE || k->verdict[i] == SMAMID_NOISE_LESS)
+                host_log(LOG_WARNING,
+                         "unit %s: %c noise declared %.3f mg, its windows show %.3f mg: "
+                         "%s is used (noise_mg in its [unit] section)",
+                         c->name, 'x' + i, c->noise_ug_q8[i] / 256e3, k->seen_ug_q8[i] / 256e3,
+                         k->verdict[i] == SMAMID_NOISE_MORE ? "the larger, what they show,"
+                                                             : "the larger, the declared,");
+        gw_status_store(bus, u, now_ms);
     }
     if (t.new_baseline) {
         gw_baseline_take(&t, &u->persist.base);
@@ -341,6 +356,37 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smami
     return rc;
 }
 
+/* The part's noise per axis, mg, as declared (null: unknown), as its still
+ * windows show it (null: none could tell yet) and as used, with the verdict */
+static void add_noise_check(cJSON *o, const struct gw_unit_rt *u)
+{
+    const struct gw_noise_check *k = &u->noise_check;
+    cJSON *n = cJSON_AddObjectToObject(o, "noise"), *d, *s, *us, *v;
+    int i;
+
+    if (n == NULL)
+        return;
+    d = cJSON_AddArrayToObject(n, "declared_mg");
+    s = cJSON_AddArrayToObject(n, "seen_mg");
+    us = cJSON_AddArrayToObject(n, "used_mg");
+    v = cJSON_AddArrayToObject(n, "verdict");
+    if (d == NULL || s == NULL || us == NULL || v == NULL)
+        return;
+    for (i = 0; i < 3; i++) {
+        uint32_t dq = u->ucfg->noise_ug_q8[i];
+
+        cJSON_AddItemToArray(d, dq ? cJSON_CreateNumber(round(dq / 256.0) / 1000)
+                                   : cJSON_CreateNull());
+        cJSON_AddItemToArray(s, k->verdict[i] != SMAMID_NOISE_UNSEEN
+                                    ? cJSON_CreateNumber(round(k->seen_ug_q8[i] / 256.0) / 1000)
+                                    : cJSON_CreateNull());
+        cJSON_AddItemToArray(us, k->used_ug_q8[i]
+                                     ? cJSON_CreateNumber(round(k->used_ug_q8[i] / 256.0) / 1000)
+                                     : cJSON_CreateNull());
+        cJSON_AddItemToArray(v, cJSON_CreateString(gw_noise_verdict_name(k->verdict[i])));
+    }
+}
+
 int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
 {
     static const char *const st[] = {"unknown", "online", "offline", "fault"};
@@ -365,6 +411,7 @@ int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
     gw_json_int(cnt, "unit_restarts", (int64_t)u->restarts);
     gw_json_int(cnt, "stray_bytes", (int64_t)u->stray_bytes);
     gw_json_int(cnt, "line_busy_ms", (int64_t)(u->line_busy_s * 1000));
+    add_noise_check(o, u);
     gw_alarm_status(u, o);
     json = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);

@@ -147,6 +147,7 @@ static int start_polling(struct daemon *d)
             return -1;
         }
         gw_thermal_start(u, d->store, 0);
+        gw_noise_check_start(&u->noise_check, u->ucfg->noise_ug_q8);
         if (gw_alarm_start(u) != 0) {
             host_log(LOG_ERR, "unit %s: cannot set up its alarms", u->ucfg->name);
             return -1;

@@ -338,32 +338,44 @@ static int three_codes(const struct hist *h, int64_t *ret_x_q32, xf *ret_var)
 /* The window as a histogram of at most three codes around the one its mean
  * rounds to (the moments fix it exactly: S1 = Σ(c − cc), S2 = Σ(c − cc)²);
  * -1 when it holds more (then the noise dithers and the mean stands). */
-static int from_histogram(const struct smamid_conv *conv, int32_t mean_ug, xf s2, uint32_t n, xf u,
-                          int64_t *ret_x_q32, xf *ret_var, xf *ret_flat)
+/* The samples on each of the three codes about the mean's, from the moments
+ * (s2 in counts²); the tolerance of each count (half a sample, and what the
+ * mean's rounding hides). -1 when the moments are not those of three codes. */
+static int hist_of(const struct smamid_conv *conv, int32_t mean_ug, xf s2, uint32_t n,
+                   struct hist *h, int64_t *ret_tol)
 {
     struct smamid_u128 num = {mag(mean_ug), 0};
-    struct hist h;
     int64_t m, d, s1, s2n, tol;
-    int lo, hi;
 
-    h.gain = conv->gain_ug_q32;
-    h.u = u;
-    h.n = n;
-    num = smamid__u128_div64(num, h.gain, NULL); /* |mean| · 2^64 / gain < 2^60 */
+    h->gain = conv->gain_ug_q32;
+    h->n = n;
+    num = smamid__u128_div64(num, h->gain, NULL); /* |mean| · 2^64 / gain < 2^60 */
     m = mean_ug < 0 ? -(int64_t)num.lo : (int64_t)num.lo;
-    h.cc = floor_q32(m + (INT64_C(1) << 31));
-    d = m - h.cc * (INT64_C(1) << 32); /* [−½, ½) count, Q32 */
+    h->cc = floor_q32(m + (INT64_C(1) << 31));
+    d = m - h->cc * (INT64_C(1) << 32); /* [−½, ½) count, Q32 */
     s1 = smamid__muldiv((int64_t)n, d, 65536);
     s2n = (int64_t)smamid__xf_to_u64(
               smamid__xf_shl(smamid__xf_mul(s2, smamid__xf_from_u64(n - 1u)), 16)) +
           smamid__muldiv(s1, d, INT64_C(1) << 32);
-    h.np = (s2n + s1) / 2;
-    h.nm = (s2n - s1) / 2;
-    h.n0 = ((int64_t)n << 16) - s2n;
-    h.ndc = smamid__muldiv((int64_t)n, INT64_C(1) << 47, (int64_t)h.gain);
-    tol = 32768 + h.ndc; /* half a sample, and what the mean's rounding hides */
-    if (h.n0 < -tol || h.np < -tol || h.nm < -tol)
+    h->np = (s2n + s1) / 2;
+    h->nm = (s2n - s1) / 2;
+    h->n0 = ((int64_t)n << 16) - s2n;
+    h->ndc = smamid__muldiv((int64_t)n, INT64_C(1) << 47, (int64_t)h->gain);
+    tol = 32768 + h->ndc;
+    *ret_tol = tol;
+    return h->n0 < -tol || h->np < -tol || h->nm < -tol ? -1 : 0;
+}
+
+static int from_histogram(const struct smamid_conv *conv, int32_t mean_ug, xf s2, uint32_t n, xf u,
+                          int64_t *ret_x_q32, xf *ret_var, xf *ret_flat)
+{
+    struct hist h;
+    int64_t tol;
+    int lo, hi;
+
+    if (hist_of(conv, mean_ug, s2, n, &h, &tol) != 0)
         return -1;
+    h.u = u;
     lo = h.nm >= tol;
     hi = h.np >= tol;
     *ret_flat = xq(0, 0);
@@ -401,6 +413,15 @@ int smamid_mean_estimate(const struct smamid_conv *conv, int32_t mean_ug, uint32
         *ret = r;
         return SMAMID_OK;
     }
+    {
+        /* a window that shows half as much noise again as declared is read
+         * with its own (smamid_window_noise): the declared is then wrong */
+        uint32_t seen;
+
+        if (smamid_window_noise(conv, mean_ug, std_ug_q8, n, &seen) == SMAMID_OK &&
+            (uint64_t)seen * 2u >= (uint64_t)noise_ug_q8 * 3u)
+            noise_ug_q8 = seen;
+    }
     q = xq(conv->gain_ug_q32, 32);
     u = smamid__xf_div(xq(noise_ug_q8, 8), q);
     s2 = smamid__xf_div(sq(xq(std_ug_q8, 8)), sq(q));
@@ -427,6 +448,124 @@ int smamid_mean_estimate(const struct smamid_conv *conv, int32_t mean_ug, uint32
     r.flat_ug_q8 = smamid__xf_to_u32(smamid__xf_shl(smamid__xf_mul(flat, q), 8));
     *ret = r;
     return SMAMID_OK;
+}
+
+/* The fewest samples on each outer code of three for their share to say
+ * where its boundary is (with 5, over 400 to 4000 samples, the noise comes
+ * out within 2 % on average; with 3, the windows that happen to have them
+ * are the noisy ones) */
+#define SEEN_MIN_TAIL 5
+
+int smamid_window_noise(const struct smamid_conv *conv, int32_t mean_ug, uint32_t std_ug_q8,
+                        uint32_t n, uint32_t *ret_noise_ug_q8)
+{
+    xf q, s2, u;
+    struct hist h;
+    int64_t tol;
+
+    if (conv == NULL || ret_noise_ug_q8 == NULL)
+        return SMAMID_ENULL;
+    if (conv->gain_ug_q32 == 0)
+        return SMAMID_EINVAL;
+    if (n < 3u * SEEN_MIN_TAIL)
+        return SMAMID_ETOOFEW;
+    q = xq(conv->gain_ug_q32, 32);
+    s2 = smamid__xf_div(sq(xq(std_ug_q8, 8)), sq(q));
+    if (smamid__xf_cmp(s2, smamid__xf_from_u64(4)) <= 0 &&
+        hist_of(conv, mean_ug, s2, n, &h, &tol) == 0) {
+        uint64_t p1 = share_q32(h.nm, n), p2 = share_q32(h.np, n);
+        xf z1, z2, g, zs;
+        /* beyond what the mean's rounding hides (tol): a two-code window of
+         * a fine part can look like three */
+        int64_t min_tail = tol + ((int64_t)SEEN_MIN_TAIL << 16);
+
+        /* and most samples on the middle code (a noise under 0.7 count): a
+         * wider one whose s² came out under one count by chance has moments
+         * that look like three codes with z₁ + z₂ near 0 */
+        if (h.nm < min_tail || h.np < min_tail || h.n0 < ((int64_t)n << 15) ||
+            p1 >= (UINT64_C(1) << 31) || p2 >= (UINT64_C(1) << 31)) {
+            if (h.n0 >= ((int64_t)n << 15) ||
+                smamid__xf_cmp(s2, smamid__xf_div(xq(1, 0), smamid__xf_from_u64(3))) < 0)
+                return SMAMID_ETOOFEW; /* one or two codes (or two and a stray) */
+            goto sheppard;
+        }
+        tail_of(p1, &z1, &g);
+        tail_of(p2, &z2, &g);
+        zs = smamid__xf_add(z1, z2);
+        if (smamid__xf_is_zero(zs))
+            return SMAMID_ETOOFEW;
+        u = smamid__xf_div(xq(1, 0), zs);
+    } else {
+        if (smamid__xf_cmp(s2, smamid__xf_div(xq(1, 0), smamid__xf_from_u64(3))) < 0)
+            return SMAMID_ETOOFEW;
+sheppard:
+        /* u² = s² − 1/12, where the rounding is noise of its own: from a
+         * spread of 1/√3 count (u = ½) */
+        u = smamid__xf_sqrt(
+            smamid__xf_sub(s2, smamid__xf_div(xq(1, 0), smamid__xf_from_u64(12))));
+    }
+    *ret_noise_ug_q8 = smamid__xf_to_u32(smamid__xf_shl(smamid__xf_mul(u, q), 8));
+    return SMAMID_OK;
+}
+
+/* the most windows whose share a step of the median is (1/k of it) */
+#define NOISE_SEEN_STEPS 64u
+
+void smamid_noise_seen_add(struct smamid_noise_seen *s, uint32_t noise_ug_q8)
+{
+    uint32_t m, k, step;
+
+    if (s == NULL)
+        return;
+    m = s->median_ug_q8;
+    if (s->n < SMAMID_NOISE_SEEN_MIN) {
+        /* the least of the first windows: a knock at the start (the unit
+         * being fixed) is not where the median starts from, which would take
+         * 64 windows for each factor e to come down */
+        if (s->n == 0 || noise_ug_q8 < m)
+            m = noise_ug_q8;
+    } else {
+        k = s->n + 1u < NOISE_SEEN_STEPS ? s->n + 1u : NOISE_SEEN_STEPS;
+        step = m / k > 0u ? m / k : 1u;
+        /* towards the window's, never past it */
+        if (noise_ug_q8 > m)
+            m += noise_ug_q8 - m < step ? noise_ug_q8 - m : step;
+        else if (noise_ug_q8 < m)
+            m -= m - noise_ug_q8 < step ? m - noise_ug_q8 : step;
+    }
+    s->median_ug_q8 = m;
+    if (s->n < UINT32_MAX)
+        ++s->n;
+}
+
+enum smamid_noise_verdict smamid_noise_choose(const struct smamid_noise_seen *s,
+                                              uint32_t declared_ug_q8, uint32_t *ret_used_ug_q8,
+                                              uint32_t *ret_seen_ug_q8)
+{
+    uint32_t seen = 0, used = declared_ug_q8;
+    enum smamid_noise_verdict v = SMAMID_NOISE_UNSEEN;
+
+    if (s != NULL && s->n >= SMAMID_NOISE_SEEN_MIN) {
+        uint64_t r = s->median_ug_q8;
+        /* seen vs declared, by 2 and 3 (1.5 = 3/2), in 64 bits */
+        uint64_t s2 = r * 2u, d3 = (uint64_t)declared_ug_q8 * 3u;
+
+        seen = s->median_ug_q8;
+        if (declared_ug_q8 == 0)
+            v = SMAMID_NOISE_UNDECLARED;
+        else if (s2 >= d3) {
+            v = SMAMID_NOISE_MORE;
+            used = seen;
+        } else if (r * 3u < (uint64_t)declared_ug_q8 * 2u)
+            v = SMAMID_NOISE_LESS;
+        else
+            v = SMAMID_NOISE_AGREES;
+    }
+    if (ret_used_ug_q8 != NULL)
+        *ret_used_ug_q8 = used;
+    if (ret_seen_ug_q8 != NULL)
+        *ret_seen_ug_q8 = seen;
+    return v;
 }
 
 struct smamid_xf smamid__sigma95(struct smamid_xf sigma, struct smamid_xf flat4)

@@ -121,7 +121,9 @@ struct smamid_mean_est {
  * with σ² = (u² + 1/12)/n (the window's s² when it is twice that: the unit
  * moved) plus the rounding bias B(u) q². The mean's own rounding to 1 µg is
  * part of σ. Without the noise (noise_ug_q8 == 0) the mean stands and σ is
- * smamid_sem_quantized()'s, conservative below half a count.
+ * smamid_sem_quantized()'s, conservative below half a count. A window that
+ * itself shows 1.5 times the declared noise or more (smamid_window_noise:
+ * three codes, or a wider spread) is read with the noise it shows.
  *
  * @param[in] conv the axis's conversion (its step is the unit's own sensitivity)
  * @param[in] mean_ug, std_ug_q8, n the window (smamid_stats_result, or the unit's registers)
@@ -139,6 +141,63 @@ int smamid_mean_estimate(const struct smamid_conv *conv, int32_t mean_ug, uint32
  * @return µg Q24.8
  */
 uint32_t smamid_sigma95_ug_q8(uint32_t sigma_ug_q8, uint32_t flat_ug_q8);
+
+/**
+ * @brief The part's noise, one sample's σ, as one window shows it, where a
+ *        window can: with three codes (at least 5 samples on each neighbour
+ *        of the middle one), the boundaries are one count apart, so
+ *        u = 1 / (Q⁻¹(P₋) + Q⁻¹(P₊)); with more codes, or a spread of more
+ *        than 0.58 count, Sheppard's u² = s² − 1/12. One code or two cannot
+ *        tell any noise from any other.
+ *
+ * A declared noise that is too small makes the de-quantized mean of a two-
+ * code window wrong by many σ (the truth sits u·Q⁻¹(P) from the boundary);
+ * the windows that can tell, and smamid_noise_seen, find it out.
+ *
+ * @param[in] conv, mean_ug, std_ug_q8, n the window, as for smamid_mean_estimate
+ * @param[out] ret_noise_ug_q8 µg Q24.8, written only on success
+ * @return 0, SMAMID_ENULL, SMAMID_EINVAL (conv not prepared) or SMAMID_ETOOFEW
+ *         (this window cannot tell)
+ */
+int smamid_window_noise(const struct smamid_conv *conv, int32_t mean_ug, uint32_t std_ug_q8,
+                        uint32_t n, uint32_t *ret_noise_ug_q8);
+
+/** A part's noise learned from the windows that show it (smamid_window_noise):
+ *  a running median, so that the windows in which the unit was turned, knocked
+ *  or crept (a still window by its spread can hold a turn of a gon a minute)
+ *  teach nothing while they are fewer than the quiet ones. It starts from the
+ *  least of the first SMAMID_NOISE_SEEN_MIN windows (a knock as the unit is
+ *  fixed is not a start); then each window moves it towards its own by 1/k of
+ *  it (k the windows so far, at most 64), never past it: within about 2 %.
+ *  Zero it to start. O(1), integer. */
+struct smamid_noise_seen {
+    uint32_t median_ug_q8; /**< µg Q24.8 */
+    uint32_t n;            /**< windows learned from, saturating */
+};
+
+/** Learn from one window's noise (µg Q24.8) */
+void smamid_noise_seen_add(struct smamid_noise_seen *s, uint32_t noise_ug_q8);
+
+/** What the windows show against what is declared */
+enum smamid_noise_verdict {
+    SMAMID_NOISE_UNSEEN = 0, /**< fewer than SMAMID_NOISE_SEEN_MIN windows could tell */
+    SMAMID_NOISE_AGREES,     /**< within a factor 1.5 either way */
+    SMAMID_NOISE_MORE,       /**< 1.5 times the declared or more: the seen is used */
+    SMAMID_NOISE_LESS,       /**< under two thirds of it: the declared (larger) is kept */
+    SMAMID_NOISE_UNDECLARED  /**< seen, and nothing declared: used stays 0 (unknown) */
+};
+#define SMAMID_NOISE_SEEN_MIN 8u
+
+/**
+ * @brief The noise to use for a part: the larger of the declared one and the
+ *        one its windows show (once SMAMID_NOISE_SEEN_MIN windows showed it),
+ *        and the verdict. A declared 0 (unknown) stays 0: the rule of the
+ *        moments needs none and holds without one.
+ * @param[out] ret_used_ug_q8, ret_seen_ug_q8 µg Q24.8 (seen 0 while unseen); either may be NULL
+ */
+enum smamid_noise_verdict smamid_noise_choose(const struct smamid_noise_seen *s,
+                                              uint32_t declared_ug_q8, uint32_t *ret_used_ug_q8,
+                                              uint32_t *ret_seen_ug_q8);
 
 #ifdef __cplusplus
 }

@@ -739,6 +739,52 @@ class Baseline(unittest.TestCase):
             sysm.close()
 
 
+class DeclaredNoise(unittest.TestCase):
+    """A part declared three times quieter than it is is found out, said in its
+    status, and read with the noise its windows show (issue "The open field")."""
+
+    def test_under_declared_noise_is_said_and_used(self):
+        # Two simulated 12-bit units (1024 LSb/g: one count 0.977 mg) with 0.3 mg
+        # of noise at 40 Hz (the simulator's noise_mg is σ at 40 Hz: at 160 Hz
+        # the same part has 0.6), windows of 400 samples; both tilt slowly so that their means
+        # cross the code grid, as a slope's heat moves a unit on a real one
+        # (a unit that never moves shows one or two codes, which tell no noise).
+        # Declared 0.1 mg for one, 0.3 mg for the other.
+        unit = ("noise_mg = 0.3\nwindow_samples = 400\nsample_rate_hz = 40\n"
+                "start = 5 3\ncreep = 3600 8 -6\n")
+        scenario = f"[unit 1]\n{unit}\n[unit 2]\n{unit}"
+        sysm = System(BUILD, scenario, [("LOW", 1, ["noise_mg = 0.1"]),
+                                        ("TRUE", 2, ["noise_mg = 0.3"])],
+                      factor=10, poll_interval=0.1)
+        try:
+            sysm.start()
+
+            def verdicts(name):
+                st = [m for m in sysm.statuses(name) if "noise" in m]
+                return st[-1]["noise"] if st else None
+
+            def settled():
+                low, true = verdicts("LOW"), verdicts("TRUE")
+                return (low is not None and true is not None and
+                        low["verdict"][:2] == ["more", "more"] and
+                        true["verdict"][:2] == ["agrees", "agrees"])
+
+            sysm.wait_for(settled, 120, "both units' noise seen")
+            low, true = verdicts("LOW"), verdicts("TRUE")
+            print(f"declared 0.1 mg: {low}\ndeclared 0.3 mg: {true}")
+            # what the windows show is the simulator's 0.3 mg, within 10 %
+            # (the library's Monte Carlo: within 2 % over 3000 windows)
+            for n in (low, true):
+                for axis in (0, 1):
+                    self.assertAlmostEqual(n["seen_mg"][axis], 0.3, delta=0.03)
+            self.assertEqual(low["declared_mg"][:2], [0.1, 0.1])
+            self.assertEqual(low["used_mg"][:2], low["seen_mg"][:2])
+            self.assertEqual(true["used_mg"][:2], [0.3, 0.3])
+            self.assertIn("x noise declared 0.100 mg, its windows show", sysm.log("gateway.log"))
+        finally:
+            sysm.close()
+
+
 class Polling(unittest.TestCase):
     """publish_interval_s merges windows; an unplugged adapter is reopened by itself."""
 

@@ -77,7 +77,7 @@ static void uniaxial_angle_and_sigma(void **state)
         struct gw_tilt t;
         long double ref, sx, sref;
 
-        assert_int_equal(gw_pipeline_window(&c, &none, step, &w, &t), 0);
+        assert_int_equal(gw_pipeline_window(&c, c.noise_ug_q8, &none, step, &w, &t), 0);
         assert_true(t.have_acc);
         assert_int_equal(t.method, SMAMID_TILT_UNI_H1);
         ref = asinl(w.mean_ug[0] / 1e6L) * UGON_PER_RAD;
@@ -108,11 +108,11 @@ static void calibration_comes_off(void **state)
         tri.cal.axis[i].scale_ppb = (int32_t)lroundl(s[i] * 1e9L);
     }
     bi.cal = tri.cal;
-    assert_int_equal(gw_pipeline_window(&tri, &none, step, &w, &t), 0);
+    assert_int_equal(gw_pipeline_window(&tri, tri.noise_ug_q8, &none, step, &w, &t), 0);
     assert_int_equal(t.method, SMAMID_TILT_PITCH);
     /* the truth within the µg rounding of the window (≈ 1 µg ≈ 64 µgon) */
     assert_true(fabsl(t.angle_ugon - 12.5e6L) <= 150);
-    assert_int_equal(gw_pipeline_window(&bi, &none, step, &w, &t), 0);
+    assert_int_equal(gw_pipeline_window(&bi, bi.noise_ug_q8, &none, step, &w, &t), 0);
     assert_int_equal(t.method, SMAMID_TILT_BI_H1);
     /* atan2(x, z) of the true acceleration: tan⁻¹(tan(pitch) / cos(roll)) */
     assert_true(fabsl(t.angle_ugon - atan2l(sinl(12.5L * GON), cosl(12.5L * GON) * cosl(3 * GON)) *
@@ -122,7 +122,7 @@ static void calibration_comes_off(void **state)
     tri.cal.temp_min_mdegc = 15000;
     tri.cal.temp_max_mdegc = 25000;
     w.temp_mdegc = 40000;
-    assert_int_equal(gw_pipeline_window(&tri, &none, step, &w, &t), 0);
+    assert_int_equal(gw_pipeline_window(&tri, tri.noise_ug_q8, &none, step, &w, &t), 0);
     assert_true(t.temp_clamped);
 }
 
@@ -142,14 +142,14 @@ static void baseline_and_change(void **state)
 
     (void)state;
     steps(step);
-    assert_int_equal(gw_pipeline_window(&c, &base, step, &moving, &t), 0);
+    assert_int_equal(gw_pipeline_window(&c, c.noise_ug_q8, &base, step, &moving, &t), 0);
     assert_false(t.still); /* 3 counts ≈ 2930 µg > 2000 */
     assert_false(t.new_baseline);
     assert_false(t.have_change);
     assert_int_equal(t.sigma_change_ugon, UINT32_MAX);
     assert_false(t.obs.have_change);
 
-    assert_int_equal(gw_pipeline_window(&c, &base, step, &w0, &t), 0);
+    assert_int_equal(gw_pipeline_window(&c, c.noise_ug_q8, &base, step, &w0, &t), 0);
     assert_true(t.still && t.new_baseline && t.have_change);
     assert_int_equal(t.change_ugon, 0);
     assert_true(t.obs.new_baseline);
@@ -157,7 +157,7 @@ static void baseline_and_change(void **state)
     assert_true(base.have);
     assert_memory_equal(base.acc.ug, w0.mean_ug, sizeof(base.acc.ug));
 
-    assert_int_equal(gw_pipeline_window(&c, &base, step, &w1, &t), 0);
+    assert_int_equal(gw_pipeline_window(&c, c.noise_ug_q8, &base, step, &w1, &t), 0);
     assert_false(t.new_baseline);
     assert_true(t.have_change);
     ref = (asinl(w1.mean_ug[0] / 1e6L) - asinl(w0.mean_ug[0] / 1e6L)) * UGON_PER_RAD;
@@ -183,7 +183,7 @@ static void configured_baseline(void **state)
     steps(step);
     c.baseline_set = 1;
     c.baseline_gon = 4;
-    assert_int_equal(gw_pipeline_window(&c, &none, step, &w, &t), 0);
+    assert_int_equal(gw_pipeline_window(&c, c.noise_ug_q8, &none, step, &w, &t), 0);
     assert_false(t.new_baseline);
     assert_true(t.have_change);
     assert_int_equal(t.change_ugon, t.angle_ugon - 4000000);
@@ -205,14 +205,14 @@ static void no_angle_and_bad_calibration(void **state)
     steps(step);
     w.mean_ug[0] = 1100000;
     w.flags = SMAMID_WIN_SATURATED;
-    assert_true(gw_pipeline_window(&c, &none, step, &w, &t) < 0);
+    assert_true(gw_pipeline_window(&c, c.noise_ug_q8, &none, step, &w, &t) < 0);
     assert_true(t.have_acc);
     assert_false(t.have_change);
     assert_int_equal(t.obs.acc_ug[0], 1100000);
     assert_true(t.obs.saturated);
 
     c.cal.axis[1].scale_ppb = -600000000; /* below the documented −500 000 000 */
-    assert_true(gw_pipeline_window(&c, &none, step, &w, &t) < 0);
+    assert_true(gw_pipeline_window(&c, c.noise_ug_q8, &none, step, &w, &t) < 0);
     assert_false(t.have_acc);
 }
 

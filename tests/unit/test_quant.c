@@ -7,6 +7,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <string.h>
 
 #include <cmocka.h>
 
@@ -243,6 +244,151 @@ static void test_covers_the_truth(void **state)
         }
 }
 
+/* A part declared three times quieter than it is (the issue "The open field":
+ * noise_mg = 0.1 for a part with 0.3 mg put 0.1-28 % of a 12-bit unit's means
+ * within 2σ): a unit's windows, its truth anywhere in 100 codes each time (a
+ * slope's heat moves it across many), learned as they come. Once
+ * SMAMID_NOISE_SEEN_MIN windows showed the noise, the larger one is used and
+ * 95 ± 2 % lie within 2σ again; the declared one alone covers far fewer. From
+ * 0.25 count up (below it, no window of 400 has a sample two codes out: no
+ * window can tell, the limit docs/calibration.md states). The declared
+ * alone (with only what each window shows by itself): 36 % at 0.3 count,
+ * 61 % at 0.35, 85 % at 0.4 (printed). */
+static void test_under_declared_noise_is_seen(void **state)
+{
+    /* 12 and 16 bits at ±2 g; at 16 bits the mean in whole µg hides 3
+     * samples of 400, and from 0.25 to 0.4 count even the exact noise covers
+     * only 93-94 %: from 0.5 count there (measured, docs/calibration.md) */
+    static const double noise12[] = {0.3, 0.35, 0.4, 0.5, 1, 3, 10, 0};
+    static const double noise16[] = {0.5, 1, 3, 10, 0};
+    static const double *const noises[] = {noise12, noise16};
+    static const unsigned lsb[] = {1024, 16384};
+    struct mc_rng rng = {0xdec1a2edu};
+    size_t a, b;
+
+    (void)state;
+    for (b = 0; b < 2; b++)
+        for (a = 0; noises[b][a] != 0; a++) {
+            const double *noise = noises[b];
+            const int warm = 40, trials = 3000;
+            struct smamid_conv conv;
+            struct smamid_noise_seen seen = {0, 0};
+            int t, inside = 0, inside_declared = 0;
+            double count_ug, cov, cov_d;
+            uint32_t declared_q8, used = 0, seen_q8 = 0;
+            enum smamid_noise_verdict v = SMAMID_NOISE_UNSEEN;
+
+            smamid_conv_init(&conv, lsb[b]);
+            count_ug = 1e6 / lsb[b];
+            declared_q8 = (uint32_t)lround(noise[a] / 3 * count_ug * 256);
+            for (t = 0; t < warm + trials; t++) {
+                double truth = 1e6 * (0.2 + 100 * mc_uniform(&rng) / lsb[b]);
+                struct smamid_stats st;
+                struct smamid_stats_result r;
+                struct smamid_mean_est e, ed;
+                uint32_t w;
+
+                mc_window(&rng, &conv, truth, noise[a], 400, &st);
+                smamid_stats_get(&st, &r);
+                v = smamid_noise_choose(&seen, declared_q8, &used, &seen_q8);
+                if (smamid_window_noise(&conv, r.mean_ug, r.std_ug_q8, r.count, &w) == SMAMID_OK)
+                    smamid_noise_seen_add(&seen, w);
+                if (t < warm)
+                    continue;
+                assert_int_equal(
+                    smamid_mean_estimate(&conv, r.mean_ug, r.std_ug_q8, r.count, used, &e), 0);
+                assert_int_equal(smamid_mean_estimate(&conv, r.mean_ug, r.std_ug_q8, r.count,
+                                                      declared_q8, &ed),
+                                 0);
+                inside += fabs(e.mean_ug - truth) <=
+                          2 * smamid_sigma95_ug_q8(e.sigma_ug_q8, e.flat_ug_q8) / 256.0;
+                inside_declared += fabs(ed.mean_ug - truth) <=
+                                   2 * smamid_sigma95_ug_q8(ed.sigma_ug_q8, ed.flat_ug_q8) / 256.0;
+            }
+            cov = (double)inside / trials;
+            cov_d = (double)inside_declared / trials;
+            print_message("%5u LSb/g, noise %5.2f counts declared %5.3f: seen %.3f counts, "
+                          "%5.1f %% within 2 sigma (the declared alone %5.1f %%)\n",
+                          lsb[b], noise[a], noise[a] / 3, seen_q8 / 256.0 / count_ug, 100 * cov,
+                          100 * cov_d);
+            assert_int_equal(v, SMAMID_NOISE_MORE);
+            /* the seen noise within 10 % of the part's */
+            assert_true(fabs(seen_q8 / 256.0 / count_ug / noise[a] - 1) < 0.10);
+            assert_true(cov >= 0.93 && cov <= 0.97);
+        }
+}
+
+/* A part as declared: its windows agree, and what they show changes nothing. */
+static void test_declared_noise_agrees(void **state)
+{
+    static const double noise[] = {0.3, 0.5, 2};
+    struct mc_rng rng = {0xa9ee5u};
+    struct smamid_conv conv;
+    size_t a;
+
+    (void)state;
+    smamid_conv_init(&conv, 1024);
+    for (a = 0; a < sizeof(noise) / sizeof(noise[0]); a++) {
+        struct smamid_noise_seen seen = {0, 0};
+        uint32_t declared_q8 = (uint32_t)lround(noise[a] * 1e6 / 1024 * 256), used, s, w;
+        int t;
+
+        for (t = 0; t < 200; t++) {
+            struct smamid_stats st;
+            struct smamid_stats_result r;
+
+            mc_window(&rng, &conv, 1e6 * (0.2 + 0.1 * mc_uniform(&rng)), noise[a], 400, &st);
+            smamid_stats_get(&st, &r);
+            if (smamid_window_noise(&conv, r.mean_ug, r.std_ug_q8, r.count, &w) == SMAMID_OK)
+                smamid_noise_seen_add(&seen, w);
+        }
+        assert_int_equal(smamid_noise_choose(&seen, declared_q8, &used, &s), SMAMID_NOISE_AGREES);
+        assert_int_equal(used, declared_q8);
+        /* four times the part's noise declared: kept (the larger), and said */
+        assert_int_equal(smamid_noise_choose(&seen, 4 * declared_q8, &used, &s), SMAMID_NOISE_LESS);
+        assert_int_equal(used, 4 * declared_q8);
+        /* nothing declared stays unknown */
+        assert_int_equal(smamid_noise_choose(&seen, 0, &used, &s), SMAMID_NOISE_UNDECLARED);
+        assert_int_equal(used, 0);
+    }
+}
+
+/* One code, or two, tell nothing of the noise; a turn or a knock is not the part. */
+static void test_window_noise_limits(void **state)
+{
+    struct smamid_conv conv;
+    struct smamid_noise_seen seen = {0, 0};
+    uint32_t w, used;
+    int i;
+
+    (void)state;
+    smamid_conv_init(&conv, 1024);
+    /* all 400 samples on one code */
+    assert_int_equal(smamid_window_noise(&conv, 976562, 0, 400, &w), SMAMID_ETOOFEW);
+    /* two codes, half and half: s = ½ count exactly (n/(n−1) aside) */
+    assert_int_equal(smamid_window_noise(&conv, 976562 + 488, 125, 400, &w), SMAMID_ETOOFEW);
+    assert_int_equal(smamid_window_noise(NULL, 0, 0, 400, &w), SMAMID_ENULL);
+    /* a wide spread: Sheppard, u² = s² − 1/12 (10 counts: 9.996 counts) */
+    assert_int_equal(smamid_window_noise(&conv, 976562, (uint32_t)lround(10 * 976.5625 * 256),
+                                         400, &w), 0);
+    assert_true(fabs(w / 256.0 / 976.5625 - sqrt(100 - 1.0 / 12)) < 1e-3);
+    /* a unit turned now and then (a window in five shows 15 times the noise):
+     * the median stays with the quiet ones */
+    for (i = 0; i < 200; i++)
+        smamid_noise_seen_add(&seen, i % 5 == 1 ? 15 * 256000 : 256000 + (i % 3) * 2560);
+    smamid_noise_choose(&seen, 256000, &used, &w);
+    assert_true(w >= 256000 && w <= 256000 * 1.03);
+    /* and a knock at the very start (the unit being fixed) is forgotten by
+     * the 8 windows that first tell a noise */
+    memset(&seen, 0, sizeof(seen));
+    smamid_noise_seen_add(&seen, 256000000); /* 1 g */
+    for (i = 0; i < 7; i++)
+        smamid_noise_seen_add(&seen, 256000 + i * 2560);
+    assert_int_equal(smamid_noise_choose(&seen, 256000, &used, &w), SMAMID_NOISE_AGREES);
+    assert_int_equal(w, 256000);
+    assert_int_equal(used, 256000);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -252,6 +398,9 @@ int main(void)
         cmocka_unit_test(test_sigma95_factor),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_covers_the_truth),
+        cmocka_unit_test(test_under_declared_noise_is_seen),
+        cmocka_unit_test(test_declared_noise_agrees),
+        cmocka_unit_test(test_window_noise_limits),
     };
 
     return cmocka_run_group_tests(tests, NULL, NULL);
