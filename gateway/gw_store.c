@@ -2,12 +2,17 @@
 #define _POSIX_C_SOURCE 200809L
 #include "gw_store.h"
 
+#include <errno.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "host_clock.h"
 #include "host_log.h"
@@ -31,6 +36,7 @@ unsigned long gw_store_puts(void)
  * points to (the caller's buffers are gone by then). */
 struct pending {
     struct pending *next;
+    size_t bytes; /* what it counts in pending_bytes */
     int n;
     struct gw_put *msgs;
     char *unit; /* NULL: no unit state */
@@ -45,6 +51,10 @@ struct pending {
  * message. */
 #define PENDING_FLUSH ((size_t)1 << 20)
 #define PENDING_MAX ((size_t)16 << 20)
+/* What waits is written this much a transaction: a backlog bigger than the
+ * disk's room goes in as far as it fits and leaves memory as it does (one
+ * transaction of it all needs room for all of it in the WAL, or nothing). */
+#define WRITE_CHUNK ((size_t)256 << 10)
 
 struct gw_store {
     sqlite3 *db;
@@ -55,6 +65,11 @@ struct gw_store {
     unsigned long dropped[GW_KIND_RAW + 1]; /* messages dropped from memory, by kind */
     unsigned long reliefs;                  /* full disks met (relieve) */
     int reserve_told;
+    /* a file beside the store that holds disk room for deletes (room_keep):
+     * a DELETE needs room in the WAL, and on a disk the backlog refilled
+     * there is none, so nothing delivered could go and nothing new come in */
+    char room[620];
+    int room_told;
     struct pending *head, **tail;
     size_t pending_bytes;
     double pending_since; /* host_mono() of the oldest pending call */
@@ -162,6 +177,7 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
     }
     s->max_mb = max_mb;
     s->tail = &s->head;
+    snprintf(s->room, sizeof(s->room), "%s-room", path);
     if (open_db(path, &s->db) != SQLITE_OK || (first && !healthy(s->db))) {
         char aside[600];
 
@@ -480,8 +496,7 @@ static int make_room(struct gw_store *s, size_t bytes, int rank)
 
         while ((p = *pp) != NULL && s->pending_bytes + bytes > PENDING_MAX) {
             struct pending *keep = NULL;
-            size_t was = pending_size(p->msgs, p->n, p->unit) +
-                         (p->unit != NULL && p->state.noise != NULL ? p->state.noise_len : 0);
+            size_t was = p->bytes;
 
             if (rank_of(p) != r) {
                 pp = &p->next;
@@ -499,7 +514,8 @@ static int make_room(struct gw_store *s, size_t bytes, int rank)
                 keep->state = p->state;
                 keep->state.noise = NULL; /* it went with p: written again later */
                 keep->next = p->next;
-                s->pending_bytes += pending_size(NULL, 0, keep->unit);
+                keep->bytes = pending_size(NULL, 0, keep->unit);
+                s->pending_bytes += keep->bytes;
             }
             {
                 int i;
@@ -558,6 +574,7 @@ static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const c
         return -1;
     }
     p->next = NULL;
+    p->bytes = bytes;
     p->n = n;
     p->msgs = (struct gw_put *)(p + 1);
     at = (char *)(p->msgs + n);
@@ -589,25 +606,99 @@ void gw_store_batch(struct gw_store *s)
     s->batching = 1;
 }
 
+/* Write what waits, WRITE_CHUNK a transaction, oldest first; what is
+ * written leaves memory (added to *n) even when a later chunk fails. */
 static int write_pending(struct gw_store *s, unsigned long *n)
 {
-    struct pending *p;
-    int ok;
+    while (s->head != NULL) {
+        struct pending *p, *stop;
+        size_t bytes = 0;
+        unsigned long k = 0;
+        int ok = begin(s) == 0;
 
-    *n = 0;
-    ok = begin(s) == 0;
-    for (p = s->head; p != NULL && ok; p = p->next) {
-        ok = put_body(s, p->msgs, p->n, p->unit, &p->state);
-        *n += (unsigned long)p->n;
+        for (p = s->head; p != NULL && ok && bytes < WRITE_CHUNK; p = p->next) {
+            ok = put_body(s, p->msgs, p->n, p->unit, &p->state);
+            k += (unsigned long)p->n;
+            bytes += p->bytes;
+        }
+        if (!ok || commit(s) != 0) {
+            sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
+            return -1;
+        }
+        for (stop = p; s->head != stop;) {
+            p = s->head;
+            s->head = p->next;
+            s->pending_bytes -= p->bytes;
+            free(p);
+        }
+        if (s->head == NULL)
+            s->tail = &s->head;
+        *n += k;
     }
-    if (ok && commit(s) == 0)
+    return 0;
+}
+
+/* The room kept for deletes: ROOM_MAX, or an eighth of the cap when less */
+#define ROOM_MAX ((int64_t)1 << 20)
+static int64_t room_bytes(const struct gw_store *s)
+{
+    int64_t cap = s->max_mb * 1024 * 1024 / 8;
+
+    return cap < ROOM_MAX ? cap : ROOM_MAX;
+}
+
+/* Give the room back to the disk, for the delete (or the bite) that follows
+ * it at once. 1 when there was some. */
+static int room_release(struct gw_store *s)
+{
+    if (unlink(s->room) != 0)
         return 0;
-    sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
-    return -1;
+    host_log(LOG_WARNING,
+             "store: disk full: gave back the %lld kB kept for deleting what was delivered",
+             (long long)(room_bytes(s) / 1024));
+    return 1;
+}
+
+/* Hold the room again once the disk has four times it free: allocated
+ * blocks (posix_fallocate), not a sparse file, or it holds nothing. */
+static void room_keep(struct gw_store *s)
+{
+    int64_t want = room_bytes(s);
+    struct statvfs fs;
+    struct stat st;
+    char dir[620], *slash;
+    int fd, rc;
+
+    if (stat(s->room, &st) == 0 && st.st_size >= want)
+        return;
+    snprintf(dir, sizeof(dir), "%s", s->room);
+    slash = strrchr(dir, '/');
+    if (slash == NULL)
+        snprintf(dir, sizeof(dir), ".");
+    else
+        slash[slash == dir ? 1 : 0] = '\0';
+    if (statvfs(dir, &fs) != 0 || (int64_t)fs.f_bavail * (int64_t)fs.f_frsize < 4 * want)
+        return;
+    fd = open(s->room, O_WRONLY | O_CREAT | O_CLOEXEC, 0600);
+    if (fd < 0)
+        return;
+    rc = posix_fallocate(fd, 0, (off_t)want);
+    close(fd);
+    if (rc != 0) {
+        unlink(s->room);
+        if (!s->room_told)
+            host_log(LOG_WARNING, "store: cannot keep %lld kB for deletes in %s: %s",
+                     (long long)(want / 1024), s->room, strerror(rc));
+        s->room_told = 1;
+        return;
+    }
+    s->room_told = 0;
 }
 
 /* Delete one bite (1 % of the rows, at least 50) of the oldest stored
- * messages of this kind: the rows deleted. */
+ * messages of this kind: the rows deleted, -1 when the DELETE failed (a
+ * full disk: it needs room in the WAL; not "none left"). On a full disk the
+ * room kept for deletes is given back and the bite tried once more. */
 static int bite(struct gw_store *s, int kind)
 {
     char sql[200];
@@ -616,7 +707,11 @@ static int bite(struct gw_store *s, int kind)
              "DELETE FROM outbox WHERE id IN (SELECT id FROM outbox WHERE kind = %d "
              "ORDER BY id LIMIT (SELECT count(*) / 100 + 50 FROM outbox))",
              kind);
-    return exec(s, sql) == 0 ? sqlite3_changes(s->db) : 0;
+    if (exec(s, sql) == 0)
+        return sqlite3_changes(s->db);
+    if (s->errcode == SQLITE_FULL && room_release(s) && exec(s, sql) == 0)
+        return sqlite3_changes(s->db);
+    return -1;
 }
 
 /* A full disk is met as the cap is: give the WAL's space back, then make
@@ -642,6 +737,8 @@ static int relieve(struct gw_store *s, unsigned long *n)
            bites < RELIEF_BITES) {
         int d = bite(s, kind);
 
+        if (d < 0)
+            break; /* no room even to delete: the next flush tries again */
         if (d == 0) {
             kind--;
             continue;
@@ -664,7 +761,6 @@ static int relieve(struct gw_store *s, unsigned long *n)
 
 int gw_store_flush(struct gw_store *s)
 {
-    struct pending *p;
     unsigned long n = 0;
 
     if (s->head == NULL)
@@ -675,6 +771,8 @@ int gw_store_flush(struct gw_store *s)
             host_log(LOG_ERR, "store: cannot write %zu bytes of messages: %s (kept, retrying)",
                      s->pending_bytes, s->err);
         s->flush_failing = 1;
+        s->pending_since = host_mono(); /* gw_store_flush_due: not again at once */
+        count_stored(n); /* the chunks that went in are news for the publisher */
         return -1;
     }
     if (s->flush_failing || s->refusing) {
@@ -688,13 +786,6 @@ int gw_store_flush(struct gw_store *s)
     }
     s->flush_failing = 0;
     s->refusing = 0;
-    while (s->head != NULL) {
-        p = s->head;
-        s->head = p->next;
-        free(p);
-    }
-    s->tail = &s->head;
-    s->pending_bytes = 0;
     count_stored(n);
     return 0;
 }
@@ -722,7 +813,11 @@ int gw_store_limit_pages(struct gw_store *s, int64_t pages)
 int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
                       const struct gw_unit_persist *state)
 {
-    if (s->batching) {
+    /* an unbatched handle writes at once, after what waits from a full disk
+     * (a retained status written before an older one would be superseded) */
+    if (!s->batching && s->head != NULL)
+        gw_store_flush(s);
+    if (s->batching || s->head != NULL) {
         if (s->head == NULL)
             s->pending_since = host_mono();
         return enqueue(s, msgs, n, unit, state);
@@ -732,9 +827,18 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
         return -1;
     }
     if (!put_body(s, msgs, n, unit, state) || commit(s) != 0) {
+        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
+        if (s->errcode == SQLITE_FULL) {
+            /* a full disk: kept in memory like a batch, and written with
+             * the next flush that finds room (gw_store_flush_due); the
+             * gateway's "online" lost here would leave it offline at a centre */
+            host_log(LOG_WARNING, "store: disk full: %d message(s) for %s kept in memory", n,
+                     n > 0 ? msgs[0].topic : unit);
+            s->pending_since = host_mono();
+            return enqueue(s, msgs, n, unit, state);
+        }
         host_log(LOG_ERR, "store: cannot store %d message(s) for %s: %s", n,
                  n > 0 ? msgs[0].topic : unit, s->err);
-        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
         return -1;
     }
     count_stored((unsigned long)n);
@@ -904,6 +1008,11 @@ int gw_store_delete(struct gw_store *s, const int64_t *ids, int n)
     if (s->errcode != SQLITE_FULL)
         return -1;
     sqlite3_exec(s->db, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL);
+    if (delete_ids(s, ids, n) == 0)
+        return 0;
+    /* the room kept for this (room_keep), and once more */
+    if (s->errcode != SQLITE_FULL || !room_release(s))
+        return -1;
     return delete_ids(s, ids, n);
 }
 
@@ -938,7 +1047,7 @@ static int64_t reserve_bytes(const struct gw_store *s)
     return cap < ((int64_t)4 << 20) ? cap : (int64_t)4 << 20;
 }
 
-void gw_store_keep_reserve(struct gw_store *s)
+static void pages_keep(struct gw_store *s)
 {
     int64_t have = scalar(s, "SELECT freelist_count * page_size FROM pragma_freelist_count, "
                              "pragma_page_size");
@@ -961,6 +1070,13 @@ void gw_store_keep_reserve(struct gw_store *s)
     s->reserve_told = 0;
     /* into the file now, while there is room for it */
     sqlite3_exec(s->db, "PRAGMA wal_checkpoint(PASSIVE)", NULL, NULL, NULL);
+}
+
+void gw_store_keep_reserve(struct gw_store *s)
+{
+    /* the room for deletes first: on a disk with room for one, deletes come first */
+    room_keep(s);
+    pages_keep(s);
 }
 
 int64_t gw_store_trim(struct gw_store *s, int retention_days, int64_t now_ms)

@@ -86,9 +86,13 @@ struct daemon {
     double last_look;
     int delivered; /* a broker acknowledged a message in this run: the clock may be trusted */
     int blocked; /* the last look stopped at MAX_INFLIGHT: a PUBACK makes room for more */
-    int64_t del[MAX_DELETES]; /* acknowledged, not yet deleted (flush_deletes) */
-    int ndel;
+    /* acknowledged, not yet deleted (flush_deletes), sorted: kept until
+     * deleted, however long a full disk refuses the DELETE, so that none
+     * is sent again while its PUBACK is known */
+    int64_t *del;
+    size_t ndel, del_cap;
     double last_delete;
+    int delete_failing;
 };
 
 /* The gateway's status: online when a connection is made, offline as its
@@ -194,33 +198,86 @@ static void stop_polling(struct daemon *d)
         gw_alarm_stop(&d->units[i]);
 }
 
+/* Where id is, or would go, in the sorted del */
+static size_t del_find(const struct daemon *d, int64_t id)
+{
+    size_t lo = 0, hi = d->ndel;
+
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2;
+
+        if (d->del[mid] < id)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
 /* Sent and not acknowledged yet, or acknowledged and not deleted yet: either
  * way not to be sent now. */
 static int in_flight(const struct daemon *d, int64_t id)
 {
+    size_t k = del_find(d, id);
     int i;
 
     for (i = 0; i < d->nfl; i++)
         if (d->fl[i].id == id)
             return 1;
-    for (i = 0; i < d->ndel; i++)
-        if (d->del[i] == id)
-            return 1;
-    return 0;
+    return k < d->ndel && d->del[k] == id;
 }
 
-/* Delete what the broker has acknowledged, in one transaction. */
+/* Delete what the broker has acknowledged, MAX_DELETES a transaction. What
+ * the store refuses (a full disk: gw_store keeps room for deletes, and a
+ * disk refilled by the backlog can still take it all) stays in del and is
+ * tried again: forgotten, it would be sent again and again. */
 static void flush_deletes(struct daemon *d)
 {
-    if (d->ndel == 0)
-        return;
-    if (gw_store_delete(d->acks, d->del, d->ndel) != 0)
-        host_log(LOG_ERR,
-                 "store: cannot delete %d acknowledged message(s): %s (they are sent "
-                 "again after a restart)",
-                 d->ndel, gw_store_error(d->acks));
-    d->ndel = 0;
+    size_t done = 0;
+
+    while (done < d->ndel) {
+        int n = d->ndel - done > MAX_DELETES ? MAX_DELETES : (int)(d->ndel - done);
+
+        if (gw_store_delete(d->acks, d->del + done, n) != 0) {
+            if (!d->delete_failing)
+                host_log(LOG_ERR,
+                         "store: cannot delete %zu acknowledged message(s): %s (kept, "
+                         "not sent again, deleted when the store can)",
+                         d->ndel - done, gw_store_error(d->acks));
+            d->delete_failing = 1;
+            break;
+        }
+        done += (size_t)n;
+    }
+    if (done == d->ndel && d->delete_failing) {
+        host_log(LOG_NOTICE, "store: deleting again (%zu acknowledged message(s) deleted)", done);
+        d->delete_failing = 0;
+    }
+    memmove(d->del, d->del + done, (d->ndel - done) * sizeof(d->del[0]));
+    d->ndel -= done;
     d->last_delete = host_mono();
+}
+
+/* Keep id as acknowledged; 0, or -1 when memory for it cannot be had */
+static int del_add(struct daemon *d, int64_t id)
+{
+    size_t k = del_find(d, id);
+
+    if (k < d->ndel && d->del[k] == id)
+        return 0;
+    if (d->ndel == d->del_cap) {
+        size_t cap = d->del_cap ? 2 * d->del_cap : MAX_DELETES;
+        int64_t *n = realloc(d->del, cap * sizeof(*n));
+
+        if (n == NULL)
+            return -1;
+        d->del = n;
+        d->del_cap = cap;
+    }
+    memmove(d->del + k + 1, d->del + k, (d->ndel - k) * sizeof(d->del[0]));
+    d->del[k] = id;
+    d->ndel++;
+    return 0;
 }
 
 /* Send what the outbox holds: alarms first, in the order they happened; then
@@ -283,9 +340,11 @@ static int handle_acks(struct daemon *d)
     while ((n = gw_mqtt_acks(d->mqtt, ids, 256)) > 0) {
         total += n;
         for (i = 0; i < n; i++) {
-            if (d->ndel == MAX_DELETES)
+            if (d->ndel >= MAX_DELETES && !d->delete_failing)
                 flush_deletes(d);
-            d->del[d->ndel++] = ids[i];
+            if (del_add(d, ids[i]) != 0)
+                host_log(LOG_ERR, "out of memory for an acknowledged id: message %lld may be "
+                                  "sent again", (long long)ids[i]);
         }
         for (i = 0; i < n; i++)
             for (j = 0; j < d->nfl; j++)
@@ -319,7 +378,11 @@ static void publisher_step(struct daemon *d)
     int acked = handle_acks(d);
     unsigned long puts = gw_store_puts();
 
-    if (d->ndel > 0 && host_mono() - d->last_delete >= 1.0)
+    /* what the main thread's own puts left in memory on a full disk */
+    gw_store_flush_due(d->store, 1.0);
+    /* each second; while the store refuses, each 5 s: a retry is a
+     * transaction that fails after the WAL grew to the last byte */
+    if (d->ndel > 0 && host_mono() - d->last_delete >= (d->delete_failing ? 5.0 : 1.0))
         flush_deletes(d);
     if (acked > 0 && !d->delivered) {
         d->delivered = 1;
@@ -592,6 +655,7 @@ int main(int argc, char **argv)
     gw_mqtt_stop(d.mqtt, offline);
     gw_store_close(d.acks);
     gw_store_close(d.store);
+    free(d.del);
     free(offline);
     return 0;
 }

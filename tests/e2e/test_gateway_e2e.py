@@ -269,17 +269,12 @@ class FullDisk(unittest.TestCase):
     the WAL and by dropping stored raw first (docs/gateway.md, Durability):
     results and alarm events are still delivered and the action runs."""
 
-    def test_full_disk_keeps_alarms_and_results_flowing(self):
-        action = os.path.join(os.path.dirname(os.path.abspath(__file__)), "capture-action")
-        scenario = "".join(f"\n[unit {a}]\nnoise_mg = 1\n" for a in (1, 2, 3)) + \
-            "\n[unit 4]\nnoise_mg = 1\nfault = dead 40 -\n"
-        units = [(n, a, ["raw = yes"]) for n, a in (("A", 1), ("B", 2), ("C", 3), ("D", 4))]
-        sysm = System(BUILD, scenario, units, factor=2, poll_interval=0.2,
-                      extra_units=f"[alarms]\noffline_s = 2\naction = {action} {{dir}}\n")
+    @staticmethod
+    def tmpfs(sysm, size):
+        """A tmpfs of SIZE under the system's folder, or the test skipped."""
         disk = sysm.path("disk")
         os.mkdir(disk)
-        os.mkdir(sysm.path("actions"))
-        mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=32m", "smamid-e2e", disk],
+        mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "smamid-e2e", disk],
                                  capture_output=True, text=True)
         if mounted.returncode != 0:
             sysm.close()
@@ -287,6 +282,26 @@ class FullDisk(unittest.TestCase):
             print(f"SKIPPED: cannot mount a tmpfs here ({mounted.stderr.strip()}); this test "
                   "needs root with CAP_SYS_ADMIN")
             sys.exit(77)
+        return disk
+
+    @staticmethod
+    def unmount(sysm, disk):
+        # the processes first (they hold files on the tmpfs), then the mount, then
+        # the directory: a mount point cannot be removed
+        for name in ("gateway", "sim", "sub", "socat", "broker"):
+            sysm.stop(name)
+        subprocess.run(["umount", disk], capture_output=True)
+        sysm.close()
+
+    def test_full_disk_keeps_alarms_and_results_flowing(self):
+        action = os.path.join(os.path.dirname(os.path.abspath(__file__)), "capture-action")
+        scenario = "".join(f"\n[unit {a}]\nnoise_mg = 1\n" for a in (1, 2, 3)) + \
+            "\n[unit 4]\nnoise_mg = 1\nfault = dead 40 -\n"
+        units = [(n, a, ["raw = yes"]) for n, a in (("A", 1), ("B", 2), ("C", 3), ("D", 4))]
+        sysm = System(BUILD, scenario, units, factor=2, poll_interval=0.2,
+                      extra_units=f"[alarms]\noffline_s = 2\naction = {action} {{dir}}\n")
+        disk = self.tmpfs(sysm, "32m")
+        os.mkdir(sysm.path("actions"))
         try:
             with open(sysm.path("gateway.ini")) as f:
                 text = f.read()
@@ -325,12 +340,104 @@ class FullDisk(unittest.TestCase):
             print("\n".join(line for line in log.splitlines() if "store" in line)[:3000])
             self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
         finally:
-            # the processes first (they hold files on the tmpfs), then the mount, then
-            # the directory: a mount point cannot be removed
-            for name in ("gateway", "sim", "sub", "socat", "broker"):
-                sysm.stop(name)
-            subprocess.run(["umount", disk], capture_output=True)
-            sysm.close()
+            self.unmount(sysm, disk)
+
+    def test_backlog_refilling_the_disk_still_delivers(self):
+        # The issue "Nothing forged, nothing stuck", point 1, in short: a small
+        # store disk filled by another file; the broker up, down and up while it is
+        # full (what is made meanwhile waits in memory, raw dropped first); then the
+        # file gives a megabyte back, less than the backlog in memory, which is
+        # written and fills the disk again by itself. Before: no delete could be made on the full disk (a DELETE needs
+        # room in the WAL), the acknowledged ids were forgotten and sent again and
+        # again, and new results stopped. Now: every message still goes out, is sent
+        # once (a re-send only after a lost link), and the outbox drains.
+        names = "ABCD"
+        scenario = "".join(f"\n[unit {a}]\nnoise_mg = 1\n" for a in range(1, 5))
+        units = [(n, a, ["raw = yes"]) for a, n in enumerate(names, 1)]
+        sysm = System(BUILD, scenario, units, factor=4, poll_interval=0.1)
+        disk = self.tmpfs(sysm, "16m")
+        store = os.path.join(disk, "outbox.sqlite")
+
+        def outbox():
+            import sqlite3
+            try:
+                db = sqlite3.connect(f"file:{store}?mode=ro", uri=True, timeout=5)
+                n = db.execute("SELECT count(*) FROM outbox").fetchone()[0]
+                db.close()
+                return n
+            except Exception:
+                return -1
+        try:
+            with open(sysm.path("gateway.ini")) as f:
+                text = f.read()
+            with open(sysm.path("gateway.ini"), "w") as f:
+                # a cap of 2 MB: the free pages the store keeps inside its file for a
+                # full disk are then 512 kB, which this test's backlog outgrows
+                f.write(text.replace(f"path = {sysm.path('outbox.sqlite')}",
+                                     f"path = {store}\nmax_mb = 2"))
+            sysm.start()
+            try:
+                sysm.wait_for(lambda: len(sysm.tilts("A")) >= 5, 30, "A's first results")
+            except AssertionError:
+                print(sysm.log("gateway.log")[-3000:])
+                raise
+            filler = os.path.join(disk, "filler")
+            with open(filler, "wb") as f:
+                try:
+                    while True:
+                        f.write(b"\0" * 65536)
+                        f.flush()
+                except OSError:
+                    pass
+            self.assertEqual(os.statvfs(disk).f_bavail, 0)
+            time.sleep(25)
+            sysm.stop("broker")
+            time.sleep(25)
+            sysm.start_broker()
+            time.sleep(25)
+            # a megabyte back: less than what waits in memory, which refills it
+            with open(filler, "r+b") as f:
+                f.truncate(os.path.getsize(filler) - (1 << 20))
+            freed_at = time.time()
+            # the backlog refills the disk; the results made from now on must come,
+            # for every unit; then, with no more made, the outbox must drain
+            def late(u):
+                return len([m for m in sysm.tilts(u) if m["time_ms"] / 1000 > freed_at + 20])
+            waits = [(lambda: all(late(u) >= 5 for u in names), 90,
+                      "every unit's results made 20 s after the disk was freed"),
+                     (lambda: outbox() == 0, 90, "the outbox to drain")]
+            failed = None
+            for k, (cond, timeout, what) in enumerate(waits):
+                try:
+                    sysm.wait_for(cond, timeout, what)
+                except AssertionError as e:
+                    failed = failed or e
+                if k == 0:
+                    sysm.stop("sim")  # no more windows
+            stuck = outbox()
+            with open(sysm.path("messages.txt"), errors="replace") as f:
+                sent = collections.Counter(  # status is retained: the broker gives it again
+                    line for line in f if "/status " not in line)
+            resent = sum(n - 1 for n in sent.values())
+            log = sysm.log("gateway.log")
+            lines = [ln for ln in log.splitlines() if "store" in ln]
+            print("\n".join(lines[:12] + ["..."] + lines[-12:]))
+            print(f"delivered {len(sent)} distinct messages "
+                  f"({os.path.getsize(sysm.path('messages.txt'))} bytes), re-sent {resent}, "
+                  f"stuck {stuck}; results made 20 s after the disk was freed: "
+                  f"{[late(u) for u in names]}")
+            rep = seq_report(sysm.tilts())
+            for unit, (top, missing, dups) in sorted(rep.items()):
+                print(f"unit {unit}: results 1..{top}, {len(missing)} missing, {dups} duplicates")
+            if failed:
+                raise failed
+            # a re-send only where a PUBACK was lost with a link: one broker outage
+            # re-sends at most what was in flight (docs/gateway.md, Durability)
+            self.assertLessEqual(resent, 64)
+            self.assertEqual(stuck, 0)
+            self.assertIsNone(sysm.procs["gateway"].poll(), "the gateway died")
+        finally:
+            self.unmount(sysm, disk)
 
 
 class Restarts(unittest.TestCase):
