@@ -46,10 +46,26 @@ static int key_topic(struct host_ini *ini, void *base, const char *section, cons
     return 1;
 }
 
+/* A share group's name, or empty for none: docs/centre.md says to leave it
+ * empty for one ingest, and an empty value was refused as a bad name. */
+static int key_share_group(struct host_ini *ini, void *base, const char *section, const char *name,
+                           const char *value)
+{
+    struct ct_config *c = base;
+
+    if (strlen(value) >= sizeof(c->share_group) || !host_name_ok(value))
+        return host_ini_fail(ini,
+                             "[%s] %s = %s: empty (no shared subscription) or up to %zu letters, "
+                             "digits, '-', '_' and '.'",
+                             section, name, value, sizeof(c->share_group) - 1);
+    snprintf(c->share_group, sizeof(c->share_group), "%s", value);
+    return 1;
+}
+
 static const struct host_key mqtt_keys[] = {
     {"uri", HOST_KEY_FUNC, CFG(mqtt_uri), 0, 0, NULL, key_uri, NULL},
     {"client_id", HOST_KEY_NAME, CFG(client_id), 0, 0, NULL, NULL, NULL},
-    {"share_group", HOST_KEY_NAME, CFG(share_group), 0, 0, NULL, NULL, NULL},
+    {"share_group", HOST_KEY_FUNC, CFG(share_group), 0, 0, NULL, key_share_group, NULL},
     {"topic", HOST_KEY_FUNC, CFG(topic), 0, 0, NULL, key_topic, NULL},
     {"keepalive_s", HOST_KEY_INT, CFG(keepalive_s), 5, 300, NULL, NULL, NULL},
     {"state_dir", HOST_KEY_TEXT, CFG(state_dir), 0, 0, NULL, NULL, NULL},

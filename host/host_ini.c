@@ -3,18 +3,29 @@
 #include "host_ini.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <ini.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <syslog.h>
+#include <unistd.h>
 
 struct ctx {
     struct host_ini ini;
     host_ini_handler handler;
     FILE *f;
+    long bytes;        /* read so far: a file that grows is cut at the limit too */
+    char section[200]; /* the one the last key was in */
+};
+
+/* A section (name "") or a key of one, and the line it was first on */
+struct host_ini_seen {
+    char *section, *name;
+    int line;
 };
 
 static char *reader(char *str, int num, void *stream)
@@ -26,10 +37,16 @@ static char *reader(char *str, int num, void *stream)
     if (r == NULL)
         return NULL;
     c->ini.line++;
+    len = strlen(r);
+    c->bytes += (long)len;
+    if (c->bytes > HOST_INI_MAX_BYTES) {
+        host_ini_fail(&c->ini, "more than %ld bytes: not a file of this kind",
+                      (long)HOST_INI_MAX_BYTES);
+        return NULL;
+    }
     /* inih reads a line in pieces of its buffer: the tail of a longer line
      * would be parsed as a line of its own, and every later line number would
      * be off. Such a line is an error of its own line. */
-    len = strlen(r);
     if (len > 0 && r[len - 1] != '\n' && !feof(c->f)) {
         host_ini_fail(&c->ini, "a line of %d characters or more (the limit is %d)", num - 1,
                       num - 2);
@@ -38,10 +55,65 @@ static char *reader(char *str, int num, void *stream)
     return r;
 }
 
+/* The line (section, name) was first met on, or 0; then it is kept as met here. */
+static int seen_before(struct host_ini *ini, const char *section, const char *name)
+{
+    struct host_ini_seen *e;
+    size_t i;
+
+    for (i = 0; i < ini->nseen; i++)
+        if (strcmp(ini->seen[i].section, section) == 0 && strcmp(ini->seen[i].name, name) == 0)
+            return ini->seen[i].line;
+    if (ini->nseen == ini->seen_cap) {
+        size_t cap = ini->seen_cap ? 2 * ini->seen_cap : 32;
+
+        e = realloc(ini->seen, cap * sizeof(*e));
+        if (e == NULL)
+            return 0; /* unchecked rather than refused */
+        ini->seen = e;
+        ini->seen_cap = cap;
+    }
+    e = &ini->seen[ini->nseen];
+    e->section = strdup(section);
+    e->name = strdup(name);
+    if (e->section == NULL || e->name == NULL) {
+        free(e->section);
+        free(e->name);
+        return 0;
+    }
+    e->line = ini->line;
+    ini->nseen++;
+    return 0;
+}
+
+static int repeatable(const struct host_ini *ini, const char *name)
+{
+    const char *const *k;
+
+    for (k = ini->repeatable; k != NULL && *k != NULL; k++)
+        if (strcmp(*k, name) == 0)
+            return 1;
+    return 0;
+}
+
 static int trampoline(void *user, const char *section, const char *name, const char *value)
 {
     struct ctx *c = user;
+    int first;
 
+    /* a section met again after others: its keys would merge with the first's */
+    if (strcmp(section, c->section) != 0) {
+        first = seen_before(&c->ini, section, "");
+        if (first != 0)
+            return host_ini_fail(&c->ini, "[%s] given a second time (first on line %d): one "
+                                          "section each",
+                                 section, first);
+        snprintf(c->section, sizeof(c->section), "%s", section);
+    }
+    if (!repeatable(&c->ini, name) && (first = seen_before(&c->ini, section, name)) != 0)
+        return host_ini_fail(&c->ini, "[%s] %s given a second time (first on line %d): one "
+                                      "value each, the file says which",
+                             section, name, first);
     return c->handler(&c->ini, section, name, value);
 }
 
@@ -62,22 +134,54 @@ int host_ini_fail(struct host_ini *ini, const char *fmt, ...)
 
 int host_ini_parse(const char *path, host_ini_handler handler, void *user, char *err, size_t errlen)
 {
+    return host_ini_parse_list(path, handler, user, NULL, err, errlen);
+}
+
+int host_ini_parse_list(const char *path, host_ini_handler handler, void *user,
+                        const char *const *repeatable_keys, char *err, size_t errlen)
+{
     struct ctx c;
-    int rc;
+    struct stat st;
+    size_t i;
+    int rc, fd;
 
     memset(&c, 0, sizeof(c));
     c.ini.path = path;
     c.ini.err = err;
     c.ini.errlen = errlen;
     c.ini.user = user;
+    c.ini.repeatable = repeatable_keys;
     c.handler = handler;
-    c.f = fopen(path, "r");
+    /* a device, a FIFO or a folder is read for ever, or blocks (a FIFO even
+     * in fopen: hence O_NONBLOCK): a regular file only, of a configuration's
+     * size */
+    fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) {
+        snprintf(err, errlen, "%s: %s", path, strerror(errno));
+        return -1;
+    }
+    if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > HOST_INI_MAX_BYTES) {
+        if (S_ISREG(st.st_mode))
+            snprintf(err, errlen, "%s: %lld bytes: more than a file of this kind (%ld at most)",
+                     path, (long long)st.st_size, (long)HOST_INI_MAX_BYTES);
+        else
+            snprintf(err, errlen, "%s: not a regular file", path);
+        close(fd);
+        return -1;
+    }
+    c.f = fdopen(fd, "r");
     if (c.f == NULL) {
         snprintf(err, errlen, "%s: %s", path, strerror(errno));
+        close(fd);
         return -1;
     }
     rc = ini_parse_stream(reader, &c, trampoline, &c);
     fclose(c.f);
+    for (i = 0; i < c.ini.nseen; i++) {
+        free(c.ini.seen[i].section);
+        free(c.ini.seen[i].name);
+    }
+    free(c.ini.seen);
     if (c.ini.failed)
         return -1;
     if (rc != 0) {

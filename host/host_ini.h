@@ -6,6 +6,8 @@
 
 #include <stddef.h>
 
+struct host_ini_seen;
+
 struct host_ini {
     const char *path;
     int line;  /* line of the key being handled */
@@ -13,14 +15,30 @@ struct host_ini {
     size_t errlen;
     int failed;
     void *user;
+    /* the sections and keys met so far (host_ini_parse): a key given twice
+     * in a section, or a section given twice, is an error, not "the last
+     * wins" or two sections merged */
+    struct host_ini_seen *seen;
+    size_t nseen, seen_cap;
+    const char *const *repeatable; /* keys that may be given again (NULL-ended) */
 };
+
+/* The largest file taken as a configuration, a scenario or a calibration */
+#define HOST_INI_MAX_BYTES (1L << 20)
 
 typedef int (*host_ini_handler)(struct host_ini *ini, const char *section, const char *name,
                                 const char *value);
 
-/* Parse path; returns 0, or -1 with ini->err filled (the first error only). */
+/* Parse path, a regular file of at most HOST_INI_MAX_BYTES (a device, a
+ * FIFO or /dev/zero is refused, not read for ever); returns 0, or -1 with
+ * err filled (the first error only). A key given twice in a section and a
+ * section given twice are errors ("FILE:LINE: ... (first on line N)"). */
 int host_ini_parse(const char *path, host_ini_handler handler, void *user, char *err,
                    size_t errlen);
+/* The same, where the keys of repeatable (NULL-ended) may come again: lines
+ * that add to a list (a schedule's steps). */
+int host_ini_parse_list(const char *path, host_ini_handler handler, void *user,
+                        const char *const *repeatable, char *err, size_t errlen);
 /* Record an error at the current line; returns 0 (what inih handlers return on error). */
 int host_ini_fail(struct host_ini *ini, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 

@@ -33,13 +33,13 @@ static int key_ca_file(struct host_ini *ini, void *base, const char *section, co
     return 1;
 }
 
-static int key_password_file(struct host_ini *ini, void *base, const char *section,
-                             const char *name, const char *value)
+/* A secret (a password, a TLS private key): the program's own, nobody
+ * else's to read, and there. 1, or 0 with the reason. */
+static int secret_ok(struct host_ini *ini, const char *section, const char *name,
+                     const char *value, size_t size)
 {
-    struct host_mqtt_auth *a = base;
     struct stat st;
 
-    /* a secret: the program's own, nobody else's to read, and there */
     if (stat(value, &st) != 0)
         return host_ini_fail(ini, "[%s] %s = %s: %s", section, name, value, strerror(errno));
     if (!S_ISREG(st.st_mode) || st.st_size == 0)
@@ -50,11 +50,33 @@ static int key_password_file(struct host_ini *ini, void *base, const char *secti
                              "[%s] %s = %s: readable by others (mode %04o): "
                              "chmod 600 it, owned by the user the program runs as",
                              section, name, value, (unsigned)(st.st_mode & 07777));
-    if (strlen(value) >= sizeof(a->password_file))
-        return host_ini_fail(ini, "[%s] %s: at most %zu characters", section, name,
-                             sizeof(a->password_file) - 1);
+    if (strlen(value) >= size)
+        return host_ini_fail(ini, "[%s] %s: at most %zu characters", section, name, size - 1);
+    return 1;
+}
+
+static int key_password_file(struct host_ini *ini, void *base, const char *section,
+                             const char *name, const char *value)
+{
+    struct host_mqtt_auth *a = base;
+
+    if (!secret_ok(ini, section, name, value, sizeof(a->password_file)))
+        return 0;
     a->password_line = ini->line;
     snprintf(a->password_file, sizeof(a->password_file), "%s", value);
+    return 1;
+}
+
+/* the TLS client's private key: a secret as much as a password (it was
+ * taken at any mode) */
+static int key_key_file(struct host_ini *ini, void *base, const char *section, const char *name,
+                        const char *value)
+{
+    struct host_mqtt_auth *a = base;
+
+    if (!secret_ok(ini, section, name, value, sizeof(a->key_file)))
+        return 0;
+    snprintf(a->key_file, sizeof(a->key_file), "%s", value);
     return 1;
 }
 
@@ -81,7 +103,7 @@ static int key_insecure(struct host_ini *ini, void *base, const char *section, c
 static const struct host_key auth_keys[] = {
     {"ca_file", HOST_KEY_FUNC, AUTH(ca_file), 0, 0, NULL, key_ca_file, NULL},
     {"cert_file", HOST_KEY_TEXT, AUTH(cert_file), 0, 0, NULL, NULL, NULL},
-    {"key_file", HOST_KEY_TEXT, AUTH(key_file), 0, 0, NULL, NULL, NULL},
+    {"key_file", HOST_KEY_FUNC, AUTH(key_file), 0, 0, NULL, key_key_file, NULL},
     {"username", HOST_KEY_TEXT, AUTH(username), 0, 0, NULL, NULL, NULL},
     {"password_file", HOST_KEY_FUNC, AUTH(password_file), 0, 0, NULL, key_password_file, NULL},
     {"password", HOST_KEY_FUNC, 0, 0, 0, 0, NULL, key_password, NULL},

@@ -431,12 +431,14 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
 
 int scenario_load(const char *path, struct scenario *sc, char *err, size_t errlen)
 {
+    /* the schedule's steps and the faults are lists: their keys come again */
+    static const char *const lists[] = {"hold", "turn", "creep", "failure", "fault", NULL};
     struct parse p;
 
     memset(sc, 0, sizeof(*sc));
     memset(&p, 0, sizeof(p));
     p.sc = sc;
-    if (host_ini_parse(path, handler, &p, err, errlen) != 0)
+    if (host_ini_parse_list(path, handler, &p, lists, err, errlen) != 0)
         return -1;
     if (sc->nunits == 0) {
         snprintf(err, errlen, "%s: no [unit ADDRESS] section", path);

@@ -336,7 +336,11 @@ class Config(unittest.TestCase):
                  "warning, notice, info or debug"),
                 ("[gaps]\nsettle_s = 0\n", ":2: [gaps] settle_s = 0: an integer 1..604800"),
                 ("[mqtt]\ntopic = other/#\n", ":2: [mqtt] topic = other/#: a filter under"),
-                ("[mqtt]\nshare_group = a/b\n", ":2: [mqtt] share_group = a/b: 1..63 letters"),
+                ("[mqtt]\nshare_group = a/b\n", ":2: [mqtt] share_group = a/b: empty (no shared "
+                 "subscription) or up to 63 letters"),
+                # a key twice: refused, not "the last wins"
+                ("[mqtt]\nkeepalive_s = 10\nkeepalive_s = 20\n", ":3: [mqtt] keepalive_s given a "
+                 "second time (first on line 2)"),
                 ("[database]\nconninfo_x = 1\n", ":2: [database] unknown key"),
                 ("[mqtt]\nuser = c1\n", ":2: [mqtt] unknown key \"user\" (uri, client_id, "
                  "share_group, topic, keepalive_s, state_dir, ca_file, cert_file, key_file, "
@@ -351,12 +355,15 @@ class Config(unittest.TestCase):
                                    text=True)
                 self.assertEqual(r.returncode, 2, text)
                 self.assertIn(path + want, r.stderr, text)
-            # a database that is not there: said, its password not
+            # a database that is not there: said, its password not; and share_group left
+            # empty, as docs/centre.md says for one ingest, is no error of its own
             path = os.path.join(d, "nodb.ini")
             with open(path, "w") as f:
-                f.write(f"[database]\nconninfo = host={d} port=1 dbname=x password=hunter2\n")
+                f.write(f"[database]\nconninfo = host={d} port=1 dbname=x password=hunter2\n"
+                        "[mqtt]\nshare_group =\n")
             r = subprocess.run([exe, "-c", path, "--check-config"], capture_output=True, text=True)
             self.assertEqual(r.returncode, 2)
+            self.assertNotIn("share_group", r.stderr)
             self.assertIn(f"database (dbname=x host={d} port=1)", r.stderr)  # libpq's order
             self.assertNotIn("hunter2", r.stderr)
             # a password others may read, and one over plain TCP

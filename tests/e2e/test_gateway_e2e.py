@@ -766,7 +766,12 @@ class Baseline(unittest.TestCase):
                                [passwd, user, pw], check=True, capture_output=True)
             os.chmod(passwd, 0o644)  # the broker runs as root here; it reads it
             with open(acl, "w") as f:
-                f.write("user gw1\ntopic write smamid/v1/e2e/#\n"
+                # docs/gateway.md, Commands: the gateway's login writes its own topics
+                # only, not its command topic
+                f.write("user gw1\n" + "".join(
+                            f"topic write smamid/v1/e2e/{t}\n"
+                            for t in ("+/tilt", "+/status", "+/raw", "+/alarm/#",
+                                      "gateway/gw1/status", "gateway/gw1/command/event")) +
                         "topic read smamid/v1/e2e/gateway/gw1/command\n"
                         "user centre\ntopic read smamid/v1/#\n"
                         "topic write smamid/v1/e2e/gateway/+/command\n"
@@ -792,6 +797,12 @@ class Baseline(unittest.TestCase):
                 subprocess.run(cmd + ["-u", "field", "-P", "field-pass", "-m",
                                       '{"unit": "*", "action": "reset_baseline", "by": "field"}'],
                                check=True)
+                # the gateway's own login (a stolen site box) cannot command either: the
+                # ACL the docs gave before let it (the issue "Nothing forged, nothing
+                # stuck", point 3)
+                subprocess.run(cmd + ["-u", "gw1", "-P", "gw-pass", "-m",
+                                      '{"unit": "*", "action": "reset_baseline", '
+                                      '"by": "centre-1"}'], check=True)
                 n = len(sysm.tilts("B"))
                 sysm.wait_for(lambda: len(sysm.tilts("B")) > n + 4, 20, "results after them")
                 self.assertLess(abs(sysm.tilts("B")[-1]["change"]["gon"] - 10), 0.1)
@@ -1013,6 +1024,11 @@ class BadConfigs(unittest.TestCase):
         ("[alarms]\nwibble = 1\n" + GOOD, 2, "unknown key"),
         (GOOD + "alarm_rate = fast\n", 6, "THRESHOLD[/HYSTERESIS"),
         (GOOD + "alarm_change_y = 0.3/0.05 0.31/0.05\n", 6, "clears at or below level 1"),
+        # a key given twice, a section given twice: refused, not "the last wins" or
+        # two units merged (the issue "Nothing forged, nothing stuck", point 5)
+        (GOOD + "address = 2\n", 6, "[unit u1] address given a second time (first on line 5)"),
+        (GOOD + "[unit u2]\nbus = a\naddress = 2\n[unit u1]\nnoise_mg = 1\n", 10,
+         "[unit u1] given a second time (first on line 4)"),
     ]
 
     def refused(self, gw, path, text, line, what):
@@ -1020,7 +1036,9 @@ class BadConfigs(unittest.TestCase):
         import subprocess
         with open(path, "w") as f:
             f.write(text)
-        r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True, text=True)
+        # a deadline: a file that is not one (/dev/zero) was read for ever
+        r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True, text=True,
+                           timeout=10)
         with self.subTest(path=os.path.basename(path), expect=what):
             self.assertEqual(r.returncode, 2, r.stderr)
             self.assertIn(f"{path}:{line}", r.stderr)
@@ -1039,6 +1057,33 @@ class BadConfigs(unittest.TestCase):
             r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True, text=True)
             self.assertEqual(r.returncode, 0, r.stderr)
         print(f"{len(self.CASES)} bad configurations refused with file:line")
+
+    def test_files_that_are_not_files(self):
+        """A device, a FIFO or a folder given as a file is refused at once, not
+        read for ever (`-c /dev/zero` spun at 78 % CPU), and so is a file far
+        larger than any configuration."""
+        import subprocess
+        import tempfile
+        gw = os.path.join(BUILD, "bin", "smamid-gateway")
+        with tempfile.TemporaryDirectory() as d:
+            fifo = os.path.join(d, "fifo")
+            os.mkfifo(fifo)
+            big = os.path.join(d, "big.ini")
+            with open(big, "w") as f:
+                f.write(self.GOOD + ("# " + "x" * 100 + "\n") * 12000)
+            for path, what in (("/dev/zero", "/dev/zero: not a regular file"),
+                               (fifo, f"{fifo}: not a regular file"),
+                               (d, f"{d}: not a regular file"),
+                               (big, "more than a file of this kind")):
+                with self.subTest(config=path):
+                    r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True,
+                                       text=True, timeout=10)
+                    self.assertEqual(r.returncode, 2, r.stderr)
+                    self.assertIn(what, r.stderr)
+            # the same for a calibration file, with the configuration's line
+            self.refused(gw, os.path.join(d, "cal.ini"),
+                         self.GOOD + "calibration = /dev/zero\n", 6,
+                         "/dev/zero: not a regular file")
 
     def test_credentials_only_over_tls(self):
         """A password goes only over TLS unless a key says otherwise by name, and
@@ -1065,6 +1110,8 @@ class BadConfigs(unittest.TestCase):
                 (f"[mqtt]\npassword_file = {pw['empty']}\n", 2, "empty"),
                 (f"[mqtt]\npassword_file = {d}/none\n", 2, "No such file"),
                 (f"[mqtt]\nuri = tcp://h:1883\nca_file = {ca}\n", 3, "not encrypted"),
+                # a TLS client's private key is a secret as a password is
+                (f"[mqtt]\nkey_file = {pw['open']}\n", 2, "readable by others (mode 0644)"),
             ]
             for i, (text, line, what) in enumerate(cases):
                 self.refused(gw, os.path.join(d, f"cred{i}.ini"), text + self.GOOD, line, what)
