@@ -178,9 +178,11 @@ static int blame_others(struct gw_bus_rt *bus, const struct gw_unit_rt *asked,
             hold_off(o, in->stray_s);
         if (!o->stray_told)
             host_log(LOG_WARNING,
-                     "unit %s (bus %s, address %d): %u bytes after its reply, "
+                     "unit %s (bus %s, address %d): %u bytes after its reply%s, "
                      "dropped (said once; counted in stray_bytes)",
-                     o->ucfg->name, bus->bcfg->name, o->ucfg->address, in->stray);
+                     o->ucfg->name, bus->bcfg->name, o->ucfg->address, in->stray,
+                     in->talker == o->ucfg->address ? ", which it had stopped short: it drips"
+                                                    : "");
         o->stray_told = 1;
     }
     if (in->other >= 0 && (o = unit_at(bus, in->other)) != NULL && o != asked && o->timed_out) {
@@ -219,6 +221,12 @@ static enum host_io_result ask(struct gw_bus_rt *bus, struct host_port *port, st
         late = blame_others(bus, u, in);
         if (r == HOST_IO_OK)
             break;
+        if (r == HOST_IO_BUSY) {
+            /* the line's: another unit (in->talker) was still talking, or
+             * began its late reply in this one's; that one is held off for
+             * it (blame_others), this one asked again next cycle */
+            break;
+        }
         count_failure(u, r);
         describe(r, in, detail, why, sizeof(why));
         if (r == HOST_IO_PORT) {
@@ -236,7 +244,7 @@ static enum host_io_result ask(struct gw_bus_rt *bus, struct host_port *port, st
     }
     u->timed_out = r == HOST_IO_TIMEOUT;
     u->line_busy_s += busy_s;
-    if (r != HOST_IO_OK && fail)
+    if (r != HOST_IO_OK && r != HOST_IO_BUSY && fail)
         unit_failed(bus, u, why, busy_s);
     return r;
 }

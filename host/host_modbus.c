@@ -24,12 +24,22 @@
 /* The longest a line may stay busy after a failure before we give up waiting
  * for it to fall quiet and ask anyway. */
 #define DRAIN_MAX_MS 10000
+/* The silence that ends a reply cut short: a unit that stopped mid-frame may
+ * be dripping (a byte every 450 ms, beyond any response timeout), and its
+ * next byte must not land in the next unit's reply. Longer than libmodbus's
+ * 500 ms byte timeout: no reply pauses that long and goes on being Modbus. */
+#define DRIP_SILENCE_S 1.0
 
 struct host_port {
     modbus_t *ctx;
     int fd, baud, timeout_ms;
     double quiet_s; /* silence before each request: frame_delay_ms, at least 3.5 characters */
     int prev_addr; /* the unit asked last, whose reply stray bytes may trail; -1 */
+    int talker;    /* a unit whose reply stopped short, until a DRIP_SILENCE_S of silence; -1 */
+    /* the last unit that did not answer in time, and when: its first byte
+     * may come in the next exchange (a drip slower than the timeout) */
+    int timed_out;
+    double timed_out_at;
     double last_busy; /* when the line was last busy (host_mono): the silence counts from there */
     struct host_io_info info;
     /* bytes read after the end of the last reply (a reply is read whole in
@@ -43,13 +53,14 @@ struct host_port {
  * most max_ms in all): the bytes dropped. The wait is to the microsecond
  * (pselect): poll's milliseconds would round 1.75 ms of silence up to 2 or 3,
  * a quarter of a 115200-baud transaction. */
-static unsigned drain(struct host_port *p, double quiet_s, int max_ms)
+static unsigned drain_q(struct host_port *p, double quiet_s, int max_ms, int *ret_quiet)
 {
     double end = host_mono() + max_ms / 1e3;
     uint8_t buf[256];
     unsigned n = p->nsurplus;
 
     p->nsurplus = 0;
+    *ret_quiet = 0;
     for (;;) {
         double left = end - host_mono(), wait = quiet_s > 0 ? quiet_s : 0;
         struct timespec ts;
@@ -74,14 +85,24 @@ static unsigned drain(struct host_port *p, double quiet_s, int max_ms)
         }
         if (rc < 0 && errno == EINTR)
             continue;
-        if (rc <= 0)
-            break; /* quiet (or a port error, which the next request reports) */
+        if (rc <= 0) {
+            /* quiet (or a port error, which the next request reports) */
+            *ret_quiet = wait >= quiet_s;
+            break;
+        }
         r = read(p->fd, buf, sizeof(buf));
         if (r <= 0)
             break; /* a pseudo-terminal whose other side went: nothing will come */
         n += (unsigned)r;
     }
     return n;
+}
+
+static unsigned drain(struct host_port *p, double quiet_s, int max_ms)
+{
+    int quiet;
+
+    return drain_q(p, quiet_s, max_ms, &quiet);
 }
 
 void host_bus_defaults(struct host_bus_cfg *b, const char *name)
@@ -164,6 +185,8 @@ struct host_port *host_port_open(const struct host_bus_cfg *b, char *err, size_t
     char3_5_s = b->baud > 19200 ? 1.75e-3 : 3.5 * 11.0 / b->baud;
     p->quiet_s = b->frame_delay_ms / 1e3 > char3_5_s ? b->frame_delay_ms / 1e3 : char3_5_s;
     p->prev_addr = -1;
+    p->talker = -1;
+    p->timed_out = -1;
     /* what arrived before we opened (a reply to another master, noise at
      * plug-in, a late reply to the gateway we replace) is not the answer to
      * our first request: drop it, and, when the line is not quiet, what is
@@ -244,6 +267,7 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
     memset(in, 0, sizeof(*in));
     in->other = -1;
     in->stray_after = p->prev_addr;
+    in->talker = p->talker;
     *detail = 0;
     /* the silence Modbus wants before a request, and no more: what remains
      * of it since the line was last busy. What breaks it trails the
@@ -255,9 +279,24 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
 
         in->stray = drain(p, left, DRAIN_MAX_MS);
     }
-    if (in->stray) {
-        in->stray += drain(p, p->quiet_s, DRAIN_MAX_MS);
+    if (in->stray || p->talker >= 0) {
+        /* after a reply cut short, the whole silence a dripping unit
+         * breaks: its bytes are the line's, put down to it, not to the
+         * unit asked next (whose request they would garble) */
+        int quiet;
+
+        in->stray += drain_q(p, p->talker >= 0 ? DRIP_SILENCE_S : p->quiet_s, DRAIN_MAX_MS, &quiet);
         in->stray_s = host_mono() - t0;
+        if (p->talker >= 0) {
+            in->stray_after = p->talker;
+            if (!quiet) {
+                /* still talking after DRAIN_MAX_MS: nobody can be asked */
+                p->last_busy = host_mono();
+                in->line_s = in->stray_s;
+                return HOST_IO_BUSY;
+            }
+            p->talker = -1;
+        }
     }
     p->prev_addr = addr;
     modbus_set_slave(p->ctx, addr);
@@ -308,6 +347,35 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
     in->got = (unsigned)len;
     in->want = (unsigned)want;
     r = host_reply_check(req, nregs, rsp, len, regs, detail, &in->other);
+    {
+        /* A reply that is not one and starts with the address of the unit
+         * that timed out just before: that unit's reply, begun late (a
+         * drip), which garbled this request. Its, not this unit's. */
+        int culprit = -1;
+
+        if (r != HOST_IO_OK && r != HOST_IO_EXCEPTION && in->other < 0 && len > 0 &&
+            p->timed_out >= 0 && p->timed_out != addr && rsp[0] == p->timed_out &&
+            t0 - p->timed_out_at < 2 * DRIP_SILENCE_S)
+            culprit = p->timed_out;
+        if (r == HOST_IO_TIMEOUT) {
+            p->timed_out = addr;
+            p->timed_out_at = host_mono();
+        }
+        if (culprit >= 0) {
+            int quiet;
+            unsigned more = drain_q(p, DRIP_SILENCE_S, DRAIN_MAX_MS, &quiet);
+
+            p->talker = quiet ? -1 : culprit;
+            p->timed_out = -1;
+            p->last_busy = host_mono();
+            in->line_s = p->last_busy - t0;
+            in->stray = (unsigned)len + more;
+            in->stray_after = culprit;
+            in->stray_s = in->line_s;
+            in->talker = culprit;
+            return HOST_IO_BUSY;
+        }
+    }
     if (r != HOST_IO_OK && r != HOST_IO_EXCEPTION) {
         /* Wait out the line before anyone is asked again. A frame that came
          * whole and alone (a bad CRC, a wrong count) or nothing at all (a
@@ -317,7 +385,16 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
          * silence. */
         unsigned more = drain(p, p->quiet_s, DRAIN_MAX_MS);
 
-        if (more || r == HOST_IO_INCOMPLETE || in->other >= 0 || need < 0)
+        if (r == HOST_IO_INCOMPLETE) {
+            /* a reply that stopped short: a unit dripping is still talking
+             * (its silence never comes); until a whole DRIP_SILENCE_S of
+             * it, its bytes are its own */
+            int quiet;
+            double s = p->timeout_ms / 1e3 > DRIP_SILENCE_S ? p->timeout_ms / 1e3 : DRIP_SILENCE_S;
+
+            more += drain_q(p, s, DRAIN_MAX_MS, &quiet);
+            p->talker = quiet ? -1 : addr;
+        } else if (more || in->other >= 0 || need < 0)
             more += drain(p, p->timeout_ms / 1e3, DRAIN_MAX_MS);
         in->dropped = more;
     }
@@ -377,7 +454,7 @@ const char *host_io_name(enum host_io_result r)
 {
     static const char *const n[] = {"ok",         "timeout",        "bad CRC",
                                     "exception",  "protocol error", "incomplete reply",
-                                    "port error"};
+                                    "port error", "line busy"};
 
     return n[r];
 }

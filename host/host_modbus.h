@@ -47,7 +47,10 @@ enum host_io_result {
     HOST_IO_EXCEPTION,  /* a Modbus exception */
     HOST_IO_PROTOCOL,   /* a reply that makes no sense (wrong address, length) */
     HOST_IO_INCOMPLETE, /* part of a reply by the deadline (a unit dripping, a cut frame) */
-    HOST_IO_PORT        /* the port itself failed (an unplugged adapter): reopen it */
+    HOST_IO_PORT,       /* the port itself failed (an unplugged adapter): reopen it */
+    /* the line's, not this unit's: it never fell quiet (not sent), or the
+     * reply was another unit's, begun late (info.talker, info.stray_after) */
+    HOST_IO_BUSY
 };
 
 /* What the last exchange saw on the line, for putting the line time a
@@ -60,6 +63,10 @@ struct host_io_info {
     unsigned got, want; /* bytes of the reply received and expected */
     unsigned dropped;   /* bytes dropped after a failure, waiting for the line to fall quiet */
     double line_s;      /* from the request to a quiet line again, s */
+    /* a unit whose reply stopped short and that may still be talking (it
+     * drips: a byte every few hundred ms), to whom the bytes before this
+     * request belong; -1 none */
+    int talker;
     double allowed_s;   /* the deadline: what a unit that does not answer costs, s */
 };
 

@@ -261,6 +261,46 @@ class Hostile(unittest.TestCase):
             sysm.close()
 
 
+class SlowDrip(unittest.TestCase):
+    """A unit that replies one byte every 450 ms, slower than any response
+    timeout (the issue "Nothing forged, nothing stuck", point 4): its bytes land
+    in the next unit's exchange, garble that unit's request, and every good unit
+    was blamed for one of its bytes ("incomplete reply (1 of 49 bytes ...)") and
+    backed off: four good units delivered 2 results in 100 s. The dripping unit
+    is the one whose silence never comes: its bytes are put down to it, nobody
+    is asked until the line is quiet, and only it is backed off."""
+
+    def test_slow_drip_costs_the_others_little(self):
+        good = ["A", "B", "C", "D"]
+        scenario = "".join(f"\n[unit {a}]\nnoise_mg = 1\n" for a in range(1, 5)) + \
+            "\n[unit 5]\nnoise_mg = 1\nfault = drip 0 - 450\n"
+        units = [(n, a, []) for a, n in enumerate(good, 1)] + [("DRIP", 5, [])]
+        sysm = System(BUILD, scenario, units, factor=2, poll_interval=0.25)
+        end_s = 170  # simulated; 85 s of wall time
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: sysm.sim_time() > end_s, end_s / 2 + 30, f"{end_s} s simulated")
+            tilts = sysm.tilts()
+            # one window a simulated second each; from 60 s on: the dripping unit's
+            # first reply (its identity, 37 bytes at 450 ms: 17 s of wall time, 33
+            # simulated) holds the line whatever anyone does, once
+            for u in good:
+                got = {m["unit_window_seq"] for m in tilts if m["unit"] == u}
+                steady = len([k for k in got if 60 <= k < end_s - 5]) / (end_s - 65)
+                print(f"unit {u}: {100 * steady:.1f} % of its windows after 60 s "
+                      f"({len(got)} in all)")
+                self.assertGreaterEqual(steady, 0.95)
+            st = sysm.statuses("DRIP")
+            reasons = sorted({m["reason"] for m in st if m["status"] != "online"})
+            print(f"DRIP: {reasons}, counters {st[-1]['counters'] if st else None}")
+            self.assertTrue(any("incomplete reply" in r for r in reasons), reasons)
+            for u in good:
+                blamed = sorted({m["reason"] for m in sysm.statuses(u) if m["status"] == "offline"})
+                self.assertEqual(blamed, [], f"{u} blamed for the drip")
+        finally:
+            sysm.close()
+
+
 class FullDisk(unittest.TestCase):
     """A disk that something else fills while the gateway runs, with the broker
     up (issue 11, point 1): a real tmpfs under the store, filled to the last
