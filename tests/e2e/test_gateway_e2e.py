@@ -21,6 +21,20 @@ BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
 SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "examples", "scenarios")
 
 
+def run_simulated(scenario, units, end_s):
+    """SCENARIO's units polled until END_S simulated seconds (at twice real time,
+    a poll every 0.25 s): the System, still running (the caller closes it), and
+    the results so far."""
+    sysm = System(BUILD, scenario, units, factor=2, poll_interval=0.25)
+    try:
+        sysm.start()
+        sysm.wait_for(lambda: sysm.sim_time() > end_s, end_s / 2 + 30, f"{end_s} s simulated")
+    except BaseException:
+        sysm.close()
+        raise
+    return sysm, sysm.tilts()
+
+
 def seq_report(tilts):
     """Per-unit sequence numbers: what is missing between 1 and the highest, and duplicates."""
     seen = collections.defaultdict(list)
@@ -223,12 +237,9 @@ class Hostile(unittest.TestCase):
         scenario = "\n[unit 1]\nnoise_mg = 1\n\n[unit 2]\nnoise_mg = 1\n" + "".join(
             f"\n[unit {a}]\nnoise_mg = 1\n{line}\n" for _, a, line, _ in self.HOSTILE)
         units = [("A", 1, []), ("B", 2, [])] + [(n, a, []) for n, a, _, _ in self.HOSTILE]
-        sysm = System(BUILD, scenario, units, factor=2, poll_interval=0.25)
         end_s = 130  # simulated; 65 s of wall time
+        sysm, tilts = run_simulated(scenario, units, end_s)
         try:
-            sysm.start()
-            sysm.wait_for(lambda: sysm.sim_time() > end_s, end_s / 2 + 30, f"{end_s} s simulated")
-            tilts = sysm.tilts()
             # one window a simulated second each; after the first 30 s, when every
             # hostile unit has been met once (a unit must be asked to be found out,
             # and a dripping one holds the line for its whole reply, 4 s)
@@ -275,12 +286,9 @@ class SlowDrip(unittest.TestCase):
         scenario = "".join(f"\n[unit {a}]\nnoise_mg = 1\n" for a in range(1, 5)) + \
             "\n[unit 5]\nnoise_mg = 1\nfault = drip 0 - 450\n"
         units = [(n, a, []) for a, n in enumerate(good, 1)] + [("DRIP", 5, [])]
-        sysm = System(BUILD, scenario, units, factor=2, poll_interval=0.25)
         end_s = 170  # simulated; 85 s of wall time
+        sysm, tilts = run_simulated(scenario, units, end_s)
         try:
-            sysm.start()
-            sysm.wait_for(lambda: sysm.sim_time() > end_s, end_s / 2 + 30, f"{end_s} s simulated")
-            tilts = sysm.tilts()
             # one window a simulated second each; from 60 s on: the dripping unit's
             # first reply (its identity, 37 bytes at 450 ms: 17 s of wall time, 33
             # simulated) holds the line whatever anyone does, once
