@@ -235,6 +235,8 @@ static void flush_deletes(struct daemon *d)
 {
     size_t done = 0;
 
+    if (d->ndel == 0)
+        return; /* and d->del may be NULL: no memmove of it */
     while (done < d->ndel) {
         int n = d->ndel - done > MAX_DELETES ? MAX_DELETES : (int)(d->ndel - done);
 
@@ -253,7 +255,8 @@ static void flush_deletes(struct daemon *d)
         host_log(LOG_NOTICE, "store: deleting again (%zu acknowledged message(s) deleted)", done);
         d->delete_failing = 0;
     }
-    memmove(d->del, d->del + done, (d->ndel - done) * sizeof(d->del[0]));
+    if (done > 0 && done < d->ndel)
+        memmove(d->del, d->del + done, (d->ndel - done) * sizeof(d->del[0]));
     d->ndel -= done;
     d->last_delete = host_mono();
 }
