@@ -66,6 +66,14 @@ static const char schema[] =
     /* a database made before the incarnations (gateway-status boot_ms, connection) */
     "ALTER TABLE gateway_status ADD COLUMN IF NOT EXISTS boot_ms bigint,"
     " ADD COLUMN IF NOT EXISTS connection integer;"
+    /* the states' own time as a timestamptz (a dashboard's time column), and
+     * the events' level names beside their numbers: consumers asked for both;
+     * a database made before gets them here, empty until the next message */
+    "ALTER TABLE alarm_state ADD COLUMN IF NOT EXISTS time timestamptz;"
+    "ALTER TABLE unit_status ADD COLUMN IF NOT EXISTS time timestamptz;"
+    "ALTER TABLE gateway_status ADD COLUMN IF NOT EXISTS time timestamptz;"
+    "ALTER TABLE alarm_events ADD COLUMN IF NOT EXISTS from_name text,"
+    " ADD COLUMN IF NOT EXISTS to_name text;"
     "CREATE TABLE IF NOT EXISTS rejected ("
     " id bigserial PRIMARY KEY, received timestamptz NOT NULL DEFAULT now(),"
     " topic text NOT NULL, payload bytea NOT NULL, reason text NOT NULL);"
@@ -142,19 +150,20 @@ static const struct {
          "  coalesce((SELECT max(r.seq) FROM results r WHERE r.site = $2 AND r.unit = $3)"
          "   > $4::bigint, false))"
          " ON CONFLICT (site, unit, seq) DO NOTHING"},
-    {12, "INSERT INTO alarm_events (site, unit, payload, seq, time_ms, time, quantity, kind,"
-         " from_level, to_level, value, threshold, units)"
+    {14, "INSERT INTO alarm_events (site, unit, payload, seq, time_ms, time, quantity, kind,"
+         " from_level, to_level, value, threshold, units, from_name, to_name)"
          " VALUES ($2, $3, $1::jsonb, $4::bigint, $5::bigint, to_timestamp($5::bigint / 1000.0),"
-         "  $6, $7, $8::integer, $9::integer, $10::float8, $11::float8, $12)"
+         "  $6, $7, $8::integer, $9::integer, $10::float8, $11::float8, $12, $13, $14)"
          " ON CONFLICT (site, unit, seq) DO NOTHING"},
-    {6, "INSERT INTO alarm_state AS a (site, unit, payload, time_ms, level, name)"
-        " VALUES ($2, $3, $1::jsonb, $4::bigint, $5::integer, $6)"
-        " ON CONFLICT (site, unit) DO UPDATE SET time_ms = EXCLUDED.time_ms,"
+    {6, "INSERT INTO alarm_state AS a (site, unit, payload, time_ms, time, level, name)"
+        " VALUES ($2, $3, $1::jsonb, $4::bigint, to_timestamp($4::bigint / 1000.0),"
+        "  $5::integer, $6)"
+        " ON CONFLICT (site, unit) DO UPDATE SET time_ms = EXCLUDED.time_ms, time = EXCLUDED.time,"
         " level = EXCLUDED.level, name = EXCLUDED.name, payload = EXCLUDED.payload,"
         " received = now() WHERE a.time_ms <= EXCLUDED.time_ms"},
-    {6, "INSERT INTO unit_status AS u (site, unit, payload, time_ms, status, reason)"
-        " VALUES ($2, $3, $1::jsonb, $4::bigint, $5, $6)"
-        " ON CONFLICT (site, unit) DO UPDATE SET time_ms = EXCLUDED.time_ms,"
+    {6, "INSERT INTO unit_status AS u (site, unit, payload, time_ms, time, status, reason)"
+        " VALUES ($2, $3, $1::jsonb, $4::bigint, to_timestamp($4::bigint / 1000.0), $5, $6)"
+        " ON CONFLICT (site, unit) DO UPDATE SET time_ms = EXCLUDED.time_ms, time = EXCLUDED.time,"
         " status = EXCLUDED.status, reason = EXCLUDED.reason, payload = EXCLUDED.payload,"
         " received = now() WHERE u.time_ms <= EXCLUDED.time_ms"},
     /* A gateway's status is ordered by the connection it is about, never by
@@ -162,9 +171,10 @@ static const struct {
      * time the will of a dead gateway would lose to the online it ends
      * (issue 26). Newer incarnation, then newer connection, then offline
      * after online within one connection; a repeat changes nothing. */
-    {7, "INSERT INTO gateway_status AS g (site, gateway, payload, time_ms, status, boot_ms,"
-        " connection) VALUES ($2, $3, $1::jsonb, $4::bigint, $5, $6::bigint, $7::integer)"
-        " ON CONFLICT (site, gateway) DO UPDATE SET time_ms = EXCLUDED.time_ms,"
+    {7, "INSERT INTO gateway_status AS g (site, gateway, payload, time_ms, time, status, boot_ms,"
+        " connection) VALUES ($2, $3, $1::jsonb, $4::bigint, to_timestamp($4::bigint / 1000.0),"
+        "  $5, $6::bigint, $7::integer)"
+        " ON CONFLICT (site, gateway) DO UPDATE SET time_ms = EXCLUDED.time_ms, time = EXCLUDED.time,"
         " status = EXCLUDED.status, boot_ms = EXCLUDED.boot_ms, connection = EXCLUDED.connection,"
         " payload = EXCLUDED.payload, received = now()"
         " WHERE (EXCLUDED.boot_ms, EXCLUDED.connection, EXCLUDED.status = 'offline') >"

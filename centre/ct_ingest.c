@@ -305,7 +305,8 @@ static void cols_result(struct chk *c)
     col_number(c, "alarm.level");
 }
 
-/* alarm events: seq, time_ms, quantity, kind, from, to, value, threshold, units */
+/* alarm events: seq, time_ms, quantity, kind, from, to, value, threshold, units, and
+ * the levels' names */
 static void cols_event(struct chk *c)
 {
     const cJSON *v = at(c, "value");
@@ -322,6 +323,8 @@ static void cols_event(struct chk *c)
         col_number(c, "value");
     col_number(c, "threshold");
     col_string(c, "units");
+    col_string(c, "from.name");
+    col_string(c, "to.name");
 }
 
 /* the retained states of a unit: time_ms, then level and name, or status and reason */

@@ -265,8 +265,14 @@ void gw_alarm_window(struct gw_unit_rt *u, const struct gw_alarm_obs *obs, cJSON
     cJSON *al;
     int top;
 
-    if (a == NULL)
+    if (a == NULL) {
+        /* no alarms configured: the keys are there all the same, null, so
+         * that a consumer's mapping does not depend on the configuration */
+        cJSON_AddNullToObject(result, "alarm");
+        cJSON_AddNullToObject(result, "velocity");
+        cJSON_AddNullToObject(result, "forecast");
         return;
+    }
     gw_alarm_input(obs, clock_at_window(a, u, obs->end_uptime_ms), &in);
     a->window_seq = obs->window_seq;
     a->have_window = 1;

@@ -33,9 +33,11 @@ static int add_angle(cJSON *o, const char *name, int32_t ugon, uint32_t sigma_ug
 {
     cJSON *a = cJSON_AddObjectToObject(o, name);
 
+    /* σ in both units: a consumer in degrees should not convert it */
     return a != NULL && gw_json_fixed(a, "gon", ugon, 6) &&
            gw_json_fixed(a, "deg", smamid_ugon_to_udeg(ugon), 6) &&
-           gw_json_fixed(a, "sigma_gon", sigma_ugon, 6);
+           gw_json_fixed(a, "sigma_gon", sigma_ugon, 6) &&
+           gw_json_fixed(a, "sigma_deg", smamid_ugon_to_udeg((int32_t)sigma_ugon), 6);
 }
 
 static void topic(const struct gw_config *c, const char *unit, const char *leaf, char *buf,

@@ -214,6 +214,10 @@ class Chaos(unittest.TestCase):
             print(f"late arrivals (the backlog behind live results): {late}")
             # the statuses and the gateways' own, newest kept
             self.assertEqual(len(pg.psql("SELECT unit, status FROM unit_status")), 9)
+            # each state's own time as a timestamptz, the message's time_ms
+            for table in ("unit_status", "gateway_status"):
+                self.assertEqual(pg.psql(f"SELECT count(*) FROM {table} WHERE time IS NULL OR "
+                                         "time <> to_timestamp(time_ms / 1000.0)"), [["0"]], table)
             self.assertEqual(pg.psql("SELECT site, gateway FROM gateway_status ORDER BY site"),
                              [[site, "gw1"] for site in self.SITES])
             for n in ("c1", "c2"):
@@ -817,6 +821,9 @@ class Export(unittest.TestCase):
             sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM results") == [["7"]] and
                           pg.psql("SELECT count(*) FROM alarm_events") == [["1"]], 20,
                           "the seven results and the event")
+            # the levels' names beside their numbers
+            self.assertEqual(pg.psql("SELECT from_level, from_name, to_level, to_name "
+                                     "FROM alarm_events"), [["0", "normal", "1", "attention"]])
             cfg = centre.write_config("c1", share_group="", settle_s=1)
 
             def export(*args):

@@ -116,6 +116,12 @@ class Paper(unittest.TestCase):
             self.assertLessEqual(inside2 / checked, 0.99)
             self.assertLessEqual(mean_dev, 0.05)
             self.validate_against_schemas(sysm.messages())
+            # the same keys without [alarms] (null), and σ in degrees too: 1 gon is
+            # 0.9 degree exactly, each rounded to the micro-degree
+            for m in sysm.tilts():
+                self.assertEqual((m["alarm"], m["velocity"], m["forecast"]), (None, None, None))
+                self.assertLessEqual(abs(m["angle"]["sigma_deg"] - 0.9 * m["angle"]["sigma_gon"]),
+                                     1.5e-6)
         finally:
             sysm.close()
 

@@ -184,10 +184,13 @@ static void other_kinds(void **state)
     }
     /* the event's boolean value as a number, its null threshold a NULL */
     assert_int_equal(check("smamid/v1/s1/FU28/alarm/event", event, &m, why), 0);
-    assert_int_equal(m.ncol, 9);
+    assert_int_equal(m.ncol, 11);
     assert_string_equal(ct_col(&m, 6), "1");
     assert_null(ct_col(&m, 7));
     assert_string_equal(ct_col(&m, 8), "");
+    /* and the levels' names beside their numbers (the message's own words) */
+    assert_string_equal(ct_col(&m, 9), "normal");
+    assert_string_equal(ct_col(&m, 10), "fault");
     assert_int_equal(check("smamid/v1/s1/gateway/gw1/status", gw, &m, why), 0);
     /* the gateway status of another gateway's topic */
     assert_int_equal(check("smamid/v1/s1/gateway/gw2/status", gw, &m, why), -1);
