@@ -33,11 +33,13 @@ static int add_angle(cJSON *o, const char *name, int32_t ugon, uint32_t sigma_ug
 {
     cJSON *a = cJSON_AddObjectToObject(o, name);
 
-    /* σ in both units: a consumer in degrees should not convert it */
+    /* σ in both units: a consumer in degrees should not convert it. From
+     * the unsigned µgon (up to UINT32_MAX near a singular point, where an
+     * int32 would turn it negative), 0.9 ° a gon, rounded half up. */
     return a != NULL && gw_json_fixed(a, "gon", ugon, 6) &&
            gw_json_fixed(a, "deg", smamid_ugon_to_udeg(ugon), 6) &&
            gw_json_fixed(a, "sigma_gon", sigma_ugon, 6) &&
-           gw_json_fixed(a, "sigma_deg", smamid_ugon_to_udeg((int32_t)sigma_ugon), 6);
+           gw_json_fixed(a, "sigma_deg", ((int64_t)sigma_ugon * 9 + 5) / 10, 6);
 }
 
 static void topic(const struct gw_config *c, const char *unit, const char *leaf, char *buf,

@@ -335,9 +335,6 @@ static int three_codes(const struct hist *h, int64_t *ret_x_q32, xf *ret_var)
     return 0;
 }
 
-/* The window as a histogram of at most three codes around the one its mean
- * rounds to (the moments fix it exactly: S1 = Σ(c − cc), S2 = Σ(c − cc)²);
- * -1 when it holds more (then the noise dithers and the mean stands). */
 /* The samples on each of the three codes about the mean's, from the moments
  * (s2 in counts²); the tolerance of each count (half a sample, and what the
  * mean's rounding hides). -1 when the moments are not those of three codes. */
@@ -366,6 +363,9 @@ static int hist_of(const struct smamid_conv *conv, int32_t mean_ug, xf s2, uint3
     return h->n0 < -tol || h->np < -tol || h->nm < -tol ? -1 : 0;
 }
 
+/* The window as a histogram of at most three codes around the one its mean
+ * rounds to (the moments fix it exactly: S1 = Σ(c − cc), S2 = Σ(c − cc)²);
+ * -1 when it holds more (then the noise dithers and the mean stands). */
 static int from_histogram(const struct smamid_conv *conv, int32_t mean_ug, xf s2, uint32_t n, xf u,
                           int64_t *ret_x_q32, xf *ret_var, xf *ret_flat)
 {
