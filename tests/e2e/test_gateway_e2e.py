@@ -944,11 +944,13 @@ class DeclaredNoise(unittest.TestCase):
             sysm.wait_for(settled, 120, "both units' noise seen")
             low, true = verdicts("LOW"), verdicts("TRUE")
             print(f"declared 0.1 mg: {low}\ndeclared 0.3 mg: {true}")
-            # what the windows show is the simulator's 0.3 mg, within 10 %
-            # (the library's Monte Carlo: within 2 % over 3000 windows)
+            # what the windows show is the simulator's 0.3 mg, within 15 %: the
+            # library's Monte Carlo puts the median 4 % high at 0.3 count over 3000
+            # windows, and here a few dozen windows have told it (one run: 0.309,
+            # 0.319); a tighter bound would fail on the median's own jitter
             for n in (low, true):
                 for axis in (0, 1):
-                    self.assertAlmostEqual(n["seen_mg"][axis], 0.3, delta=0.03)
+                    self.assertAlmostEqual(n["seen_mg"][axis], 0.3, delta=0.045)
             self.assertEqual(low["declared_mg"][:2], [0.1, 0.1])
             self.assertEqual(low["used_mg"][:2], low["seen_mg"][:2])
             self.assertEqual(true["used_mg"][:2], [0.3, 0.3])

@@ -59,6 +59,8 @@ static void remove_store(void)
     unlink(side);
     snprintf(side, sizeof(side), "%s-shm", path);
     unlink(side);
+    snprintf(side, sizeof(side), "%s-room", path); /* the room kept for deletes */
+    unlink(side);
 }
 
 /* A new, empty store file (the tests share one directory). */
