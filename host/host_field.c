@@ -90,17 +90,39 @@ void host_field_draw(struct host_field_unit *u, const struct host_field_ranges *
     u->rw_mg_per_sqrt_day = log_in(s, r->rw_mg_per_sqrt_day);
     u->sens_lsb_per_g = 1024;
     u->creep_start_s = INFINITY;
+    host_field_start(u);
+}
+
+void host_field_start(struct host_field_unit *u)
+{
+    int i;
+
     /* the state at t = 0: flicker at its stationary spread, no front yet */
     for (i = 0; i < 3; i++) {
         int k;
 
         for (k = 0; k < HOST_FIELD_FLICKER_POLES; k++)
-            u->flicker[i][k] = u->flicker_mg * host_field_gauss(s);
+            u->flicker[i][k] = u->flicker_mg * host_field_gauss(&u->rng);
+        u->rw[i] = 0;
     }
-    u->next_front_s = DAY_S * 6 * -log(host_field_uniform(s));
+    u->t_s = 0;
+    u->front_from_c = u->front_to_c = 0;
+    u->front_start_s = 0;
+    u->next_front_s = DAY_S * 6 * -log(host_field_uniform(&u->rng));
     u->front_len_s = 1;
     u->day = -1;
     u->sensor_temp_c = host_field_air_c(u);
+}
+
+void host_field_slow_mg(const struct host_field_unit *u, double slow_mg[3])
+{
+    int i, k;
+
+    for (i = 0; i < 3; i++) {
+        slow_mg[i] = u->rw[i];
+        for (k = 0; k < HOST_FIELD_FLICKER_POLES; k++)
+            slow_mg[i] += u->flicker[i][k];
+    }
 }
 
 static double smoothstep(double x)
@@ -170,8 +192,8 @@ void host_field_tilt(const struct host_field_unit *u, double *pitch_gon, double 
 
 void host_field_sample(struct host_field_unit *u, int16_t counts[3])
 {
-    double pitch, roll, f[3], dt = u->sensor_temp_c - u->temp_ref_c;
-    int i, k;
+    double pitch, roll, f[3], slow[3], dt = u->sensor_temp_c - u->temp_ref_c;
+    int i;
 
     host_field_tilt(u, &pitch, &roll);
     pitch *= PI / 200;
@@ -180,14 +202,13 @@ void host_field_sample(struct host_field_unit *u, int16_t counts[3])
     f[0] = sin(pitch);
     f[1] = cos(pitch) * sin(roll);
     f[2] = cos(pitch) * cos(roll);
+    host_field_slow_mg(u, slow);
     for (i = 0; i < 3; i++) {
-        double slow = u->rw[i], a;
+        double a;
         long c;
 
-        for (k = 0; k < HOST_FIELD_FLICKER_POLES; k++)
-            slow += u->flicker[i][k];
         a = (1 + u->scale_ppm_per_c[i] * 1e-6 * dt) * f[i] +
-            (u->bias_mg[i] + u->bias_mg_per_c[i] * dt + slow +
+            (u->bias_mg[i] + u->bias_mg_per_c[i] * dt + slow[i] +
              u->white_mg * host_field_gauss(&u->rng)) / 1000;
         c = lround(a * u->sens_lsb_per_g);
         counts[i] = (int16_t)(c > 2047 ? 2047 : (c < -2048 ? -2048 : c));

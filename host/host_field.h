@@ -6,7 +6,7 @@
  * gateway), besides noise that is not white (flicker, a bias random walk)
  * and a slope that may start to creep. docs/benchmarks.md (The open field)
  * gives the model and its ranges; scripts/bench-field draws units from them
- * and the simulated unit will take the same keys (issue 28). No I/O, no
+ * and the simulated unit takes the same model from its scenario keys. No I/O, no
  * clock: time is the caller's, in seconds from the unit's installation. */
 #ifndef HOST_FIELD_H
 #define HOST_FIELD_H
@@ -60,6 +60,15 @@ void host_field_defaults(struct host_field_ranges *r);
 
 /* A unit drawn from r with its own seed, stable (no creep), at t = 0. */
 void host_field_draw(struct host_field_unit *u, const struct host_field_ranges *r, uint64_t seed);
+
+/* Start the state at t = 0 from the parameters already in u (and u->rng):
+ * the flicker at its stationary spread, no random walk yet, no front. What
+ * host_field_draw ends with; the simulated unit fills the parameters from
+ * its scenario keys instead of drawing them. */
+void host_field_start(struct host_field_unit *u);
+
+/* The slow noise now (flicker and random walk), mg per axis. */
+void host_field_slow_mg(const struct host_field_unit *u, double slow_mg[3]);
 
 /* Move the unit's state to t_s (≥ the last time): the air, the sensor's
  * lagging temperature, the flicker and the random walk. */

@@ -70,6 +70,7 @@ static void unit_defaults(struct unit_spec *u, int address)
         u->sens_lsb_per_g[i] = 1024;
     }
     u->temp_ref_c = 20;
+    u->temp_mean_c = 15; /* a field profile's mean, when one is given */
     u->noise_mg = 0.1;
     u->sample_rate_hz = 40;
     u->full_scale_g = 2;
@@ -126,6 +127,17 @@ static const struct number_key number_keys[] = {
     {"full_scale_g", 1, F_U16, AT(full_scale_g), {2}, {6}, 1, {2, 6}, "2 or 6"},
     {"window_samples", 1, F_U16, AT(window_samples), {2}, {65535}, 1, {0},
      "an integer 2..65535"},
+    /* the open field: host_field's model (docs/unit-sim.md, The open field) */
+    {"temp_mean_c", 1, F_DOUBLE, AT(temp_mean_c), {-30}, {40}, 0, {0}, "−30..40 °C"},
+    {"daily_swing_c", 1, F_DOUBLE, AT(daily_swing_c), {0}, {40}, 0, {0},
+     "0..40 °C peak to peak"},
+    {"sun_c", 1, F_DOUBLE, AT(sun_c), {0}, {20}, 0, {0}, "0..20 °C"},
+    {"front_c", 1, F_DOUBLE, AT(front_c), {0}, {20}, 0, {0}, "0..20 °C"},
+    {"season_c", 1, F_DOUBLE, AT(season_c), {0}, {30}, 0, {0}, "0..30 °C"},
+    {"thermal_lag_h", 1, F_DOUBLE, AT(thermal_lag_h), {0}, {12}, 0, {0}, "0..12 hours"},
+    {"flicker_mg", 1, F_DOUBLE, AT(flicker_mg), {0}, {10}, 0, {0}, "0..10 mg"},
+    {"random_walk_mg", 1, F_DOUBLE, AT(random_walk_mg), {0}, {10}, 0, {0},
+     "0..10 mg per square root of a day"},
 };
 #undef D3
 #undef D6
@@ -421,8 +433,20 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
     u = p->cur;
 
     rc = number_key(p, u, name, value);
+    if (rc > 0 && (strcmp(name, "temp_mean_c") == 0 || strcmp(name, "daily_swing_c") == 0 ||
+                   strcmp(name, "sun_c") == 0 || strcmp(name, "front_c") == 0 ||
+                   strcmp(name, "season_c") == 0)) {
+        if (u->ntemp > 0)
+            return fail(p, "%s: [%s] has temperature = points already: give them or the "
+                           "field profile, not both", name, section);
+        u->field_profile = 1;
+    }
     if (rc >= 0)
         return rc;
+    if (strcmp(name, "temperature") == 0 && u->field_profile)
+        return fail(p, "temperature: [%s] has a field profile already (temp_mean_c, "
+                       "daily_swing_c, sun_c, front_c, season_c): give it or the points, not both",
+                    section);
     for (i = 0; i < (int)(sizeof(struct_keys) / sizeof(struct_keys[0])); i++)
         if (strcmp(name, struct_keys[i].key) == 0)
             return struct_keys[i].func(p, u, name, value);

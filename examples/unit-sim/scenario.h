@@ -62,6 +62,15 @@ struct unit_spec {
     double settle_gon, settle_tau_s; /* each turn stops short by this and creeps the rest */
     uint16_t sens_lsb_per_g[3]; /* at ±2 g */
     double noise_mg;            /* at 40 Hz and ±2 g */
+    /* the open field (host/host_field.h, the model scripts/bench-field runs):
+     * the air's temperature as a daily cycle (peak to peak), the sun on the
+     * box on sunny days, weather fronts and a season, instead of the
+     * temperature = points; the sensor behind its own thermometer by a
+     * first-order lag; flicker (each of five poles, a minute to a week) and a
+     * bias random walk (mg/√day). 0: none. */
+    double temp_mean_c, daily_swing_c, sun_c, front_c, season_c;
+    double thermal_lag_h, flicker_mg, random_walk_mg;
+    int field_profile; /* any of daily_swing_c, sun_c, front_c, season_c, temp_mean_c given */
     uint16_t map_version;       /* what register 1 says: another firmware's map (tests) */
     uint16_t sample_rate_hz, full_scale_g, window_samples;
     double start_pitch_gon, start_roll_gon;
@@ -85,7 +94,8 @@ int scenario_load(const char *path, struct scenario *sc, char *err, size_t errle
 /* Orientation (gon) and knock amplitude (g) of a unit at simulated time t. */
 void scenario_attitude(const struct unit_spec *u, double t_s, double *pitch_gon, double *roll_gon,
                        double *knock_g);
-/* Temperature (°C) at simulated time t: piecewise linear, constant outside. */
+/* Temperature (°C) at simulated time t: piecewise linear, constant outside
+ * (a unit with a field profile is the simulated unit's: unit.c). */
 double scenario_temperature(const struct unit_spec *u, double t_s);
 /* The fault of a kind active at t, or NULL. */
 const struct fault *scenario_fault(const struct unit_spec *u, enum fault_kind kind, double t_s);

@@ -35,6 +35,64 @@ void unit_restart(struct sim_unit *u, double t)
     u->next_sample_t = t;
 }
 
+/* The temperature the unit's thermometer reads at t (what it reports). */
+static double reading_c(const struct sim_unit *u, double t)
+{
+    if (u->spec->field_profile) {
+        const struct unit_spec *s = u->spec;
+        double heat = s->warmup_tau_s > 0 ? s->warmup_c * (1 - exp(-t / s->warmup_tau_s)) : 0;
+
+        return host_field_air_c(&u->field) + heat;
+    }
+    return scenario_temperature(u->spec, t);
+}
+
+/* The open field's state from the scenario's keys: host_field's model with
+ * the sim's own error model and attitude (so its tilt, bias and scale terms
+ * stay 0 here), seeded by the address so that a test sees the same weather. */
+static void field_init(struct sim_unit *u, double t)
+{
+    const struct unit_spec *s = u->spec;
+    struct host_field_unit *f = &u->field;
+
+    u->open_field = s->field_profile || s->thermal_lag_h > 0 || s->flicker_mg > 0 ||
+                    s->random_walk_mg > 0;
+    memset(f, 0, sizeof(*f));
+    f->rng = 0xD1B54A32D192ED03u ^ (uint64_t)s->address * 0x9E3779B97F4A7C15u;
+    f->temp_mean_c = s->temp_mean_c;
+    f->daily_swing_c = s->daily_swing_c;
+    f->season_amp_c = s->season_c;
+    f->sun_c = s->sun_c;
+    f->sun_on_h = 10; /* the sun on the box from 10:00 to 15:00 on 60 % of days */
+    f->sun_off_h = 15;
+    f->sunny_fraction = s->sun_c > 0 ? 0.6 : 0;
+    f->front_max_c = s->front_c;
+    f->creep_start_s = INFINITY;
+    f->flicker_mg = s->flicker_mg;
+    f->rw_mg_per_sqrt_day = s->random_walk_mg;
+    host_field_start(f);
+    if (s->front_c <= 0)
+        f->next_front_s = INFINITY;
+    u->field_t = t;
+    u->sensor_c = reading_c(u, t);
+    host_field_slow_mg(f, u->slow_mg);
+}
+
+/* One simulated second of the open field: the air, the slow noise, and the
+ * sensor's temperature following the reading through its lag. */
+static void field_advance(struct sim_unit *u, double t)
+{
+    double dt = t - u->field_t, air, lag_s = u->spec->thermal_lag_h * 3600;
+
+    if (dt < 1)
+        return;
+    host_field_advance(&u->field, t);
+    host_field_slow_mg(&u->field, u->slow_mg);
+    air = reading_c(u, t);
+    u->sensor_c = lag_s < 1 ? air : air + (u->sensor_c - air) * exp(-dt / lag_s);
+    u->field_t = t;
+}
+
 void unit_init(struct sim_unit *u, const struct unit_spec *spec, double t)
 {
     struct fw_identity id;
@@ -43,6 +101,7 @@ void unit_init(struct sim_unit *u, const struct unit_spec *spec, double t)
     memset(u, 0, sizeof(*u));
     u->spec = spec;
     u->rng = 0x9E3779B97F4A7C15u ^ (uint64_t)spec->address * 0x100000001B3u;
+    field_init(u, t);
     memset(&id, 0, sizeof(id));
     id.serial = spec->serial;
     id.firmware_version = SIM_FIRMWARE_VERSION;
@@ -69,7 +128,8 @@ static void sense(struct sim_unit *u, double t, int16_t counts[3], int32_t *temp
 {
     const struct unit_spec *s = u->spec;
     const struct smamid_reg_config *cfg = &u->fw.cfg;
-    double pitch, roll, knock, f[3], temp = scenario_temperature(s, t), dt = temp - s->temp_ref_c;
+    double pitch, roll, knock, f[3], temp = reading_c(u, t);
+    double dt = (s->thermal_lag_h > 0 ? u->sensor_c : temp) - s->temp_ref_c;
     double sigma = s->noise_mg / 1000 * sqrt(cfg->sample_rate_hz / 40.0) *
                    (cfg->full_scale_g / 2.0);
     int saturate = scenario_fault(s, FAULT_SATURATION, t) != NULL;
@@ -99,7 +159,7 @@ static void sense(struct sim_unit *u, double t, int16_t counts[3], int32_t *temp
         double cross = (s->cross_ppm[2 * i] * f[other[i][0]] +
                         s->cross_ppm[2 * i + 1] * f[other[i][1]]) * 1e-6;
         double scale = (s->scale_ppm[i] + s->scale_tc_ppm_per_c[i] * dt) * 1e-6;
-        double bias = (s->bias_mg[i] + s->bias_tc_mg_per_c[i] * dt) / 1000;
+        double bias = (s->bias_mg[i] + s->bias_tc_mg_per_c[i] * dt + u->slow_mg[i]) / 1000;
         double a = (1 + scale) * f[i] + cross + bias + sigma * gauss(&u->rng) +
                    knock * gauss(&u->rng);
         long c = lround(a * fw_sensitivity(&u->fw, i));
@@ -127,6 +187,8 @@ void unit_advance(struct sim_unit *u, double t)
                 unit_restart(u, ts);
             }
         }
+        if (u->open_field)
+            field_advance(u, ts);
         sense(u, ts, counts, &temp);
         if (fw_sample(&u->fw, counts, temp, uptime_ms(u, ts)) &&
             scenario_fault(u->spec, FAULT_IMPLAUSIBLE, ts) != NULL) {

@@ -8,6 +8,7 @@
 #include <stdint.h>
 
 #include "firmware.h"
+#include "host_field.h"
 #include "scenario.h"
 
 #define SIM_IREG_SIZE FW_IREG_SIZE
@@ -22,6 +23,14 @@ struct sim_unit {
     uint16_t frozen[SIM_IREG_SIZE];  /* what a stuck unit keeps showing */
     int frozen_valid;
     uint64_t rng;
+    /* the open field (spec->field_profile, thermal_lag_h, flicker_mg,
+     * random_walk_mg): host_field's air and slow noise, advanced once a
+     * simulated second (its fastest pole is a minute), and the sensor's own
+     * temperature behind the reading by the lag. Physics: a restart of the
+     * unit does not restart it. */
+    int open_field;
+    struct host_field_unit field;
+    double field_t, sensor_c, slow_mg[3];
     /* turned by hand through the control FIFO: the schedule no longer applies */
     int manual;
     double manual_pitch_gon, manual_roll_gon;

@@ -33,10 +33,12 @@ if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
             set_tests_properties(centre_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
         endforeach()
     endif()
-    foreach(case Creep Forecast Outage Quality)
+    foreach(case Creep Forecast Outage Quality OpenField)
         add_test(NAME alarms_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_alarms_e2e.py
                     ${PROJECT_BINARY_DIR} ${case})
         set_tests_properties(alarms_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
     endforeach()
+    # a simulated week at 6000 times real time: 100 s, more where a sanitizer slows the sim
+    set_tests_properties(alarms_OpenField PROPERTIES TIMEOUT 800)
 endif()

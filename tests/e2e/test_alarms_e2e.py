@@ -333,5 +333,79 @@ class Outage(unittest.TestCase):
             sysm.close()
 
 
+class OpenField(unittest.TestCase):
+    """A simulated week on a slope in the sun (examples/scenarios/open-field.scn,
+    host_field's model of the air, the lag, flicker and a random walk) through
+    the whole system, at 6000 times real time: the stable unit, heated and
+    cooled by 15 degC a day with 0.6 mg/degC of drift that nobody told the
+    gateway of, raises no alarm; the unit that creeps at 0.2 gon/day from
+    day 4 raises change_x. The gateway runs examples/open-field.ini's alarms
+    (levels in gon and in sigma) and learns each unit's thermal response in
+    place over the first 2 days (thermal_fit_days)."""
+
+    DAY = 86400.0
+    CREEP_START = 4 * DAY       # slope-B: hold = 345600
+    CREEP_GON_DAY = 0.008333 * 24
+
+    def test_a_week_heated_and_cooled(self):
+        here = os.path.dirname(os.path.abspath(__file__))
+        with open(os.path.join(here, "..", "..", "examples", "scenarios", "open-field.scn")) as f:
+            scn = f.read()
+        with open(os.path.join(here, "..", "..", "examples", "open-field.ini")) as f:
+            alarms = f.read()
+        # nothing but the part's declared white noise and the fit's period
+        unit = ["noise_mg = 1.0", "thermal_fit_days = 2"]
+        sysm = System(BUILD, scn, [("slope-A", 1, unit), ("slope-B", 2, unit)], factor=6000,
+                      poll_interval=0.05, extra_units=alarms)
+        try:
+            sysm.start()
+            week = 7 * self.DAY
+
+            def through(unit):
+                return max((m["unit_uptime_s"] for m in sysm.tilts(unit)), default=0)
+            # by the units' own clock (a sanitizer's slow sim falls behind real time)
+            sysm.wait_for(lambda: through("slope-A") >= week - 1800 and
+                          through("slope-B") >= week - 1800, 700, "a simulated week")
+            time.sleep(1)
+            for u in ("slope-A", "slope-B"):
+                ts = sysm.tilts(u)
+                th = [m["thermal"]["state"] for m in ts if m.get("thermal")]
+                print(f"{u}: {len(ts)} results through {through(u) / self.DAY:.2f} days; "
+                      f"thermal {th[-1] if th else None}; "
+                      f"change_x raw {ts[-1]['thermal']['change_raw'] if th else None}")
+                # a week of ten-minute windows, nearly all of them read
+                self.assertGreater(len(ts), 0.9 * week / 600)
+            ev_a = [e for e in events(sysm) if e["unit"] == "slope-A"]
+            ev_b = [e for e in events(sysm) if e["unit"] == "slope-B"]
+            for e in ev_a + ev_b:
+                print(f"event {e['unit']} {e['quantity']} {e['kind']} {e['from']['level']}->"
+                      f"{e['to']['level']} at {e['unit_uptime_s'] / self.DAY:.2f} d value "
+                      f"{e.get('value')}")
+            self.assertEqual([e for e in ev_a if e["to"]["level"] > e["from"]["level"]], [],
+                             "the stable unit raised an alarm")
+            raised = [e for e in ev_b if e["quantity"] == "change_x" and e["kind"] == "raise"]
+            self.assertTrue(raised, "the creeping unit raised no change_x")
+            first = raised[0]["unit_uptime_s"]
+            print(f"slope-B: change_x raised {(first - self.CREEP_START) / self.DAY:.2f} days "
+                  f"after the creep began, at {raised[0]['value']:.3f} gon (the physics: "
+                  f"{(first - self.CREEP_START) / self.DAY * self.CREEP_GON_DAY:.3f})")
+            # not before it moved, and above the first level's 0.1 gon. Within the week but
+            # not within a day: a unit four days old has learned its slow noise from hours
+            # (docs/alarms.md, The sigma of a change): 5 sigma of its change over days is
+            # 0.4 gon here (measured: raised 2.1 days in, at 0.44 gon), where a unit with
+            # months behind it finds 0.2 gon/day in 0.7 days (docs/benchmarks.md)
+            self.assertGreater(first, self.CREEP_START)
+            self.assertGreaterEqual(raised[0]["value"], 0.1)
+            self.assertLess(first, 7 * self.DAY)
+            # nothing else of slope-B rose before the creep
+            early = [e for e in ev_b if e["unit_uptime_s"] < self.CREEP_START and
+                     e["to"]["level"] > e["from"]["level"]]
+            self.assertEqual(early, [])
+            counts = validate_messages(sysm.messages())
+            print(f"validated against the JSON schemas: {dict(counts)}")
+        finally:
+            sysm.close()
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)

@@ -510,6 +510,11 @@ static void test_bad_scenarios_name_file_and_line(void **state)
         {"[unit 1]\nfault = melt 0 -\n", ":2:", "unknown kind"},
         {"[unit 1]\ntemperature = 0:20 10:30 5:25\n", ":2:", "increase"},
         {"[unit 1]\nsample_rate_hz = 100\n", ":2:", "40, 160 or 640"},
+        /* the open field's temperature or the points, not both, either way round */
+        {"[unit 1]\ntemperature = 0:20 10:30\ndaily_swing_c = 10\n", ":3:", "not both"},
+        {"[unit 1]\nsun_c = 5\ntemperature = 0:20 10:30\n", ":3:", "not both"},
+        {"[unit 1]\nthermal_lag_h = 13\n", ":2:", "0..12 hours"},
+        {"[unit 1]\nflicker_mg = -0.1\n", ":2:", "0..10 mg"},
     };
     char out[1024];
     size_t i;
