@@ -19,6 +19,7 @@ static const struct host_key centre_keys[] = {
     {"log_level", HOST_KEY_LOG_LEVEL, CFG(log_level), 0, 0, NULL, NULL, NULL},
     {"status_interval_s", HOST_KEY_INT, CFG(status_interval_s), 1, 86400, NULL, NULL, NULL},
     {"stale_s", HOST_KEY_INT, CFG(stale_s), 2, 7 * 86400, NULL, NULL, NULL},
+    {"max_ahead_s", HOST_KEY_INT, CFG(max_ahead_s), 1, 86400, NULL, NULL, NULL},
 };
 
 static int key_uri(struct host_ini *ini, void *base, const char *section, const char *name,
@@ -79,10 +80,57 @@ static const struct host_key gaps_keys[] = {
     {"settle_s", HOST_KEY_INT, CFG(settle_s), 1, 7 * 86400, NULL, NULL, NULL},
 };
 
+/* [site NAME]: gateways = ID ... (host_ini refuses the section given twice) */
+static int site_key(struct host_ini *ini, struct ct_config *c, const char *section,
+                    const char *name, const char *value)
+{
+    const char *site = section + 5;
+    struct ct_site *s;
+    char word[CT_SITE_NAME];
+    const char *p = value;
+
+    if (!host_name_ok(site) || strlen(site) >= CT_SITE_NAME)
+        return host_ini_fail(ini, "[%s]: a site's name is 1..%d letters, digits, '-', '_', '.'",
+                             section, CT_SITE_NAME - 1);
+    if (c->nsites == 0 || strcmp(c->site[c->nsites - 1].name, site) != 0) {
+        if (c->nsites == CT_MAX_SITES)
+            return host_ini_fail(ini, "[%s]: more than %d sites", section, CT_MAX_SITES);
+        s = &c->site[c->nsites++];
+        snprintf(s->name, sizeof(s->name), "%s", site);
+        s->line = ini->line;
+    }
+    s = &c->site[c->nsites - 1];
+    if (strcmp(name, "gateways") != 0)
+        return host_ini_fail(ini, "[%s] %s: unknown key (gateways)", section, name);
+    while (*p != '\0') {
+        size_t len = strcspn(p, " \t");
+
+        if (len > 0) {
+            if (len >= sizeof(word) || s->ngateways == CT_SITE_GATEWAYS)
+                return host_ini_fail(ini, "[%s] gateways = %s: 1..%d gateway ids of up to %d "
+                                     "characters", section, value, CT_SITE_GATEWAYS,
+                                     CT_SITE_NAME - 1);
+            memcpy(word, p, len);
+            word[len] = '\0';
+            if (!host_name_ok(word))
+                return host_ini_fail(ini, "[%s] gateways = %s: \"%s\" is not a gateway id "
+                                     "(letters, digits, '-', '_', '.')", section, value, word);
+            memcpy(s->gateway[s->ngateways++], word, len + 1);
+        }
+        p += len;
+        p += strspn(p, " \t");
+    }
+    if (s->ngateways == 0)
+        return host_ini_fail(ini, "[%s] gateways = : at least one gateway id", section);
+    return 1;
+}
+
 static int handler(struct host_ini *ini, const char *section, const char *name, const char *value)
 {
     struct ct_config *c = ini->user;
 
+    if (strncmp(section, "site ", 5) == 0)
+        return site_key(ini, c, section, name, value);
     if (strcmp(section, "centre") == 0)
         return HOST_INI_TABLE(ini, centre_keys, c, section, name, value);
     if (strcmp(section, "mqtt") == 0)
@@ -92,17 +140,21 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
         return HOST_INI_TABLE(ini, database_keys, c, section, name, value);
     if (strcmp(section, "gaps") == 0)
         return HOST_INI_TABLE(ini, gaps_keys, c, section, name, value);
-    return host_ini_fail(ini, "[%s]: unknown section (centre, mqtt, database, gaps)", section);
+    return host_ini_fail(ini, "[%s]: unknown section (centre, mqtt, database, gaps, site NAME)",
+                         section);
 }
 
 int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
 {
+    int i;
+
     memset(c, 0, sizeof(*c));
     snprintf(c->path, sizeof(c->path), "%s", path);
     snprintf(c->id, sizeof(c->id), "centre");
     c->log_level = LOG_INFO;
     c->status_interval_s = 60;
     c->stale_s = 300;
+    c->max_ahead_s = 600;
     snprintf(c->mqtt_uri, sizeof(c->mqtt_uri), "tcp://127.0.0.1:1883");
     snprintf(c->topic, sizeof(c->topic), "smamid/v1/#");
     snprintf(c->state_dir, sizeof(c->state_dir), "/var/lib/smamid-centre");
@@ -112,6 +164,12 @@ int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
     if (host_ini_parse(path, handler, c, err, n) != 0 ||
         host_mqtt_auth_check(&c->auth, c->mqtt_uri, path, err, n) != 0)
         return -1;
+    for (i = 0; i < c->nsites; i++)
+        if (c->site[i].ngateways == 0) {
+            snprintf(err, n, "%s:%d: [site %s]: gateways = ID ... missing (the gateways that may "
+                     "speak for the site)", path, c->site[i].line, c->site[i].name);
+            return -1;
+        }
     /* a fixed client id: the broker keeps the session (and what arrives
      * meanwhile) while the ingest is away */
     if (c->client_id[0] == '\0')

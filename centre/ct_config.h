@@ -8,6 +8,19 @@
 
 #include "host_mqtt_auth.h"
 
+/* The sites this centre keeps, each with the gateways that may speak for it
+ * ([site NAME] gateways = ID ...): a message of any other is rejected. None
+ * given: every site is taken (a warning at start). */
+#define CT_MAX_SITES 256
+#define CT_SITE_GATEWAYS 16
+#define CT_SITE_NAME 64
+struct ct_site {
+    char name[CT_SITE_NAME];
+    char gateway[CT_SITE_GATEWAYS][CT_SITE_NAME];
+    int ngateways;
+    int line; /* where the section began, for "gateways missing" */
+};
+
 struct ct_config {
     char path[512];
     /* [centre] */
@@ -15,6 +28,7 @@ struct ct_config {
     int use_syslog, log_level;
     int status_interval_s; /* the status topic's period */
     int stale_s;           /* a unit or gateway silent this long is stale */
+    int max_ahead_s;       /* a message timed further ahead of our clock is refused */
     /* [mqtt] */
     char mqtt_uri[256], client_id[128], share_group[64], topic[256], state_dir[512];
     int keepalive_s;
@@ -23,6 +37,9 @@ struct ct_config {
     char conninfo[1024];
     /* [gaps] */
     int settle_s;
+    /* [site NAME] */
+    struct ct_site site[CT_MAX_SITES];
+    int nsites;
 };
 
 /* 0, or -1 with "FILE:LINE: [section] key = value: what is allowed" in err. */

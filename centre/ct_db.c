@@ -78,6 +78,10 @@ static const char schema[] =
     " id bigserial PRIMARY KEY, received timestamptz NOT NULL DEFAULT now(),"
     " topic text NOT NULL, payload bytea NOT NULL, reason text NOT NULL);"
     "CREATE TABLE IF NOT EXISTS settings (key text PRIMARY KEY, value text NOT NULL);"
+    /* a message the database itself refuses, with the reason (SQLSTATE 22023:
+     * the ingest keeps it in rejected, ct_db_store) */
+    "CREATE OR REPLACE FUNCTION smamid_refuse(why text) RETURNS boolean LANGUAGE plpgsql AS"
+    " $$BEGIN RAISE EXCEPTION USING ERRCODE = '22023', MESSAGE = why; END$$;"
     /* a missing run of sequence numbers, seen once the result after it came */
     "CREATE OR REPLACE VIEW gaps AS"
     " SELECT site, unit, prev + 1 AS first_missing, seq - 1 AS last_missing,"
@@ -135,20 +139,32 @@ static const struct {
     int nparams;
     const char *sql;
 } statement[ST_COUNT] = {
-    {20, "INSERT INTO results (site, unit, payload, seq, time_ms, time, gateway, unit_window_seq,"
+    /* The unit's highest result so far (one probe of the primary key's end,
+     * whatever the plan: an EXISTS (... seq > $4) under the cached generic
+     * plan is a sequential scan that reads every row when none matches,
+     * issue 27) gives two things. late: a newer result was here first (the
+     * backlog after an outage). And a seq no unit can have reached: more than
+     * 10 past the highest and one per 20 ms since the highest's time (the
+     * gateway makes at most one result of a unit a poll, and polls at most
+     * every 50 ms, poll_interval_s; 20 leaves room for a late poll and a
+     * clock set back). Such a seq would make every real result after it late
+     * and open a gap of its size (issue 29): refused, into rejected. */
+    {20, "WITH top AS (SELECT r.seq, r.time_ms FROM results r WHERE r.site = $2 AND r.unit = $3"
+         "  ORDER BY r.seq DESC LIMIT 1)"
+         " INSERT INTO results (site, unit, payload, seq, time_ms, time, gateway, unit_window_seq,"
          " method, angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon, acc_x_g,"
          " acc_y_g, acc_z_g, temperature_c, still, saturated, alarm_level, late)"
-         " VALUES ($2, $3, $1::jsonb, $4::bigint, $5::bigint, to_timestamp($5::bigint / 1000.0),"
+         " SELECT $2, $3, $1::jsonb, $4::bigint, $5::bigint, to_timestamp($5::bigint / 1000.0),"
          "  $6, $7::bigint, $8, $9::float8, $10::float8, $11::float8, $12::float8, $13::float8,"
          "  $14::float8, $15::float8, $16::float8, $17::float8, $18::boolean, $19::boolean,"
          "  $20::integer,"
-         /* late: a newer result of the unit was here first (the backlog after an
-          * outage). As the unit's highest seq it is one probe of the primary
-          * key's end whatever the plan: an EXISTS (... seq > $4) under the cached
-          * generic plan is a sequential scan that expects a third of the rows
-          * to match and reads them all when none does (issue 27) */
-         "  coalesce((SELECT max(r.seq) FROM results r WHERE r.site = $2 AND r.unit = $3)"
-         "   > $4::bigint, false))"
+         "  CASE WHEN t.seq IS NULL THEN false"
+         "   WHEN $4::bigint - t.seq > 10 + greatest($5::bigint - t.time_ms, 0) / 20"
+         "   THEN smamid_refuse(format('seq: %s is %s past the unit''s highest, %s, whose time is"
+         " %s ms earlier: more than 10 and one per 20 ms', $4::bigint,"
+         "    $4::bigint - t.seq, t.seq, $5::bigint - t.time_ms))"
+         "   ELSE t.seq > $4::bigint END"
+         " FROM (SELECT 1) one LEFT JOIN top t ON true"
          " ON CONFLICT (site, unit, seq) DO NOTHING"},
     {14, "INSERT INTO alarm_events (site, unit, payload, seq, time_ms, time, quantity, kind,"
          " from_level, to_level, value, threshold, units, from_name, to_name)"
@@ -326,6 +342,10 @@ static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const 
         const char *state = PQresultErrorField(r, PG_DIAG_SQLSTATE);
 
         note(db, "store");
+        /* the database's reason, without "ERROR:" and the statement around it */
+        if (PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY) != NULL)
+            snprintf(db->err, sizeof(db->err), "%s",
+                     PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY));
         PQclear(r);
         /* The database refusing this message (a value jsonb cannot hold, a
          * number out of its type's range: SQLSTATE classes 22, 23) would
@@ -341,6 +361,38 @@ static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const 
         return CT_DB_DOWN;
     }
     rc = strcmp(PQcmdTuples(r), "0") == 0 ? CT_DUPLICATE : CT_STORED;
+    PQclear(r);
+    return rc;
+}
+
+/* A row keyed (site, unit, seq) that was there already: a repeat (QoS 1, a
+ * backlog sent again: the gateway sends the bytes it stored) is the same
+ * message, and changes nothing. A different message with that seq is not a
+ * repeat: one of the two is forged or broken (issue 29: a forged seq ahead
+ * of the unit's made the real result with it a silent repeat). The first
+ * stays; this one is refused, into rejected, with the reason: nothing is
+ * dropped without a word. Only duplicates pay for the look. */
+static enum ct_stored same_as_stored(struct ct_db *db, const char *table,
+                                     const char *const *values)
+{
+    char sql[256];
+    /* values: the payload, site, unit, then the columns, seq first (cols_result, cols_event) */
+    const char *params[4] = {values[1], values[2], values[3], values[0]};
+    PGresult *r;
+    enum ct_stored rc = CT_DUPLICATE;
+
+    snprintf(sql, sizeof(sql),
+             "SELECT to_char(received, 'YYYY-MM-DD\"T\"HH24:MI:SS.MSOF') FROM %s"
+             " WHERE site = $1 AND unit = $2 AND seq = $3::bigint AND payload <> $4::jsonb",
+             table);
+    r = PQexecParams(db->pg, sql, 4, NULL, params, NULL, NULL, 0);
+    if (PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1) {
+        snprintf(db->err, sizeof(db->err),
+                 "seq: %s of %s/%s: a different message with this seq was stored first "
+                 "(received %s); one of the two is forged or broken",
+                 params[2], values[1], values[2], PQgetvalue(r, 0, 0));
+        rc = CT_REFUSED;
+    }
     PQclear(r);
     return rc;
 }
@@ -373,6 +425,8 @@ enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char 
     for (i = 0; i < m->ncol; i++)
         values[3 + i] = ct_col(m, i);
     rc = exec_prepared(db, kind_st[m->kind], values, NULL, NULL);
+    if (rc == CT_DUPLICATE && (m->kind == CT_RESULT || m->kind == CT_ALARM_EVENT))
+        rc = same_as_stored(db, m->kind == CT_RESULT ? "results" : "alarm_events", values);
     free(text);
     return rc;
 }

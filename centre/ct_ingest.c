@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "ct_config.h"
 #include "host_ini.h"
 
 static const char *const leaf_schema[] = {"smamid/v1/tilt", "smamid/v1/alarm-event",
@@ -350,6 +351,10 @@ static void gateway_status(struct chk *c)
     if (boot != NULL) {
         b = integer(c, "boot_ms", 0, "an integer >= 0 (ms since 1970)");
         conn = integer(c, "connection", 1, "an integer >= 1");
+        /* the status orders by its incarnation: one that booted after it
+         * spoke would stand against every real one (issue 29) */
+        if (!c->bad && b > c->m->time_ms)
+            bad(c, "boot_ms", "after the message's time_ms (a gateway speaks after it boots)");
     }
     if (c->bad)
         return;
@@ -380,6 +385,18 @@ int ct_check(const char *topic, const char *payload, size_t len, struct ct_msg *
     text(&c, "site", m->site);
     text(&c, m->kind == CT_GATEWAY_STATUS ? "gateway" : "unit", m->unit);
     m->time_ms = integer(&c, "time_ms", 0, "an integer >= 0 (ms since 1970)");
+    if (m->kind == CT_GATEWAY_STATUS) {
+        snprintf(m->gateway, sizeof(m->gateway), "%s", m->unit);
+    } else {
+        /* every schema names the gateway; the site's list (ct_accept) checks it */
+        const cJSON *g = at(&c, "gateway");
+
+        if (cJSON_IsString(g) && host_name_ok(g->valuestring) &&
+            strlen(g->valuestring) < sizeof(m->gateway))
+            snprintf(m->gateway, sizeof(m->gateway), "%s", g->valuestring);
+        else if (g != NULL)
+            bad(&c, "gateway", "a gateway id (letters, digits, '-', '_', '.')");
+    }
     switch (m->kind) {
     case CT_RESULT:
         result(&c, m);
@@ -409,4 +426,35 @@ int ct_check(const char *topic, const char *payload, size_t len, struct ct_msg *
     }
     cJSON_Delete(o);
     return c.bad ? -1 : 0;
+}
+
+int ct_accept(const struct ct_config *c, const struct ct_msg *m, int64_t now_ms, char *why,
+              size_t n)
+{
+    int i, j;
+
+    if (m->kind == CT_IGNORED)
+        return 0;
+    if (m->time_ms > now_ms + (int64_t)c->max_ahead_s * 1000)
+        return fail(why, n,
+                    "time_ms: %.0f s ahead of the centre's clock (at most [centre] max_ahead_s = "
+                    "%d): a state stamped in the future would stand against every later one",
+                    (double)(m->time_ms - now_ms) / 1000.0, c->max_ahead_s);
+    if (c->nsites == 0)
+        return 0;
+    for (i = 0; i < c->nsites; i++) {
+        const struct ct_site *s = &c->site[i];
+
+        if (strcmp(s->name, m->site) != 0)
+            continue;
+        if (m->gateway[0] == '\0')
+            return fail(why, n, "gateway: missing (site %s takes only its own gateways)", m->site);
+        for (j = 0; j < s->ngateways; j++)
+            if (strcmp(s->gateway[j], m->gateway) == 0)
+                return 0;
+        return fail(why, n, "gateway: %s is not one of site %s's ([site %s] gateways = ...)",
+                    m->gateway, m->site, m->site);
+    }
+    return fail(why, n, "site: %s is not one of this centre's (its [site NAME] sections)",
+                m->site);
 }

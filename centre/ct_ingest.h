@@ -29,6 +29,7 @@ struct ct_msg {
     char site[CT_NAME_MAX], unit[CT_NAME_MAX]; /* unit: the gateway's id for CT_GATEWAY_STATUS */
     int64_t seq;                               /* results and alarm events; 0 otherwise */
     int64_t time_ms;                           /* when the gateway made it */
+    char gateway[CT_NAME_MAX];                 /* the gateway it names ("" none) */
     /* The row's columns as the database takes them, text in the order of its
      * kind's statement (ct_db.c, which names them): read once here, from the
      * tree the checks parsed, so that PostgreSQL does not parse the payload
@@ -51,5 +52,15 @@ int ct_topic(const char *topic, struct ct_msg *m, char *why, size_t n);
  * (rejected), never stored as a result. An ignored kind is 0 unchecked. */
 int ct_check(const char *topic, const char *payload, size_t len, struct ct_msg *m, char *why,
              size_t n);
+
+/* Whom the centre believes (docs/centre.md, Whom the centre believes): with
+ * [site NAME] sections, only those sites, each from its own gateways; and
+ * at any time, nothing timed more than max_ahead_s ahead of now_ms (a state
+ * stamped in the far future would stand against every later one). 0, or -1
+ * with why. The broker's ACL keeps each gateway's login to its own site;
+ * this keeps the centre to the sites it was told of. */
+struct ct_config;
+int ct_accept(const struct ct_config *c, const struct ct_msg *m, int64_t now_ms, char *why,
+              size_t n);
 
 #endif

@@ -80,7 +80,8 @@ static enum ct_stored take(const char *topic, const char *payload, size_t len)
     char why[256];
     enum ct_stored r;
 
-    if (ct_check(topic, payload, len, &m, why, sizeof(why)) != 0)
+    if (ct_check(topic, payload, len, &m, why, sizeof(why)) != 0 ||
+        ct_accept(C.cfg, &m, host_now_ms(), why, sizeof(why)) != 0)
         return reject(topic, payload, len, why);
     if (m.kind == CT_IGNORED) {
         atomic_fetch_add(&C.ignored, 1);
@@ -467,6 +468,13 @@ int main(int argc, char **argv)
     }
     host_log(LOG_NOTICE, "smamid-centre %s: %s from %s into %s", SMAMID_VERSION_STRING, C.filter,
              cfg.mqtt_uri, C.conninfo_shown);
+    if (cfg.nsites == 0)
+        host_log(LOG_WARNING, "%s names no site: every site and gateway that can publish on the "
+                 "broker is believed (give each a [site NAME] section with its gateways)",
+                 cfg.path);
+    else
+        host_log(LOG_NOTICE, "believing %d site(s) from their own gateways; nothing timed more "
+                 "than %d s ahead", cfg.nsites, cfg.max_ahead_s);
     while (!stop_requested) {
         struct timespec ts = {0, 200000000};
 

@@ -350,6 +350,16 @@ class Config(unittest.TestCase):
                  "share_group, topic, keepalive_s, state_dir, ca_file, cert_file, key_file, "
                  "username, password_file, allow_insecure_credentials)"),
                 ("[broker]\nhost = x\n", ":2: [broker]: unknown section"),
+                # whom it believes (docs/centre.md, Whom the centre believes)
+                ("[site a b]\ngateways = gw1\n", ":2: [site a b]: a site's name is 1..63 "
+                 "letters"),
+                ("[site s1]\ngateway = gw1\n", ":2: [site s1] gateway: unknown key (gateways)"),
+                ("[site s1]\ngateways = gw1 g/2\n", ":2: [site s1] gateways = gw1 g/2: \"g/2\" "
+                 "is not a gateway id"),
+                ("[site s1]\ngateways = gw1\n[site s2]\ngateways = gw2\n[site s1]\n"
+                 "gateways = gw3\n", ":6: [site s1] given a second time (first on line 2)"),
+                ("[centre]\nmax_ahead_s = 0\n", ":2: [centre] max_ahead_s = 0: an integer "
+                 "1..86400"),
             ]
             for text, want in cases:
                 path = os.path.join(d, "bad.ini")
@@ -903,6 +913,168 @@ class Export(unittest.TestCase):
             self.assertEqual(sysm.stop("c1"), 0)
         finally:
             close_all([sysm], pg)
+
+
+class Forged(unittest.TestCase):
+    """Whom the centre believes (issue 29, point 2), on a real Mosquitto with the
+    ACL of docs/gateway.md (Security) and two gateway logins: site e2e's gw1 (a
+    real gateway) and site other's gw2. What another site's login publishes under
+    e2e never reaches the centre (the broker drops it); what gw1's own login
+    forges under its own site is refused by the centre, into rejected with the
+    reason: a site it does not keep, a gateway the site does not have, a seq no
+    unit can have reached, a state stamped in the future. The real results go on
+    arriving, none late, no gap, and the states keep following the gateway."""
+
+    def test_only_a_sites_own_gateway_is_believed(self):
+        d = tempfile.mkdtemp(prefix="smamid-forged.")
+        pg = sysm = None
+        try:
+            passwd, acl = os.path.join(d, "passwd"), os.path.join(d, "acl")
+            logins = (("gw1", "gw1-pass"), ("gw2", "gw2-pass"), ("c1", "c1-pass"))
+            for i, (user, password) in enumerate(logins):
+                subprocess.run(["mosquitto_passwd", "-b"] + (["-c"] if i == 0 else []) +
+                               [passwd, user, password], check=True, capture_output=True)
+            os.chmod(passwd, 0o644)  # the broker runs as root here; it reads it
+            pws = {}
+            for user, password in logins:
+                pws[user] = os.path.join(d, f"{user}.pw")
+                with open(pws[user], "w") as f:
+                    f.write(password + "\n")
+                os.chmod(pws[user], 0o600)
+
+            def gateway_acl(user, site):
+                # docs/gateway.md, Security: each gateway its own site's topics only
+                return (f"user {user}\n" + "".join(
+                    f"topic write smamid/v1/{site}/{t}\n"
+                    for t in ("+/tilt", "+/status", "+/raw", "+/alarm/#",
+                              f"gateway/{user}/status", f"gateway/{user}/command/event")) +
+                    f"topic read smamid/v1/{site}/gateway/{user}/command\n")
+            with open(acl, "w") as f:
+                f.write(gateway_acl("gw1", "e2e") + gateway_acl("gw2", "other") +
+                        "user c1\ntopic read smamid/v1/#\n")
+            sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\nstart = 5 0\n", [("A", 1, [])],
+                          factor=4, poll_interval=0.1, anonymous=False,
+                          sub_auth=("c1", "c1-pass"),
+                          mqtt_extra=["username = gw1", f"password_file = {pws['gw1']}",
+                                      "allow_insecure_credentials = true"],
+                          broker_extra=f"password_file {passwd}\nacl_file {acl}\n")
+            pg = Postgres()
+            sysm.start()
+            path = sysm.path("c1.ini")
+            with open(path, "w") as f:
+                f.write(f"[centre]\nid = c1\n"
+                        f"[mqtt]\nuri = tcp://127.0.0.1:{sysm.port}\nusername = c1\n"
+                        f"password_file = {pws['c1']}\nallow_insecure_credentials = true\n"
+                        f"state_dir = {sysm.path('c1-state')}\n"
+                        f"[database]\nconninfo = {pg.conninfo()}\n[gaps]\nsettle_s = 2\n"
+                        "[site e2e]\ngateways = gw1\n")
+            sysm._spawn("c1", [os.path.join(BUILD, "bin", "smamid-centre"), "-c", path],
+                        "c1.log")
+            sysm.wait_for(lambda: "subscribed to" in sysm.log("c1.log"), 30, "the ingest")
+            self.assertIn("believing 1 site(s)", sysm.log("c1.log"))
+
+            def top():
+                r = pg.psql("SELECT max(seq) FROM results WHERE site = 'e2e' AND unit = 'A'")
+                return int(r[0][0]) if r and r[0][0] else 0
+            sysm.wait_for(lambda: top() >= 5, 60, "five real results")
+            sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM unit_status") == [["1"]], 30,
+                          "the unit's status")
+            real = [m for m in sysm.tilts("A")][-1]
+            now_ms = int(time.time() * 1000)
+
+            def forged(**kw):
+                m = dict(real)
+                m.update(kw)
+                return json.dumps(m)
+            state = {"schema": "smamid/v1/alarm-state", "site": "e2e", "gateway": "gw1",
+                     "unit": "A", "time_ms": 2 ** 53 - 1, "time": "x", "level": 0,
+                     "name": "normal"}
+            status = {"schema": "smamid/v1/unit-status", "site": "e2e", "gateway": "gw1",
+                      "unit": "A", "bus": "line", "address": 1, "status": "offline",
+                      "reason": "forged", "time_ms": 2 ** 53 - 1, "time": "x", "counters": {}}
+            clear = {"schema": "smamid/v1/alarm-event", "site": "e2e", "gateway": "gw1",
+                     "unit": "A", "seq": 1, "time_ms": now_ms, "time": "x",
+                     "unit_window_seq": 1, "unit_uptime_s": 1, "quantity": "change_x",
+                     "kind": "clear", "from": {"level": 1}, "to": {"level": 0}, "value": 0,
+                     "threshold": 0.1, "units": "gon"}
+            # (login, topic, payload, retained, what the centre must say of it: None when
+            # the broker drops it)
+            cases = [
+                # the site's own login a little ahead of its gateway, within what a unit can
+                # reach: nothing but the login tells it from the real one, so it stands (the
+                # broker's ACL is what keeps other logins out); the real result with that seq
+                # is then no silent repeat but a conflict, refused with the reason
+                ("gw1", "smamid/v1/e2e/A/tilt",
+                 forged(seq=real["seq"] + 10, angle={**real["angle"], "gon": 12.345}), False,
+                 f"seq: {real['seq'] + 10} of e2e/A: a different message with this seq was "
+                 "stored first"),
+                # 40 ahead at the same time: no unit gets there
+                ("gw1", "smamid/v1/e2e/A/tilt",
+                 forged(seq=real["seq"] + 40, angle={**real["angle"], "gon": 12.345}), False,
+                 f"seq: {real['seq'] + 40} is "),
+                ("gw2", "smamid/v1/e2e/A/tilt",
+                 forged(seq=real["seq"] + 40, angle={**real["angle"], "gon": 12.345},
+                        gateway="gw2"), False, None),
+                ("gw2", "smamid/v1/e2e/A/alarm/event", json.dumps(clear), False, None),
+                ("gw2", "smamid/v1/e2e/A/alarm", json.dumps(state), True, None),
+                ("gw2", "smamid/v1/other/A/tilt", forged(site="other", gateway="gw2"), False,
+                 "site: other is not one of this centre's"),
+                ("gw1", "smamid/v1/e2e/A/tilt", forged(seq=10 ** 9), False,
+                 f"seq: {10 ** 9} is "),
+                ("gw1", "smamid/v1/e2e/A/tilt", forged(seq=real["seq"] + 1, gateway="gw9"),
+                 False, "gateway: gw9 is not one of site e2e's"),
+                ("gw1", "smamid/v1/e2e/A/alarm", json.dumps(state), True,
+                 "time_ms: "),
+                ("gw1", "smamid/v1/e2e/A/status", json.dumps(status), True, "time_ms: "),
+            ]
+            for login, topic, payload, retain, _ in cases:
+                subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port), "-q",
+                                "1", "-u", login, "-P", dict(logins)[login], "-t", topic,
+                                "-m", payload] + (["-r"] if retain else []), check=True)
+            want = [(c[1], c[4]) for c in cases if c[4] is not None]
+            sysm.wait_for(lambda: len(pg.psql("SELECT id FROM rejected")) >= len(want), 30,
+                          "the forgeries refused")
+            sysm.wait_for(lambda: top() >= real["seq"] + 20, 60, "the real results past them")
+            rows = pg.psql("SELECT topic, reason, convert_from(payload, 'UTF8')::jsonb->'angle'"
+                           "->>'gon' FROM rejected ORDER BY id")
+            for topic, reason, _ in rows:
+                print(f"rejected {topic}: {reason}")
+            self.assertEqual(len(rows), len(want))
+            for topic, w in want:
+                self.assertEqual(len([r for r in rows if r[0] == topic and r[1].startswith(w)]),
+                                 1, (topic, w))
+            # the real one with the forged seq is kept apart, whole
+            kept = [r for r in rows if "different message" in r[1]]
+            self.assertNotEqual(kept[0][2], "12.345")
+            # the real results: every one, none late, no gap; nothing from another site or
+            # gateway; 12.345 gon only where the site's own login put it
+            n, lo, hi = (int(v) for v in pg.psql(
+                "SELECT count(*), min(seq), max(seq) FROM results WHERE site = 'e2e'")[0])
+            print(f"real results: {n}, seq {lo} to {hi}")
+            self.assertEqual(n, hi - lo + 1)
+            # late: only the real results the stolen login's +10 overtook (at most 9)
+            late = [int(r[0]) for r in pg.psql("SELECT seq FROM results WHERE late")]
+            print(f"late: {late}")
+            self.assertTrue(len(late) <= 9 and all(real["seq"] < q < real["seq"] + 10
+                                                   for q in late), late)
+            self.assertEqual(pg.psql("SELECT count(*) FROM results WHERE site <> 'e2e' OR "
+                                     "gateway <> 'gw1'"), [["0"]])
+            self.assertEqual(pg.psql("SELECT seq FROM results WHERE abs(angle_gon - 12.345) "
+                                     "< 1e-6"), [[str(real["seq"] + 10)]])
+            self.assertEqual(pg.psql("SELECT count(*) FROM gaps"), [["0"]])
+            self.assertEqual(pg.psql("SELECT count(*) FROM alarm_events"), [["0"]])
+            # a still unit's alarm state is never published: the forged one made none
+            self.assertEqual(pg.psql("SELECT count(*) FROM alarm_state"), [["0"]])
+            # the states still follow the gateway: not frozen at 2^53 - 1, not "offline"
+            t_state = [int(r[0]) for r in pg.psql(
+                "SELECT time_ms FROM alarm_state UNION ALL SELECT time_ms FROM unit_status")]
+            print(f"states' time_ms: {t_state} (now {int(time.time() * 1000)})")
+            self.assertTrue(all(t < int(time.time() * 1000) + 60000 for t in t_state))
+            self.assertEqual(pg.psql("SELECT status FROM unit_status"), [["online"]])
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm] if sysm else [], pg)
+            shutil.rmtree(d, ignore_errors=True)
 
 
 if __name__ == "__main__":

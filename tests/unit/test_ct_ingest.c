@@ -11,6 +11,7 @@
 #include <string.h>
 #include <cmocka.h>
 
+#include "ct_config.h"
 #include "ct_ingest.h"
 
 static const char tilt[] =
@@ -149,7 +150,8 @@ static void other_kinds(void **state)
         "\"value\":true,\"threshold\":null,\"units\":\"\"}";
     static const char gw[] = "{\"schema\":\"smamid/v1/gateway-status\",\"gateway\":\"gw1\","
                              "\"site\":\"s1\",\"status\":\"online\",\"version\":\"0.1.0\","
-                             "\"config_hash\":\"ab\",\"units\":3,\"time_ms\":9,\"time\":\"t\"}";
+                             "\"config_hash\":\"ab\",\"units\":3,\"time_ms\":1798000000009,"
+                             "\"time\":\"t\"}";
     struct ct_msg m;
     char why[256];
 
@@ -162,7 +164,7 @@ static void other_kinds(void **state)
     /* one made before incarnations: its time stands for one, connection 0 */
     assert_int_equal(m.ncol, 4);
     assert_string_equal(ct_col(&m, 1), "online");
-    assert_string_equal(ct_col(&m, 2), "9");
+    assert_string_equal(ct_col(&m, 2), "1798000000009");
     assert_string_equal(ct_col(&m, 3), "0");
     {
         char now[512];
@@ -170,7 +172,7 @@ static void other_kinds(void **state)
         snprintf(now, sizeof(now), "%.*s,\"boot_ms\":1798000000000,\"connection\":3}",
                  (int)strlen(gw) - 1, gw);
         assert_int_equal(check("smamid/v1/s1/gateway/gw1/status", now, &m, why), 0);
-        assert_string_equal(ct_col(&m, 0), "9");
+        assert_string_equal(ct_col(&m, 0), "1798000000009");
         assert_string_equal(ct_col(&m, 2), "1798000000000");
         assert_string_equal(ct_col(&m, 3), "3");
         /* an incarnation needs its connection, a whole number from 1 */
@@ -181,6 +183,13 @@ static void other_kinds(void **state)
                  gw);
         assert_int_equal(check("smamid/v1/s1/gateway/gw1/status", now, &m, why), -1);
         assert_string_equal(why, "boot_ms: an integer >= 0 (ms since 1970)");
+        /* booted after it spoke: an incarnation from the future would order above
+         * every real one, and freeze the gateway's state (issue 29) */
+        snprintf(now, sizeof(now), "%.*s,\"boot_ms\":9007199254740991,\"connection\":1}",
+                 (int)strlen(gw) - 1, gw);
+        assert_int_equal(check("smamid/v1/s1/gateway/gw1/status", now, &m, why), -1);
+        assert_string_equal(why, "boot_ms: after the message's time_ms (a gateway speaks after "
+                                 "it boots)");
     }
     /* the event's boolean value as a number, its null threshold a NULL */
     assert_int_equal(check("smamid/v1/s1/FU28/alarm/event", event, &m, why), 0);
@@ -200,6 +209,54 @@ static void other_kinds(void **state)
     assert_int_equal(m.kind, CT_IGNORED);
 }
 
+/* Whom the centre believes: its sites, each from its own gateways, and
+ * nothing timed beyond max_ahead_s of its clock (issue 29, point 2). */
+static void whom_to_believe(void **state)
+{
+    static struct ct_config c; /* 280 kB: not on the stack */
+    const int64_t t = 1734567890123; /* the tilt's time_ms */
+    struct ct_msg m;
+    char why[256];
+
+    (void)state;
+    memset(&c, 0, sizeof(c));
+    c.max_ahead_s = 600;
+    assert_int_equal(check("smamid/v1/s1/FU28/tilt", tilt, &m, why), 0);
+    assert_string_equal(m.gateway, "gw");
+    /* no [site] section: every site (the centre warns at start) */
+    assert_int_equal(ct_accept(&c, &m, t, why, sizeof(why)), 0);
+    c.nsites = 1;
+    snprintf(c.site[0].name, sizeof(c.site[0].name), "s1");
+    snprintf(c.site[0].gateway[0], sizeof(c.site[0].gateway[0]), "gw0");
+    snprintf(c.site[0].gateway[1], sizeof(c.site[0].gateway[1]), "gw");
+    c.site[0].ngateways = 2;
+    assert_int_equal(ct_accept(&c, &m, t, why, sizeof(why)), 0);
+    /* a gateway the site does not have */
+    assert_int_equal(check("smamid/v1/s1/FU28/tilt", with("\"gw\"", "\"gw9\""), &m, why), 0);
+    assert_int_equal(ct_accept(&c, &m, t, why, sizeof(why)), -1);
+    assert_string_equal(why, "gateway: gw9 is not one of site s1's ([site s1] gateways = ...)");
+    /* a site nobody has */
+    assert_int_equal(check("smamid/v1/s2/FU28/tilt", with("\"s1\"", "\"s2\""), &m, why), 0);
+    assert_int_equal(ct_accept(&c, &m, t, why, sizeof(why)), -1);
+    assert_string_equal(why, "site: s2 is not one of this centre's (its [site NAME] sections)");
+    /* a message that names no gateway, where the site has a list */
+    assert_int_equal(
+        check("smamid/v1/s1/FU28/tilt", with("\"gateway\":\"gw\",", ""), &m, why), 0);
+    assert_int_equal(ct_accept(&c, &m, t, why, sizeof(why)), -1);
+    assert_string_equal(why, "gateway: missing (site s1 takes only its own gateways)");
+    /* a gateway that is not a name */
+    assert_int_equal(check("smamid/v1/s1/FU28/tilt", with("\"gw\"", "7"), &m, why), -1);
+    assert_string_equal(why, "gateway: a gateway id (letters, digits, '-', '_', '.')");
+    /* time: 600 s ahead of the centre's clock is taken, 601 s is not */
+    assert_int_equal(check("smamid/v1/s1/FU28/tilt", tilt, &m, why), 0);
+    assert_int_equal(ct_accept(&c, &m, t - 600000, why, sizeof(why)), 0);
+    assert_int_equal(ct_accept(&c, &m, t - 601000, why, sizeof(why)), -1);
+    assert_true(strncmp(why, "time_ms: 601 s ahead of the centre's clock (at most [centre] "
+                             "max_ahead_s = 600)", 74) == 0);
+    /* far in the past is a backlog, not a forgery */
+    assert_int_equal(ct_accept(&c, &m, t + 86400000LL * 365, why, sizeof(why)), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -207,6 +264,7 @@ int main(void)
         cmocka_unit_test(valid_tilt),
         cmocka_unit_test(broken_tilts_named_by_field),
         cmocka_unit_test(other_kinds),
+        cmocka_unit_test(whom_to_believe),
     };
 
     return cmocka_run_group_tests(tests, NULL, NULL);
