@@ -859,6 +859,16 @@ class Export(unittest.TestCase):
             self.assertEqual(float(rows[0]["sigma_gon"]), first["angle"]["sigma_gon"])
             self.assertEqual(float(rows[0]["acc_z_g"]), first["acc_g"]["z"])
             self.assertEqual(rows[0]["change_gon"], "")  # no baseline: null, an empty cell
+            # the change before a gateway's thermal fit, for smamid calibrate field: the
+            # published one where the gateway made none (these tilts have no "thermal")
+            self.assertEqual([r["change_raw_gon"] for r in rows], [r["change_gon"] for r in rows])
+            out = sysm.path("u.csv")
+            self.assertEqual(export("--site", "s", "--unit", "U", "-o", out)[0], 0)
+            r = subprocess.run([os.path.join(BUILD, "bin", "smamid"), "calibrate", "field", out],
+                               capture_output=True, text=True)
+            print("calibrate field on the export:", r.stdout.strip().splitlines()[-1])
+            self.assertEqual(r.returncode, 5, r.stderr)
+            self.assertIn("less than one learning period", r.stdout)
             self.assertEqual((rows[0]["still"], rows[0]["late"]), ("true", "false"))
             # a time range: [seq 2's time, seq 4's time), no zone given: UTC
             t2 = iso_utc(json.loads(tilt("s", "U", 2))["time_ms"]).replace("T", " ")[:-1]

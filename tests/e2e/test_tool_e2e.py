@@ -619,5 +619,101 @@ class Thermal(unittest.TestCase):
             shutil.rmtree(d, ignore_errors=True)
 
 
+def field_export(path, k=0.03, lag_h=1.5, days=14, trend=0.0, swing=15.0, front=4.0,
+                 noise=0.002, units=("A",), seed=1):
+    """A unit's results as smamid-centre export results writes them, made from
+    the physics the field fit assumes: a change of k gon/degC of the sensor's
+    temperature, which follows the air through a first-order lag (integrated
+    exactly a minute at a time), a trend, white noise; one result in 10
+    minutes. The air: a daily cycle of SWING peak to peak, a front of FRONT
+    degC on day 5."""
+    import math
+    import random
+    rnd = random.Random(seed)
+
+    def air(t):
+        return (12 + swing / 2 * math.sin(2 * math.pi * (t / 3600 - 9) / 24) +
+                (front if t > 5 * 86400 else 0))
+    with open(path, "w") as f:
+        f.write("site,unit,seq,time,time_ms,gateway,method,angle_gon,angle_deg,sigma_gon,"
+                "change_gon,sigma_change_gon,change_raw_gon,acc_x_g,acc_y_g,acc_z_g,"
+                "temperature_c,still,saturated,alarm_level,late\n")
+        for u in units:
+            sensor, seq, t, step = air(0), 0, 0, 60
+            while t <= days * 86400:
+                if t % 600 == 0:
+                    seq += 1
+                    c = k * (sensor - 12) + trend * t / 86400 + rnd.gauss(0, noise)
+                    f.write(f"s,{u},{seq},2026-12-01T00:00:00.000Z,{1798000000000 + t * 1000},"
+                            f"gw1,x,1,0.9,0.001,{c:.6f},0.001,{c:.6f},0,0,1,{air(t):.3f},"
+                            "true,false,0,false\n")
+                a = math.exp(-step / (lag_h * 3600))
+                sensor = air(t + step) + (sensor - air(t + step)) * a
+                t += step
+
+
+class CalibrateField(unittest.TestCase):
+    """smamid calibrate field: the gateway's in-place thermal fit on a centre
+    export, on results made from known physics (field_export): the apparent
+    tilt per degC and the lag found, the daily swing taken out; refused, with
+    the reason, for a unit that moves and for a temperature that hardly
+    moves; a file of two units asks which."""
+
+    def run_fit(self, path, *args):
+        r = subprocess.run([TOOL, "calibrate", "field", *args, path], capture_output=True,
+                           text=True)
+        print(r.stdout + r.stderr)
+        return r
+
+    def test_known_physics(self):
+        d = tempfile.mkdtemp(prefix="smamid-field.")
+        try:
+            good = os.path.join(d, "good.csv")
+            field_export(good)
+            r = self.run_fit(good)
+            self.assertEqual(r.returncode, 0)
+            m = re.search(r"fitted: ([-+0-9.]+) gon/degC \(\+- ([0-9.]+)\), lag ([0-9.]+) h",
+                          r.stdout)
+            k, lag = float(m.group(1)), float(m.group(3))
+            # within 1 % of the 0.03 gon/degC made: the fit's lag integrates the
+            # temperature a result at a time (10 min), the physics a minute at a time
+            self.assertLess(abs(k - 0.03), 0.0003)
+            self.assertEqual(lag, 1.5)  # on the fit's grid of quarter hours
+            ratio = float(re.search(r"ratio ([0-9.]+)", r.stdout).group(1))
+            self.assertLess(ratio, 0.1)  # issue 28: the residual daily amplitude <= 10 %
+
+            moving = os.path.join(d, "moving.csv")
+            field_export(moving, trend=0.1)  # 0.1 gon/day: 5 times thermal_max_trend
+            r = self.run_fit(moving)
+            self.assertEqual(r.returncode, 5)
+            self.assertIn("refused: the unit moved: +0.10", r.stdout)
+
+            calm = os.path.join(d, "calm.csv")
+            field_export(calm, swing=1.0, front=0)  # 1 degC a day: under the 3 needed
+            r = self.run_fit(calm)
+            self.assertEqual(r.returncode, 5)
+            self.assertIn("refused: the temperature moved", r.stdout)
+            r = self.run_fit(calm, "--min-range-c", "0.5")
+            self.assertEqual(r.returncode, 0)
+
+            two = os.path.join(d, "two.csv")
+            field_export(two, units=("A", "B"), days=8)
+            r = self.run_fit(two)
+            self.assertEqual(r.returncode, 2)
+            self.assertIn("unit B after unit A: say which with --unit NAME", r.stderr)
+            r = self.run_fit(two, "--unit", "B", "--days", "4")
+            self.assertEqual(r.returncode, 0)
+            self.assertIn("unit B: 1153 results", r.stdout)
+
+            bad = os.path.join(d, "bad.csv")
+            with open(bad, "w") as f:
+                f.write("site,unit,seq,time_ms,temperature_c\ns,A,1,0,20\n")
+            r = self.run_fit(bad)
+            self.assertEqual(r.returncode, 2)
+            self.assertIn("bad.csv:1: no column change_gon", r.stderr)
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)

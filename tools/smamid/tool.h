@@ -187,6 +187,8 @@ int tool_scan(int argc, char **argv);
 int tool_read(int argc, char **argv);
 int tool_record(int argc, char **argv);
 int tool_calibrate(int argc, char **argv);
+/* calibrate field: the in-place thermal fit on a centre export (tool_field.c) */
+int tool_calibrate_field(int argc, char **argv);
 int tool_analyze(int argc, char **argv);
 
 #endif

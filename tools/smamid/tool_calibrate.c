@@ -775,6 +775,8 @@ int tool_calibrate(int argc, char **argv)
     int c, write_unit = 0;
 
     tool_bus_defaults(&b);
+    if (strcmp(kind, "field") == 0)
+        return tool_calibrate_field(argc - 1, argv + 1);
     if (strcmp(kind, "six-position") != 0 && strcmp(kind, "multi-position") != 0 &&
         strcmp(kind, "thermal") != 0) {
         static const char head[] =
@@ -782,14 +784,16 @@ int tool_calibrate(int argc, char **argv)
             "              [--seconds S] [--write-unit] [--save-csv FILE.csv]\n"
             "       smamid calibrate six-position --from-csv FILE.csv -o UNIT.cal\n"
             "       smamid calibrate multi-position --from-csv FILE.csv -o UNIT.cal\n"
-            "       smamid calibrate thermal A.cal B.cal ... -o UNIT.cal\n\n"
+            "       smamid calibrate thermal A.cal B.cal ... -o UNIT.cal\n"
+            "       smamid calibrate field [--unit NAME] [--days D] RESULTS.csv\n\n"
             "six-position: the guided IEEE 517 test. It names the face to turn up, waits\n"
             "for Enter and for the unit to be still, records each face (the paper: 15 min;\n"
             "shorter allowed), rejects a face that moved or is the wrong way up, then\n"
             "prints bias, scale factor and noise per axis and |g| on every face, and\n"
             "writes the calibration file (docs/calibration-file.md).\n"
             "multi-position: the still orientations of a recording, 9-parameter fit.\n"
-            "thermal: calibrations made at different temperatures -> thermal terms.\n\n";
+            "thermal: calibrations made at different temperatures -> thermal terms.\n"
+            "field: the gateway's in-place thermal fit on a centre export (--help there).\n\n";
 
         if (strcmp(kind, "--help") == 0 || strcmp(kind, "-h") == 0) {
             host_usage(stdout, head, opts, NULL);
