@@ -92,18 +92,13 @@ static int check_time(PGconn *c, const char *opt, const char *value, char *err, 
     return ok ? 0 : -1;
 }
 
-long ct_export(const char *conninfo, const struct ct_export_req *r, FILE *out, char *err, size_t n)
+PGconn *ct_connect_query(const char *conninfo, const char *from, const char *to, char *err,
+                         size_t n, int *bad_time)
 {
-    /* WHERE sees the table's columns, not the select list's text of them */
-    const char *time_col = r->what == CT_EXPORT_GAPS ? "seen_after" : "time";
-    char sql[2048];
     PGconn *c = PQconnectdb(conninfo);
     PGresult *res;
-    long rows = -1;
-    size_t len;
-    char *buf;
-    int got;
 
+    *bad_time = 0;
     if (PQstatus(c) != CONNECTION_OK) {
         char shown[512];
 
@@ -111,16 +106,34 @@ long ct_export(const char *conninfo, const struct ct_export_req *r, FILE *out, c
         snprintf(err, n, "database (%s): %s", shown, PQerrorMessage(c));
         err[strcspn(err, "\n")] = '\0';
         PQfinish(c);
-        return -1;
+        return NULL;
     }
     /* a time without a zone is UTC's, as every time the centre writes */
     res = PQexec(c, "SET TimeZone = 'UTC'");
     PQclear(res);
-    if (check_time(c, "--from", r->from, err, n) != 0 ||
-        check_time(c, "--to", r->to, err, n) != 0) {
+    if (check_time(c, "--from", from, err, n) != 0 || check_time(c, "--to", to, err, n) != 0) {
+        *bad_time = 1;
         PQfinish(c);
-        return -2;
+        return NULL;
     }
+    return c;
+}
+
+long ct_export(const char *conninfo, const struct ct_export_req *r, FILE *out, char *err, size_t n)
+{
+    /* WHERE sees the table's columns, not the select list's text of them */
+    const char *time_col = r->what == CT_EXPORT_GAPS ? "seen_after" : "time";
+    char sql[2048];
+    int bad_time;
+    PGconn *c = ct_connect_query(conninfo, r->from, r->to, err, n, &bad_time);
+    PGresult *res;
+    long rows = -1;
+    size_t len;
+    char *buf;
+    int got;
+
+    if (c == NULL)
+        return bad_time ? -2 : -1;
     snprintf(sql, sizeof(sql), "COPY (%s WHERE true", select_of[r->what]);
     if (add_cond(c, sql, sizeof(sql), "site", "=", r->site, "") != 0 ||
         add_cond(c, sql, sizeof(sql), "unit", "=", r->unit, "") != 0 ||

@@ -25,4 +25,11 @@ int ct_export_what_parse(const char *s, enum ct_export_what *ret);
  * taken as UTC. */
 long ct_export(const char *conninfo, const struct ct_export_req *r, FILE *out, char *err, size_t n);
 
+/* A connection for a one-off query (export, report), its times in UTC, the
+ * --from and --to times checked: the connection, or NULL with err
+ * (*bad_time set when a time PostgreSQL cannot read is the cause). */
+struct pg_conn;
+struct pg_conn *ct_connect_query(const char *conninfo, const char *from, const char *to,
+                                 char *err, size_t n, int *bad_time);
+
 #endif

@@ -31,6 +31,7 @@
 #include "ct_config.h"
 #include "ct_db.h"
 #include "ct_export.h"
+#include "ct_report.h"
 #include "ct_ingest.h"
 #include "host_clock.h"
 #include "host_log.h"
@@ -251,34 +252,49 @@ static const struct host_opt opts[] = {
     HOST_OPT_HELP,
     HOST_OPT_END};
 
+/* the options export and report share */
+#define CT_OPT_CONFIG                                                                              \
+    {'c', "config", "FILE",                                                                        \
+     "the configuration whose [database] to read (default\n"                                      \
+     "/etc/smamid/centre.ini)"}
+#define CT_OPT_OUTPUT {'o', "output", "FILE", "into FILE (written whole, then renamed); default stdout"}
+#define CT_FROM_HELP "from this time on (what PostgreSQL reads: 2026-12-01,\n2026-12-01T06:00Z, ...)"
+
 static const struct host_opt export_opts[] = {
-    {'c', "config", "FILE",
-     "the configuration whose [database] to read (default\n"
-     "/etc/smamid/centre.ini)"},
+    CT_OPT_CONFIG,
     {'w', "what", "WHAT", "results (default), alarms (the events) or gaps (the real ones)"},
     {'s', "site", "SITE", "this site's only"},
     {'u', "unit", "UNIT", "this unit's only"},
-    {'f', "from", "TIME",
-     "from this time on (what PostgreSQL reads: 2026-12-01,\n"
-     "2026-12-01T06:00Z, ...)"},
+    {'f', "from", "TIME", CT_FROM_HELP},
     {'t', "to", "TIME", "before this time"},
-    {'o', "output", "FILE", "into FILE (written whole, then renamed); default stdout"},
+    CT_OPT_OUTPUT,
     HOST_OPT_HELP,
     HOST_OPT_END};
 
-/* smamid-centre export [OPTIONS]: a table as CSV for a report. */
-static int export_main(int argc, char **argv)
+static const struct host_opt report_opts[] = {
+    CT_OPT_CONFIG,
+    {'s', "site", "SITE", "the site (required)"},
+    {'f', "from", "TIME", CT_FROM_HELP "; default the\nsite's first result"},
+    {'t', "to", "TIME", "before this time; default its last"},
+    CT_OPT_OUTPUT,
+    HOST_OPT_HELP,
+    HOST_OPT_END};
+
+/* smamid-centre export [OPTIONS]: a table as CSV for a report; smamid-centre
+ * report [OPTIONS]: a site's page (report != 0). */
+static int export_main(int argc, char **argv, int report)
 {
     static struct host_getopt g;
     static struct ct_config cfg;
     struct ct_export_req req = {CT_EXPORT_RESULTS, NULL, NULL, NULL, NULL};
     const char *path = "/etc/smamid/centre.ini", *output = NULL;
+    const char *word = report ? "report" : "export";
     char err[1024], part[600];
     FILE *out = stdout;
     long rows;
     int c;
 
-    while ((c = host_getopt(&g, export_opts, argc, argv)) != -1) {
+    while ((c = host_getopt(&g, report ? report_opts : export_opts, argc, argv)) != -1) {
         switch (c) {
         case 'c':
             path = optarg;
@@ -306,6 +322,22 @@ static int export_main(int argc, char **argv)
             output = optarg;
             break;
         case 'h':
+            if (report) {
+                host_usage(stdout,
+                           "usage: smamid-centre report [-c FILE] -s SITE [-f TIME] [-t TIME]\n"
+                           "                            [-o FILE.html]\n"
+                           "One self-contained HTML page of a site over a time range: each\n"
+                           "unit's state, last result, alarm level and completeness, each\n"
+                           "gateway's state; per unit the change and the tilt with their\n"
+                           "+-2 sigma band, the velocity, the temperature, the alarm events\n"
+                           "and the gaps. Inline SVG, no network, no JavaScript; prints to "
+                           "PDF.\n\n",
+                           report_opts,
+                           "Times without a zone are UTC's. Exit status: 0 written, 1 the "
+                           "database\nfailed, 2 bad usage (a time PostgreSQL cannot read "
+                           "among them).\n");
+                return 0;
+            }
             host_usage(stdout,
                        "usage: smamid-centre export [-c FILE] [-w WHAT] [-s SITE] [-u UNIT]\n"
                        "                            [-f TIME] [-t TIME] [-o FILE]\n"
@@ -316,28 +348,38 @@ static int export_main(int argc, char **argv)
                        "failed, 2 bad usage (a time PostgreSQL cannot read among them).\n");
             return 0;
         default:
-            fprintf(stderr, "smamid-centre export: see smamid-centre export --help\n");
+            fprintf(stderr, "smamid-centre %s: see smamid-centre %s --help\n", word, word);
             return 2;
         }
     }
     if (optind != argc) {
-        fprintf(stderr, "smamid-centre export: unexpected %s (see smamid-centre export --help)\n",
-                argv[optind]);
+        fprintf(stderr, "smamid-centre %s: unexpected %s (see smamid-centre %s --help)\n", word,
+                argv[optind], word);
+        return 2;
+    }
+    if (report && req.site == NULL) {
+        fprintf(stderr, "smamid-centre report: --site SITE is required\n");
         return 2;
     }
     if (ct_config_load(path, &cfg, err, sizeof(err)) != 0) {
-        fprintf(stderr, "smamid-centre export: %s\n", err);
+        fprintf(stderr, "smamid-centre %s: %s\n", word, err);
         return 2;
     }
     if (output != NULL) {
         /* a half-written report never takes the name: FILE.part until done */
         if ((size_t)snprintf(part, sizeof(part), "%s.part", output) >= sizeof(part) ||
             (out = fopen(part, "w")) == NULL) {
-            fprintf(stderr, "smamid-centre export: %s: %s\n", output, strerror(errno));
+            fprintf(stderr, "smamid-centre %s: %s: %s\n", word, output, strerror(errno));
             return 1;
         }
     }
-    rows = ct_export(cfg.conninfo, &req, out, err, sizeof(err));
+    if (report) {
+        struct ct_report_req rr = {req.site, req.from, req.to};
+
+        rows = ct_report(cfg.conninfo, &rr, out, err, sizeof(err));
+    } else {
+        rows = ct_export(cfg.conninfo, &req, out, err, sizeof(err));
+    }
     if (output != NULL) {
         if (fclose(out) != 0 && rows >= 0) {
             snprintf(err, sizeof(err), "%s: %s", part, strerror(errno));
@@ -354,11 +396,11 @@ static int export_main(int argc, char **argv)
         rows = -1;
     }
     if (rows < 0) {
-        fprintf(stderr, "smamid-centre export: %s\n", err);
+        fprintf(stderr, "smamid-centre %s: %s\n", word, err);
         return rows == -2 ? 2 : 1;
     }
-    fprintf(stderr, "smamid-centre export: %ld rows%s%s\n", rows, output ? " to " : "",
-            output ? output : "");
+    fprintf(stderr, "smamid-centre %s: %ld %s%s%s\n", word, rows, report ? "units" : "rows",
+            output ? " to " : "", output ? output : "");
     return 0;
 }
 
@@ -374,12 +416,12 @@ int main(int argc, char **argv)
     /* smamid-centre -c FILE export ...: the options before the word are the
      * export's too (it takes -c; any other is refused by its own usage) */
     for (i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "export") == 0) {
+        if (strcmp(argv[i], "export") == 0 || strcmp(argv[i], "report") == 0) {
             char *word = argv[i];
 
             memmove(&argv[2], &argv[1], (size_t)(i - 1) * sizeof(*argv));
             argv[1] = word;
-            return export_main(argc - 1, argv + 1);
+            return export_main(argc - 1, argv + 1, strcmp(word, "report") == 0);
         }
         if ((strcmp(argv[i], "-c") == 0 || strcmp(argv[i], "--config") == 0) && i + 1 < argc)
             i++;
@@ -401,6 +443,7 @@ int main(int argc, char **argv)
             host_usage(stdout,
                        "usage: smamid-centre [-c FILE] [--check-config]\n"
                        "       smamid-centre export [OPTIONS]  (see smamid-centre export --help)\n"
+                       "       smamid-centre report [OPTIONS]  (see smamid-centre report --help)\n"
                        "Takes the gateways' results, alarms and statuses from MQTT into "
                        "PostgreSQL.\n\n",
                        opts,

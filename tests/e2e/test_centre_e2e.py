@@ -1087,5 +1087,153 @@ class Forged(unittest.TestCase):
             shutil.rmtree(d, ignore_errors=True)
 
 
+class Report(unittest.TestCase):
+    """smamid-centre report, read by a real browser: headless Chromium loads the
+    page (no console error), takes a screenshot, and its DOM holds, for each
+    unit and quantity, as many points as the database has rows; a gap made in
+    the database is drawn, each alarm event is marked on each plot."""
+
+    SCN = ("[unit 1]\nname = slope-A\nnoise_mg = 0.5\nstart = 0 0\nhold = 20\n"
+           "creep = 600 30 0\n"
+           "[unit 2]\nname = slope-B\nnoise_mg = 0.5\nstart = 2 1\n")
+
+    @staticmethod
+    def chromium(*args):
+        # as root Chromium needs --no-sandbox; a profile of its own, no network
+        return subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu",
+                               "--no-first-run", "--disable-extensions",
+                               "--enable-logging=stderr", "--v=0", *args],
+                              capture_output=True, text=True, timeout=120)
+
+    def test_a_page_the_browser_draws_as_the_database_says(self):
+        from html.parser import HTMLParser
+        sysm = System(BUILD, self.SCN, [("A", 1, []), ("B", 2, [])], factor=10,
+                      poll_interval=0.1,
+                      extra_units="[alarms]\nchange_x = 0.2 0.5\nrate = 5/1\n"
+                                  "rate_window_s = 60\n")
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start()
+            centre.start_subscribed("c1")
+            sysm.wait_for(lambda: int(pg.psql("SELECT count(*) FROM results WHERE unit = 'A'")
+                                      [0][0]) >= 40 and
+                          int(pg.psql("SELECT count(*) FROM alarm_events")[0][0]) >= 1, 120,
+                          "40 results of A and an alarm event")
+            sysm.stop("gateway")
+            time.sleep(1)
+            # a gap, made where the report can only have it from the database
+            pg.psql("DELETE FROM results WHERE unit = 'A' AND seq BETWEEN 10 AND 12 "
+                    "RETURNING seq")
+            cfg = centre.write_config("c1", share_group="")
+            out = sysm.path("report.html")
+            r = subprocess.run([os.path.join(BUILD, "bin", "smamid-centre"), "report", "-c", cfg,
+                                "--site", "e2e", "-o", out], capture_output=True, text=True)
+            print(r.stderr.strip())
+            self.assertEqual(r.returncode, 0, r.stderr)
+            print(f"report: {os.path.getsize(out)} bytes")
+
+            dom = self.chromium("--dump-dom", "file://" + out)
+            self.assertEqual(dom.returncode, 0, dom.stderr[-2000:])
+            console = [ln for ln in dom.stderr.splitlines() if "CONSOLE" in ln]
+            self.assertEqual(console, [], "console messages")
+
+            class Plots(HTMLParser):
+                def __init__(self):
+                    super().__init__()
+                    self.plots, self.cur = [], None
+
+                def handle_starttag(self, tag, attrs):
+                    a = dict(attrs)
+                    if tag == "svg" and "plot" in a.get("class", ""):
+                        self.cur = {"unit": a["data-unit"], "q": a["data-quantity"],
+                                    "rows": int(a["data-rows"]), "points": 0, "gaps": 0,
+                                    "events": 0}
+                        self.plots.append(self.cur)
+                    elif self.cur is not None and tag == "polyline":
+                        self.cur["points"] = len(a["points"].split())
+                        self.cur["declared"] = int(a["data-points"])
+                    elif self.cur is not None and tag == "rect" and a.get("class") == "gap":
+                        self.cur["gaps"] += 1
+                    elif self.cur is not None and tag == "line" and \
+                            "event" in a.get("class", ""):
+                        self.cur["events"] += 1
+
+                def handle_endtag(self, tag):
+                    if tag == "svg":
+                        self.cur = None
+            p = Plots()
+            p.feed(dom.stdout)
+            column = {"change": "change_gon", "angle": "angle_gon",
+                      "velocity": "(payload->'velocity'->>'gon_h')",
+                      "temperature": "temperature_c"}
+            self.assertEqual(len(p.plots), 8)
+            for pl in p.plots:
+                want = int(pg.psql(f"SELECT count(*) FROM results WHERE site = 'e2e' AND "
+                                   f"unit = '{pl['unit']}' AND {column[pl['q']]} IS NOT NULL")
+                           [0][0])
+                events = int(pg.psql(f"SELECT count(*) FROM alarm_events WHERE unit = "
+                                     f"'{pl['unit']}'")[0][0])
+                print(f"{pl['unit']} {pl['q']}: {pl['points']} points in the browser, "
+                      f"{want} rows; gaps {pl['gaps']}, events {pl['events']}")
+                self.assertEqual(pl["rows"], want)
+                if want:
+                    self.assertEqual((pl["points"], pl["declared"]), (want, want))
+                    self.assertEqual(pl["gaps"], 1 if pl["unit"] == "A" else 0)
+                    self.assertEqual(pl["events"], events)
+            shot = sysm.path("report.png")
+            r = self.chromium(f"--screenshot={shot}", "--window-size=1040,2600",
+                              "--hide-scrollbars", "file://" + out)
+            self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+            with open(shot, "rb") as f:
+                self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
+            print(f"screenshot: {os.path.getsize(shot)} bytes")
+            if os.environ.get("SMAMID_REPORT_SHOT"):
+                shutil.copy(shot, os.environ["SMAMID_REPORT_SHOT"])
+            self.grafana(pg)
+        finally:
+            close_all([sysm], pg)
+
+    def grafana(self, pg):
+        """Every panel's SQL of the shipped Grafana dashboard, and its variables',
+        run against the same database with Grafana's macros as Grafana expands
+        them: each returns the rows the database has for it."""
+        here = os.path.dirname(os.path.abspath(__file__))
+        with open(os.path.join(here, "..", "..", "centre", "grafana", "smamid-site.json")) as f:
+            dash = json.load(f)
+
+        def expand(sql):
+            return (sql.replace("$site", "e2e").replace("$unit", "A")
+                    .replace("$__timeFilter(time)", "time BETWEEN '2000-01-01T00:00:00Z' AND "
+                             "'2100-01-01T00:00:00Z'"))
+        one = "FROM results WHERE site = 'e2e' AND unit = 'A'"
+        expected = {
+            "Units now": 2, "Gateways now": 1,
+            "Change since the baseline (gon), ±2σ": f"SELECT count(*) {one} AND change_gon IS "
+                                                    "NOT NULL",
+            "Tilt (gon), ±2σ": f"SELECT count(*) {one}",
+            "Velocity (gon/h)": f"SELECT count(*) {one} AND payload->'velocity' <> 'null'",
+            "Temperature (°C)": f"SELECT count(*) {one}",
+            "Alarm events": "SELECT count(*) FROM alarm_events WHERE unit = 'A'",
+            "Gaps (open settle_s after seen)": 1,  # seq 10-12, deleted above
+            "Alarm level now": "SELECT count(*) FROM alarm_state WHERE unit = 'A'",
+        }
+        self.assertEqual(sorted(p["title"] for p in dash["panels"]), sorted(expected))
+        for p in dash["panels"]:
+            want = expected[p["title"]]
+            if isinstance(want, str):
+                want = int(pg.psql(want)[0][0])
+            for t in p["targets"]:
+                rows = pg.psql(expand(t["rawSql"]))
+                print(f"grafana panel {p['title']!r}: {len(rows)} rows (want {want})")
+                self.assertEqual(len(rows), want, t["rawSql"])
+        var = {v["name"]: [r[0] for r in pg.psql(expand(v["query"]))]
+               for v in dash["templating"]["list"]}
+        print("grafana variables:", var)
+        self.assertIn("e2e", var["site"])
+        self.assertEqual(var["unit"], ["A", "B"])
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)

@@ -1,0 +1,503 @@
+/* SPDX-License-Identifier: MIT */
+#define _POSIX_C_SOURCE 200809L
+#include "ct_report.h"
+
+#include "ct_export.h"
+
+#include <libpq-fe.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+/* The plots: 960 by 150 px inside their margins, a page's width in print */
+#define W 960.0
+#define H 150.0
+#define ML 72.0 /* left margin: the y labels */
+#define MR 12.0
+#define MT 8.0
+#define MB 22.0 /* the time labels */
+/* Above this many rows a series is drawn as the means of bins (each bin's
+ * band its least and greatest): a year of a unit at one a minute is 525 600
+ * rows, more points than a screen has pixels. The plot says both numbers. */
+#define MAX_DRAWN 4000
+
+/* --- text ------------------------------------------------------------------- */
+
+static void esc(FILE *o, const char *s)
+{
+    for (; s != NULL && *s != '\0'; s++) {
+        switch (*s) {
+        case '<': fputs("&lt;", o); break;
+        case '>': fputs("&gt;", o); break;
+        case '&': fputs("&amp;", o); break;
+        case '"': fputs("&quot;", o); break;
+        default: fputc(*s, o);
+        }
+    }
+}
+
+static void utc(char *buf, size_t n, double t_ms, const char *fmt)
+{
+    time_t t = (time_t)floor(t_ms / 1000);
+    struct tm tm;
+
+    gmtime_r(&t, &tm);
+    strftime(buf, n, fmt, &tm);
+}
+
+/* --- queries ------------------------------------------------------------------ */
+
+static PGresult *query(PGconn *c, const char *sql, int np, const char *const *p, char *err,
+                       size_t n)
+{
+    PGresult *r = PQexecParams(c, sql, np, NULL, p, NULL, NULL, 0);
+
+    if (PQresultStatus(r) != PGRES_TUPLES_OK) {
+        snprintf(err, n, "%s", PQresultErrorMessage(r));
+        err[strcspn(err, "\n")] = '\0';
+        PQclear(r);
+        return NULL;
+    }
+    return r;
+}
+
+static double num(const PGresult *r, int row, int col)
+{
+    return PQgetisnull(r, row, col) ? NAN : strtod(PQgetvalue(r, row, col), NULL);
+}
+
+/* --- a plot ------------------------------------------------------------------- */
+
+struct axis {
+    double t0, t1; /* ms */
+    double lo, hi; /* the quantity's */
+};
+
+static double px(const struct axis *a, double t)
+{
+    return ML + (t - a->t0) / (a->t1 - a->t0) * (W - ML - MR);
+}
+
+static double py(const struct axis *a, double v)
+{
+    return MT + (a->hi - v) / (a->hi - a->lo) * (H - MT - MB);
+}
+
+/* A tick step of 1, 2 or 5 times a power of ten giving about n ticks */
+static double nice_step(double span, int n)
+{
+    double raw = span / n, p = pow(10, floor(log10(raw))), f = raw / p;
+
+    return (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10) * p;
+}
+
+static void axes(FILE *o, const struct axis *a, const char *unit)
+{
+    double step = nice_step(a->hi - a->lo, 4), v, t_step, t;
+    double span_s = (a->t1 - a->t0) / 1000.0;
+    /* whole seconds, minutes, hours or days of UTC */
+    static const double steps[] = {1,    2,    5,     10,    15,    30,     60,     120,   300,
+                                   600,  900,  1800,  3600,  7200,  10800,  21600,  43200, 86400,
+                                   172800, 345600, 604800, 1209600, 2419200, 7776000};
+    size_t i;
+    char label[32];
+    int decimals = step >= 1 ? 0 : (int)ceil(-log10(step) - 1e-9);
+
+    fprintf(o, "<rect class=\"frame\" x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\"/>\n",
+            ML, MT, W - ML - MR, H - MT - MB);
+    for (v = ceil(a->lo / step) * step; v <= a->hi + step * 1e-9; v += step) {
+        fprintf(o, "<line class=\"grid\" x1=\"%.1f\" x2=\"%.1f\" y1=\"%.1f\" y2=\"%.1f\"/>"
+                   "<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%.*f</text>\n",
+                ML, W - MR, py(a, v), py(a, v), ML - 4, py(a, v) + 3, decimals,
+                fabs(v) < step * 1e-9 ? 0.0 : v);
+    }
+    fprintf(o, "<text x=\"4\" y=\"%.1f\">%s</text>\n", MT + 10, unit);
+    /* time: about eight labels */
+    for (i = 0; i + 1 < sizeof(steps) / sizeof(steps[0]) && span_s / steps[i] > 8; i++)
+        ;
+    t_step = steps[i] * 1000.0;
+    for (t = ceil(a->t0 / t_step) * t_step; t <= a->t1; t += t_step) {
+        utc(label, sizeof(label), t,
+            steps[i] >= 86400 ? "%m-%d" : (steps[i] >= 60 ? "%m-%d %H:%M" : "%H:%M:%S"));
+        fprintf(o, "<line class=\"grid\" x1=\"%.1f\" x2=\"%.1f\" y1=\"%.1f\" y2=\"%.1f\"/>"
+                   "<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%s</text>\n",
+                px(a, t), px(a, t), MT, H - MB, px(a, t), H - 6, label);
+    }
+}
+
+/* One quantity of a unit's rows: value column vc, its σ column sc (-1 none;
+ * the band is ±2σ). Bins above MAX_DRAWN rows. */
+struct series {
+    const PGresult *r;
+    int tc, vc, sc;
+    const char *name, *unit, *caption;
+};
+
+struct marks {
+    const PGresult *ev; /* time_ms, quantity, kind, to_level, to_name, value */
+    const double (*gap)[2];
+    int ngaps;
+};
+
+static void plot(FILE *o, const char *unit_name, const struct series *s, const struct marks *m,
+                 double t0, double t1)
+{
+    int rows = PQntuples(s->r), i, n = 0, drawn = 0, per;
+    struct axis a = {t0, t1, INFINITY, -INFINITY};
+    double *bt, *bv, *blo, *bhi;
+    int *bn;
+
+    for (i = 0; i < rows; i++)
+        if (!PQgetisnull(s->r, i, s->vc))
+            n++;
+    fprintf(o, "<figure><figcaption>%s</figcaption>\n", s->caption);
+    if (n == 0) {
+        fprintf(o, "<svg class=\"plot\" data-unit=\"");
+        esc(o, unit_name);
+        fprintf(o, "\" data-quantity=\"%s\" data-rows=\"0\" width=\"%.0f\" height=\"30\">"
+                   "<text x=\"%.0f\" y=\"18\">no %s in the range</text></svg></figure>\n",
+                s->name, W, ML, s->name);
+        return;
+    }
+    per = (n + MAX_DRAWN - 1) / MAX_DRAWN;
+    bt = calloc((size_t)(n / per + 2), sizeof(double));
+    bv = calloc((size_t)(n / per + 2), sizeof(double));
+    blo = calloc((size_t)(n / per + 2), sizeof(double));
+    bhi = calloc((size_t)(n / per + 2), sizeof(double));
+    bn = calloc((size_t)(n / per + 2), sizeof(int));
+    if (bt == NULL || bv == NULL || blo == NULL || bhi == NULL || bn == NULL) {
+        fprintf(o, "<p>out of memory for %s</p></figure>\n", s->name);
+        goto out;
+    }
+    for (i = 0; i < rows; i++) {
+        double v = num(s->r, i, s->vc), sg = s->sc >= 0 ? num(s->r, i, s->sc) : 0;
+        int b;
+
+        if (isnan(v))
+            continue;
+        if (isnan(sg))
+            sg = 0;
+        b = drawn / per;
+        if (bn[b] == 0) {
+            blo[b] = INFINITY;
+            bhi[b] = -INFINITY;
+        }
+        bt[b] += num(s->r, i, s->tc);
+        bv[b] += v;
+        blo[b] = fmin(blo[b], v - 2 * sg);
+        bhi[b] = fmax(bhi[b], v + 2 * sg);
+        bn[b]++;
+        drawn++;
+    }
+    drawn = (drawn + per - 1) / per;
+    for (i = 0; i < drawn; i++) {
+        bt[i] /= bn[i];
+        bv[i] /= bn[i];
+        a.lo = fmin(a.lo, blo[i]);
+        a.hi = fmax(a.hi, bhi[i]);
+    }
+    if (!(a.hi - a.lo > 1e-9 * fmax(1, fabs(a.hi)))) {
+        double d = fmax(1e-3, fabs(a.hi) * 1e-3);
+
+        a.lo -= d;
+        a.hi += d;
+    } else {
+        double pad = (a.hi - a.lo) * 0.05;
+
+        a.lo -= pad;
+        a.hi += pad;
+    }
+    fprintf(o, "<svg class=\"plot\" data-unit=\"");
+    esc(o, unit_name);
+    fprintf(o, "\" data-quantity=\"%s\" data-rows=\"%d\" data-drawn=\"%d\" width=\"%.0f\" "
+               "height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
+            s->name, n, drawn, W, H, W, H);
+    axes(o, &a, s->unit);
+    for (i = 0; i < m->ngaps; i++) {
+        double x0 = px(&a, fmax(m->gap[i][0], t0)), x1 = px(&a, fmin(m->gap[i][1], t1));
+
+        fprintf(o, "<rect class=\"gap\" x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\">"
+                   "<title>no result</title></rect>\n",
+                x0, MT, fmax(x1 - x0, 1), H - MT - MB);
+    }
+    if (s->sc >= 0 || per > 1) {
+        /* the band: up along the upper edge, back along the lower */
+        fputs("<polygon class=\"band\" points=\"", o);
+        for (i = 0; i < drawn; i++)
+            fprintf(o, "%.1f,%.1f ", px(&a, bt[i]), py(&a, bhi[i]));
+        for (i = drawn - 1; i >= 0; i--)
+            fprintf(o, "%.1f,%.1f ", px(&a, bt[i]), py(&a, blo[i]));
+        fputs("\"/>\n", o);
+    }
+    fprintf(o, "<polyline class=\"series\" data-points=\"%d\" points=\"", drawn);
+    for (i = 0; i < drawn; i++)
+        fprintf(o, "%s%.1f,%.1f", i ? " " : "", px(&a, bt[i]), py(&a, bv[i]));
+    fputs("\"/>\n", o);
+    for (i = 0; m->ev != NULL && i < PQntuples(m->ev); i++) {
+        double t = num(m->ev, i, 0), x = px(&a, t);
+        int raise = strcmp(PQgetvalue(m->ev, i, 2), "raise") == 0;
+
+        if (t < t0 || t > t1)
+            continue;
+        fprintf(o, "<line class=\"event %s\" x1=\"%.1f\" x2=\"%.1f\" y1=\"%.1f\" y2=\"%.1f\">"
+                   "<title>", raise ? "raise" : "clear", x, x, MT, H - MB);
+        esc(o, PQgetvalue(m->ev, i, 1));
+        fprintf(o, " %s to ", PQgetvalue(m->ev, i, 2));
+        esc(o, PQgetvalue(m->ev, i, 4));
+        fputs("</title></line>\n", o);
+    }
+    fputs("</svg>", o);
+    if (per > 1)
+        fprintf(o, "<p class=\"note\">%d results drawn as the means of %d bins of %d (the band "
+                   "their range)</p>", n, drawn, per);
+    fputs("</figure>\n", o);
+out:
+    free(bt);
+    free(bv);
+    free(blo);
+    free(bhi);
+    free(bn);
+}
+
+/* --- the page ------------------------------------------------------------------- */
+
+static const char style[] =
+    "body{font:13px/1.4 sans-serif;margin:16px;color:#222;max-width:1000px}"
+    "h1{font-size:20px;margin:0 0 4px}h2{font-size:16px;margin:18px 0 4px}"
+    "table{border-collapse:collapse;margin:6px 0}td,th{border:1px solid #bbb;padding:2px 6px;"
+    "text-align:right}th{background:#eee}td.l,th.l{text-align:left}"
+    ".lvl1{background:#fff1a8}.lvl2{background:#ffc87a}.lvl3,.bad{background:#ff8f80}"
+    ".ok{background:#d8f5d0}figure{margin:4px 0}figcaption{font-weight:bold;margin-top:6px}"
+    "svg text{font:10px sans-serif;fill:#333}.frame{fill:none;stroke:#888}"
+    ".grid{stroke:#e4e4e4}.band{fill:#9cc3ee;fill-opacity:.45;stroke:none}"
+    ".series{fill:none;stroke:#1a4f9c;stroke-width:1.2}.gap{fill:#999;fill-opacity:.35}"
+    ".event{stroke-width:1.5}.raise{stroke:#d0301e}.clear{stroke:#2e9b3a}"
+    ".note{color:#666;font-size:11px;margin:0}section{break-inside:avoid}"
+    "@media print{body{margin:0}section{break-before:auto}}";
+
+static const char *state_class(const char *state)
+{
+    return strcmp(state, "online") == 0 ? "ok" : "bad";
+}
+
+/* One unit's section; returns 0, or -1 with err. */
+static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, double t0,
+                        double t1, char *err, size_t n)
+{
+    char a[32], b[32];
+    const char *p[4] = {site, unit, a, b};
+    PGresult *rows, *ev;
+    double (*gaps)[2] = NULL;
+    int ngaps = 0, i;
+    struct marks m;
+    static const char *const cols =
+        "SELECT time_ms, seq, change_gon, sigma_change_gon, angle_gon, sigma_gon,"
+        " (payload->'velocity'->>'gon_h')::float8, (payload->'velocity'->>'sigma_gon_h')::float8,"
+        " temperature_c FROM results WHERE site = $1 AND unit = $2"
+        " AND time_ms >= $3::bigint AND time_ms <= $4::bigint ORDER BY seq";
+
+    snprintf(a, sizeof(a), "%.0f", t0);
+    snprintf(b, sizeof(b), "%.0f", t1);
+    rows = query(c, cols, 4, p, err, n);
+    if (rows == NULL)
+        return -1;
+    ev = query(c, "SELECT time_ms, quantity, kind, to_level, coalesce(to_name, to_level::text),"
+                  " value, threshold, units FROM alarm_events WHERE site = $1 AND unit = $2"
+                  " AND time_ms >= $3::bigint AND time_ms <= $4::bigint ORDER BY time_ms, seq",
+               4, p, err, n);
+    if (ev == NULL) {
+        PQclear(rows);
+        return -1;
+    }
+    /* the gaps: a seq missing between two rows, from the one before to the one after */
+    gaps = calloc((size_t)PQntuples(rows) + 1, sizeof(*gaps));
+    for (i = 1; gaps != NULL && i < PQntuples(rows); i++)
+        if (num(rows, i, 1) - num(rows, i - 1, 1) > 1) {
+            gaps[ngaps][0] = num(rows, i - 1, 0);
+            gaps[ngaps][1] = num(rows, i, 0);
+            ngaps++;
+        }
+    m.ev = ev;
+    m.gap = (const double(*)[2])gaps;
+    m.ngaps = ngaps;
+    fputs("<section id=\"unit-", o);
+    esc(o, unit);
+    fputs("\"><h2>", o);
+    esc(o, unit);
+    fprintf(o, "</h2><p>%d results, %d gaps, %d alarm events in the range.</p>\n",
+            PQntuples(rows), ngaps, PQntuples(ev));
+    {
+        const struct series s[] = {
+            {rows, 0, 2, 3, "change", "gon", "Change since the baseline (gon), ±2σ"},
+            {rows, 0, 4, 5, "angle", "gon", "Tilt (gon), ±2σ"},
+            {rows, 0, 6, 7, "velocity", "gon/h", "Velocity (gon/h), ±2σ"},
+            {rows, 0, 8, -1, "temperature", "°C", "Temperature (°C)"},
+        };
+
+        for (i = 0; i < (int)(sizeof(s) / sizeof(s[0])); i++)
+            plot(o, unit, &s[i], &m, t0, t1);
+    }
+    if (PQntuples(ev) > 0) {
+        fputs("<table><tr><th class=\"l\">time (UTC)</th><th class=\"l\">quantity</th>"
+              "<th class=\"l\">event</th><th>value</th><th>threshold</th></tr>\n", o);
+        for (i = 0; i < PQntuples(ev); i++) {
+            char when[32];
+
+            utc(when, sizeof(when), num(ev, i, 0), "%Y-%m-%d %H:%M:%S");
+            fprintf(o, "<tr class=\"lvl%s\"><td class=\"l\">%s</td><td class=\"l\">",
+                    PQgetvalue(ev, i, 3), when);
+            esc(o, PQgetvalue(ev, i, 1));
+            fprintf(o, "</td><td class=\"l\">%s to ", PQgetvalue(ev, i, 2));
+            esc(o, PQgetvalue(ev, i, 4));
+            fputs("</td><td>", o);
+            esc(o, PQgetvalue(ev, i, 5));
+            fputs(" ", o);
+            esc(o, PQgetvalue(ev, i, 7));
+            fputs("</td><td>", o);
+            esc(o, PQgetvalue(ev, i, 6));
+            fputs("</td></tr>\n", o);
+        }
+        fputs("</table>\n", o);
+    }
+    fputs("</section>\n", o);
+    free(gaps);
+    PQclear(rows);
+    PQclear(ev);
+    return 0;
+}
+
+long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, char *err,
+               size_t n)
+{
+    int bad_time, i;
+    PGconn *c = ct_connect_query(conninfo, r->from, r->to, err, n, &bad_time);
+    const char *p[3] = {r->site, r->from, r->to};
+    PGresult *span = NULL, *units = NULL, *gws = NULL;
+    double t0, t1;
+    char from[32], to[32], now[32];
+    long drawn = -1;
+
+    if (c == NULL)
+        return bad_time ? -2 : -1;
+    /* the range: as asked, or the site's data */
+    span = query(c, "SELECT coalesce(extract(epoch FROM $2::timestamptz) * 1000, min(time_ms)),"
+                    " coalesce(extract(epoch FROM $3::timestamptz) * 1000, max(time_ms))"
+                    " FROM results WHERE site = $1"
+                    " AND ($2::timestamptz IS NULL OR time >= $2::timestamptz)"
+                    " AND ($3::timestamptz IS NULL OR time < $3::timestamptz)",
+                 3, p, err, n);
+    if (span == NULL)
+        goto done;
+    t0 = num(span, 0, 0);
+    t1 = num(span, 0, 1);
+    if (isnan(t0) || isnan(t1) || !(t1 > t0)) {
+        /* one result, or none: a range of a day about it, or about now */
+        double mid = isnan(t0) ? (double)time(NULL) * 1000 : t0;
+
+        t0 = mid - 43200000.0;
+        t1 = mid + 43200000.0;
+    }
+    {
+        char a[32], b[32];
+        const char *q[3] = {r->site, a, b};
+
+        snprintf(a, sizeof(a), "%.0f", t0);
+        snprintf(b, sizeof(b), "%.0f", t1);
+        /* each unit of the site with results in the range or a status, with its state now */
+        units = query(c,
+                      "WITH u AS (SELECT DISTINCT unit FROM results WHERE site = $1"
+                      "  AND time_ms >= $2::bigint AND time_ms <= $3::bigint"
+                      "  UNION SELECT unit FROM unit_status WHERE site = $1)"
+                      " SELECT u.unit, coalesce(h.state, 'no status'), coalesce(h.gateway, ''),"
+                      "  (SELECT count(*) FROM results r WHERE r.site = $1 AND r.unit = u.unit"
+                      "   AND r.time_ms >= $2::bigint AND r.time_ms <= $3::bigint),"
+                      "  (SELECT max(seq) - min(seq) + 1 FROM results r WHERE r.site = $1"
+                      "   AND r.unit = u.unit AND r.time_ms >= $2::bigint"
+                      "   AND r.time_ms <= $3::bigint),"
+                      "  l.time_ms, l.change_gon, l.sigma_change_gon, l.alarm_level,"
+                      "  coalesce(a.name, 'level ' || l.alarm_level, '')"
+                      " FROM u LEFT JOIN unit_health h ON h.site = $1 AND h.unit = u.unit"
+                      " LEFT JOIN LATERAL (SELECT * FROM results r WHERE r.site = $1"
+                      "  AND r.unit = u.unit ORDER BY r.seq DESC LIMIT 1) l ON true"
+                      " LEFT JOIN alarm_state a ON a.site = $1 AND a.unit = u.unit"
+                      " ORDER BY u.unit",
+                      3, q, err, n);
+        if (units == NULL)
+            goto done;
+        gws = query(c, "SELECT gateway, state, to_char(last_seen AT TIME ZONE 'UTC',"
+                       " 'YYYY-MM-DD HH24:MI:SS') FROM gateway_health WHERE site = $1"
+                       " ORDER BY gateway", 1, q, err, n);
+        if (gws == NULL)
+            goto done;
+    }
+    utc(from, sizeof(from), t0, "%Y-%m-%d %H:%M:%S");
+    utc(to, sizeof(to), t1, "%Y-%m-%d %H:%M:%S");
+    utc(now, sizeof(now), (double)time(NULL) * 1000, "%Y-%m-%d %H:%M:%S");
+    fputs("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+          "<meta name=\"generator\" content=\"smamid-centre report\"><title>smamid: ", out);
+    esc(out, r->site);
+    fprintf(out, " %s to %s UTC</title><style>%s</style></head><body>\n<h1>Site ", from, to,
+            style);
+    esc(out, r->site);
+    fprintf(out, "</h1><p>%s to %s (UTC), made %s UTC from the centre's database. Bands are "
+                 "±2σ; grey: no result (a gap in the sequence); red and green lines: alarm "
+                 "levels raised and cleared.</p>\n", from, to, now);
+    fputs("<h2>Gateways</h2><table><tr><th class=\"l\">gateway</th><th class=\"l\">state</th>"
+          "<th class=\"l\">last heard (UTC)</th></tr>\n", out);
+    for (i = 0; i < PQntuples(gws); i++) {
+        fprintf(out, "<tr><td class=\"l\">");
+        esc(out, PQgetvalue(gws, i, 0));
+        fprintf(out, "</td><td class=\"l %s\">", state_class(PQgetvalue(gws, i, 1)));
+        esc(out, PQgetvalue(gws, i, 1));
+        fputs("</td><td class=\"l\">", out);
+        esc(out, PQgetvalue(gws, i, 2));
+        fputs("</td></tr>\n", out);
+    }
+    fputs("</table>\n<h2>Units</h2><table><tr><th class=\"l\">unit</th><th class=\"l\">state"
+          "</th><th class=\"l\">gateway</th><th class=\"l\">last result (UTC)</th>"
+          "<th>change, gon</th><th>±2σ</th><th class=\"l\">alarm</th><th>results</th>"
+          "<th>complete</th></tr>\n", out);
+    for (i = 0; i < PQntuples(units); i++) {
+        double got = num(units, i, 3), want = num(units, i, 4), last = num(units, i, 5);
+        char when[32] = "none";
+
+        if (!isnan(last))
+            utc(when, sizeof(when), last, "%Y-%m-%d %H:%M:%S");
+        fputs("<tr><td class=\"l\"><a href=\"#unit-", out);
+        esc(out, PQgetvalue(units, i, 0));
+        fputs("\">", out);
+        esc(out, PQgetvalue(units, i, 0));
+        fprintf(out, "</a></td><td class=\"l %s\">", state_class(PQgetvalue(units, i, 1)));
+        esc(out, PQgetvalue(units, i, 1));
+        fputs("</td><td class=\"l\">", out);
+        esc(out, PQgetvalue(units, i, 2));
+        fprintf(out, "</td><td class=\"l\">%s</td><td>", when);
+        if (!isnan(num(units, i, 6)))
+            fprintf(out, "%+.4f</td><td>%.4f", num(units, i, 6), 2 * num(units, i, 7));
+        else
+            fputs("</td><td>", out);
+        fprintf(out, "</td><td class=\"l lvl%s\">", PQgetvalue(units, i, 8));
+        esc(out, PQgetvalue(units, i, 9));
+        /* complete: the share of the seqs the range spans that are here */
+        if (want > 0)
+            fprintf(out, "</td><td>%.0f</td><td class=\"%s\">%.1f %%</td></tr>\n", got,
+                    got < want ? "lvl1" : "ok", 100 * got / want);
+        else
+            fputs("</td><td>0</td><td>-</td></tr>\n", out);
+    }
+    fputs("</table>\n", out);
+    for (i = 0; i < PQntuples(units); i++)
+        if (unit_section(out, c, r->site, PQgetvalue(units, i, 0), t0, t1, err, n) != 0)
+            goto done;
+    fputs("</body></html>\n", out);
+    drawn = PQntuples(units);
+done:
+    PQclear(span);
+    PQclear(units);
+    PQclear(gws);
+    PQfinish(c);
+    return drawn;
+}
