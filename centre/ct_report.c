@@ -19,10 +19,12 @@
 #define MR 12.0
 #define MT 8.0
 #define MB 22.0 /* the time labels */
-/* Above this many rows a series is drawn as the means of bins (each bin's
- * band its least and greatest): a year of a unit at one a minute is 525 600
- * rows, more points than a screen has pixels. The plot says both numbers. */
-#define MAX_DRAWN 4000
+/* Above this many rows (about one a pixel of the plot) a series is drawn as
+ * the means of bins, each bin's band its least and greatest: a year of a
+ * unit at one a minute is 525 600 rows, more points than a screen has
+ * pixels. The plot says both numbers. 32 units x 30 days: 4 MB, drawn by
+ * Chromium in 2 s (scripts/bench-report). */
+#define MAX_DRAWN 1000
 
 /* --- text ------------------------------------------------------------------- */
 
