@@ -2,6 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "ct_config.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 #include <syslog.h>
@@ -125,10 +126,99 @@ static int site_key(struct host_ini *ini, struct ct_config *c, const char *secti
     return 1;
 }
 
+/* N numbers, n_opt more optional: how many were read, or -1 */
+static int numbers(const char *value, double *v, int n, int n_opt)
+{
+    return host_parse_numbers(value, v, n, n_opt, NULL);
+}
+
+/* [unit SITE/UNIT]: where it is and what its tilt moves on the ground */
+static int place_key(struct host_ini *ini, struct ct_config *c, const char *section,
+                     const char *name, const char *value)
+{
+    const char *id = section + 5, *slash = strchr(id, '/');
+    size_t slen = slash != NULL ? (size_t)(slash - id) : 0;
+    struct ct_place *p;
+    double v[3];
+    int got;
+
+    if (slash == NULL || slen == 0 || slen >= CT_SITE_NAME || strlen(slash + 1) >= CT_SITE_NAME ||
+        strchr(slash + 1, '/') != NULL)
+        return host_ini_fail(ini, "[%s]: [unit SITE/UNIT], each a name of up to %d characters",
+                             section, CT_SITE_NAME - 1);
+    p = c->nplaces > 0 ? &c->place[c->nplaces - 1] : NULL;
+    if (p == NULL || strlen(p->site) != slen || strncmp(p->site, id, slen) != 0 ||
+        strcmp(p->unit, slash + 1) != 0) {
+        if (c->nplaces == CT_MAX_UNITS)
+            return host_ini_fail(ini, "[%s]: more than %d units", section, CT_MAX_UNITS);
+        p = &c->place[c->nplaces++];
+        memcpy(p->site, id, slen);
+        p->site[slen] = '\0';
+        snprintf(p->unit, sizeof(p->unit), "%s", slash + 1);
+        if (!host_name_ok(p->site) || !host_name_ok(p->unit))
+            return host_ini_fail(ini, "[%s]: a site's and a unit's names are letters, digits, "
+                                 "'-', '_', '.'", section);
+        p->depth_m = -1;
+        p->line = ini->line;
+    }
+    if (strcmp(name, "position") == 0) {
+        got = numbers(value, v, 2, 1);
+        if (got < 2 || !(fabs(v[0]) <= 90) || !(fabs(v[1]) <= 180))
+            return host_ini_fail(ini, "[%s] position = %s: LATITUDE LONGITUDE [ELEVATION_M], "
+                                 "WGS84 degrees (-90..90, -180..180)", section, value);
+        p->have_latlon = 1;
+        p->lat_deg = v[0];
+        p->lon_deg = v[1];
+    } else if (strcmp(name, "grid") == 0) {
+        got = numbers(value, v, 2, 1);
+        if (got < 2 || !(fabs(v[0]) < 1e8) || !(fabs(v[1]) < 1e8))
+            return host_ini_fail(ini, "[%s] grid = %s: EAST_M NORTH_M [ELEVATION_M] on the site's "
+                                 "grid", section, value);
+        p->have_grid = 1;
+        p->east_m = v[0];
+        p->north_m = v[1];
+    } else if (strcmp(name, "azimuth_deg") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || !(v[0] >= 0 && v[0] < 360))
+            return host_ini_fail(ini, "[%s] azimuth_deg = %s: 0..360, clockwise from north: where "
+                                 "a positive change moves the unit's top", section, value);
+        p->have_azimuth = 1;
+        p->azimuth_deg = v[0];
+        return 1;
+    } else if (strcmp(name, "lever_m") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || !(v[0] > 0 && v[0] <= 1000))
+            return host_ini_fail(ini, "[%s] lever_m = %s: above 0, at most 1000: the length "
+                                 "whose top the tilt moves", section, value);
+        p->lever_m = v[0];
+        return 1;
+    } else if (strcmp(name, "chain") == 0) {
+        if (!host_name_ok(value) || strlen(value) >= sizeof(p->chain))
+            return host_ini_fail(ini, "[%s] chain = %s: a name (letters, digits, '-', '_', '.')",
+                                 section, value);
+        snprintf(p->chain, sizeof(p->chain), "%s", value);
+        return 1;
+    } else if (strcmp(name, "depth_m") == 0) {
+        if (numbers(value, v, 1, 0) != 1 || !(v[0] >= 0 && v[0] <= 10000))
+            return host_ini_fail(ini, "[%s] depth_m = %s: 0..10000 below the chain's top",
+                                 section, value);
+        p->depth_m = v[0];
+        return 1;
+    } else {
+        return host_ini_fail(ini, "[%s] %s: unknown key (position, grid, azimuth_deg, lever_m, "
+                             "chain, depth_m)", section, name);
+    }
+    if (got == 3) {
+        p->have_elevation = 1;
+        p->elevation_m = v[2];
+    }
+    return 1;
+}
+
 static int handler(struct host_ini *ini, const char *section, const char *name, const char *value)
 {
     struct ct_config *c = ini->user;
 
+    if (strncmp(section, "unit ", 5) == 0)
+        return place_key(ini, c, section, name, value);
     if (strncmp(section, "site ", 5) == 0)
         return site_key(ini, c, section, name, value);
     if (strcmp(section, "centre") == 0)
@@ -140,8 +230,8 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
         return HOST_INI_TABLE(ini, database_keys, c, section, name, value);
     if (strcmp(section, "gaps") == 0)
         return HOST_INI_TABLE(ini, gaps_keys, c, section, name, value);
-    return host_ini_fail(ini, "[%s]: unknown section (centre, mqtt, database, gaps, site NAME)",
-                         section);
+    return host_ini_fail(ini, "[%s]: unknown section (centre, mqtt, database, gaps, site NAME, "
+                         "unit SITE/UNIT)", section);
 }
 
 int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
@@ -170,6 +260,27 @@ int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
                      "speak for the site)", path, c->site[i].line, c->site[i].name);
             return -1;
         }
+    for (i = 0; i < c->nplaces; i++) {
+        const struct ct_place *p = &c->place[i];
+        const char *why = NULL;
+        int k, site = -1;
+
+        for (k = 0; k < c->nsites; k++)
+            if (strcmp(c->site[k].name, p->site) == 0)
+                site = k;
+        if (site < 0)
+            why = "no [site] section names its site";
+        else if (p->have_latlon && p->have_grid)
+            why = "position and grid: give one";
+        else if ((p->chain[0] != '\0') != (p->depth_m >= 0))
+            why = "chain and depth_m go together";
+        else if (p->chain[0] != '\0' && p->lever_m <= 0)
+            why = "a unit of a chain needs its lever_m (the segment it measures)";
+        if (why != NULL) {
+            snprintf(err, n, "%s:%d: [unit %s/%s]: %s", path, p->line, p->site, p->unit, why);
+            return -1;
+        }
+    }
     /* a fixed client id: the broker keeps the session (and what arrives
      * meanwhile) while the ingest is away */
     if (c->client_id[0] == '\0')

@@ -21,6 +21,21 @@ struct ct_site {
     int line; /* where the section began, for "gateways missing" */
 };
 
+/* Where a unit is, and what a tilt of it means on the ground ([unit
+ * SITE/UNIT]): its position (WGS84 or a local grid), the azimuth a positive
+ * change moves its top towards, the lever whose top moves (displacement
+ * L sin θ) and, in a borehole, its chain and depth. A site with unit
+ * sections takes results of those units only. */
+#define CT_MAX_UNITS 1024
+struct ct_place {
+    char site[CT_SITE_NAME], unit[CT_SITE_NAME];
+    int have_latlon, have_grid, have_elevation, have_azimuth;
+    double lat_deg, lon_deg, east_m, north_m, elevation_m;
+    double azimuth_deg, lever_m, depth_m; /* lever_m 0: not given; depth_m < 0: none */
+    char chain[CT_SITE_NAME];
+    int line;
+};
+
 struct ct_config {
     char path[512];
     /* [centre] */
@@ -40,6 +55,9 @@ struct ct_config {
     /* [site NAME] */
     struct ct_site site[CT_MAX_SITES];
     int nsites;
+    /* [unit SITE/UNIT] */
+    struct ct_place place[CT_MAX_UNITS];
+    int nplaces;
 };
 
 /* 0, or -1 with "FILE:LINE: [section] key = value: what is allowed" in err. */

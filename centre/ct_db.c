@@ -2,6 +2,8 @@
 #define _POSIX_C_SOURCE 200809L
 #include "ct_db.h"
 
+#include "ct_config.h"
+
 #include <cjson/cJSON.h>
 #include <libpq-fe.h>
 #include <stdio.h>
@@ -94,6 +96,44 @@ static const char schema[] =
     "CREATE OR REPLACE VIEW real_gaps AS"
     " SELECT g.* FROM gaps g WHERE g.seen_after < now() - make_interval(secs =>"
     "  coalesce((SELECT value::float8 FROM settings WHERE key = 'settle_s'), 600));"
+    /* where each unit is and what its tilt moves on the ground: the
+     * configuration's [unit SITE/UNIT] sections, written at each start
+     * (ct_db_places) */
+    "CREATE TABLE IF NOT EXISTS unit_place ("
+    " site text NOT NULL, unit text NOT NULL, lat_deg float8, lon_deg float8,"
+    " east_m float8, north_m float8, elevation_m float8, azimuth_deg float8, lever_m float8,"
+    " chain text, depth_m float8, PRIMARY KEY (site, unit));"
+    /* The displacement of a unit's top, Δ = L sin θ with θ its change since
+     * the baseline, in mm, and its σ = L cos θ σ_θ; its north and east
+     * components along the azimuth a positive change moves it towards. */
+    "CREATE OR REPLACE VIEW displacement AS"
+    " SELECT r.site, r.unit, r.seq, r.time, r.change_gon, r.sigma_change_gon, p.lever_m,"
+    "  p.azimuth_deg, p.chain, p.depth_m,"
+    "  1000 * p.lever_m * sin(r.change_gon * pi() / 200) AS displacement_mm,"
+    "  1000 * p.lever_m * cos(r.change_gon * pi() / 200) * r.sigma_change_gon * pi() / 200"
+    "   AS sigma_mm,"
+    "  1000 * p.lever_m * sin(r.change_gon * pi() / 200) * cos(radians(p.azimuth_deg))"
+    "   AS north_mm,"
+    "  1000 * p.lever_m * sin(r.change_gon * pi() / 200) * sin(radians(p.azimuth_deg))"
+    "   AS east_mm"
+    " FROM results r JOIN unit_place p ON p.site = r.site AND p.unit = r.unit"
+    " WHERE r.change_gon IS NOT NULL AND p.lever_m IS NOT NULL;"
+    /* A chain's profile at a time: each unit's last displacement then, summed
+     * from the deepest up (the foot of the borehole taken as fixed), north
+     * and east apart, with the σ of each sum (independent units). */
+    "CREATE OR REPLACE FUNCTION chain_profile(p_site text, p_chain text, p_at timestamptz)"
+    " RETURNS TABLE (unit text, depth_m float8, \"time\" timestamptz, displacement_mm float8,"
+    "  sigma_mm float8, cumulative_north_mm float8, cumulative_east_mm float8,"
+    "  cumulative_mm float8, cumulative_sigma_mm float8) LANGUAGE sql STABLE AS $$"
+    " WITH last AS (SELECT p.unit, p.depth_m, d.time, d.displacement_mm, d.sigma_mm,"
+    "   d.north_mm, d.east_mm FROM unit_place p CROSS JOIN LATERAL (SELECT * FROM displacement x"
+    "   WHERE x.site = p.site AND x.unit = p.unit AND x.time <= p_at"
+    "   ORDER BY x.time DESC LIMIT 1) d WHERE p.site = p_site AND p.chain = p_chain),"
+    " s AS (SELECT *, sum(north_mm) OVER w AS n, sum(east_mm) OVER w AS e,"
+    "   sqrt(sum(sigma_mm ^ 2) OVER w) AS sg FROM last"
+    "   WINDOW w AS (ORDER BY depth_m DESC ROWS UNBOUNDED PRECEDING))"
+    " SELECT unit, depth_m, time, displacement_mm, sigma_mm, n, e, sqrt(n ^ 2 + e ^ 2), sg"
+    " FROM s ORDER BY depth_m DESC $$;"
     "CREATE OR REPLACE VIEW last_tilt AS"
     " SELECT DISTINCT ON (site, unit) * FROM results ORDER BY site, unit, seq DESC;"
     /* What is true now, on the centre's own clock: a unit whose gateway said
@@ -584,4 +624,59 @@ void ct_conninfo_shown(const char *conninfo, char *buf, size_t n)
         len += (size_t)snprintf(buf + len, n - len, "%s%s=%s", len ? " " : "", o->keyword, o->val);
     }
     PQconninfoFree(opts);
+}
+
+/* numbers as text PostgreSQL reads back to the same double, or NULL */
+static const char *dtext(char *buf, size_t n, int have, double v)
+{
+    if (!have)
+        return NULL;
+    snprintf(buf, n, "%.17g", v);
+    return buf;
+}
+
+int ct_db_places(struct ct_db *db, const struct ct_config *c)
+{
+    static const char ins[] =
+        "INSERT INTO unit_place (site, unit, lat_deg, lon_deg, east_m, north_m, elevation_m,"
+        " azimuth_deg, lever_m, chain, depth_m) VALUES ($1, $2, $3::float8, $4::float8,"
+        " $5::float8, $6::float8, $7::float8, $8::float8, $9::float8, $10, $11::float8)";
+    int i, ok;
+
+    if (!usable(db))
+        return -1;
+    ok = run(db, "BEGIN") == 0 && run(db, "SELECT pg_advisory_xact_lock(580121)") == 0;
+    /* the sites this configuration names are its own: their rows are replaced */
+    for (i = 0; ok && i < c->nsites; i++) {
+        const char *v[1] = {c->site[i].name};
+        PGresult *r = PQexecParams(db->pg, "DELETE FROM unit_place WHERE site = $1", 1, NULL, v,
+                                   NULL, NULL, 0);
+
+        ok = PQresultStatus(r) == PGRES_COMMAND_OK;
+        PQclear(r);
+    }
+    for (i = 0; ok && i < c->nplaces; i++) {
+        const struct ct_place *p = &c->place[i];
+        char b[8][32];
+        const char *v[11] = {p->site,
+                             p->unit,
+                             dtext(b[0], sizeof(b[0]), p->have_latlon, p->lat_deg),
+                             dtext(b[1], sizeof(b[1]), p->have_latlon, p->lon_deg),
+                             dtext(b[2], sizeof(b[2]), p->have_grid, p->east_m),
+                             dtext(b[3], sizeof(b[3]), p->have_grid, p->north_m),
+                             dtext(b[4], sizeof(b[4]), p->have_elevation, p->elevation_m),
+                             dtext(b[5], sizeof(b[5]), p->have_azimuth, p->azimuth_deg),
+                             dtext(b[6], sizeof(b[6]), p->lever_m > 0, p->lever_m),
+                             p->chain[0] != '\0' ? p->chain : NULL,
+                             dtext(b[7], sizeof(b[7]), p->depth_m >= 0, p->depth_m)};
+        PGresult *r = PQexecParams(db->pg, ins, 11, NULL, v, NULL, NULL, 0);
+
+        ok = PQresultStatus(r) == PGRES_COMMAND_OK;
+        PQclear(r);
+    }
+    if (ok && run(db, "COMMIT") == 0)
+        return 0;
+    note(db, "unit places");
+    run(db, "ROLLBACK");
+    return -1;
 }

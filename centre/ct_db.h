@@ -41,6 +41,11 @@ int ct_db_report(struct ct_db *db, struct cJSON *o);
  * it (it will say why on connecting). */
 void ct_conninfo_shown(const char *conninfo, char *buf, size_t n);
 
+/* The configuration's [unit SITE/UNIT] places into unit_place, replacing
+ * those of the sites it names: 0, or -1 with ct_db_error. */
+struct ct_config;
+int ct_db_places(struct ct_db *db, const struct ct_config *c);
+
 /* The database's words for the last failure. */
 const char *ct_db_error(const struct ct_db *db);
 

@@ -428,6 +428,23 @@ int ct_check(const char *topic, const char *payload, size_t len, struct ct_msg *
     return c.bad ? -1 : 0;
 }
 
+/* A site with [unit SITE/UNIT] sections takes those units only */
+static int unit_of_site(const struct ct_config *c, const struct ct_msg *m, char *why, size_t n)
+{
+    int i, any = 0;
+
+    for (i = 0; i < c->nplaces; i++) {
+        if (strcmp(c->place[i].site, m->site) != 0)
+            continue;
+        if (strcmp(c->place[i].unit, m->unit) == 0)
+            return 0;
+        any = 1;
+    }
+    return any ? fail(why, n, "unit: %s is not one of site %s's (its [unit %s/...] sections)",
+                      m->unit, m->site, m->site)
+               : 0;
+}
+
 int ct_accept(const struct ct_config *c, const struct ct_msg *m, int64_t now_ms, char *why,
               size_t n)
 {
@@ -449,11 +466,12 @@ int ct_accept(const struct ct_config *c, const struct ct_msg *m, int64_t now_ms,
             continue;
         if (m->gateway[0] == '\0')
             return fail(why, n, "gateway: missing (site %s takes only its own gateways)", m->site);
-        for (j = 0; j < s->ngateways; j++)
-            if (strcmp(s->gateway[j], m->gateway) == 0)
-                return 0;
-        return fail(why, n, "gateway: %s is not one of site %s's ([site %s] gateways = ...)",
-                    m->gateway, m->site, m->site);
+        for (j = 0; j < s->ngateways && strcmp(s->gateway[j], m->gateway) != 0; j++)
+            ;
+        if (j == s->ngateways)
+            return fail(why, n, "gateway: %s is not one of site %s's ([site %s] gateways = ...)",
+                        m->gateway, m->site, m->site);
+        return m->kind == CT_GATEWAY_STATUS ? 0 : unit_of_site(c, m, why, n);
     }
     return fail(why, n, "site: %s is not one of this centre's (its [site NAME] sections)",
                 m->site);

@@ -264,6 +264,209 @@ out:
     free(bn);
 }
 
+/* --- where the units are ------------------------------------------------------ */
+
+#define PW 480.0 /* the plan and a profile: a square-ish figure each */
+#define PH 360.0
+#define PM 36.0
+
+/* The site plan: each unit at its place (the site's grid where units have
+ * one, else WGS84 as metres about their mean), an arrow of its last
+ * displacement by t1 (north and east), scaled so the longest is 60 px. */
+static int site_plan(FILE *o, PGconn *c, const char *site, double t1, char *err, size_t n)
+{
+    char b[32];
+    const char *p[2] = {site, b};
+    PGresult *r;
+    int i, rows, grid = 0, drawn = 0;
+    double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY, dmax = 0, k, lat0 = 0;
+
+    /* up to and including the range's last result (to_timestamp of ms is exact to 1 µs) */
+    snprintf(b, sizeof(b), "%.0f", t1 + 1);
+    r = query(c, "SELECT p.unit, p.east_m, p.north_m, p.lat_deg, p.lon_deg, d.north_mm,"
+                 " d.east_mm, d.sigma_mm, p.lever_m, p.azimuth_deg FROM unit_place p"
+                 " LEFT JOIN LATERAL (SELECT * FROM displacement x WHERE x.site = p.site"
+                 "  AND x.unit = p.unit AND x.time <= to_timestamp($2::float8 / 1000)"
+                 "  ORDER BY x.time DESC LIMIT 1) d ON true"
+                 " WHERE p.site = $1 ORDER BY p.unit", 2, p, err, n);
+    if (r == NULL)
+        return -1;
+    rows = PQntuples(r);
+    if (rows == 0) {
+        PQclear(r);
+        return 0;
+    }
+    for (i = 0; i < rows; i++) {
+        grid |= !PQgetisnull(r, i, 1);
+        lat0 += isnan(num(r, i, 3)) ? 0 : num(r, i, 3) / rows;
+    }
+    for (i = 0; i < rows; i++) {
+        /* WGS84 as metres: equirectangular about the units' mean latitude (a site is small) */
+        double x = grid ? num(r, i, 1) : num(r, i, 4) * 111320 * cos(lat0 * 3.14159265358979 / 180);
+        double y = grid ? num(r, i, 2) : num(r, i, 3) * 110540;
+
+        if (isnan(x) || isnan(y))
+            continue;
+        x0 = fmin(x0, x);
+        x1 = fmax(x1, x);
+        y0 = fmin(y0, y);
+        y1 = fmax(y1, y);
+        if (!isnan(num(r, i, 5)))
+            dmax = fmax(dmax, hypot(num(r, i, 5), num(r, i, 6)));
+    }
+    fprintf(o, "<h2>Where the units are</h2><p>Each unit's last displacement of its top, "
+               "Δ = L sin θ (its lever L, its change θ), north up%s.</p>\n",
+            grid ? ", on the site's grid" : " (WGS84, as metres)");
+    if (!(x1 >= x0)) {
+        fputs("<p>No unit has a position.</p>\n", o);
+        PQclear(r);
+        return 0;
+    }
+    {
+        double span = fmax(fmax(x1 - x0, y1 - y0), 1), s = (fmin(PW, PH) - 2 * PM) / span;
+        double cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+
+        k = dmax > 0 ? 60 / dmax : 0; /* px per mm */
+        fprintf(o, "<svg class=\"plan\" width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">"
+                   "<rect class=\"frame\" x=\"0.5\" y=\"0.5\" width=\"%.0f\" height=\"%.0f\"/>"
+                   "<text x=\"%.0f\" y=\"14\" text-anchor=\"middle\">N</text>\n",
+                PW, PH, PW, PH, PW - 1, PH - 1, PW - 14);
+        for (i = 0; i < rows; i++) {
+            double x = grid ? num(r, i, 1)
+                            : num(r, i, 4) * 111320 * cos(lat0 * 3.14159265358979 / 180);
+            double y = grid ? num(r, i, 2) : num(r, i, 3) * 110540;
+            double sx, sy, dn = num(r, i, 5), de = num(r, i, 6);
+
+            if (isnan(x) || isnan(y))
+                continue;
+            sx = PW / 2 + (x - cx) * s;
+            sy = PH / 2 - (y - cy) * s;
+            fprintf(o, "<g class=\"place\" data-unit=\"");
+            esc(o, PQgetvalue(r, i, 0));
+            fprintf(o, "\"><circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\"/>"
+                       "<text x=\"%.1f\" y=\"%.1f\">", sx, sy, sx + 6, sy - 6);
+            esc(o, PQgetvalue(r, i, 0));
+            fputs("</text>", o);
+            if (!isnan(dn)) {
+                fprintf(o, "<line class=\"arrow\" x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\""
+                           " data-north-mm=\"%.3f\" data-east-mm=\"%.3f\"><title>%.2f mm ± %.2f"
+                           "</title></line>", sx, sy, sx + de * k, sy - dn * k, dn, de,
+                        hypot(dn, de), num(r, i, 7));
+                drawn++;
+            }
+            fputs("</g>\n", o);
+        }
+        if (dmax > 0)
+            fprintf(o, "<line class=\"arrow\" x1=\"12\" y1=\"%.0f\" x2=\"72\" y2=\"%.0f\"/>"
+                       "<text x=\"12\" y=\"%.0f\">%.3g mm</text>\n", PH - 12, PH - 12, PH - 18,
+                    dmax);
+        fputs("</svg>\n", o);
+    }
+    if (drawn < rows) {
+        int first = 1;
+
+        fputs("<p class=\"note\">Not on the plan (no position of the plan's kind, or no "
+              "displacement by the range's end):", o);
+        for (i = 0; i < rows; i++) {
+            double x = grid ? num(r, i, 1) : num(r, i, 4);
+
+            if (!isnan(x) && !isnan(num(r, i, 5)))
+                continue;
+            fputs(first ? " " : ", ", o);
+            esc(o, PQgetvalue(r, i, 0));
+            first = 0;
+        }
+        fputs("</p>\n", o);
+    }
+    PQclear(r);
+    return 0;
+}
+
+/* Each chain's profile: the cumulative displacement from the deepest unit
+ * up, at the range's start and end (chain_profile). */
+static int chains(FILE *o, PGconn *c, const char *site, double t0, double t1, char *err,
+                  size_t n)
+{
+    const char *p[1] = {site};
+    PGresult *ch = query(c, "SELECT DISTINCT chain FROM unit_place WHERE site = $1 AND chain IS"
+                            " NOT NULL ORDER BY chain", 1, p, err, n);
+    int i, j, w;
+
+    if (ch == NULL)
+        return -1;
+    for (i = 0; i < PQntuples(ch); i++) {
+        PGresult *prof[2];
+        double ts[2] = {t0, t1}, dmin = 0, dmax = 0, zmax = 0, sx, sz;
+        char b[2][32];
+
+        for (w = 0; w < 2; w++) {
+            const char *q[3] = {site, PQgetvalue(ch, i, 0), b[w]};
+
+            snprintf(b[w], sizeof(b[w]), "%.0f", ts[w] + 1); /* inclusive, as the plan */
+            prof[w] = query(c, "SELECT unit, depth_m, cumulative_mm, cumulative_sigma_mm,"
+                               " cumulative_north_mm, cumulative_east_mm FROM chain_profile($1,"
+                               " $2, to_timestamp($3::float8 / 1000))", 3, q, err, n);
+            if (prof[w] == NULL) {
+                if (w)
+                    PQclear(prof[0]);
+                PQclear(ch);
+                return -1;
+            }
+            for (j = 0; j < PQntuples(prof[w]); j++) {
+                double d = num(prof[w], j, 2), s = num(prof[w], j, 3);
+
+                dmin = fmin(dmin, d - 2 * s);
+                dmax = fmax(dmax, d + 2 * s);
+                zmax = fmax(zmax, num(prof[w], j, 1));
+            }
+        }
+        if (dmax - dmin <= 0)
+            dmax = dmin + 1;
+        zmax = zmax > 0 ? zmax * 1.05 : 1;
+        sx = (PW - 2 * PM) / (dmax - dmin);
+        sz = (PH - 2 * PM) / zmax;
+        fputs("<h2>Chain ", o);
+        esc(o, PQgetvalue(ch, i, 0));
+        fputs("</h2><p>Cumulative displacement from the deepest unit up (its foot taken as "
+              "fixed), mm, ±2σ; grey at the range's start, blue at its end.</p>\n", o);
+        fprintf(o, "<svg class=\"profile\" data-chain=\"");
+        esc(o, PQgetvalue(ch, i, 0));
+        fprintf(o, "\" width=\"%.0f\" height=\"%.0f\"><rect class=\"frame\" x=\"%.0f\" y=\"%.0f\" "
+                   "width=\"%.0f\" height=\"%.0f\"/>"
+                   "<text x=\"%.0f\" y=\"%.0f\" text-anchor=\"middle\">%.3g mm</text>"
+                   "<text x=\"%.0f\" y=\"%.0f\" text-anchor=\"middle\">%.3g mm</text>"
+                   "<text x=\"4\" y=\"%.0f\">0 m</text><text x=\"4\" y=\"%.0f\">%.3g m</text>\n",
+                PW, PH, PM, PM, PW - 2 * PM, PH - 2 * PM, PM, PH - PM + 14, dmin, PW - PM,
+                PH - PM + 14, dmax, PM + 4, PH - PM, zmax);
+        for (w = 0; w < 2; w++) {
+            fprintf(o, "<polyline class=\"%s\" data-points=\"%d\" points=\"",
+                    w ? "series" : "before", PQntuples(prof[w]));
+            for (j = 0; j < PQntuples(prof[w]); j++)
+                fprintf(o, "%s%.1f,%.1f", j ? " " : "", PM + (num(prof[w], j, 2) - dmin) * sx,
+                        PM + num(prof[w], j, 1) * sz);
+            fputs("\"/>\n", o);
+        }
+        for (j = 0; j < PQntuples(prof[1]); j++) {
+            double d = num(prof[1], j, 2), s = num(prof[1], j, 3), z = PM + num(prof[1], j, 1) * sz;
+
+            fprintf(o, "<line class=\"band-line\" x1=\"%.1f\" x2=\"%.1f\" y1=\"%.1f\" y2=\"%.1f\"/>"
+                       "<circle class=\"profile-point\" cx=\"%.1f\" cy=\"%.1f\" r=\"3\" "
+                       "data-unit=\"", PM + (d - 2 * s - dmin) * sx, PM + (d + 2 * s - dmin) * sx,
+                    z, z, PM + (d - dmin) * sx, z);
+            esc(o, PQgetvalue(prof[1], j, 0));
+            fprintf(o, "\" data-cumulative-mm=\"%.4f\"><title>", d);
+            esc(o, PQgetvalue(prof[1], j, 0));
+            fprintf(o, " at %.1f m: %.2f mm ± %.2f (N %.2f, E %.2f)</title></circle>\n",
+                    num(prof[1], j, 1), d, s, num(prof[1], j, 4), num(prof[1], j, 5));
+        }
+        fputs("</svg>\n", o);
+        PQclear(prof[0]);
+        PQclear(prof[1]);
+    }
+    PQclear(ch);
+    return 0;
+}
+
 /* --- the page ------------------------------------------------------------------- */
 
 static const char style[] =
@@ -278,6 +481,9 @@ static const char style[] =
     ".series{fill:none;stroke:#1a4f9c;stroke-width:1.2}.gap{fill:#999;fill-opacity:.35}"
     ".event{stroke-width:1.5}.raise{stroke:#d0301e}.clear{stroke:#2e9b3a}"
     ".note{color:#666;font-size:11px;margin:0}section{break-inside:avoid}"
+    ".place circle{fill:#1a4f9c}.arrow{stroke:#d0301e;stroke-width:2}"
+    ".before{fill:none;stroke:#999;stroke-dasharray:4 3}.band-line{stroke:#9cc3ee;stroke-width:3}"
+    ".profile-point{fill:#1a4f9c}.profile .series{stroke-width:2}"
     "@media print{body{margin:0}section{break-before:auto}}";
 
 static const char *state_class(const char *state)
@@ -491,6 +697,8 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
             fputs("</td><td>0</td><td>-</td></tr>\n", out);
     }
     fputs("</table>\n", out);
+    if (site_plan(out, c, r->site, t1, err, n) != 0 || chains(out, c, r->site, t0, t1, err, n) != 0)
+        goto done;
     for (i = 0; i < PQntuples(units); i++)
         if (unit_section(out, c, r->site, PQgetvalue(units, i, 0), t0, t1, err, n) != 0)
             goto done;

@@ -478,6 +478,11 @@ int main(int argc, char **argv)
         host_log(LOG_ERR, "database (%s): %s", C.conninfo_shown, err);
         return check ? 2 : 1;
     }
+    if (ct_db_places(C.db, &cfg) != 0) {
+        host_log(LOG_ERR, "database (%s): %s", C.conninfo_shown, ct_db_error(C.db));
+        ct_db_close(C.db);
+        return check ? 2 : 1;
+    }
     if (check) {
         printf("%s: valid: subscribes to %s as %s on %s; database ready\n", path, C.filter,
                cfg.client_id, cfg.mqtt_uri);

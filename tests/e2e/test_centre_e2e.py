@@ -8,6 +8,7 @@ the database must hold every result exactly once, with no gap.
 usage: test_centre_e2e.py BUILD_DIR [unittest args, e.g. Chaos]"""
 
 import json
+import re
 import os
 import shutil
 import signal
@@ -360,6 +361,15 @@ class Config(unittest.TestCase):
                  "gateways = gw3\n", ":6: [site s1] given a second time (first on line 2)"),
                 ("[centre]\nmax_ahead_s = 0\n", ":2: [centre] max_ahead_s = 0: an integer "
                  "1..86400"),
+                # where the units are (docs/centre.md, Where the units are)
+                ("[unit s1]\nlever_m = 2\n", ":2: [unit s1]: [unit SITE/UNIT]"),
+                ("[site s]\ngateways = g\n[unit s/U]\nlever = 2\n", ":4: [unit s/U] lever: "
+                 "unknown key (position, grid, azimuth_deg, lever_m, chain, depth_m)"),
+                ("[site s]\ngateways = g\n[unit s/U]\nchain = B\nlever_m = 2\n",
+                 ":4: [unit s/U]: chain and depth_m go together"),
+                ("[unit t/U]\nlever_m = 2\n", ":2: [unit t/U]: no [site] section names its site"),
+                ("[site s]\ngateways = g\n[unit s/U]\nposition = 95 10\n",
+                 ":4: [unit s/U] position = 95 10: LATITUDE LONGITUDE [ELEVATION_M]"),
             ]
             for text, want in cases:
                 path = os.path.join(d, "bad.ini")
@@ -1233,6 +1243,86 @@ class Report(unittest.TestCase):
         print("grafana variables:", var)
         self.assertIn("e2e", var["site"])
         self.assertEqual(var["unit"], ["A", "B"])
+
+
+class Places(unittest.TestCase):
+    """Where the units are and what a tilt means on the ground (docs/centre.md,
+    Where the units are): the [unit SITE/UNIT] sections into unit_place, the
+    displacement of each unit's top and a borehole chain's cumulative profile
+    against values computed by hand, a unit the site does not list rejected,
+    and the report's plan and profile drawn from them."""
+
+    def test_displacement_and_chain_profile(self):
+        import math
+        sysm = System(BUILD, STILL3, [("A", 1, [])])
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            path = centre.write_config("c1", share_group="")
+            with open(path, "a") as f:
+                f.write("[site s]\ngateways = gw\n"
+                        # a borehole: U1 at 10 m, U2 at 8 m, each a 2-m segment, moving east
+                        "[unit s/U1]\ngrid = 100 200 812\nazimuth_deg = 90\nlever_m = 2\n"
+                        "chain = BH1\ndepth_m = 10\n"
+                        "[unit s/U2]\ngrid = 100 200 812\nazimuth_deg = 90\nlever_m = 2\n"
+                        "chain = BH1\ndepth_m = 8\n"
+                        # on the surface, a 1.5-m post leaning north-east
+                        "[unit s/U3]\ngrid = 130 180 815\nazimuth_deg = 45\nlever_m = 1.5\n")
+            sysm._spawn("c1", [os.path.join(BUILD, "bin", "smamid-centre"), "-c", path],
+                        "c1.log")
+            sysm.wait_for(lambda: "subscribed to" in sysm.log("c1.log"), 30, "the ingest")
+            changes = {"U1": 0.5, "U2": 1.0, "U3": -0.25, "U9": 0.1}
+            for unit, change in changes.items():
+                m = json.loads(tilt("s", unit, 1))
+                m["change"] = {"gon": change, "deg": change * 0.9, "sigma_gon": 0.001}
+                subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port), "-q",
+                                "1", "-t", f"smamid/v1/s/{unit}/tilt", "-m", json.dumps(m)],
+                               check=True)
+            sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM results") == [["3"]] and
+                          pg.psql("SELECT count(*) FROM rejected") == [["1"]], 20,
+                          "three results and one reject")
+            self.assertEqual(pg.psql("SELECT reason FROM rejected"),
+                             [["unit: U9 is not one of site s's (its [unit s/...] sections)"]])
+            d = {r[0]: [float(x) for x in r[1:]] for r in pg.psql(
+                "SELECT unit, displacement_mm, sigma_mm, north_mm, east_mm FROM displacement")}
+            # by hand: Δ = L sin θ, 1 gon = 0.9 degree; sin(0.45°) = 0.0078539008,
+            # sin(0.9°) = 0.0157073173, sin(-0.225°) = -0.0039269808;
+            # σ = L cos θ σ_θ = 2000 mm x 1.5708e-5 rad = 0.0314 mm
+            hand = {"U1": (15.70780, 0.031415, 0.0, 15.70780),
+                    "U2": (31.41463, 0.031412, 0.0, 31.41463),
+                    "U3": (-5.89047, 0.023562, -4.16519, -4.16519)}
+            for unit, want in hand.items():
+                print(unit, "displacement, sigma, north, east (mm):", d[unit])
+                for got, w in zip(d[unit], want):
+                    self.assertAlmostEqual(got, w, places=4)
+            prof = [r for r in pg.psql("SELECT unit, depth_m, cumulative_east_mm, "
+                                       "cumulative_mm, cumulative_sigma_mm FROM "
+                                       "chain_profile('s', 'BH1', now())")]
+            print("chain BH1:", prof)
+            # from the foot up: U1 alone, then U1 + U2 = 47.12243 mm, sigma in quadrature
+            self.assertEqual([p[0] for p in prof], ["U1", "U2"])
+            self.assertAlmostEqual(float(prof[0][3]), 15.70780, places=4)
+            self.assertAlmostEqual(float(prof[1][2]), 15.70780 + 31.41463, places=4)
+            self.assertAlmostEqual(float(prof[1][4]), math.hypot(0.031415, 0.031412), places=5)
+            # the report draws them
+            out = sysm.path("r.html")
+            r = subprocess.run([os.path.join(BUILD, "bin", "smamid-centre"), "report", "-c", path,
+                                "--site", "s", "-o", out], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            with open(out) as f:
+                page = f.read()
+            arrows = re.findall(r'class="arrow" [^>]*data-north-mm="([-0-9.]+)" '
+                                r'data-east-mm="([-0-9.]+)"', page)
+            self.assertEqual(len(arrows), 3)
+            self.assertIn(("-4.165", "-4.165"), arrows)
+            points = re.findall(r'class="profile-point"[^>]*data-unit="(\w+)" '
+                                r'data-cumulative-mm="([-0-9.]+)"', page)
+            self.assertEqual(points, [("U1", "15.7078"), ("U2", "47.1224")])
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm], pg)
 
 
 if __name__ == "__main__":
