@@ -467,6 +467,42 @@ static int chains(FILE *o, PGconn *c, const char *site, double t0, double t1, ch
     return 0;
 }
 
+/* What the centre refused of the site, by the field the reason names (the
+ * reasons' words up to their first colon: seq, time_ms, gateway, unit, ...),
+ * with the latest of each. The topic names the site; the payload may not. */
+static int rejected(FILE *o, PGconn *c, const char *site, char *err, size_t n)
+{
+    const char *p[1] = {site};
+    PGresult *r = query(c, "SELECT split_part(reason, ':', 1) AS field, count(*),"
+                           " to_char(max(received) AT TIME ZONE 'UTC', 'YYYY-MM-DD HH24:MI:SS'),"
+                           " (array_agg(reason ORDER BY id DESC))[1]"
+                           " FROM rejected WHERE starts_with(topic, 'smamid/v1/' || $1 || '/')"
+                           " GROUP BY 1 ORDER BY 2 DESC", 1, p, err, n);
+    int i;
+
+    if (r == NULL)
+        return -1;
+    fprintf(o, "<h2>Rejected</h2><p>%s</p>\n",
+            PQntuples(r) == 0 ? "The centre refused no message of this site."
+                              : "Messages of this site the centre refused (kept in the table "
+                                "rejected), by what their reason names:");
+    if (PQntuples(r) > 0) {
+        fputs("<table class=\"rejected\"><tr><th class=\"l\">field</th><th>messages</th>"
+              "<th class=\"l\">last (UTC)</th><th class=\"l\">its reason</th></tr>\n", o);
+        for (i = 0; i < PQntuples(r); i++) {
+            fputs("<tr><td class=\"l\">", o);
+            esc(o, PQgetvalue(r, i, 0));
+            fprintf(o, "</td><td>%s</td><td class=\"l\">%s</td><td class=\"l\">",
+                    PQgetvalue(r, i, 1), PQgetvalue(r, i, 2));
+            esc(o, PQgetvalue(r, i, 3));
+            fputs("</td></tr>\n", o);
+        }
+        fputs("</table>\n", o);
+    }
+    PQclear(r);
+    return 0;
+}
+
 /* --- the page ------------------------------------------------------------------- */
 
 static const char style[] =
@@ -697,7 +733,8 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
             fputs("</td><td>0</td><td>-</td></tr>\n", out);
     }
     fputs("</table>\n", out);
-    if (site_plan(out, c, r->site, t1, err, n) != 0 || chains(out, c, r->site, t0, t1, err, n) != 0)
+    if (rejected(out, c, r->site, err, n) != 0 || site_plan(out, c, r->site, t1, err, n) != 0 ||
+        chains(out, c, r->site, t0, t1, err, n) != 0)
         goto done;
     for (i = 0; i < PQntuples(units); i++)
         if (unit_section(out, c, r->site, PQgetvalue(units, i, 0), t0, t1, err, n) != 0)

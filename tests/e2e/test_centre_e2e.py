@@ -1320,6 +1320,9 @@ class Places(unittest.TestCase):
             points = re.findall(r'class="profile-point"[^>]*data-unit="(\w+)" '
                                 r'data-cumulative-mm="([-0-9.]+)"', page)
             self.assertEqual(points, [("U1", "15.7078"), ("U2", "47.1224")])
+            # and what it refused of the site, by the field its reason names
+            self.assertRegex(page,
+                             r'(?s)<table class="rejected">.*<td class="l">unit</td><td>1</td>')
             self.assertEqual(sysm.stop("c1"), 0)
         finally:
             close_all([sysm], pg)
