@@ -478,6 +478,13 @@ class Gaps(unittest.TestCase):
             sysm.wait_for(lambda: status().get("real_gaps"), 30, "the real gap in the status")
             st = status()
             print("status:", json.dumps(st))
+            # as a consumer reads it: docs/schemas/centre-status.schema.json
+            import jsonschema
+            with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
+                                   "docs", "schemas", "centre-status.schema.json")) as f:
+                schema = json.load(f)
+            jsonschema.Draft202012Validator(
+                schema, format_checker=jsonschema.FormatChecker()).validate(st)
             self.assertEqual(st["real_gaps"], [{"site": "s", "unit": "U", "first_missing": 4,
                                                 "last_missing": 4}])
             self.assertEqual(st["late_2d"], [{"site": "s", "unit": "U", "late": 1}])
