@@ -1,3 +1,22 @@
+# A check of the machine's tools rather than of our code (systemd-analyze,
+# groff, a cross compiler, python3-jsonschema): labelled "env", apart from
+# "unit", so that `ctest -L unit` (scripts/check quick) needs only the build.
+# Configure never fails for one: without PROGRAM, NAME is a test that fails
+# saying which program is missing and which package gives it, and
+# NAME_present is false (the caller adds its real test when it is true: a
+# command holding ';' cannot pass through a function's arguments whole).
+function(smamid_env_tool name program package)
+    find_program(SMAMID_ENV_${name} ${program})
+    if(SMAMID_ENV_${name})
+        set(${name}_present TRUE PARENT_SCOPE)
+    else()
+        set(${name}_present FALSE PARENT_SCOPE)
+        add_test(NAME ${name} COMMAND sh -c
+            "echo '${name}: ${program} not found: apt-get install ${package}' >&2; exit 1")
+        set_tests_properties(${name} PROPERTIES LABELS "env" TIMEOUT 60)
+    endif()
+endfunction()
+
 function(smamid_test name)
     add_executable(test_${name} test_${name}.c)
     target_link_libraries(test_${name} PRIVATE smamid::smamid PkgConfig::CMOCKA m
@@ -65,8 +84,9 @@ set_tests_properties(angle_tables PROPERTIES LABELS "unit" TIMEOUT 120)
 
 # Each JSON schema loads alone (a consumer's validator takes one file per
 # topic): the copies each embeds of the others are exactly those files.
+# (python3-jsonschema: an environment check, it says so when the module is missing)
 add_test(NAME schemas_bundled COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_schemas.py)
-set_tests_properties(schemas_bundled PROPERTIES LABELS "unit" TIMEOUT 60)
+set_tests_properties(schemas_bundled PROPERTIES LABELS "env" TIMEOUT 60)
 
 # The layout's arrows (README, Layout): programs -> host/ -> the library, no
 # header of another program's folder, no circle between a folder's modules.
@@ -111,32 +131,43 @@ endif()
 if(SMAMID_BUILD_GATEWAY)
     # the service's sandbox: systemd-analyze's exposure at "OK" or better (under 5.0;
     # the threshold is in tenths); the unit is analysed offline, no systemd needed
-    add_test(NAME systemd_unit
-        COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
-                ${PROJECT_SOURCE_DIR}/gateway/smamid-gateway.service)
-    set_tests_properties(systemd_unit PROPERTIES LABELS "unit" TIMEOUT 60)
-    if(SMAMID_BUILD_CENTRE)
-        add_test(NAME systemd_unit_centre
+    smamid_env_tool(systemd_unit systemd-analyze systemd)
+    if(systemd_unit_present)
+        add_test(NAME systemd_unit
             COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
-                    ${PROJECT_SOURCE_DIR}/centre/smamid-centre.service)
-        set_tests_properties(systemd_unit_centre PROPERTIES LABELS "unit" TIMEOUT 60)
+                    ${PROJECT_SOURCE_DIR}/gateway/smamid-gateway.service)
+        set_tests_properties(systemd_unit PROPERTIES LABELS "env" TIMEOUT 60)
+    endif()
+    if(SMAMID_BUILD_CENTRE)
+        smamid_env_tool(systemd_unit_centre systemd-analyze systemd)
+        if(systemd_unit_centre_present)
+            add_test(NAME systemd_unit_centre
+                COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
+                        ${PROJECT_SOURCE_DIR}/centre/smamid-centre.service)
+            set_tests_properties(systemd_unit_centre PROPERTIES LABELS "env" TIMEOUT 60)
+        endif()
     endif()
     # 32-bit ARM (armhf): the gateway's own compile definitions give it a 64-bit
     # time_t and off_t (host_log.c does not build otherwise); compiled with the
     # cross compiler, as a Raspberry Pi build would be
-    find_program(SMAMID_ARMHF_CC arm-linux-gnueabihf-gcc REQUIRED)
-    add_test(NAME armhf_64bit_time
-        COMMAND sh -c "$0 -std=c99 -Wall -Wextra -Werror -D$<JOIN:$<TARGET_PROPERTY:smamid_host,INTERFACE_COMPILE_DEFINITIONS>, -D> -I$1/host -I$1/include -c $1/host/host_log.c -o armhf-host_log.o"
-                ${SMAMID_ARMHF_CC} ${PROJECT_SOURCE_DIR})
-    set_tests_properties(armhf_64bit_time PROPERTIES LABELS "unit" TIMEOUT 60)
+    smamid_env_tool(armhf_64bit_time arm-linux-gnueabihf-gcc gcc-arm-linux-gnueabihf)
+    if(armhf_64bit_time_present)
+        add_test(NAME armhf_64bit_time
+            COMMAND sh -c "$0 -std=c99 -Wall -Wextra -Werror -D$<JOIN:$<TARGET_PROPERTY:smamid_host,INTERFACE_COMPILE_DEFINITIONS>, -D> -I$1/host -I$1/include -c $1/host/host_log.c -o armhf-host_log.o"
+                    ${SMAMID_ENV_armhf_64bit_time} ${PROJECT_SOURCE_DIR})
+        set_tests_properties(armhf_64bit_time PROPERTIES LABELS "env" TIMEOUT 60)
+    endif()
     # the man pages render without a single groff warning
-    add_test(NAME man_pages
-        COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$@\" 2>&1); echo \"$out\"; test -z \"$out\"" sh
-                ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8
-                ${PROJECT_SOURCE_DIR}/docs/man/smamid-watch.1
-                ${PROJECT_SOURCE_DIR}/docs/man/smamid-centre.8
-                ${PROJECT_SOURCE_DIR}/docs/man/smamid-unit-sim.1)
-    set_tests_properties(man_pages PROPERTIES LABELS "unit" TIMEOUT 60)
+    smamid_env_tool(man_pages groff groff-base)
+    if(man_pages_present)
+        add_test(NAME man_pages
+            COMMAND sh -c "out=$(groff -man -Tutf8 -ww -z \"$@\" 2>&1); echo \"$out\"; test -z \"$out\"" sh
+                    ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8
+                    ${PROJECT_SOURCE_DIR}/docs/man/smamid-watch.1
+                    ${PROJECT_SOURCE_DIR}/docs/man/smamid-centre.8
+                    ${PROJECT_SOURCE_DIR}/docs/man/smamid-unit-sim.1)
+        set_tests_properties(man_pages PROPERTIES LABELS "env" TIMEOUT 60)
+    endif()
 endif()
 
 # what every Linux program shares (host/)

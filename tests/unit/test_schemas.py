@@ -15,7 +15,11 @@ import os
 import re
 import sys
 
-import jsonschema
+try:
+    import jsonschema
+except ImportError:
+    sys.exit("test_schemas: the python3-jsonschema module is missing: "
+             "apt-get install python3-jsonschema")
 
 DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs", "schemas")
 URN = "urn:smamid:schema:v1:"
