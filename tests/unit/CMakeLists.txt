@@ -131,22 +131,22 @@ endif()
 if(SMAMID_BUILD_GATEWAY)
     # the service's sandbox: systemd-analyze's exposure at "OK" or better (under 5.0;
     # the threshold is in tenths); the unit is analysed offline, no systemd needed
-    smamid_env_tool(systemd_unit systemd-analyze systemd)
-    if(systemd_unit_present)
-        add_test(NAME systemd_unit
-            COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
-                    ${PROJECT_SOURCE_DIR}/gateway/smamid-gateway.service)
-        set_tests_properties(systemd_unit PROPERTIES LABELS "env" TIMEOUT 60)
-    endif()
+    set(services "systemd_unit:gateway")
     if(SMAMID_BUILD_CENTRE)
-        smamid_env_tool(systemd_unit_centre systemd-analyze systemd)
-        if(systemd_unit_centre_present)
-            add_test(NAME systemd_unit_centre
-                COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
-                        ${PROJECT_SOURCE_DIR}/centre/smamid-centre.service)
-            set_tests_properties(systemd_unit_centre PROPERTIES LABELS "env" TIMEOUT 60)
-        endif()
+        list(APPEND services "systemd_unit_centre:centre")
     endif()
+    foreach(pair ${services})
+        string(REPLACE ":" ";" pair "${pair}")
+        list(GET pair 0 name)
+        list(GET pair 1 program)
+        smamid_env_tool(${name} systemd-analyze systemd)
+        if(${name}_present)
+            add_test(NAME ${name}
+                COMMAND sh -c "out=$(systemd-analyze security --offline=true --threshold=49 \"$0\" 2>&1); rc=$?; echo \"$out\" | tail -1; exit $rc"
+                        ${PROJECT_SOURCE_DIR}/${program}/smamid-${program}.service)
+            set_tests_properties(${name} PROPERTIES LABELS "env" TIMEOUT 60)
+        endif()
+    endforeach()
     # 32-bit ARM (armhf): the gateway's own compile definitions give it a 64-bit
     # time_t and off_t (host_log.c does not build otherwise); compiled with the
     # cross compiler, as a Raspberry Pi build would be
