@@ -77,6 +77,16 @@ struct gw_bus_rt {
     pthread_t thread;
     struct gw_stop *stop; /* set by the main thread: the poll thread ends */
     struct gw_store *store;
+    /* for systemd's watchdog (smamid_gateway.c): the host_mono time, in ms,
+     * by which the poll thread promises to be back at the top of its loop
+     * (its next wake, plus the longest a cycle of its units may take); and
+     * whether it has tried to open its port once (readiness) */
+    atomic_llong back_by_ms;
+    atomic_int tried_open;
 };
+
+/* The longest a poll cycle of n units may take before its thread is taken
+ * for hung: a minute, and 3 s a unit (timeouts and retries) */
+#define GW_CYCLE_MAX_MS(n) (60000LL + 3000LL * (n))
 
 #endif

@@ -57,6 +57,13 @@ static int stopping(const struct gw_bus_rt *bus)
     return atomic_load(&bus->stop->flag);
 }
 
+/* The promise the watchdog holds the thread to: back at the loop's top by t
+ * (host_mono s) plus the longest a cycle may take */
+static void back_by(struct gw_bus_rt *bus, double t)
+{
+    atomic_store(&bus->back_by_ms, (long long)(t * 1000) + GW_CYCLE_MAX_MS(bus->nunits));
+}
+
 /* Sleep until t (host_mono) in one wait, or until the stop is requested. */
 static void sleep_until(double t, struct gw_stop *stop)
 {
@@ -438,12 +445,15 @@ void *gw_poll_thread(void *arg)
         int port_failed = 0;
         double now = host_mono();
 
+        back_by(bus, now);
         if (port == NULL) {
             if (now < next_open) {
+                back_by(bus, next_open);
                 sleep_until(next_open, bus->stop);
                 continue;
             }
             port = host_port_open(bus->bcfg, err, sizeof(err));
+            atomic_store(&bus->tried_open, 1);
             if (port == NULL) {
                 /* say it once, not every two seconds */
                 if (strcmp(err, last_err) != 0)
@@ -485,6 +495,7 @@ void *gw_poll_thread(void *arg)
         next_cycle += bus->cfg->poll_interval_s;
         if (next_cycle < host_mono())
             next_cycle = host_mono(); /* a slow cycle: do not try to catch up */
+        back_by(bus, next_cycle);
         sleep_until(next_cycle, bus->stop);
     }
     host_port_close(port);

@@ -30,6 +30,7 @@
 #include "gw_wake.h"
 #include "host_clock.h"
 #include "host_log.h"
+#include "host_notify.h"
 #include "host_opt.h"
 #include "host_signal.h"
 
@@ -174,12 +175,73 @@ static int start_polling(struct daemon *d)
             return -1;
         }
         gw_store_batch(bus->store);
+        atomic_store(&bus->back_by_ms,
+                     (long long)(host_mono() * 1000) + GW_CYCLE_MAX_MS(bus->nunits));
         if (pthread_create(&bus->thread, NULL, gw_poll_thread, bus) != 0) {
             host_log(LOG_ERR, "bus %s: cannot start its thread", bus->bcfg->name);
             return -1;
         }
     }
     return 0;
+}
+
+/* Every bus has tried its port once: the store is open, the threads run */
+static int polls_started(const struct daemon *d)
+{
+    int b;
+
+    for (b = 0; b < d->cfg->nbus; b++)
+        if (d->buses[b].nunits > 0 && !atomic_load(&d->buses[b].tried_open))
+            return 0;
+    return 1;
+}
+
+/* The first poll thread that has not come back when it promised, or NULL */
+static const struct gw_bus_rt *poll_overdue(const struct daemon *d)
+{
+    long long now = (long long)(host_mono() * 1000);
+    int b;
+
+    for (b = 0; b < d->cfg->nbus; b++)
+        if (d->buses[b].nunits > 0 && now > atomic_load(&d->buses[b].back_by_ms))
+            return &d->buses[b];
+    return NULL;
+}
+
+/* systemd (Type=notify): READY=1 once the store is open and every bus has
+ * tried its port; WATCHDOG=1 every half period while every poll thread
+ * keeps its promise, so that a hung gateway is restarted (WatchdogSec=) */
+struct notify {
+    int ready;
+    double watchdog_s, next_ping;
+    const struct gw_bus_rt *told_overdue;
+};
+
+static void notify_step(struct daemon *d, struct notify *n)
+{
+    const struct gw_bus_rt *late;
+
+    if (!n->ready && polls_started(d)) {
+        char st[160];
+
+        snprintf(st, sizeof(st), "READY=1\nSTATUS=polling %d unit(s) on %d bus(es)",
+                 d->cfg->nunits, d->cfg->nbus);
+        host_notify(st);
+        n->ready = 1;
+    }
+    if (n->watchdog_s <= 0 || host_mono() < n->next_ping)
+        return;
+    n->next_ping = host_mono() + n->watchdog_s / 2;
+    late = poll_overdue(d);
+    if (late == NULL) {
+        host_notify("WATCHDOG=1");
+        n->told_overdue = NULL;
+    } else if (late != n->told_overdue) {
+        host_log(LOG_ERR, "bus %s: its poll thread is %.0f s late back: not telling the watchdog "
+                 "(systemd restarts the gateway)", late->bcfg->name,
+                 host_mono() - (double)atomic_load(&late->back_by_ms) / 1000.0);
+        n->told_overdue = late;
+    }
 }
 
 static void stop_polling(struct daemon *d)
@@ -479,6 +541,7 @@ int main(int argc, char **argv)
     struct gw_mqtt_cfg mc;
     int c, check = 0, allow_root = 0;
     double last_trim = 0;
+    struct notify nt = {0, 0, 0, NULL};
 
     while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
@@ -600,7 +663,9 @@ int main(int argc, char **argv)
         return 1;
     }
 
+    nt.watchdog_s = host_watchdog_s();
     while (!stop_requested) {
+        notify_step(&d, &nt);
         if (reload_requested) {
             struct gw_config *next = d.cfg == &cfg_a ? &cfg_b : &cfg_a;
 
@@ -616,11 +681,13 @@ int main(int argc, char **argv)
                          path, fixed);
             } else {
                 host_log(LOG_NOTICE, "reloading %s", path);
+                host_notify("RELOADING=1");
                 stop_polling(&d);
                 d.cfg = next;
                 host_log_open("smamid-gateway", d.cfg->use_syslog, d.cfg->log_level);
                 if (start_polling(&d) != 0)
                     host_log(LOG_ERR, "reload: polling did not restart");
+                nt.ready = 0; /* READY=1 again once the buses have tried their ports */
             }
         }
         publisher_step(&d);
@@ -634,9 +701,15 @@ int main(int argc, char **argv)
             give_back_freed_memory();
             last_trim = host_mono();
         }
-        gw_wake_wait(idle_s(&d, last_trim));
+        {
+            double s = idle_s(&d, last_trim), ping = nt.next_ping - host_mono();
+
+            /* wake for the watchdog's ping too */
+            gw_wake_wait(nt.watchdog_s > 0 && ping < s ? (ping > 0.001 ? ping : 0.001) : s);
+        }
     }
 
+    host_notify("STOPPING=1");
     host_log(LOG_NOTICE, "stopping: finishing the cycle and flushing the outbox");
     stop_polling(&d);
     {

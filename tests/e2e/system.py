@@ -65,9 +65,10 @@ class System:
     def path(self, name):
         return os.path.join(self.dir, name)
 
-    def _spawn(self, name, argv, log):
+    def _spawn(self, name, argv, log, env=None):
         with open(self.path(log), "ab") as out:
-            self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT)
+            self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT,
+                                                env=env)
 
     def wait_for(self, cond, timeout, what):
         t0 = time.monotonic()
@@ -114,7 +115,7 @@ class System:
     def sim_time(self):
         return (time.monotonic() - self.sim_started) * self.factor
 
-    def start_gateway(self):
+    def start_gateway(self, env=None):
         # CI runs as root; the gateway refuses root unless told
         root = ["--allow-root"] if os.geteuid() == 0 else []
         # SMAMID_E2E_GATEWAY: another build's gateway, e.g. a Raspberry Pi's under
@@ -123,7 +124,8 @@ class System:
         gateway = (shlex.split(os.environ["SMAMID_E2E_GATEWAY"])
                    if os.environ.get("SMAMID_E2E_GATEWAY")
                    else [os.path.join(self.build, "bin", "smamid-gateway")])
-        self._spawn("gateway", [*gateway, "-c", self.path("gateway.ini"), *root], "gateway.log")
+        self._spawn("gateway", [*gateway, "-c", self.path("gateway.ini"), *root], "gateway.log",
+                    env=env)
 
     def start_subscriber(self):
         # a persistent QoS 1 session: what arrives while it is away is kept for it

@@ -1180,5 +1180,69 @@ class BadConfigs(unittest.TestCase):
             self.assertEqual(r.returncode, 0, r.stderr)
 
 
+class Notify(unittest.TestCase):
+    """systemd's Type=notify, as systemd would see it: a datagram socket named by
+    NOTIFY_SOCKET, and WATCHDOG_USEC. READY=1 once the store is open and the bus
+    has tried its port (not before the gateway says so in its log), WATCHDOG=1
+    every half period while the poll thread keeps its promise, RELOADING=1
+    then READY=1 around a reload, STOPPING=1 at SIGTERM."""
+
+    def test_ready_watchdog_reload_stop(self):
+        import socket
+        sysm = System(BUILD, "[unit 1]\nnoise_mg = 1\n", [("A", 1, [])], factor=2,
+                      poll_interval=0.2)
+        sock = None
+        try:
+            path = sysm.path("notify.sock")
+            sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+            sock.bind(path)
+            sock.settimeout(0.2)
+            got = []
+
+            def drain(until, what):
+                t0 = time.monotonic()
+                while time.monotonic() - t0 < until:
+                    try:
+                        data = sock.recv(4096).decode()
+                        got.append((time.monotonic(), data))
+                        if what(data):
+                            return data
+                    except socket.timeout:
+                        pass
+                raise AssertionError(f"no notification within {until} s; got {got}")
+            sysm.start_broker()
+            sysm.start_subscriber()
+            sysm.start_line()
+            sysm.start_units()
+            sysm.wait_for(lambda: "unit(s) on" in sysm.log("sim.log"), 20, "the units")
+            env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="2000000")
+            t0 = time.monotonic()
+            sysm.start_gateway(env=env)
+            ready = drain(20, lambda d: "READY=1" in d)
+            t_ready = got[-1][0] - t0
+            print(f"READY {t_ready:.3f} s after the gateway's start: {ready!r}")
+            # the store was open and the bus tried by then
+            self.assertIn("smamid-gateway", sysm.log("gateway.log"))
+            self.assertIn("STATUS=polling 1 unit(s) on 1 bus(es)", ready)
+            # pings, never further apart than the period systemd would kill at (2 s)
+            while len([1 for _, d in got if d == "WATCHDOG=1"]) < 5:
+                drain(4, lambda d: d == "WATCHDOG=1")
+            pings = [t for t, d in got if d == "WATCHDOG=1"]
+            gaps = [b - a for a, b in zip(pings, pings[1:])]
+            print(f"WATCHDOG=1 gaps: {[round(g, 2) for g in gaps]} s (period 2 s)")
+            self.assertLess(max(gaps), 2.0)
+            sysm.procs["gateway"].send_signal(signal.SIGHUP)
+            drain(10, lambda d: "RELOADING=1" in d)
+            drain(10, lambda d: "READY=1" in d)
+            self.assertEqual(sysm.stop("gateway"), 0)
+            drain(5, lambda d: "STOPPING=1" in d)
+            # results went out meanwhile: it served while it said so
+            self.assertTrue(sysm.tilts("A"))
+        finally:
+            if sock is not None:
+                sock.close()
+            sysm.close()
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)
