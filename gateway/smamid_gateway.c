@@ -7,6 +7,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include <cjson/cJSON.h>
 #include <errno.h>
+#include <sys/stat.h>
 #ifdef __GLIBC__
 #include <malloc.h>
 #endif
@@ -585,8 +586,22 @@ int main(int argc, char **argv)
         return 2;
     }
     if (check) {
+        int b;
+
         printf("%s: valid: %d bus(es), %d unit(s), site %s, gateway %s\n", path, cfg_a.nbus,
                cfg_a.nunits, cfg_a.site, cfg_a.id);
+        /* not an error (the adapter may be plugged in later: the gateway
+         * retries every 2 s), but what a technician checking the file asks */
+        for (b = 0; b < cfg_a.nbus; b++) {
+            struct stat st;
+
+            if (stat(cfg_a.bus[b].device, &st) != 0)
+                printf("%s: bus %s: device %s: %s (the gateway waits for it, trying every "
+                       "2 s)\n", path, cfg_a.bus[b].name, cfg_a.bus[b].device, strerror(errno));
+            else if (!S_ISCHR(st.st_mode))
+                printf("%s: bus %s: device %s is not a character device (a serial port)\n",
+                       path, cfg_a.bus[b].name, cfg_a.bus[b].device);
+        }
         return 0;
     }
     if (geteuid() == 0 && !allow_root) {

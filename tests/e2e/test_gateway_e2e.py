@@ -1112,6 +1112,14 @@ class BadConfigs(unittest.TestCase):
                 f.write(self.GOOD)
             r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True, text=True)
             self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertNotIn("device", r.stdout)  # /dev/null: there, a character device
+            # an adapter not plugged in yet: valid, and said
+            with open(path, "w") as f:
+                f.write(self.GOOD.replace("/dev/null", "/dev/serial/by-id/usb-not-here"))
+            r = subprocess.run([gw, "--check-config", "-c", path], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("bus a: device /dev/serial/by-id/usb-not-here: No such file or "
+                          "directory (the gateway waits for it", r.stdout)
         print(f"{len(self.CASES)} bad configurations refused with file:line")
 
     def test_files_that_are_not_files(self):
