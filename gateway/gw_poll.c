@@ -369,6 +369,18 @@ static void poll_unit(struct gw_bus_rt *bus, struct host_port *port, struct gw_u
         u->identity_ok = 1;
         host_convs_of(id.sens_lsb_per_g, u->conv);
         u->full_scale_g = id.full_scale_g;
+        /* the kept state is the physical unit's, not the name's: a box tried
+         * on the bench and taken to a site has other units under the names */
+        if (u->persist.serial != 0 && u->persist.serial != id.serial) {
+            host_log(LOG_NOTICE,
+                     "unit %s: serial %lu, where its kept state was learnt on serial %lu: "
+                     "another unit under this name, so its baseline, thermal fit and noise "
+                     "start afresh (its seq goes on from %llu)",
+                     u->ucfg->name, (unsigned long)id.serial, (unsigned long)u->persist.serial,
+                     (unsigned long long)u->persist.seq);
+            u->other_unit = 1;
+        }
+        u->persist.serial = id.serial;
     }
 
     if (ask(bus, port, u, SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT, regs, 1, port_failed) !=

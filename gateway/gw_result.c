@@ -210,6 +210,11 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         host_log(LOG_NOTICE, "unit %s: baseline reset on command (thermal fit learnt again)",
                  c->name);
     }
+    if (u->other_unit) { /* another physical unit (gw_poll.c): as a reset, said there */
+        u->other_unit = 0;
+        u->persist.base.have = 0;
+        gw_thermal_start(u, bus->store, 1);
+    }
     rc = gw_pipeline_window(c, u->noise_check.used_ug_q8, &u->persist.base, u->conv, w, &t);
     if (!t.have_acc) {
         host_log(LOG_ERR, "unit %s: calibration cannot be applied", c->name);

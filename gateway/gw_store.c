@@ -106,7 +106,10 @@ static const char *const migrations[] = {
     "ALTER TABLE unit_state ADD COLUMN fy INTEGER NOT NULL DEFAULT 0",
     "ALTER TABLE unit_state ADD COLUMN fz INTEGER NOT NULL DEFAULT 0",
     /* the in-place thermal fit: "" or its numbers (put_unit) */
-    "ALTER TABLE unit_state ADD COLUMN thermal TEXT NOT NULL DEFAULT ''"};
+    "ALTER TABLE unit_state ADD COLUMN thermal TEXT NOT NULL DEFAULT ''",
+    /* the physical unit the state belongs to (issue 32: a bench box taken to a
+     * site inherited its bench units' baselines under the same names) */
+    "ALTER TABLE unit_state ADD COLUMN serial INTEGER NOT NULL DEFAULT 0"};
 
 static int prepare(struct gw_store *s, sqlite3_stmt **st, const char *sql)
 {
@@ -248,11 +251,11 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
         prepare(s, &s->begin_read, "BEGIN") ||
         prepare(s, &s->unit_put,
                 "INSERT OR REPLACE INTO unit_state(unit, seq, have_baseline, "
-                "bx, by, bz, sx, sy, sz, alarm_seq, alarms, fx, fy, fz, thermal) "
-                "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)") ||
+                "bx, by, bz, sx, sy, sz, alarm_seq, alarms, fx, fy, fz, thermal, serial) "
+                "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)") ||
         prepare(s, &s->unit_get,
                 "SELECT seq, have_baseline, bx, by, bz, sx, sy, sz, alarm_seq, "
-                "alarms, fx, fy, fz, thermal FROM unit_state WHERE unit = ?") ||
+                "alarms, fx, fy, fz, thermal, serial FROM unit_state WHERE unit = ?") ||
         prepare(s, &s->noise_put, "INSERT OR REPLACE INTO unit_noise(unit, noise) VALUES(?,?)") ||
         prepare(s, &s->noise_get, "SELECT noise FROM unit_noise WHERE unit = ?")) {
         snprintf(err, errlen, "store %s: %s", path, sqlite3_errmsg(s->db));
@@ -418,6 +421,7 @@ static int put_unit(struct gw_store *s, const char *unit, const struct gw_unit_p
                      f->sigma_k[1], f->tmean_c, f->zero_gon[0], f->zero_gon[1]);
         sqlite3_bind_text(s->unit_put, 15, th, -1, SQLITE_TRANSIENT);
     }
+    sqlite3_bind_int64(s->unit_put, 16, (sqlite3_int64)state->serial);
     if (!step_done(s, s->unit_put))
         return 0;
     if (state->noise == NULL)
@@ -899,6 +903,7 @@ int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_pers
             for (i = 0; lv != NULL && i < GW_ALARM_QUANTITIES && lv[i] >= '0' && lv[i] <= '9'; i++)
                 st->alarm_level[i] = (uint8_t)(lv[i] - '0');
         }
+        st->serial = (uint32_t)sqlite3_column_int64(s->unit_get, 14);
         {
             const char *th = (const char *)sqlite3_column_text(s->unit_get, 13);
             struct gw_thermal_fit *f = &st->thermal;

@@ -46,6 +46,9 @@ struct gw_unit_persist {
      * not NULL: now and then, not with every result (it is kilobytes) */
     const void *noise;
     size_t noise_len;
+    /* the physical unit the state was learnt on (its identity's serial; 0
+     * not known yet): another unit under the name starts afresh */
+    uint32_t serial;
 };
 
 /* One message to store. A retained one replaces any retained message on the

@@ -2,7 +2,8 @@
 # mosquitto_sub, orchestrated by Python (Debian's /usr/bin/python3, stdlib only).
 if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
     foreach(case BadConfigs Operation Idle Baseline Polling Raw Links Paper Durability Faults
-                 Implausible Hostile SlowDrip FullDisk Restarts DeclaredNoise Notify)
+                 Implausible Hostile SlowDrip FullDisk Restarts DeclaredNoise Notify
+                 OtherUnit)
         add_test(NAME gateway_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_gateway_e2e.py
                     ${PROJECT_BINARY_DIR} ${case})

@@ -1252,5 +1252,51 @@ class Notify(unittest.TestCase):
             sysm.close()
 
 
+class OtherUnit(unittest.TestCase):
+    """A unit's kept state belongs to the physical unit (its serial), not only to
+    its name (issue 32, point 5): a box tried on the bench and taken to a site
+    has other units under the same names. Unit A is the unit at address 1
+    (5 gon), then, after a restart, the one at address 2 (20 gon): its
+    baseline starts afresh (a change near 0, not 15 gon), the log says why,
+    and its seq goes on. Restarted again on the same unit, the state stays."""
+
+    def test_another_serial_under_the_name_starts_afresh(self):
+        scn = "[unit 1]\nnoise_mg = 1\nstart = 5 0\n[unit 2]\nnoise_mg = 1\nstart = 20 0\n"
+        sysm = System(BUILD, scn, [("A", 1, ["method = x"])], factor=2, poll_interval=0.2)
+
+        def changes():
+            return [(m["seq"], m["change"]["gon"]) for m in sysm.tilts("A") if m["change"]]
+        try:
+            sysm.start()
+            sysm.wait_for(lambda: len(changes()) >= 3, 30, "A's first results")
+            self.assertLess(abs(changes()[-1][1]), 0.05)
+            sysm.stop("gateway")
+            top = max(q for q, _ in changes())
+            with open(sysm.path("gateway.ini")) as f:
+                ini = f.read()
+            with open(sysm.path("gateway.ini"), "w") as f:
+                f.write(ini.replace("address = 1", "address = 2"))
+            sysm.start_gateway()
+            sysm.wait_for(lambda: len([q for q, _ in changes() if q > top]) >= 3, 30,
+                          "A's results from the other unit")
+            after = [(q, c) for q, c in changes() if q > top]
+            print(f"seq {top} on the first unit, then {after[:3]}")
+            log = sysm.log("gateway.log")
+            self.assertIn("unit A: serial 1397555202, where its kept state was learnt on serial "
+                          "1397555201: another unit under this name", log)
+            self.assertEqual(after[0][0], top + 1)  # the seq goes on, no gap, no repeat
+            self.assertLess(max(abs(c) for _, c in after), 0.05)  # a baseline of its own
+            # the same unit again: nothing said, the baseline kept
+            sysm.stop("gateway")
+            n = log.count("another unit under this name")
+            top = max(q for q, _ in changes())
+            sysm.start_gateway()
+            sysm.wait_for(lambda: len([q for q, _ in changes() if q > top]) >= 2, 30,
+                          "A's results after the second restart")
+            self.assertEqual(sysm.log("gateway.log").count("another unit under this name"), n)
+        finally:
+            sysm.close()
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)
