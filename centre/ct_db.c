@@ -379,8 +379,12 @@ static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const 
      * as the database has it) */
     r = PQexecPrepared(db->pg, name, statement[st].nparams, values, lengths, formats, 0);
     if (PQresultStatus(r) != PGRES_COMMAND_OK) {
-        const char *state = PQresultErrorField(r, PG_DIAG_SQLSTATE);
+        /* a copy: the field is the result's, freed with it below (ASan saw
+         * it read after PQclear once the database refused messages itself) */
+        char state[6] = "";
 
+        if (PQresultErrorField(r, PG_DIAG_SQLSTATE) != NULL)
+            snprintf(state, sizeof(state), "%s", PQresultErrorField(r, PG_DIAG_SQLSTATE));
         note(db, "store");
         /* the database's reason, without "ERROR:" and the statement around it */
         if (PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY) != NULL)
@@ -392,7 +396,7 @@ static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const 
          * refuse it again: the caller keeps it apart. Anything else (the
          * connection, a shutdown, a full disk) is the database's state, not
          * the message's: it waits, on a fresh connection. */
-        if (PQstatus(db->pg) == CONNECTION_OK && state != NULL &&
+        if (PQstatus(db->pg) == CONNECTION_OK &&
             (strncmp(state, "22", 2) == 0 || strncmp(state, "23", 2) == 0))
             return CT_REFUSED;
         host_log(LOG_WARNING, "database: %s", db->err);

@@ -41,6 +41,10 @@ if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
                     ${PROJECT_BINARY_DIR} ${case})
         set_tests_properties(alarms_${case} PROPERTIES LABELS "e2e" TIMEOUT 400)
     endforeach()
-    # a simulated week at 6000 times real time: 100 s, more where a sanitizer slows the sim
+    # a simulated week at 6000 times real time: 100 s; 2000 times (300 s) where a
+    # sanitizer slows the sim and the gateway
     set_tests_properties(alarms_OpenField PROPERTIES TIMEOUT 800)
+    if(SMAMID_SANITIZE)
+        set_tests_properties(alarms_OpenField PROPERTIES ENVIRONMENT SMAMID_SANITIZED=1)
+    endif()
 endif()

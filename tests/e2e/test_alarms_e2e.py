@@ -355,7 +355,10 @@ class OpenField(unittest.TestCase):
             alarms = f.read()
         # nothing but the part's declared white noise and the fit's period
         unit = ["noise_mg = 1.0", "thermal_fit_days = 2"]
-        sysm = System(BUILD, scn, [("slope-A", 1, unit), ("slope-B", 2, unit)], factor=6000,
+        # a sanitized sim and gateway are several times slower: a third of the pace, or the
+        # gateway misses windows while the sim takes a core (ctest sets SMAMID_SANITIZED)
+        factor = 2000 if os.environ.get("SMAMID_SANITIZED") else 6000
+        sysm = System(BUILD, scn, [("slope-A", 1, unit), ("slope-B", 2, unit)], factor=factor,
                       poll_interval=0.05, extra_units=alarms)
         try:
             sysm.start()
