@@ -412,15 +412,6 @@ enum host_io_result host_port_read_input(struct host_port *p, int address, int s
     return exchange(p, req, sizeof(req), 4, n, regs, detail);
 }
 
-enum host_io_result host_port_read_holding(struct host_port *p, int address, int start, int n,
-                                           uint16_t *regs, int *detail)
-{
-    uint8_t req[6] = {(uint8_t)address, 3, (uint8_t)(start >> 8), (uint8_t)start,
-                      (uint8_t)(n >> 8), (uint8_t)n};
-
-    return exchange(p, req, sizeof(req), 3, n, regs, detail);
-}
-
 enum host_io_result host_port_write_holding(struct host_port *p, int address, int start, int n,
                                             const uint16_t *regs, int *detail)
 {

@@ -78,9 +78,6 @@ enum host_io_result host_port_read_input(struct host_port *p, int address, int s
 /* Write n holding registers (function 16). */
 enum host_io_result host_port_write_holding(struct host_port *p, int address, int start, int n,
                                             const uint16_t *regs, int *detail);
-/* Read n holding registers (function 03). */
-enum host_io_result host_port_read_holding(struct host_port *p, int address, int start, int n,
-                                           uint16_t *regs, int *detail);
 const char *host_io_name(enum host_io_result r);
 /* What a reply of len bytes (maybe cut short) to request req (address,
  * function 3, 4 or 16, ...) says; the nregs registers into regs on success

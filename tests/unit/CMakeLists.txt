@@ -94,6 +94,31 @@ add_test(NAME layout_include_graph
     COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/include-graph ${PROJECT_BINARY_DIR})
 set_tests_properties(layout_include_graph PROPERTIES LABELS "unit" TIMEOUT 60)
 
+# The README's ten lines of firmware, taken from README.md itself: they compile
+# with the project's warnings as errors, link against the library and run
+file(READ ${PROJECT_SOURCE_DIR}/README.md readme)
+string(FIND "${readme}" "Ten lines of firmware" at)
+string(SUBSTRING "${readme}" ${at} -1 readme)
+string(FIND "${readme}" "```c\n" at)
+math(EXPR at "${at} + 5")
+string(SUBSTRING "${readme}" ${at} -1 readme)
+string(FIND "${readme}" "```" end)
+string(SUBSTRING "${readme}" 0 ${end} readme)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/readme_firmware.c
+    "/* generated from README.md by tests/unit/CMakeLists.txt */\n"
+    "int pitch_of(const int32_t counts[3], const struct smamid_cal *cal, int32_t temp_mdegc,\n"
+    "             int32_t *pitch_ugon);\n"
+    "${readme}")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/README.md)
+add_executable(test_readme_firmware readme_firmware_main.c
+    ${CMAKE_CURRENT_BINARY_DIR}/readme_firmware.c)
+# the prototype goes before the README's #include: pitch_of's types come from it
+set_source_files_properties(${CMAKE_CURRENT_BINARY_DIR}/readme_firmware.c PROPERTIES
+    COMPILE_OPTIONS "-include;smamid/smamid.h")
+target_link_libraries(test_readme_firmware PRIVATE smamid::smamid smamid_warnings)
+add_test(NAME readme_firmware COMMAND test_readme_firmware)
+set_tests_properties(readme_firmware PROPERTIES LABELS "unit" TIMEOUT 60)
+
 if(TARGET smamid_unit_firmware)
 # the unit firmware alone, as a vendor runs it
 add_executable(test_unit_firmware test_unit_firmware.c)
