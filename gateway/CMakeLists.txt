@@ -26,7 +26,8 @@ add_executable(smamid-gateway smamid_gateway.c)
 target_link_libraries(smamid-gateway PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
 set_target_properties(smamid-gateway PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
 
-install(TARGETS smamid-gateway RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# a daemon, started by systemd, its man page in section 8: /usr/sbin
+install(TARGETS smamid-gateway RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8
         DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)
 # What a site needs besides the program: the service (its sandbox is
