@@ -30,6 +30,9 @@ set_target_properties(smamid-gateway PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMI
 install(TARGETS smamid-gateway RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8
         DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)
+# its configuration file's format (generated from docs/gateway.md)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/man/gateway.ini.5
+        DESTINATION ${CMAKE_INSTALL_MANDIR}/man5)
 # What a site needs besides the program: the service (its sandbox is
 # ctest systemd_unit's), a commented configuration to start from (a
 # conffile in the Debian package), the schemas of what it publishes.

@@ -81,6 +81,9 @@ set_tests_properties(quant_tables PROPERTIES LABELS "unit" TIMEOUT 120)
 # the atan pieces of libsmamid/angle.c, the same way
 add_test(NAME angle_tables COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/gen-angle-tables --check cc)
 set_tests_properties(angle_tables PROPERTIES LABELS "unit" TIMEOUT 120)
+# gateway.ini(5) is what docs/gateway.md's table of keys gives
+add_test(NAME gateway_ini_man COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/gen-gateway-ini-man --check)
+set_tests_properties(gateway_ini_man PROPERTIES LABELS "unit" TIMEOUT 60)
 
 # Each JSON schema loads alone (a consumer's validator takes one file per
 # topic): the copies each embeds of the others are exactly those files.
@@ -190,7 +193,8 @@ if(SMAMID_BUILD_GATEWAY)
                     ${PROJECT_SOURCE_DIR}/docs/man/smamid.1 ${PROJECT_SOURCE_DIR}/docs/man/smamid-gateway.8
                     ${PROJECT_SOURCE_DIR}/docs/man/smamid-watch.1
                     ${PROJECT_SOURCE_DIR}/docs/man/smamid-centre.8
-                    ${PROJECT_SOURCE_DIR}/docs/man/smamid-unit-sim.1)
+                    ${PROJECT_SOURCE_DIR}/docs/man/smamid-unit-sim.1
+                    ${PROJECT_SOURCE_DIR}/docs/man/gateway.ini.5)
         set_tests_properties(man_pages PROPERTIES LABELS "env" TIMEOUT 60)
     endif()
 endif()
