@@ -383,11 +383,11 @@ class Synthetic(unittest.TestCase):
                           f"{r.stderr.strip()[:120]}")
                     self.assertEqual(len(starts), 17, r.stdout)
                     # each plateau starts 15 s after the last: within the detector's
-                    # half window and trim (a second) of the schedule, or twice that
-                    # when a third of the samples are lost (its windows count
-                    # samples, so they span 1.5 times as long). Times from the
-                    # sample index would put plateau 16 some 80 s early.
-                    tol = 3.0 if drop else 1.5
+                    # half window, trim and guard (a quarter window: 1.25 s) of the
+                    # schedule, or twice that when a third of the samples are lost (its
+                    # windows count samples, so they span 1.5 times as long). Times
+                    # from the sample index would put plateau 16 some 80 s early.
+                    tol = 3.5 if drop else 1.75
                     for j, t in enumerate(starts):
                         self.assertLess(abs(t - 15 * j), tol, (j, r.stdout))
                     if drop:
@@ -443,6 +443,60 @@ class Synthetic(unittest.TestCase):
                   f" ({total['x']} changes)")
             for m, v in shares.items():
                 self.assertGreaterEqual(v, 0.85, (part, m, shares))
+
+    def test_staircase_sigma_at_low_noise(self):
+        """A clean staircase (0 to 16 gon in 1-gon steps held 12 s, 3-s turns, a
+        12-bit part at 40 Hz, white noise of 0.5, 1 and 2 counts; 60 recordings
+        each, 960 changes): at least 90 % of analyze's changes within 2 sigma of
+        the truth and their rms error under 1.25 sigma. The changes of one
+        recording share its first plateau's error, so the share is known to a
+        few % only; a bound of 95 % would fail one seed in three. A turn's end
+        that moved a plateau's mean by less than a count was let in (issue 30,
+        point 4): 78.8 / 82.3 / 91.8 % within 2 sigma, rms 1.59 / 1.52 / 1.13
+        sigma, the changes leaning 0.3 to 0.8 sigma towards the turns; with a
+        guard of a quarter window at each plateau's ends, 93.8 / 92.1 / 94.4 %,
+        rms 1.05 / 1.15 / 1.04."""
+        part = dict(noise_mg=0, rate=40, unit="counts", sens=1024, offset=0, clock="seq",
+                    temp=True)
+        for counts in (0.5, 1, 2):
+            part["noise_mg"] = counts * 1000 / 1024
+            errs, inside = [], 0
+            for rec in range(60):
+                rng = random.Random(700 + rec)
+                rows, t, segs = [], 0.0, []
+                for k in range(17):
+                    segs.append((t, t + 12, k, k))
+                    t += 12
+                    if k < 16:
+                        segs.append((t, t + 3, k, k + 1))
+                        t += 3
+                sigma, j = part["noise_mg"] * 1e-3, 0
+                for i in range(int(t * part["rate"])):
+                    ts = i / part["rate"]
+                    while segs[j][1] <= ts:
+                        j += 1
+                    t0, t1, a0, a1 = segs[j]
+                    ang = (a0 + (a1 - a0) * (ts - t0) / (t1 - t0)) * math.pi / 200
+                    rows.append((i, ts, [math.sin(ang) + sigma * rng.gauss(0, 1),
+                                         sigma * rng.gauss(0, 1),
+                                         math.cos(ang) + sigma * rng.gauss(0, 1)], 20.0))
+                csv = self.path("stair.csv")
+                write(csv, part, rows)
+                r = run("analyze", csv, "--expected-tilt", "0:16:1", "-m", "x")
+                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                lines = [ln for ln in r.stdout.splitlines() if re.match(r"^\s+\d+\s+[\d.]+\s", ln)]
+                self.assertEqual(len(lines), 17, r.stdout)
+                for ln in lines[1:]:
+                    v = re.search(r"([-\d.]+) ± ([\d.]+) ([-+][\d.]+)", ln.split("|")[1])
+                    e, s = float(v.group(3)), float(v.group(2))
+                    errs.append(e / s)
+                    inside += abs(e) <= 2 * s
+            share = inside / len(errs)
+            rms = math.sqrt(sum(x * x for x in errs) / len(errs))
+            print(f"{counts} count(s) of noise: {100 * share:.1f} % of {len(errs)} changes within "
+                  f"2 sigma, rms error {rms:.2f} sigma")
+            self.assertGreaterEqual(share, 0.90)
+            self.assertLess(rms, 1.25)
 
     def test_six_position_with_cross_axis_terms(self):
         """The six faces cannot see the cross-axis terms; a multi-position fit

@@ -385,8 +385,8 @@ class Files(unittest.TestCase):
         self.assertIn("comes in bursts", err)
         # its one still stretch lasts what the clock says (at the median step's
         # rate the still window was five seconds of real time): all of it but
-        # the window and the trims at its ends
-        self.assertRegex(self.out, r"one plateau, t = [\d.]+\.\.[\d.]+ s \(5[89]\.\d s\)")
+        # the window, the trims and the guard (a quarter window) at its ends
+        self.assertRegex(self.out, r"one plateau, t = [\d.]+\.\.[\d.]+ s \(5[789]\.\d s\)")
 
     def test_six_position_names_the_missing_faces(self):
         # 60 s with +Z up only, at 100 Hz: the test needs the other five faces,

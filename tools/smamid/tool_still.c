@@ -240,6 +240,16 @@ static void trim_ends(const struct found *f, size_t *from, size_t *to, size_t w)
             else
                 *to -= q;
         }
+    /* and a quarter of a window more at each end: what is left of a turn is
+     * under the test's 3σ and a count, but it leans the mean of a part with
+     * under a count of noise towards the turn. A staircase of 1-gon steps at
+     * half a count had 72 % of its changes within 2σ (rms 1.8σ); with this
+     * guard 97 % (rms 0.97σ), for 2 % of each plateau's samples (issue 30,
+     * point 4; tests/e2e/test_real_sensors.py, the staircase) */
+    if (*to - *from > 3 * w + 2 * q) {
+        *from += q;
+        *to -= q;
+    }
 }
 
 /* One still stretch [from, to): measured by the clock (lost samples
