@@ -278,7 +278,7 @@ static int site_plan(FILE *o, PGconn *c, const char *site, double t1, char *err,
     char b[32];
     const char *p[2] = {site, b};
     PGresult *r;
-    int i, rows, grid = 0, drawn = 0;
+    int i, rows, grid = 0, drawn = 0, nlat = 0;
     double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY, dmax = 0, k, lat0 = 0;
 
     /* up to and including the range's last result (to_timestamp of ms is exact to 1 µs) */
@@ -298,8 +298,12 @@ static int site_plan(FILE *o, PGconn *c, const char *site, double t1, char *err,
     }
     for (i = 0; i < rows; i++) {
         grid |= !PQgetisnull(r, i, 1);
-        lat0 += isnan(num(r, i, 3)) ? 0 : num(r, i, 3) / rows;
+        if (!isnan(num(r, i, 3))) { /* the mean over the units that have a latitude */
+            lat0 += num(r, i, 3);
+            nlat++;
+        }
     }
+    lat0 = nlat > 0 ? lat0 / nlat : 0;
     for (i = 0; i < rows; i++) {
         /* WGS84 as metres: equirectangular about the units' mean latitude (a site is small) */
         double x = grid ? num(r, i, 1) : num(r, i, 4) * 111320 * cos(lat0 * 3.14159265358979 / 180);
