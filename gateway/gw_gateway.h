@@ -33,6 +33,7 @@ struct gw_unit_rt {
     int timed_out, stray_told;
     uint32_t last_window_seq;
     int have_last, identity_ok;
+    unsigned window_regs; /* the averaged block's length in the unit's map version */
     int other_unit; /* the identity's serial is not the kept state's: start afresh */
     struct smamid_conv conv[3]; /* each axis's counts (from the identity): the code grid */
     uint16_t full_scale_g;      /* from the identity: what a plausible window stays within */

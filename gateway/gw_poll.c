@@ -304,7 +304,10 @@ static int average(struct gw_unit_rt *u, const struct smamid_reg_window *w,
     }
     out->count = u->avg_count;
     out->temp_mdegc = (int32_t)lround(u->avg_temp / u->avg_count);
-    out->flags = u->avg_flags;
+    /* the halves of each window are not the halves of their merge: the merged
+     * window is read as the stationary windows were before map version 2 */
+    out->flags = u->avg_flags & (uint16_t)~SMAMID_WIN_HALVES;
+    memset(out->half_diff_ug, 0, sizeof(out->half_diff_ug));
     u->avg_n = 0;
     return 1;
 }
@@ -367,6 +370,8 @@ static void poll_unit(struct gw_bus_rt *bus, struct host_port *port, struct gw_u
             return;
         }
         u->identity_ok = 1;
+        u->window_regs =
+            id.map_version >= 2 ? SMAMID_IREG_WINDOW_COUNT : SMAMID_IREG_WINDOW_COUNT_V1;
         host_convs_of(id.sens_lsb_per_g, u->conv);
         u->full_scale_g = id.full_scale_g;
         /* the kept state is the physical unit's, not the name's: a box tried
@@ -383,14 +388,13 @@ static void poll_unit(struct gw_bus_rt *bus, struct host_port *port, struct gw_u
         u->persist.serial = id.serial;
     }
 
-    if (ask(bus, port, u, SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT, regs, 1, port_failed) !=
-        HOST_IO_OK)
+    if (ask(bus, port, u, SMAMID_IREG_WINDOW, u->window_regs, regs, 1, port_failed) != HOST_IO_OK)
         return;
     u->failures = 0;
     u->backoff_s = 0;
     u->next_try = 0;
 
-    smamid_reg_window_decode(regs, SMAMID_IREG_WINDOW_COUNT, &w);
+    smamid_reg_window_decode(regs, u->window_regs, &w);
     {
         char why[96];
 

@@ -23,8 +23,13 @@ void host_window_acc(const struct smamid_reg_window *w, const struct smamid_conv
         struct smamid_mean_est e = {w->mean_ug[i], UINT32_MAX, 0};
 
         /* a window of no sample (a unit's bug) keeps its mean with σ ∞ */
-        smamid_mean_estimate(&conv[i], w->mean_ug[i], w->std_ug_q8[i], w->count,
-                             noise_ug_q8 != NULL ? noise_ug_q8[i] : 0u, &e);
+        uint32_t u = noise_ug_q8 != NULL ? noise_ug_q8[i] : 0u;
+
+        if (w->flags & SMAMID_WIN_HALVES)
+            smamid_mean_estimate_halves(&conv[i], w->mean_ug[i], w->std_ug_q8[i], w->count,
+                                        w->half_diff_ug[i], u, &e);
+        else
+            smamid_mean_estimate(&conv[i], w->mean_ug[i], w->std_ug_q8[i], w->count, u, &e);
         ret_acc->ug[i] = e.mean_ug;
         ret_acc->sigma_ug_q8[i] = e.sigma_ug_q8;
         ret_acc->flat_ug_q8[i] = e.flat_ug_q8;

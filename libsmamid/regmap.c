@@ -64,7 +64,7 @@ int smamid_reg_identity_decode(const uint16_t *regs, size_t n, struct smamid_reg
         return SMAMID_ENOSPACE;
     if (regs[0] != SMAMID_REG_MAGIC)
         return SMAMID_EMAGIC;
-    if (regs[1] != SMAMID_REG_MAP_VERSION)
+    if (regs[1] < SMAMID_REG_MAP_VERSION_MIN || regs[1] > SMAMID_REG_MAP_VERSION)
         return SMAMID_EMAPVERSION;
     id.map_version = regs[1];
     id.firmware_version = regs[2];
@@ -99,6 +99,8 @@ int smamid_reg_window_encode(const struct smamid_reg_window *w, uint16_t *regs, 
     put32(regs + 16, (uint32_t)w->temp_mdegc);
     put32(regs + 18, w->flags);
     put32(regs + 20, w->end_uptime_ms);
+    for (i = 0; i < 3; i++)
+        put32(regs + 22 + 2 * i, (uint32_t)w->half_diff_ug[i]);
     return SMAMID_OK;
 }
 
@@ -109,7 +111,7 @@ int smamid_reg_window_decode(const uint16_t *regs, size_t n, struct smamid_reg_w
 
     if (regs == NULL || ret == NULL)
         return SMAMID_ENULL;
-    if (n < SMAMID_IREG_WINDOW_COUNT)
+    if (n < SMAMID_IREG_WINDOW_COUNT_V1)
         return SMAMID_ENOSPACE;
     w.seq = get32(regs);
     for (i = 0; i < 3; i++) {
@@ -120,6 +122,10 @@ int smamid_reg_window_decode(const uint16_t *regs, size_t n, struct smamid_reg_w
     w.temp_mdegc = s32(get32(regs + 16));
     w.flags = (uint16_t)get32(regs + 18);
     w.end_uptime_ms = get32(regs + 20);
+    for (i = 0; i < 3; i++)
+        w.half_diff_ug[i] = n >= SMAMID_IREG_WINDOW_COUNT ? s32(get32(regs + 22 + 2 * i)) : 0;
+    if (n < SMAMID_IREG_WINDOW_COUNT)
+        w.flags &= (uint16_t)~SMAMID_WIN_HALVES;
     *ret = w;
     return SMAMID_OK;
 }

@@ -158,3 +158,22 @@ int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *
     *ret = r;
     return SMAMID_OK;
 }
+
+int smamid_stats_half_diff(const struct smamid_stats *first, const struct smamid_stats *all,
+                           int32_t *ret_diff_ug)
+{
+    int64_t m_all, m_first, d;
+
+    if (first == NULL || all == NULL || ret_diff_ug == NULL)
+        return SMAMID_ENULL;
+    if (first->count == 0 || first->count >= all->count)
+        return SMAMID_ETOOFEW;
+    /* the means in µg Q16, exactly but for the last bit: shift·2^16 < 2^47 */
+    m_all = (int64_t)all->shift_ug * 65536 + smamid__muldiv(all->sum_ug, 65536, all->count);
+    m_first = (int64_t)first->shift_ug * 65536 + smamid__muldiv(first->sum_ug, 65536, first->count);
+    /* m₂ − m₁ = (m − m₁) · n / n₂, as m = (n₁m₁ + n₂m₂) / n */
+    d = smamid__muldiv(m_all - m_first, all->count, all->count - first->count);
+    d = smamid__round_shift(d, 16);
+    *ret_diff_ug = d > INT32_MAX ? INT32_MAX : d < INT32_MIN ? INT32_MIN : (int32_t)d;
+    return SMAMID_OK;
+}

@@ -20,8 +20,10 @@ static void window_reset(struct fw_unit *u)
 {
     int i;
 
-    for (i = 0; i < 3; i++)
+    for (i = 0; i < 3; i++) {
         smamid_stats_reset(&u->acc[i]);
+        smamid_stats_reset(&u->first[i]);
+    }
     u->temp_sum_mdegc = 0;
     u->win_flags = 0;
     u->prep_due = u->cal_valid;
@@ -78,6 +80,8 @@ static void close_window(struct fw_unit *u, uint32_t uptime_ms)
         w.mean_ug[i] = r.mean_ug;
         w.std_ug_q8[i] = r.std_ug_q8;
         w.count = r.count;
+        if (smamid_stats_half_diff(&u->first[i], &u->acc[i], &w.half_diff_ug[i]) == SMAMID_OK)
+            u->win_flags |= SMAMID_WIN_HALVES;
     }
     w.temp_mdegc = (int32_t)(u->temp_sum_mdegc / (int64_t)w.count);
     w.flags = u->win_flags;
@@ -130,6 +134,10 @@ int fw_sample(struct fw_unit *u, const int16_t counts[3], int32_t temp_mdegc, ui
         u->triggered = 1;
     }
     for (i = 0; i < 3; i++) {
+        /* the first ⌊n/2⌋ samples again on their own: the halves' difference
+         * tells a truth that moved inside the window from a still one */
+        if (u->acc[i].count < u->cfg.window_samples / 2u)
+            smamid_stats_add(&u->first[i], ug[i]);
         smamid_stats_add(&u->acc[i], ug[i]);
         if (counts[i] == 2047 || counts[i] == -2048)
             u->win_flags |= SMAMID_WIN_SATURATED;

@@ -37,6 +37,7 @@ struct fw_unit {
 
     /* the open window */
     struct smamid_stats acc[3];
+    struct smamid_stats first[3]; /* its first ⌊n/2⌋ samples: the halves' difference */
     int64_t temp_sum_mdegc;
     uint16_t win_flags;
     int triggered;

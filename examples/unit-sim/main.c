@@ -262,7 +262,7 @@ static void handle(struct bus *b, const uint8_t *req, int len)
         }
         /* a read must stay inside one block: a block is one consistent snapshot */
         if (fc == 4 ? !(in_block(start, count, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT) ||
-                        in_block(start, count, SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT) ||
+                        in_block(start, count, SMAMID_IREG_WINDOW, unit_window_regs(u)) ||
                         in_block(start, count, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT))
                     : !(in_block(start, count, SMAMID_HREG_CONFIG, SMAMID_HREG_CONFIG_COUNT + 1) ||
                         in_block(start, count, SMAMID_HREG_CAL, SMAMID_HREG_CAL_COUNT))) {

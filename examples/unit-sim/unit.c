@@ -207,6 +207,18 @@ static void encode_inputs(const struct sim_unit *u, double t, uint16_t *ireg)
     fw_inputs(&u->fw, uptime_ms(u, t), ireg);
     if (u->spec->map_version != 0) /* a unit of another firmware generation */
         ireg[SMAMID_IREG_IDENTITY + 1] = u->spec->map_version;
+    if (u->spec->map_version == 1) {
+        /* version 1's averaged block ends before the halves (and its reads
+         * past it are refused: unit_window_regs) */
+        ireg[SMAMID_IREG_WINDOW + 19] &= (uint16_t)~SMAMID_WIN_HALVES;
+        memset(ireg + SMAMID_IREG_WINDOW + SMAMID_IREG_WINDOW_COUNT_V1, 0,
+               (SMAMID_IREG_WINDOW_COUNT - SMAMID_IREG_WINDOW_COUNT_V1) * sizeof(*ireg));
+    }
+}
+
+unsigned unit_window_regs(const struct sim_unit *u)
+{
+    return u->spec->map_version == 1 ? SMAMID_IREG_WINDOW_COUNT_V1 : SMAMID_IREG_WINDOW_COUNT;
 }
 
 void unit_inputs(struct sim_unit *u, double t, uint16_t *ireg)

@@ -45,6 +45,8 @@ void unit_restart(struct sim_unit *u, double t);
 int unit_address(const struct sim_unit *u);
 /* Input registers 0..SIM_IREG_SIZE-1 as a master would read them at time t. */
 void unit_inputs(struct sim_unit *u, double t, uint16_t *ireg);
+/* the averaged block's length in the map version the unit speaks */
+unsigned unit_window_regs(const struct sim_unit *u);
 /* Holding registers 0..SIM_HREG_SIZE-1. */
 void unit_holding(const struct sim_unit *u, uint16_t *hreg);
 /* Apply a write of n holding registers from addr. Returns 0, or the Modbus

@@ -21,13 +21,17 @@ extern "C" {
 #endif
 
 #define SMAMID_REG_MAGIC 0x534Du /**< "SM" */
-#define SMAMID_REG_MAP_VERSION 1u
+#define SMAMID_REG_MAP_VERSION 2u
+/** The oldest map this library reads: version 1 has no half difference in
+ *  the averaged block (22 registers; SMAMID_WIN_HALVES clear). */
+#define SMAMID_REG_MAP_VERSION_MIN 1u
 
 /* --- input registers (function code 04) ----------------------------------- */
 #define SMAMID_IREG_IDENTITY 0u
 #define SMAMID_IREG_IDENTITY_COUNT 16u
 #define SMAMID_IREG_WINDOW 32u
-#define SMAMID_IREG_WINDOW_COUNT 22u
+#define SMAMID_IREG_WINDOW_COUNT 28u
+#define SMAMID_IREG_WINDOW_COUNT_V1 22u /**< the averaged block of a map version 1 unit */
 #define SMAMID_IREG_RING 256u
 #define SMAMID_RING_SAMPLES 40u /**< K: one block read of 125 registers fetches the ring */
 #define SMAMID_IREG_RING_HEADER 5u
@@ -78,7 +82,8 @@ struct smamid_reg_identity {
 enum smamid_reg_window_flags {
     SMAMID_WIN_SATURATED = 1u << 0,    /**< a sample of the window sat at a rail */
     SMAMID_WIN_CALIBRATED = 1u << 1,   /**< means are after the on-unit calibration */
-    SMAMID_WIN_TEMP_CLAMPED = 1u << 2  /**< the calibration's temperature was clamped */
+    SMAMID_WIN_TEMP_CLAMPED = 1u << 2, /**< the calibration's temperature was clamped */
+    SMAMID_WIN_HALVES = 1u << 3        /**< half_diff_ug holds the halves' difference */
 };
 
 struct smamid_reg_window {
@@ -89,6 +94,11 @@ struct smamid_reg_window {
     int32_t temp_mdegc;      /**< mean temperature */
     uint16_t flags;          /**< enum smamid_reg_window_flags */
     uint32_t end_uptime_ms;  /**< uptime when the window closed (wraps after 49 days) */
+    /** the mean of the window's last n − ⌊n/2⌋ samples minus that of its first
+     *  ⌊n/2⌋, µg (smamid_stats_half_diff), valid with SMAMID_WIN_HALVES: what
+     *  tells a window whose truth moved from one whose noise is white, which
+     *  the mean and s alone cannot (smamid_mean_estimate_halves) */
+    int32_t half_diff_ug[3];
 };
 
 struct smamid_reg_ring_header {
@@ -114,12 +124,18 @@ int smamid_reg_identity_encode(const struct smamid_reg_identity *id, uint16_t *r
 /**
  * @brief Registers → identity block.
  * @return 0, SMAMID_ENULL, SMAMID_ENOSPACE, SMAMID_EMAGIC, SMAMID_EMAPVERSION
+ *         (not SMAMID_REG_MAP_VERSION_MIN..SMAMID_REG_MAP_VERSION)
  */
 int smamid_reg_identity_decode(const uint16_t *regs, size_t n, struct smamid_reg_identity *ret);
 
 /** @brief Averaged block → registers. @return 0, SMAMID_ENULL or SMAMID_ENOSPACE */
 int smamid_reg_window_encode(const struct smamid_reg_window *w, uint16_t *regs, size_t n);
-/** @brief Registers → averaged block. @return 0, SMAMID_ENULL or SMAMID_ENOSPACE */
+/**
+ * @brief Registers → averaged block: SMAMID_IREG_WINDOW_COUNT registers, or
+ *        the SMAMID_IREG_WINDOW_COUNT_V1 of a version 1 unit (then half_diff_ug
+ *        is 0 and SMAMID_WIN_HALVES clear).
+ * @return 0, SMAMID_ENULL or SMAMID_ENOSPACE
+ */
 int smamid_reg_window_decode(const uint16_t *regs, size_t n, struct smamid_reg_window *ret);
 
 /**

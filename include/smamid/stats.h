@@ -64,6 +64,17 @@ int smamid_stats_merge(struct smamid_stats *a, const struct smamid_stats *b);
 int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *ret);
 
 /**
+ * @brief The mean of a window's later samples minus that of its first ones:
+ *        first holds the window's first samples (⌊n/2⌋ of them for
+ *        smamid_mean_estimate_halves), all the whole window. A unit keeps the
+ *        two accumulators side by side (the unit firmware sample does).
+ * @param[out] ret_diff_ug µg, rounded, saturating; written only on success
+ * @return 0, SMAMID_ENULL or SMAMID_ETOOFEW (first empty, or not fewer than all)
+ */
+int smamid_stats_half_diff(const struct smamid_stats *first, const struct smamid_stats *all,
+                           int32_t *ret_diff_ug);
+
+/**
  * @brief The standard uncertainty of a mean of n samples read through a
  *        converter whose step (one count) is step_ug, when the part's noise
  *        is not known: the noise's s²/n plus the rounding that averaging
@@ -133,6 +144,37 @@ struct smamid_mean_est {
  */
 int smamid_mean_estimate(const struct smamid_conv *conv, int32_t mean_ug, uint32_t std_ug_q8,
                          uint32_t n, uint32_t noise_ug_q8, struct smamid_mean_est *ret);
+
+/**
+ * @brief smamid_mean_estimate() for a window that also says how its halves
+ *        differ (smamid_stats_half_diff: the last n − ⌊n/2⌋ samples' mean
+ *        minus the first ⌊n/2⌋'s), which tells a truth that moved inside the
+ *        window from a still one: the mean and s alone cannot.
+ *
+ * A still window's halves differ by its noise alone, σ² = s²(1/n₁ + 1/n₂).
+ * Past three times that (and the µg rounding of the registers), the truth
+ * moved: by D = 2·|d| counts over the window, were it a line. The histogram
+ * of such a window is not the shares of one truth in Gaussian noise, so it
+ * is not de-quantized (a drift of one count over 400 samples at 0.1 count of
+ * noise puts the de-quantized mean 0.2 count off, with a σ of 0.01); the
+ * truth's mean over the window is the samples' mean, whose error is
+ *   - the noise and the rounding at each sample, averaged: per sample
+ *     u² + 1/12 − B(u) (the rounding error's share that does not average
+ *     away when the truth sweeps the codes, Widrow & Kollár), over n·min(D, 1);
+ *   - what a sweep of D codes leaves of the rounding: a whole code sweeps it
+ *     to 0, the fraction f of one does not, a flat error of up to
+ *     G(u, f)/D (tabulated from the rounding error's Fourier series; f(1 − f)/2D
+ *     with no noise), by where the sweep starts;
+ *   - the noise as the residual s² − d²(n + 1)/3n shows it, where that is
+ *     twice the declared, as for a still window.
+ * A still window is read as by smamid_mean_estimate().
+ *
+ * @param half_diff_ug the halves' difference, µg
+ * @return as smamid_mean_estimate()
+ */
+int smamid_mean_estimate_halves(const struct smamid_conv *conv, int32_t mean_ug,
+                                uint32_t std_ug_q8, uint32_t n, int32_t half_diff_ug,
+                                uint32_t noise_ug_q8, struct smamid_mean_est *ret);
 
 /**
  * @brief The σ to print beside one axis: the σ of a Gaussian with the same

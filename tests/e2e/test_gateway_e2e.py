@@ -240,7 +240,9 @@ class Hostile(unittest.TestCase):
     ]
 
     def test_hostile_units_cost_the_others_little(self):
-        scenario = "\n[unit 1]\nnoise_mg = 1\n\n[unit 2]\nnoise_mg = 1\n" + "".join(
+        # B is a unit of register map version 1 (an averaged block of 22
+        # registers, without the halves): read as before, not a hostile one
+        scenario = "\n[unit 1]\nnoise_mg = 1\n\n[unit 2]\nnoise_mg = 1\nmap_version = 1\n" + "".join(
             f"\n[unit {a}]\nnoise_mg = 1\n{line}\n" for _, a, line, _ in self.HOSTILE)
         units = [("A", 1, []), ("B", 2, [])] + [(n, a, []) for n, a, _, _ in self.HOSTILE]
         end_s = 130  # simulated; 65 s of wall time

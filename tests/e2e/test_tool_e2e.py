@@ -226,13 +226,13 @@ class Consumer(unittest.TestCase):
 
 class MapVersion(unittest.TestCase):
     def test_another_map_version_is_named(self):
-        bus = Bus("[unit 7]\nmap_version = 2\n", 1)
+        bus = Bus("[unit 7]\nmap_version = 3\n", 1)
         try:
             r = bus.tool("read", *bus.bus(), "-u", "7", "--count", "1")
             self.assertEqual(r.returncode, 4)
-            self.assertIn("speaks register map version 2", r.stderr)
+            self.assertIn("speaks register map version 3", r.stderr)
             r = bus.tool("scan", *bus.bus(), "--first", "5", "--last", "9")
-            self.assertIn("register map version 2", r.stdout)
+            self.assertIn("register map version 3", r.stdout)
         finally:
             bus.close()
 

@@ -462,20 +462,23 @@ static void test_mbpoll_reads_identity_and_window(void **state)
     (void)state;
     snprintf(cmd, sizeof(cmd),
              "mbpoll -m rtu -b 19200 -P even -a 1 -t 3 -0 -r 0 -c 16 -1 -o 1 %s 2>&1; "
-             "mbpoll -m rtu -b 19200 -P even -a 1 -t 3:int -B -0 -r 32 -c 11 -1 -o 1 %s 2>&1",
+             "mbpoll -m rtu -b 19200 -P even -a 1 -t 3:int -B -0 -r 32 -c 14 -1 -o 1 %s 2>&1",
              bus.master_dev, bus.master_dev);
     p = popen(cmd, "r");
     assert_non_null(p);
     n = fread(out, 1, sizeof(out) - 1, p);
     out[n] = '\0';
     pclose(p);
-    /* magic 0x534D, map version 1, 40 Hz, ±2 g; window of 40 samples at 20 °C */
+    /* magic 0x534D, map version 2, 40 Hz, ±2 g; window of 40 samples at 20 °C,
+     * its flags bit 3 alone (the halves, registers 54-59: mbpoll's 14th value) */
     assert_non_null(strstr(out, "[0]: \t21325"));
-    assert_non_null(strstr(out, "[1]: \t1\n"));
+    assert_non_null(strstr(out, "[1]: \t2\n"));
     assert_non_null(strstr(out, "[4]: \t40\n"));
     assert_non_null(strstr(out, "[5]: \t2\n"));
     assert_non_null(strstr(out, "[46]: \t40\n"));
     assert_non_null(strstr(out, "[48]: \t20000\n"));
+    assert_non_null(strstr(out, "[50]: \t8\n"));
+    assert_non_null(strstr(out, "[58]: \t"));
 }
 
 static int run_check(const char *text, char *out, size_t outlen)

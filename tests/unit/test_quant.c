@@ -191,11 +191,33 @@ static void test_errors(void **state)
     assert_int_equal(e.mean_ug, 7);
     assert_int_equal(e.sigma_ug_q8, 8);
     assert_int_equal(e.flat_ug_q8, 9);
+    /* with halves: the same errors; a still window (halves within their
+     * noise) is read exactly as without them */
+    assert_int_equal(smamid_mean_estimate_halves(NULL, 0, 0, 10, 5, 100, &e), SMAMID_ENULL);
+    assert_int_equal(smamid_mean_estimate_halves(&conv, 0, 0, 0, 5, 100, &e), SMAMID_ETOOFEW);
+    assert_int_equal(smamid_mean_estimate_halves(&blank, 0, 0, 10, 5, 100, &e), SMAMID_EINVAL);
+    {
+        struct smamid_mean_est a, b;
+
+        /* s = 1 mg over 400: the halves' σ is 100 µg; 250 µg is within 3σ */
+        assert_int_equal(smamid_mean_estimate(&conv, 12345, 256000, 400, 256000, &a), 0);
+        assert_int_equal(smamid_mean_estimate_halves(&conv, 12345, 256000, 400, 250, 256000, &b),
+                         0);
+        assert_memory_equal(&a, &b, sizeof(a));
+        /* 400 µg is past it: read as a sweep, the mean as it is */
+        assert_int_equal(smamid_mean_estimate_halves(&conv, 12345, 256000, 400, 400, 256000, &b),
+                         0);
+        assert_int_equal(b.mean_ug, 12345);
+    }
     /* the extremes saturate, they do not wrap */
     assert_int_equal(smamid_mean_estimate(&conv, INT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX, &e),
                      0);
     assert_int_equal(smamid_mean_estimate(&conv, INT32_MIN, 0, 1, 1, &e), 0);
     assert_true(e.mean_ug <= INT32_MIN + 1000);
+    assert_int_equal(smamid_mean_estimate_halves(&conv, INT32_MAX, UINT32_MAX, UINT32_MAX,
+                                                 INT32_MIN, UINT32_MAX, &e),
+                     0);
+    assert_int_equal(smamid_mean_estimate_halves(&conv, INT32_MIN, 0, 4, INT32_MAX, 1, &e), 0);
 }
 
 /* Monte Carlo: windows of a 12-bit part (1024 LSb/g), the truth anywhere in
@@ -242,6 +264,121 @@ static void test_covers_the_truth(void **state)
                           sqrt(err2_raw / trials));
             assert_true(cov >= 0.93 && cov <= 0.97);
         }
+}
+
+/* A window whose truth drifts by D counts from its first sample to its last
+ * (a unit turning, or heating inside a long window), as the unit firmware
+ * reports it: the mean and s of all samples, and the halves' difference
+ * (smamid_stats_half_diff, the first ⌊n/2⌋ accumulated on their own). The
+ * truth's mean over the window is what the result stands for. */
+static void drift_window(struct mc_rng *r, const struct smamid_conv *conv, double start_counts,
+                         double sweep, double noise_counts, uint32_t n,
+                         struct smamid_stats_result *ret, int32_t *ret_half_diff,
+                         double *ret_truth_ug)
+{
+    struct smamid_stats all, first;
+    double sum = 0;
+    uint32_t k;
+
+    smamid_stats_reset(&all);
+    smamid_stats_reset(&first);
+    for (k = 0; k < n; k++) {
+        double x = start_counts + sweep * k / (n - 1);
+        int32_t ug;
+
+        sum += x;
+        smamid_counts_to_ug(conv, (int32_t)lround(x + noise_counts * mc_gauss(r)), &ug);
+        if (k < n / 2)
+            smamid_stats_add(&first, ug);
+        smamid_stats_add(&all, ug);
+    }
+    smamid_stats_get(&all, ret);
+    assert_int_equal(smamid_stats_half_diff(&first, &all, ret_half_diff), 0);
+    *ret_truth_ug = sum / n * 1e6 / conv->sens_lsb_per_g;
+}
+
+/* The issue "The open field": a drift of one count inside a 400-sample
+ * window at 0.1 count of noise put 0-29 % of the de-quantized means within
+ * 2σ (the histogram read as one truth's shares in Gaussian noise). Here, with
+ * the halves' difference, at 12 and 16 bits (1024 and 16384 LSb/g), from
+ * 0.05 to 10 counts of noise and sweeps of 0.3 to 8.7 counts, the sweep's
+ * start placed evenly across a whole code (not at random: where a sweep
+ * starts decides what the rounding leaves):
+ *   - from 0.5 count of noise up (the noise dithers the codes: every real
+ *     16-bit part, and 12-bit ones from 0.5 mg), 95 ± 2 % within 2σ;
+ *   - below it, at least 93 %: where a few codes' runs cannot tell how fast
+ *     the truth swept (one boundary crossed: any sweep up to a code gives
+ *     the same runs), σ spans every sweep they allow, and up to 100 % of
+ *     results lie within 2σ;
+ *   - the limit, printed and not held to 93 %: a sweep of less than a code
+ *     under 0.2 count of noise that ends near a boundary leaves a few
+ *     strays on the next code, as a still truth near it would; no window
+ *     statistic tells the two apart (78-93 % here). Still it beats reading
+ *     the window as still, which this test requires: below 0.5 count of
+ *     noise the still reading covers 2-60 % of drifting windows. */
+static void test_drift_inside_a_window(void **state)
+{
+    static const uint16_t sens[] = {1024, 16384};
+    static const double noise[] = {0.05, 0.1, 0.2, 0.35, 0.5, 1, 3, 10};
+    static const double sweeps[] = {0.3, 0.6, 1, 1.5, 2.5, 4.3, 8.7};
+    const uint32_t n = 400;
+    const int phases = 40, per_phase = 40;
+    struct mc_rng rng = {0xd71f7u};
+    size_t a, b, c;
+    double worst_still = 1;
+
+    (void)state;
+    for (a = 0; a < sizeof(sens) / sizeof(sens[0]); a++) {
+        struct smamid_conv conv;
+        double q = 1e6 / sens[a];
+
+        smamid_conv_init(&conv, sens[a]);
+        for (b = 0; b < sizeof(noise) / sizeof(noise[0]); b++)
+            for (c = 0; c < sizeof(sweeps) / sizeof(sweeps[0]); c++) {
+                uint32_t noise_q8 = (uint32_t)lround(noise[b] * q * 256);
+                int p, t, inside = 0, inside_still = 0, all = phases * per_phase;
+                double cov, cov_still;
+
+                for (p = 0; p < phases; p++)
+                    for (t = 0; t < per_phase; t++) {
+                        /* the sweep's start across one code, 300 codes up */
+                        double start = 300 + (p + mc_uniform(&rng)) / phases, truth;
+                        struct smamid_stats_result r;
+                        struct smamid_mean_est e, es;
+                        int32_t hd;
+
+                        drift_window(&rng, &conv, start, sweeps[c], noise[b], n, &r, &hd,
+                                     &truth);
+                        assert_int_equal(smamid_mean_estimate_halves(&conv, r.mean_ug,
+                                                                     r.std_ug_q8, r.count, hd,
+                                                                     noise_q8, &e),
+                                         0);
+                        assert_int_equal(smamid_mean_estimate(&conv, r.mean_ug, r.std_ug_q8,
+                                                              r.count, noise_q8, &es),
+                                         0);
+                        inside += fabs(e.mean_ug - truth) <=
+                                  2 * smamid_sigma95_ug_q8(e.sigma_ug_q8, e.flat_ug_q8) / 256.0;
+                        inside_still +=
+                            fabs(es.mean_ug - truth) <=
+                            2 * smamid_sigma95_ug_q8(es.sigma_ug_q8, es.flat_ug_q8) / 256.0;
+                    }
+                cov = (double)inside / all;
+                cov_still = (double)inside_still / all;
+                if (cov_still < worst_still)
+                    worst_still = cov_still;
+                print_message("%5u LSb/g, noise %5.2f counts, sweep %4.1f counts: %5.1f %% within "
+                              "2 sigma (read as still: %5.1f %%)\n",
+                              sens[a], noise[b], sweeps[c], 100 * cov, 100 * cov_still);
+                if (noise[b] >= 0.5)
+                    assert_true(cov >= 0.93 && cov <= 0.97);
+                else if (noise[b] >= 0.2 || sweeps[c] >= 1)
+                    assert_true(cov >= 0.93);
+                else
+                    assert_true(cov > cov_still + 0.2);
+            }
+    }
+    /* the case this test exists for: read as still, it fails */
+    assert_true(worst_still < 0.1);
 }
 
 /* A part declared three times quieter than it is (the issue "The open field":
@@ -398,6 +535,7 @@ int main(void)
         cmocka_unit_test(test_sigma95_factor),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_covers_the_truth),
+        cmocka_unit_test(test_drift_inside_a_window),
         cmocka_unit_test(test_under_declared_noise_is_seen),
         cmocka_unit_test(test_declared_noise_agrees),
         cmocka_unit_test(test_window_noise_limits),

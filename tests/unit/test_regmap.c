@@ -22,6 +22,7 @@ static void assert_window_equal(const struct smamid_reg_window *a, const struct 
     assert_int_equal(a->temp_mdegc, b->temp_mdegc);
     assert_int_equal(a->flags, b->flags);
     assert_int_equal(a->end_uptime_ms, b->end_uptime_ms);
+    assert_memory_equal(a->half_diff_ug, b->half_diff_ug, sizeof(a->half_diff_ug));
 }
 
 static void assert_ring_header_equal(const struct smamid_reg_ring_header *a,
@@ -74,7 +75,10 @@ static void test_identity_distinct_errors(void **state)
     r[0] = 0x4D53; /* byte-swapped magic: a master with the wrong byte order */
     assert_int_equal(smamid_reg_identity_decode(r, SMAMID_IREG_IDENTITY_COUNT, &out), SMAMID_EMAGIC);
     r[0] = SMAMID_REG_MAGIC;
-    r[1] = 2;
+    r[1] = SMAMID_REG_MAP_VERSION + 1u;
+    assert_int_equal(smamid_reg_identity_decode(r, SMAMID_IREG_IDENTITY_COUNT, &out),
+                     SMAMID_EMAPVERSION);
+    r[1] = 0;
     assert_int_equal(smamid_reg_identity_decode(r, SMAMID_IREG_IDENTITY_COUNT, &out),
                      SMAMID_EMAPVERSION);
     assert_memory_equal(&out, &untouched, sizeof(out));
@@ -85,9 +89,14 @@ static void test_identity_distinct_errors(void **state)
 
 static void test_window_round_trip_signed_values(void **state)
 {
-    const struct smamid_reg_window w = {0xFFFFFFFEu, {-1000000, 15620, INT32_MIN},
-                                        {25600, 1, UINT32_MAX}, 400, -12345, SMAMID_WIN_CALIBRATED,
-                                        86400000u};
+    const struct smamid_reg_window w = {0xFFFFFFFEu,
+                                        {-1000000, 15620, INT32_MIN},
+                                        {25600, 1, UINT32_MAX},
+                                        400,
+                                        -12345,
+                                        SMAMID_WIN_CALIBRATED | SMAMID_WIN_HALVES,
+                                        86400000u,
+                                        {-2, 977, INT32_MAX}};
     struct smamid_reg_window back, untouched;
     uint16_t r[SMAMID_IREG_WINDOW_COUNT];
 
@@ -98,11 +107,23 @@ static void test_window_round_trip_signed_values(void **state)
     assert_int_equal(r[3], 0xBDC0);
     /* every value 32-bit aligned, so a master reading 11 32-bit integers gets them all */
     assert_int_equal(r[18], 0);
-    assert_int_equal(r[19], SMAMID_WIN_CALIBRATED);
+    assert_int_equal(r[19], SMAMID_WIN_CALIBRATED | SMAMID_WIN_HALVES);
     assert_int_equal(r[20], 86400000u >> 16);
     assert_int_equal(r[21], 86400000u & 0xFFFF);
+    /* the halves' difference after everything version 1 had: −2 = 0xFFFFFFFE */
+    assert_int_equal(r[22], 0xFFFF);
+    assert_int_equal(r[23], 0xFFFE);
     assert_int_equal(smamid_reg_window_decode(r, SMAMID_IREG_WINDOW_COUNT, &back), 0);
     assert_window_equal(&w, &back);
+    {
+        /* a version 1 unit's 22 registers: everything but the halves */
+        struct smamid_reg_window v1 = w;
+
+        memset(v1.half_diff_ug, 0, sizeof(v1.half_diff_ug));
+        v1.flags = SMAMID_WIN_CALIBRATED;
+        assert_int_equal(smamid_reg_window_decode(r, SMAMID_IREG_WINDOW_COUNT_V1, &back), 0);
+        assert_window_equal(&v1, &back);
+    }
     memset(&back, 1, sizeof(back));
     memcpy(&untouched, &back, sizeof(back)); /* padding included: an assignment may skip it */
     assert_int_equal(smamid_reg_window_decode(r, 21, &back), SMAMID_ENOSPACE);

@@ -252,6 +252,54 @@ static void test_sem_quantized_covers_the_truth(void **state)
         }
 }
 
+/* The halves' difference, against exact rationals: samples 10, 20 | 40, 50,
+ * 60 µg → 50 − 15 = 35; with the first half at the int32 extremes, the sums
+ * rebased on the first sample do not overflow; a first part as large as the
+ * whole, or empty, is refused. */
+static void test_stats_half_diff(void **state)
+{
+    static const int32_t x[] = {10, 20, 40, 50, 60};
+    struct smamid_stats all, first;
+    int32_t d = 7;
+    int i;
+
+    (void)state;
+    smamid_stats_reset(&all);
+    smamid_stats_reset(&first);
+    assert_int_equal(smamid_stats_half_diff(&first, &all, &d), SMAMID_ETOOFEW);
+    for (i = 0; i < 5; i++) {
+        if (i < 2)
+            smamid_stats_add(&first, x[i]);
+        smamid_stats_add(&all, x[i]);
+    }
+    assert_int_equal(smamid_stats_half_diff(&first, &all, &d), 0);
+    assert_int_equal(d, 35);
+    assert_int_equal(smamid_stats_half_diff(&all, &all, &d), SMAMID_ETOOFEW);
+    assert_int_equal(smamid_stats_half_diff(NULL, &all, &d), SMAMID_ENULL);
+    /* −2^31 twice, then 2^31 − 1 twice: (2^31 − 1) − (−2^31) saturates */
+    smamid_stats_reset(&all);
+    smamid_stats_reset(&first);
+    for (i = 0; i < 4; i++) {
+        int32_t v = i < 2 ? INT32_MIN : INT32_MAX;
+
+        if (i < 2)
+            smamid_stats_add(&first, v);
+        smamid_stats_add(&all, v);
+    }
+    assert_int_equal(smamid_stats_half_diff(&first, &all, &d), 0);
+    assert_int_equal(d, INT32_MAX);
+    /* 1 µg a sample over 400: halves 200 apart, exactly */
+    smamid_stats_reset(&all);
+    smamid_stats_reset(&first);
+    for (i = 0; i < 400; i++) {
+        if (i < 200)
+            smamid_stats_add(&first, 1000000 + i);
+        smamid_stats_add(&all, 1000000 + i);
+    }
+    assert_int_equal(smamid_stats_half_diff(&first, &all, &d), 0);
+    assert_int_equal(d, 200);
+}
+
 static void test_stats_errors(void **state)
 {
     struct smamid_stats st, full;
@@ -287,6 +335,7 @@ int main(void)
         cmocka_unit_test(test_stats_merge_equals_single_pass),
         cmocka_unit_test(test_sem_quantized_limits),
         cmocka_unit_test(test_sem_quantized_covers_the_truth),
+        cmocka_unit_test(test_stats_half_diff),
         cmocka_unit_test(test_stats_errors),
     };
 

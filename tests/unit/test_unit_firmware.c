@@ -65,12 +65,46 @@ static void windows_and_ring(void **state)
      * a µg first: 977 / 2 = 488.5, rounded to nearest) */
     assert_true(w.mean_ug[0] == 488 || w.mean_ug[0] == 489);
     assert_int_equal(w.mean_ug[2], 1000000); /* 1024, 1024, 1023, 1025 counts */
+    /* the halves (samples 0-1 and 2-3): x 0.5 and 0.5 count → 0; y 0 and 0 →
+     * 0; z 1024 and 1024 → 0; every axis's difference valid */
+    assert_true(w.flags & SMAMID_WIN_HALVES);
+    assert_int_equal(w.half_diff_ug[0], 0);
+    assert_int_equal(w.half_diff_ug[1], 0);
+    assert_int_equal(w.half_diff_ug[2], 0);
     assert_int_equal(smamid_reg_ring_decode(ireg + SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT, &h,
                                             ring),
                      0);
     assert_int_equal(h.count, 4);
     assert_int_equal(h.first_seq, 0);
     assert_memory_equal(ring, level, sizeof(level));
+}
+
+/* A window of 5 samples whose x climbs one count a sample: its first ⌊5/2⌋
+ * = 2 (counts 0, 1) against the last 3 (2, 3, 4): 3 − 0.5 = 2.5 counts =
+ * 2441.40625 µg; the samples are each rounded to a µg first (0, 977, 1953,
+ * 2930, 3906: 2929.67 − 488.5 = 2441.17), and the difference to a µg. */
+static void halves_of_a_ramp(void **state)
+{
+    uint16_t ireg[FW_IREG_SIZE];
+    struct smamid_reg_window w;
+    int i, restart = 0;
+
+    (void)state;
+    boot();
+    assert_int_equal(write1(SMAMID_HREG_CONFIG + 5, 5, &restart), 0);
+    for (i = 0; i < 5; i++) {
+        const int16_t c[3] = {(int16_t)i, 0, 1024};
+
+        assert_int_equal(fw_sample(&unit, c, 21000, 25u * (uint32_t)i), i == 4);
+    }
+    fw_inputs(&unit, 200, ireg);
+    assert_int_equal(smamid_reg_window_decode(ireg + SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT,
+                                              &w),
+                     0);
+    assert_int_equal(w.count, 5);
+    assert_true(w.flags & SMAMID_WIN_HALVES);
+    assert_int_equal(w.half_diff_ug[0], 2441);
+    assert_int_equal(w.half_diff_ug[1], 0);
 }
 
 /* A calibration written as a blob into the holding registers and applied:
@@ -138,6 +172,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(windows_and_ring),
+        cmocka_unit_test(halves_of_a_ramp),
         cmocka_unit_test(calibration_through_registers),
         cmocka_unit_test(save_and_restart),
     };

@@ -185,8 +185,8 @@ int tool_identity(struct host_port *port, const struct tool_bus *b, int address,
     if (rc == SMAMID_EMAPVERSION) {
         if (!quiet)
             fprintf(stderr, "smamid: the unit at address %d speaks register map version %u; "
-                            "this tool speaks version %u: update one of them\n",
-                    address, regs[1], SMAMID_REG_MAP_VERSION);
+                            "this tool speaks versions %u to %u: update one of them\n",
+                    address, regs[1], SMAMID_REG_MAP_VERSION_MIN, SMAMID_REG_MAP_VERSION);
         return TOOL_NO_UNIT;
     }
     return rc == SMAMID_OK ? TOOL_OK : TOOL_FAILED;

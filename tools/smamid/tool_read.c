@@ -143,14 +143,17 @@ int tool_read(int argc, char **argv)
         enum host_io_result r;
         int detail;
 
-        r = host_port_read_input(port, b.unit, SMAMID_IREG_WINDOW, SMAMID_IREG_WINDOW_COUNT, regs,
-                                 &detail);
+        /* a version 1 unit's block is shorter: a longer read is refused */
+        unsigned nregs =
+            id.map_version >= 2 ? SMAMID_IREG_WINDOW_COUNT : SMAMID_IREG_WINDOW_COUNT_V1;
+
+        r = host_port_read_input(port, b.unit, SMAMID_IREG_WINDOW, nregs, regs, &detail);
         if (r == HOST_IO_PORT) {
             fprintf(stderr, "smamid read: %s: port error\n", b.cfg.device);
             ex = TOOL_FAILED;
             break;
         }
-        if (r == HOST_IO_OK && smamid_reg_window_decode(regs, SMAMID_IREG_WINDOW_COUNT, &w) == 0 &&
+        if (r == HOST_IO_OK && smamid_reg_window_decode(regs, nregs, &w) == 0 &&
             w.seq != 0 && w.seq != last_seq) {
             show_window(&w, &id, &cal, has_cal, noise, tty);
             last_seq = w.seq;

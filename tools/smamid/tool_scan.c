@@ -44,8 +44,8 @@ static int probe(struct host_port *port, struct tool_bus *b, int a)
         return 1;
     }
     if (regs[0] == SMAMID_REG_MAGIC)
-        printf("%7d  a smamid unit with register map version %u (this tool: %u)\n", a, regs[1],
-               SMAMID_REG_MAP_VERSION);
+        printf("%7d  a smamid unit with register map version %u (this tool: %u to %u)\n", a,
+               regs[1], SMAMID_REG_MAP_VERSION_MIN, SMAMID_REG_MAP_VERSION);
     else
         printf("%7d  not a smamid unit (register 0 = 0x%04X)\n", a, regs[0]);
     return 0;
