@@ -27,6 +27,50 @@ struct ct_db {
     int nseen;
 };
 
+/* The rollups' columns of a quantity with a σ (results_hourly), its sums
+ * over a set of results (v its value, sv its σ), the hourly rows merged into
+ * a day, and the means, spreads (sample σ) and extremes of the views. The
+ * sums of squares are of values of a few hundred gon at most, whose spread
+ * is a thousandth of one: float8 keeps σ² to 1e-11 gon² */
+#define ROLLUP_COLUMNS(q)                                                                         \
+    " " q "_n bigint NOT NULL, " q "_sum float8 NOT NULL, " q "_sumsq float8 NOT NULL, " q        \
+    "_min float8, " q "_max float8, " q "_lo float8, " q "_hi float8,"
+#define ROLLUP_SUMS(v, sv)                                                                        \
+    "  count(" v "), coalesce(sum(" v "), 0), coalesce(sum((" v ") ^ 2), 0), min(" v "),"        \
+    " max(" v "), min(" v " - 2 * coalesce(" sv ", 0)), max(" v " + 2 * coalesce(" sv ", 0)),"
+#define ROLLUP_MERGE(q)                                                                           \
+    "  sum(" q "_n) AS " q "_n, sum(" q "_sum) AS " q "_sum, sum(" q "_sumsq) AS " q "_sumsq,"   \
+    "  min(" q "_min) AS " q "_min, max(" q "_max) AS " q "_max, min(" q "_lo) AS " q "_lo,"     \
+    "  max(" q "_hi) AS " q "_hi,"
+#define ROLLUP_MEAN(q)                                                                            \
+    "  " q "_n, " q "_sum / nullif(" q "_n, 0) AS " q "_mean,"                                    \
+    "  sqrt(greatest(" q "_sumsq - " q "_sum ^ 2 / nullif(" q "_n, 0), 0) / nullif(" q            \
+    "_n - 1, 0)) AS " q "_sigma, " q "_min, " q "_max"
+#define ROLLUP_STATS(q) ROLLUP_MEAN(q) ", " q "_lo, " q "_hi,"
+/* An hour's row replaced by its results' sums, recomputed (ct_db_rollup) */
+#define ROLLUP_SET(q)                                                                             \
+    " " q "_n = EXCLUDED." q "_n, " q "_sum = EXCLUDED." q "_sum, " q "_sumsq = EXCLUDED." q      \
+    "_sumsq, " q "_min = EXCLUDED." q "_min, " q "_max = EXCLUDED." q "_max,"
+/* An hour's sums of a set of results, in results_hourly's order after the
+ * hour */
+#define ROLLUP_AGG                                                                                \
+    " count(*) AS n, min(seq), max(seq)," ROLLUP_SUMS("change_gon", "sigma_change_gon")           \
+    ROLLUP_SUMS("angle_gon", "sigma_gon")                                                         \
+    ROLLUP_SUMS("(payload->'velocity'->>'gon_h')::float8",                                        \
+                "(payload->'velocity'->>'sigma_gon_h')::float8")                                  \
+    "  count(temperature_c), coalesce(sum(temperature_c), 0),"                                    \
+    "  coalesce(sum(temperature_c ^ 2), 0), min(temperature_c), max(temperature_c)"
+/* and replacing what the hour's row had */
+#define ROLLUP_UPSERT                                                                             \
+    " ON CONFLICT (site, unit, hour) DO UPDATE SET n = EXCLUDED.n,"                               \
+    "  seq_min = EXCLUDED.seq_min, seq_max = EXCLUDED.seq_max," ROLLUP_SET("change")              \
+    " change_lo = EXCLUDED.change_lo, change_hi = EXCLUDED.change_hi," ROLLUP_SET("angle")        \
+    " angle_lo = EXCLUDED.angle_lo, angle_hi = EXCLUDED.angle_hi," ROLLUP_SET("velocity")         \
+    " velocity_lo = EXCLUDED.velocity_lo, velocity_hi = EXCLUDED.velocity_hi,"                    \
+    " temperature_n = EXCLUDED.temperature_n, temperature_sum = EXCLUDED.temperature_sum,"        \
+    " temperature_sumsq = EXCLUDED.temperature_sumsq,"                                            \
+    " temperature_min = EXCLUDED.temperature_min, temperature_max = EXCLUDED.temperature_max;"
+
 /* Results and alarm events are rows keyed by (site, unit, seq): a QoS 1
  * repeat, a backlog sent again after a gateway restart or a second ingest's
  * copy is a no-op. The states are one row per unit, replaced only by a newer
@@ -80,6 +124,45 @@ static const char schema[] =
     " id bigserial PRIMARY KEY, received timestamptz NOT NULL DEFAULT now(),"
     " topic text NOT NULL, payload bytea NOT NULL, reason text NOT NULL);"
     "CREATE TABLE IF NOT EXISTS settings (key text PRIMARY KEY, value text NOT NULL);"
+    /* Each unit's results an hour at a time (ct_db_rollup: every hour with a
+     * result received since the last time, recomputed from its results), so
+     * that a year of a unit is 8 760 rows to read, not 31 million (issue 27).
+     * Per quantity: how many, their sum and sum of squares (the mean and
+     * the spread), least and greatest, and for those with a σ the band's
+     * ends (least v − 2σ, greatest v + 2σ: what a plot draws). seq_min,
+     * seq_max and n give the missing results, within an hour and between
+     * two, as exactly as the results do. A row is rewritten each time its
+     * hour gets a result: half of each page left free keeps those updates on
+     * their page (HOT), with no index entry to add. */
+    "CREATE TABLE IF NOT EXISTS results_hourly ("
+    " site text NOT NULL, unit text NOT NULL, hour timestamptz NOT NULL,"
+    " n bigint NOT NULL, seq_min bigint NOT NULL, seq_max bigint NOT NULL,"
+    ROLLUP_COLUMNS("change") ROLLUP_COLUMNS("angle") ROLLUP_COLUMNS("velocity")
+    " temperature_n bigint NOT NULL, temperature_sum float8 NOT NULL,"
+    " temperature_sumsq float8 NOT NULL, temperature_min float8, temperature_max float8,"
+    " PRIMARY KEY (site, unit, hour)) WITH (fillfactor = 50);"
+    /* a database made before the rollups: every hour of its results, once
+     * (the schema is made under an advisory lock: ingests starting together
+     * do not both), and from then on the hours ct_db_rollup finds */
+    "INSERT INTO results_hourly SELECT site, unit, date_trunc('hour', time, 'UTC')," ROLLUP_AGG
+    " FROM results WHERE NOT EXISTS (SELECT 1 FROM settings WHERE key = 'rollup_at')"
+    " GROUP BY 1, 2, 3" ROLLUP_UPSERT
+    "INSERT INTO settings VALUES ('rollup_at', now()::text) ON CONFLICT DO NOTHING;"
+    /* the means and spreads, by the hour and by the day (UTC) */
+    "CREATE OR REPLACE VIEW rollup_hourly AS SELECT site, unit, hour AS time, n,"
+    "  seq_min, seq_max, seq_max - seq_min + 1 - n AS missing_within," ROLLUP_STATS("change")
+    ROLLUP_STATS("angle") ROLLUP_STATS("velocity") ROLLUP_MEAN("temperature")
+    " FROM results_hourly;"
+    "CREATE OR REPLACE VIEW rollup_daily AS SELECT site, unit, day AS time, n,"
+    "  seq_min, seq_max, seq_max - seq_min + 1 - n AS missing_within," ROLLUP_STATS("change")
+    ROLLUP_STATS("angle") ROLLUP_STATS("velocity") ROLLUP_MEAN("temperature")
+    " FROM (SELECT site, unit, date_trunc('day', hour, 'UTC') AS day, sum(n) AS n,"
+    "  min(seq_min) AS seq_min, max(seq_max) AS seq_max," ROLLUP_MERGE("change")
+    ROLLUP_MERGE("angle") ROLLUP_MERGE("velocity")
+    "  sum(temperature_n) AS temperature_n, sum(temperature_sum) AS temperature_sum,"
+    "  sum(temperature_sumsq) AS temperature_sumsq, min(temperature_min) AS temperature_min,"
+    "  max(temperature_max) AS temperature_max"
+    "  FROM results_hourly GROUP BY 1, 2, 3) d;"
     /* a message the database itself refuses, with the reason (SQLSTATE 22023:
      * the ingest keeps it in rejected, ct_db_store) */
     "CREATE OR REPLACE FUNCTION smamid_refuse(why text) RETURNS boolean LANGUAGE plpgsql AS"
@@ -285,6 +368,11 @@ static int connect_steps(struct ct_db *db)
              db->settle_s, db->stale_s);
     if (run(db, "BEGIN") != 0 || run(db, "SELECT pg_advisory_xact_lock(580120)") != 0 ||
         run(db, schema) != 0 || run(db, sql) != 0 || run(db, "COMMIT") != 0)
+        return -1;
+    /* a store's transaction is done within a minute, or undone (and the
+     * message is offered again): what ct_db_rollup's slack relies on. After
+     * the schema, whose first rollups of an old database may take longer */
+    if (run(db, "SET statement_timeout = '60s'") != 0)
         return -1;
     for (i = 0; i < ST_COUNT; i++) {
         PGresult *r;
@@ -594,6 +682,57 @@ static int report_gateways(struct ct_db *db, cJSON *arr)
     }
     PQclear(r);
     return 0;
+}
+
+/* The rollups brought up to date: every hour (of every unit) with a result
+ * received since the last time, less ROLLUP_SLACK, recomputed from its
+ * results. A result is stored by a transaction that started at its
+ * received (now()) and commits before ROLLUP_SLACK is out (statement_timeout,
+ * ct_db_open), so each is in a recomputation after its commit: the rollups
+ * are their results' exactly, at most one period late. Recomputed, not
+ * added to: a repeat, a second ingest or a second pass changes nothing. One
+ * ingest at a time (a try of an advisory lock: the others skip). */
+#define ROLLUP_SLACK "10 minutes"
+
+long ct_db_rollup(struct ct_db *db)
+{
+    static const char sql[] =
+        /* the hours by the index on received; each hour's results by a range
+         * of (site, unit, time), one hour at a time whatever the planner
+         * thinks of the join (a hash of 10 000 hours against every row took
+         * 83 s for a year of one unit) */
+        "INSERT INTO results_hourly SELECT h.site, h.unit, h.hour, a.*"
+        " FROM (SELECT DISTINCT site, unit, date_trunc('hour', time, 'UTC') AS hour"
+        "  FROM results WHERE received >= (SELECT value::timestamptz FROM settings"
+        "  WHERE key = 'rollup_at') - interval '" ROLLUP_SLACK "') h,"
+        " LATERAL (SELECT" ROLLUP_AGG " FROM results r WHERE r.site = h.site AND r.unit = h.unit"
+        "  AND r.time >= h.hour AND r.time < h.hour + interval '1 hour') a"
+        " WHERE a.n > 0" ROLLUP_UPSERT;
+    PGresult *r;
+    long hours = -1;
+
+    if (!usable(db) || run(db, "BEGIN") != 0)
+        return -1;
+    r = PQexec(db->pg, "SELECT pg_try_advisory_xact_lock(580121)");
+    if (PQresultStatus(r) != PGRES_TUPLES_OK || strcmp(PQgetvalue(r, 0, 0), "t") != 0) {
+        PQclear(r);
+        run(db, "ROLLBACK");
+        return 0; /* another ingest's turn */
+    }
+    PQclear(r);
+    r = PQexec(db->pg, sql);
+    if (PQresultStatus(r) == PGRES_COMMAND_OK)
+        hours = strtol(PQcmdTuples(r), NULL, 10);
+    else
+        snprintf(db->err, sizeof(db->err), "%s", PQerrorMessage(db->pg));
+    PQclear(r);
+    if (hours < 0 ||
+        run(db, "UPDATE settings SET value = now()::text WHERE key = 'rollup_at'") != 0 ||
+        run(db, "COMMIT") != 0) {
+        run(db, "ROLLBACK");
+        return -1;
+    }
+    return hours;
 }
 
 int ct_db_report(struct ct_db *db, cJSON *o)

@@ -35,6 +35,10 @@ enum ct_stored ct_db_reject(struct ct_db *db, const char *topic, const char *pay
  * "late_2d", and "database": "up"; or "database": "down" and -1. */
 struct cJSON;
 int ct_db_report(struct ct_db *db, struct cJSON *o);
+/* The hourly rollups brought up to date (the hours with results received
+ * since the last time, recomputed): the hours written, 0 when another ingest
+ * has the turn, -1 with ct_db_error when the database failed. */
+long ct_db_rollup(struct ct_db *db);
 
 /* conninfo as a log may show it: every keyword but password (a libpq
  * connection string may hold one), or conninfo itself if libpq cannot read

@@ -131,10 +131,12 @@ static void axes(FILE *o, const struct axis *a, const char *unit)
 }
 
 /* One quantity of a unit's rows: value column vc, its σ column sc (-1 none;
- * the band is ±2σ). Bins above MAX_DRAWN rows. */
+ * the band is ±2σ), or the band's ends in loc and hic (the hourly rollups',
+ * -1 none), each row standing for wc results (-1: one). Bins above MAX_DRAWN
+ * rows, each bin's mean weighted by the results it holds. */
 struct series {
     const PGresult *r;
-    int tc, vc, sc;
+    int tc, vc, sc, loc, hic, wc;
     const char *name, *unit, *caption;
 };
 
@@ -149,12 +151,13 @@ static void plot(FILE *o, const char *unit_name, const struct series *s, const s
 {
     int rows = PQntuples(s->r), i, n = 0, drawn = 0, per;
     struct axis a = {t0, t1, INFINITY, -INFINITY};
-    double *bt, *bv, *blo, *bhi;
-    int *bn;
+    double *bt, *bv, *blo, *bhi, *bn, results = 0;
 
     for (i = 0; i < rows; i++)
-        if (!PQgetisnull(s->r, i, s->vc))
+        if (!PQgetisnull(s->r, i, s->vc)) {
             n++;
+            results += s->wc >= 0 ? num(s->r, i, s->wc) : 1;
+        }
     fprintf(o, "<figure><figcaption>%s</figcaption>\n", s->caption);
     if (n == 0) {
         fprintf(o, "<svg class=\"plot\" data-unit=\"");
@@ -169,16 +172,19 @@ static void plot(FILE *o, const char *unit_name, const struct series *s, const s
     bv = calloc((size_t)(n / per + 2), sizeof(double));
     blo = calloc((size_t)(n / per + 2), sizeof(double));
     bhi = calloc((size_t)(n / per + 2), sizeof(double));
-    bn = calloc((size_t)(n / per + 2), sizeof(int));
+    bn = calloc((size_t)(n / per + 2), sizeof(double));
     if (bt == NULL || bv == NULL || blo == NULL || bhi == NULL || bn == NULL) {
         fprintf(o, "<p>out of memory for %s</p></figure>\n", s->name);
         goto out;
     }
     for (i = 0; i < rows; i++) {
         double v = num(s->r, i, s->vc), sg = s->sc >= 0 ? num(s->r, i, s->sc) : 0;
+        double lo = s->loc >= 0 ? num(s->r, i, s->loc) : NAN;
+        double hi = s->hic >= 0 ? num(s->r, i, s->hic) : NAN;
+        double w = s->wc >= 0 ? num(s->r, i, s->wc) : 1;
         int b;
 
-        if (isnan(v))
+        if (isnan(v) || !(w > 0))
             continue;
         if (isnan(sg))
             sg = 0;
@@ -187,11 +193,11 @@ static void plot(FILE *o, const char *unit_name, const struct series *s, const s
             blo[b] = INFINITY;
             bhi[b] = -INFINITY;
         }
-        bt[b] += num(s->r, i, s->tc);
-        bv[b] += v;
-        blo[b] = fmin(blo[b], v - 2 * sg);
-        bhi[b] = fmax(bhi[b], v + 2 * sg);
-        bn[b]++;
+        bt[b] += w * num(s->r, i, s->tc);
+        bv[b] += w * v;
+        blo[b] = fmin(blo[b], isnan(lo) ? v - 2 * sg : lo);
+        bhi[b] = fmax(bhi[b], isnan(hi) ? v + 2 * sg : hi);
+        bn[b] += w;
         drawn++;
     }
     drawn = (drawn + per - 1) / per;
@@ -216,7 +222,7 @@ static void plot(FILE *o, const char *unit_name, const struct series *s, const s
     esc(o, unit_name);
     fprintf(o, "\" data-quantity=\"%s\" data-rows=\"%d\" data-drawn=\"%d\" width=\"%.0f\" "
                "height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
-            s->name, n, drawn, W, H, W, H);
+            s->name, (int)results, drawn, W, H, W, H);
     axes(o, &a, s->unit);
     for (i = 0; i < m->ngaps; i++) {
         double x0 = px(&a, fmax(m->gap[i][0], t0)), x1 = px(&a, fmin(m->gap[i][1], t1));
@@ -225,7 +231,7 @@ static void plot(FILE *o, const char *unit_name, const struct series *s, const s
                    "<title>no result</title></rect>\n",
                 x0, MT, fmax(x1 - x0, 1), H - MT - MB);
     }
-    if (s->sc >= 0 || per > 1) {
+    if (s->sc >= 0 || s->loc >= 0 || per > 1) {
         /* the band: up along the upper edge, back along the lower */
         fputs("<polygon class=\"band\" points=\"", o);
         for (i = 0; i < drawn; i++)
@@ -531,6 +537,12 @@ static const char *state_class(const char *state)
     return strcmp(state, "online") == 0 ? "ok" : "bad";
 }
 
+/* Above this many results in the range, a unit's section is drawn from its
+ * hourly rollups (results_hourly), not its rows: a year at one a second is
+ * 31 million rows to read and bin, and 8 760 hours (issue 27). An hour that
+ * is partly in the range is drawn whole. */
+#define ROLLUP_FROM 50000
+
 /* One unit's section; returns 0, or -1 with err. */
 static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, double t0,
                         double t1, char *err, size_t n)
@@ -545,11 +557,34 @@ static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, 
         "SELECT time_ms, seq, change_gon, sigma_change_gon, angle_gon, sigma_gon,"
         " (payload->'velocity'->>'gon_h')::float8, (payload->'velocity'->>'sigma_gon_h')::float8,"
         " temperature_c FROM results WHERE site = $1 AND unit = $2"
-        " AND time_ms >= $3::bigint AND time_ms <= $4::bigint ORDER BY seq";
+        " AND time >= to_timestamp($3::bigint / 1000.0)"
+        " AND time <= to_timestamp($4::bigint / 1000.0)"
+        " ORDER BY seq";
+#define HOURS_IN_RANGE                                                                            \
+    " FROM results_hourly WHERE site = $1 AND unit = $2"                                          \
+    " AND hour >= date_trunc('hour', to_timestamp($3::bigint / 1000.0), 'UTC')"                   \
+    " AND hour <= to_timestamp($4::bigint / 1000.0)"
+    /* each hour at its middle: the mean, the band's ends and the results of
+     * each quantity, after its seq range and count */
+    static const char *const hourly =
+        "SELECT extract(epoch FROM hour) * 1000 + 1800000, seq_min, seq_max, n,"
+        " change_sum / nullif(change_n, 0), change_lo, change_hi, change_n,"
+        " angle_sum / nullif(angle_n, 0), angle_lo, angle_hi, angle_n,"
+        " velocity_sum / nullif(velocity_n, 0), velocity_lo, velocity_hi, velocity_n,"
+        " temperature_sum / nullif(temperature_n, 0), temperature_min, temperature_max,"
+        " temperature_n" HOURS_IN_RANGE " ORDER BY hour";
+    int rollup;
+    double results;
 
     snprintf(a, sizeof(a), "%.0f", t0);
     snprintf(b, sizeof(b), "%.0f", t1);
-    rows = query(c, cols, 4, p, err, n);
+    rows = query(c, "SELECT coalesce(sum(n), 0)" HOURS_IN_RANGE, 4, p, err, n);
+    if (rows == NULL)
+        return -1;
+    results = num(rows, 0, 0);
+    rollup = results > ROLLUP_FROM;
+    PQclear(rows);
+    rows = query(c, rollup ? hourly : cols, 4, p, err, n);
     if (rows == NULL)
         return -1;
     ev = query(c, "SELECT time_ms, quantity, kind, to_level, coalesce(to_name, to_level::text),"
@@ -560,14 +595,22 @@ static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, 
         PQclear(rows);
         return -1;
     }
-    /* the gaps: a seq missing between two rows, from the one before to the one after */
-    gaps = calloc((size_t)PQntuples(rows) + 1, sizeof(*gaps));
-    for (i = 1; gaps != NULL && i < PQntuples(rows); i++)
-        if (num(rows, i, 1) - num(rows, i - 1, 1) > 1) {
+    /* the gaps: a seq missing between two rows, from the one before to the
+     * one after; from the rollups, an hour whose seq range holds more than
+     * its results, and between two hours a seq missing, each as its hours */
+    gaps = calloc(2 * (size_t)PQntuples(rows) + 1, sizeof(*gaps));
+    for (i = 0; gaps != NULL && i < PQntuples(rows); i++) {
+        if (rollup && num(rows, i, 2) - num(rows, i, 1) + 1 > num(rows, i, 3)) {
+            gaps[ngaps][0] = num(rows, i, 0) - 1800000;
+            gaps[ngaps][1] = num(rows, i, 0) + 1800000;
+            ngaps++;
+        }
+        if (i > 0 && num(rows, i, 1) - num(rows, i - 1, rollup ? 2 : 1) > 1) {
             gaps[ngaps][0] = num(rows, i - 1, 0);
             gaps[ngaps][1] = num(rows, i, 0);
             ngaps++;
         }
+    }
     m.ev = ev;
     m.gap = (const double(*)[2])gaps;
     m.ngaps = ngaps;
@@ -575,18 +618,35 @@ static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, 
     esc(o, unit);
     fputs("\"><h2>", o);
     esc(o, unit);
-    fprintf(o, "</h2><p>%d results, %d gaps, %d alarm events in the range.</p>\n",
-            PQntuples(rows), ngaps, PQntuples(ev));
+    if (rollup)
+        fprintf(o, "</h2><p>%.0f results, drawn from %d hourly rollups; %d gaps (at an hour's "
+                   "resolution), %d alarm events in the range.</p>\n",
+                results, PQntuples(rows), ngaps, PQntuples(ev));
+    else
+        fprintf(o, "</h2><p>%d results, %d gaps, %d alarm events in the range.</p>\n",
+                PQntuples(rows), ngaps, PQntuples(ev));
     {
-        const struct series s[] = {
-            {rows, 0, 2, 3, "change", "gon", "Change since the baseline (gon), ±2σ"},
-            {rows, 0, 4, 5, "angle", "gon", "Tilt (gon), ±2σ"},
-            {rows, 0, 6, 7, "velocity", "gon/h", "Velocity (gon/h), ±2σ"},
-            {rows, 0, 8, -1, "temperature", "°C", "Temperature (°C)"},
+        const struct series raw[] = {
+            {rows, 0, 2, 3, -1, -1, -1, "change", "gon", "Change since the baseline (gon), ±2σ"},
+            {rows, 0, 4, 5, -1, -1, -1, "angle", "gon", "Tilt (gon), ±2σ"},
+            {rows, 0, 6, 7, -1, -1, -1, "velocity", "gon/h", "Velocity (gon/h), ±2σ"},
+            {rows, 0, 8, -1, -1, -1, -1, "temperature", "°C", "Temperature (°C)"},
+        };
+        const struct series hours[] = {
+            {rows, 0, 4, -1, 5, 6, 7, "change", "gon",
+             "Change since the baseline (gon): hourly means, the band from the least − 2σ to "
+             "the greatest + 2σ"},
+            {rows, 0, 8, -1, 9, 10, 11, "angle", "gon",
+             "Tilt (gon): hourly means, the band from the least − 2σ to the greatest + 2σ"},
+            {rows, 0, 12, -1, 13, 14, 15, "velocity", "gon/h",
+             "Velocity (gon/h): hourly means, the band from the least − 2σ to the "
+             "greatest + 2σ"},
+            {rows, 0, 16, -1, 17, 18, 19, "temperature", "°C",
+             "Temperature (°C): hourly means, the band from the least to the greatest"},
         };
 
-        for (i = 0; i < (int)(sizeof(s) / sizeof(s[0])); i++)
-            plot(o, unit, &s[i], &m, t0, t1);
+        for (i = 0; i < 4; i++)
+            plot(o, unit, rollup ? &hours[i] : &raw[i], &m, t0, t1);
     }
     if (PQntuples(ev) > 0) {
         fputs("<table><tr><th class=\"l\">time (UTC)</th><th class=\"l\">quantity</th>"
@@ -631,11 +691,21 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
     if (c == NULL)
         return bad_time ? -2 : -1;
     /* the range: as asked, or the site's data */
-    span = query(c, "SELECT coalesce(extract(epoch FROM $2::timestamptz) * 1000, min(time_ms)),"
-                    " coalesce(extract(epoch FROM $3::timestamptz) * 1000, max(time_ms))"
-                    " FROM results WHERE site = $1"
-                    " AND ($2::timestamptz IS NULL OR time >= $2::timestamptz)"
-                    " AND ($3::timestamptz IS NULL OR time < $3::timestamptz)",
+    /* the first and last result of the site in the range, each unit's by
+     * two probes of (site, unit, time): a scan of the site's rows for them
+     * took seconds a million rows */
+    span = query(c, "SELECT coalesce(extract(epoch FROM $2::timestamptz) * 1000, min(f)),"
+                    " coalesce(extract(epoch FROM $3::timestamptz) * 1000, max(l))"
+                    " FROM (SELECT DISTINCT unit FROM results_hourly WHERE site = $1) u,"
+                    " LATERAL (SELECT (SELECT time_ms FROM results r WHERE r.site = $1"
+                    "   AND r.unit = u.unit"
+                    "   AND ($2::timestamptz IS NULL OR time >= $2::timestamptz)"
+                    "   AND ($3::timestamptz IS NULL OR time < $3::timestamptz)"
+                    "   ORDER BY time LIMIT 1) f,"
+                    "  (SELECT time_ms FROM results r WHERE r.site = $1 AND r.unit = u.unit"
+                    "   AND ($2::timestamptz IS NULL OR time >= $2::timestamptz)"
+                    "   AND ($3::timestamptz IS NULL OR time < $3::timestamptz)"
+                    "   ORDER BY time DESC LIMIT 1) l) x",
                  3, p, err, n);
     if (span == NULL)
         goto done;
@@ -656,15 +726,20 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
         snprintf(b, sizeof(b), "%.0f", t1);
         /* each unit of the site with results in the range or a status, with its state now */
         units = query(c,
-                      "WITH u AS (SELECT DISTINCT unit FROM results WHERE site = $1"
-                      "  AND time_ms >= $2::bigint AND time_ms <= $3::bigint"
+                      /* the units from the rollups (a unit with results in the
+                       * range has its hours there), the counts by the range of
+                       * (site, unit, time), not a scan of the unit's history */
+                      "WITH u AS (SELECT DISTINCT unit FROM results_hourly WHERE site = $1"
+                      "  AND hour >= date_trunc('hour', to_timestamp($2::bigint / 1000.0), 'UTC')"
+                      "  AND hour <= to_timestamp($3::bigint / 1000.0)"
                       "  UNION SELECT unit FROM unit_status WHERE site = $1)"
                       " SELECT u.unit, coalesce(h.state, 'no status'), coalesce(h.gateway, ''),"
                       "  (SELECT count(*) FROM results r WHERE r.site = $1 AND r.unit = u.unit"
-                      "   AND r.time_ms >= $2::bigint AND r.time_ms <= $3::bigint),"
+                      "   AND r.time >= to_timestamp($2::bigint / 1000.0)"
+                      "   AND r.time <= to_timestamp($3::bigint / 1000.0)),"
                       "  (SELECT max(seq) - min(seq) + 1 FROM results r WHERE r.site = $1"
-                      "   AND r.unit = u.unit AND r.time_ms >= $2::bigint"
-                      "   AND r.time_ms <= $3::bigint),"
+                      "   AND r.unit = u.unit AND r.time >= to_timestamp($2::bigint / 1000.0)"
+                      "   AND r.time <= to_timestamp($3::bigint / 1000.0)),"
                       "  l.time_ms, l.change_gon, l.sigma_change_gon, l.alarm_level,"
                       "  coalesce(a.name, 'level ' || l.alarm_level, '')"
                       " FROM u LEFT JOIN unit_health h ON h.site = $1 AND h.unit = u.unit"

@@ -411,7 +411,7 @@ int main(int argc, char **argv)
     const char *path = "/etc/smamid/centre.ini";
     char err[1024];
     int c, check = 0, rc, i;
-    double last_report = 0, next_connect = 0, next_status = 0;
+    double last_report = 0, next_connect = 0, next_status = 0, next_rollup = 0;
 
     /* smamid-centre -c FILE export ...: the options before the word are the
      * export's too (it takes -c; any other is refused by its own usage) */
@@ -536,6 +536,12 @@ int main(int argc, char **argv)
         if (MQTTAsync_isConnected(C.client) && host_mono() >= next_status) {
             publish_status();
             next_status = host_mono() + cfg.status_interval_s;
+        }
+        if (host_mono() >= next_rollup) {
+            /* on the main thread's connection: the messages go on meanwhile */
+            if (ct_db_rollup(C.report) < 0)
+                host_log(LOG_WARNING, "rollups: %s", ct_db_error(C.report));
+            next_rollup = host_mono() + cfg.rollup_interval_s;
         }
         if (host_mono() - last_report >= 60) {
             host_log(LOG_INFO,

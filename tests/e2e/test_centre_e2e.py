@@ -8,6 +8,7 @@ the database must hold every result exactly once, with no gap.
 usage: test_centre_e2e.py BUILD_DIR [unittest args, e.g. Chaos]"""
 
 import json
+from html.parser import HTMLParser
 import re
 import os
 import shutil
@@ -73,11 +74,11 @@ class Centre:
         self.sysm, self.pg = sysm, pg
 
     def write_config(self, name, share_group="ingest", settle_s=5, status_interval_s=60,
-                     stale_s=300):
+                     stale_s=300, rollup_interval_s=1):
         path = self.sysm.path(f"{name}.ini")
         with open(path, "w") as f:
             f.write(f"[centre]\nid = {name}\nstatus_interval_s = {status_interval_s}\n"
-                    f"stale_s = {stale_s}\n"
+                    f"stale_s = {stale_s}\nrollup_interval_s = {rollup_interval_s}\n"
                     f"[mqtt]\nuri = tcp://127.0.0.1:{self.sysm.port}\n"                    + (f"share_group = {share_group}\n" if share_group else "") +
                     "keepalive_s = 5\n"
                     f"state_dir = {self.sysm.path(name + '-state')}\n"
@@ -145,6 +146,42 @@ def close_all(systems, pg, ingests=("c1", "c2")):
         s.close()
     if pg is not None:
         pg.close()
+
+
+def assert_rollups_exact(test, pg, sysm=None):
+    """The hourly rollups (results_hourly, brought up to date by an ingest
+    every rollup_interval_s) against the results they sum, recomputed from the
+    rows: every hour of every unit, the same count and seq range exactly, the
+    extremes exactly, the sums to float8 (added in another order); the daily
+    view is the hours merged. Once a pass has begun a second after the last
+    result was received (it was committed by then): a result a pass missed, or
+    one counted twice, would show. Without sysm, at once (no ingest runs)."""
+    if sysm is not None:
+        sysm.wait_for(lambda: pg.psql(
+            "SELECT (SELECT value::timestamptz FROM settings WHERE key = 'rollup_at')"
+            " > max(received) + interval '1 second' FROM results") == [["t"]], 60,
+            "a rollup pass after the last result")
+    q = ("SELECT count(*) FROM (SELECT r.site, r.unit, date_trunc('hour', r.time, 'UTC') AS hour,"
+         " count(*) AS n, min(seq) AS lo, max(seq) AS hi, count(change_gon) AS cn,"
+         " coalesce(sum(change_gon), 0) AS cs, min(change_gon) AS cmin, max(angle_gon) AS amax,"
+         " coalesce(sum(angle_gon), 0) AS asum, min(angle_gon - 2 * sigma_gon) AS alo,"
+         " count(temperature_c) AS tn, coalesce(sum(temperature_c), 0) AS ts"
+         " FROM results r GROUP BY 1, 2, 3) a FULL JOIN results_hourly h"
+         " ON (h.site, h.unit, h.hour) = (a.site, a.unit, a.hour)"
+         " WHERE h.n IS DISTINCT FROM a.n OR h.seq_min IS DISTINCT FROM a.lo"
+         " OR h.seq_max IS DISTINCT FROM a.hi OR h.change_n IS DISTINCT FROM a.cn"
+         " OR abs(h.change_sum - a.cs) > 1e-9 * (1 + abs(a.cs))"
+         " OR h.change_min IS DISTINCT FROM a.cmin OR h.angle_max IS DISTINCT FROM a.amax"
+         " OR abs(h.angle_sum - a.asum) > 1e-9 * (1 + abs(a.asum))"
+         " OR abs(h.angle_lo - a.alo) > 1e-9 * (1 + abs(a.alo))"
+         " OR h.temperature_n IS DISTINCT FROM a.tn"
+         " OR abs(h.temperature_sum - a.ts) > 1e-9 * (1 + abs(a.ts))")
+    test.assertEqual(pg.psql(q), [["0"]], "hours whose rollup is not their results'")
+    hours = int(pg.psql("SELECT count(*) FROM results_hourly")[0][0])
+    test.assertGreater(hours, 0)
+    test.assertEqual(pg.psql("SELECT sum(n) FROM rollup_daily"),
+                     pg.psql("SELECT count(*) FROM results"))
+    print(f"rollups: {hours} hours, each its results' exactly")
 
 
 class Chaos(unittest.TestCase):
@@ -240,6 +277,7 @@ class Chaos(unittest.TestCase):
                   f"gaps {gaps}, real gaps "
                   f"{int(pg.psql('SELECT count(*) FROM real_gaps')[0][0])}")
             self.assertEqual((stored, gaps), (sent, 0))
+            assert_rollups_exact(self, pg, first)
         finally:
             close_all(systems, pg)
 
@@ -491,6 +529,11 @@ class Gaps(unittest.TestCase):
             self.assertEqual(st["database"], "up")
             self.assertEqual(st["counters"]["stored"], 4)
             self.assertEqual(pg.psql("SELECT first_missing FROM real_gaps"), [["4"]])
+            # the hour's rollup, once a pass came after them: 4 results, seq 1
+            # to 5, one missing within
+            assert_rollups_exact(self, pg, sysm)
+            self.assertEqual(pg.psql("SELECT n, seq_min, seq_max, missing_within FROM rollup_hourly"),
+                             [["4", "1", "5", "1"]])
             self.assertEqual(sysm.stop("c1"), 0)
         finally:
             close_all([sysm], pg)
@@ -1104,6 +1147,33 @@ class Forged(unittest.TestCase):
             shutil.rmtree(d, ignore_errors=True)
 
 
+class ReportPlots(HTMLParser):
+    """The plots of a report page as the browser has them: each svg.plot's
+    unit, quantity and rows, its polyline's points, its gap marks and events."""
+
+    def __init__(self):
+        super().__init__()
+        self.plots, self.cur = [], None
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "svg" and "plot" in a.get("class", ""):
+            self.cur = {"unit": a["data-unit"], "q": a["data-quantity"],
+                        "rows": int(a["data-rows"]), "points": 0, "gaps": 0, "events": 0}
+            self.plots.append(self.cur)
+        elif self.cur is not None and tag == "polyline":
+            self.cur["points"] = len(a["points"].split())
+            self.cur["declared"] = int(a["data-points"])
+        elif self.cur is not None and tag == "rect" and a.get("class") == "gap":
+            self.cur["gaps"] += 1
+        elif self.cur is not None and tag == "line" and "event" in a.get("class", ""):
+            self.cur["events"] += 1
+
+    def handle_endtag(self, tag):
+        if tag == "svg":
+            self.cur = None
+
+
 class Report(unittest.TestCase):
     """smamid-centre report, read by a real browser: headless Chromium loads the
     page (no console error), takes a screenshot, and its DOM holds, for each
@@ -1123,7 +1193,6 @@ class Report(unittest.TestCase):
                               capture_output=True, text=True, timeout=120)
 
     def test_a_page_the_browser_draws_as_the_database_says(self):
-        from html.parser import HTMLParser
         sysm = System(BUILD, self.SCN, [("A", 1, []), ("B", 2, [])], factor=10,
                       poll_interval=0.1,
                       extra_units="[alarms]\nchange_x = 0.2 0.5\nrate = 5/1\n"
@@ -1156,31 +1225,7 @@ class Report(unittest.TestCase):
             console = [ln for ln in dom.stderr.splitlines() if "CONSOLE" in ln]
             self.assertEqual(console, [], "console messages")
 
-            class Plots(HTMLParser):
-                def __init__(self):
-                    super().__init__()
-                    self.plots, self.cur = [], None
-
-                def handle_starttag(self, tag, attrs):
-                    a = dict(attrs)
-                    if tag == "svg" and "plot" in a.get("class", ""):
-                        self.cur = {"unit": a["data-unit"], "q": a["data-quantity"],
-                                    "rows": int(a["data-rows"]), "points": 0, "gaps": 0,
-                                    "events": 0}
-                        self.plots.append(self.cur)
-                    elif self.cur is not None and tag == "polyline":
-                        self.cur["points"] = len(a["points"].split())
-                        self.cur["declared"] = int(a["data-points"])
-                    elif self.cur is not None and tag == "rect" and a.get("class") == "gap":
-                        self.cur["gaps"] += 1
-                    elif self.cur is not None and tag == "line" and \
-                            "event" in a.get("class", ""):
-                        self.cur["events"] += 1
-
-                def handle_endtag(self, tag):
-                    if tag == "svg":
-                        self.cur = None
-            p = Plots()
+            p = ReportPlots()
             p.feed(dom.stdout)
             column = {"change": "change_gon", "angle": "angle_gon",
                       "velocity": "(payload->'velocity'->>'gon_h')",
@@ -1235,6 +1280,9 @@ class Report(unittest.TestCase):
             "Alarm events": "SELECT count(*) FROM alarm_events WHERE unit = 'A'",
             "Gaps (open settle_s after seen)": 1,  # seq 10-12, deleted above
             "Alarm level now": "SELECT count(*) FROM alarm_state WHERE unit = 'A'",
+            "Change since the baseline, hourly (gon): months and years":
+                "SELECT count(DISTINCT date_trunc('hour', time, 'UTC')) FROM results"
+                " WHERE site = 'e2e' AND unit = 'A' AND change_gon IS NOT NULL",
         }
         self.assertEqual(sorted(p["title"] for p in dash["panels"]), sorted(expected))
         for p in dash["panels"]:
@@ -1250,6 +1298,74 @@ class Report(unittest.TestCase):
         print("grafana variables:", var)
         self.assertIn("e2e", var["site"])
         self.assertEqual(var["unit"], ["A", "B"])
+
+
+    def test_a_year_drawn_from_the_rollups(self):
+        """A unit-year of results, 60 000 at one every 10 minutes written as the
+        ingest writes them, with results 30 001 to 30 004 missing, into a
+        database made before the rollups: the next start makes them (the
+        backfill), and the report draws the unit from them (above 50 000
+        results), not from its rows. The browser has each plot standing for
+        every result with the quantity, at most 1 000 points, the gap where the
+        seq are missing; the rollups are the results' (assert_rollups_exact)."""
+        d = tempfile.mkdtemp(prefix="smamid-e2e-year.")
+        pg = None
+        try:
+            pg = Postgres()
+            cfg = os.path.join(d, "centre.ini")
+            with open(cfg, "w") as f:
+                f.write(f"[database]\nconninfo = {pg.conninfo()}\n")
+            centre = os.path.join(BUILD, "bin", "smamid-centre")
+            subprocess.run([centre, "-c", cfg, "--check-config"], check=True,
+                           capture_output=True)
+            # on an hour: result i at minute 10 i, so hour k holds i = 6k .. 6k + 5
+            # (10 001 hours, the first with 5 and the last with 1), and the missing
+            # 30 001-30 004 are inside hour 5 000, which keeps 30 000 and 30 005
+            t0 = (int(time.time()) // 3600 - 420 * 24) * 3600000
+            pg.psql("INSERT INTO results (site, unit, seq, time_ms, time, gateway, method,"
+                    " angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon,"
+                    " temperature_c, still, saturated, alarm_level, payload)"
+                    f" SELECT 'yr', 'Y', i, {t0} + i * 600000::bigint,"
+                    f" to_timestamp(({t0} + i * 600000::bigint) / 1000.0), 'gw1', 'x',"
+                    " 3 + 0.001 * i / 144, 0, 0.002, 0.001 * i / 144, 0.003,"
+                    " 12 + 8 * sin(i * 2 * pi() / 144), true, false, 0, '{}'::jsonb"
+                    " FROM generate_series(1, 60000) i WHERE i NOT BETWEEN 30001 AND 30004")
+            pg.psql("DELETE FROM settings WHERE key = 'rollup_at'")  # as before the rollups
+            subprocess.run([centre, "-c", cfg, "--check-config"], check=True,
+                           capture_output=True)
+            self.assertEqual(pg.psql("SELECT sum(n), count(*) FROM results_hourly"),
+                             [["59996", "10001"]])
+            out = os.path.join(d, "report.html")
+            t = time.monotonic()
+            r = subprocess.run([centre, "report", "-c", cfg, "--site", "yr", "-o", out],
+                               capture_output=True, text=True)
+            print(f"report of a unit-year from the rollups: {time.monotonic() - t:.2f} s, "
+                  f"{os.path.getsize(out)} bytes")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            with open(out) as f:
+                self.assertIn("59996 results, drawn from 10001 hourly rollups", f.read())
+            dom = self.chromium("--dump-dom", "file://" + out)
+            self.assertEqual(dom.returncode, 0, dom.stderr[-2000:])
+            p = ReportPlots()
+            p.feed(dom.stdout)
+            got = {pl["q"]: pl for pl in p.plots}
+            print({q: (pl["rows"], pl["points"], pl["gaps"]) for q, pl in got.items()})
+            for q in ("change", "angle", "temperature"):
+                self.assertEqual(got[q]["rows"], 59996, q)
+                self.assertTrue(0 < got[q]["points"] <= 1000, q)
+                self.assertEqual(got[q]["points"], got[q]["declared"], q)
+                self.assertEqual(got[q]["gaps"], 1, q)  # seq 30001-30004: hour 5 000
+            self.assertEqual(got["velocity"]["rows"], 0)
+            # the hour of the missing results says so, and the daily view sums the hours
+            self.assertEqual(pg.psql("SELECT sum(missing_within) FROM rollup_hourly"), [["4"]])
+            days = (t0 + 60000 * 600000) // 86400000 - (t0 + 600000) // 86400000 + 1
+            self.assertEqual(pg.psql("SELECT count(*), sum(n) FROM rollup_daily"),
+                             [[str(days), "59996"]])
+            assert_rollups_exact(self, pg)
+        finally:
+            if pg is not None:
+                pg.close()
+            shutil.rmtree(d, ignore_errors=True)
 
 
 class Places(unittest.TestCase):
