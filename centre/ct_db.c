@@ -703,8 +703,7 @@ long ct_db_rollup(struct ct_db *db)
          * 83 s for a year of one unit) */
         "INSERT INTO results_hourly SELECT h.site, h.unit, h.hour, a.*"
         " FROM (SELECT DISTINCT site, unit, date_trunc('hour', time, 'UTC') AS hour"
-        "  FROM results WHERE received >= (SELECT value::timestamptz FROM settings"
-        "  WHERE key = 'rollup_at') - interval '" ROLLUP_SLACK "') h,"
+        "  FROM results WHERE received >= $1::timestamptz - interval '" ROLLUP_SLACK "') h,"
         " LATERAL (SELECT" ROLLUP_AGG " FROM results r WHERE r.site = h.site AND r.unit = h.unit"
         "  AND r.time >= h.hour AND r.time < h.hour + interval '1 hour') a"
         " WHERE a.n > 0" ROLLUP_UPSERT;
@@ -720,11 +719,23 @@ long ct_db_rollup(struct ct_db *db)
         return 0; /* another ingest's turn */
     }
     PQclear(r);
-    r = PQexec(db->pg, sql);
-    if (PQresultStatus(r) == PGRES_COMMAND_OK)
-        hours = strtol(PQcmdTuples(r), NULL, 10);
-    else
-        snprintf(db->err, sizeof(db->err), "%s", PQerrorMessage(db->pg));
+    /* the last pass's time as a value the planner sees: behind a subquery
+     * it planned for a third of the table and read all of it, each pass
+     * (10 million rows: PostgreSQL's CPU per result doubled) */
+    r = PQexec(db->pg, "SELECT value FROM settings WHERE key = 'rollup_at'");
+    if (PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1) {
+        const char *at = PQgetvalue(r, 0, 0);
+        PGresult *w = PQexecParams(db->pg, sql, 1, NULL, &at, NULL, NULL, 0);
+
+        if (PQresultStatus(w) == PGRES_COMMAND_OK)
+            hours = strtol(PQcmdTuples(w), NULL, 10);
+        else
+            snprintf(db->err, sizeof(db->err), "%s", PQerrorMessage(db->pg));
+        PQclear(w);
+    } else {
+        snprintf(db->err, sizeof(db->err), "rollups: no rollup_at in settings: %s",
+                 PQerrorMessage(db->pg));
+    }
     PQclear(r);
     if (hours < 0 ||
         run(db, "UPDATE settings SET value = now()::text WHERE key = 'rollup_at'") != 0 ||
