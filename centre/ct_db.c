@@ -710,8 +710,14 @@ long ct_db_rollup(struct ct_db *db)
     PGresult *r;
     long hours = -1;
 
+    /* the stores' 60 s bound is not the pass's: after an outage it may
+     * have a day of a site's hours to do */
     if (!usable(db) || run(db, "BEGIN") != 0)
         return -1;
+    if (run(db, "SET LOCAL statement_timeout = 0") != 0) {
+        run(db, "ROLLBACK");
+        return -1;
+    }
     r = PQexec(db->pg, "SELECT pg_try_advisory_xact_lock(580121)");
     if (PQresultStatus(r) != PGRES_TUPLES_OK || strcmp(PQgetvalue(r, 0, 0), "t") != 0) {
         PQclear(r);
