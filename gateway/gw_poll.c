@@ -370,9 +370,23 @@ static void poll_unit(struct gw_bus_rt *bus, struct host_port *port, struct gw_u
             return;
         }
         u->identity_ok = 1;
-        u->window_regs =
-            id.map_version >= 2 ? SMAMID_IREG_WINDOW_COUNT : SMAMID_IREG_WINDOW_COUNT_V1;
         host_convs_of(id.sens_lsb_per_g, u->conv);
+        /* The halves (map version 2) cost 12 bytes a result on the line
+         * (28 registers, not 22: 111 results/s at 115200 baud become 99).
+         * They tell a truth that moved inside a window only where the codes
+         * say more than the mean: a part whose noise is under half a count
+         * on some axis, or not declared. A part that dithers its codes reads
+         * the same without them, and the prefix of the block is a read of
+         * its own (docs/register-map.md). */
+        u->window_regs = SMAMID_IREG_WINDOW_COUNT_V1;
+        if (id.map_version >= 2) {
+            int i;
+
+            for (i = 0; i < 3; i++)
+                if (u->ucfg->noise_ug_q8[i] == 0 ||
+                    (uint64_t)u->ucfg->noise_ug_q8[i] * 2u < smamid_conv_step_ug_q8(&u->conv[i]))
+                    u->window_regs = SMAMID_IREG_WINDOW_COUNT;
+        }
         u->full_scale_g = id.full_scale_g;
         /* the kept state is the physical unit's, not the name's: a box tried
          * on the bench and taken to a site has other units under the names */
