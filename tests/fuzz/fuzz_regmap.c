@@ -32,11 +32,18 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             abort();
     }
     if (smamid_reg_window_decode(regs, n, &w) == 0) {
+        /* a version 1 block (22 to 27 registers) decodes without the halves:
+         * what it decoded to encodes whole and decodes the same */
         struct smamid_reg_window w2;
 
-        if (smamid_reg_window_encode(&w, back, n) != 0 ||
-            smamid_reg_window_decode(back, n, &w2) != 0 || w2.seq != w.seq ||
-            w2.count != w.count || memcmp(w2.mean_ug, w.mean_ug, sizeof(w.mean_ug)) != 0)
+        if ((n < SMAMID_IREG_WINDOW_COUNT &&
+             ((w.flags & SMAMID_WIN_HALVES) || w.half_diff_ug[0] || w.half_diff_ug[1] ||
+              w.half_diff_ug[2])) ||
+            smamid_reg_window_encode(&w, back, SMAMID_IREG_WINDOW_COUNT) != 0 ||
+            smamid_reg_window_decode(back, SMAMID_IREG_WINDOW_COUNT, &w2) != 0 ||
+            w2.seq != w.seq || w2.count != w.count || w2.flags != w.flags ||
+            memcmp(w2.mean_ug, w.mean_ug, sizeof(w.mean_ug)) != 0 ||
+            memcmp(w2.half_diff_ug, w.half_diff_ug, sizeof(w.half_diff_ug)) != 0)
             abort();
     }
     if (smamid_reg_ring_decode(regs, n, &h, samples) == 0 && h.count > SMAMID_RING_SAMPLES)
