@@ -696,7 +696,10 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
      * took seconds a million rows */
     span = query(c, "SELECT coalesce(extract(epoch FROM $2::timestamptz) * 1000, min(f)),"
                     " coalesce(extract(epoch FROM $3::timestamptz) * 1000, max(l))"
-                    " FROM (SELECT DISTINCT unit FROM results_hourly WHERE site = $1) u,"
+                    /* the units of the rollups, and those with a status: a
+                     * unit's first results wait up to a pass for their rollup */
+                    " FROM (SELECT unit FROM results_hourly WHERE site = $1"
+                    "  UNION SELECT unit FROM unit_status WHERE site = $1) u,"
                     " LATERAL (SELECT (SELECT time_ms FROM results r WHERE r.site = $1"
                     "   AND r.unit = u.unit"
                     "   AND ($2::timestamptz IS NULL OR time >= $2::timestamptz)"
@@ -727,8 +730,9 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
         /* each unit of the site with results in the range or a status, with its state now */
         units = query(c,
                       /* the units from the rollups (a unit with results in the
-                       * range has its hours there), the counts by the range of
-                       * (site, unit, time), not a scan of the unit's history */
+                       * range has its hours there, a pass later) and the
+                       * statuses, the counts by the range of (site, unit, time),
+                       * not a scan of the unit's history */
                       "WITH u AS (SELECT DISTINCT unit FROM results_hourly WHERE site = $1"
                       "  AND hour >= date_trunc('hour', to_timestamp($2::bigint / 1000.0), 'UTC')"
                       "  AND hour <= to_timestamp($3::bigint / 1000.0)"
