@@ -9,6 +9,7 @@
 #include <stdint.h>
 
 #include "gw_alarm.h"
+#include "gw_average.h"
 #include "gw_config.h"
 #include "gw_pipeline.h"
 #include "gw_store.h"
@@ -40,11 +41,8 @@ struct gw_unit_rt {
     int implausible;            /* the last window was one no sensor can give */
     struct gw_unit_persist persist;
     /* windows merged for `average` */
-    int avg_n;
-    double avg_sum[3], avg_sumsq[3], avg_temp;
-    uint32_t avg_count, avg_first_seq;
+    struct gw_average avg;
     double avg_started; /* when the first merged window arrived (host_mono) */
-    uint16_t avg_flags;
     atomic_int reset_baseline;   /* set by the main thread, taken by the poll thread */
     uint32_t next_raw_seq;       /* first raw sample not yet stored */
     int have_raw;

@@ -256,60 +256,29 @@ static enum host_io_result ask(struct gw_bus_rt *bus, struct host_port *port, st
     return r;
 }
 
-/* Merge windows into one result (pooled mean and variance): `average` of
- * them, or as many as arrive in `publish_interval_s`, whichever comes first. */
+/* Merge windows into one result (gw_average.c): `average` of them, or as
+ * many as arrive in `publish_interval_s`, whichever comes first. */
 static int average(struct gw_unit_rt *u, const struct smamid_reg_window *w,
                    struct smamid_reg_window *out)
 {
-    int i, enough;
+    int enough;
 
     if (u->ucfg->average <= 1 && u->ucfg->publish_interval_s <= 0) {
         *out = *w;
         return 1;
     }
-    if (u->avg_n == 0) {
+    if (u->avg.n == 0)
         u->avg_started = host_mono();
-        memset(u->avg_sum, 0, sizeof(u->avg_sum));
-        memset(u->avg_sumsq, 0, sizeof(u->avg_sumsq));
-        u->avg_temp = 0;
-        u->avg_count = 0;
-        u->avg_flags = 0;
-        u->avg_first_seq = w->seq;
-    }
-    for (i = 0; i < 3; i++) {
-        double m = w->mean_ug[i], s = w->std_ug_q8[i] / 256.0;
-
-        u->avg_sum[i] += m * w->count;
-        u->avg_sumsq[i] += (w->count - 1) * s * s + w->count * m * m;
-    }
-    u->avg_temp += (double)w->temp_mdegc * w->count;
-    u->avg_count += w->count;
-    u->avg_flags |= w->flags;
-    ++u->avg_n;
+    if (gw_average_add(&u->avg, w) != 0)
+        host_log(LOG_WARNING, "unit %s: out of memory for the halves of a merged window: "
+                 "it is read without them", u->ucfg->name);
     enough = u->ucfg->publish_interval_s > 0
                  ? host_mono() - u->avg_started >= u->ucfg->publish_interval_s ||
-                       (u->ucfg->average > 1 && u->avg_n >= u->ucfg->average)
-                 : u->avg_n >= u->ucfg->average;
+                       (u->ucfg->average > 1 && (int)u->avg.n >= u->ucfg->average)
+                 : (int)u->avg.n >= u->ucfg->average;
     if (!enough)
         return 0;
-    *out = *w;
-    for (i = 0; i < 3; i++) {
-        double mean = u->avg_sum[i] / u->avg_count;
-        double var = u->avg_count > 1
-                         ? (u->avg_sumsq[i] - u->avg_count * mean * mean) / (u->avg_count - 1)
-                         : 0;
-
-        out->mean_ug[i] = (int32_t)lround(mean);
-        out->std_ug_q8[i] = (uint32_t)lround(sqrt(var > 0 ? var : 0) * 256);
-    }
-    out->count = u->avg_count;
-    out->temp_mdegc = (int32_t)lround(u->avg_temp / u->avg_count);
-    /* the halves of each window are not the halves of their merge: the merged
-     * window is read as the stationary windows were before map version 2 */
-    out->flags = u->avg_flags & (uint16_t)~SMAMID_WIN_HALVES;
-    memset(out->half_diff_ug, 0, sizeof(out->half_diff_ug));
-    u->avg_n = 0;
-    return 1;
+    return gw_average_take(&u->avg, w, out) == 0;
 }
 
 /* A window no sensor of this unit can give (a broken or hostile unit): a mean

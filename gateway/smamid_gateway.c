@@ -257,8 +257,10 @@ static void stop_polling(struct daemon *d)
         gw_store_close(d->buses[b].store);
         d->buses[b].store = NULL;
     }
-    for (i = 0; i < d->cfg->nunits; i++)
+    for (i = 0; i < d->cfg->nunits; i++) {
         gw_alarm_stop(&d->units[i]);
+        gw_average_free(&d->units[i].avg);
+    }
 }
 
 /* Where id is, or would go, in the sorted del */

@@ -141,6 +141,11 @@ if(SMAMID_BUILD_GATEWAY)
                           $<BUILD_INTERFACE:smamid_warnings>)
     add_test(NAME gw_pipeline COMMAND test_gw_pipeline)
     set_tests_properties(gw_pipeline PROPERTIES LABELS "unit" TIMEOUT 120)
+    add_executable(test_gw_average test_gw_average.c)
+    target_link_libraries(test_gw_average PRIVATE smamid_gw PkgConfig::CMOCKA m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME gw_average COMMAND test_gw_average)
+    set_tests_properties(gw_average PROPERTIES LABELS "unit" TIMEOUT 60)
     if(TARGET smamid_centre)
         add_executable(test_ct_ingest test_ct_ingest.c)
         target_link_libraries(test_ct_ingest PRIVATE smamid_centre PkgConfig::CMOCKA
