@@ -173,6 +173,7 @@ int gw_pipeline_window(const struct gw_unit_cfg *c, const uint32_t noise_ug_q8[3
         alarm_obs(c, &base, w, t); /* no change: only the data-quality alarms */
         return rc;
     }
+    t->sigma_shown_ugon = t->sigma_ugon;
 
     /* the baseline: the config's angle, or the first still window */
     t->new_baseline = !c->baseline_set && !base.have && t->still;
@@ -294,6 +295,7 @@ void gw_pipeline_noise(struct gw_noise *n, int64_t t_ms, int relearn, struct gw_
     int a;
 
     t->white_sigma_change_ugon = t->sigma_change_ugon;
+    t->sigma_shown_ugon = t->sigma_ugon;
     if (relearn)
         gw_noise_start(n, n->axis, n->nz[0].period_ms, n->rate.every_ms);
     if (t->new_baseline) {
@@ -352,6 +354,16 @@ void gw_pipeline_noise(struct gw_noise *n, int64_t t_ms, int relearn, struct gw_
     }
     if (obs->sigma_change_ugon[n->axis] != 0)
         t->sigma_change_ugon = obs->sigma_change_ugon[n->axis];
+    {
+        uint64_t level;
+
+        if (learned(&n->nz[n->axis]) &&
+            smamid_noise_mean_var(&n->nz[n->axis], &level) == SMAMID_OK) {
+            double s = sqrt((double)t->sigma_ugon * t->sigma_ugon + (double)level);
+
+            t->sigma_shown_ugon = s >= UINT32_MAX - 1.0 ? UINT32_MAX - 1 : (uint32_t)llround(s);
+        }
+    }
 }
 
 double gw_noise_slow_ugon(const struct gw_noise *n, double span_s)

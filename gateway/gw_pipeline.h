@@ -30,7 +30,11 @@ struct gw_tilt {
     int still, temp_clamped;
     enum smamid_tilt_method method;
     int32_t angle_ugon;
-    uint32_t sigma_ugon;
+    uint32_t sigma_ugon;            /* the window's own (its samples' scatter) */
+    /* the σ published beside the angle: the window's with what the unit's
+     * results scatter by beyond it once that is learned (gw_pipeline_noise,
+     * smamid_noise_mean_var: flicker a window holds whole), else sigma_ugon */
+    uint32_t sigma_shown_ugon;
     int new_baseline;               /* take acc as the baseline (gw_baseline_take) */
     int have_change;                /* a baseline is known: change is one */
     int32_t change_ugon;

@@ -273,7 +273,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
         !add_vec(o, "std_g", std_g_e14, 14) || !gw_json_int(o, "samples", w->count) ||
         !gw_json_fixed(o, "temperature_c", w->temp_mdegc, 3) ||
         !cJSON_AddStringToObject(o, "method", host_method_name(t.method)) ||
-        !add_angle(o, "angle", t.angle_ugon, t.sigma_ugon) ||
+        !add_angle(o, "angle", t.angle_ugon, t.sigma_shown_ugon) ||
         (t.have_change ? !add_angle(o, "change", t.change_ugon, t.sigma_change_ugon)
                        : !cJSON_AddNullToObject(o, "change")) ||
         !add_thermal(o, u, &t) || !add_noise(o, u)) {

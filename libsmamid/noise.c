@@ -249,6 +249,20 @@ int smamid_noise_change_var(const struct smamid_noise *nz, uint64_t lag_ms, uint
     return t.n == 0 ? SMAMID_ETOOFEW : SMAMID_OK;
 }
 
+int smamid_noise_mean_var(const struct smamid_noise *nz, uint64_t *ret_var)
+{
+    int64_t d;
+
+    if (nz == NULL || ret_var == NULL)
+        return SMAMID_ENULL;
+    *ret_var = 0;
+    if (nz->l[0].pairs < SMAMID_NOISE_MIN_PAIRS)
+        return SMAMID_ETOOFEW;
+    d = level_d(&nz->l[0]);
+    *ret_var = d > 0 ? (uint64_t)d / 2 : 0;
+    return SMAMID_OK;
+}
+
 int smamid_noise_spread_init(struct smamid_noise_spread *sp, uint32_t every_ms)
 {
     if (sp == NULL)

@@ -108,6 +108,23 @@ int smamid_noise_add(struct smamid_noise *nz, int64_t t_ms, int32_t value, uint3
  */
 int smamid_noise_change_var(const struct smamid_noise *nz, uint64_t lag_ms, uint64_t *ret_var);
 
+/**
+ * @brief What one result's σ lacks beyond its own: the variance that nearby
+ *        results do not share, D(one period)/2, clamped at 0.
+ *
+ * A window's σ (smamid_mean_estimate) is what its samples scatter by about
+ * their mean. Noise correlated over the window or longer, flicker that a
+ * window holds as an offset, scatters the means of consecutive windows by
+ * more than their σ say, and all of that excess shows in D at the results'
+ * own spacing: var(x_a − x_b) − σ_a² − σ_b² = 2 (var of a mean − σ²) when
+ * two results a period apart share none of it. So √(σ² + this) is the σ of
+ * one result about the unit's level over a few periods, the scatter its
+ * neighbours show (a plot's error bars); what is slower than the period is
+ * a level that moves, the σ of a change over a longer lag.
+ * @return 0, SMAMID_ENULL, SMAMID_ETOOFEW (the period's level not learned: *ret_var 0)
+ */
+int smamid_noise_mean_var(const struct smamid_noise *nz, uint64_t *ret_var);
+
 /** @brief Level j's lag, ms (0 when j is out of range or nz NULL). */
 uint64_t smamid_noise_lag_ms(const struct smamid_noise *nz, unsigned j);
 

@@ -29,6 +29,7 @@
 #include "mc.h"
 #include "smamid/error.h"
 #include "smamid/noise.h"
+#include "smamid/stats.h"
 
 #define PERIOD_S 600.0
 #define DAY 144 /* results a day */
@@ -269,13 +270,138 @@ static void random_walk_is_linear(void **state)
     assert_int_equal(smamid_noise_add(&nz, 4000, 0, 0), SMAMID_EINVAL);
 }
 
+/* --- the σ of one mean, sample by sample -------------------------------- */
+
+#define WIN 100   /* samples a window */
+#define NPOLE 5
+#define PHASES 40 /* units, each still at its own place across one code */
+#define LEARN_W 150
+#define EVAL_W 100
+
+/* One window of WIN samples: the truth, white noise, flicker as NPOLE
+ * Ornstein-Uhlenbeck poles of 2 to 512 samples (a decade and a bit apart,
+ * the slow two longer than the window: an offset it holds whole), each
+ * starting from its stationary law (the windows, ten minutes apart, share
+ * none of it), rounded to counts, then as the unit firmware reports it. */
+static void flicker_window(struct mc_rng *r, const struct smamid_conv *conv, double truth_counts,
+                           double white, double pole, struct smamid_stats_result *ret,
+                           int32_t *ret_half)
+{
+    static const double tau[NPOLE] = {2, 8, 32, 128, 512};
+    double ou[NPOLE];
+    struct smamid_stats all, first;
+    int k, p;
+
+    for (p = 0; p < NPOLE; p++)
+        ou[p] = pole * mc_gauss(r);
+    smamid_stats_reset(&all);
+    smamid_stats_reset(&first);
+    for (k = 0; k < WIN; k++) {
+        double x = truth_counts + white * mc_gauss(r);
+        int32_t ug;
+
+        for (p = 0; p < NPOLE; p++) {
+            double a = exp(-1 / tau[p]);
+
+            ou[p] = ou[p] * a + pole * sqrt(1 - a * a) * mc_gauss(r);
+            x += ou[p];
+        }
+        smamid_counts_to_ug(conv, (int32_t)lround(x), &ug);
+        if (k < WIN / 2)
+            smamid_stats_add(&first, ug);
+        smamid_stats_add(&all, ug);
+    }
+    smamid_stats_get(&all, ret);
+    assert_int_equal(smamid_stats_half_diff(&first, &all, ret_half), 0);
+}
+
+/* The issue "The open field": 1/f-like noise of the declared σ put 10-13 %
+ * of results within 2σ. Each window here has white noise of the declared σ
+ * and flicker of as much again (five poles, from 2 samples to 5 windows,
+ * each σ/√5), at 12 and 16 bits (1024 and 16384 LSb/g) from 0.05 to 10
+ * counts; each of PHASES units sits still at its own place across one code
+ * (evenly, as the rounding demands), reads its windows as the gateway does
+ * (smamid_mean_estimate_halves with the declared white noise), learns its
+ * noise from LEARN_W results, then each of EVAL_W means is compared with the
+ * truth: within 2·√(σ² + smamid_noise_mean_var) in 95 ± 2 % from 0.2 count
+ * up, where the window's σ alone covers 22-39 % (measured 2026-12-24; below
+ * 80 % at every level: asserted below 85). White noise alone stays within
+ * 95 ± 2 % there: the learned part is then an estimate of 0.
+ * Below 0.2 count, at least 93 % and up to 99: there a still truth's error
+ * is mostly the rounding's, flat and the same in every window, which the
+ * window's σ covers as an average over where the truth sits in its code
+ * (100 % inside a code, 41-74 % near its edge, where few strays decide the
+ * estimate); the learned scatter lifts the units near an edge, the ones
+ * inside stay at 100 %, and the average rises above 97. */
+static void means_with_flicker(void **state)
+{
+    static const unsigned sens[] = {1024, 16384};
+    static const double noise[] = {0.05, 0.1, 0.2, 0.5, 1, 3, 10};
+    struct mc_rng r = {0xf11c4e5u};
+    size_t a, b;
+    int fl;
+
+    (void)state;
+    for (fl = 0; fl < 2; fl++)
+        for (a = 0; a < sizeof(sens) / sizeof(sens[0]); a++)
+            for (b = 0; b < sizeof(noise) / sizeof(noise[0]); b++) {
+                struct smamid_conv conv;
+                double q = 1e6 / sens[a], cov, cov_w;
+                uint32_t declared = (uint32_t)lround(noise[b] * q * 256);
+                int in = 0, in_w = 0, all = 0;
+                int u, i;
+
+                smamid_conv_init(&conv, sens[a]);
+                for (u = 0; u < PHASES; u++) {
+                    double at = 300 + (u + mc_uniform(&r)) / PHASES;
+                    struct smamid_noise nz;
+
+                    smamid_noise_init(&nz, 600000);
+                    for (i = 0; i < LEARN_W + EVAL_W; i++) {
+                        struct smamid_stats_result w;
+                        struct smamid_mean_est e;
+                        int32_t half;
+                        uint64_t var;
+                        double s, err;
+
+                        flicker_window(&r, &conv, at, noise[b],
+                                       fl ? noise[b] / sqrt(NPOLE) : 0, &w, &half);
+                        assert_int_equal(smamid_mean_estimate_halves(&conv, w.mean_ug,
+                                                                     w.std_ug_q8, w.count,
+                                                                     half, declared, &e),
+                                         0);
+                        s = smamid_sigma95_ug_q8(e.sigma_ug_q8, e.flat_ug_q8) / 256.0;
+                        smamid_noise_add(&nz, (int64_t)i * 600000, e.mean_ug,
+                                         (uint32_t)lround(s));
+                        if (i < LEARN_W)
+                            continue;
+                        assert_int_equal(smamid_noise_mean_var(&nz, &var), SMAMID_OK);
+                        err = fabs(e.mean_ug - at * q);
+                        in += err <= 2 * sqrt(s * s + (double)var);
+                        in_w += err <= 2 * s;
+                        all++;
+                    }
+                }
+                cov = 100.0 * in / all;
+                cov_w = 100.0 * in_w / all;
+                print_message("%-8s %5u LSb/g, %5.2f counts: within 2σ %5.1f %% (window σ "
+                              "alone %5.1f %%)\n",
+                              fl ? "flicker" : "white", sens[a], noise[b], cov, cov_w);
+                assert_true(cov >= 93.0);
+                if (noise[b] >= 0.2)
+                    assert_true(cov <= 97.0);
+                if (fl) /* the case this exists for: the window's σ alone fails */
+                    assert_true(cov_w < 85.0);
+            }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(random_walk_is_linear),
         cmocka_unit_test(white),               cmocka_unit_test(white_flicker),
         cmocka_unit_test(white_random_walk),   cmocka_unit_test(field_residual),
-        cmocka_unit_test(creep_is_not_noise),
+        cmocka_unit_test(creep_is_not_noise),  cmocka_unit_test(means_with_flicker),
     };
 
     return cmocka_run_group_tests(tests, NULL, NULL);
