@@ -8,7 +8,8 @@ find_package(eclipse-paho-mqtt-c REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
-add_library(smamid_centre STATIC ct_config.c ct_db.c ct_export.c ct_ingest.c ct_report.c)
+add_library(smamid_centre STATIC ct_config.c ct_db.c ct_export.c ct_ingest.c ct_journal.c
+            ct_report.c)
 target_include_directories(smamid_centre PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(smamid_centre PUBLIC smamid_host PkgConfig::CJSON PkgConfig::LIBPQ m
     PRIVATE $<BUILD_INTERFACE:smamid_warnings>)

@@ -22,6 +22,8 @@ static const struct host_key centre_keys[] = {
     {"stale_s", HOST_KEY_INT, CFG(stale_s), 2, 7 * 86400, NULL, NULL, NULL},
     {"max_ahead_s", HOST_KEY_INT, CFG(max_ahead_s), 1, 86400, NULL, NULL, NULL},
     {"rollup_interval_s", HOST_KEY_INT, CFG(rollup_interval_s), 1, 3600, NULL, NULL, NULL},
+    {"journal", HOST_KEY_YESNO, CFG(journal), 0, 0, NULL, NULL, NULL},
+    {"batch", HOST_KEY_INT, CFG(batch), 1, 1000, NULL, NULL, NULL},
 };
 
 static int key_uri(struct host_ini *ini, void *base, const char *section, const char *name,
@@ -247,6 +249,8 @@ int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
     c->stale_s = 300;
     c->max_ahead_s = 600;
     c->rollup_interval_s = 60;
+    c->journal = 1;
+    c->batch = 100;
     snprintf(c->mqtt_uri, sizeof(c->mqtt_uri), "tcp://127.0.0.1:1883");
     snprintf(c->topic, sizeof(c->topic), "smamid/v1/#");
     snprintf(c->state_dir, sizeof(c->state_dir), "/var/lib/smamid-centre");

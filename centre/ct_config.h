@@ -45,6 +45,9 @@ struct ct_config {
     int stale_s;           /* a unit or gateway silent this long is stale */
     int max_ahead_s;       /* a message timed further ahead of our clock is refused */
     int rollup_interval_s; /* the hourly rollups brought up to date this often */
+    int journal;           /* messages journaled (fdatasync) before the acknowledgement,
+                              then committed batch messages to a transaction */
+    int batch;
     /* [mqtt] */
     char mqtt_uri[256], client_id[128], share_group[64], topic[256], state_dir[512];
     int keepalive_s;

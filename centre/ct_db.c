@@ -13,6 +13,8 @@
 #include "host_clock.h"
 #include "host_log.h"
 
+#define CT_DB_BATCH_MAX 1000 /* [centre] batch's most */
+
 struct ct_db {
     PGconn *pg;
     char conninfo[1024];
@@ -25,6 +27,10 @@ struct ct_db {
         char key[2 * CT_NAME_MAX + 1], state[24];
     } seen[256];
     int nseen;
+    /* a batch in pipeline mode (ct_db_batch_begin): the statements sent, to
+     * read their outcomes in order at its end */
+    int piped, npend;
+    unsigned char pend[CT_DB_BATCH_MAX];
 };
 
 /* The rollups' columns of a quantity with a σ (results_hourly), its sums
@@ -254,6 +260,24 @@ static const char schema[] =
 
 enum { ST_RESULT, ST_EVENT, ST_ALARM, ST_STATUS, ST_GATEWAY, ST_REJECT, ST_COUNT };
 
+/* A row keyed (site, unit, seq) that was there already: a repeat (QoS 1, a
+ * backlog sent again: the gateway sends the bytes it stored) is the same
+ * message, and changes nothing (0 rows). A different message with that seq
+ * is not a repeat: one of the two is forged or broken (issue 29: a forged
+ * seq ahead of the unit's made the real result with it a silent repeat).
+ * The first stays; this one is refused (SQLSTATE 22023, into rejected) with
+ * the reason: nothing is dropped without a word. In the statement itself, so
+ * that a batch's outcomes are its statements' (ct_db_batch_end), and only a
+ * repeat pays for the look (the row it locks). CASE keeps the refusal from
+ * being evaluated for a repeat. */
+#define CONFLICT(table)                                                                           \
+    " ON CONFLICT (site, unit, seq) DO UPDATE SET seq = EXCLUDED.seq"                             \
+    " WHERE CASE WHEN " table ".payload = EXCLUDED.payload THEN false"                            \
+    "  ELSE smamid_refuse(format('seq: %s of %s/%s: a different message with this seq was"        \
+    " stored first (received %s); one of the two is forged or broken', EXCLUDED.seq,"             \
+    "  EXCLUDED.site, EXCLUDED.unit,"                                                              \
+    "  to_char(" table ".received, 'YYYY-MM-DD\"T\"HH24:MI:SS.MSOF'))) END"
+
 /* Each takes $1 the payload (jsonb), $2 the site, $3 the unit or gateway,
  * then the columns ct_check read from the payload, in its order
  * (ct_ingest.c, cols_*): bound as parameters, the payload is parsed once, in
@@ -287,13 +311,12 @@ static const struct {
          " %s ms earlier: more than 10 and one per 20 ms', $4::bigint,"
          "    $4::bigint - t.seq, t.seq, $5::bigint - t.time_ms))"
          "   ELSE t.seq > $4::bigint END"
-         " FROM (SELECT 1) one LEFT JOIN top t ON true"
-         " ON CONFLICT (site, unit, seq) DO NOTHING"},
+         " FROM (SELECT 1) one LEFT JOIN top t ON true" CONFLICT("results")},
     {14, "INSERT INTO alarm_events (site, unit, payload, seq, time_ms, time, quantity, kind,"
          " from_level, to_level, value, threshold, units, from_name, to_name)"
          " VALUES ($2, $3, $1::jsonb, $4::bigint, $5::bigint, to_timestamp($5::bigint / 1000.0),"
          "  $6, $7, $8::integer, $9::integer, $10::float8, $11::float8, $12, $13, $14)"
-         " ON CONFLICT (site, unit, seq) DO NOTHING"},
+         CONFLICT("alarm_events")},
     {6, "INSERT INTO alarm_state AS a (site, unit, payload, time_ms, time, level, name)"
         " VALUES ($2, $3, $1::jsonb, $4::bigint, to_timestamp($4::bigint / 1000.0),"
         "  $5::integer, $6)"
@@ -432,6 +455,16 @@ const char *ct_db_error(const struct ct_db *db)
     return db->err;
 }
 
+/* The connection given up (a failure that is the database's, not a
+ * message's): the next use opens another. */
+static void drop(struct ct_db *db)
+{
+    PQfinish(db->pg);
+    db->pg = NULL;
+    db->piped = 0;
+    db->npend = 0;
+}
+
 /* A connection that failed is opened again at most once a second; the
  * caller keeps what it could not store meanwhile. */
 static int usable(struct ct_db *db)
@@ -453,6 +486,20 @@ static int usable(struct ct_db *db)
     return 1;
 }
 
+/* A store's failure: its SQLSTATE into state (a copy: the field is the
+ * result's, freed with it; ASan saw it read after PQclear once the database
+ * refused messages itself), and the database's reason into db->err, without
+ * "ERROR:" and the statement around it. */
+static void store_failed(struct ct_db *db, const PGresult *r, char state[6])
+{
+    state[0] = '\0';
+    if (PQresultErrorField(r, PG_DIAG_SQLSTATE) != NULL)
+        snprintf(state, 6, "%s", PQresultErrorField(r, PG_DIAG_SQLSTATE));
+    note(db, "store");
+    if (PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY) != NULL)
+        snprintf(db->err, sizeof(db->err), "%s", PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY));
+}
+
 static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const *values,
                                     const int *lengths, const int *formats)
 {
@@ -460,24 +507,28 @@ static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const 
     PGresult *r;
     enum ct_stored rc;
 
+    snprintf(name, sizeof(name), "s%d", st);
+    if (db->piped) {
+        /* in a batch: sent now, its outcome read at the batch's end */
+        if (db->npend >= CT_DB_BATCH_MAX ||
+            !PQsendQueryPrepared(db->pg, name, statement[st].nparams, values, lengths, formats,
+                                 0)) {
+            note(db, "store");
+            drop(db);
+            return CT_DB_DOWN;
+        }
+        db->pend[db->npend++] = (unsigned char)st;
+        return CT_STORED;
+    }
     if (!usable(db))
         return CT_DB_DOWN;
-    snprintf(name, sizeof(name), "s%d", st);
     /* autocommit: the row is durable when this returns (synchronous_commit
      * as the database has it) */
     r = PQexecPrepared(db->pg, name, statement[st].nparams, values, lengths, formats, 0);
     if (PQresultStatus(r) != PGRES_COMMAND_OK) {
-        /* a copy: the field is the result's, freed with it below (ASan saw
-         * it read after PQclear once the database refused messages itself) */
-        char state[6] = "";
+        char state[6];
 
-        if (PQresultErrorField(r, PG_DIAG_SQLSTATE) != NULL)
-            snprintf(state, sizeof(state), "%s", PQresultErrorField(r, PG_DIAG_SQLSTATE));
-        note(db, "store");
-        /* the database's reason, without "ERROR:" and the statement around it */
-        if (PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY) != NULL)
-            snprintf(db->err, sizeof(db->err), "%s",
-                     PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY));
+        store_failed(db, r, state);
         PQclear(r);
         /* The database refusing this message (a value jsonb cannot hold, a
          * number out of its type's range: SQLSTATE classes 22, 23) would
@@ -488,43 +539,10 @@ static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const 
             (strncmp(state, "22", 2) == 0 || strncmp(state, "23", 2) == 0))
             return CT_REFUSED;
         host_log(LOG_WARNING, "database: %s", db->err);
-        PQfinish(db->pg);
-        db->pg = NULL;
+        drop(db);
         return CT_DB_DOWN;
     }
     rc = strcmp(PQcmdTuples(r), "0") == 0 ? CT_DUPLICATE : CT_STORED;
-    PQclear(r);
-    return rc;
-}
-
-/* A row keyed (site, unit, seq) that was there already: a repeat (QoS 1, a
- * backlog sent again: the gateway sends the bytes it stored) is the same
- * message, and changes nothing. A different message with that seq is not a
- * repeat: one of the two is forged or broken (issue 29: a forged seq ahead
- * of the unit's made the real result with it a silent repeat). The first
- * stays; this one is refused, into rejected, with the reason: nothing is
- * dropped without a word. Only duplicates pay for the look. */
-static enum ct_stored same_as_stored(struct ct_db *db, const char *table,
-                                     const char *const *values)
-{
-    char sql[256];
-    /* values: the payload, site, unit, then the columns, seq first (cols_result, cols_event) */
-    const char *params[4] = {values[1], values[2], values[3], values[0]};
-    PGresult *r;
-    enum ct_stored rc = CT_DUPLICATE;
-
-    snprintf(sql, sizeof(sql),
-             "SELECT to_char(received, 'YYYY-MM-DD\"T\"HH24:MI:SS.MSOF') FROM %s"
-             " WHERE site = $1 AND unit = $2 AND seq = $3::bigint AND payload <> $4::jsonb",
-             table);
-    r = PQexecParams(db->pg, sql, 4, NULL, params, NULL, NULL, 0);
-    if (PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1) {
-        snprintf(db->err, sizeof(db->err),
-                 "seq: %s of %s/%s: a different message with this seq was stored first "
-                 "(received %s); one of the two is forged or broken",
-                 params[2], values[1], values[2], PQgetvalue(r, 0, 0));
-        rc = CT_REFUSED;
-    }
     PQclear(r);
     return rc;
 }
@@ -557,8 +575,6 @@ enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char 
     for (i = 0; i < m->ncol; i++)
         values[3 + i] = ct_col(m, i);
     rc = exec_prepared(db, kind_st[m->kind], values, NULL, NULL);
-    if (rc == CT_DUPLICATE && (m->kind == CT_RESULT || m->kind == CT_ALARM_EVENT))
-        rc = same_as_stored(db, m->kind == CT_RESULT ? "results" : "alarm_events", values);
     free(text);
     return rc;
 }
@@ -570,6 +586,142 @@ enum ct_stored ct_db_reject(struct ct_db *db, const char *topic, const char *pay
     const int lengths[3] = {0, (int)len, 0}, formats[3] = {0, 1, 0}; /* the payload as bytes */
 
     return exec_prepared(db, ST_REJECT, values, lengths, formats);
+}
+
+/* A batch is one pipeline (libpq's pipeline mode): BEGIN, its statements,
+ * the journal's mark and COMMIT go out without waiting for one another, and
+ * one synchronisation reads every outcome. A round trip a message cost the
+ * drain as much as PostgreSQL's work on it (issue 27). */
+enum ct_stored ct_db_batch_begin(struct ct_db *db)
+{
+    if (!usable(db))
+        return CT_DB_DOWN;
+    if (!PQenterPipelineMode(db->pg) ||
+        !PQsendQueryParams(db->pg, "BEGIN", 0, NULL, NULL, NULL, NULL, 0)) {
+        note(db, "batch");
+        drop(db);
+        return CT_DB_DOWN;
+    }
+    db->piped = 1;
+    db->npend = 0;
+    return CT_STORED;
+}
+
+void ct_db_batch_abort(struct ct_db *db)
+{
+    if (db->pg == NULL)
+        return;
+    if (db->piped) {
+        /* nothing was synchronised: the server has not run it; a fresh
+         * connection is the simplest clean state */
+        drop(db);
+        return;
+    }
+    if (PQstatus(db->pg) == CONNECTION_OK)
+        PQclear(PQexec(db->pg, "ROLLBACK"));
+}
+
+enum ct_stored ct_db_batch_end(struct ct_db *db, const char *journal, uint64_t gen, uint64_t end,
+                               unsigned *ret_repeats)
+{
+    char key[300], value[48], state[6] = "";
+    const char *values[2] = {key, value};
+    int i, n, failed_at = -1;
+    PGresult *r;
+
+    *ret_repeats = 0;
+    if (!db->piped)
+        return CT_DB_DOWN;
+    snprintf(key, sizeof(key), "journal %s", journal);
+    snprintf(value, sizeof(value), "%llu %llu", (unsigned long long)gen, (unsigned long long)end);
+    if (!PQsendQueryParams(db->pg,
+                           "INSERT INTO settings VALUES ($1, $2)"
+                           " ON CONFLICT (key) DO UPDATE SET value = EXCLUDED.value",
+                           2, NULL, values, NULL, NULL, 0) ||
+        !PQsendQueryParams(db->pg, "COMMIT", 0, NULL, NULL, NULL, NULL, 0) ||
+        !PQpipelineSync(db->pg)) {
+        note(db, "batch");
+        drop(db);
+        return CT_DB_DOWN;
+    }
+    /* BEGIN, the statements, the mark, COMMIT: each its result and a NULL */
+    n = 1 + db->npend + 2;
+    for (i = 0; i < n; i++) {
+        ExecStatusType st;
+
+        r = PQgetResult(db->pg);
+        if (r == NULL) {
+            note(db, "batch");
+            drop(db);
+            return CT_DB_DOWN;
+        }
+        st = PQresultStatus(r);
+        if (st == PGRES_COMMAND_OK) {
+            if (i >= 1 && i <= db->npend && db->pend[i - 1] != ST_REJECT &&
+                strcmp(PQcmdTuples(r), "0") == 0)
+                ++*ret_repeats;
+        } else if (st != PGRES_PIPELINE_ABORTED && failed_at < 0) {
+            failed_at = i;
+            store_failed(db, r, state);
+        }
+        PQclear(r);
+        r = PQgetResult(db->pg); /* the NULL that ends each one's results */
+        PQclear(r);
+    }
+    r = PQgetResult(db->pg);
+    if (r == NULL || PQresultStatus(r) != PGRES_PIPELINE_SYNC) {
+        PQclear(r);
+        note(db, "batch");
+        drop(db);
+        return CT_DB_DOWN;
+    }
+    PQclear(r);
+    db->piped = 0;
+    if (!PQexitPipelineMode(db->pg)) {
+        note(db, "batch");
+        drop(db);
+        return CT_DB_DOWN;
+    }
+    if (failed_at < 0)
+        return CT_STORED;
+    /* a statement of the batch failed: nothing of it is committed. A
+     * message the database refuses (SQLSTATE classes 22, 23) would be
+     * refused again: the caller takes the batch one at a time and rejects
+     * it. Anything else is the database's state: the batch waits. */
+    if (failed_at >= 1 && failed_at <= db->npend && PQstatus(db->pg) == CONNECTION_OK &&
+        (strncmp(state, "22", 2) == 0 || strncmp(state, "23", 2) == 0)) {
+        PQclear(PQexec(db->pg, "ROLLBACK"));
+        return CT_REFUSED;
+    }
+    host_log(LOG_WARNING, "database: %s", db->err);
+    drop(db);
+    return CT_DB_DOWN;
+}
+
+int ct_db_journal_at(struct ct_db *db, const char *journal, uint64_t *ret_gen, uint64_t *ret_end)
+{
+    char key[300];
+    const char *values[1] = {key};
+    unsigned long long g, e;
+    PGresult *r;
+    int rc = 1;
+
+    *ret_gen = *ret_end = 0;
+    if (!usable(db))
+        return -1;
+    snprintf(key, sizeof(key), "journal %s", journal);
+    r = PQexecParams(db->pg, "SELECT value FROM settings WHERE key = $1", 1, NULL, values, NULL,
+                     NULL, 0);
+    if (PQresultStatus(r) != PGRES_TUPLES_OK) {
+        note(db, "journal");
+        rc = -1;
+    } else if (PQntuples(r) == 1 && sscanf(PQgetvalue(r, 0, 0), "%llu %llu", &g, &e) == 2) {
+        *ret_gen = g;
+        *ret_end = e;
+        rc = 0;
+    }
+    PQclear(r);
+    return rc;
 }
 
 /* The real gaps and the late arrivals of the last two days: what the

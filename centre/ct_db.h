@@ -1,11 +1,12 @@
 /* SPDX-License-Identifier: MIT */
 /* The centre's PostgreSQL (libpq): the tables and views of docs/centre.md,
- * created when missing, and one statement per kind of message, each its own
- * transaction, committed before the message is acknowledged. */
+ * created when missing, and one statement per kind of message: many to a
+ * transaction from the journal (ct_db_batch_begin), or each its own. */
 #ifndef CT_DB_H
 #define CT_DB_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "ct_ingest.h"
 
@@ -29,6 +30,25 @@ enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char 
 /* A message that failed its checks, kept with the reason. */
 enum ct_stored ct_db_reject(struct ct_db *db, const char *topic, const char *payload, size_t len,
                             const char *why);
+
+/* Many messages in one transaction (the journal's drain, smamid_centre.c),
+ * sent as one pipeline: begin, then ct_db_store and ct_db_reject as for one
+ * (each returns CT_STORED once sent, or CT_DB_DOWN), then end, which
+ * records in the same transaction how far into the journal named journal
+ * (generation gen, offset end) the database now holds, commits, and reads
+ * every outcome: CT_STORED with *ret_repeats the stores that changed
+ * nothing (repeats, older states); CT_REFUSED when the database refused one
+ * of its messages (ct_db_error: nothing is committed; abort, then take the
+ * messages one to a batch, rejecting the one refused alone); CT_DB_DOWN
+ * (nothing of the batch is known to be committed: it is taken again, and
+ * what was committed of it comes back as repeats). At most 1000 messages. */
+enum ct_stored ct_db_batch_begin(struct ct_db *db);
+enum ct_stored ct_db_batch_end(struct ct_db *db, const char *journal, uint64_t gen, uint64_t end,
+                               unsigned *ret_repeats);
+void ct_db_batch_abort(struct ct_db *db);
+/* Where the journal's drain reached: 0 with gen and end, 1 none recorded
+ * (both 0), -1 the database failed (ct_db_error). */
+int ct_db_journal_at(struct ct_db *db, const char *journal, uint64_t *ret_gen, uint64_t *ret_end);
 
 /* The real gaps (open settle_s after they were seen, at most 100) and the
  * late arrivals per unit of the last two days, into o as "real_gaps" and

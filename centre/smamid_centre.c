@@ -4,22 +4,29 @@
  * messages (smamid/v1/#) with a persistent session at QoS 1, or with its
  * share of an MQTT shared subscription ($share/GROUP/...) beside other
  * ingests, checks each message (ct_ingest.c) and writes it into PostgreSQL
- * (ct_db.c), committed before it is acknowledged (docs/centre.md).
+ * (ct_db.c), durable before it is acknowledged (docs/centre.md).
  *
  * Nothing is lost between the broker and the database: paho calls the
  * message callback before it sends the PUBACK, and the callback returns
- * only once the row is committed. While the database is away the callback
- * waits for it, holding the message unacknowledged: the broker keeps it and
- * what follows (the persistent session), and sends it again if the
- * connection drops meanwhile. Declining it instead (returning 0) would have
- * paho acknowledge it, keep it in a file without fsync and offer it again
- * once per second of its receive loop: an outage's backlog would take
- * minutes to drain.
+ * only once the message is synced to the ingest's journal (ct_journal.c),
+ * from which a thread of its own takes it into PostgreSQL many messages to
+ * a transaction, each transaction recording how far it reached; a restart
+ * takes the rest first. Without the journal ([centre] journal = no) the
+ * callback returns once the row is committed. While the database is away
+ * the journal takes up to JOURNAL_MAX_BACKLOG; then (or at once, without a
+ * journal) the callback waits, holding the message unacknowledged: the
+ * broker keeps it and what follows (the persistent session), and sends it
+ * again if the connection drops meanwhile. Declining it instead (returning
+ * 0) would have paho acknowledge it, keep it in a file without fsync and
+ * offer it again once per second of its receive loop: an outage's backlog
+ * would take minutes to drain.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <MQTTAsync.h>
 #include <cjson/cJSON.h>
+#include <dirent.h>
 #include <errno.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -31,6 +38,7 @@
 #include "ct_config.h"
 #include "ct_db.h"
 #include "ct_export.h"
+#include "ct_journal.h"
 #include "ct_report.h"
 #include "ct_ingest.h"
 #include "host_clock.h"
@@ -62,53 +70,77 @@ static void on_signal(int sig)
     stop_requested = 1;
 }
 
+/* What a message came to, counted once it is committed. */
+struct tally {
+    unsigned long stored, duplicates, rejected, ignored;
+};
+
+static void tally_add(const struct tally *t)
+{
+    atomic_fetch_add(&C.stored, t->stored);
+    atomic_fetch_add(&C.duplicates, t->duplicates);
+    atomic_fetch_add(&C.rejected, t->rejected);
+    atomic_fetch_add(&C.ignored, t->ignored);
+}
+
 /* A message kept apart, with the reason. */
-static enum ct_stored reject(const char *topic, const char *payload, size_t len, const char *why)
+static enum ct_stored reject(const char *topic, const char *payload, size_t len, const char *why,
+                             struct tally *t)
 {
     enum ct_stored r = ct_db_reject(C.db, topic, payload, len, why);
 
     if (r != CT_DB_DOWN) {
-        atomic_fetch_add(&C.rejected, 1);
+        t->rejected++;
         host_log(LOG_WARNING, "rejected %s: %s (kept in table rejected)", topic, why);
     }
     return r;
 }
 
-/* One message into the database: CT_DB_DOWN when it could not be. */
-static enum ct_stored take(const char *topic, const char *payload, size_t len)
+/* One message into the database, checked as of now_ms (its arrival):
+ * CT_DB_DOWN when it could not be. In a batch (in_batch), a message the
+ * database refuses itself has aborted the transaction: CT_REFUSED, and the
+ * caller takes the batch's messages one at a time. */
+static enum ct_stored take(const char *topic, const char *payload, size_t len, int64_t now_ms,
+                           int in_batch, struct tally *t)
 {
     struct ct_msg m;
     char why[256];
     enum ct_stored r;
 
     if (ct_check(topic, payload, len, &m, why, sizeof(why)) != 0 ||
-        ct_accept(C.cfg, &m, host_now_ms(), why, sizeof(why)) != 0)
-        return reject(topic, payload, len, why);
+        ct_accept(C.cfg, &m, now_ms, why, sizeof(why)) != 0)
+        return reject(topic, payload, len, why, t);
     if (m.kind == CT_IGNORED) {
-        atomic_fetch_add(&C.ignored, 1);
+        t->ignored++;
         return CT_STORED;
     }
     r = ct_db_store(C.db, &m, payload, len);
     if (r == CT_REFUSED) {
+        if (in_batch)
+            return CT_REFUSED;
         snprintf(why, sizeof(why), "%s", ct_db_error(C.db));
-        r = reject(topic, payload, len, why);
+        r = reject(topic, payload, len, why, t);
     } else if (r == CT_STORED) {
-        atomic_fetch_add(&C.stored, 1);
+        t->stored++;
     } else if (r == CT_DUPLICATE) {
-        atomic_fetch_add(&C.duplicates, 1);
+        t->duplicates++;
     }
     return r;
 }
 
-/* The message callback: 1 once the message is in the database (or kept
- * apart as rejected, or not ours to keep). While the database is away it
- * waits, unacknowledged (the database is tried once a second); 0 only when
- * the ingest stops meanwhile: paho keeps it in state_dir for the next start. */
-static int on_message(void *ctx, char *topic, int topic_len, MQTTAsync_message *msg)
+/* The message callback without a journal ([centre] journal = no): 1 once
+ * the message is in the database (or kept apart as rejected, or not ours
+ * to keep). While the database is away it waits, unacknowledged (the
+ * database is tried once a second); 0 only when the ingest stops meanwhile:
+ * paho keeps it in state_dir for the next start. */
+static int on_message_direct(void *ctx, char *topic, int topic_len, MQTTAsync_message *msg)
 {
+    struct tally t = {0, 0, 0, 0};
+
     (void)ctx;
     (void)topic_len; /* smamid topics have no NUL in them */
-    if (take(topic, msg->payload, (size_t)msg->payloadlen) == CT_DB_DOWN) {
+    if (take(topic, msg->payload, (size_t)msg->payloadlen, host_now_ms(), 0, &t) ==
+        CT_DB_DOWN) {
         atomic_fetch_add(&C.waits, 1);
         do {
             struct timespec ts = {0, 250000000};
@@ -116,11 +148,325 @@ static int on_message(void *ctx, char *topic, int topic_len, MQTTAsync_message *
             if (stop_requested)
                 return 0;
             nanosleep(&ts, NULL);
-        } while (take(topic, msg->payload, (size_t)msg->payloadlen) == CT_DB_DOWN);
+        } while (take(topic, msg->payload, (size_t)msg->payloadlen, host_now_ms(), 0, &t) ==
+                 CT_DB_DOWN);
     }
+    tally_add(&t);
     MQTTAsync_freeMessage(&msg);
     MQTTAsync_free(topic);
     return 1;
+}
+
+/* --- the journal (ct_journal.h, docs/centre.md, The journal) ------------- */
+
+/* Past this much in the journal not yet in the database (an outage of it),
+ * the callback waits, holding the message unacknowledged, as without a
+ * journal: the broker keeps the rest. */
+#define JOURNAL_MAX_BACKLOG (1024ull << 20)
+/* Once all of the journal is in the database and it holds this much, it
+ * starts again, empty. */
+#define JOURNAL_RESTART_BYTES (64ull << 20)
+
+static struct {
+    struct ct_journal j;  /* appended by paho's thread only */
+    pthread_mutex_t mu;
+    pthread_cond_t more, room;
+    uint64_t gen, end;    /* the file's generation and its end, as appended */
+    uint64_t committed;   /* how far the database holds it (in gen) */
+    int stop;
+    double stop_by; /* host_mono(): a stop drains no longer than this */
+    pthread_t drain;
+    int running;
+} J = {.mu = PTHREAD_MUTEX_INITIALIZER, .more = PTHREAD_COND_INITIALIZER,
+       .room = PTHREAD_COND_INITIALIZER};
+
+static void wait_on(pthread_cond_t *c, long ms)
+{
+    struct timespec ts;
+
+    clock_gettime(CLOCK_REALTIME, &ts);
+    ts.tv_nsec += ms * 1000000L;
+    ts.tv_sec += ts.tv_nsec / 1000000000L;
+    ts.tv_nsec %= 1000000000L;
+    pthread_cond_timedwait(c, &J.mu, &ts);
+}
+
+/* The message callback with the journal: 1 once the message is in the
+ * journal and synced (the drain takes it on into the database); while the
+ * journal holds JOURNAL_MAX_BACKLOG the database has not taken, it waits
+ * unacknowledged; 0 only when the ingest stops meanwhile. */
+static int on_message_journal(void *ctx, char *topic, int topic_len, MQTTAsync_message *msg)
+{
+    char err[768];
+    uint64_t end;
+    int told = 0;
+
+    (void)ctx;
+    (void)topic_len;
+    pthread_mutex_lock(&J.mu);
+    while (!stop_requested && J.end - J.committed >= JOURNAL_MAX_BACKLOG) {
+        if (!told)
+            atomic_fetch_add(&C.waits, 1);
+        told = 1;
+        wait_on(&J.room, 250);
+    }
+    if (!stop_requested && J.committed == J.end && J.end >= JOURNAL_RESTART_BYTES) {
+        if (ct_journal_restart(&J.j, err, sizeof(err)) == 0) {
+            J.gen = J.j.gen;
+            J.end = J.committed = J.j.end;
+        } else {
+            host_log(LOG_ERR, "%s", err);
+        }
+    }
+    pthread_mutex_unlock(&J.mu);
+    if (stop_requested)
+        return 0;
+    while (ct_journal_append(&J.j, host_now_ms(), topic, msg->payload, (size_t)msg->payloadlen,
+                             &end, err, sizeof(err)) != 0) {
+        struct timespec ts = {1, 0};
+
+        /* a full disk, an I/O error: not acknowledged, tried again */
+        if (!told)
+            host_log(LOG_ERR, "%s (the message waits, unacknowledged)", err);
+        told = 1;
+        if (stop_requested)
+            return 0;
+        nanosleep(&ts, NULL);
+    }
+    pthread_mutex_lock(&J.mu);
+    J.end = end;
+    pthread_cond_signal(&J.more);
+    pthread_mutex_unlock(&J.mu);
+    MQTTAsync_freeMessage(&msg);
+    MQTTAsync_free(topic);
+    return 1;
+}
+
+/* The drain waits for this much of the journal, or this long, before a
+ * batch (a hundred results of about 1 kB) */
+#define DRAIN_LINGER_S 0.02
+#define DRAIN_FULL_BYTES (100u << 10)
+
+/* One transaction's worth of the journal's records */
+struct batch {
+    unsigned max, n;
+    const char *refused; /* this record alone was refused by the database: reject it so */
+    enum ct_stored rc;
+    uint64_t end;
+    struct tally t;
+    char why[256];
+};
+
+static int batch_take(void *ctx, const struct ct_journal_rec *r)
+{
+    struct batch *b = ctx;
+    enum ct_stored rc = b->refused != NULL
+                            ? reject(r->topic, r->payload, r->payload_len, b->refused, &b->t)
+                            : take(r->topic, r->payload, r->payload_len, r->arrival_ms, 1, &b->t);
+
+    if (rc == CT_REFUSED)
+        snprintf(b->why, sizeof(b->why), "%s", ct_db_error(C.db));
+    b->rc = rc == CT_DUPLICATE ? CT_STORED : rc;
+    if (b->rc != CT_STORED)
+        return 1;
+    b->end = r->end;
+    return ++b->n >= b->max;
+}
+
+/* The drain: the journal's records into the database, up to [centre] batch
+ * a transaction, each transaction recording where it reached. A batch the
+ * database refuses a message of is taken again one record a transaction,
+ * the refused one rejected with the database's reason. At a stop, what the
+ * database takes within 5 s is taken; the rest waits in the journal for the
+ * next start. */
+static void *drain_main(void *arg)
+{
+    uint64_t gen, from;
+    unsigned alone = 0; /* records to take one a transaction */
+    char refused[256] = "", err[768];
+    int have_refused = 0, down = 0; /* down: the database away, counted once */
+
+    (void)arg;
+    pthread_mutex_lock(&J.mu);
+    gen = J.gen;
+    from = J.committed;
+    pthread_mutex_unlock(&J.mu);
+    for (;;) {
+        struct batch b;
+        uint64_t limit;
+        enum ct_stored end_rc;
+        unsigned repeats = 0;
+        int stopping, rc;
+
+        pthread_mutex_lock(&J.mu);
+        while (!J.stop && J.gen == gen && from >= J.end)
+            wait_on(&J.more, 200);
+        if (J.gen != gen) { /* started again: everything before is in */
+            gen = J.gen;
+            from = J.committed;
+        }
+        if (!J.stop && J.gen == gen && from < J.end && !alone) {
+            /* a batch's worth, or what 20 ms brings: fewer, fuller commits
+             * leave the disk's flushes to the journal, whose every sync a
+             * message waits for */
+            double until = host_mono() + DRAIN_LINGER_S;
+
+            while (!J.stop && J.gen == gen && J.end - from < DRAIN_FULL_BYTES &&
+                   host_mono() < until)
+                wait_on(&J.more, 5);
+        }
+        if (J.gen != gen) {
+            gen = J.gen;
+            from = J.committed;
+        }
+        limit = J.end;
+        stopping = J.stop;
+        pthread_mutex_unlock(&J.mu);
+        if (from >= limit || (stopping && host_mono() > J.stop_by))
+            break; /* stopping, and nothing left (or no more time) */
+        memset(&b, 0, sizeof(b));
+        b.max = alone ? 1 : (unsigned)C.cfg->batch;
+        b.refused = have_refused ? refused : NULL;
+        b.rc = CT_STORED;
+        if (ct_db_batch_begin(C.db) != CT_STORED) {
+            struct timespec ts = {0, 250000000};
+
+            if (!down)
+                atomic_fetch_add(&C.waits, 1);
+            down = 1;
+            if (stopping)
+                break;
+            nanosleep(&ts, NULL);
+            continue;
+        }
+        rc = ct_journal_read(&J.j, from, limit, 0, batch_take, &b, err, sizeof(err));
+        end_rc = CT_DB_DOWN;
+        if (rc >= 0 && b.rc == CT_STORED && b.n > 0)
+            end_rc = ct_db_batch_end(C.db, C.cfg->client_id, gen, b.end, &repeats);
+        if (end_rc != CT_STORED) {
+            struct timespec ts = {0, 250000000};
+
+            if (end_rc == CT_REFUSED)
+                snprintf(b.why, sizeof(b.why), "%s", ct_db_error(C.db));
+            ct_db_batch_abort(C.db);
+            if (rc < 0) {
+                host_log(LOG_ERR, "%s", err);
+            } else if (b.rc == CT_REFUSED || end_rc == CT_REFUSED) {
+                /* again one at a time; the one refused alone is rejected */
+                if (alone) {
+                    snprintf(refused, sizeof(refused), "%s", b.why);
+                    have_refused = 1;
+                } else {
+                    alone = (unsigned)C.cfg->batch;
+                }
+                continue;
+            }
+            if (rc >= 0 && !down)
+                atomic_fetch_add(&C.waits, 1);
+            down = rc >= 0;
+            if (stopping)
+                break;
+            nanosleep(&ts, NULL);
+            continue;
+        }
+        down = 0;
+        /* what the batch's statements said: a store that changed nothing */
+        b.t.stored -= repeats < b.t.stored ? repeats : b.t.stored;
+        b.t.duplicates += repeats;
+        tally_add(&b.t);
+        from = b.end;
+        have_refused = 0;
+        if (alone)
+            alone--;
+        pthread_mutex_lock(&J.mu);
+        J.committed = from;
+        pthread_cond_broadcast(&J.room);
+        pthread_mutex_unlock(&J.mu);
+    }
+    return NULL;
+}
+
+/* Another client id's journal in state_dir is nobody's to drain: what it
+ * holds reaches the database only under that id again. Said at each start. */
+static void other_journals(const char *mine)
+{
+    DIR *d = opendir(C.cfg->state_dir);
+    struct dirent *e;
+
+    if (d == NULL)
+        return;
+    while ((e = readdir(d)) != NULL)
+        if (strncmp(e->d_name, "journal-", 8) == 0 && strcmp(e->d_name, mine) != 0)
+            host_log(LOG_WARNING, "%s/%s: the journal of client id %s, not this ingest's (%s): "
+                     "what it holds beyond its last mark reaches the database only if an ingest "
+                     "runs as %s again", C.cfg->state_dir, e->d_name, e->d_name + 8,
+                     C.cfg->client_id, e->d_name + 8);
+    closedir(d);
+}
+
+/* Open the journal and start its drain from where the database reached:
+ * 0, or -1 logged. */
+static int journal_start(void)
+{
+    char path[700], err[900];
+    uint64_t gen, end, from;
+    int at, rc;
+
+    snprintf(path, sizeof(path), "%s/journal-%s", C.cfg->state_dir, C.cfg->client_id);
+    other_journals(strrchr(path, '/') + 1);
+    at = ct_db_journal_at(C.db, C.cfg->client_id, &gen, &end);
+    if (at < 0) {
+        host_log(LOG_ERR, "database (%s): %s", C.conninfo_shown, ct_db_error(C.db));
+        return -1;
+    }
+    /* a new file follows the generation the database knows: never one it
+     * could take for an old one */
+    if (ct_journal_open(&J.j, path, at == 0 ? gen + 1 : 1, err, sizeof(err)) != 0) {
+        host_log(LOG_ERR, "%s", err);
+        return -1;
+    }
+    rc = ct_journal_read(&J.j, CT_JOURNAL_HEADER, UINT64_MAX, 1, NULL, NULL, err, sizeof(err));
+    if (rc < 0) {
+        host_log(LOG_ERR, "%s", err);
+        return -1;
+    }
+    if (rc == 1)
+        host_log(LOG_WARNING, "%s", err);
+    from = at == 0 && gen == J.j.gen ? end : CT_JOURNAL_HEADER;
+    if (from > J.j.end) {
+        host_log(LOG_WARNING, "journal %s: the database holds it to %llu, beyond its end %llu",
+                 path, (unsigned long long)from, (unsigned long long)J.j.end);
+        from = J.j.end;
+    }
+    J.gen = J.j.gen;
+    J.end = J.j.end;
+    J.committed = from;
+    if (from < J.end)
+        host_log(LOG_NOTICE, "journal %s: %llu bytes not yet in the database, taken first", path,
+                 (unsigned long long)(J.end - from));
+    if (pthread_create(&J.drain, NULL, drain_main, NULL) != 0) {
+        host_log(LOG_ERR, "journal: cannot start its drain");
+        return -1;
+    }
+    J.running = 1;
+    return 0;
+}
+
+static void journal_stop(void)
+{
+    if (!J.running)
+        return;
+    pthread_mutex_lock(&J.mu);
+    J.stop = 1;
+    J.stop_by = host_mono() + 5;
+    pthread_cond_signal(&J.more);
+    pthread_mutex_unlock(&J.mu);
+    pthread_join(J.drain, NULL);
+    J.running = 0;
+    if (J.committed < J.end)
+        host_log(LOG_NOTICE, "journal: %llu bytes wait in it for the next start",
+                 (unsigned long long)(J.end - J.committed));
+    ct_journal_close(&J.j);
 }
 
 static void on_subscribed(void *ctx, MQTTAsync_successData *resp)
@@ -504,12 +850,16 @@ int main(int argc, char **argv)
 
         host_catch_signals(on_signal, sigs);
     }
+    if (cfg.journal && journal_start() != 0)
+        return 1;
     /* paho's own persistence (files under state_dir) keeps only a message
      * declined at a stop during a database outage, for the next start */
     rc = MQTTAsync_create(&C.client, cfg.mqtt_uri, cfg.client_id, MQTTCLIENT_PERSISTENCE_DEFAULT,
                           cfg.state_dir);
     if (rc != MQTTASYNC_SUCCESS ||
-        MQTTAsync_setCallbacks(C.client, NULL, on_lost, on_message, NULL) != MQTTASYNC_SUCCESS ||
+        MQTTAsync_setCallbacks(C.client, NULL, on_lost,
+                               cfg.journal ? on_message_journal : on_message_direct,
+                               NULL) != MQTTASYNC_SUCCESS ||
         MQTTAsync_setConnected(C.client, NULL, on_connected) != MQTTASYNC_SUCCESS) {
         host_log(LOG_ERR, "MQTT client for %s: code %d", cfg.mqtt_uri, rc);
         return 1;
@@ -563,6 +913,7 @@ int main(int argc, char **argv)
         sleep(1);
     }
     MQTTAsync_destroy(&C.client);
+    journal_stop();
     ct_db_close(C.db);
     ct_db_close(C.report);
     return 0;

@@ -27,7 +27,7 @@ if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
         set_tests_properties(real_${case} PROPERTIES LABELS "e2e" TIMEOUT 300)
     endforeach()
     if(TARGET smamid-centre)
-        foreach(case Chaos Restart Rejects Gaps Config Export Tls Noise DeadGateway Incarnations
+        foreach(case Chaos Restart Journal Rejects Gaps Config Export Tls Noise DeadGateway Incarnations
                 Forged Report Places)
             add_test(NAME centre_${case}
                 COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_centre_e2e.py

@@ -74,11 +74,12 @@ class Centre:
         self.sysm, self.pg = sysm, pg
 
     def write_config(self, name, share_group="ingest", settle_s=5, status_interval_s=60,
-                     stale_s=300, rollup_interval_s=1):
+                     stale_s=300, rollup_interval_s=1, journal="yes"):
         path = self.sysm.path(f"{name}.ini")
         with open(path, "w") as f:
             f.write(f"[centre]\nid = {name}\nstatus_interval_s = {status_interval_s}\n"
                     f"stale_s = {stale_s}\nrollup_interval_s = {rollup_interval_s}\n"
+                    f"journal = {journal}\n"
                     f"[mqtt]\nuri = tcp://127.0.0.1:{self.sysm.port}\n"                    + (f"share_group = {share_group}\n" if share_group else "") +
                     "keepalive_s = 5\n"
                     f"state_dir = {self.sysm.path(name + '-state')}\n"
@@ -317,6 +318,89 @@ class Restart(unittest.TestCase):
             self.assertEqual(sysm.stop("c1"), 0)
         finally:
             close_all([sysm], pg)
+
+
+def journal_tear(path):
+    """A crash in the middle of an append: after the journal's last whole record
+    (docs/centre.md: a length, a CRC-32, the body; zeros after the last), a
+    record's length and part of its body, as a kill between the write and its
+    sync leaves it. Returns the offset where the records end."""
+    with open(path, "r+b") as f:
+        data = f.read()
+        off = 16
+        while off + 8 <= len(data):
+            length = int.from_bytes(data[off:off + 4], "little")
+            if length == 0:
+                break
+            off += 8 + length
+        f.seek(off)
+        f.write((900).to_bytes(4, "little") + b"\x12\x34\x56\x78" + b"{\"schema\": \"smamid/v1/ti")
+    return off
+
+
+class Journal(unittest.TestCase):
+    """What the ingest acknowledged while PostgreSQL was away is in its journal
+    alone: the ingest killed then (SIGKILL), a torn record left at the journal's
+    end as a crash mid-append would, PostgreSQL back, the ingest started again:
+    it cuts the torn record off, takes the journal first, and the database
+    holds every result once. The same with journal = no holds the messages at
+    the broker instead: every result once too."""
+
+    def run_case(self, journal):
+        sysm = System(BUILD, STILL3, [("A", 1, []), ("B", 2, [])], factor=4, poll_interval=0.1,
+                      broker_extra=KEEP)
+        pg = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            sysm.start_subscriber()
+            centre.start_subscribed("c1", journal=journal)
+            sysm.start_line()
+            sysm.start_units()
+            sysm.wait_for(lambda: "unit(s) on" in sysm.log("sim.log"), 20, "the units")
+            sysm.start_gateway()
+            sysm.wait_for(lambda: sum(n for n, _, _ in seq_counts(pg).values()) > 40, 60,
+                          "the first results in the database")
+            stored_before = sum(n for n, _, _ in seq_counts(pg).values())
+            pg.stop()
+            # results go on arriving: with the journal they are acknowledged
+            # into it; without, they wait at the broker
+            time.sleep(8)
+            sysm.stop("c1", signal.SIGKILL)
+            path = os.path.join(sysm.path("c1-state"), "journal-smamid-centre-c1")
+            if journal == "yes":
+                journal_tear(path)
+            pg.start()
+            centre.start("c1", share_group="", journal=journal)
+            time.sleep(5)
+            sysm.stop("sim")
+            sysm.wait_for(lambda: sysm.outbox_count() == 0, 120, "the gateway's outbox to drain")
+            assert_every_result_once(self, sysm, pg, 2, 40)
+            log = sysm.log("c1.log")
+            if journal == "yes":
+                taken = [ln for ln in log.splitlines() if "not yet in the database" in ln]
+                print("after the kill:", [ln for ln in log.splitlines() if "journal" in ln])
+                self.assertEqual(len(taken), 1, log)
+                held = int(taken[0].split(": ")[-1].split(" bytes")[0])
+                # 8 s of results of two units at 4x, about 1 kB each, were
+                # acknowledged into the journal alone
+                self.assertGreater(held, 10 * 900)
+                self.assertIn("cut back from", log)
+            else:
+                self.assertFalse(os.path.exists(path))
+            total = sum(n for n, _, _ in seq_counts(pg).values())
+            print(f"results: {stored_before} before PostgreSQL stopped, {total} in all")
+            self.assertEqual(pg.psql("SELECT count(*) FROM rejected"), [["0"]])
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm], pg)
+
+    def test_acknowledged_into_the_journal_then_killed(self):
+        self.run_case("yes")
+
+    def test_without_the_journal(self):
+        self.run_case("no")
 
 
 class Rejects(unittest.TestCase):

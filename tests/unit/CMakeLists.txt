@@ -152,6 +152,11 @@ if(SMAMID_BUILD_GATEWAY)
                               $<BUILD_INTERFACE:smamid_warnings>)
         add_test(NAME ct_ingest COMMAND test_ct_ingest)
         set_tests_properties(ct_ingest PROPERTIES LABELS "unit" TIMEOUT 60)
+        add_executable(test_ct_journal test_ct_journal.c)
+        target_link_libraries(test_ct_journal PRIVATE smamid_centre PkgConfig::CMOCKA
+                              $<BUILD_INTERFACE:smamid_warnings>)
+        add_test(NAME ct_journal COMMAND test_ct_journal)
+        set_tests_properties(ct_journal PROPERTIES LABELS "unit" TIMEOUT 60)
     endif()
     add_executable(test_gw_json test_gw_json.c)
     target_link_libraries(test_gw_json PRIVATE smamid_gw PkgConfig::CMOCKA m
