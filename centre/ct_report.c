@@ -731,22 +731,41 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
         units = query(c,
                       /* the units from the rollups (a unit with results in the
                        * range has its hours there, a pass later) and the
-                       * statuses, the counts by the range of (site, unit, time),
-                       * not a scan of the unit's history */
+                       * statuses. Each unit's count and seq span from its
+                       * hourly rollups for the whole hours in the range that
+                       * a rollup pass has surely seen (ended 10 minutes before
+                       * its last: ct_db_rollup's slack), and from its rows for
+                       * the rest, the range's two ends: exact, and a unit-year
+                       * at one result a second is 8 760 rollup rows and at
+                       * most a few hours of its own, not 31 million */
                       "WITH u AS (SELECT DISTINCT unit FROM results_hourly WHERE site = $1"
                       "  AND hour >= date_trunc('hour', to_timestamp($2::bigint / 1000.0), 'UTC')"
                       "  AND hour <= to_timestamp($3::bigint / 1000.0)"
-                      "  UNION SELECT unit FROM unit_status WHERE site = $1)"
+                      "  UNION SELECT unit FROM unit_status WHERE site = $1),"
+                      " b AS (SELECT t0, t1, a, greatest(a, date_trunc('hour', least(t1,"
+                      "   (SELECT value::timestamptz FROM settings WHERE key = 'rollup_at')"
+                      "   - interval '10 minutes'), 'UTC')) AS z"
+                      "  FROM (SELECT to_timestamp($2::bigint / 1000.0) AS t0,"
+                      "   to_timestamp($3::bigint / 1000.0) AS t1, date_trunc('hour',"
+                      "   to_timestamp($2::bigint / 1000.0) + interval '1 hour'"
+                      "   - interval '1 microsecond', 'UTC') AS a) x)"
                       " SELECT u.unit, coalesce(h.state, 'no status'), coalesce(h.gateway, ''),"
-                      "  (SELECT count(*) FROM results r WHERE r.site = $1 AND r.unit = u.unit"
-                      "   AND r.time >= to_timestamp($2::bigint / 1000.0)"
-                      "   AND r.time <= to_timestamp($3::bigint / 1000.0)),"
-                      "  (SELECT max(seq) - min(seq) + 1 FROM results r WHERE r.site = $1"
-                      "   AND r.unit = u.unit AND r.time >= to_timestamp($2::bigint / 1000.0)"
-                      "   AND r.time <= to_timestamp($3::bigint / 1000.0)),"
+                      "  coalesce(w.n, 0) + e1.n + e2.n,"
+                      "  greatest(w.hi, e1.hi, e2.hi) - least(w.lo, e1.lo, e2.lo) + 1,"
                       "  l.time_ms, l.change_gon, l.sigma_change_gon, l.alarm_level,"
                       "  coalesce(a.name, 'level ' || l.alarm_level, '')"
-                      " FROM u LEFT JOIN unit_health h ON h.site = $1 AND h.unit = u.unit"
+                      " FROM u CROSS JOIN b"
+                      " CROSS JOIN LATERAL (SELECT sum(n) AS n, min(seq_min) AS lo,"
+                      "  max(seq_max) AS hi FROM results_hourly r WHERE r.site = $1"
+                      "  AND r.unit = u.unit AND r.hour >= b.a"
+                      "  AND r.hour + interval '1 hour' <= b.z) w"
+                      " CROSS JOIN LATERAL (SELECT count(*) AS n, min(seq) AS lo, max(seq) AS hi"
+                      "  FROM results r WHERE r.site = $1 AND r.unit = u.unit"
+                      "  AND r.time >= b.t0 AND r.time < b.a AND r.time <= b.t1) e1"
+                      " CROSS JOIN LATERAL (SELECT count(*) AS n, min(seq) AS lo, max(seq) AS hi"
+                      "  FROM results r WHERE r.site = $1 AND r.unit = u.unit"
+                      "  AND r.time >= b.z AND r.time <= b.t1) e2"
+                      " LEFT JOIN unit_health h ON h.site = $1 AND h.unit = u.unit"
                       " LEFT JOIN LATERAL (SELECT * FROM results r WHERE r.site = $1"
                       "  AND r.unit = u.unit ORDER BY r.seq DESC LIMIT 1) l ON true"
                       " LEFT JOIN alarm_state a ON a.site = $1 AND a.unit = u.unit"

@@ -1349,11 +1349,19 @@ class Report(unittest.TestCase):
         with open(os.path.join(here, "..", "..", "centre", "grafana", "smamid-site.json")) as f:
             dash = json.load(f)
 
-        def expand(sql):
+        long_range = ("'2000-01-01T00:00:00Z'", "'2100-01-01T00:00:00Z'")
+        now = time.time()
+        short_range = tuple(time.strftime("'%Y-%m-%dT%H:%M:%SZ'", time.gmtime(now + d))
+                            for d in (-86400, 86400))
+
+        def expand(sql, resolution="rows", rng=long_range):
             return (sql.replace("$site", "e2e").replace("$unit", "A")
-                    .replace("$__timeFilter(time)", "time BETWEEN '2000-01-01T00:00:00Z' AND "
-                             "'2100-01-01T00:00:00Z'"))
+                    .replace("$resolution", resolution)
+                    .replace("$__timeFilter(time)", f"time BETWEEN {rng[0]} AND {rng[1]}")
+                    .replace("$__timeFrom()", rng[0]).replace("$__timeTo()", rng[1]))
         one = "FROM results WHERE site = 'e2e' AND unit = 'A'"
+        hours = ("SELECT count(DISTINCT date_trunc('hour', time, 'UTC')) FROM results"
+                 " WHERE site = 'e2e' AND unit = 'A' AND {} IS NOT NULL")
         expected = {
             "Units now": 2, "Gateways now": 1,
             "Change since the baseline (gon), ±2σ": f"SELECT count(*) {one} AND change_gon IS "
@@ -1365,8 +1373,15 @@ class Report(unittest.TestCase):
             "Gaps (open settle_s after seen)": 1,  # seq 10-12, deleted above
             "Alarm level now": "SELECT count(*) FROM alarm_state WHERE unit = 'A'",
             "Change since the baseline, hourly (gon): months and years":
-                "SELECT count(DISTINCT date_trunc('hour', time, 'UTC')) FROM results"
-                " WHERE site = 'e2e' AND unit = 'A' AND change_gon IS NOT NULL",
+                hours.format("change_gon"),
+        }
+        # the panels with the resolution switch: their rows up to 3 days, their
+        # hourly rollups beyond (auto), or as the variable says
+        hourly = {
+            "Change since the baseline (gon), ±2σ": hours.format("change_gon"),
+            "Tilt (gon), ±2σ": hours.format("angle_gon"),
+            "Velocity (gon/h)": hours.format("(payload->'velocity'->>'gon_h')::float8"),
+            "Temperature (°C)": hours.format("temperature_c"),
         }
         self.assertEqual(sorted(p["title"] for p in dash["panels"]), sorted(expected))
         for p in dash["panels"]:
@@ -1377,8 +1392,19 @@ class Report(unittest.TestCase):
                 rows = pg.psql(expand(t["rawSql"]))
                 print(f"grafana panel {p['title']!r}: {len(rows)} rows (want {want})")
                 self.assertEqual(len(rows), want, t["rawSql"])
+                if p["title"] not in hourly:
+                    continue
+                want_h = int(pg.psql(hourly[p["title"]])[0][0])
+                self.assertLess(want_h, want)  # the test's results span fewer hours than rows
+                for res, rng, n in (("hourly", long_range, want_h), ("auto", long_range, want_h),
+                                    ("auto", short_range, want)):
+                    got = len(pg.psql(expand(t["rawSql"], res, rng)))
+                    print(f"  resolution {res}, {rng[0]} to {rng[1]}: {got} (want {n})")
+                    self.assertEqual(got, n, (res, rng, t["rawSql"]))
         var = {v["name"]: [r[0] for r in pg.psql(expand(v["query"]))]
-               for v in dash["templating"]["list"]}
+               for v in dash["templating"]["list"] if v["type"] == "query"}
+        self.assertEqual([v["query"] for v in dash["templating"]["list"]
+                          if v["name"] == "resolution"], ["auto,rows,hourly"])
         print("grafana variables:", var)
         self.assertIn("e2e", var["site"])
         self.assertEqual(var["unit"], ["A", "B"])
@@ -1427,7 +1453,27 @@ class Report(unittest.TestCase):
                   f"{os.path.getsize(out)} bytes")
             self.assertEqual(r.returncode, 0, r.stderr)
             with open(out) as f:
-                self.assertIn("59996 results, drawn from 10001 hourly rollups", f.read())
+                page = f.read()
+            self.assertIn("59996 results, drawn from 10001 hourly rollups", page)
+            # the units table's count and completeness, from the rollups' whole
+            # hours and the rows of the range's ends: those of the rows
+            self.assertIn(">59996</td><td class=\"lvl1\">100.0 %</td>", page)
+            # and for a range that starts and ends inside an hour, around the
+            # missing four: the rows' own count and span, exactly
+            lo, hi = t0 + 12345678, t0 + 30010 * 600000 - 777777
+            n, span = (int(v) for v in pg.psql(
+                "SELECT count(*), max(seq) - min(seq) + 1 FROM results WHERE unit = 'Y'"
+                f" AND time_ms >= {lo} AND time_ms <= {hi}")[0])
+            ranged = os.path.join(d, "ranged.html")
+            r = subprocess.run([centre, "report", "-c", cfg, "--site", "yr", "--from",
+                                iso_utc(lo), "--to", iso_utc(hi), "-o", ranged],
+                               capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            with open(ranged) as f:
+                page = f.read()
+            print(f"{iso_utc(lo)} to {iso_utc(hi)}: {n} results of a span of {span}")
+            self.assertEqual(span - n, 4)
+            self.assertIn(f">{n}</td><td class=\"lvl1\">{100 * n / span:.1f} %</td>", page)
             dom = self.chromium("--dump-dom", "file://" + out)
             self.assertEqual(dom.returncode, 0, dom.stderr[-2000:])
             p = ReportPlots()
