@@ -38,6 +38,9 @@ if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_NAME STREQUAL "Generic")
     set(SMAMID_BUILD_EXAMPLES OFF CACHE BOOL "" FORCE)
     set(SMAMID_BUILD_GATEWAY OFF CACHE BOOL "" FORCE)
 endif()
+if(CMAKE_CROSSCOMPILING AND SMAMID_CROSS_TRIPLE AND SMAMID_BUILD_GATEWAY)
+    include(cmake/cross-libraries.cmake)
+endif()
 
 # Warnings live in an INTERFACE target linked privately, so consumers of the
 # installed library never inherit our flags.

@@ -195,6 +195,16 @@ if(SMAMID_BUILD_GATEWAY)
                     ${SMAMID_ENV_armhf_64bit_time} ${PROJECT_SOURCE_DIR})
         set_tests_properties(armhf_64bit_time PROPERTIES LABELS "env" TIMEOUT 60)
     endif()
+    # a Raspberry Pi's configure on a machine without the target's libraries
+    # says every -dev:arm64 package missing and how to install them, not the
+    # first pkg-config name alone (cmake/cross-libraries.cmake)
+    smamid_env_tool(cross_libraries_named aarch64-linux-gnu-gcc gcc-aarch64-linux-gnu)
+    if(cross_libraries_named_present)
+        add_test(NAME cross_libraries_named
+            COMMAND sh -c "rm -rf cross-libs && ! cmake -S $0 -B cross-libs -G Ninja --toolchain $0/cmake/aarch64-linux-gnu.cmake -DSMAMID_CROSS_PKGCONFIG_DIR=/nonexistent/pkgconfig > cross-libs.log 2>&1; r=$?; cat cross-libs.log; [ $r -eq 0 ] && grep -q 'apt-get install libinih-dev:arm64 libmodbus-dev:arm64 libcjson-dev:arm64 libsqlite3-dev:arm64 libcmocka-dev:arm64 libpaho-mqtt-dev:arm64 libssl-dev:arm64' cross-libs.log && grep -q 'dpkg --add-architecture arm64' cross-libs.log"
+                    ${PROJECT_SOURCE_DIR})
+        set_tests_properties(cross_libraries_named PROPERTIES LABELS "env" TIMEOUT 120)
+    endif()
     # the man pages render without a single groff warning
     smamid_env_tool(man_pages groff groff-base)
     if(man_pages_present)
