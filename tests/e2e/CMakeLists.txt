@@ -13,7 +13,7 @@ if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
     # reported skipped, not passed
     set_tests_properties(gateway_FullDisk PROPERTIES SKIP_RETURN_CODE 77)
     foreach(case Scan Scan19200 DeadUnit MapVersion SixPosition MultiPosition Thermal Analyze
-                 Consumer Files CalibrateField)
+                 Consumer Files CalibrateField Readme)
         add_test(NAME tool_${case}
             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_tool_e2e.py
                     ${PROJECT_BINARY_DIR} ${case})

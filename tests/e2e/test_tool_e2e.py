@@ -204,6 +204,55 @@ def record_paper_test(test, scenario):
     return bus, csv, r
 
 
+class Readme(unittest.TestCase):
+    """The README's simulated unit and its recording, the lines as they are
+    written there (paths moved to a directory of the test's): every sample
+    recorded, none lost."""
+
+    def test_readme_recording_loses_nothing(self):
+        here = os.path.dirname(os.path.abspath(__file__))
+        root = os.path.join(here, "..", "..")
+        with open(os.path.join(root, "README.md")) as f:
+            lines = [ln.strip() for ln in f if ln.startswith("    ")]
+        sim = next(ln for ln in lines if ln.startswith("build/host/bin/smamid-unit-sim"))
+        rec = next(ln for ln in lines if ln.startswith("build/host/bin/smamid record"))
+        d = tempfile.mkdtemp(prefix="smamid-readme.")
+        procs = []
+
+        def words(line):
+            line = (line.removesuffix("&").strip().replace("/tmp/unit", os.path.join(d, "unit"))
+                    .replace("/tmp/master", os.path.join(d, "master"))
+                    .replace("unit1.csv", os.path.join(d, "unit1.csv"))
+                    .replace("build/host", BUILD).replace("examples/", os.path.join(root, "examples", "")))
+            return line.split()
+        try:
+            procs.append(subprocess.Popen(
+                ["socat", f"pty,raw,echo=0,link={d}/unit", f"pty,raw,echo=0,link={d}/master"],
+                stderr=subprocess.DEVNULL))
+            t0 = time.monotonic()
+            while not (os.path.exists(f"{d}/unit") and os.path.exists(f"{d}/master")):
+                self.assertLess(time.monotonic() - t0, 10, "socat made no pseudo-terminals")
+                time.sleep(0.05)
+            log = open(os.path.join(d, "sim.log"), "w")
+            procs.append(subprocess.Popen(words(sim), stderr=log))
+            while "unit(s) on" not in open(os.path.join(d, "sim.log")).read():
+                self.assertLess(time.monotonic() - t0, 20, "the simulated units did not start")
+                time.sleep(0.05)
+            print("README:", sim, "|", rec)
+            r = subprocess.run(words(rec), capture_output=True, text=True, timeout=120)
+            print(r.stdout, r.stderr)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            # "unit1.csv: 2400 samples (60.0 s at 40 Hz), 0 lost"
+            self.assertRegex(r.stdout + r.stderr, r"2400 samples \(60\.0 s at 40 Hz\), 0 lost")
+            with open(os.path.join(d, "unit1.csv")) as f:
+                self.assertEqual(sum(1 for ln in f if ln[:1].isdigit()), 2400)
+        finally:
+            for p in reversed(procs):
+                p.terminate()
+                p.wait(10)
+            shutil.rmtree(d, ignore_errors=True)
+
+
 class Consumer(unittest.TestCase):
     def test_consumer_part_paper_test(self):
         """The paper's test on a consumer MEMS part (2 mg of noise, big biases,
@@ -387,6 +436,35 @@ class Files(unittest.TestCase):
         # rate the still window was five seconds of real time): all of it but
         # the window, the trims and the guard (a quarter window) at its ends
         self.assertRegex(self.out, r"one plateau, t = [\d.]+\.\.[\d.]+ s \(5[789]\.\d s\)")
+
+    def test_temperature_span_beside_the_band(self):
+        # six faces of 10 s at 100 Hz while the unit warms from 25 to 30 °C
+        # (issue 30: --temp-band-c 0 wrote a one-point range over such a
+        # recording without a word): the range is printed beside the
+        # recording's own span, and a band narrower than it is said
+        d = tempfile.mkdtemp(prefix="smamid-band.")
+        self.addCleanup(shutil.rmtree, d)
+        path = os.path.join(d, "faces.csv")
+        faces = [(0, 0, 1024), (0, 0, -1024), (1024, 0, 0), (-1024, 0, 0), (0, 1024, 0),
+                 (0, -1024, 0)]
+        with open(path, "w") as f:
+            f.write("# sens_lsb_per_g = 1024\n# sample_rate_hz = 100\nx,y,z,temp_c\n")
+            n = 1000 * len(faces)
+            for k in range(n):
+                x, y, z = faces[k // 1000]
+                f.write(f"{x + (k * 7) % 3 - 1},{y + (k * 5) % 3 - 1},{z + (k * 3) % 3 - 1},"
+                        f"{25 + 5 * k / (n - 1):.3f}\n")
+        for band, outside in (("10", False), ("1", True)):
+            r = subprocess.run([TOOL, "calibrate", "six-position", "--from-csv", path,
+                                "--temp-band-c", band, "-o", os.path.join(d, f"b{band}.cal")],
+                               capture_output=True, text=True, timeout=60)
+            print(r.stdout, r.stderr)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            # the still stretches' own, t = 1.2 to 58.7 s of the 25-30 °C ramp
+            self.assertIn("the test's readings spanned 25.1..29.9 °C", r.stdout)
+            lo, hi = 27.5 - float(band), 27.5 + float(band)
+            self.assertRegex(r.stdout, rf"holds over {lo:.1f}\.\.{hi:.1f} °C")
+            self.assertEqual("reach outside the calibration's range" in r.stderr, outside)
 
     def test_six_position_names_the_missing_faces(self):
         # 60 s with +Z up only, at 100 Hz: the test needs the other five faces,

@@ -71,11 +71,37 @@ static void set_range(const struct cal_opts *o, struct smamid_cal *cal)
     }
 }
 
+/* The range beside the temperatures the test itself saw, so that a band
+ * narrower than the recording's own span is not written without a word
+ * (issue 30: --temp-band-c 0 wrote a one-point range over a recording of
+ * 25-30 °C). Readings like the test's own outside the range would be flagged
+ * clamped by the gateway: said on stderr, with what to change. */
+static void say_range(const struct cal_opts *o, const struct smamid_cal *cal, int have_temp,
+                      int32_t lo_mdegc, int32_t hi_mdegc)
+{
+    printf("temperature: the calibration holds over %.1f..%.1f °C (%s)", cal->temp_min_mdegc / 1e3,
+           cal->temp_max_mdegc / 1e3, o->have_range ? "declared, --temp-range-c" : "the test's ± --temp-band-c");
+    if (!have_temp) {
+        printf("; the recording has no temperature: the test taken at %.1f °C (--temp-c)\n",
+               o->temp_c);
+        return;
+    }
+    printf("; the test's readings spanned %.1f..%.1f °C\n", lo_mdegc / 1e3, hi_mdegc / 1e3);
+    if (lo_mdegc < cal->temp_min_mdegc || hi_mdegc > cal->temp_max_mdegc)
+        fprintf(stderr,
+                "smamid calibrate: the test's own temperatures (%.1f..%.1f °C) reach outside "
+                "the calibration's range (%.1f..%.1f °C): the gateway would flag readings like "
+                "them as outside it; widen --temp-band-c or declare --temp-range-c LO,HI\n",
+                lo_mdegc / 1e3, hi_mdegc / 1e3, cal->temp_min_mdegc / 1e3,
+                cal->temp_max_mdegc / 1e3);
+}
+
 struct sixpos {
     struct smamid_stats st[6][3]; /* per face, per axis */
     uint32_t step_q8[3];          /* one count, µg Q8: the σ's rounding; 0 for data in g */
     int64_t temp_sum_mdegc;
     uint64_t temp_n;
+    int32_t temp_min_mdegc, temp_max_mdegc; /* valid with temp_n */
     int have[6];
 };
 
@@ -122,6 +148,7 @@ static int finish(const struct sixpos *s, const char *out, const char *unit_name
         return TOOL_NO_RESULT;
     }
     set_range(o, ret_cal);
+    say_range(o, ret_cal, s->temp_n > 0, s->temp_min_mdegc, s->temp_max_mdegc);
     if (o->cross_from != NULL) {
         /* The six faces fix bias and scale but cannot see the cross-axis
          * terms (on a real consumer part they left 1 gon of tilt at level):
@@ -189,6 +216,10 @@ static void add_samples(struct sixpos *s, int f, const int32_t (*ug)[3], size_t 
         for (i = 0; i < 3; i++)
             smamid_stats_add(&s->st[f][i], ug[k][i]);
         if (temp != NULL) {
+            if (s->temp_n == 0 || temp[k] < s->temp_min_mdegc)
+                s->temp_min_mdegc = temp[k];
+            if (s->temp_n == 0 || temp[k] > s->temp_max_mdegc)
+                s->temp_max_mdegc = temp[k];
             s->temp_sum_mdegc += temp[k];
             s->temp_n++;
         }
@@ -621,6 +652,7 @@ static int multipos(const char *path, const char *out, const struct cal_opts *o)
     uint32_t sens[3];
     size_t n = 0, k;
     int64_t tsum = 0;
+    int32_t tlo = 0, thi = 0;
     int32_t temp;
     char err[512];
     int rc, i;
@@ -649,8 +681,13 @@ static int multipos(const char *path, const char *out, const struct cal_opts *o)
     for (k = 0; k < n; k++)
         for (i = 0; i < 3; i++)
             x[k][i] = iv[k].axis[i].mean_ug * (double)sens[i] / 1e6;
-    for (k = 0; k < rec.n; k++)
+    for (k = 0; k < rec.n; k++) {
         tsum += rec.temp_mdegc[k];
+        if (k == 0 || rec.temp_mdegc[k] < tlo)
+            tlo = rec.temp_mdegc[k];
+        if (k == 0 || rec.temp_mdegc[k] > thi)
+            thi = rec.temp_mdegc[k];
+    }
     temp = rec.has_temp ? (int32_t)(tsum / (int64_t)rec.n) : (int32_t)lround(o->temp_c * 1000);
     rc = smamid_multipos_fit((const double(*)[3])x, n, 1.0, NULL, &res);
     if (rc == SMAMID_OK)
@@ -659,6 +696,8 @@ static int multipos(const char *path, const char *out, const struct cal_opts *o)
         set_range(o, &cal);
         rc = smamid_cal_check(&cal);
     }
+    if (rc == SMAMID_OK)
+        say_range(o, &cal, rec.has_temp, tlo, thi);
     free(x);
     if (rc != SMAMID_OK) {
         fprintf(stderr, "smamid calibrate: the %zu still orientations give no calibration: %s\n",
