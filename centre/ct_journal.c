@@ -354,11 +354,21 @@ int ct_journal_read(struct ct_journal *j, uint64_t from, uint64_t limit, int cut
 
 int ct_journal_restart(struct ct_journal *j, char *err, size_t n)
 {
-    j->alloc = CT_JOURNAL_HEADER;
+    uint64_t was = j->gen;
+
     if (ftruncate(j->fd, CT_JOURNAL_HEADER) != 0) {
         snprintf(err, n, "journal %s: %s", j->path, strerror(errno));
         return -1;
     }
-    j->gen++;
-    return write_header(j, err, n);
+    /* the file is its header alone now, whatever comes next */
+    j->end = j->alloc = CT_JOURNAL_HEADER;
+    j->gen = was + 1;
+    if (write_header(j, err, n) != 0) {
+        /* its header may still say the old generation: nothing is written
+         * after it until a restart succeeds (the caller waits), so neither
+         * reading of it loses a record */
+        j->gen = was;
+        return -1;
+    }
+    return 0;
 }

@@ -67,7 +67,8 @@ int ct_journal_read(struct ct_journal *j, uint64_t from, uint64_t limit, int cut
                     size_t n);
 
 /* Everything in the file is in the database: empty it, into the next
- * generation. 0, or -1 with err. */
+ * generation. 0, or -1 with err: then append nothing until a restart
+ * succeeds (the file may be emptied with its old generation's header). */
 int ct_journal_restart(struct ct_journal *j, char *err, size_t n);
 
 #endif

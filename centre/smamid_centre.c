@@ -210,13 +210,18 @@ static int on_message_journal(void *ctx, char *topic, int topic_len, MQTTAsync_m
         told = 1;
         wait_on(&J.room, 250);
     }
-    if (!stop_requested && J.committed == J.end && J.end >= JOURNAL_RESTART_BYTES) {
+    while (!stop_requested && J.committed == J.end && J.end >= JOURNAL_RESTART_BYTES) {
         if (ct_journal_restart(&J.j, err, sizeof(err)) == 0) {
             J.gen = J.j.gen;
             J.end = J.committed = J.j.end;
-        } else {
-            host_log(LOG_ERR, "%s", err);
+            break;
         }
+        /* a disk error: nothing is appended to a file in doubt; the
+         * message waits, unacknowledged, and the restart is tried again */
+        if (!told)
+            host_log(LOG_ERR, "%s (the message waits, unacknowledged)", err);
+        told = 1;
+        wait_on(&J.room, 1000);
     }
     pthread_mutex_unlock(&J.mu);
     if (stop_requested)
