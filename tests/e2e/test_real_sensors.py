@@ -551,9 +551,40 @@ class Synthetic(unittest.TestCase):
             r = run(*args)
             print(r.stderr)
             self.assertEqual(r.returncode, 5, r.stderr)
-            for what in ("noise is", "longest still stretch", "--min-still-s", "--still-k"):
+            # what was measured: the noise and the longest still stretch (with
+            # 1-s windows "moves in every window", with multi-position's 0.25-s
+            # ones some windows of this noisy part pass as noise, and the
+            # options are named; test_a_slow_sweep_is_not_still is the sweep's)
+            for what in ("noise is", "longest still stretch"):
                 self.assertIn(what, r.stderr)
             self.assertFalse(os.path.exists(self.path("m.cal")))
+
+    def test_a_slow_sweep_is_not_still(self):
+        """A unit turned slowly and without a stop (0 to 360° about y in 40 s,
+        about x in 97 s), read at 20 Hz with 1 count of noise: every window is
+        motion. Before, its motion was read as the noise (18 / 4 / 14 mg) and
+        24 "still" orientations were fitted into a calibration."""
+        csv = self.path("sweep.csv")
+        rng = random.Random(11)
+        with open(csv, "w") as f:
+            f.write("# sens_lsb_per_g = 1024\n# sample_rate_hz = 20\nx,y,z\n")
+            for k in range(20 * 120):
+                a, b = 2 * math.pi * k / 20 / 40, 2 * math.pi * k / 20 / 97
+                g = (math.sin(a), math.cos(a) * math.sin(b), math.cos(a) * math.cos(b))
+                f.write(",".join(str(round(1024 * v + rng.gauss(0, 1))) for v in g) + "\n")
+        for args in (["calibrate", "multi-position", "--from-csv", csv, "-o", self.path("s.cal")],
+                     ["calibrate", "six-position", "--from-csv", csv, "-o", self.path("s.cal")],
+                     ["analyze", csv]):
+            r = run(*args)
+            print(r.stdout, r.stderr)
+            self.assertEqual(r.returncode, 5, r.stderr)
+            self.assertIn("moves in every", r.stderr)
+            # the noise from its steps: 1 count (0.98 mg) and its rounding
+            m = re.search(r"noise is about ([\d.]+) / ([\d.]+) / ([\d.]+) mg", r.stderr)
+            self.assertIsNotNone(m, r.stderr)
+            for v in m.groups():
+                self.assertLess(abs(float(v) - 1.0), 0.25)
+            self.assertFalse(os.path.exists(self.path("s.cal")))
 
     def test_analyze_one_plateau_is_no_result(self):
         """Only the reference plateau: nothing to compare, exit 5 (smamid(1)),

@@ -141,6 +141,7 @@ struct tool_still_info {
     int window_floor;     /* the window is its fewest samples, more than a quarter of min_s */
     int quant_floor;      /* the threshold was raised to the quantization step's */
     int no_reference;     /* even the quietest seconds move: nothing is still */
+    int always_moving;    /* every window holds motion, not noise (and no_reference) */
     size_t found;         /* stretches at least min_s long */
     double longest_s, longest_t0; /* the longest still stretch of any length */
 };

@@ -256,10 +256,15 @@ static int still_of(const char *path, const struct cal_opts *o, struct tool_seri
     if (info->found > MAX_STILL)
         fprintf(stderr, "smamid calibrate: %zu still stretches: the first %d used\n", info->found,
                 MAX_STILL);
-    printf("  noise %.3f / %.3f / %.3f mg (x / y / z); still under about %.3f mg per axis; "
-           "%zu still stretches of %.1f s or more\n",
-           info->noise_ug[0] / 1000, info->noise_ug[1] / 1000, info->noise_ug[2] / 1000,
-           info->thr_std_ug / 1000, *ret_n, o->still.min_s);
+    if (info->always_moving)
+        printf("  noise %.3f / %.3f / %.3f mg (x / y / z); moving throughout: no still "
+               "stretch\n", info->noise_ug[0] / 1000, info->noise_ug[1] / 1000,
+               info->noise_ug[2] / 1000);
+    else
+        printf("  noise %.3f / %.3f / %.3f mg (x / y / z); still under about %.3f mg per axis; "
+               "%zu still stretches of %.1f s or more\n",
+               info->noise_ug[0] / 1000, info->noise_ug[1] / 1000, info->noise_ug[2] / 1000,
+               info->thr_std_ug / 1000, *ret_n, o->still.min_s);
     return TOOL_OK;
 }
 

@@ -23,6 +23,32 @@
 /* No still MEMS part is this noisy (the noisiest consumer parts at full rate
  * have about 60 mg): a recording whose quietest seconds vary more never stops. */
 #define MAX_NOISE_UG 150000.0
+/* A block whose variance on some axis is more than this times its samples'
+ * own scatter, half the variance of their steps from one to the next, holds
+ * motion, not noise: white noise gives 1 (flicker and a random walk a little
+ * more), a unit turning smoothly thousands (issue 30: a sweep read at 20 Hz
+ * had its motion taken for 43-56 mg of noise, and 48 still orientations). */
+#define MOTION_RATIO 4.0
+
+/* Half the variance of the steps from one sample to the next, per axis (µg²):
+ * a white noise's variance, which a smooth motion hardly adds to */
+static void step_var(const int32_t (*ug)[3], size_t n, double dv[3])
+{
+    int i;
+
+    for (i = 0; i < 3; i++) {
+        double sum = 0, sum2 = 0;
+        size_t k;
+
+        for (k = 1; k < n; k++) {
+            double d = (double)ug[k][i] - ug[k - 1][i];
+
+            sum += d;
+            sum2 += d * d;
+        }
+        dv[i] = n > 2 ? (sum2 - sum * sum / (double)(n - 1)) / (double)(n - 2) / 2 : 0;
+    }
+}
 
 double tool_block_stats(const int32_t (*ug)[3], size_t n, double mean[3], double var[3],
                         struct smamid_stats ret_st[3])
@@ -65,7 +91,8 @@ static int threshold(const struct tool_series *s, uint32_t w, const struct tool_
     double(*bmean)[3] = malloc((nb ? nb : 1) * sizeof(*bmean));
     double(*blim)[3] = malloc((nb ? nb : 1) * sizeof(*blim));
     double lead_sum[3] = {0, 0, 0};
-    double floor_norm, qnorm = 0, var[3], mean[3], median = -1;
+    double floor_norm, qnorm = 0, var[3], mean[3], median = -1, moving_dv[3] = {0, 0, 0};
+    size_t nmoving = 0;
     struct smamid_stats ref[3];
     uint64_t thr = 0;
     int i;
@@ -78,9 +105,22 @@ static int threshold(const struct tool_series *s, uint32_t w, const struct tool_
         return SMAMID_ENOSPACE;
     }
     for (b = 0; b < nb; b++) {
+        double dv[3];
+        int moving = 0;
+
         norm[b] = sorted[b] = tool_block_stats(s->ug + b * w, w, bmean[b], var, NULL);
-        for (i = 0; i < 3; i++)
+        step_var(s->ug + b * w, w, dv);
+        for (i = 0; i < 3; i++) {
             blim[b][i] = 6 * sqrt(2.0) * sqrt(var[i] / w) + s->step_ug[i];
+            /* a count's rounding on both sides: a constant reading is not motion */
+            moving |= var[i] > MOTION_RATIO * dv[i] + s->step_ug[i] * s->step_ug[i] / 6;
+        }
+        if (moving) {
+            norm[b] = sorted[b] = HUGE_VAL; /* never a still-like block */
+            nmoving++;
+            for (i = 0; i < 3; i++)
+                moving_dv[i] += dv[i];
+        }
     }
     /* one count's quantization noise, step²/12 per axis: a still unit whose
      * noise is far below one count reads a constant, variance 0 */
@@ -88,7 +128,22 @@ static int threshold(const struct tool_series *s, uint32_t w, const struct tool_
         qnorm += pow(s->step_ug[i] * s->step_ug[i] / 12, 2);
     qnorm = sqrt(qnorm);
     qsort(sorted, nb, sizeof(*sorted), cmp_double);
-    floor_norm = sorted[nb / 10] > qnorm ? sorted[nb / 10] : qnorm;
+    if (nb > 0 && nmoving == nb) {
+        /* it moves throughout: nothing is still, whatever its noise (the
+         * steps' scatter says that noise, for the message) */
+        for (i = 0; i < 3; i++)
+            info->noise_ug[i] = sqrt(moving_dv[i] / (double)nmoving);
+        info->no_reference = 1;
+        info->always_moving = 1;
+        free(norm);
+        free(sorted);
+        free(bmean);
+        free(blim);
+        *ret_q16 = 1;
+        return SMAMID_OK;
+    }
+    /* the quietest tenth of the blocks that do not move */
+    floor_norm = sorted[(nb - nmoving) / 10] > qnorm ? sorted[(nb - nmoving) / 10] : qnorm;
     /* the still start: quiet seconds that also hold one mean (a small first
      * turn of a noisy part is quiet too, and would count its step as noise) */
     while (lead < nb && norm[lead] <= STILL_LIKE * floor_norm) {
@@ -397,6 +452,18 @@ int tool_still_find(const struct tool_series *s, const struct tool_still_cfg *cf
 void tool_still_explain(const char *prog, const char *path, const struct tool_still_cfg *cfg,
                         const struct tool_still_info *info)
 {
+    if (info->always_moving) {
+        fprintf(stderr,
+                "%s: %s: nothing is still: the unit moves in every %.2g-s window (its readings "
+                "vary more than %.0f times what their steps from sample to sample show; the "
+                "sensor's noise is about %.1f / %.1f / %.1f mg, x / y / z); the longest still "
+                "stretch is 0 s. No --still-k or --min-still-s changes that: a calibration needs "
+                "the unit held still in each orientation, so record it resting%s.\n",
+                prog, path, info->window_s, MOTION_RATIO, info->noise_ug[0] / 1000,
+                info->noise_ug[1] / 1000, info->noise_ug[2] / 1000,
+                cfg->min_s > 1 ? "" : " for a second or more");
+        return;
+    }
     if (info->no_reference) {
         fprintf(stderr,
                 "%s: %s: nothing is still: the sensor's noise is %.1f / %.1f / %.1f mg (x / y / "
