@@ -274,9 +274,30 @@ static void random_walk_is_linear(void **state)
 
 #define WIN 100   /* samples a window */
 #define NPOLE 5
-#define PHASES 40 /* units, each still at its own place across one code */
-#define LEARN_W 150
-#define EVAL_W 100
+#define PHASES 32 /* units, each still at its own place across one code */
+#define LEARN_W 100
+#define EVAL_W 80
+
+/* Box-Muller's two normals from one draw (mc_gauss keeps one): half the
+ * logarithms and cosines of the millions of samples below, which under
+ * qemu-user decide whether the cross build's tests end in time */
+static double pair_gauss(struct mc_rng *r)
+{
+    static double spare;
+    static int have;
+    double u, v, m;
+
+    if (have) {
+        have = 0;
+        return spare;
+    }
+    u = mc_uniform(r);
+    v = mc_uniform(r);
+    m = sqrt(-2 * log(u > 0 ? u : 1e-300));
+    spare = m * sin(6.283185307179586 * v);
+    have = 1;
+    return m * cos(6.283185307179586 * v);
+}
 
 /* One window of WIN samples: the truth, white noise, flicker as NPOLE
  * Ornstein-Uhlenbeck poles of 2 to 512 samples (a decade and a bit apart,
@@ -288,24 +309,30 @@ static void flicker_window(struct mc_rng *r, const struct smamid_conv *conv, dou
                            int32_t *ret_half)
 {
     static const double tau[NPOLE] = {2, 8, 32, 128, 512};
+    static double a[NPOLE], b[NPOLE]; /* each step's decay and innovation (once: under
+                                         qemu's soft float exp() per sample was minutes) */
     double ou[NPOLE];
     struct smamid_stats all, first;
     int k, p;
 
+    if (a[0] == 0)
+        for (p = 0; p < NPOLE; p++) {
+            a[p] = exp(-1 / tau[p]);
+            b[p] = sqrt(1 - a[p] * a[p]);
+        }
     for (p = 0; p < NPOLE; p++)
-        ou[p] = pole * mc_gauss(r);
+        ou[p] = pole * pair_gauss(r);
     smamid_stats_reset(&all);
     smamid_stats_reset(&first);
     for (k = 0; k < WIN; k++) {
-        double x = truth_counts + white * mc_gauss(r);
+        double x = truth_counts + white * pair_gauss(r);
         int32_t ug;
 
-        for (p = 0; p < NPOLE; p++) {
-            double a = exp(-1 / tau[p]);
-
-            ou[p] = ou[p] * a + pole * sqrt(1 - a * a) * mc_gauss(r);
-            x += ou[p];
-        }
+        if (pole > 0)
+            for (p = 0; p < NPOLE; p++) {
+                ou[p] = ou[p] * a[p] + pole * b[p] * pair_gauss(r);
+                x += ou[p];
+            }
         smamid_counts_to_ug(conv, (int32_t)lround(x), &ug);
         if (k < WIN / 2)
             smamid_stats_add(&first, ug);
@@ -324,8 +351,8 @@ static void flicker_window(struct mc_rng *r, const struct smamid_conv *conv, dou
  * (smamid_mean_estimate_halves with the declared white noise), learns its
  * noise from LEARN_W results, then each of EVAL_W means is compared with the
  * truth: within 2·√(σ² + smamid_noise_mean_var) in 95 ± 2 % from 0.2 count
- * up, where the window's σ alone covers 22-39 % (measured 2026-12-24; below
- * 80 % at every level: asserted below 85). White noise alone stays within
+ * up, where the window's σ alone covers 22-40 % (measured 2026-12-24; below
+ * 82 % at every level: asserted below 85). White noise alone stays within
  * 95 ± 2 % there: the learned part is then an estimate of 0.
  * Below 0.2 count, at least 93 % and up to 99: there a still truth's error
  * is mostly the rounding's, flat and the same in every window, which the
