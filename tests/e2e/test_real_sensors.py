@@ -586,6 +586,33 @@ class Synthetic(unittest.TestCase):
                 self.assertLess(abs(float(v) - 1.0), 0.25)
             self.assertFalse(os.path.exists(self.path("s.cal")))
 
+    def test_a_low_passed_part_is_still(self):
+        """A part whose noise is low-passed far below its rate (3 mg through a
+        first-order filter at 5 Hz, read at 200 Hz: neighbouring samples move
+        together) held on six faces: still, its noise read as 3 mg. Judged one
+        sample apart, its steps said it moved in every window, and nothing was
+        still (the first form of the motion gate above)."""
+        csv = self.path("lowpass.csv")
+        rng = random.Random(3)
+        rate, a = 200, math.exp(-2 * math.pi * 5 / 200)
+        st = [0.0, 0.0, 0.0]
+        with open(csv, "w") as f:
+            f.write("# sens_lsb_per_g = 16384\n# sample_rate_hz = 200\nx,y,z\n")
+            for g in ((0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)):
+                for _ in range(rate * 12):
+                    for i in range(3):
+                        st[i] = a * st[i] + math.sqrt(1 - a * a) * rng.gauss(0, 3e-3)
+                    f.write(",".join(str(round(16384 * (g[i] + st[i]))) for i in range(3)) + "\n")
+        r = run("calibrate", "six-position", "--from-csv", csv, "-o", self.path("lp.cal"))
+        print(r.stdout, r.stderr)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        m = re.search(r"noise ([\d.]+) / ([\d.]+) / ([\d.]+) mg", r.stdout)
+        self.assertIsNotNone(m, r.stdout)
+        for v in m.groups():
+            # a 1-s block's spread of a noise correlated over 32 ms: 3 mg, give or take
+            self.assertLess(abs(float(v) - 3.0), 0.6)
+        self.assertIn("6 still stretches", r.stdout)
+
     def test_analyze_one_plateau_is_no_result(self):
         """Only the reference plateau: nothing to compare, exit 5 (smamid(1)),
         not a table with mean nan and exit 0."""

@@ -24,29 +24,46 @@
  * have about 60 mg): a recording whose quietest seconds vary more never stops. */
 #define MAX_NOISE_UG 150000.0
 /* A block whose variance on some axis is more than this times its samples'
- * own scatter, half the variance of their steps from one to the next, holds
- * motion, not noise: white noise gives 1 (flicker and a random walk a little
- * more), a unit turning smoothly thousands (issue 30: a sweep read at 20 Hz
- * had its motion taken for 43-56 mg of noise, and 48 still orientations). */
+ * own scatter, half the variance of their steps (step_var), holds motion,
+ * not noise: white noise gives 1 (flicker and a random walk a little more),
+ * a unit turning smoothly hundreds (issue 30: a sweep read at 20 Hz had its
+ * motion taken for 43-56 mg of noise, and 48 still orientations). */
 #define MOTION_RATIO 4.0
 
-/* Half the variance of the steps from one sample to the next, per axis (µg²):
- * a white noise's variance, which a smooth motion hardly adds to */
+/* Half the variance about their mean of a block's steps between samples lag
+ * apart, on axis i (µg²) */
+static double lag_var(const int32_t (*ug)[3], size_t n, size_t lag, int i)
+{
+    double sum = 0, sum2 = 0;
+    size_t k, m = n > lag ? n - lag : 0;
+
+    for (k = lag; k < n; k++) {
+        double d = (double)ug[k][i] - ug[k - lag][i];
+
+        sum += d;
+        sum2 += d * d;
+    }
+    return m > 1 ? (sum2 - sum * sum / (double)m) / (double)(m - 1) / 2 : 0;
+}
+
+/* The samples' own scatter per axis (µg²): half the variance of their steps,
+ * the most of those one sample apart and an eighth of the block apart (and
+ * one more). White noise gives its variance at every lag. A low-passed
+ * noise (a part filtered to a twentieth of its rate or less) moves its
+ * neighbours together, so that one sample apart its steps are small, but not
+ * an eighth of a block apart; a hum or a logger's pattern repeats at some
+ * lag, but not at all three. A steady motion's steps are their mean, which
+ * is taken out, and a smooth turn hardly adds to them. */
 static void step_var(const int32_t (*ug)[3], size_t n, double dv[3])
 {
+    size_t lag = n / 8 > 1 ? n / 8 : 1;
     int i;
 
     for (i = 0; i < 3; i++) {
-        double sum = 0, sum2 = 0;
-        size_t k;
+        double a = lag_var(ug, n, 1, i), b = lag_var(ug, n, lag, i),
+               c = lag_var(ug, n, lag + 1, i);
 
-        for (k = 1; k < n; k++) {
-            double d = (double)ug[k][i] - ug[k - 1][i];
-
-            sum += d;
-            sum2 += d * d;
-        }
-        dv[i] = n > 2 ? (sum2 - sum * sum / (double)(n - 1)) / (double)(n - 2) / 2 : 0;
+        dv[i] = a > b ? (a > c ? a : c) : (b > c ? b : c);
     }
 }
 
