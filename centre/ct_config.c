@@ -24,6 +24,9 @@ static const struct host_key centre_keys[] = {
     {"rollup_interval_s", HOST_KEY_INT, CFG(rollup_interval_s), 1, 3600, NULL, NULL, NULL},
     {"journal", HOST_KEY_YESNO, CFG(journal), 0, 0, NULL, NULL, NULL},
     {"batch", HOST_KEY_INT, CFG(batch), 1, 1000, NULL, NULL, NULL},
+    {"keep_months", HOST_KEY_INT, CFG(keep_months), 0, 1200, NULL, NULL, NULL},
+    {"payload", HOST_KEY_YESNO, CFG(payload), 0, 0, NULL, NULL, NULL},
+    {"payload_months", HOST_KEY_INT, CFG(payload_months), 0, 1200, NULL, NULL, NULL},
 };
 
 static int key_uri(struct host_ini *ini, void *base, const char *section, const char *name,
@@ -251,6 +254,7 @@ int ct_config_load(const char *path, struct ct_config *c, char *err, size_t n)
     c->rollup_interval_s = 60;
     c->journal = 1;
     c->batch = 100;
+    c->payload = 1;
     snprintf(c->mqtt_uri, sizeof(c->mqtt_uri), "tcp://127.0.0.1:1883");
     snprintf(c->topic, sizeof(c->topic), "smamid/v1/#");
     snprintf(c->state_dir, sizeof(c->state_dir), "/var/lib/smamid-centre");

@@ -48,6 +48,10 @@ struct ct_config {
     int journal;           /* messages journaled (fdatasync) before the acknowledgement,
                               then committed batch messages to a transaction */
     int batch;
+    int keep_months;    /* results older than this many months dropped, a month at a time;
+                           0: kept */
+    int payload;        /* each result's message kept whole beside its columns */
+    int payload_months; /* and only this many months; 0: as long as the result */
     /* [mqtt] */
     char mqtt_uri[256], client_id[128], share_group[64], topic[256], state_dir[512];
     int keepalive_s;

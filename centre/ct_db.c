@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "host_clock.h"
 #include "host_log.h"
@@ -19,6 +20,7 @@ struct ct_db {
     PGconn *pg;
     char conninfo[1024];
     int settle_s, stale_s;
+    int keep_months, payload, payload_months; /* ct_db_keep */
     double next_try; /* host_mono() of the next reconnection */
     int down_told;
     char err[512];
@@ -31,6 +33,15 @@ struct ct_db {
      * read their outcomes in order at its end */
     int piped, npend;
     unsigned char pend[CT_DB_BATCH_MAX];
+    /* the results' months (year * 12 + month) known to be there, each with
+     * its statement ("r" and its id: ensure_month); those of ids from
+     * batch_id on were made by the batch under way */
+    struct month {
+        int month;
+        unsigned id;
+    } month[64];
+    int nmonths;
+    unsigned next_id, batch_id;
 };
 
 /* The rollups' columns of a quantity with a σ (results_hourly), its sums
@@ -62,8 +73,7 @@ struct ct_db {
 #define ROLLUP_AGG                                                                                \
     " count(*) AS n, min(seq), max(seq)," ROLLUP_SUMS("change_gon", "sigma_change_gon")           \
     ROLLUP_SUMS("angle_gon", "sigma_gon")                                                         \
-    ROLLUP_SUMS("(payload->'velocity'->>'gon_h')::float8",                                        \
-                "(payload->'velocity'->>'sigma_gon_h')::float8")                                  \
+    ROLLUP_SUMS("velocity_gon_h", "sigma_velocity_gon_h")                                         \
     "  count(temperature_c), coalesce(sum(temperature_c), 0),"                                    \
     "  coalesce(sum(temperature_c ^ 2), 0), min(temperature_c), max(temperature_c)"
 /* and replacing what the hour's row had */
@@ -82,6 +92,25 @@ struct ct_db {
  * copy is a no-op. The states are one row per unit, replaced only by a newer
  * message (a retained state delivered after a live one never goes back). */
 static const char schema[] =
+    /* A database made before the partitions (issue 27): its results table is
+     * set aside here and moved into the months below, once */
+    "DO $$BEGIN IF EXISTS (SELECT 1 FROM pg_class WHERE oid = to_regclass('results')"
+    "  AND relkind = 'r') THEN"
+    "  ALTER TABLE results RENAME TO results_unpartitioned;"
+    "  ALTER INDEX IF EXISTS results_pkey RENAME TO results_unpartitioned_pkey;"
+    "  DROP INDEX IF EXISTS results_time; DROP INDEX IF EXISTS results_received;"
+    " END IF; END$$;"
+    /* The results by month of their time (PostgreSQL's declarative
+     * partitions): a year of a site is twelve tables whose indexes stay the
+     * size of a month, and the months past what is kept go whole (DROP, not
+     * DELETE: smamid_retain). A key unique over every partition must hold
+     * the time: (site, unit, time, seq), what a range of a unit's times
+     * reads. Each month also has its own unique (site, unit, seq)
+     * (smamid_month), what a result is stored against: a repeat (the same
+     * bytes sent again) changes nothing, another message with a seq stored
+     * that month is refused. digest is the message's
+     * (md5 of its jsonb text): what tells a repeat from a forgery once the
+     * payload is no longer kept ([centre] payload, payload_months). */
     "CREATE TABLE IF NOT EXISTS results ("
     " site text NOT NULL, unit text NOT NULL, seq bigint NOT NULL,"
     " time_ms bigint NOT NULL, time timestamptz NOT NULL,"
@@ -92,10 +121,52 @@ static const char schema[] =
     " change_gon float8, sigma_change_gon float8,"
     " acc_x_g float8, acc_y_g float8, acc_z_g float8, temperature_c float8,"
     " still boolean, saturated boolean, alarm_level integer,"
-    " payload jsonb NOT NULL, PRIMARY KEY (site, unit, seq));"
-    "CREATE INDEX IF NOT EXISTS results_time ON results (site, unit, time);"
+    " change_raw_gon float8, velocity_gon_h float8, sigma_velocity_gon_h float8,"
+    " digest uuid NOT NULL, payload jsonb,"
+    " PRIMARY KEY (site, unit, time, seq)) PARTITION BY RANGE (time);"
     /* the status report looks at the last two days only (ct_db_report) */
     "CREATE INDEX IF NOT EXISTS results_received ON results (received);"
+    /* The month of a time, made if missing (by one ingest at a time), with
+     * its unique seqs; its name. UTC months, whatever the session's zone. */
+    "CREATE OR REPLACE FUNCTION smamid_month(at timestamptz) RETURNS text LANGUAGE plpgsql AS $$"
+    " DECLARE m timestamptz := date_trunc('month', at, 'UTC');"
+    "  n text := 'results_' || to_char(m AT TIME ZONE 'UTC', 'YYYY_MM');"
+    " BEGIN"
+    "  IF to_regclass(n) IS NULL THEN"
+    "   PERFORM pg_advisory_xact_lock(580122);"
+    "   IF to_regclass(n) IS NULL THEN"
+    "    EXECUTE format('CREATE TABLE %I PARTITION OF results FOR VALUES FROM (%L) TO (%L)', n,"
+    "     m, date_trunc('month', m + interval '32 days', 'UTC'));"
+    "    EXECUTE format('CREATE UNIQUE INDEX %I ON %I (site, unit, seq)', n || '_seq', n);"
+    "   END IF;"
+    "  END IF;"
+    "  RETURN n;"
+    " END $$;"
+    /* A result whose month is missing (ct_db_store): its month made, unless
+     * it is past what is kept or further ahead than the months made ahead
+     * (then the result is refused, SQLSTATE 22023, with why) */
+    "CREATE OR REPLACE FUNCTION smamid_month_for(at timestamptz, prev boolean) RETURNS text"
+    " LANGUAGE plpgsql AS $$ DECLARE keep int := coalesce((SELECT value::int FROM settings"
+    "   WHERE key = 'keep_months'), 0);"
+    "  m timestamptz := date_trunc('month', at, 'UTC');"
+    " BEGIN"
+    "  IF keep > 0 AND at < date_trunc('month', now(), 'UTC') - make_interval(months => keep)"
+    "  THEN RAISE EXCEPTION USING ERRCODE = '22023', MESSAGE = format('time: %s is older than"
+    " the months the centre keeps ([centre] keep_months = %s)', at, keep);"
+    "  END IF;"
+    "  IF at >= now() + interval '62 days' THEN"
+    "   RAISE EXCEPTION USING ERRCODE = '22023', MESSAGE = format('time: %s is more than two"
+    " months ahead of the centre''s clock', at);"
+    "  END IF;"
+    /* and the months beside it, which its statement reads (ensure_month) */
+    "  PERFORM smamid_month(m + interval '32 days');"
+    "  IF prev THEN PERFORM smamid_month(m - interval '1 day'); END IF;"
+    "  RETURN smamid_month(at);"
+    " END $$;"
+    /* this month and the next two made ahead, at each start and each
+     * rollup pass: a result never waits for a CREATE */
+    "SELECT smamid_month(now()), smamid_month(now() + interval '31 days'),"
+    " smamid_month(now() + interval '62 days');"
     "CREATE TABLE IF NOT EXISTS alarm_events ("
     " site text NOT NULL, unit text NOT NULL, seq bigint NOT NULL,"
     " time_ms bigint NOT NULL, time timestamptz NOT NULL,"
@@ -130,6 +201,54 @@ static const char schema[] =
     " id bigserial PRIMARY KEY, received timestamptz NOT NULL DEFAULT now(),"
     " topic text NOT NULL, payload bytea NOT NULL, reason text NOT NULL);"
     "CREATE TABLE IF NOT EXISTS settings (key text PRIMARY KEY, value text NOT NULL);"
+    /* the set-aside results of a database made before the partitions moved
+     * into their months, with the columns read from their payloads since
+     * (and the views on the old table, made again below) */
+    "DO $$DECLARE m timestamptz; BEGIN IF to_regclass('results_unpartitioned') IS NOT NULL THEN"
+    "  FOR m IN SELECT DISTINCT date_trunc('month', time, 'UTC') FROM results_unpartitioned"
+    "  LOOP PERFORM smamid_month(m); END LOOP;"
+    "  INSERT INTO results (site, unit, seq, time_ms, time, received, late, gateway,"
+    "   unit_window_seq, method, angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon,"
+    "   acc_x_g, acc_y_g, acc_z_g, temperature_c, still, saturated, alarm_level,"
+    "   change_raw_gon, velocity_gon_h, sigma_velocity_gon_h, digest, payload)"
+    "  SELECT site, unit, seq, time_ms, time, received, late, gateway,"
+    "   unit_window_seq, method, angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon,"
+    "   acc_x_g, acc_y_g, acc_z_g, temperature_c, still, saturated, alarm_level,"
+    "   (payload->'thermal'->'change_raw'->>'gon')::float8,"
+    "   (payload->'velocity'->>'gon_h')::float8, (payload->'velocity'->>'sigma_gon_h')::float8,"
+    "   md5(payload::text)::uuid, payload FROM results_unpartitioned;"
+    "  DROP TABLE results_unpartitioned CASCADE;"
+    " END IF; END$$;"
+    /* Retention, at each rollup pass: the months older than [centre]
+     * keep_months dropped whole; in the months older than payload_months,
+     * the payloads cleared, a unit at a time (one statement each, not one
+     * for a month of a site), one month a pass. The rollups stay. */
+    "CREATE OR REPLACE FUNCTION smamid_retain() RETURNS text LANGUAGE plpgsql AS $$"
+    " DECLARE keep int := coalesce((SELECT value::int FROM settings WHERE key = 'keep_months'), 0);"
+    "  pk int := coalesce((SELECT value::int FROM settings WHERE key = 'payload_months'), 0);"
+    "  now_m timestamptz := date_trunc('month', now(), 'UTC'); p record; u record;"
+    "  done text := '';"
+    " BEGIN"
+    "  FOR p IN SELECT c.relname AS n,"
+    "    to_date(substr(c.relname, 9), 'YYYY_MM')::timestamp AT TIME ZONE 'UTC' AS m"
+    "   FROM pg_inherits i JOIN pg_class c ON c.oid = i.inhrelid"
+    "   WHERE i.inhparent = 'results'::regclass AND c.relname ~ '^results_[0-9]{4}_[0-9]{2}$'"
+    "   ORDER BY 2 LOOP"
+    "   IF keep > 0 AND p.m < now_m - make_interval(months => keep) THEN"
+    "    EXECUTE format('DROP TABLE %I', p.n); done := done || ' dropped ' || p.n;"
+    "   ELSIF pk > 0 AND p.m < now_m - make_interval(months => pk) AND NOT EXISTS ("
+    "    SELECT 1 FROM settings WHERE key = 'payload cleared ' || p.n) THEN"
+    "    FOR u IN SELECT DISTINCT site, unit FROM results_hourly"
+    "     WHERE hour >= p.m AND hour < p.m + interval '32 days' LOOP"
+    "     EXECUTE format('UPDATE %I SET payload = NULL WHERE site = $1 AND unit = $2"
+    " AND payload IS NOT NULL', p.n) USING u.site, u.unit;"
+    "    END LOOP;"
+    "    INSERT INTO settings VALUES ('payload cleared ' || p.n, now()::text);"
+    "    RETURN done || ' payload cleared ' || p.n;"
+    "   END IF;"
+    "  END LOOP;"
+    "  RETURN done;"
+    " END $$;"
     /* Each unit's results an hour at a time (ct_db_rollup: every hour with a
      * result received since the last time, recomputed from its results), so
      * that a year of a unit is 8 760 rows to read, not 31 million (issue 27).
@@ -259,6 +378,7 @@ static const char schema[] =
     "  WHERE u.site = g.site AND u.gateway = g.gateway) h ON true;";
 
 enum { ST_RESULT, ST_EVENT, ST_ALARM, ST_STATUS, ST_GATEWAY, ST_REJECT, ST_COUNT };
+enum { ST_MONTH = ST_COUNT }; /* a batch's months and their statements (ensure_month) */
 
 /* A row keyed (site, unit, seq) that was there already: a repeat (QoS 1, a
  * backlog sent again: the gateway sends the bytes it stored) is the same
@@ -270,11 +390,14 @@ enum { ST_RESULT, ST_EVENT, ST_ALARM, ST_STATUS, ST_GATEWAY, ST_REJECT, ST_COUNT
  * that a batch's outcomes are its statements' (ct_db_batch_end), and only a
  * repeat pays for the look (the row it locks). CASE keeps the refusal from
  * being evaluated for a repeat. */
-#define CONFLICT(table)                                                                           \
-    " ON CONFLICT (site, unit, seq) DO UPDATE SET seq = EXCLUDED.seq"                             \
-    " WHERE CASE WHEN " table ".payload = EXCLUDED.payload THEN false"                            \
-    "  ELSE smamid_refuse(format('seq: %s of %s/%s: a different message with this seq was"        \
-    " stored first (received %s); one of the two is forged or broken', EXCLUDED.seq,"             \
+#define CONFLICT(table, key, same) CONFLICT_(table, key, same, "%")
+/* the same in a template for snprintf (the results' statement, by month) */
+#define CONFLICT_TEMPLATE(table, key, same) CONFLICT_(table, key, same, "%%")
+#define CONFLICT_(table, key, same, P)                                                            \
+    " ON CONFLICT (" key ") DO UPDATE SET seq = EXCLUDED.seq"                                     \
+    " WHERE CASE WHEN " table "." same " = EXCLUDED." same " THEN false"                          \
+    "  ELSE smamid_refuse(format('seq: " P "s of " P "s/" P "s: a different message with this"   \
+    " seq was stored first (received " P "s); one of the two is forged or broken', EXCLUDED.seq," \
     "  EXCLUDED.site, EXCLUDED.unit,"                                                              \
     "  to_char(" table ".received, 'YYYY-MM-DD\"T\"HH24:MI:SS.MSOF'))) END"
 
@@ -286,37 +409,49 @@ static const struct {
     int nparams;
     const char *sql;
 } statement[ST_COUNT] = {
-    /* The unit's highest result so far (one probe of the primary key's end,
-     * whatever the plan: an EXISTS (... seq > $4) under the cached generic
+    /* A result: a template (ensure_month), %1$s the probes of the unit's
+     * highest seq in its month and those beside it, %2$s its
+     * month's table. Into the month itself, not through results: under
+     * PostgreSQL 15 a cached generic plan on the partitioned table locks
+     * every month at each execution, and a seq looked up without a time reads
+     * the top of every month's index, so each insert would cost more with
+     * each month kept (issue 27).
+     *
+     * The unit's highest result so far (one probe of each month's (site,
+     * unit, seq) index: an EXISTS (... seq > $4) under the cached generic
      * plan is a sequential scan that reads every row when none matches,
      * issue 27) gives two things. late: a newer result was here first (the
-     * backlog after an outage). And a seq no unit can have reached: more than
+     * backlog after an outage, within a month of its own: one from before
+     * that, after two months away, is stored but not called late). And a
+     * seq no unit can have reached: more than
      * 10 past the highest and one per 20 ms since the highest's time (the
      * gateway makes at most one result of a unit a poll, and polls at most
      * every 50 ms, poll_interval_s; 20 leaves room for a late poll and a
      * clock set back). Such a seq would make every real result after it late
      * and open a gap of its size (issue 29): refused, into rejected. */
-    {20, "WITH top AS (SELECT r.seq, r.time_ms FROM results r WHERE r.site = $2 AND r.unit = $3"
-         "  ORDER BY r.seq DESC LIMIT 1)"
-         " INSERT INTO results (site, unit, payload, seq, time_ms, time, gateway, unit_window_seq,"
-         " method, angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon, acc_x_g,"
-         " acc_y_g, acc_z_g, temperature_c, still, saturated, alarm_level, late)"
-         " SELECT $2, $3, $1::jsonb, $4::bigint, $5::bigint, to_timestamp($5::bigint / 1000.0),"
+    {24, "WITH top AS (SELECT t.seq, t.time_ms FROM (%1$s) t ORDER BY t.seq DESC LIMIT 1),"
+         " j AS (SELECT $1::jsonb AS p)"
+         " INSERT INTO %2$s AS x (site, unit, digest, payload, seq, time_ms, time, gateway,"
+         " unit_window_seq, method, angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon,"
+         " acc_x_g, acc_y_g, acc_z_g, temperature_c, still, saturated, alarm_level, change_raw_gon,"
+         " velocity_gon_h, sigma_velocity_gon_h, late)"
+         " SELECT $2, $3, md5(j.p::text)::uuid, CASE WHEN $24::boolean THEN j.p END,"
+         "  $4::bigint, $5::bigint, to_timestamp($5::bigint / 1000.0),"
          "  $6, $7::bigint, $8, $9::float8, $10::float8, $11::float8, $12::float8, $13::float8,"
          "  $14::float8, $15::float8, $16::float8, $17::float8, $18::boolean, $19::boolean,"
-         "  $20::integer,"
+         "  $20::integer, $21::float8, $22::float8, $23::float8,"
          "  CASE WHEN t.seq IS NULL THEN false"
          "   WHEN $4::bigint - t.seq > 10 + greatest($5::bigint - t.time_ms, 0) / 20"
-         "   THEN smamid_refuse(format('seq: %s is %s past the unit''s highest, %s, whose time is"
-         " %s ms earlier: more than 10 and one per 20 ms', $4::bigint,"
+         "   THEN smamid_refuse(format('seq: %%s is %%s past the unit''s highest, %%s, whose time"
+         " is %%s ms earlier: more than 10 and one per 20 ms', $4::bigint,"
          "    $4::bigint - t.seq, t.seq, $5::bigint - t.time_ms))"
          "   ELSE t.seq > $4::bigint END"
-         " FROM (SELECT 1) one LEFT JOIN top t ON true" CONFLICT("results")},
+         " FROM j LEFT JOIN top t ON true" CONFLICT_TEMPLATE("x", "site, unit, seq", "digest")},
     {14, "INSERT INTO alarm_events (site, unit, payload, seq, time_ms, time, quantity, kind,"
          " from_level, to_level, value, threshold, units, from_name, to_name)"
          " VALUES ($2, $3, $1::jsonb, $4::bigint, $5::bigint, to_timestamp($5::bigint / 1000.0),"
          "  $6, $7, $8::integer, $9::integer, $10::float8, $11::float8, $12, $13, $14)"
-         CONFLICT("alarm_events")},
+         CONFLICT("alarm_events", "site, unit, seq", "payload")},
     {6, "INSERT INTO alarm_state AS a (site, unit, payload, time_ms, time, level, name)"
         " VALUES ($2, $3, $1::jsonb, $4::bigint, to_timestamp($4::bigint / 1000.0),"
         "  $5::integer, $6)"
@@ -373,7 +508,7 @@ static void quiet(void *arg, const char *message)
 /* connect_db's steps; a failure leaves the connection to it */
 static int connect_steps(struct ct_db *db)
 {
-    char sql[256], name[8];
+    char sql[512], name[8];
     int i;
 
     if (db->pg != NULL)
@@ -386,9 +521,10 @@ static int connect_steps(struct ct_db *db)
     PQsetNoticeProcessor(db->pg, quiet, NULL);
     /* two ingests starting together must not race on CREATE: one at a time */
     snprintf(sql, sizeof(sql),
-             "INSERT INTO settings VALUES ('settle_s', '%d'), ('stale_s', '%d') "
+             "INSERT INTO settings VALUES ('settle_s', '%d'), ('stale_s', '%d'), "
+             "('keep_months', '%d'), ('payload_months', '%d') "
              "ON CONFLICT (key) DO UPDATE SET value = EXCLUDED.value",
-             db->settle_s, db->stale_s);
+             db->settle_s, db->stale_s, db->keep_months, db->payload_months);
     if (run(db, "BEGIN") != 0 || run(db, "SELECT pg_advisory_xact_lock(580120)") != 0 ||
         run(db, schema) != 0 || run(db, sql) != 0 || run(db, "COMMIT") != 0)
         return -1;
@@ -397,7 +533,8 @@ static int connect_steps(struct ct_db *db)
      * the schema, whose first rollups of an old database may take longer */
     if (run(db, "SET statement_timeout = '60s'") != 0)
         return -1;
-    for (i = 0; i < ST_COUNT; i++) {
+    /* a result's statement is its month's (ensure_month) */
+    for (i = ST_RESULT + 1; i < ST_COUNT; i++) {
         PGresult *r;
 
         snprintf(name, sizeof(name), "s%d", i);
@@ -423,7 +560,7 @@ static int connect_db(struct ct_db *db)
     return -1;
 }
 
-struct ct_db *ct_db_open(const char *conninfo, int settle_s, int stale_s, char *err, size_t n)
+struct ct_db *ct_db_open(const struct ct_config *c, char *err, size_t n)
 {
     struct ct_db *db = calloc(1, sizeof(*db));
 
@@ -431,9 +568,12 @@ struct ct_db *ct_db_open(const char *conninfo, int settle_s, int stale_s, char *
         snprintf(err, n, "out of memory");
         return NULL;
     }
-    snprintf(db->conninfo, sizeof(db->conninfo), "%s", conninfo);
-    db->settle_s = settle_s;
-    db->stale_s = stale_s;
+    snprintf(db->conninfo, sizeof(db->conninfo), "%s", c->conninfo);
+    db->settle_s = c->settle_s;
+    db->stale_s = c->stale_s;
+    db->keep_months = c->keep_months;
+    db->payload = c->payload;
+    db->payload_months = c->payload_months;
     if (connect_db(db) != 0) {
         snprintf(err, n, "%s", db->err);
         ct_db_close(db);
@@ -463,6 +603,7 @@ static void drop(struct ct_db *db)
     db->pg = NULL;
     db->piped = 0;
     db->npend = 0;
+    db->nmonths = 0;
 }
 
 /* A connection that failed is opened again at most once a second; the
@@ -500,14 +641,19 @@ static void store_failed(struct ct_db *db, const PGresult *r, char state[6])
         snprintf(db->err, sizeof(db->err), "%s", PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY));
 }
 
-static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const *values,
-                                    const int *lengths, const int *formats)
+/* statement st (its name: "s" and st, or the result's month's) */
+static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *name,
+                                    const char *const *values, const int *lengths,
+                                    const int *formats)
 {
-    char name[8];
+    char own[8];
     PGresult *r;
     enum ct_stored rc;
 
-    snprintf(name, sizeof(name), "s%d", st);
+    if (name == NULL) {
+        snprintf(own, sizeof(own), "s%d", st);
+        name = own;
+    }
     if (db->piped) {
         /* in a batch: sent now, its outcome read at the batch's end */
         if (db->npend >= CT_DB_BATCH_MAX ||
@@ -547,20 +693,160 @@ static enum ct_stored exec_prepared(struct ct_db *db, int st, const char *const 
     return rc;
 }
 
+/* A month's table: months are numbered year * 12 + month (0 to 11) */
+static void month_table(int month, char *out, size_t n)
+{
+    snprintf(out, n, "results_%04d_%02d", month / 12, month % 12 + 1);
+}
+
+/* The months' statements from id from on given up (DEALLOCATE: a statement
+ * outlives the transaction that made its months), outside a pipeline */
+static void forget_months(struct ct_db *db, unsigned from)
+{
+    char sql[32];
+    int i, k = 0;
+
+    for (i = 0; i < db->nmonths; i++) {
+        if (db->month[i].id < from) {
+            db->month[k++] = db->month[i];
+        } else if (db->pg != NULL && !db->piped) {
+            snprintf(sql, sizeof(sql), "DEALLOCATE r%u", db->month[i].id);
+            PQclear(PQexec(db->pg, sql));
+        }
+    }
+    db->nmonths = k;
+}
+
+/* One statement more in the batch's pipeline, its outcome read at the
+ * batch's end (ct_db_batch_end): 0, or -1 with the connection given up */
+static int pipe_send(struct ct_db *db, const char *sql, int n, const char *const *values)
+{
+    if (db->npend >= CT_DB_BATCH_MAX || !PQsendQueryParams(db->pg, sql, n, NULL, values, NULL,
+                                                           NULL, 0)) {
+        note(db, "store");
+        drop(db);
+        return -1;
+    }
+    db->pend[db->npend++] = ST_MONTH;
+    return 0;
+}
+
+/* A result's statement (its name into name): its month's, prepared before
+ * the month's first result on this connection. The month is made first
+ * (smamid_month_for, which refuses a time past what is kept or too far
+ * ahead, SQLSTATE 22023, with why), with the next one and, unless it is
+ * past what is kept, the one before: the statement looks for the unit's
+ * highest seq in all three. In the same pipeline or transaction as the
+ * result; the months known since the connection opened cost nothing more.
+ * A statement whose months another ingest's retention dropped fails (42P01,
+ * the database's state): the connection is opened again and the month
+ * asked again, or refused. */
+static enum ct_stored ensure_month(struct ct_db *db, int64_t time_ms, char name[16])
+{
+    static const char month_for[] =
+        "SELECT smamid_month_for(to_timestamp($1::bigint / 1000.0), $2::boolean)";
+    time_t t = (time_t)(time_ms >= 0 ? time_ms / 1000 : (time_ms - 999) / 1000), now = time(NULL);
+    char ms[24], table[32], probes[512], sql[4096];
+    const char *v[2] = {ms, "t"};
+    struct tm tm;
+    int month, current, i, m, prev;
+    size_t len = 0;
+    PGresult *r;
+
+    if (gmtime_r(&t, &tm) == NULL)
+        return CT_DB_DOWN; /* ct_check bounds the times */
+    month = (tm.tm_year + 1900) * 12 + tm.tm_mon;
+    for (i = 0; i < db->nmonths; i++)
+        if (db->month[i].month == month) {
+            snprintf(name, 16, "r%u", db->month[i].id);
+            return CT_STORED;
+        }
+    if (gmtime_r(&now, &tm) == NULL)
+        return CT_DB_DOWN;
+    current = (tm.tm_year + 1900) * 12 + tm.tm_mon;
+    prev = db->keep_months == 0 || month - 1 >= current - db->keep_months;
+    v[1] = prev ? "t" : "f";
+    for (m = month - prev; m <= month + 1; m++) {
+        month_table(m, table, sizeof(table));
+        len += (size_t)snprintf(probes + len, sizeof(probes) - len,
+                                "%s(SELECT r.seq, r.time_ms FROM %s r WHERE r.site = $2 AND"
+                                " r.unit = $3 ORDER BY r.seq DESC LIMIT 1)",
+                                m > month - prev ? " UNION ALL " : "", table);
+    }
+    month_table(month, table, sizeof(table));
+    snprintf(sql, sizeof(sql), statement[ST_RESULT].sql, probes, table);
+    snprintf(ms, sizeof(ms), "%lld", (long long)time_ms);
+    if (db->nmonths == (int)(sizeof(db->month) / sizeof(db->month[0]))) {
+        /* a site's backlog over years: the oldest statement goes */
+        char dealloc[32];
+
+        snprintf(dealloc, sizeof(dealloc), "DEALLOCATE r%u", db->month[0].id);
+        if (db->piped) {
+            if (pipe_send(db, dealloc, 0, NULL) != 0)
+                return CT_DB_DOWN;
+        } else if (usable(db)) {
+            PQclear(PQexec(db->pg, dealloc));
+        }
+        memmove(db->month, db->month + 1, (size_t)--db->nmonths * sizeof(db->month[0]));
+    }
+    snprintf(name, 16, "r%u", db->next_id);
+    if (db->piped) {
+        if (pipe_send(db, month_for, 2, v) != 0)
+            return CT_DB_DOWN;
+        if (db->npend >= CT_DB_BATCH_MAX || !PQsendPrepare(db->pg, name, sql, 24, NULL)) {
+            note(db, "store");
+            drop(db);
+            return CT_DB_DOWN;
+        }
+        db->pend[db->npend++] = ST_MONTH;
+    } else {
+        char state[6];
+
+        if (!usable(db))
+            return CT_DB_DOWN;
+        r = PQexecParams(db->pg, month_for, 2, NULL, v, NULL, NULL, 0);
+        if (PQresultStatus(r) != PGRES_TUPLES_OK) {
+            store_failed(db, r, state);
+            PQclear(r);
+            if (PQstatus(db->pg) == CONNECTION_OK && strcmp(state, "22023") == 0)
+                return CT_REFUSED;
+            host_log(LOG_WARNING, "database: %s", db->err);
+            drop(db);
+            return CT_DB_DOWN;
+        }
+        PQclear(r);
+        r = PQprepare(db->pg, name, sql, 24, NULL);
+        if (PQresultStatus(r) != PGRES_COMMAND_OK) {
+            note(db, "prepare");
+            PQclear(r);
+            host_log(LOG_WARNING, "database: %s", db->err);
+            drop(db);
+            return CT_DB_DOWN;
+        }
+        PQclear(r);
+    }
+    db->month[db->nmonths].month = month;
+    db->month[db->nmonths++].id = db->next_id++;
+    return CT_STORED;
+}
+
 enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char *payload,
                            size_t len)
 {
     static const int kind_st[] = {ST_RESULT, ST_EVENT, ST_ALARM, ST_STATUS, ST_GATEWAY};
-    const char *values[3 + CT_COLS];
+    const char *values[4 + CT_COLS];
     enum ct_stored rc;
-    char *text;
-    int i;
+    char *text, name[16];
+    int i, st, ncol;
 
     if (m->kind >= CT_IGNORED)
         return CT_DUPLICATE; /* nothing of it has a table */
-    if (m->ncol != statement[kind_st[m->kind]].nparams - 3) {
+    st = kind_st[m->kind];
+    /* a result's last parameter is whether its payload is kept */
+    ncol = statement[st].nparams - 3 - (st == ST_RESULT);
+    if (m->ncol != ncol) {
         snprintf(db->err, sizeof(db->err), "%d columns for a statement of %d (a bug)", m->ncol,
-                 statement[kind_st[m->kind]].nparams - 3);
+                 ncol);
         return CT_REFUSED;
     }
     /* libpq takes text NUL-terminated; paho's payload is not */
@@ -574,7 +860,11 @@ enum ct_stored ct_db_store(struct ct_db *db, const struct ct_msg *m, const char 
     values[2] = m->unit;
     for (i = 0; i < m->ncol; i++)
         values[3 + i] = ct_col(m, i);
-    rc = exec_prepared(db, kind_st[m->kind], values, NULL, NULL);
+    if (st == ST_RESULT)
+        values[3 + ncol] = db->payload ? "t" : "f";
+    rc = st == ST_RESULT ? ensure_month(db, m->time_ms, name) : CT_STORED;
+    if (rc == CT_STORED)
+        rc = exec_prepared(db, st, st == ST_RESULT ? name : NULL, values, NULL, NULL);
     free(text);
     return rc;
 }
@@ -585,7 +875,7 @@ enum ct_stored ct_db_reject(struct ct_db *db, const char *topic, const char *pay
     const char *values[3] = {topic, payload, why};
     const int lengths[3] = {0, (int)len, 0}, formats[3] = {0, 1, 0}; /* the payload as bytes */
 
-    return exec_prepared(db, ST_REJECT, values, lengths, formats);
+    return exec_prepared(db, ST_REJECT, NULL, values, lengths, formats);
 }
 
 /* A batch is one pipeline (libpq's pipeline mode): BEGIN, its statements,
@@ -604,6 +894,7 @@ enum ct_stored ct_db_batch_begin(struct ct_db *db)
     }
     db->piped = 1;
     db->npend = 0;
+    db->batch_id = db->next_id;
     return CT_STORED;
 }
 
@@ -619,6 +910,7 @@ void ct_db_batch_abort(struct ct_db *db)
     }
     if (PQstatus(db->pg) == CONNECTION_OK)
         PQclear(PQexec(db->pg, "ROLLBACK"));
+    forget_months(db, db->batch_id); /* the months the batch made are undone with it */
 }
 
 enum ct_stored ct_db_batch_end(struct ct_db *db, const char *journal, uint64_t gen, uint64_t end,
@@ -656,8 +948,8 @@ enum ct_stored ct_db_batch_end(struct ct_db *db, const char *journal, uint64_t g
             return CT_DB_DOWN;
         }
         st = PQresultStatus(r);
-        if (st == PGRES_COMMAND_OK) {
-            if (i >= 1 && i <= db->npend && db->pend[i - 1] != ST_REJECT &&
+        if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK) {
+            if (i >= 1 && i <= db->npend && db->pend[i - 1] < ST_REJECT &&
                 strcmp(PQcmdTuples(r), "0") == 0)
                 ++*ret_repeats;
         } else if (st != PGRES_PIPELINE_ABORTED && failed_at < 0) {
@@ -691,6 +983,7 @@ enum ct_stored ct_db_batch_end(struct ct_db *db, const char *journal, uint64_t g
     if (failed_at >= 1 && failed_at <= db->npend && PQstatus(db->pg) == CONNECTION_OK &&
         (strncmp(state, "22", 2) == 0 || strncmp(state, "23", 2) == 0)) {
         PQclear(PQexec(db->pg, "ROLLBACK"));
+        forget_months(db, db->batch_id);
         return CT_REFUSED;
     }
     host_log(LOG_WARNING, "database: %s", db->err);
@@ -846,6 +1139,36 @@ static int report_gateways(struct ct_db *db, cJSON *arr)
  * ingest at a time (a try of an advisory lock: the others skip). */
 #define ROLLUP_SLACK "10 minutes"
 
+/* After a rollup pass, in a transaction of its own (a month dropped locks
+ * the results whole until it commits): the next two months made ahead, and
+ * what is past keep_months or payload_months gone (smamid_retain), said in
+ * the log. */
+static int retain(struct ct_db *db)
+{
+    PGresult *r;
+    int ok;
+
+    if (run(db, "BEGIN") != 0)
+        return -1;
+    if (run(db, "SET LOCAL statement_timeout = 0") != 0) {
+        run(db, "ROLLBACK");
+        return -1;
+    }
+    r = PQexec(db->pg, "SELECT smamid_month(now() + interval '31 days'),"
+                       " smamid_month(now() + interval '62 days'), smamid_retain()");
+    ok = PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1;
+    if (!ok)
+        note(db, "retention");
+    else if (PQgetvalue(r, 0, 2)[0] != '\0')
+        host_log(LOG_NOTICE, "retention:%s", PQgetvalue(r, 0, 2));
+    PQclear(r);
+    if (!ok || run(db, "COMMIT") != 0) {
+        run(db, "ROLLBACK");
+        return -1;
+    }
+    return 0;
+}
+
 long ct_db_rollup(struct ct_db *db)
 {
     static const char sql[] =
@@ -901,7 +1224,7 @@ long ct_db_rollup(struct ct_db *db)
         run(db, "ROLLBACK");
         return -1;
     }
-    return hours;
+    return retain(db) == 0 ? hours : -1;
 }
 
 int ct_db_report(struct ct_db *db, cJSON *o)

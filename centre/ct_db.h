@@ -12,10 +12,13 @@
 
 struct ct_db;
 
+struct ct_config;
+
 /* Connect and create what is missing; NULL with err when the database
- * cannot be reached or refuses the tables. settle_s and stale_s go into the
- * settings the real_gaps, unit_health and gateway_health views read. */
-struct ct_db *ct_db_open(const char *conninfo, int settle_s, int stale_s, char *err, size_t n);
+ * cannot be reached or refuses the tables. The configuration's settle_s,
+ * stale_s, keep_months and payload_months go into the settings the views
+ * and the retention read; payload says whether results keep theirs. */
+struct ct_db *ct_db_open(const struct ct_config *c, char *err, size_t n);
 void ct_db_close(struct ct_db *db);
 
 enum ct_stored { CT_STORED, CT_DUPLICATE, CT_REFUSED, CT_DB_DOWN };

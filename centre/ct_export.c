@@ -22,8 +22,7 @@ static const char *const select_of[] = {
                           " angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon,"
                           /* the change before the gateway's thermal fit, where it made one
                            * (smamid calibrate field fits it again offline) */
-                          " coalesce((payload->'thermal'->'change_raw'->>'gon')::float8,"
-                          "  change_gon) AS change_raw_gon,"
+                          " coalesce(change_raw_gon, change_gon) AS change_raw_gon,"
                           " acc_x_g, acc_y_g, acc_z_g, temperature_c, still::text AS still,"
                           " saturated::text AS saturated, alarm_level, late::text AS late"
                           " FROM results",

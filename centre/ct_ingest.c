@@ -284,7 +284,9 @@ static void col_int(struct chk *c, int64_t v)
 }
 
 /* results: seq, time_ms, gateway, unit_window_seq, method, angle gon, deg,
- * sigma, change gon, sigma, acc x, y, z, temperature, still, saturated, alarm level */
+ * sigma, change gon, sigma, acc x, y, z, temperature, still, saturated, alarm
+ * level, the change before the thermal fit, the velocity and its sigma: what
+ * the centre reads of a result, in columns (its payload may not be kept) */
 static void cols_result(struct chk *c)
 {
     col_int(c, c->m->seq);
@@ -304,6 +306,9 @@ static void cols_result(struct chk *c)
     col_bool(c, "quality.still");
     col_bool(c, "quality.saturated");
     col_number(c, "alarm.level");
+    col_number(c, "thermal.change_raw.gon");
+    col_number(c, "velocity.gon_h");
+    col_number(c, "velocity.sigma_gon_h");
 }
 
 /* alarm events: seq, time_ms, quantity, kind, from, to, value, threshold, units, and

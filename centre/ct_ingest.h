@@ -21,7 +21,7 @@ enum ct_kind {
 };
 
 #define CT_NAME_MAX 64
-#define CT_COLS 20    /* a row's columns beside the site, unit and payload, at most */
+#define CT_COLS 24    /* a row's columns beside the site, unit and payload, at most */
 #define CT_POOL 4096  /* their text, together */
 
 struct ct_msg {

@@ -555,7 +555,7 @@ static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, 
     struct marks m;
     static const char *const cols =
         "SELECT time_ms, seq, change_gon, sigma_change_gon, angle_gon, sigma_gon,"
-        " (payload->'velocity'->>'gon_h')::float8, (payload->'velocity'->>'sigma_gon_h')::float8,"
+        " velocity_gon_h, sigma_velocity_gon_h,"
         " temperature_c FROM results WHERE site = $1 AND unit = $2"
         " AND time >= to_timestamp($3::bigint / 1000.0)"
         " AND time <= to_timestamp($4::bigint / 1000.0)"

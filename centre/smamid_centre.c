@@ -824,7 +824,7 @@ int main(int argc, char **argv)
     ct_config_filter(&cfg, C.filter, sizeof(C.filter));
     host_log_open("smamid-centre", cfg.use_syslog, cfg.log_level);
     ct_conninfo_shown(cfg.conninfo, C.conninfo_shown, sizeof(C.conninfo_shown));
-    C.db = ct_db_open(cfg.conninfo, cfg.settle_s, cfg.stale_s, err, sizeof(err));
+    C.db = ct_db_open(&cfg, err, sizeof(err));
     if (C.db == NULL) {
         host_log(LOG_ERR, "database (%s): %s", C.conninfo_shown, err);
         return check ? 2 : 1;
@@ -840,7 +840,7 @@ int main(int argc, char **argv)
         ct_db_close(C.db);
         return 0;
     }
-    C.report = ct_db_open(cfg.conninfo, cfg.settle_s, cfg.stale_s, err, sizeof(err));
+    C.report = ct_db_open(&cfg, err, sizeof(err));
     if (C.report == NULL) {
         host_log(LOG_ERR, "database (%s): %s", C.conninfo_shown, err);
         return 1;

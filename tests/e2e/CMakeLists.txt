@@ -28,7 +28,7 @@ if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
     endforeach()
     if(TARGET smamid-centre)
         foreach(case Chaos Restart Journal Rejects Gaps Config Export Tls Noise DeadGateway Incarnations
-                Forged Report Places)
+                Forged Report Places Months)
             add_test(NAME centre_${case}
                 COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_centre_e2e.py
                         ${PROJECT_BINARY_DIR} ${case})

@@ -74,12 +74,12 @@ class Centre:
         self.sysm, self.pg = sysm, pg
 
     def write_config(self, name, share_group="ingest", settle_s=5, status_interval_s=60,
-                     stale_s=300, rollup_interval_s=1, journal="yes"):
+                     stale_s=300, rollup_interval_s=1, journal="yes", centre=""):
         path = self.sysm.path(f"{name}.ini")
         with open(path, "w") as f:
             f.write(f"[centre]\nid = {name}\nstatus_interval_s = {status_interval_s}\n"
                     f"stale_s = {stale_s}\nrollup_interval_s = {rollup_interval_s}\n"
-                    f"journal = {journal}\n"
+                    f"journal = {journal}\n{centre}"
                     f"[mqtt]\nuri = tcp://127.0.0.1:{self.sysm.port}\n"                    + (f"share_group = {share_group}\n" if share_group else "") +
                     "keepalive_s = 5\n"
                     f"state_dir = {self.sysm.path(name + '-state')}\n"
@@ -621,6 +621,152 @@ class Gaps(unittest.TestCase):
             self.assertEqual(sysm.stop("c1"), 0)
         finally:
             close_all([sysm], pg)
+
+
+# The results table as centres made it before the months (5212ff3, centre/ct_db.c),
+# with a view on it as they had
+OLD_RESULTS = (
+    "CREATE TABLE results (site text NOT NULL, unit text NOT NULL, seq bigint NOT NULL,"
+    " time_ms bigint NOT NULL, time timestamptz NOT NULL,"
+    " received timestamptz NOT NULL DEFAULT now(), late boolean NOT NULL DEFAULT false,"
+    " gateway text, unit_window_seq bigint, method text, angle_gon float8, angle_deg float8,"
+    " sigma_gon float8, change_gon float8, sigma_change_gon float8, acc_x_g float8,"
+    " acc_y_g float8, acc_z_g float8, temperature_c float8, still boolean, saturated boolean,"
+    " alarm_level integer, payload jsonb NOT NULL, PRIMARY KEY (site, unit, seq));"
+    "CREATE INDEX results_time ON results (site, unit, time);"
+    "CREATE INDEX results_received ON results (received);"
+    "CREATE VIEW last_tilt AS SELECT DISTINCT ON (site, unit) * FROM results"
+    " ORDER BY site, unit, seq DESC;")
+
+
+def tilt_at(seq, time_ms, gon=0.764):
+    """A result of s/U at a time of its own, with a velocity"""
+    m = json.loads(tilt("s", "U", seq))
+    m.update(time_ms=time_ms, angle={"gon": gon, "deg": gon * 0.9, "sigma_gon": 0.0021},
+             velocity={"gon_h": 0.001 * seq, "sigma_gon_h": 0.0002})
+    return json.dumps(m)
+
+
+class Months(unittest.TestCase):
+    """The results by month (issue 27, point 3): an older centre's table moved into
+    its months at the first start, a month made when a result needs it, the
+    payloads of the months past payload_months cleared, the months past
+    keep_months dropped whole with their rollups kept, and a centre that keeps no
+    payload still telling a repeat from a forgery."""
+
+    def test_months_moved_made_cleared_and_dropped(self):
+        sysm = System(BUILD, STILL3, [("A", 1, [])])
+        pg = None
+        day = 86400000
+        now_ms = int(time.time() * 1000)
+        t = {1: now_ms - 100 * day, 2: now_ms - 100 * day + 1000, 3: now_ms - 45 * day,
+             4: now_ms}
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+
+            def publish(payload):
+                subprocess.run(["mosquitto_pub", "-h", "127.0.0.1", "-p", str(sysm.port),
+                                "-q", "1", "-t", "smamid/v1/s/U/tilt", "-m", payload],
+                               check=True)
+
+            def rejected():
+                return pg.psql("SELECT reason FROM rejected ORDER BY id")
+            # an older centre's database, with two results 100 days old
+            pg.psql(OLD_RESULTS)
+            for seq in (1, 2):
+                pg.psql(f"INSERT INTO results (site, unit, seq, time_ms, time, payload) VALUES"
+                        f" ('s', 'U', {seq}, {t[seq]}, to_timestamp({t[seq]} / 1000.0),"
+                        f" '{tilt_at(seq, t[seq])}')")
+            centre.start_subscribed("c1")
+            self.assertEqual(pg.psql("SELECT relkind FROM pg_class WHERE relname = 'results'"),
+                             [["p"]])
+            self.assertEqual(pg.psql("SELECT to_regclass('results_unpartitioned') IS NULL"),
+                             [["t"]])
+            # moved, in their month, with the velocity their payload had (0.001 a seq)
+            month = time.strftime("results_%Y_%m", time.gmtime(t[1] / 1000))
+            self.assertEqual(pg.psql("SELECT seq, tableoid::regclass, velocity_gon_h, digest IS"
+                                     " NOT NULL FROM results ORDER BY seq"),
+                             [["1", month, "0.001", "t"], ["2", month, "0.002", "t"]])
+            self.assertEqual(pg.psql("SELECT seq FROM last_tilt"), [["2"]])
+            # the bytes of a moved one again: a repeat, not a forgery; then a month
+            # not made ahead (45 days back), made for its result; then now
+            publish(tilt_at(2, t[2]))
+            publish(tilt_at(3, t[3]))
+            publish(tilt_at(4, t[4]))
+            sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM results") == [["4"]], 30,
+                          "the results of now and of 45 days back")
+            self.assertEqual(rejected(), [])
+            self.assertEqual(pg.psql("SELECT tableoid::regclass FROM results WHERE seq = 3"),
+                             [[time.strftime("results_%Y_%m", time.gmtime(t[3] / 1000))]])
+            assert_rollups_exact(self, pg, sysm)
+            self.assertEqual(sysm.stop("c1"), 0)
+
+            # the payloads of the months before the last one cleared, a month a pass
+            def old_months(cutoff_months):
+                return int(pg.psql(
+                    "SELECT count(*) FROM pg_inherits i JOIN pg_class c ON c.oid = i.inhrelid"
+                    " WHERE i.inhparent = 'results'::regclass AND to_date(substr(c.relname, 9),"
+                    " 'YYYY_MM') < date_trunc('month', now() AT TIME ZONE 'UTC')"
+                    f" - interval '{cutoff_months} months'")[0][0])
+            n_old = old_months(1)
+            self.assertGreaterEqual(n_old, 1)
+            centre.start_subscribed("c1", centre="payload_months = 1\n")
+            sysm.wait_for(lambda: int(pg.psql("SELECT count(*) FROM settings WHERE key LIKE"
+                                              " 'payload cleared %'")[0][0]) == n_old, 30,
+                          "the old months' payloads cleared")
+            cut = "date_trunc('month', now(), 'UTC') - interval '1 month'"
+            self.assertEqual(pg.psql(f"SELECT count(*) FROM results WHERE (payload IS NULL)"
+                                     f" <> (time < {cut})"), [["0"]])
+            # the two moved ones at least (100 days back); the last month's kept theirs
+            self.assertGreaterEqual(int(pg.psql(f"SELECT count(*) FROM results WHERE time <"
+                                                f" {cut}")[0][0]), 2)
+            self.assertEqual(pg.psql("SELECT payload IS NULL FROM results WHERE seq = 4"),
+                             [["f"]])
+            self.assertEqual(sysm.stop("c1"), 0)
+
+            # keep_months = 1: the months before the last one dropped whole; their
+            # hours stay in the rollups; no gap from the seqs that went
+            hours_before = pg.psql(f"SELECT count(*) FROM results_hourly WHERE hour < {cut}")
+            centre.start_subscribed("c1", centre="keep_months = 1\npayload = no\n")
+            sysm.wait_for(lambda: old_months(1) == 0, 30, "the old months dropped")
+            # (the moved ones' month, and the months beside the results' months:
+            # a result's statement reads them)
+            self.assertIn(" dropped " + month, sysm.log("c1.log"))
+            self.assertEqual(pg.psql(f"SELECT count(*) FROM results WHERE time < {cut}"),
+                             [["0"]])
+            self.assertEqual(pg.psql(f"SELECT count(*) FROM results_hourly WHERE hour < {cut}"),
+                             hours_before)
+            self.assertNotEqual(hours_before, [["0"]])
+            self.assertEqual(pg.psql("SELECT count(*) FROM gaps"), [["0"]])
+            # a result older than what is kept is refused with why; without payloads,
+            # a repeat is still a repeat and a different message with a stored seq is
+            # still refused, at the same time or another
+            t5 = now_ms + 1000
+            publish(tilt_at(5, t[1]))
+            publish(tilt_at(6, t5))
+            publish(tilt_at(6, t5))
+            publish(tilt_at(6, t5, gon=12.345))
+            publish(tilt_at(6, t5 + 1000, gon=12.345))
+            publish(tilt_at(7, t5 + 2000))
+            sysm.wait_for(lambda: pg.psql("SELECT max(seq) FROM results") == [["7"]], 30,
+                          "seq 7")
+            sysm.wait_for(lambda: len(rejected()) >= 3, 30, "three refusals")
+            got = [r[0] for r in rejected()]
+            print("rejected:", got)
+            self.assertEqual(len(got), 3)
+            self.assertTrue(got[0].startswith("time: ") and
+                            "older than the months the centre keeps" in got[0], got[0])
+            for why in got[1:]:
+                self.assertTrue(why.startswith("seq: 6 of s/U: a different message with this"
+                                               " seq was stored first (received "), why)
+            self.assertEqual(pg.psql("SELECT seq, payload IS NULL, angle_gon FROM results"
+                                     " WHERE seq >= 6 ORDER BY seq"),
+                             [["6", "t", "0.764"], ["7", "t", "0.764"]])
+            self.assertEqual(sysm.stop("c1"), 0)
+        finally:
+            close_all([sysm], pg, ingests=("c1",))
 
 
 class Tls(unittest.TestCase):
@@ -1432,13 +1578,18 @@ class Report(unittest.TestCase):
             # (10 001 hours, the first with 5 and the last with 1), and the missing
             # 30 001-30 004 are inside hour 5 000, which keeps 30 000 and 30 005
             t0 = (int(time.time()) // 3600 - 420 * 24) * 3600000
+            # the months they span (the ingest makes one when its first result comes)
+            pg.psql(f"SELECT count(smamid_month(m)) FROM generate_series(to_timestamp({t0}"
+                    f" / 1000.0), to_timestamp({t0} / 1000.0) + interval '440 days',"
+                    " interval '27 days') m")
             pg.psql("INSERT INTO results (site, unit, seq, time_ms, time, gateway, method,"
                     " angle_gon, angle_deg, sigma_gon, change_gon, sigma_change_gon,"
-                    " temperature_c, still, saturated, alarm_level, payload)"
+                    " temperature_c, still, saturated, alarm_level, digest, payload)"
                     f" SELECT 'yr', 'Y', i, {t0} + i * 600000::bigint,"
                     f" to_timestamp(({t0} + i * 600000::bigint) / 1000.0), 'gw1', 'x',"
                     " 3 + 0.001 * i / 144, 0, 0.002, 0.001 * i / 144, 0.003,"
-                    " 12 + 8 * sin(i * 2 * pi() / 144), true, false, 0, '{}'::jsonb"
+                    " 12 + 8 * sin(i * 2 * pi() / 144), true, false, 0, md5(i::text)::uuid,"
+                    " '{}'::jsonb"
                     " FROM generate_series(1, 60000) i WHERE i NOT BETWEEN 30001 AND 30004")
             pg.psql("DELETE FROM settings WHERE key = 'rollup_at'")  # as before the rollups
             subprocess.run([centre, "-c", cfg, "--check-config"], check=True,

@@ -85,7 +85,8 @@ static void valid_tilt(void **state)
         static const char *const want[] = {
             "42",  "1734567890123", "gw",      "40",      "tri-axial", "0.76400000000000001",
             "0.68759999999999999", "0.0020999999999999999", NULL, NULL, "0.012",
-            "-0.0040000000000000001", "0.99992999999999999", "21.5", "t", "f", NULL};
+            "-0.0040000000000000001", "0.99992999999999999", "21.5", "t", "f", NULL,
+            NULL, NULL, NULL};
         size_t i;
 
         assert_int_equal(m.ncol, (int)(sizeof(want) / sizeof(want[0])));
@@ -102,6 +103,20 @@ static void valid_tilt(void **state)
                                 "\"change\":{\"gon\":-0.01,\"deg\":-0.009,\"sigma_gon\":0.003}"),
                            &m, why),
                      0);
+    /* the change before the thermal fit and the velocity have columns of
+     * their own (the centre reads them when the payload is not kept):
+     * the last three, the payload's numbers to 17 digits */
+    assert_int_equal(check("smamid/v1/s1/FU28/tilt",
+                           with("\"change\":null",
+                                "\"change\":{\"gon\":-0.01,\"deg\":-0.009,\"sigma_gon\":0.003},"
+                                "\"thermal\":{\"change_raw\":{\"gon\":0.25}},"
+                                "\"velocity\":{\"gon_h\":0.0015,\"sigma_gon_h\":0.0003}"),
+                           &m, why),
+                     0);
+    assert_int_equal(m.ncol, 20);
+    assert_string_equal(ct_col(&m, 17), "0.25");
+    assert_string_equal(ct_col(&m, 18), "0.0015");
+    assert_string_equal(ct_col(&m, 19), "0.00029999999999999997");
 }
 
 static void broken_tilts_named_by_field(void **state)
