@@ -282,21 +282,30 @@ static int64_t uz_q32(xf u, xf z)
 }
 
 /* One code: the truth is anywhere on the plateau where no sample would have
- * crossed to a neighbour: flat to within t0 = Q⁻¹(1/n) noise of either edge,
- * with a soft edge. The edge is a Gumbel law in x (n·Q((½ − x)/u) ≈
- * e^(−t0 (t − t0))): its mean sits γ_E/t0 further in and its spread is
- * π/√6 · u/t0. A mean whose rounding hides up to n·δ samples on a
- * neighbour widens the plateau by the tail that many would fill. */
+ * crossed to a neighbour. Covering the truth wherever it sits (not only on
+ * average over where it sits, issue 30) takes every truth for which a window
+ * with no sample across is not rare: no sample crosses with chance
+ * exp(−n·Q((½ − x)/u)), at least 5 % up to n·Q = ln 20, so the plateau
+ * reaches ½ − u·Q⁻¹(ln 20 / n) from the code, and is reported as the flat
+ * error whose 95 % point that is (its half-width over 0.95). Its edge is
+ * soft: a Gumbel law in x (n·Q((½ − x)/u) ≈ e^(−t0 (t − t0)), t0 =
+ * Q⁻¹(1/n)) whose spread is π/√6 · u/t0. A mean whose rounding hides up to
+ * n·δ samples on a neighbour widens the plateau by the tail that many would
+ * fill. */
 static void one_code(const struct hist *h, int64_t *ret_x_q32, xf *ret_var, xf *ret_flat)
 {
-    xf z, g, edge, half = xq(1, 1), flat;
+    xf z, g, z20, g20, half = xq(1, 1), flat;
     uint64_t p = share_q32(65536 + h->ndc, h->n);
+    uint64_t p20 = share_q32(196328 + h->ndc, h->n); /* ln 20, Q16 */
 
     tail_of(p, &z, &g);
     if (smamid__xf_cmp(z, half) < 0)
         z = half; /* two or three samples: no sharper edge than half a noise */
-    edge = smamid__xf_mul(h->u, smamid__xf_add(z, smamid__xf_div(xq(37828, 16), z))); /* γ_E */
-    flat = xsub(half, edge);
+    tail_of(p20, &z20, &g20);
+    /* (½ − u·z20) / 0.95 */
+    flat = smamid__xf_div(smamid__xf_mul(xsub(half, smamid__xf_mul(h->u, z20)),
+                                         smamid__xf_from_u64(20)),
+                          smamid__xf_from_u64(19));
     *ret_var = smamid__xf_add(sq(smamid__xf_div(smamid__xf_mul(xq(84049, 16), h->u), z)), /* π/√6 */
                               smamid__xf_div(sq(flat), smamid__xf_from_u64(3)));
     *ret_flat = flat;
@@ -314,17 +323,25 @@ static void two_codes(const struct hist *h, int lower, int64_t *ret_x_q32, xf *r
     int64_t b = h->cc * (INT64_C(1) << 32) + (lower ? -(INT64_C(1) << 31) : (INT64_C(1) << 31));
     int64_t uz;
 
+    int64_t k_q16 = lower ? h->nm : h->np, kh;
+
     tail_of(p, &z, &g);
     pp = xq(p, 32);
     uz = uz_q32(h->u, z);
     *ret_x_q32 = lower ? b + uz : b - uz;
     gp = smamid__xf_div(g, pp); /* 1/φ */
-    r2 = smamid__xf_mul(sq(g), smamid__xf_div(xsub(xq(1, 0), pp), pp));
-    /* δ = ½ µg = 2^63 / gain counts: δ²/3 */
-    dc2 = smamid__xf_div(sq(smamid__xf_div(xq(1, 1), xq(h->gain, 32))), smamid__xf_from_u64(3));
-    *ret_var =
-        smamid__xf_add(smamid__xf_div(smamid__xf_mul(sq(h->u), r2), smamid__xf_from_u64(h->n)),
-                       smamid__xf_mul(sq(smamid__xf_mul(h->u, gp)), dc2));
+    /* Var(z) = g² (1 − P)/k for k = nP samples on the minority, with k − ½
+     * for k: a window with one or two samples across says little of P
+     * (Poisson's 95 % interval for one is 0.025 to 5.6), and the delta
+     * method's 1/k is too small there (issue 30: a truth 3 noises from the
+     * boundary, one sample across in 40, missed) */
+    kh = k_q16 - 32768 > 16384 ? k_q16 - 32768 : 16384;
+    r2 = smamid__xf_div(smamid__xf_mul(sq(g), xsub(xq(1, 0), pp)), xq((uint64_t)kh, 16));
+    /* δ = 1 µg = 2^64 / gain counts: the mean's rounding and that of its
+     * codes' µg (smamid_counts_to_ug), ½ µg each, move the share; δ²/3 */
+    dc2 = smamid__xf_div(sq(smamid__xf_div(xq(1, 0), xq(h->gain, 32))), smamid__xf_from_u64(3));
+    *ret_var = smamid__xf_add(smamid__xf_mul(sq(h->u), r2),
+                              smamid__xf_mul(sq(smamid__xf_mul(h->u, gp)), dc2));
 }
 
 /* Three codes: each boundary's share gives the truth as for two codes; the
@@ -361,6 +378,13 @@ static int three_codes(const struct hist *h, int64_t *ret_x_q32, xf *ret_var)
     x2 = c + (INT64_C(1) << 31) - uz_q32(h->u, z2);
     *ret_x_q32 = x1 + smamid__muldiv(x2 - x1, f, INT64_C(1) << 32);
     *ret_var = smamid__xf_div(smamid__xf_mul(sq(h->u), core), smamid__xf_from_u64(h->n));
+    /* A shift δ of the mean (its rounding and its codes', 1 µg: as for two
+     * codes) moves the shares across both boundaries, and the truth with
+     * the mean: δ²/3 more (on a 16-bit part a third of σ at 0.3 count,
+     * issue 30) */
+    *ret_var = smamid__xf_add(*ret_var,
+                              smamid__xf_div(sq(smamid__xf_div(xq(1, 0), xq(h->gain, 32))),
+                                             smamid__xf_from_u64(3)));
     return 0;
 }
 
@@ -461,6 +485,12 @@ int smamid_mean_estimate(const struct smamid_conv *conv, int32_t mean_ug, uint32
         if (u_q32 < HIST_MAX_NOISE_Q32 && smamid__xf_cmp(s2, smamid__xf_from_u64(4)) <= 0 &&
             from_histogram(conv, mean_ug, s2, n, u, &x_q32, &var, &flat) == 0) {
             r.mean_ug = counts_q32_to_ug(x_q32, conv->gain_ug_q32);
+            /* The estimate goes out in whole µg: ±½ µg more, (½ µg)²/3 in
+             * counts². A 16-bit part's histogram places the truth to
+             * 0.2 µg, finer than that (issue 30: 74 % within 2σ at the
+             * boundary between two codes, 0.05 count, 400 samples). */
+            var = smamid__xf_add(var, smamid__xf_div(sq(smamid__xf_div(xq(1, 1), q)),
+                                                     smamid__xf_from_u64(3)));
         } else {
             /* The noise dithers: each sample's variance is u² + 1/12 (Sheppard),
              * and what averaging leaves of the rounding is B(u). The window's own
@@ -470,7 +500,17 @@ int smamid_mean_estimate(const struct smamid_conv *conv, int32_t mean_ug, uint32
 
             if (smamid__xf_cmp(s2, smamid__xf_shl(v, 1)) > 0)
                 v = s2;
-            var = smamid__xf_add(smamid__xf_div(v, smamid__xf_from_u64(n)), quant_bias(u_q16));
+            /* B(u) is the rounding's bias² averaged over where the truth
+             * sits in its code; where it is worst it is twice that (a sine:
+             * its peak² is twice its mean square), and a truth there must be
+             * covered too (issue 30). And the µg: each code's is rounded
+             * (smamid_counts_to_ug), and so is the mean sent, each ±½ µg */
+            var = smamid__xf_add(smamid__xf_div(v, smamid__xf_from_u64(n)),
+                                 smamid__xf_shl(quant_bias(u_q16), 1));
+            var = smamid__xf_add(var, smamid__xf_div(sq(smamid__xf_div(xq(1, 1), q)),
+                                                     smamid__xf_from_u64(3)));
+            var = smamid__xf_add(var, smamid__xf_div(sq(smamid__xf_div(xq(1, 1), q)),
+                                                     smamid__xf_from_u64(3)));
         }
     }
     r.sigma_ug_q8 = smamid__xf_to_u32(smamid__xf_shl(smamid__xf_mul(smamid__xf_sqrt(var), q), 8));

@@ -107,7 +107,8 @@ struct smamid_mean_est {
     /** µg: the window's mean, de-quantized when the part's noise is known and
      *  below half a count (otherwise the mean as it is) */
     int32_t mean_ug;
-    /** the standard uncertainty of mean_ug (the RMS of its error), µg Q24.8 */
+    /** the standard uncertainty of mean_ug, µg Q24.8: the RMS of its error
+     *  where the truth's place in its code biases it most */
     uint32_t sigma_ug_q8;
     /** of that error, the half-width of the part that is flat (a plateau of
      *  one code that no sample left), µg Q24.8; 0 when it is Gaussian. The
@@ -117,9 +118,14 @@ struct smamid_mean_est {
 
 /**
  * @brief The best estimate of the truth from a window of quantized samples,
- *        given the part's noise, with an uncertainty of which 95 ± 2 % of
- *        results lie within 2σ (smamid_sigma95_ug_q8) from 0.05 to 10 counts
- *        of noise.
+ *        given the part's noise, with an uncertainty of which 93 % of results (measured: 92.2 to
+ *        100 %) lie within 2σ (smamid_sigma95_ug_q8) wherever the truth sits
+ *        in its code, and 95 ± 2 % on average over where it sits from 0.3
+ *        count of noise up (below, more: windows of one code cannot tell the
+ *        truths of a plateau apart, and an interval that covers each covers
+ *        them all), from 0.05 to 10 counts of noise, on 12- and 16-bit parts
+ *        (1024 and 16384 LSb/g), windows of 40 and 400 samples
+ *        (tests/unit/test_quant.c, test_covers_the_truth_at_every_phase).
  *
  * A window whose noise is far below a count holds one, two or three codes,
  * and its mean and s fix how many samples lie on each. With the noise u

@@ -415,10 +415,13 @@ static void means_with_flicker(void **state)
                               "alone %5.1f %%)\n",
                               fl ? "flicker" : "white", sens[a], noise[b], cov, cov_w);
                 assert_true(cov >= 93.0);
-                if (noise[b] >= 0.2)
+                if (noise[b] >= 0.3) /* below, over: docs/calibration.md, Uncertainty */
                     assert_true(cov <= 97.0);
-                if (fl) /* the case this exists for: the window's σ alone fails */
-                    assert_true(cov_w < 85.0);
+                /* the case this exists for: the window's σ alone fails, far
+                 * below the 93 % floor (23 to 86 %: at 0.05 count a plateau
+                 * of one code already takes in some of the wander) */
+                if (fl)
+                    assert_true(cov_w < 90.0);
             }
 }
 

@@ -58,18 +58,24 @@ static void two_code_window(const struct smamid_conv *conv, int32_t c, uint32_t 
     smamid_stats_get(&st, r);
 }
 
-/* Two codes: the truth sits u·Φ⁻¹(p) from the boundary c + ½, with
- * σ² = u² p(1 − p)/(n φ²) + (u/φ)² δ²/3, δ = ½ µg the mean's rounding.
+/* Two codes: the truth sits u·Φ⁻¹(p) from the boundary c + ½. Its σ² (in
+ * counts², the delta method on the minority's share m = min(p, 1 − p) of k
+ * = n·m samples) is u² m²(1 − m)/(φ² (k − ½)), k − ½ for k (at least ¼:
+ * Poisson's interval for one or two samples across is wider than 1/k says,
+ * issue 30), + (u/φ)² δ²/3 for δ = 1 µg (the mean's rounding and its codes',
+ * ½ µg each, move the share) + (½ µg)²/3 (the estimate sent in whole µg).
  * What the library sees of p is the mean, rounded to 1 µg from codes each
  * rounded to ½ µg: p is known to within δp = 1 µg / q, and the reference
  * is taken at p ± δp. */
 static void ref_two(long double p, uint32_t n, long double u, long double q, long double *x,
                     long double *sg)
 {
-    long double z = -tail_inv(p), dc = 0.5L / q, g = u / pdf(z);
+    long double z = -tail_inv(p), dc = 1.0L / q, g = u / pdf(z);
+    long double m = fminl(p, 1 - p), k = fmaxl(n * m - 0.5L, 0.25L);
 
     *x = (-713 + 0.5L + u * z) * q; /* the truth, µg */
-    *sg = q * sqrtl(u * u * p * (1 - p) / (n * pdf(z) * pdf(z)) + g * g * dc * dc / 3);
+    *sg = q * sqrtl(u * u * m * m * (1 - m) / (pdf(z) * pdf(z) * k) + g * g * dc * dc / 3 +
+                    0.25L / (q * q) / 3);
 }
 
 static void test_two_codes_against_long_double(void **state)
@@ -113,8 +119,11 @@ static void test_two_codes_against_long_double(void **state)
             }
 }
 
-/* One code: flat to within u (t0 + γ_E/t0) of either edge, t0 = Q⁻¹(1/n)
- * (with the samples the mean's rounding could hide), soft by π/√6 · u/t0. */
+/* One code: flat to within u·Q⁻¹(ln 20 / n) of either edge (where a window
+ * with no sample across still has a chance of 5 %; with the samples the
+ * mean's rounding could hide), reported as the flat error whose 95 % point
+ * that is (over 0.95); soft by π/√6 · u/t0, t0 = Q⁻¹(1/n); and the estimate's
+ * rounding to 1 µg, (½ µg)²/3. */
 static void test_one_code_is_a_plateau(void **state)
 {
     static const double noise[] = {0.02, 0.05, 0.1};
@@ -130,7 +139,8 @@ static void test_one_code_is_a_plateau(void **state)
             uint32_t n = sizes[c];
             long double q = 1e6L / 1024, u = noise[b];
             long double t0 = tail_inv((1 + n * 0.5L / q) / n);
-            long double h = 0.5L - u * (t0 + 0.5772156649L / t0), soft = 1.2825498301L * u / t0;
+            long double t20 = tail_inv((logl(20) + n * 0.5L / q) / n);
+            long double h = (0.5L - u * t20) / 0.95L, soft = 1.2825498301L * u / t0;
 
             smamid_conv_init(&conv, 1024);
             two_code_window(&conv, 1000, 0, n, &r);
@@ -140,7 +150,8 @@ static void test_one_code_is_a_plateau(void **state)
                 0);
             assert_int_equal(e.mean_ug, r.mean_ug); /* the code itself */
             assert_true(fabsl(e.flat_ug_q8 / 256.0L - h * q) < 0.003L * h * q + 0.05L);
-            assert_true(fabsl(e.sigma_ug_q8 / 256.0L - q * sqrtl(h * h / 3 + soft * soft)) <
+            assert_true(fabsl(e.sigma_ug_q8 / 256.0L -
+                              q * sqrtl(h * h / 3 + soft * soft + 0.25L / (q * q) / 3)) <
                         0.003L * q * h + 0.05L);
         }
 }
@@ -262,7 +273,74 @@ static void test_covers_the_truth(void **state)
                           "ug (the mean as it is: %.1f)\n",
                           noise[a], sizes[b], 100 * cov, sqrt(err2 / trials),
                           sqrt(err2_raw / trials));
-            assert_true(cov >= 0.93 && cov <= 0.97);
+            /* below 0.3 count, over: test_covers_the_truth_at_every_phase */
+            assert_true(cov >= 0.93 && cov <= (noise[a] < 0.2 ? 1.0 : 0.97));
+        }
+}
+
+/* The same, with the truth placed across its code, not at random (issue 30):
+ * at each of 11 places from a code to the boundary with the next (0 to ½
+ * count; the other half mirrors it), 12- and 16-bit parts, windows of 40 and
+ * 400, 0.05 to 10 counts. Each place at least 90 % within 2σ (the rule aims
+ * at 93; 400 windows a place: 1.1 % of spread at 95 %), and on average over
+ * the places 93 to 97 % from 0.3 count up, and at least 93 % below, where
+ * windows of one code cannot tell the truths of a plateau apart: an interval
+ * that covers the one at its edge covers those inside too. Before this
+ * rule, one place was covered in 40 % of windows (12 bits, 0.05 count, 400
+ * samples, 0.35 count from a code) and the boundary in 74 % (16 bits). The
+ * table is printed: docs/calibration.md, Uncertainty, has it. */
+static void test_covers_the_truth_at_every_phase(void **state)
+{
+    static const double noise[] = {0.05, 0.1, 0.15, 0.2, 0.3, 0.45, 0.7, 1, 2, 10};
+    static const uint32_t parts[] = {1024, 16384}, sizes[] = {40, 400};
+    const int places = 11, trials = 400;
+    struct mc_rng rng = {0x9a5eu};
+    size_t l, b, a;
+
+    (void)state;
+    for (l = 0; l < 2; l++)
+        for (b = 0; b < 2; b++) {
+            struct smamid_conv conv;
+            double ug_per_count = 1e6 / parts[l];
+
+            smamid_conv_init(&conv, parts[l]);
+            print_message("%5u LSb/g, n %3u: within 2 sigma (%%) with the truth at 0, 0.05, "
+                          "... 0.5 count from a code, and their mean\n", parts[l], sizes[b]);
+            for (a = 0; a < sizeof(noise) / sizeof(noise[0]); a++) {
+                uint32_t noise_q8 = (uint32_t)lround(noise[a] * ug_per_count * 256);
+                char line[160];
+                int p, len = 0;
+                double sum = 0, least = 1;
+
+                for (p = 0; p < places; p++) {
+                    int t, inside = 0;
+
+                    for (t = 0; t < trials; t++) {
+                        /* 50 codes: each its own rounding of µg */
+                        double truth = (200 + t % 50 + 0.05 * p) * ug_per_count;
+                        struct smamid_stats st;
+                        struct smamid_stats_result r;
+                        struct smamid_mean_est e;
+
+                        mc_window(&rng, &conv, truth, noise[a], sizes[b], &st);
+                        smamid_stats_get(&st, &r);
+                        assert_int_equal(smamid_mean_estimate(&conv, r.mean_ug, r.std_ug_q8,
+                                                              r.count, noise_q8, &e),
+                                         0);
+                        inside += fabs(e.mean_ug - truth) <=
+                                  2 * smamid_sigma95_ug_q8(e.sigma_ug_q8, e.flat_ug_q8) / 256.0;
+                    }
+                    sum += (double)inside / trials;
+                    if ((double)inside / trials < least)
+                        least = (double)inside / trials;
+                    len += snprintf(line + len, sizeof(line) - (size_t)len, " %5.1f",
+                                    100.0 * inside / trials);
+                }
+                print_message("  noise %5.2f:%s  mean %5.1f\n", noise[a], line,
+                              100 * sum / places);
+                assert_true(least >= 0.90);
+                assert_true(sum / places >= 0.93 && (noise[a] < 0.25 || sum / places <= 0.97));
+            }
         }
 }
 
@@ -455,6 +533,7 @@ static void test_under_declared_noise_is_seen(void **state)
         }
 }
 
+
 /* A part as declared: its windows agree, and what they show changes nothing. */
 static void test_declared_noise_agrees(void **state)
 {
@@ -535,6 +614,7 @@ int main(void)
         cmocka_unit_test(test_sigma95_factor),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_covers_the_truth),
+        cmocka_unit_test(test_covers_the_truth_at_every_phase),
         cmocka_unit_test(test_drift_inside_a_window),
         cmocka_unit_test(test_under_declared_noise_is_seen),
         cmocka_unit_test(test_declared_noise_agrees),

@@ -4,6 +4,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <cmocka.h>
 
 #include "mc.h"
@@ -382,10 +383,121 @@ static void test_tilt_sigma_covers_the_truth(void **state)
                           "unknown: %5.1f %%), near the singular point %5.1f %% (%d)\n",
                           noise[a], m, 100 * cov, total[1][m], 100 * cov0,
                           near_n[m] ? 100.0 * near_in[m] / near_n[m] : 100.0, near_n[m]);
-            assert_true(cov >= 0.93 && cov <= 0.97);
+            /* below 0.3 count a mean covers every truth of its plateau
+             * (test_quant.c, test_covers_the_truth_at_every_phase): over */
+            assert_true(cov >= 0.93 && cov <= (noise[a] < 0.25 ? 1.0 : 0.97));
             assert_true(cov0 >= 0.93);
             if (near_n[m] >= 20)
                 assert_true((double)near_in[m] / near_n[m] >= 0.6);
+        }
+    }
+}
+
+/* Every method at fixed angles, not at random (issue 30: atan at 10 gon put
+ * 90.8 % within 2σ at 0.05 count): pitch 0 to 95 gon in steps of 5 and roll
+ * 0, so that each axis's truth sits at one place in its code, on 12- and
+ * 16-bit parts (1024 and 16384 LSb/g, 40 samples), 0.05 to 10 counts, the
+ * noise known. At each angle at least 88 % within 2σ (300 windows: 1.3 % of
+ * spread at 95 %; the axes' own floor is 93 %), and over the angles 93 to
+ * 97 % from 0.3 count up, at least 93 % below. The uni-axial methods' angles
+ * within 10 σ of their singular point are left out (no 95 % is promised
+ * there: test_tilt_sigma_covers_the_truth), and the inclination's within 10 σ
+ * of 0. The table (the least and the mean
+ * over the angles) is printed: docs/calibration.md has it. */
+static void test_tilt_sigma_covers_every_angle(void **state)
+{
+    static const double noise[] = {0.05, 0.1, 0.2, 0.5, 1, 10};
+    static const uint32_t parts[] = {1024, 16384};
+    const int angles = 20, trials = 300;
+    struct mc_rng rng = {0x7a11u};
+    size_t l, a;
+
+    (void)state;
+    for (l = 0; l < 2; l++) {
+        struct smamid_conv conv;
+
+        smamid_conv_init(&conv, parts[l]);
+        for (a = 0; a < sizeof(noise) / sizeof(noise[0]); a++) {
+            double least[SMAMID_TILT_METHOD_COUNT], sum[SMAMID_TILT_METHOD_COUNT];
+            int used[SMAMID_TILT_METHOD_COUNT] = {0};
+            uint32_t noise_q8 = (uint32_t)lround(noise[a] * 1e6 / parts[l] * 256);
+            char line[256];
+            int k, m, len = 0;
+
+            for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
+                least[m] = 1;
+                sum[m] = 0;
+            }
+            for (k = 0; k < angles; k++) {
+                long double th = 5 * k * PI_L / 200;
+                long double f[3] = {1e6L * sinl(th), 0, 1e6L * cosl(th)};
+                int inside[SMAMID_TILT_METHOD_COUNT] = {0}, n[SMAMID_TILT_METHOD_COUNT] = {0};
+                int t, i;
+
+                for (t = 0; t < trials; t++) {
+                    struct smamid_acc3 acc;
+
+                    for (i = 0; i < 3; i++) {
+                        struct smamid_stats st;
+                        struct smamid_stats_result r;
+                        struct smamid_mean_est e;
+
+                        mc_window(&rng, &conv, (double)f[i], noise[a], 40, &st);
+                        smamid_stats_get(&st, &r);
+                        assert_int_equal(smamid_mean_estimate(&conv, r.mean_ug, r.std_ug_q8,
+                                                              r.count, noise_q8, &e),
+                                         0);
+                        acc.ug[i] = e.mean_ug;
+                        acc.sigma_ug_q8[i] = e.sigma_ug_q8;
+                        acc.flat_ug_q8[i] = e.flat_ug_q8;
+                    }
+                    for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
+                        long double truth = ref_angle((enum smamid_tilt_method)m, f) * UGON_PER_RAD;
+                        int ax = m == SMAMID_TILT_UNI_H1 ? 0 : m == SMAMID_TILT_UNI_H2 ? 1 : 2;
+                        int is_uni = m == SMAMID_TILT_UNI_H1 || m == SMAMID_TILT_UNI_H2 ||
+                                     m == SMAMID_TILT_UNI_V;
+                        int32_t ang;
+                        uint32_t sg;
+
+                        if (is_uni && (double)(1e6L - fabsl(f[ax])) <
+                                          10 * (acc.sigma_ug_q8[ax] / 256.0 + 1))
+                            continue;
+                        /* the inclination near 0 is a length, √(h1² + h2²):
+                         * at 0 its error is Rayleigh's, 1 − e⁻² = 86.5 %
+                         * within 2σ whatever σ's accuracy */
+                        if (m == SMAMID_TILT_INCLINATION &&
+                            (double)(1e6L * th) < 10 * (acc.sigma_ug_q8[0] / 256.0 + 1))
+                            continue;
+                        if (smamid_tilt(&level_z, (enum smamid_tilt_method)m, &acc, &ang, &sg) !=
+                            0)
+                            continue;
+                        inside[m] += fabsl(remainderl(ang - truth, 4e8L)) <= 2.0L * sg;
+                        n[m]++;
+                    }
+                }
+                for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
+                    double c;
+
+                    if (n[m] < trials / 2)
+                        continue; /* near a singular point, or past ±1 g */
+                    c = (double)inside[m] / n[m];
+                    used[m]++;
+                    sum[m] += c;
+                    if (c < least[m])
+                        least[m] = c;
+                }
+            }
+            for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++)
+                len += snprintf(line + len, sizeof(line) - (size_t)len, " %4.1f/%4.1f",
+                                100 * least[m], used[m] ? 100 * sum[m] / used[m] : 100.0);
+            print_message("%5u LSb/g, noise %5.2f, least/mean %% within 2 sigma by method:%s\n",
+                          parts[l], noise[a], line);
+            for (m = 0; m < SMAMID_TILT_METHOD_COUNT; m++) {
+                assert_true(used[m] >= angles / 2);
+                assert_true(least[m] >= 0.88);
+                assert_true(sum[m] / used[m] >= 0.93 &&
+                            (noise[a] < 0.25 || sum[m] / used[m] <= 0.97));
+            }
         }
     }
 }
@@ -486,6 +598,7 @@ int main(void)
         cmocka_unit_test(test_tilt_auto_picks_smallest_uncertainty),
         cmocka_unit_test(test_tilt_singular_points),
         cmocka_unit_test(test_tilt_sigma_covers_the_truth),
+        cmocka_unit_test(test_tilt_sigma_covers_every_angle),
         cmocka_unit_test(test_tilt_change_paper_offset_method),
         cmocka_unit_test(test_tilt_change_angle_mode),
         cmocka_unit_test(test_tilt_errors_leave_outputs_untouched),
