@@ -14,6 +14,7 @@ import sys
 import tempfile
 import time
 import unittest
+import xml.etree.ElementTree as ET
 
 BUILD = sys.argv.pop(1) if len(sys.argv) > 1 else "build/host"
 TOOL = os.path.join(BUILD, "bin", "smamid")
@@ -556,6 +557,32 @@ class Files(unittest.TestCase):
         self.assertIn("a still window needs 9 samples", r.stderr)
         self.assertIn("rest the unit at least", r.stderr)
 
+    def test_figure_dates_and_a_bad_start(self):
+        # the figure's title spans the recording: 3 positions of 20 s turned in 1 s
+        # (62 s at 100 Hz, the last sample at 61.99 s) from 23:59:50 on New Year's
+        # Eve end at 00:00:52 the next day, which the title names
+        path = self.positions("eve.csv", [20, 20, 20], 1.0)
+        with open(path) as f:
+            body = f.read()
+        with open(path, "w") as f:
+            f.write("# serial = 42\n# start_utc = 2026-12-31T23:59:50Z\n" + body)
+        svg = path[:-4] + ".svg"
+        r = subprocess.run([TOOL, "analyze", path, "--plot", svg], capture_output=True,
+                           text=True, timeout=60)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        texts = ["".join(t.itertext()).strip() for t in ET.parse(svg).iter()
+                 if t.tag.endswith("}text")]
+        self.assertIn("unit serial-42, 2026-12-31 23:59:50 to 2027-01-01 00:00:52 UTC, eve.csv",
+                      texts)
+        self.assertIn("change of tilt (gon)", texts)
+        # a start that is not UTC in ISO 8601 is refused with the form it takes
+        with open(path, "w") as f:
+            f.write("# start_utc = 2026-12-31 23:59:50\n" + body)
+        r = subprocess.run([TOOL, "analyze", path], capture_output=True, text=True, timeout=60)
+        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+        self.assertIn("start_utc = 2026-12-31 23:59:50: the first sample's time, UTC, as "
+                      "2026-12-24T10:30:00Z", r.stderr)
+
     def test_even_clock_with_gaps_is(self):
         # 100 Hz, 60 s, with two real gaps of 200 samples each: 400 lost in 2 gaps
         times = [i / 100 for i in range(6000) if not (1000 <= i < 1200 or 4000 <= i < 4200)]
@@ -606,13 +633,46 @@ class Analyze(unittest.TestCase):
             for pitch, sigma in live:
                 print(f"live pitch {pitch:.4f} ± {sigma:.4f} gon, recorded {rows[0]} gon")
                 self.assertLessEqual(abs(pitch - float(rows[0])), 4 * sigma)
-            with open(svg) as f:
-                figure = f.read()
-            self.assertIn("<svg", figure)
-            self.assertIn("residuals", figure)
-            self.assertIn("plateaus shaded", figure)
+            # a figure for a report (issue 30, point 7): the unit, its serial and
+            # the dates in the title, the recording's start as record wrote it
+            with open(csv) as f:
+                header = f.read(4096)
+            serial = re.search(r"^# serial = (\d+)$", header, re.M).group(1)
+            start = re.search(r"^# start_utc = (\d{4}-\d\d-\d\d)T(\d\d:\d\d:\d\d)Z$", header,
+                              re.M)
+            self.assertIsNotNone(start, header)
+            tree = ET.parse(svg)
+            texts = [("".join(t.itertext())).strip() for t in tree.iter()
+                     if t.tag.endswith("}text") or t.tag == "text"]
+            title = next((t for t in texts if t.startswith("unit ")), "")
+            print("title:", title)
+            self.assertIn(f"unit serial-{serial} (address 1), {start.group(1)} {start.group(2)}"
+                          f" to ", title)
+            self.assertTrue(title.endswith(" UTC, unit1.csv"), title)
+            # each method's residuals on a panel of its own, every change with its
+            # ±2σ, every axis with its unit
+            for label in ("x (eq.6)", "z (eq.8)", "bi-axial (eq.9)", "tri-axial"):
+                self.assertIn(f"residuals: {label} (bars ±2σ)", texts)
+            for axis in ("imposed change of tilt (gon)", "measured change of tilt (gon)",
+                         "measured − imposed (mgon)", "time from the first sample (s)",
+                         "acceleration (g)"):
+                self.assertIn(axis, texts)
+            self.assertIn("the recording, plateaus shaded", texts)
+            # and as PNG, for a word processor
+            png = bus.path("unit1.png")
+            r = bus.tool("analyze", csv, "--expected", "300:284:-1", "--plot", png)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            with open(png, "rb") as f:
+                head = f.read(24)
+            self.assertEqual(head[:8], b"\x89PNG\r\n\x1a\n")
+            width, height = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+            self.assertEqual((width, height), (1100, 260 * 6 + 60))
+            r = bus.tool("analyze", csv, "--plot", bus.path("unit1.pdf"))
+            self.assertEqual(r.returncode, 2)
+            self.assertIn("a name ending in .svg or .png", r.stderr)
             if os.environ.get("SMAMID_KEEP_PLOT"):
                 shutil.copy(svg, os.environ["SMAMID_KEEP_PLOT"])
+                shutil.copy(png, os.environ["SMAMID_KEEP_PLOT"] + ".png")
         finally:
             bus.close()
 

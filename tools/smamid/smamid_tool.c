@@ -224,6 +224,7 @@ void tool_rec_init(struct tool_rec *r, const struct smamid_reg_identity *id, int
     int i;
 
     memset(r, 0, sizeof(*r));
+    r->start_unix = (long long)time(NULL); /* the first sample is read next */
     r->address = address;
     r->serial = id->serial;
     r->sample_rate_hz = id->sample_rate_hz;
@@ -278,6 +279,14 @@ int tool_rec_write(const struct tool_rec *r, const char *path, char *err, size_t
             r->sens[2]);
     if (r->cut != NULL)
         fprintf(f, "# cut = %s\n", r->cut);
+    if (r->start_unix > 0) {
+        time_t t = (time_t)r->start_unix;
+        struct tm tm;
+        char at[32];
+
+        if (gmtime_r(&t, &tm) != NULL && strftime(at, sizeof(at), "%Y-%m-%dT%H:%M:%SZ", &tm) > 0)
+            fprintf(f, "# start_utc = %s\n", at); /* the figure's dates (smamid analyze) */
+    }
     fprintf(f, "seq,t_s,x,y,z,temp_c\n");
     for (i = 0; i < r->n; i++)
         fprintf(f, "%lu,%.4f,%d,%d,%d,%.3f\n", (unsigned long)r->seq[i],

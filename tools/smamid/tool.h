@@ -79,6 +79,7 @@ struct tool_rec {
     int16_t (*counts)[3];
     int32_t *temp_mdegc;
     const char *cut; /* why the recording ended early, written as "# cut = ..."; NULL */
+    long long start_unix; /* when it started (tool_rec_init), UTC s: "# start_utc = ..." */
 };
 
 void tool_rec_init(struct tool_rec *r, const struct smamid_reg_identity *id, int address);
@@ -110,6 +111,8 @@ struct tool_series {
     int32_t *temp_mdegc;   /* 0 when has_temp is 0 */
     unsigned long lost, gaps; /* samples missing by seq or by the clock */
     char cut[128];         /* the header's "# cut = why": the recording ended early */
+    int has_start;
+    long long start_unix;  /* the header's "# start_utc": the first sample's time, UTC s */
 };
 /* 0, or -1 with err = "FILE:LINE: what is wrong". */
 int tool_series_read(const char *path, struct tool_series *s, char *err, size_t errlen);

@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "host_ini.h"
@@ -313,34 +314,84 @@ static int on_path(const char *prog)
     return 0;
 }
 
-/* The paper's figures with gnuplot, the data inline, the script on its stdin
- * (no shell sees a user's string: the path is checked and quoted for gnuplot). */
-static int plot(const struct analysis *a, const struct tool_series *r, const char *out)
+/* The figure's title: the unit, the dates the recording spans (from its
+ * "# start_utc") and the file: what a report's reader asks first. */
+static void figure_title(const struct tool_series *r, const char *path, char *out, size_t n)
+{
+    const char *base = strrchr(path, '/');
+    char when[96] = "dates not in the recording (no # start_utc)";
+    size_t len;
+
+    if (r->has_start) {
+        time_t t0 = (time_t)r->start_unix,
+               t1 = (time_t)(r->start_unix + (long long)ceil(r->t_s[r->n - 1] - r->t_s[0]));
+        struct tm a, b;
+        char from[32], to[32];
+
+        if (gmtime_r(&t0, &a) != NULL && gmtime_r(&t1, &b) != NULL) {
+            strftime(from, sizeof(from), "%Y-%m-%d %H:%M:%S", &a);
+            /* the end's date only when it is another day */
+            strftime(to, sizeof(to),
+                     a.tm_yday == b.tm_yday && a.tm_year == b.tm_year ? "%H:%M:%S"
+                                                                      : "%Y-%m-%d %H:%M:%S",
+                     &b);
+            snprintf(when, sizeof(when), "%s to %s UTC", from, to);
+        }
+    }
+    len = (size_t)snprintf(out, n, "unit %s", r->unit_name[0] ? r->unit_name : "unnamed");
+    if (r->has_serial && r->address > 0 && len < n)
+        len += (size_t)snprintf(out + len, n - len, " (address %d)", r->address);
+    base = base != NULL ? base + 1 : path;
+    if (len < n) /* gnuplot has the title in quotes: a name with them is left out */
+        snprintf(out + len, n - len, ", %s%s%s", when, strpbrk(base, "'\"\n\\") ? "" : ", ",
+                 strpbrk(base, "'\"\n\\") ? "" : base);
+}
+
+/* The figures with gnuplot, the data inline, the script on its stdin (no
+ * shell sees a user's string: the paths are checked and quoted for gnuplot):
+ * SVG or PNG by the name's end. A figure for a report: its title says the
+ * unit, serial and dates; every change carries its ±2σ bar; each method's
+ * residuals have a panel and a scale of their own (the z method's, tens of
+ * mgon near level, would flatten the others'); every axis says its unit. */
+/* --plot's name: 1 PNG, 0 SVG, -1 neither (or quotes gnuplot would see) */
+static int plot_format(const char *out)
+{
+    size_t n = strlen(out);
+
+    if (strpbrk(out, "'\"\n\\") != NULL || n < 5)
+        return -1;
+    return strcmp(out + n - 4, ".png") == 0 ? 1 : strcmp(out + n - 4, ".svg") == 0 ? 0 : -1;
+}
+
+static int plot(const struct analysis *a, const struct tool_series *r, const char *path,
+                const char *out)
 {
     FILE *g;
     size_t j, step = r->n / 20000 + 1;
-    int k, rc;
+    int k, rc, panels, png = plot_format(out) == 1;
+    char title[256];
 
-    if (strpbrk(out, "'\"\n\\") != NULL) {
-        fprintf(stderr, "smamid analyze: --plot %s: a path without quotes or backslashes\n", out);
-        return TOOL_USAGE;
-    }
     if (!on_path("gnuplot")) {
         fprintf(stderr, "smamid analyze: --plot needs gnuplot (apt-get install gnuplot-nox)\n");
         return TOOL_FAILED;
     }
+    figure_title(r, path, title, sizeof(title));
     signal(SIGPIPE, SIG_IGN); /* a gnuplot that dies is reported by pclose */
     g = popen("gnuplot", "w");
     if (g == NULL) {
         fprintf(stderr, "smamid analyze: cannot run gnuplot (apt-get install gnuplot-nox)\n");
         return TOOL_FAILED;
     }
+    /* per plateau: its index, the imposed change, and per method the
+     * measured change (gon), its residual (mgon) and its σ (gon) */
     fprintf(g, "$plateaus << EOD\n");
     for (j = 0; j < a->n; j++) {
         fprintf(g, "%zu %.4f", j, (int)j < a->nexp ? a->imposed[j] : NAN);
         for (k = 0; k < a->nm; k++)
-            fprintf(g, " %.6f %.6f", a->ok[j][k] ? a->change[j][k] : NAN,
-                    a->ok[j][k] && (int)j < a->nexp ? a->change[j][k] - a->imposed[j] : NAN);
+            fprintf(g, " %.6f %.4f %.6f", a->ok[j][k] ? a->change[j][k] : NAN,
+                    a->ok[j][k] && (int)j < a->nexp ? 1e3 * (a->change[j][k] - a->imposed[j])
+                                                    : NAN,
+                    a->ok[j][k] && isfinite(a->sigma[j][k]) ? a->sigma[j][k] : NAN);
         fprintf(g, "\n");
     }
     fprintf(g, "EOD\n$series << EOD\n");
@@ -348,35 +399,49 @@ static int plot(const struct analysis *a, const struct tool_series *r, const cha
         fprintf(g, "%.3f %.6f %.6f %.6f\n", t_of(r, j), r->ug[j][0] / 1e6, r->ug[j][1] / 1e6,
                 r->ug[j][2] / 1e6);
     fprintf(g, "EOD\n");
-    fprintf(g, "set terminal svg size 900,1200 dynamic enhanced font 'sans,11'\n"
-               "set output '%s'\nset datafile missing NaN\nset key outside right\n"
-               "set grid\nset multiplot layout 3,1\n", out);
+    panels = 1 + (a->nexp > 0 ? a->nm : 0) + 1;
+    fprintf(g, "set encoding utf8\n");
+    if (png)
+        fprintf(g, "set terminal pngcairo size 1100,%d enhanced font 'sans,10'\n",
+                260 * panels + 60);
+    else
+        fprintf(g, "set terminal svg size 1100,%d dynamic enhanced font 'sans,11' "
+                   "background '#ffffff'\n", 260 * panels + 60);
+    fprintf(g, "set output '%s'\nset datafile missing NaN\nset key outside right\n"
+               "set grid\nset bars small\nset lmargin 12\nset rmargin 24\n"
+               "set multiplot layout %d,1 title '%s' noenhanced font 'sans,13'\n",
+            out, panels, title);
     if (a->nexp > 0) {
-        fprintf(g, "set title 'measured against imposed change of tilt'\n"
-                   "set xlabel 'imposed (gon)'\nset ylabel 'measured (gon)'\nplot x title "
+        fprintf(g, "set title 'measured against imposed change of tilt (bars ±2σ)'\n"
+                   "set xlabel 'imposed change of tilt (gon)'\n"
+                   "set ylabel 'measured change of tilt (gon)'\nplot x title "
                    "'measured = imposed' lw 1 lc rgb '#999999'");
         for (k = 0; k < a->nm; k++)
-            fprintf(g, ", $plateaus using 2:%d with linespoints pt %d title '%s'", 3 + 2 * k,
-                    5 + 2 * k, method_table[a->method[k]].label);
-        fprintf(g, "\nset title 'residuals'\nset ylabel 'measured - imposed (gon)'\n"
-                   "plot 0 notitle lc rgb '#999999'");
-        for (k = 0; k < a->nm; k++)
-            fprintf(g, ", $plateaus using 2:%d with linespoints pt %d title '%s'", 4 + 2 * k,
-                    5 + 2 * k, method_table[a->method[k]].label);
+            fprintf(g, ", $plateaus using 2:%d:(2*$%d) with yerrorlines pt %d lc %d title '%s'",
+                    3 + 3 * k, 5 + 3 * k, 5 + 2 * k, k + 1, method_table[a->method[k]].label);
         fprintf(g, "\n");
-    } else {
-        fprintf(g, "set title 'change of tilt of each plateau'\nset xlabel 'plateau'\n"
-                   "set ylabel 'gon'\nplot");
         for (k = 0; k < a->nm; k++)
-            fprintf(g, "%s $plateaus using 1:%d with linespoints title '%s'", k ? "," : "",
-                    3 + 2 * k, method_table[a->method[k]].label);
-        fprintf(g, "\nset multiplot next\n");
+            fprintf(g, "set title 'residuals: %s (bars ±2σ)'\n"
+                       "set ylabel 'measured − imposed (mgon)'\n"
+                       "plot 0 notitle lc rgb '#999999', $plateaus using 2:%d:(2000*$%d) "
+                       "with yerrorbars pt %d lc %d title '%s'\n",
+                    method_table[a->method[k]].label, 4 + 3 * k, 5 + 3 * k, 5 + 2 * k, k + 1,
+                    method_table[a->method[k]].label);
+    } else {
+        fprintf(g, "set title 'change of tilt of each plateau from the first (bars ±2σ)'\n"
+                   "set xlabel 'plateau (its order in the recording)'\n"
+                   "set ylabel 'change of tilt (gon)'\nplot");
+        for (k = 0; k < a->nm; k++)
+            fprintf(g, "%s $plateaus using 1:%d:(2*$%d) with yerrorlines lc %d title '%s'",
+                    k ? "," : "", 3 + 3 * k, 5 + 3 * k, k + 1, method_table[a->method[k]].label);
+        fprintf(g, "\n");
     }
     for (j = 0; j < a->n; j++)
         fprintf(g, "set object %zu rect from %.3f, graph 0 to %.3f, graph 1 fc rgb '#cfe3ff' "
                    "fs solid 0.6 noborder behind\n",
                 j + 1, t_of(r, a->iv[j].start), t_of(r, a->iv[j].end - 1));
-    fprintf(g, "set title 'the recording, plateaus shaded'\nset xlabel 'time (s)'\nset autoscale xfix\n"
+    fprintf(g, "set title 'the recording, plateaus shaded'\n"
+               "set xlabel 'time from the first sample (s)'\nset autoscale xfix\n"
                "set ylabel 'acceleration (g)'\n"
                "plot $series using 1:2 with lines title 'x', '' using 1:3 with lines title 'y', "
                "'' using 1:4 with lines title 'z'\nunset multiplot\n");
@@ -400,7 +465,8 @@ int tool_analyze(int argc, char **argv)
         {'m', "method", "LIST",
          "x (eq.6), z (eq.8), biaxial (eq.9), triaxial, y\n"
          "(default x,z,biaxial,triaxial)"},
-        {'o', "plot", "OUT.svg", "the figures, drawn by gnuplot"},
+        {'o', "plot", "OUT.svg", "the figures for a report, drawn by gnuplot:\n"
+                                 "SVG, or PNG for a name ending in .png"},
         {'s', "min-still-s", "S", "shortest plateau (default 5)"},
         {'k', "still-k", "K",
          "a plateau's variance stays under K x the\n"
@@ -450,6 +516,11 @@ int tool_analyze(int argc, char **argv)
             break;
         case 'o':
             plot_out = optarg;
+            if (plot_format(plot_out) < 0) {
+                fprintf(stderr, "smamid analyze: --plot %s: a name ending in .svg or .png, "
+                        "without quotes or backslashes\n", plot_out);
+                return TOOL_USAGE;
+            }
             break;
         case 's':
         case 'k':
@@ -517,6 +588,9 @@ int tool_analyze(int argc, char **argv)
         noise_of(&a, &rec, &info, noise_given);
         single(&a, &rec);
         tool_series_free(&rec);
+        if (plot_out != NULL)
+            fprintf(stderr, "smamid analyze: --plot %s: one plateau, no change to draw: "
+                            "nothing written\n", plot_out);
         if (a.nexp > 0) {
             fprintf(stderr, "smamid analyze: %s: only one plateau of %.1f s: nothing to compare "
                             "with --expected\n",
@@ -540,7 +614,7 @@ int tool_analyze(int argc, char **argv)
     print_table(&a, &rec);
     summary(&a);
     if (plot_out != NULL)
-        ex = plot(&a, &rec, plot_out);
+        ex = plot(&a, &rec, argv[optind], plot_out);
     tool_series_free(&rec);
     return ex;
 }

@@ -71,6 +71,19 @@ static char *trim(char *s)
     return s;
 }
 
+/* Days from 1970-01-01 to a date of the proleptic Gregorian calendar (H.
+ * Hinnant's days_from_civil): timegm is not POSIX, and mktime is local. */
+static long long days_from_civil(int y, int m, int d)
+{
+    long long era, yoe, doy;
+
+    y -= m <= 2;
+    era = (y >= 0 ? y : y - 399) / 400;
+    yoe = y - era * 400;
+    doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+    return era * 146097 + yoe * 365 + yoe / 4 - yoe / 100 + doy - 719468;
+}
+
 /* "# key = value": known keys are checked, anything else is a comment. */
 static int header_line(struct reader *rd, struct tool_series *s, char *line)
 {
@@ -124,6 +137,17 @@ static int header_line(struct reader *rd, struct tool_series *s, char *line)
         if (host_parse_long(val, 0, 255, &l) != 0)
             return fail(rd, "address = %s: 0..255", val, "");
         s->address = (int)l;
+    } else if (strcmp(key, "start_utc") == 0) {
+        int y, mo, day, h, mi, sec;
+        char z = 0, tail;
+
+        if (sscanf(val, "%4d-%2d-%2dT%2d:%2d:%2d%c%c", &y, &mo, &day, &h, &mi, &sec, &z, &tail) !=
+                7 || z != 'Z' || y < 1970 || mo < 1 || mo > 12 || day < 1 || day > 31 || h > 23 ||
+            mi > 59 || sec > 60 || h < 0 || mi < 0 || sec < 0)
+            return fail(rd, "start_utc = %s: the first sample's time, UTC, as "
+                        "2026-12-24T10:30:00Z", val, "");
+        s->start_unix = days_from_civil(y, mo, day) * 86400LL + h * 3600 + mi * 60 + sec;
+        s->has_start = 1;
     } else if (strcmp(key, "serial") == 0) {
         double v; /* 32 bits do not fit a long on a 32-bit target */
 
