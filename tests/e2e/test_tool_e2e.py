@@ -549,6 +549,16 @@ class Files(unittest.TestCase):
         hand = self.positions("hand.csv", [0.3, 0.4, 0.35, 0.3, 0.4, 0.35, 0.3, 0.4], 0.3)
         n, r = self.plateaus(hand, "--min-still-s", "0.1")
         self.assertEqual(n, 8, r.stdout + r.stderr)
+        # at the defaults each 1-s window holds a turn: the tool says what to give
+        # (not that nothing helps), and what it says works
+        for path in (twelve, hand):
+            n, r = self.plateaus(path)
+            print(r.stderr)
+            self.assertEqual(n, 0)
+            self.assertIn("half the rests' length", r.stderr)
+            self.assertNotIn("Neither --still-k nor --min-still-s", r.stderr)
+        n, r = self.plateaus(hand, "--min-still-s", "0.15")  # half the shortest rest
+        self.assertEqual(n, 8, r.stdout + r.stderr)
         # what cannot work says why: rests of 0.1 s at 100 Hz are shorter than two
         # of the fewest samples a window's variance is judged on (9)
         brief = self.positions("brief.csv", [0.1] * 8, 0.3)

@@ -474,11 +474,24 @@ void tool_still_explain(const char *prog, const char *path, const struct tool_st
                 "%s: %s: nothing is still: the unit moves in every %.2g-s window (its readings "
                 "vary more than %.0f times what their steps from sample to sample show; the "
                 "sensor's noise is about %.1f / %.1f / %.1f mg, x / y / z); the longest still "
-                "stretch is 0 s. No --still-k or --min-still-s changes that: a calibration needs "
-                "the unit held still in each orientation, so record it resting%s.\n",
+                "stretch is 0 s.\n",
                 prog, path, info->window_s, MOTION_RATIO, info->noise_ug[0] / 1000,
-                info->noise_ug[1] / 1000, info->noise_ug[2] / 1000,
-                cfg->min_s > 1 ? "" : " for a second or more");
+                info->noise_ug[1] / 1000, info->noise_ug[2] / 1000);
+        /* rests shorter than the window hold a turn in every window: a
+         * shorter --min-still-s makes shorter windows (a quarter of it) */
+        if (!info->window_floor && info->window_s * info->rate_hz > STILL_MIN_WINDOW + 1)
+            fprintf(stderr,
+                    "  If the unit rested for less than %.2g s at a time, give --min-still-s "
+                    "half the rests' length (a window is a quarter of it, at least %d samples: "
+                    "%.2g s here, and a stretch is found a window short of its rest); --still-k "
+                    "does not change this.\n",
+                    info->window_s, STILL_MIN_WINDOW, STILL_MIN_WINDOW / info->rate_hz);
+        else
+            fprintf(stderr,
+                    "  Neither --still-k nor --min-still-s changes that: a calibration needs the "
+                    "unit held still in each orientation, so record it resting for %.2g s or "
+                    "more.\n",
+                    4 * info->window_s);
         return;
     }
     if (info->no_reference) {
@@ -503,7 +516,8 @@ void tool_still_explain(const char *prog, const char *path, const struct tool_st
             "%s: %s: the sensor's noise is %.3f / %.3f / %.3f mg (x / y / z, %s); a window of "
             "%.2f s is still when its variance stays under %.3g x that (about %.3f mg per "
             "axis%s). The longest still stretch is %.1f s (at t = %.1f s); %zu reach %.1f s.\n"
-            "  Change --min-still-s (now %.1f) for shorter stretches, or --still-k (now %.3g) "
+            "  Change --min-still-s (now %.1f) for shorter stretches (about half the rests' "
+            "length: a stretch is found a window short of its rest), or --still-k (now %.3g) "
             "for a unit that drifts or hums.\n",
             prog, path, info->noise_ug[0] / 1000, info->noise_ug[1] / 1000,
             info->noise_ug[2] / 1000,
