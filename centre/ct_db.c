@@ -23,7 +23,7 @@ struct ct_db {
     int keep_months, payload, payload_months; /* ct_db_keep */
     double next_try; /* host_mono() of the next reconnection */
     int down_told;
-    char err[512];
+    char err[512], state[6];
     /* the gateways' states the last report saw, to log each change once */
     struct seen {
         char key[2 * CT_NAME_MAX + 1], state[24];
@@ -486,13 +486,18 @@ static void note(struct ct_db *db, const char *what)
     db->err[strcspn(db->err, "\n")] = '\0';
 }
 
+/* 0, or -1 with db->err and the SQLSTATE in db->state */
 static int run(struct ct_db *db, const char *sql)
 {
     PGresult *r = PQexec(db->pg, sql);
     int ok = PQresultStatus(r) == PGRES_COMMAND_OK || PQresultStatus(r) == PGRES_TUPLES_OK;
 
-    if (!ok)
+    db->state[0] = '\0';
+    if (!ok) {
         note(db, "database");
+        if (PQresultErrorField(r, PG_DIAG_SQLSTATE) != NULL)
+            snprintf(db->state, sizeof(db->state), "%s", PQresultErrorField(r, PG_DIAG_SQLSTATE));
+    }
     PQclear(r);
     return ok ? 0 : -1;
 }
@@ -509,7 +514,7 @@ static void quiet(void *arg, const char *message)
 static int connect_steps(struct ct_db *db)
 {
     char sql[512], name[8];
-    int i;
+    int i, tries;
 
     if (db->pg != NULL)
         PQfinish(db->pg);
@@ -519,15 +524,30 @@ static int connect_steps(struct ct_db *db)
         return -1;
     }
     PQsetNoticeProcessor(db->pg, quiet, NULL);
-    /* two ingests starting together must not race on CREATE: one at a time */
+    /* two ingests starting together must not race on CREATE: one at a time.
+     * The schema replaces the views and looks at the tables' columns (ALTER
+     * ... IF NOT EXISTS locks the table whole): a running ingest's status
+     * report reading them can deadlock with it (40P01: seen with four
+     * ingests started beside two running, one of which then stopped). The
+     * database undoes one of the two: the schema is tried again. */
     snprintf(sql, sizeof(sql),
              "INSERT INTO settings VALUES ('settle_s', '%d'), ('stale_s', '%d'), "
              "('keep_months', '%d'), ('payload_months', '%d') "
              "ON CONFLICT (key) DO UPDATE SET value = EXCLUDED.value",
              db->settle_s, db->stale_s, db->keep_months, db->payload_months);
-    if (run(db, "BEGIN") != 0 || run(db, "SELECT pg_advisory_xact_lock(580120)") != 0 ||
-        run(db, schema) != 0 || run(db, sql) != 0 || run(db, "COMMIT") != 0)
-        return -1;
+    for (tries = 1;; tries++) {
+        struct timespec pause = {0, 100000000L * tries};
+
+        if (run(db, "BEGIN") == 0 && run(db, "SELECT pg_advisory_xact_lock(580120)") == 0 &&
+            run(db, schema) == 0 && run(db, sql) == 0 && run(db, "COMMIT") == 0)
+            break;
+        if (tries == 10 || (strcmp(db->state, "40P01") != 0 && strcmp(db->state, "40001") != 0))
+            return -1;
+        host_log(LOG_NOTICE, "%s (another session had what the schema needed): trying again",
+                 db->err);
+        PQclear(PQexec(db->pg, "ROLLBACK"));
+        nanosleep(&pause, NULL);
+    }
     /* a store's transaction is done within a minute, or undone (and the
      * message is offered again): what ct_db_rollup's slack relies on. After
      * the schema, whose first rollups of an old database may take longer */

@@ -769,6 +769,58 @@ class Months(unittest.TestCase):
             close_all([sysm], pg, ingests=("c1",))
 
 
+    def test_schema_deadlock_is_tried_again(self):
+        # A session holding what the schema locks last while it waits for what the
+        # schema locked first (a running ingest's status report reading the views,
+        # while another ingest starts): PostgreSQL undoes one of the two. Made
+        # certain here: the session reads gateway_status (the schema's ALTER waits
+        # for it), then asks for results in a mode the schema's CREATE INDEX IF NOT
+        # EXISTS holds against it; its own deadlock_timeout is 10 s, so the
+        # ingest's (1 s) finds the cycle and is the one undone. It tries the
+        # schema again instead of exiting (before: "deadlock detected", exit 1).
+        sysm = System(BUILD, STILL3, [("A", 1, [])])
+        pg = None
+        x = None
+        try:
+            pg = Postgres()
+            centre = Centre(sysm, pg)
+            sysm.start_broker()
+            centre.start_subscribed("c1")
+            self.assertEqual(sysm.stop("c1"), 0)
+            x = subprocess.Popen(["psql", "-h", pg.dir, "-p", str(pg.port), "-U", "postgres",
+                                  "-d", "smamid", "-At", "-v", "ON_ERROR_STOP=1"],
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                 env=dict(os.environ, PGAPPNAME="holder"))
+            x.stdin.write("BEGIN;\nSET LOCAL deadlock_timeout = '10s';\n"
+                          "SELECT count(*) FROM gateway_status;\n")
+            x.stdin.flush()
+
+            def waits(mode, rel, granted):
+                return pg.psql(f"SELECT count(*) FROM pg_locks WHERE relation = '{rel}'::regclass"
+                               f" AND mode = '{mode}' AND granted = {granted}") != [["0"]]
+            sysm.wait_for(lambda: waits("AccessShareLock", "gateway_status", "true"), 10,
+                          "the session's lock on gateway_status")
+            centre.start("c2", share_group="")
+            sysm.wait_for(lambda: waits("AccessExclusiveLock", "gateway_status", "false"), 20,
+                          "the schema waiting for gateway_status")
+            x.stdin.write("LOCK TABLE results IN ROW EXCLUSIVE MODE;\nCOMMIT;\n")
+            x.stdin.flush()
+            sysm.wait_for(lambda: "subscribed to smamid/v1/#" in sysm.log("c2.log"), 30,
+                          "the ingest subscribed after the deadlock")
+            log = sysm.log("c2.log")
+            print(log)
+            self.assertIn("deadlock detected", log)
+            self.assertIn("trying again", log)
+            x.stdin.close()
+            self.assertEqual(x.wait(10), 0)
+            x = None
+            self.assertEqual(sysm.stop("c2"), 0)
+        finally:
+            if x is not None:
+                x.kill()
+            close_all([sysm], pg, ingests=("c1", "c2"))
+
+
 class Tls(unittest.TestCase):
     """The centre on a broker it must verify and log in to: TLS against the
     broker's CA, a user and a password file; with another CA, or a wrong
