@@ -553,6 +553,13 @@ static int connect_steps(struct ct_db *db)
      * the schema, whose first rollups of an old database may take longer */
     if (run(db, "SET statement_timeout = '60s'") != 0)
         return -1;
+    /* No JIT: with the months of years, a query on results (the rollup
+     * pass, the status report) costs past jit_above_cost and compiled its
+     * expressions for every month: 6.9 s for a pass that takes 39 ms
+     * without (122 months, 40 000 new results). Nothing here runs long
+     * enough to repay a compile. */
+    if (run(db, "SET jit = off") != 0)
+        return -1;
     /* a result's statement is its month's (ensure_month) */
     for (i = ST_RESULT + 1; i < ST_COUNT; i++) {
         PGresult *r;

@@ -110,6 +110,9 @@ PGconn *ct_connect_query(const char *conninfo, const char *from, const char *to,
     /* a time without a zone is UTC's, as every time the centre writes */
     res = PQexec(c, "SET TimeZone = 'UTC'");
     PQclear(res);
+    /* a month's partitions each compiled by JIT cost seconds (ct_db.c) */
+    res = PQexec(c, "SET jit = off");
+    PQclear(res);
     if (check_time(c, "--from", from, err, n) != 0 || check_time(c, "--to", to, err, n) != 0) {
         *bad_time = 1;
         PQfinish(c);
