@@ -38,6 +38,34 @@ extern "C" {
 #error "SMAMID_ALARM_MAX_LEVELS: 1 to 15"
 #endif
 
+/* The limit sizes the structs below (smamid_alarm_cfg, smamid_alarm,
+ * smamid_alarm_sigma, smamid_unit_alarms), so the functions that take them
+ * carry it in their link names (smamid_alarm_init is smamid_alarm_init_l4
+ * for 4 levels): a program built with another SMAMID_ALARM_MAX_LEVELS than
+ * the library's fails to link, instead of the two reading different
+ * layouts (zlib checks sizeof(z_stream) in deflateInit for the same reason;
+ * a link error comes before the first run). SMAMID_SERIES_MAX_POINTS sizes
+ * no struct: a longer series than the library's limit is refused at
+ * smamid_series_init(). */
+#define SMAMID__LEVELS_NAME_(f, n) f##_l##n
+#define SMAMID__LEVELS_NAME(f, n) SMAMID__LEVELS_NAME_(f, n)
+#define smamid_alarm_check SMAMID__LEVELS_NAME(smamid_alarm_check, SMAMID_ALARM_MAX_LEVELS)
+#define smamid_alarm_init SMAMID__LEVELS_NAME(smamid_alarm_init, SMAMID_ALARM_MAX_LEVELS)
+#define smamid_alarm_restore SMAMID__LEVELS_NAME(smamid_alarm_restore, SMAMID_ALARM_MAX_LEVELS)
+#define smamid_alarm_update SMAMID__LEVELS_NAME(smamid_alarm_update, SMAMID_ALARM_MAX_LEVELS)
+#define smamid_unit_alarm_check                                                                   \
+    SMAMID__LEVELS_NAME(smamid_unit_alarm_check, SMAMID_ALARM_MAX_LEVELS)
+#define smamid_unit_alarms_init                                                                   \
+    SMAMID__LEVELS_NAME(smamid_unit_alarms_init, SMAMID_ALARM_MAX_LEVELS)
+#define smamid_unit_alarms_update                                                                 \
+    SMAMID__LEVELS_NAME(smamid_unit_alarms_update, SMAMID_ALARM_MAX_LEVELS)
+#define smamid_unit_alarms_update_sigma                                                           \
+    SMAMID__LEVELS_NAME(smamid_unit_alarms_update_sigma, SMAMID_ALARM_MAX_LEVELS)
+#define smamid_unit_alarms_room                                                                   \
+    SMAMID__LEVELS_NAME(smamid_unit_alarms_room, SMAMID_ALARM_MAX_LEVELS)
+#define smamid_unit_alarms_level                                                                  \
+    SMAMID__LEVELS_NAME(smamid_unit_alarms_level, SMAMID_ALARM_MAX_LEVELS)
+
 /** Compare |value| with the thresholds (a tilt change either way). */
 #define SMAMID_ALARM_ABS 1u
 

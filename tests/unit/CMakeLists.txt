@@ -127,6 +127,24 @@ target_link_libraries(test_readme_firmware PRIVATE smamid::smamid smamid_warning
 add_test(NAME readme_firmware COMMAND test_readme_firmware)
 set_tests_properties(readme_firmware PROPERTIES LABELS "unit" TIMEOUT 60)
 
+# A program built with another SMAMID_ALARM_MAX_LEVELS than the library's
+# fails to link (smamid/alarm.h: the limit is in the link names): built by
+# the test itself, with this build's compiler and flags, and the linker's
+# complaint is what passes (a compile error would not name the symbol)
+math(EXPR other_levels "${SMAMID_ALARM_MAX_LEVELS} % 15 + 1")
+add_executable(abi_limits_mismatch EXCLUDE_FROM_ALL abi_limits.c)
+target_compile_definitions(abi_limits_mismatch PRIVATE SMAMID_ALARM_MAX_LEVELS=${other_levels})
+target_link_libraries(abi_limits_mismatch PRIVATE smamid::smamid)
+add_test(NAME abi_limits COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR}
+         --target abi_limits_mismatch)
+set_tests_properties(abi_limits PROPERTIES LABELS "unit" TIMEOUT 120
+    PASS_REGULAR_EXPRESSION "undefined reference to `smamid_alarm_init_l${other_levels}'")
+# and with the library's own limit, the same program links and runs
+add_executable(test_abi_limits abi_limits.c)
+target_link_libraries(test_abi_limits PRIVATE smamid::smamid)
+add_test(NAME abi_limits_match COMMAND test_abi_limits)
+set_tests_properties(abi_limits_match PROPERTIES LABELS "unit" TIMEOUT 60)
+
 if(TARGET smamid_unit_firmware)
 # the unit firmware alone, as a vendor runs it
 add_executable(test_unit_firmware test_unit_firmware.c)
