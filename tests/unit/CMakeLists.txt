@@ -250,6 +250,14 @@ if(TARGET smamid_host)
                           $<BUILD_INTERFACE:smamid_warnings>)
     add_test(NAME host_thermal COMMAND test_host_thermal)
     set_tests_properties(host_thermal PROPERTIES LABELS "unit" TIMEOUT 60)
+    # the field tool's recording reader (its own source: the tool is a program)
+    add_executable(test_tool_series test_tool_series.c
+                   ${PROJECT_SOURCE_DIR}/tools/smamid/tool_series.c)
+    target_include_directories(test_tool_series PRIVATE ${PROJECT_SOURCE_DIR}/tools/smamid)
+    target_link_libraries(test_tool_series PRIVATE smamid_host PkgConfig::CMOCKA m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME tool_series COMMAND test_tool_series)
+    set_tests_properties(tool_series PROPERTIES LABELS "unit" TIMEOUT 60)
     add_executable(test_host_opt test_host_opt.c)
     target_link_libraries(test_host_opt PRIVATE smamid_host PkgConfig::CMOCKA
                           $<BUILD_INTERFACE:smamid_warnings>)
