@@ -136,8 +136,8 @@ int host_calfile_load(const char *path, struct smamid_cal *cal, char *err, size_
     }
     rc = smamid_cal_check(&p.cal);
     if (rc != SMAMID_OK) {
-        snprintf(err, errlen, "%s: %s (scale above −5e8 ppb, cross diagonal 0.5..1.5, "
-                              "off-diagonal ±0.25, ref_temp within temp_range_c)",
+        snprintf(err, errlen, "%s: %s (scale above −5e8 and below 1e9 ppb, cross diagonal 0.5..1.5, "
+                              "off-diagonal within ±0.25)",
                  path, smamid_strerror(rc));
         return -1;
     }

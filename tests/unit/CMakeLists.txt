@@ -258,6 +258,11 @@ if(TARGET smamid_host)
                           $<BUILD_INTERFACE:smamid_warnings>)
     add_test(NAME tool_series COMMAND test_tool_series)
     set_tests_properties(tool_series PROPERTIES LABELS "unit" TIMEOUT 60)
+    add_executable(test_host_calfile test_host_calfile.c)
+    target_link_libraries(test_host_calfile PRIVATE smamid_host PkgConfig::CMOCKA
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME host_calfile COMMAND test_host_calfile)
+    set_tests_properties(host_calfile PROPERTIES LABELS "unit" TIMEOUT 60)
     add_executable(test_host_ini test_host_ini.c)
     target_link_libraries(test_host_ini PRIVATE smamid_host PkgConfig::CMOCKA
                           $<BUILD_INTERFACE:smamid_warnings>)
