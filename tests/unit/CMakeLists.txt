@@ -164,6 +164,16 @@ if(SMAMID_BUILD_GATEWAY)
                           $<BUILD_INTERFACE:smamid_warnings>)
     add_test(NAME gw_pipeline COMMAND test_gw_pipeline)
     set_tests_properties(gw_pipeline PROPERTIES LABELS "unit" TIMEOUT 120)
+    add_executable(test_gw_config test_gw_config.c)
+    target_link_libraries(test_gw_config PRIVATE smamid_gw PkgConfig::CMOCKA
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME gw_config COMMAND test_gw_config)
+    set_tests_properties(gw_config PROPERTIES LABELS "unit" TIMEOUT 60)
+    add_executable(test_gw_window test_gw_window.c)
+    target_link_libraries(test_gw_window PRIVATE smamid_gw PkgConfig::CMOCKA
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME gw_window COMMAND test_gw_window)
+    set_tests_properties(gw_window PROPERTIES LABELS "unit" TIMEOUT 60)
     add_executable(test_gw_average test_gw_average.c)
     target_link_libraries(test_gw_average PRIVATE smamid_gw PkgConfig::CMOCKA m
                           $<BUILD_INTERFACE:smamid_warnings>)
