@@ -503,6 +503,9 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
     temp = malloc(total * sizeof(*temp));
     if (ug == NULL || temp == NULL) {
         fprintf(stderr, "smamid calibrate: out of memory\n");
+        free(ug);
+        free(temp);
+        host_port_close(l.port); /* the port was left open (issue 31, point 6) */
         return TOOL_FAILED;
     }
     memset(&s, 0, sizeof(s));
