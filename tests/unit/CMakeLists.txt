@@ -33,9 +33,10 @@ foreach(t alarm angle calib convert crc error noise quant regmap static stats ti
     smamid_test(${t})
 endforeach()
 # the noise's Monte Carlo is millions of samples: about 17 s here, 4 minutes
-# under qemu-user (a Raspberry Pi's build, scripts/check-cross)
+# under qemu-user (a Raspberry Pi's build, scripts/check-cross); the σ's at
+# every place in a code (quant) about 7 s here
 if(CMAKE_CROSSCOMPILING_EMULATOR)
-    set_tests_properties(noise PROPERTIES TIMEOUT 900)
+    set_tests_properties(noise quant PROPERTIES TIMEOUT 900)
 endif()
 if(SMAMID_HOST_FIT)
     smamid_test(multipos)
