@@ -5,6 +5,7 @@ the simulated units and a real subscriber (mosquitto_sub).
 usage: test_gateway_e2e.py BUILD_DIR [unittest args, e.g. Paper]"""
 
 import collections
+import math
 import os
 import random
 import shutil
@@ -87,6 +88,7 @@ class Paper(unittest.TestCase):
             devs = collections.defaultdict(list)
             outside = inside2 = 0
             checked = 0
+            sigmas = []
             for m in sysm.tilts():
                 k = m["unit_window_seq"]
                 # window k spans [k-1, k) s; plateau j holds from 15 j to 15 j + 12 s
@@ -98,6 +100,7 @@ class Paper(unittest.TestCase):
                 if abs(dev) > 3 * m["change"]["sigma_gon"]:
                     outside += 1
                 inside2 += abs(dev) <= 2 * m["change"]["sigma_gon"]
+                sigmas.append(m["change"]["sigma_gon"])
                 devs[(m["unit"], j)].append(dev)
             plateau_dev = [abs(sum(v) / len(v)) for (u, j), v in devs.items() if j > 0]
             mean_dev = sum(plateau_dev) / len(plateau_dev)
@@ -108,12 +111,24 @@ class Paper(unittest.TestCase):
             self.assertGreater(checked, 3 * 17 * 9)
             self.assertEqual(len(plateau_dev), 3 * 16)
             self.assertLessEqual(outside, checked // 100)
-            # 95 % within 2 sigma (the library's Monte Carlo: 95 +- 2 %); the
-            # windows of one plateau share where the truth sits on the code
-            # grid, so 48 plateaus tell the share to about +-3 %. Without
-            # noise_mg the gateway cannot de-quantize: 100 %, mean 0.015 gon.
+            # At 0.1 count of noise (0.1 mg on a 12-bit part) a window's mean
+            # sits on one code, whose plateau cannot place the truth: its σ
+            # covers every place on it (the library's Monte Carlo: 97-99 %
+            # within 2σ averaged over the places at 0.1 count, at least 93 % at
+            # each, docs/calibration.md); the windows of one plateau share their
+            # place, so 48 plateaus tell the share to about +-3 %.
             self.assertGreaterEqual(inside2 / checked, 0.90)
-            self.assertLessEqual(inside2 / checked, 0.99)
+            # and knowing the part's noise must make the σ smaller than not
+            # knowing it: a change of two means each flat over ±½ count, σ
+            # √2·q/√12, q one count (1e6/1024 µg) as an angle, asin's slope at
+            # the largest tilt (16 gon) (before issue 30's rule: 96 % within
+            # 2σ; without noise_mg: 100 %, mean deviation 0.015 gon)
+            q_gon = 1 / 1024 * 200 / math.pi / math.cos(16 * math.pi / 200)
+            sigmas.sort()
+            median = sigmas[len(sigmas) // 2]
+            print(f"median sigma of a change {median:.4f} gon, without the noise "
+                  f"{q_gon * math.sqrt(2 / 12):.4f}")
+            self.assertLess(median, q_gon * math.sqrt(2 / 12))
             self.assertLessEqual(mean_dev, 0.05)
             self.validate_against_schemas(sysm.messages())
             # the same keys without [alarms] (null), and σ in degrees too: 1 gon is
