@@ -347,12 +347,6 @@ static void figure_title(const struct tool_series *r, const char *path, char *ou
                  strpbrk(base, "'\"\n\\") ? "" : base);
 }
 
-/* The figures with gnuplot, the data inline, the script on its stdin (no
- * shell sees a user's string: the paths are checked and quoted for gnuplot):
- * SVG or PNG by the name's end. A figure for a report: its title says the
- * unit, serial and dates; every change carries its ±2σ bar; each method's
- * residuals have a panel and a scale of their own (the z method's, tens of
- * mgon near level, would flatten the others'); every axis says its unit. */
 /* --plot's name: 1 PNG, 0 SVG, -1 neither (or quotes gnuplot would see) */
 static int plot_format(const char *out)
 {
@@ -363,6 +357,12 @@ static int plot_format(const char *out)
     return strcmp(out + n - 4, ".png") == 0 ? 1 : strcmp(out + n - 4, ".svg") == 0 ? 0 : -1;
 }
 
+/* The figures with gnuplot, the data inline, the script on its stdin (no
+ * shell sees a user's string: the paths are checked and quoted for gnuplot):
+ * SVG or PNG by the name's end. A figure for a report: its title says the
+ * unit, serial and dates; every change carries its ±2σ bar; each method's
+ * residuals have a panel and a scale of their own (the z method's, tens of
+ * mgon near level, would flatten the others'); every axis says its unit. */
 static int plot(const struct analysis *a, const struct tool_series *r, const char *path,
                 const char *out)
 {
