@@ -20,7 +20,7 @@ struct ct_db {
     PGconn *pg;
     char conninfo[1024];
     int settle_s, stale_s;
-    int keep_months, payload, payload_months; /* ct_db_keep */
+    int keep_months, payload, payload_months; /* [centre] keep_months, payload, payload_months */
     double next_try; /* host_mono() of the next reconnection */
     int down_told;
     char err[512], state[6];
