@@ -663,9 +663,9 @@ static int room_release(struct gw_store *s)
     return 1;
 }
 
-/* Hold the room again once the disk has four times it free: allocated
+/* Hold the room again once the disk has `times` times it free: allocated
  * blocks (posix_fallocate), not a sparse file, or it holds nothing. */
-static void room_keep(struct gw_store *s)
+static void room_keep(struct gw_store *s, int times)
 {
     int64_t want = room_bytes(s);
     struct statvfs fs;
@@ -681,7 +681,7 @@ static void room_keep(struct gw_store *s)
         snprintf(dir, sizeof(dir), ".");
     else
         slash[slash == dir ? 1 : 0] = '\0';
-    if (statvfs(dir, &fs) != 0 || (int64_t)fs.f_bavail * (int64_t)fs.f_frsize < 4 * want)
+    if (statvfs(dir, &fs) != 0 || (int64_t)fs.f_bavail * (int64_t)fs.f_frsize < times * want)
         return;
     fd = open(s->room, O_WRONLY | O_CREAT | O_CLOEXEC, 0600);
     if (fd < 0)
@@ -769,6 +769,12 @@ int gw_store_flush(struct gw_store *s)
 
     if (s->head == NULL)
         return 0;
+    /* Back from a full disk: the room for deletes is taken before the
+     * backlog, which would fill what the disk gave back and leave no delete
+     * possible (seen under the sanitizers' slower gateway: 1 MB freed, the
+     * backlog in it before the next minute's keep, the outbox stuck full) */
+    if (s->flush_failing)
+        room_keep(s, 2);
     if (write_pending(s, &n) != 0 && (s->errcode != SQLITE_FULL || relieve(s, &n) != 0)) {
         /* kept for the next flush; said once until a flush works again */
         if (!s->flush_failing)
@@ -1080,7 +1086,7 @@ static void pages_keep(struct gw_store *s)
 void gw_store_keep_reserve(struct gw_store *s)
 {
     /* the room for deletes first: on a disk with room for one, deletes come first */
-    room_keep(s);
+    room_keep(s, 4);
     pages_keep(s);
 }
 
