@@ -143,8 +143,10 @@ static const char schema[] =
     "  RETURN n;"
     " END $$;"
     /* A result whose month is missing (ct_db_store): its month made, unless
-     * it is past what is kept or further ahead than the months made ahead
-     * (then the result is refused, SQLSTATE 22023, with why) */
+     * it is past what is kept, before 2000 (a Raspberry Pi without a clock
+     * starts at 1970: each of its months would become a table, and so would a
+     * forger's) or further ahead than the months made ahead (then the result
+     * is refused, SQLSTATE 22023, with why) */
     "CREATE OR REPLACE FUNCTION smamid_month_for(at timestamptz, prev boolean) RETURNS text"
     " LANGUAGE plpgsql AS $$ DECLARE keep int := coalesce((SELECT value::int FROM settings"
     "   WHERE key = 'keep_months'), 0);"
@@ -153,6 +155,10 @@ static const char schema[] =
     "  IF keep > 0 AND at < date_trunc('month', now(), 'UTC') - make_interval(months => keep)"
     "  THEN RAISE EXCEPTION USING ERRCODE = '22023', MESSAGE = format('time: %s is older than"
     " the months the centre keeps ([centre] keep_months = %s)', at, keep);"
+    "  END IF;"
+    "  IF at < '2000-01-01 00:00:00+00' THEN"
+    "   RAISE EXCEPTION USING ERRCODE = '22023', MESSAGE = format('time: %s is before 2000:"
+    " the gateway''s clock was not set (a box without a clock starts at 1970)', at);"
     "  END IF;"
     "  IF at >= now() + interval '62 days' THEN"
     "   RAISE EXCEPTION USING ERRCODE = '22023', MESSAGE = format('time: %s is more than two"

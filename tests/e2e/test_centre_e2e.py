@@ -698,6 +698,14 @@ class Months(unittest.TestCase):
             sysm.wait_for(lambda: pg.psql("SELECT count(*) FROM results") == [["4"]], 30,
                           "the results of now and of 45 days back")
             self.assertEqual(rejected(), [])
+            # a gateway whose clock was never set (a Pi without one starts at 1970),
+            # or a forger: refused with why, and no month is made for it
+            publish(tilt_at(9, 86400000))
+            sysm.wait_for(lambda: len(rejected()) == 1, 30, "the 1970 result's refusal")
+            self.assertIn("is before 2000: the gateway's clock was not set", rejected()[0][0])
+            self.assertEqual(pg.psql("SELECT count(*) FROM pg_class WHERE relname LIKE"
+                                     " 'results\\_19%'"), [["0"]])
+            pg.psql("DELETE FROM rejected")
             self.assertEqual(pg.psql("SELECT tableoid::regclass FROM results WHERE seq = 3"),
                              [[time.strftime("results_%Y_%m", time.gmtime(t[3] / 1000))]])
             assert_rollups_exact(self, pg, sysm)
