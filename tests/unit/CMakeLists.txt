@@ -17,6 +17,16 @@ function(smamid_env_tool name program package)
     endif()
 endfunction()
 
+# A C test of a programs' library (smamid_host, smamid_gw), with any of a
+# program's own sources it needs
+function(smamid_lib_test name lib)
+    add_executable(test_${name} test_${name}.c ${ARGN})
+    target_link_libraries(test_${name} PRIVATE ${lib} PkgConfig::CMOCKA m
+                          $<BUILD_INTERFACE:smamid_warnings>)
+    add_test(NAME ${name} COMMAND test_${name})
+    set_tests_properties(${name} PROPERTIES LABELS "unit" TIMEOUT 60)
+endfunction()
+
 function(smamid_test name)
     add_executable(test_${name} test_${name}.c)
     target_link_libraries(test_${name} PRIVATE smamid::smamid PkgConfig::CMOCKA m
@@ -165,21 +175,9 @@ if(SMAMID_BUILD_GATEWAY)
                           $<BUILD_INTERFACE:smamid_warnings>)
     add_test(NAME gw_pipeline COMMAND test_gw_pipeline)
     set_tests_properties(gw_pipeline PROPERTIES LABELS "unit" TIMEOUT 120)
-    add_executable(test_gw_config test_gw_config.c)
-    target_link_libraries(test_gw_config PRIVATE smamid_gw PkgConfig::CMOCKA
-                          $<BUILD_INTERFACE:smamid_warnings>)
-    add_test(NAME gw_config COMMAND test_gw_config)
-    set_tests_properties(gw_config PROPERTIES LABELS "unit" TIMEOUT 60)
-    add_executable(test_gw_window test_gw_window.c)
-    target_link_libraries(test_gw_window PRIVATE smamid_gw PkgConfig::CMOCKA
-                          $<BUILD_INTERFACE:smamid_warnings>)
-    add_test(NAME gw_window COMMAND test_gw_window)
-    set_tests_properties(gw_window PROPERTIES LABELS "unit" TIMEOUT 60)
-    add_executable(test_gw_average test_gw_average.c)
-    target_link_libraries(test_gw_average PRIVATE smamid_gw PkgConfig::CMOCKA m
-                          $<BUILD_INTERFACE:smamid_warnings>)
-    add_test(NAME gw_average COMMAND test_gw_average)
-    set_tests_properties(gw_average PROPERTIES LABELS "unit" TIMEOUT 60)
+    smamid_lib_test(gw_config smamid_gw)
+    smamid_lib_test(gw_window smamid_gw)
+    smamid_lib_test(gw_average smamid_gw)
     if(TARGET smamid_centre)
         add_executable(test_ct_ingest test_ct_ingest.c)
         target_link_libraries(test_ct_ingest PRIVATE smamid_centre PkgConfig::CMOCKA
@@ -192,11 +190,7 @@ if(SMAMID_BUILD_GATEWAY)
         add_test(NAME ct_journal COMMAND test_ct_journal)
         set_tests_properties(ct_journal PROPERTIES LABELS "unit" TIMEOUT 60)
     endif()
-    add_executable(test_gw_json test_gw_json.c)
-    target_link_libraries(test_gw_json PRIVATE smamid_gw PkgConfig::CMOCKA m
-                          $<BUILD_INTERFACE:smamid_warnings>)
-    add_test(NAME gw_json COMMAND test_gw_json)
-    set_tests_properties(gw_json PROPERTIES LABELS "unit" TIMEOUT 60)
+    smamid_lib_test(gw_json smamid_gw)
 endif()
 
 
@@ -256,34 +250,13 @@ endif()
 # what every Linux program shares (host/)
 if(TARGET smamid_host)
     # the in-place thermal fit on series with known truths
-    add_executable(test_host_thermal test_host_thermal.c)
-    target_link_libraries(test_host_thermal PRIVATE smamid_host PkgConfig::CMOCKA m
-                          $<BUILD_INTERFACE:smamid_warnings>)
-    add_test(NAME host_thermal COMMAND test_host_thermal)
-    set_tests_properties(host_thermal PROPERTIES LABELS "unit" TIMEOUT 60)
+    smamid_lib_test(host_thermal smamid_host)
     # the field tool's recording reader (its own source: the tool is a program)
-    add_executable(test_tool_series test_tool_series.c
-                   ${PROJECT_SOURCE_DIR}/tools/smamid/tool_series.c)
+    smamid_lib_test(tool_series smamid_host ${PROJECT_SOURCE_DIR}/tools/smamid/tool_series.c)
     target_include_directories(test_tool_series PRIVATE ${PROJECT_SOURCE_DIR}/tools/smamid)
-    target_link_libraries(test_tool_series PRIVATE smamid_host PkgConfig::CMOCKA m
-                          $<BUILD_INTERFACE:smamid_warnings>)
-    add_test(NAME tool_series COMMAND test_tool_series)
-    set_tests_properties(tool_series PROPERTIES LABELS "unit" TIMEOUT 60)
-    add_executable(test_host_calfile test_host_calfile.c)
-    target_link_libraries(test_host_calfile PRIVATE smamid_host PkgConfig::CMOCKA
-                          $<BUILD_INTERFACE:smamid_warnings>)
-    add_test(NAME host_calfile COMMAND test_host_calfile)
-    set_tests_properties(host_calfile PROPERTIES LABELS "unit" TIMEOUT 60)
-    add_executable(test_host_ini test_host_ini.c)
-    target_link_libraries(test_host_ini PRIVATE smamid_host PkgConfig::CMOCKA
-                          $<BUILD_INTERFACE:smamid_warnings>)
-    add_test(NAME host_ini COMMAND test_host_ini)
-    set_tests_properties(host_ini PROPERTIES LABELS "unit" TIMEOUT 60)
-    add_executable(test_host_opt test_host_opt.c)
-    target_link_libraries(test_host_opt PRIVATE smamid_host PkgConfig::CMOCKA
-                          $<BUILD_INTERFACE:smamid_warnings>)
-    add_test(NAME host_opt COMMAND test_host_opt)
-    set_tests_properties(host_opt PROPERTIES LABELS "unit" TIMEOUT 60)
+    smamid_lib_test(host_calfile smamid_host)
+    smamid_lib_test(host_ini smamid_host)
+    smamid_lib_test(host_opt smamid_host)
     # the port's reading of replies, on a real pseudo-terminal
     find_package(Threads REQUIRED)
     add_executable(test_host_modbus test_host_modbus.c)

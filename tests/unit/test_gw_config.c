@@ -18,23 +18,18 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "textfile.h"
+
 #include "gw_config.h"
 
-static char path[64];
+static char path[TEXTFILE_PATH_MAX];
 static struct gw_config run, next;
 
 static int load(const char *text, struct gw_config *cfg, char *err, size_t n)
 {
-    int fd, rc;
-    FILE *f;
+    int rc;
 
-    snprintf(path, sizeof(path), "/tmp/smamid-gwcfg.XXXXXX");
-    fd = mkstemp(path);
-    assert_true(fd >= 0);
-    f = fdopen(fd, "w");
-    assert_non_null(f);
-    fputs(text, f);
-    assert_int_equal(fclose(f), 0);
+    textfile_write(path, "/tmp/smamid-gwcfg", text);
     rc = gw_config_load(path, cfg, err, n);
     unlink(path);
     return rc;

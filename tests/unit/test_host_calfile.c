@@ -16,23 +16,15 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "textfile.h"
+
 #include "host_calfile.h"
 
-static char path[64];
+static char path[TEXTFILE_PATH_MAX];
 
 static const char *write_file(const char *text)
 {
-    int fd;
-    FILE *f;
-
-    snprintf(path, sizeof(path), "/tmp/smamid-cal.XXXXXX");
-    fd = mkstemp(path);
-    assert_true(fd >= 0);
-    f = fdopen(fd, "w");
-    assert_non_null(f);
-    fputs(text, f);
-    assert_int_equal(fclose(f), 0);
-    return path;
+    return textfile_write(path, "/tmp/smamid-cal", text);
 }
 
 static const char multi[] =

@@ -19,6 +19,8 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "textfile.h"
+
 #include "host_ini.h"
 
 struct conf {
@@ -57,21 +59,11 @@ static int handler(struct host_ini *ini, const char *section, const char *name, 
     return HOST_INI_TABLE(ini, keys, ini->user, section, name, value);
 }
 
-static char path[64];
+static char path[TEXTFILE_PATH_MAX];
 
 static const char *write_file(const char *text)
 {
-    int fd;
-    FILE *f;
-
-    snprintf(path, sizeof(path), "/tmp/smamid-ini.XXXXXX");
-    fd = mkstemp(path);
-    assert_true(fd >= 0);
-    f = fdopen(fd, "w");
-    assert_non_null(f);
-    fputs(text, f);
-    assert_int_equal(fclose(f), 0);
-    return path;
+    return textfile_write(path, "/tmp/smamid-ini", text);
 }
 
 static int parse(const char *text, struct conf *c, char *err, size_t n)

@@ -19,23 +19,15 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "textfile.h"
+
 #include "tool.h"
 
-static char path[64];
+static char path[TEXTFILE_PATH_MAX];
 
 static const char *write_file(const char *text)
 {
-    int fd;
-    FILE *f;
-
-    snprintf(path, sizeof(path), "/tmp/smamid-series.XXXXXX");
-    fd = mkstemp(path);
-    assert_true(fd >= 0);
-    f = fdopen(fd, "w");
-    assert_non_null(f);
-    fputs(text, f);
-    assert_int_equal(fclose(f), 0);
-    return path;
+    return textfile_write(path, "/tmp/smamid-series", text);
 }
 
 static int read_text(const char *text, struct tool_series *s, char *err, size_t n)
