@@ -12,14 +12,15 @@ if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
     # FullDisk mounts a tmpfs: where that is not allowed it says so and is
     # reported skipped, not passed
     set_tests_properties(gateway_FullDisk PROPERTIES SKIP_RETURN_CODE 77)
-    # Under the sanitizers the gateway runs two to three times slower, and these
-    # two hold it to a pace (a share of its windows a second, a backlog outrun
-    # before the store's minute): beside another e2e test on two cores they
-    # failed CI by one window (90 of 95, bound 90.25) and by a backlog that beat
-    # the store to the disk. So they run alone there (in parallel elsewhere).
-    if(SMAMID_SANITIZE)
-        set_tests_properties(gateway_Hostile gateway_FullDisk PROPERTIES RUN_SERIAL TRUE)
-    endif()
+    # These two hold the gateway to a pace (a share of each unit's windows a
+    # second, a backlog outrun before the store's minute): beside another e2e
+    # simulation on two cores a starved gateway misses windows whatever the
+    # hostile units do. In this stop's CI runs each failed once that way
+    # (Hostile: 90 of 95 windows against a bound of 90.25, on the host build
+    # and under the sanitizers; FullDisk under the sanitizers, mended in the
+    # store itself in 33e8854). They run alone, so that they measure the
+    # gateway and not the machine's other test.
+    set_tests_properties(gateway_Hostile gateway_FullDisk PROPERTIES RUN_SERIAL TRUE)
     foreach(case Scan Scan19200 DeadUnit MapVersion SixPosition MultiPosition Thermal Analyze
                  Consumer Files CalibrateField Readme)
         add_test(NAME tool_${case}
