@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.20...3.28)
-project(smamid VERSION 0.1.0 DESCRIPTION "MEMS accelerometer inclinometer library" LANGUAGES C)
+project(smamid VERSION 0.2.0 DESCRIPTION "MEMS accelerometer inclinometer library" LANGUAGES C)
 
 # GNUInstallDirs must come before any target so install paths are known.
 include(GNUInstallDirs)

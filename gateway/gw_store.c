@@ -96,8 +96,13 @@ static const char schema[] =
     /* each unit's learned slow noise (gw_noise_pack), written now and then */
     "CREATE TABLE IF NOT EXISTS unit_noise (unit TEXT PRIMARY KEY, noise BLOB NOT NULL);";
 
-/* Columns added after the first release: a store made before gets them here
- * (the error for a column that exists already is expected and ignored). */
+/* What was added to the schema since the first store, in order. The file says
+ * how many it has had (PRAGMA user_version, the store's schema version), so
+ * a gateway applies only the ones after that, all or none, and an upgrade
+ * that cannot apply one says which. Append only: a step is never changed or
+ * removed once released, and each only adds (a column with its default, a
+ * table), so that a gateway of an older release still runs on the file after
+ * a downgrade. */
 static const char *const migrations[] = {
     "ALTER TABLE unit_state ADD COLUMN alarm_seq INTEGER NOT NULL DEFAULT 0",
     "ALTER TABLE unit_state ADD COLUMN alarms TEXT NOT NULL DEFAULT ''",
@@ -110,6 +115,15 @@ static const char *const migrations[] = {
     /* the physical unit the state belongs to (issue 32: a bench box taken to a
      * site inherited its bench units' baselines under the same names) */
     "ALTER TABLE unit_state ADD COLUMN serial INTEGER NOT NULL DEFAULT 0"};
+#define STORE_VERSION ((int)(sizeof(migrations) / sizeof(migrations[0])))
+/* Release 0.1.0 and before wrote no version: such a file has had some of the
+ * first steps, and "duplicate column" from those is expected. */
+#define STORE_UNVERSIONED_STEPS 7
+
+int gw_store_schema_version(void)
+{
+    return STORE_VERSION;
+}
 
 static int prepare(struct gw_store *s, sqlite3_stmt **st, const char *sql)
 {
@@ -165,6 +179,80 @@ static int healthy(sqlite3 *db)
 static int exec(struct gw_store *s, const char *sql);
 static int step_done(struct gw_store *s, sqlite3_stmt *st);
 
+static int schema_version(sqlite3 *db)
+{
+    sqlite3_stmt *st;
+    int v = -1;
+
+    if (sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &st, NULL) != SQLITE_OK)
+        return -1;
+    if (sqlite3_step(st) == SQLITE_ROW)
+        v = sqlite3_column_int(st, 0);
+    sqlite3_finalize(st);
+    return v;
+}
+
+/* A store that holds something (not one made a moment ago). */
+static int has_units(sqlite3 *db)
+{
+    sqlite3_stmt *st;
+    int any = 0;
+
+    if (sqlite3_prepare_v2(db,
+                           "SELECT 1 FROM unit_state UNION ALL SELECT 1 FROM outbox LIMIT 1", -1,
+                           &st, NULL) != SQLITE_OK)
+        return 0;
+    any = sqlite3_step(st) == SQLITE_ROW;
+    sqlite3_finalize(st);
+    return any;
+}
+
+/* The steps after the file's version, in one transaction with the new
+ * version: a gateway killed in the middle leaves the file as it was. */
+static int migrate(struct gw_store *s, const char *path, char *err, size_t errlen)
+{
+    int from, i;
+    char *msg = NULL, sql[40];
+
+    if (exec(s, "BEGIN IMMEDIATE") != 0) {
+        snprintf(err, errlen, "store %s: %s", path, s->err);
+        return -1;
+    }
+    from = schema_version(s->db);
+    if (from > STORE_VERSION)
+        host_log(LOG_WARNING,
+                 "store %s has schema version %d, this gateway knows %d (a downgrade?): "
+                 "running on it, the newer columns left as they are",
+                 path, from, STORE_VERSION);
+    for (i = from < 0 ? 0 : from; i < STORE_VERSION; i++) {
+        if (sqlite3_exec(s->db, migrations[i], NULL, NULL, &msg) == SQLITE_OK)
+            continue;
+        if (from == 0 && i < STORE_UNVERSIONED_STEPS && msg != NULL &&
+            strstr(msg, "duplicate column") != NULL) {
+            sqlite3_free(msg);
+            msg = NULL;
+            continue;
+        }
+        snprintf(err, errlen, "store %s: schema version %d to %d, step %d (%s): %s", path, from,
+                 STORE_VERSION, i + 1, migrations[i], msg ? msg : sqlite3_errmsg(s->db));
+        sqlite3_free(msg);
+        sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
+        return -1;
+    }
+    if (from < STORE_VERSION) {
+        snprintf(sql, sizeof(sql), "PRAGMA user_version = %d", STORE_VERSION);
+        if (exec(s, sql) != 0 || exec(s, "COMMIT") != 0) {
+            snprintf(err, errlen, "store %s: schema version %d: %s", path, STORE_VERSION, s->err);
+            sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
+            return -1;
+        }
+        if (from > 0 || has_units(s->db))
+            host_log(LOG_NOTICE, "store %s: schema version %d -> %d", path, from, STORE_VERSION);
+        return 0;
+    }
+    return exec(s, "COMMIT") == 0 ? 0 : (snprintf(err, errlen, "store %s: %s", path, s->err), -1);
+}
+
 /* first: the process's first handle on the file, which checks every page,
  * sets a corrupt file aside and keeps the reserve; the others (one per bus,
  * the deletes) share what it found rather than read the whole file again. */
@@ -213,11 +301,9 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
         gw_store_close(s);
         return -1;
     }
-    {
-        size_t i;
-
-        for (i = 0; i < sizeof(migrations) / sizeof(migrations[0]); i++)
-            sqlite3_exec(s->db, migrations[i], NULL, NULL, NULL);
+    if (migrate(s, path, err, errlen) != 0) {
+        gw_store_close(s);
+        return -1;
     }
     /* A store the gateway cannot write is an error at the start, not a
      * gateway that runs and publishes nothing: SQLite opens a file it may

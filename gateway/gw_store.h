@@ -62,6 +62,9 @@ struct gw_put {
     int64_t created_ms;
 };
 
+/* The schema version this gateway writes into a store (PRAGMA user_version):
+ * a store of an older one is migrated at its open. */
+int gw_store_schema_version(void);
 /* Open (creating if needed). A file that fails SQLite's integrity check is
  * renamed aside (path.corrupt-TIMESTAMP), reported, and a new one created. */
 int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char *err,

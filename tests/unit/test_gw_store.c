@@ -63,6 +63,33 @@ static void remove_store(void)
     unlink(side);
 }
 
+/* The store file's schema version, read by SQLite itself. */
+static int user_version(void)
+{
+    sqlite3 *db;
+    sqlite3_stmt *st;
+    int v;
+
+    assert_int_equal(sqlite3_open_v2(path, &db, SQLITE_OPEN_READONLY, NULL), SQLITE_OK);
+    assert_int_equal(sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &st, NULL), SQLITE_OK);
+    assert_int_equal(sqlite3_step(st), SQLITE_ROW);
+    v = sqlite3_column_int(st, 0);
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+    return v;
+}
+
+static void set_user_version(int v)
+{
+    sqlite3 *db;
+    char sql[40];
+
+    snprintf(sql, sizeof(sql), "PRAGMA user_version = %d", v);
+    assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+    assert_int_equal(sqlite3_exec(db, sql, NULL, NULL, NULL), SQLITE_OK);
+    sqlite3_close(db);
+}
+
 /* A new, empty store file (the tests share one directory). */
 static struct gw_store *fresh_store(void)
 {
@@ -299,6 +326,7 @@ static void test_store_alarm_state_and_old_schema(void **state)
                      SQLITE_OK);
     sqlite3_close(db);
     s = open_store(100);
+    assert_int_equal(user_version(), gw_store_schema_version());
     assert_int_equal(gw_store_unit_load(s, "old", &back), 0);
     assert_int_equal(back.seq, 9);
     assert_int_equal(back.alarm_seq, 0);
@@ -317,6 +345,72 @@ static void test_store_alarm_state_and_old_schema(void **state)
     assert_int_equal(back.alarm_seq, 3);
     assert_memory_equal(back.alarm_level, st.alarm_level, sizeof(st.alarm_level));
     assert_int_equal(gw_store_count(s), 2);
+    gw_store_close(s);
+}
+
+/* A store of release 0.1.0 wrote no schema version and had some of the added
+ * columns (alarm_seq and alarms here, as a store of that time did): it opens
+ * with all of them, its rows kept, and is marked with the version. */
+static void test_store_unversioned_store_is_migrated(void **state)
+{
+    struct gw_store *s;
+    struct gw_unit_persist back;
+    sqlite3 *db;
+
+    (void)state;
+    remove_store();
+    assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+    assert_int_equal(sqlite3_exec(db,
+                                  "CREATE TABLE unit_state (unit TEXT PRIMARY KEY, seq INTEGER "
+                                  "NOT NULL, have_baseline INTEGER NOT NULL, bx INTEGER, by "
+                                  "INTEGER, bz INTEGER, sx INTEGER, sy INTEGER, sz INTEGER,"
+                                  "alarm_seq INTEGER NOT NULL DEFAULT 0,"
+                                  "alarms TEXT NOT NULL DEFAULT '');"
+                                  "INSERT INTO unit_state VALUES('u', 41, 1, 10, 20, 1000, 1, 1, "
+                                  "1, 5, '2');",
+                                  NULL, NULL, NULL),
+                     SQLITE_OK);
+    sqlite3_close(db);
+    assert_int_equal(user_version(), 0);
+    s = open_store(100);
+    assert_int_equal(user_version(), gw_store_schema_version());
+    assert_int_equal(gw_store_unit_load(s, "u", &back), 0);
+    assert_int_equal(back.seq, 41);
+    assert_int_equal(back.alarm_seq, 5);
+    assert_int_equal(back.serial, 0); /* the last step's column, with its default */
+    gw_store_close(s);
+    /* opened again: nothing to do, nothing changed */
+    s = open_store(100);
+    assert_int_equal(user_version(), gw_store_schema_version());
+    gw_store_close(s);
+}
+
+/* A versioned store gets exactly the steps after its version: a step that
+ * fails there is an error that names it, and the file is left as it was. */
+static void test_store_versioned_step_that_fails_is_an_error(void **state)
+{
+    struct gw_store *s = NULL;
+    char err[512];
+    int v = gw_store_schema_version();
+
+    (void)state;
+    gw_store_close(fresh_store());
+    /* one step back, yet its column is there: the step cannot be applied */
+    set_user_version(v - 1);
+    assert_int_not_equal(gw_store_open(path, 100, &s, err, sizeof(err)), 0);
+    assert_null(s);
+    assert_non_null(strstr(err, "duplicate column"));
+    {
+        char step[32];
+
+        snprintf(step, sizeof(step), "step %d", v);
+        assert_non_null(strstr(err, step));
+    }
+    assert_int_equal(user_version(), v - 1);
+    /* a store of a newer gateway (a downgrade) is run on, as it is */
+    set_user_version(v + 5);
+    s = open_store(100);
+    assert_int_equal(user_version(), v + 5);
     gw_store_close(s);
 }
 
@@ -671,6 +765,8 @@ int main(void)
         cmocka_unit_test(test_store_retained_supersedes_unsent_state),
         cmocka_unit_test(test_store_fetches_alarms_apart),
         cmocka_unit_test(test_store_alarm_state_and_old_schema),
+        cmocka_unit_test(test_store_unversioned_store_is_migrated),
+        cmocka_unit_test(test_store_versioned_step_that_fails_is_an_error),
         cmocka_unit_test(test_store_batch_writes_a_cycle_at_once),
         cmocka_unit_test(test_store_batch_kept_while_the_file_refuses),
         cmocka_unit_test(test_store_that_cannot_be_written_is_an_error),
