@@ -67,8 +67,22 @@ struct inflight {
     double sent;
 };
 
+/* systemd's side: READY=1 once the buses have tried their ports, and the
+ * watchdog's ping while none of their threads is overdue */
+struct notify {
+    int ready;
+    double watchdog_s, next_ping;
+    const struct gw_bus_rt *told_overdue;
+};
+
 struct daemon {
     struct gw_config *cfg;
+    /* the configuration file, read again into spare at SIGHUP: a reload
+     * that is refused leaves cfg as it is */
+    const char *path;
+    struct gw_config *spare;
+    struct notify nt;
+    double last_trim; /* host_mono() of the last trim of the outbox */
     struct gw_unit_rt units[GW_MAX_UNITS];
     struct gw_bus_rt buses[GW_MAX_BUSES];
     struct gw_stop poll_stop;
@@ -212,12 +226,6 @@ static const struct gw_bus_rt *poll_overdue(const struct daemon *d)
 /* systemd (Type=notify): READY=1 once the store is open and every bus has
  * tried its port; WATCHDOG=1 every half period while every poll thread
  * keeps its promise, so that a hung gateway is restarted (WatchdogSec=) */
-struct notify {
-    int ready;
-    double watchdog_s, next_ping;
-    const struct gw_bus_rt *told_overdue;
-};
-
 static void notify_step(struct daemon *d, struct notify *n)
 {
     const struct gw_bus_rt *late;
@@ -533,31 +541,24 @@ static const struct host_opt opts[] = {
     HOST_OPT_HELP,
     HOST_OPT_END};
 
-int main(int argc, char **argv)
+/* The command line: -1 to go on, else the exit status. */
+static int parse_args(int argc, char **argv, const char **path, int *check, int *allow_root)
 {
     static struct host_getopt g;
-    static struct daemon d;
-    static struct gw_config cfg_a, cfg_b;
-    const char *path = "/etc/smamid/gateway.ini";
-    char err[1024], password[256] = "", *offline;
-    unsigned gen = 0;
-    struct gw_mqtt_cfg mc;
-    int c, check = 0, allow_root = 0;
-    double last_trim = 0;
-    struct notify nt = {0, 0, 0, NULL};
+    int c;
 
     while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
         case 'c':
-            path = optarg;
+            *path = optarg;
             break;
         case OPT_CHECK:
-            check = 1;
+            *check = 1;
             break;
         case 'f':
             break;
         case OPT_ALLOW_ROOT:
-            allow_root = 1;
+            *allow_root = 1;
             break;
         case 'V':
             printf("smamid-gateway %s\n", GW_VERSION);
@@ -583,29 +584,226 @@ int main(int argc, char **argv)
                 argv[optind]);
         return 2;
     }
+    return -1;
+}
+
+/* --check-config on a file that loaded: valid, and which devices are not
+ * there. Not an error (the adapter may be plugged in later: the gateway
+ * retries every 2 s), but what a technician checking the file asks. */
+static int check_config(const char *path, const struct gw_config *cfg)
+{
+    int b;
+
+    printf("%s: valid: %d bus(es), %d unit(s), site %s, gateway %s\n", path, cfg->nbus,
+           cfg->nunits, cfg->site, cfg->id);
+    for (b = 0; b < cfg->nbus; b++) {
+        struct stat st;
+
+        if (stat(cfg->bus[b].device, &st) != 0)
+            printf("%s: bus %s: device %s: %s (the gateway waits for it, trying every "
+                   "2 s)\n", path, cfg->bus[b].name, cfg->bus[b].device, strerror(errno));
+        else if (!S_ISCHR(st.st_mode))
+            printf("%s: bus %s: device %s is not a character device (a serial port)\n", path,
+                   cfg->bus[b].name, cfg->bus[b].device);
+    }
+    return 0;
+}
+
+/* The broker's client, with the login read from its file (the client keeps
+ * copies; the password leaves this function's stack with it). */
+static int mqtt_open(struct daemon *d)
+{
+    struct gw_mqtt_cfg mc;
+    char password[256] = "";
+    int rc;
+
+    if (host_mqtt_password(&d->cfg->auth, password, sizeof(password)) != 0) {
+        host_log(LOG_ERR, "[mqtt] password_file %s: %s", d->cfg->auth.password_file,
+                 strerror(errno));
+        return 2;
+    }
+    memset(&mc, 0, sizeof(mc));
+    mc.uri = d->cfg->mqtt_uri;
+    mc.client_id = d->cfg->client_id;
+    mc.username = d->cfg->auth.username[0] ? d->cfg->auth.username : NULL;
+    mc.password = password[0] ? password : NULL;
+    mc.ca_file = d->cfg->auth.ca_file[0] ? d->cfg->auth.ca_file : NULL;
+    mc.cert_file = d->cfg->auth.cert_file[0] ? d->cfg->auth.cert_file : NULL;
+    mc.key_file = d->cfg->auth.key_file[0] ? d->cfg->auth.key_file : NULL;
+    mc.keepalive_s = d->cfg->keepalive_s;
+    mc.will_topic = d->status_topic;
+    mc.will = will_json;
+    mc.will_ctx = d;
+    /* Commands change results (a baseline reset clears raised alarms): off
+     * unless the site says so, and then only as safe as the broker's ACL on
+     * the command topic (docs/gateway.md, Commands). */
+    mc.command_topic = d->cfg->commands ? d->command_topic : NULL;
+    mc.notify = gw_wake;
+    if (!d->cfg->commands)
+        host_log(LOG_INFO, "commands off: [mqtt] commands = yes takes them from %s",
+                 d->command_topic);
+    rc = gw_mqtt_start(&mc, &d->mqtt) != 0;
+    memset(password, 0, sizeof(password));
+    return rc;
+}
+
+/* The wake-ups, the outbox, the broker's client, the signals, the action
+ * runner and the buses' threads: 0, or the exit status. */
+static int gateway_open(struct daemon *d)
+{
+    static const int sigs[] = {SIGTERM, SIGINT, SIGHUP, 0};
+    char err[1024];
+    int rc;
+
+    host_log_open("smamid-gateway", d->cfg->use_syslog, d->cfg->log_level);
+    if (gw_wake_open() != 0 || gw_stop_init(&d->poll_stop) != 0) {
+        host_log(LOG_ERR, "cannot set up the wake-ups: %s", strerror(errno));
+        return 1;
+    }
+    gw_store_on_stored(gw_wake);
+    if (gw_store_open(d->cfg->store_path, d->cfg->store_max_mb, &d->store, err, sizeof(err)) !=
+            0 ||
+        gw_store_attach(d->cfg->store_path, d->cfg->store_max_mb, &d->acks, err, sizeof(err)) !=
+            0) {
+        host_log(LOG_ERR, "%s", err);
+        gw_store_close(d->store);
+        return 1;
+    }
+    if (gw_store_lazy_commits(d->acks) != 0)
+        host_log(LOG_WARNING, "store: deletes stay synchronous: %s", gw_store_error(d->acks));
+    snprintf(d->status_topic, sizeof(d->status_topic), "smamid/v1/%s/gateway/%s/status",
+             d->cfg->site, d->cfg->id);
+    snprintf(d->command_topic, sizeof(d->command_topic), "smamid/v1/%s/gateway/%s/command",
+             d->cfg->site, d->cfg->id);
+    d->boot_ms = gw_store_boot(d->store, host_now_ms());
+    if ((rc = mqtt_open(d)) != 0)
+        return rc;
+    host_catch_signals(on_signal, sigs);
+    signal(SIGPIPE, SIG_IGN);
+    host_log(LOG_NOTICE,
+             "smamid-gateway %s: site %s, gateway %s, %d unit(s) on %d bus(es), "
+             "outbox %s (%lld waiting)",
+             GW_VERSION, d->cfg->site, d->cfg->id, d->cfg->nunits, d->cfg->nbus,
+             d->cfg->store_path, (long long)gw_store_count(d->store));
+    if (gw_action_start() != 0 || start_polling(d) != 0) {
+        stop_polling(d);
+        gw_action_stop();
+        return 1;
+    }
+    d->nt.watchdog_s = host_watchdog_s();
+    return 0;
+}
+
+/* SIGHUP: the file read again; applied (the buses' threads stopped and
+ * started on it) unless it is invalid or changes what only a restart does. */
+static void reload(struct daemon *d)
+{
+    struct gw_config *next = d->spare;
+    const char *fixed;
+    char err[1024];
+
+    if (gw_config_load(d->path, next, err, sizeof(err)) != 0) {
+        host_log(LOG_ERR, "reload refused, keeping the running configuration: %s", err);
+        return;
+    }
+    if ((fixed = gw_config_fixed_change(d->cfg, next)) != NULL) {
+        host_log(LOG_ERR,
+                 "reload refused, keeping the running configuration: %s: %s "
+                 "changed, which only a restart applies",
+                 d->path, fixed);
+        return;
+    }
+    host_log(LOG_NOTICE, "reloading %s", d->path);
+    host_notify("RELOADING=1");
+    stop_polling(d);
+    d->spare = d->cfg;
+    d->cfg = next;
+    host_log_open("smamid-gateway", d->cfg->use_syslog, d->cfg->log_level);
+    if (start_polling(d) != 0)
+        host_log(LOG_ERR, "reload: polling did not restart");
+    d->nt.ready = 0; /* READY=1 again once the buses have tried their ports */
+}
+
+/* Once a minute: the outbox's age limit, its reserve, and freed memory
+ * handed back. A box without RTC or network may start with its clock days
+ * off, or have it set right after messages were stored under a wrong one:
+ * no deletion by age before a broker has taken a message (the cap still
+ * bounds the file). */
+static void housekeeping(struct daemon *d)
+{
+    if (host_mono() - d->last_trim <= 60)
+        return;
+    gw_store_trim(d->store, d->delivered ? d->cfg->retention_days : 0, host_now_ms());
+    gw_store_keep_reserve(d->store);
+    give_back_freed_memory();
+    d->last_trim = host_mono();
+}
+
+static void gateway_loop(struct daemon *d)
+{
+    while (!stop_requested) {
+        double s, ping;
+
+        notify_step(d, &d->nt);
+        if (reload_requested) {
+            reload_requested = 0;
+            reload(d);
+        }
+        publisher_step(d);
+        housekeeping(d);
+        s = idle_s(d, d->last_trim);
+        ping = d->nt.next_ping - host_mono();
+        /* wake for the watchdog's ping too */
+        gw_wake_wait(d->nt.watchdog_s > 0 && ping < s ? (ping > 0.001 ? ping : 0.001) : s);
+    }
+}
+
+/* A clean stop: the cycle finished, up to 5 s to deliver what is waiting,
+ * and offline said as the will of the connection it ends. */
+static void gateway_close(struct daemon *d)
+{
+    double t0;
+    unsigned gen = 0;
+    char *offline;
+
+    host_notify("STOPPING=1");
+    host_log(LOG_NOTICE, "stopping: finishing the cycle and flushing the outbox");
+    stop_polling(d);
+    t0 = host_mono();
+    while (host_mono() - t0 < 5 && gw_store_count(d->store) > 0) {
+        publisher_step(d);
+        flush_deletes(d);
+        gw_wake_wait(0.1); /* a PUBACK wakes it sooner */
+    }
+    flush_deletes(d);
+    gw_action_stop();
+    host_log(LOG_NOTICE, "stopped with %lld message(s) kept in the outbox",
+             (long long)gw_store_count(d->store));
+    gw_mqtt_connected(d->mqtt, &gen);
+    offline = status_json(d, "offline", gen);
+    gw_mqtt_stop(d->mqtt, offline);
+    gw_store_close(d->acks);
+    gw_store_close(d->store);
+    free(d->del);
+    free(offline);
+}
+
+int main(int argc, char **argv)
+{
+    static struct daemon d;
+    static struct gw_config cfg_a, cfg_b;
+    const char *path = "/etc/smamid/gateway.ini";
+    char err[1024];
+    int check = 0, allow_root = 0, rc;
+
+    if ((rc = parse_args(argc, argv, &path, &check, &allow_root)) >= 0)
+        return rc;
     if (gw_config_load(path, &cfg_a, err, sizeof(err)) != 0) {
         fprintf(stderr, "smamid-gateway: %s\n", err);
         return 2;
     }
-    if (check) {
-        int b;
-
-        printf("%s: valid: %d bus(es), %d unit(s), site %s, gateway %s\n", path, cfg_a.nbus,
-               cfg_a.nunits, cfg_a.site, cfg_a.id);
-        /* not an error (the adapter may be plugged in later: the gateway
-         * retries every 2 s), but what a technician checking the file asks */
-        for (b = 0; b < cfg_a.nbus; b++) {
-            struct stat st;
-
-            if (stat(cfg_a.bus[b].device, &st) != 0)
-                printf("%s: bus %s: device %s: %s (the gateway waits for it, trying every "
-                       "2 s)\n", path, cfg_a.bus[b].name, cfg_a.bus[b].device, strerror(errno));
-            else if (!S_ISCHR(st.st_mode))
-                printf("%s: bus %s: device %s is not a character device (a serial port)\n",
-                       path, cfg_a.bus[b].name, cfg_a.bus[b].device);
-        }
-        return 0;
-    }
+    if (check)
+        return check_config(path, &cfg_a);
     if (geteuid() == 0 && !allow_root) {
         /* a daemon that parses what units and a broker send needs no root; a
          * hole in it must not be one in the box */
@@ -615,140 +813,11 @@ int main(int argc, char **argv)
         return 2;
     }
     d.cfg = &cfg_a;
-    host_log_open("smamid-gateway", d.cfg->use_syslog, d.cfg->log_level);
-    if (gw_wake_open() != 0 || gw_stop_init(&d.poll_stop) != 0) {
-        host_log(LOG_ERR, "cannot set up the wake-ups: %s", strerror(errno));
-        return 1;
-    }
-    gw_store_on_stored(gw_wake);
-    if (host_mqtt_password(&d.cfg->auth, password, sizeof(password)) != 0) {
-        host_log(LOG_ERR, "[mqtt] password_file %s: %s", d.cfg->auth.password_file,
-                 strerror(errno));
-        return 2;
-    }
-    if (gw_store_open(d.cfg->store_path, d.cfg->store_max_mb, &d.store, err, sizeof(err)) != 0 ||
-        gw_store_attach(d.cfg->store_path, d.cfg->store_max_mb, &d.acks, err, sizeof(err)) != 0) {
-        host_log(LOG_ERR, "%s", err);
-        gw_store_close(d.store);
-        return 1;
-    }
-    if (gw_store_lazy_commits(d.acks) != 0)
-        host_log(LOG_WARNING, "store: deletes stay synchronous: %s", gw_store_error(d.acks));
-    snprintf(d.status_topic, sizeof(d.status_topic), "smamid/v1/%s/gateway/%s/status",
-             d.cfg->site, d.cfg->id);
-    snprintf(d.command_topic, sizeof(d.command_topic), "smamid/v1/%s/gateway/%s/command",
-             d.cfg->site, d.cfg->id);
-    d.boot_ms = gw_store_boot(d.store, host_now_ms());
-    memset(&mc, 0, sizeof(mc));
-    mc.uri = d.cfg->mqtt_uri;
-    mc.client_id = d.cfg->client_id;
-    mc.username = d.cfg->auth.username[0] ? d.cfg->auth.username : NULL;
-    mc.password = password[0] ? password : NULL;
-    mc.ca_file = d.cfg->auth.ca_file[0] ? d.cfg->auth.ca_file : NULL;
-    mc.cert_file = d.cfg->auth.cert_file[0] ? d.cfg->auth.cert_file : NULL;
-    mc.key_file = d.cfg->auth.key_file[0] ? d.cfg->auth.key_file : NULL;
-    mc.keepalive_s = d.cfg->keepalive_s;
-    mc.will_topic = d.status_topic;
-    mc.will = will_json;
-    mc.will_ctx = &d;
-    /* Commands change results (a baseline reset clears raised alarms): off
-     * unless the site says so, and then only as safe as the broker's ACL on
-     * the command topic (docs/gateway.md, Commands). */
-    mc.command_topic = d.cfg->commands ? d.command_topic : NULL;
-    mc.notify = gw_wake;
-    if (!d.cfg->commands)
-        host_log(LOG_INFO, "commands off: [mqtt] commands = yes takes them from %s",
-                 d.command_topic);
-    if (gw_mqtt_start(&mc, &d.mqtt) != 0)
-        return 1;
-
-    {
-        static const int sigs[] = {SIGTERM, SIGINT, SIGHUP, 0};
-
-        host_catch_signals(on_signal, sigs);
-    }
-    signal(SIGPIPE, SIG_IGN);
-
-    host_log(LOG_NOTICE,
-             "smamid-gateway %s: site %s, gateway %s, %d unit(s) on %d bus(es), "
-             "outbox %s (%lld waiting)",
-             GW_VERSION, d.cfg->site, d.cfg->id, d.cfg->nunits, d.cfg->nbus, d.cfg->store_path,
-             (long long)gw_store_count(d.store));
-    if (gw_action_start() != 0 || start_polling(&d) != 0) {
-        stop_polling(&d);
-        gw_action_stop();
-        return 1;
-    }
-
-    nt.watchdog_s = host_watchdog_s();
-    while (!stop_requested) {
-        notify_step(&d, &nt);
-        if (reload_requested) {
-            struct gw_config *next = d.cfg == &cfg_a ? &cfg_b : &cfg_a;
-
-            const char *fixed;
-
-            reload_requested = 0;
-            if (gw_config_load(path, next, err, sizeof(err)) != 0) {
-                host_log(LOG_ERR, "reload refused, keeping the running configuration: %s", err);
-            } else if ((fixed = gw_config_fixed_change(d.cfg, next)) != NULL) {
-                host_log(LOG_ERR,
-                         "reload refused, keeping the running configuration: %s: %s "
-                         "changed, which only a restart applies",
-                         path, fixed);
-            } else {
-                host_log(LOG_NOTICE, "reloading %s", path);
-                host_notify("RELOADING=1");
-                stop_polling(&d);
-                d.cfg = next;
-                host_log_open("smamid-gateway", d.cfg->use_syslog, d.cfg->log_level);
-                if (start_polling(&d) != 0)
-                    host_log(LOG_ERR, "reload: polling did not restart");
-                nt.ready = 0; /* READY=1 again once the buses have tried their ports */
-            }
-        }
-        publisher_step(&d);
-        if (host_mono() - last_trim > 60) {
-            /* A box without RTC or network may start with its clock days off,
-             * or have it set right after messages were stored under a wrong
-             * one: no deletion by age before a broker has taken a message
-             * (the cap still bounds the file). */
-            gw_store_trim(d.store, d.delivered ? d.cfg->retention_days : 0, host_now_ms());
-            gw_store_keep_reserve(d.store);
-            give_back_freed_memory();
-            last_trim = host_mono();
-        }
-        {
-            double s = idle_s(&d, last_trim), ping = nt.next_ping - host_mono();
-
-            /* wake for the watchdog's ping too */
-            gw_wake_wait(nt.watchdog_s > 0 && ping < s ? (ping > 0.001 ? ping : 0.001) : s);
-        }
-    }
-
-    host_notify("STOPPING=1");
-    host_log(LOG_NOTICE, "stopping: finishing the cycle and flushing the outbox");
-    stop_polling(&d);
-    {
-        double t0 = host_mono();
-
-        while (host_mono() - t0 < 5 && gw_store_count(d.store) > 0) {
-            publisher_step(&d);
-            flush_deletes(&d);
-            gw_wake_wait(0.1); /* a PUBACK wakes it sooner */
-        }
-        flush_deletes(&d);
-    }
-    gw_action_stop();
-    host_log(LOG_NOTICE, "stopped with %lld message(s) kept in the outbox",
-             (long long)gw_store_count(d.store));
-    /* the will of the connection it ends, said now: a clean stop says when */
-    gw_mqtt_connected(d.mqtt, &gen);
-    offline = status_json(&d, "offline", gen);
-    gw_mqtt_stop(d.mqtt, offline);
-    gw_store_close(d.acks);
-    gw_store_close(d.store);
-    free(d.del);
-    free(offline);
+    d.spare = &cfg_b;
+    d.path = path;
+    if ((rc = gateway_open(&d)) != 0)
+        return rc;
+    gateway_loop(&d);
+    gateway_close(&d);
     return 0;
 }

@@ -467,140 +467,203 @@ static void wrong_face(const double m[3], int got, int f)
            got >= 0 ? faces[got].name : "", faces[f].name);
 }
 
+/* The unit opened for a live test: its port, identity, conversions, the
+ * floor of its noise and the recording kept for --save-csv. */
+static int live_open(struct live *l, struct tool_bus *b, const struct cal_opts *o)
+{
+    int ex, i;
+
+    memset(l, 0, sizeof(*l));
+    l->bus = b;
+    l->port = tool_open(b, &ex);
+    if (l->port == NULL)
+        return ex;
+    ex = tool_identity(l->port, b, b->unit, &l->id, 0);
+    if (ex != TOOL_OK) {
+        host_port_close(l->port);
+        l->port = NULL;
+        return ex;
+    }
+    l->opts = o;
+    l->floor_norm = INFINITY;
+    for (i = 0; i < 3; i++) {
+        smamid_conv_init(&l->conv[i], l->id.sens_lsb_per_g[i]);
+        l->qnorm += pow(pow(1e6 / l->id.sens_lsb_per_g[i], 2) / 12, 2);
+    }
+    l->qnorm = sqrt(l->qnorm);
+    tool_rec_init(&l->saved, &l->id, b->unit);
+    tool_ring_init(&l->ring, &l->id);
+    return TOOL_OK;
+}
+
+/* A face's recording of total samples, a second (block) at a time, stopped
+ * as soon as the unit moves (a mean off the first second's by more than its
+ * noise allows) or is shaken. Returns TOOL_OK or an exit status; *moved over
+ * *limit says the face is to be recorded again. */
+static int record_face(struct live *l, int32_t (*ug)[3], int32_t *temp, size_t total,
+                       size_t block, double *moved, double *limit)
+{
+    double first[3], mean[3], var[3];
+    size_t k;
+    int rc = 0, i;
+
+    *moved = 0;
+    *limit = MOVED_MG * 1000;
+    for (k = 0; k < total; k += block) {
+        double norm;
+
+        rc = take(l, block, ug + k, temp + k, (double)total / l->id.sample_rate_hz,
+                  (double)k / l->id.sample_rate_hz, 1);
+        if (rc != 0)
+            break;
+        norm = tool_block_stats((const int32_t(*)[3])(ug + k), block, k == 0 ? first : mean, var,
+                                NULL);
+        if (k == 0)
+            *limit = moved_limit(var, block);
+        else
+            for (i = 0; i < 3; i++)
+                if (fabs(mean[i] - first[i]) > *moved)
+                    *moved = fabs(mean[i] - first[i]);
+        block_still(l, norm); /* the floor learns from every still second */
+        if (norm > 4 * l->opts->still.k * l->floor_norm && *moved <= *limit)
+            *moved = *limit + 1; /* shaken: over 4 k times the unit's noise */
+        if (*moved > *limit)
+            break;
+    }
+    tool_progress_end();
+    return rc;
+}
+
+enum { FACE_ACCEPTED = -1, FACE_AGAIN = -2 }; /* beside TOOL_OK's exit statuses */
+
+/* Face f, from the operator's Enter to its samples added to s (and to the
+ * recording kept for --save-csv): FACE_ACCEPTED, FACE_AGAIN (the unit did
+ * not settle, moved, or shows another face) or an exit status. */
+static int take_face(struct live *l, struct sixpos *s, int f, int32_t (*ug)[3], int32_t *temp,
+                     size_t total, size_t block, int save)
+{
+    double m[3], var[3], moved, limit;
+    size_t k;
+    int rc, got, i;
+
+    printf("\nface %d of 6: turn the unit so that its %s axis points up, then press Enter ",
+           f + 1, faces[f].name);
+    if (!read_enter()) {
+        fprintf(stderr, "\nsmamid calibrate: no operator (end of input): stopped\n");
+        return TOOL_FAILED;
+    }
+    printf("  waiting for the unit to be still...\n");
+    fflush(stdout);
+    /* a fresh start: what the ring held belongs to the turn */
+    l->ring.have = 0;
+    l->ring.lost = 0;
+    rc = wait_still(l, ug, temp);
+    if (rc > 0)
+        return rc;
+    if (rc < 0) {
+        printf("  the unit does not settle (no 2 s in a row within %.3g x its own noise "
+               "in 2 minutes): put it on a firm surface and press Enter\n", l->opts->still.k);
+        return FACE_AGAIN;
+    }
+    /* the face is known as soon as the unit is still: a wrong one is
+     * rejected now, not after the whole recording */
+    tool_block_stats((const int32_t(*)[3])ug, block, m, var, NULL);
+    if ((got = face_of(m)) != f) {
+        wrong_face(m, got, f);
+        return FACE_AGAIN;
+    }
+    if ((rc = record_face(l, ug, temp, total, block, &moved, &limit)) != 0)
+        return rc;
+    if (moved > limit) {
+        printf("  the unit moved during the recording (%.1f mg): face %s rejected; hold it "
+               "still and press Enter to record it again\n", moved / 1000, faces[f].name);
+        return FACE_AGAIN;
+    }
+    tool_block_stats((const int32_t(*)[3])ug, total, m, var, NULL);
+    if ((got = face_of(m)) != f) {
+        wrong_face(m, got, f);
+        return FACE_AGAIN;
+    }
+    add_samples(s, f, (const int32_t(*)[3])ug, 0, total, temp);
+    for (k = 0; save && k < total; k++) {
+        int16_t c[3];
+
+        for (i = 0; i < 3; i++)
+            c[i] = (int16_t)lround(ug[k][i] * (double)l->id.sens_lsb_per_g[i] / 1e6);
+        tool_rec_push(&l->saved, (uint32_t)l->saved.n, c, temp[k]);
+    }
+    printf("  face %s: x %+.5f, y %+.5f, z %+.5f g, |g| %.5f: accepted\n", faces[f].name,
+           m[0] / 1e6, m[1] / 1e6, m[2] / 1e6, sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]) / 1e6);
+    return FACE_ACCEPTED;
+}
+
+/* The calibration written into the unit, applied, read back as valid and
+ * saved to its flash. */
+static int write_to_unit(struct live *l, const struct smamid_cal *cal)
+{
+    uint8_t blob[SMAMID_CAL_BLOB_SIZE];
+    uint16_t regs[SMAMID_HREG_CAL_COUNT], cmd[1];
+    struct smamid_reg_identity id2;
+    int detail, unit = l->bus->unit;
+
+    smamid_cal_pack(cal, blob, sizeof(blob));
+    smamid_reg_cal_from_blob(blob, sizeof(blob), regs, SMAMID_HREG_CAL_COUNT);
+    cmd[0] = SMAMID_CMD_APPLY_CAL;
+    if (host_port_write_holding(l->port, unit, SMAMID_HREG_CAL, SMAMID_HREG_CAL_COUNT, regs,
+                                &detail) != HOST_IO_OK ||
+        host_port_write_holding(l->port, unit, SMAMID_HREG_COMMAND, 1, cmd, &detail) !=
+            HOST_IO_OK ||
+        tool_identity(l->port, l->bus, unit, &id2, 0) != TOOL_OK ||
+        (id2.status & SMAMID_STATUS_CAL_VALID) == 0) {
+        fprintf(stderr, "smamid calibrate: the unit did not take the calibration\n");
+        return TOOL_FAILED;
+    }
+    cmd[0] = SMAMID_CMD_SAVE;
+    if (host_port_write_holding(l->port, unit, SMAMID_HREG_COMMAND, 1, cmd, &detail) !=
+        HOST_IO_OK) {
+        fprintf(stderr, "smamid calibrate: the unit applied it but did not save it\n");
+        return TOOL_FAILED;
+    }
+    printf("the unit applies and keeps the calibration\n");
+    return TOOL_OK;
+}
+
 static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int write_unit,
                        const char *save_csv, const struct cal_opts *o)
 {
     struct live l;
     struct sixpos s;
     struct smamid_cal cal;
-    int32_t(*ug)[3], *temp;
+    int32_t(*ug)[3] = NULL, *temp = NULL;
     size_t total, block;
-    int ex, f, i;
+    int ex, f = 0, i, rc;
     char err[512], name[32];
 
-    memset(&l, 0, sizeof(l));
-    l.bus = b;
-    l.port = tool_open(b, &ex);
-    if (l.port == NULL)
+    if ((ex = live_open(&l, b, o)) != TOOL_OK)
         return ex;
-    ex = tool_identity(l.port, b, b->unit, &l.id, 0);
-    if (ex != TOOL_OK) {
-        host_port_close(l.port);
-        return ex;
-    }
-    l.opts = o;
-    l.floor_norm = INFINITY;
-    for (i = 0; i < 3; i++) {
-        smamid_conv_init(&l.conv[i], l.id.sens_lsb_per_g[i]);
-        l.qnorm += pow(pow(1e6 / l.id.sens_lsb_per_g[i], 2) / 12, 2);
-    }
-    l.qnorm = sqrt(l.qnorm);
-    tool_rec_init(&l.saved, &l.id, b->unit);
-    tool_ring_init(&l.ring, &l.id);
     block = l.id.sample_rate_hz;
     total = (size_t)ceil(seconds * l.id.sample_rate_hz / (double)block) * block;
     ug = malloc(total * sizeof(*ug));
     temp = malloc(total * sizeof(*temp));
     if (ug == NULL || temp == NULL) {
         fprintf(stderr, "smamid calibrate: out of memory\n");
-        free(ug);
-        free(temp);
-        host_port_close(l.port); /* the port was left open (issue 31, point 6) */
-        return TOOL_FAILED;
+        ex = TOOL_FAILED;
+        goto out;
     }
     memset(&s, 0, sizeof(s));
     for (i = 0; i < 3; i++)
         s.step_q8[i] = smamid_conv_step_ug_q8(&l.conv[i]);
     printf("six-position calibration of unit %d (serial %lu): %.0f s on each face\n", b->unit,
            (unsigned long)l.id.serial, (double)total / l.id.sample_rate_hz);
-    for (f = 0; f < 6 && ex == TOOL_OK;) {
-        double first[3], mean[3], var[3], moved = 0, limit = MOVED_MG * 1000, m[3];
-        size_t k;
-        int rc, got;
-
-        printf("\nface %d of 6: turn the unit so that its %s axis points up, then press Enter ",
-               f + 1, faces[f].name);
-        if (!read_enter()) {
-            fprintf(stderr, "\nsmamid calibrate: no operator (end of input): stopped\n");
-            ex = TOOL_FAILED;
-            break;
-        }
-        printf("  waiting for the unit to be still...\n");
-        fflush(stdout);
-        /* a fresh start: what the ring held belongs to the turn */
-        l.ring.have = 0;
-        l.ring.lost = 0;
-        rc = wait_still(&l, ug, temp);
-        if (rc > 0) {
+    while (f < 6) {
+        rc = take_face(&l, &s, f, ug, temp, total, block, save_csv != NULL);
+        if (rc == FACE_ACCEPTED)
+            f++;
+        else if (rc != FACE_AGAIN) {
             ex = rc;
             break;
         }
-        if (rc < 0) {
-            printf("  the unit does not settle (no 2 s in a row within %.3g x its own noise "
-                   "in 2 minutes): put it on a firm surface and press Enter\n", o->still.k);
-            continue;
-        }
-        /* the face is known as soon as the unit is still: a wrong one is
-         * rejected now, not after the whole recording */
-        tool_block_stats((const int32_t(*)[3])ug, block, m, var, NULL);
-        got = face_of(m);
-        if (got != f) {
-            wrong_face(m, got, f);
-            continue;
-        }
-        rc = 0;
-        for (k = 0; k < total && rc == 0; k += block) {
-            double norm;
-
-            rc = take(&l, block, ug + k, temp + k, (double)total / l.id.sample_rate_hz,
-                      (double)k / l.id.sample_rate_hz, 1);
-            if (rc != 0)
-                break;
-            norm = tool_block_stats((const int32_t(*)[3])(ug + k), block, k == 0 ? first : mean,
-                                    var, NULL);
-            if (k == 0)
-                limit = moved_limit(var, block);
-            else
-                for (i = 0; i < 3; i++)
-                    if (fabs(mean[i] - first[i]) > moved)
-                        moved = fabs(mean[i] - first[i]);
-            block_still(&l, norm); /* the floor learns from every still second */
-            if (norm > 4 * o->still.k * l.floor_norm && moved <= limit)
-                moved = limit + 1; /* shaken: over 4 k times the unit's noise */
-            if (moved > limit)
-                break;
-        }
-        tool_progress_end();
-        if (rc != 0) {
-            ex = rc;
-            break;
-        }
-        if (moved > limit) {
-            printf("  the unit moved during the recording (%.1f mg): face %s rejected; hold it "
-                   "still and press Enter to record it again\n", moved / 1000, faces[f].name);
-            continue;
-        }
-        tool_block_stats((const int32_t(*)[3])ug, total, m, var, NULL);
-        got = face_of(m);
-        if (got != f) {
-            wrong_face(m, got, f);
-            continue;
-        }
-        add_samples(&s, f, (const int32_t(*)[3])ug, 0, total, temp);
-        for (k = 0; save_csv != NULL && k < total; k++) {
-            int16_t c[3];
-
-            for (i = 0; i < 3; i++)
-                c[i] = (int16_t)lround(ug[k][i] * (double)l.id.sens_lsb_per_g[i] / 1e6);
-            tool_rec_push(&l.saved, (uint32_t)l.saved.n, c, temp[k]);
-        }
-        printf("  face %s: x %+.5f, y %+.5f, z %+.5f g, |g| %.5f: accepted\n", faces[f].name,
-               m[0] / 1e6, m[1] / 1e6, m[2] / 1e6,
-               sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]) / 1e6);
-        f++;
     }
-    free(ug);
-    free(temp);
     if (tool_stop)
         fprintf(stderr, "\nsmamid calibrate: stopped (Ctrl-C) at face %d of 6: nothing written\n",
                 f + 1);
@@ -613,34 +676,11 @@ static int sixpos_live(struct tool_bus *b, const char *out, double seconds, int 
         fprintf(stderr, "smamid calibrate: %s\n", err);
         ex = TOOL_FAILED;
     }
-    if (ex == TOOL_OK && write_unit) {
-        uint8_t blob[SMAMID_CAL_BLOB_SIZE];
-        uint16_t regs[SMAMID_HREG_CAL_COUNT], cmd[1];
-        struct smamid_reg_identity id2;
-        int detail;
-
-        smamid_cal_pack(&cal, blob, sizeof(blob));
-        smamid_reg_cal_from_blob(blob, sizeof(blob), regs, SMAMID_HREG_CAL_COUNT);
-        cmd[0] = SMAMID_CMD_APPLY_CAL;
-        if (host_port_write_holding(l.port, b->unit, SMAMID_HREG_CAL, SMAMID_HREG_CAL_COUNT, regs,
-                                    &detail) != HOST_IO_OK ||
-            host_port_write_holding(l.port, b->unit, SMAMID_HREG_COMMAND, 1, cmd, &detail) !=
-                HOST_IO_OK ||
-            tool_identity(l.port, b, b->unit, &id2, 0) != TOOL_OK ||
-            (id2.status & SMAMID_STATUS_CAL_VALID) == 0) {
-            fprintf(stderr, "smamid calibrate: the unit did not take the calibration\n");
-            ex = TOOL_FAILED;
-        } else {
-            cmd[0] = SMAMID_CMD_SAVE;
-            if (host_port_write_holding(l.port, b->unit, SMAMID_HREG_COMMAND, 1, cmd, &detail) !=
-                HOST_IO_OK) {
-                fprintf(stderr, "smamid calibrate: the unit applied it but did not save it\n");
-                ex = TOOL_FAILED;
-            } else {
-                printf("the unit applies and keeps the calibration\n");
-            }
-        }
-    }
+    if (ex == TOOL_OK && write_unit)
+        ex = write_to_unit(&l, &cal);
+out: /* one cleanup for every way out (issue 31, point 6: the port was left open) */
+    free(ug);
+    free(temp);
     tool_rec_free(&l.saved);
     host_port_close(l.port);
     return ex;
