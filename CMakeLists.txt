@@ -14,7 +14,8 @@ option(SMAMID_HOST_FIT "Build the host-only multi-position fit (needs double)" O
 option(SMAMID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SMAMID_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang)" OFF)
 option(SMAMID_WERROR "Treat warnings as errors" OFF)
-option(SMAMID_BUILD_SHARED "Also build the shared libsmamid.so.1 (a distribution's package)" OFF)
+# BUILD_SHARED_LIBS=ON (CMake's own switch; a distribution's package) makes
+# the library libsmamid.so.1, the programs linking it; OFF, libsmamid.a.
 # The centre's ingest needs PostgreSQL's libpq: a monitoring centre's
 # machine, not a Raspberry Pi's build
 if(CMAKE_CROSSCOMPILING)
@@ -69,6 +70,10 @@ add_subdirectory(libsmamid)
 # field tools (tools/) and the simulated unit (examples/unit-sim) that the
 # end-to-end tests and the demo drive. Each program's folder includes only
 # host/ and the library; host/ includes only the library.
+# Every program lands in one folder of the build tree, whichever folder of the
+# source holds it: BUILD/bin/smamid-gateway, BUILD/bin/smamid, ... (the tests
+# and benchmarks below keep theirs beside their sources' build folders).
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 if(SMAMID_BUILD_GATEWAY OR SMAMID_BUILD_EXAMPLES)
     add_subdirectory(host)
 endif()
@@ -88,6 +93,7 @@ endif()
 if(SMAMID_BUILD_GATEWAY OR SMAMID_BUILD_EXAMPLES)
     add_subdirectory(examples)
 endif()
+unset(CMAKE_RUNTIME_OUTPUT_DIRECTORY)
 if(SMAMID_BUILD_TESTS)
     enable_testing()
     add_subdirectory(tests)

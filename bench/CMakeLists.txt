@@ -23,7 +23,7 @@ if(SMAMID_BUILD_GATEWAY)
                           PkgConfig::FLOOR_SQLITE ${SMAMID_PAHO_3A}
                           $<BUILD_INTERFACE:smamid_warnings>)
     set_target_properties(smamid-gateway-floor PROPERTIES RUNTIME_OUTPUT_DIRECTORY
-                          ${SMAMID_BIN_DIR})
+                          ${PROJECT_BINARY_DIR}/bin)
 endif()
 
 # The open field (scripts/bench-field): the unit firmware's windows, the
@@ -33,5 +33,5 @@ if(SMAMID_BUILD_GATEWAY AND TARGET smamid_unit_firmware)
     target_link_libraries(smamid-bench-field PRIVATE smamid_gw smamid_unit_firmware m
                           $<BUILD_INTERFACE:smamid_warnings>)
     set_target_properties(smamid-bench-field PROPERTIES RUNTIME_OUTPUT_DIRECTORY
-                          ${SMAMID_BIN_DIR})
+                          ${PROJECT_BINARY_DIR}/bin)
 endif()

@@ -18,7 +18,6 @@ add_executable(smamid-centre smamid_centre.c)
 # the TLS-capable client: a centre's broker is often another machine's
 target_link_libraries(smamid-centre PRIVATE smamid_centre eclipse-paho-mqtt-c::paho-mqtt3as
     Threads::Threads $<BUILD_INTERFACE:smamid_warnings>)
-set_target_properties(smamid-centre PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
 
 install(TARGETS smamid-centre RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-centre.8 DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)

@@ -2,8 +2,6 @@ if(SMAMID_BUILD_EXAMPLES)
     add_executable(smamid-variometric-demo variometric_demo.c)
     target_link_libraries(smamid-variometric-demo PRIVATE smamid::smamid m
                           $<BUILD_INTERFACE:smamid_warnings>)
-    set_target_properties(smamid-variometric-demo PROPERTIES
-                          RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
 endif()
 
 # The simulated unit is a Linux program: the unit firmware (unit-firmware/) on
@@ -12,6 +10,5 @@ endif()
 add_executable(smamid-unit-sim unit-sim/main.c unit-sim/scenario.c unit-sim/unit.c)
 target_link_libraries(smamid-unit-sim PRIVATE smamid_unit_firmware smamid_host
                       $<BUILD_INTERFACE:smamid_warnings>)
-set_target_properties(smamid-unit-sim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
 install(TARGETS smamid-unit-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-unit-sim.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)

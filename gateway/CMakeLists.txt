@@ -24,7 +24,6 @@ target_link_libraries(smamid_gw PUBLIC smamid_host PkgConfig::CJSON PkgConfig::S
 
 add_executable(smamid-gateway smamid_gateway.c)
 target_link_libraries(smamid-gateway PRIVATE smamid_gw $<BUILD_INTERFACE:smamid_warnings>)
-set_target_properties(smamid-gateway PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
 
 # a daemon, started by systemd, its man page in section 8: /usr/sbin
 install(TARGETS smamid-gateway RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})

@@ -19,6 +19,3 @@ target_compile_definitions(smamid_host PUBLIC _FILE_OFFSET_BITS=64 _TIME_BITS=64
 target_link_libraries(smamid_host PUBLIC smamid::smamid PkgConfig::INIH PkgConfig::LIBMODBUS m
     PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
 
-# Every program lands in one folder of the build tree, whichever folder of
-# the source holds it: BUILD/bin/smamid-gateway, BUILD/bin/smamid, ...
-set(SMAMID_BIN_DIR ${PROJECT_BINARY_DIR}/bin CACHE INTERNAL "")

@@ -27,47 +27,33 @@ target_include_directories(smamid PUBLIC
     $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(smamid PUBLIC c_std_99)
+# SMAMID_SOVERSION is the ABI's: raised when a public struct or function
+# changes incompatibly (the package is then libsmamid<N>); the project's
+# 0.x version says nothing of the ABI.
+set(SMAMID_SOVERSION 1)
 set_target_properties(smamid PROPERTIES
     C_STANDARD 99
     C_STANDARD_REQUIRED ON
     C_EXTENSIONS OFF
-    VERSION ${PROJECT_VERSION}
-    SOVERSION ${PROJECT_VERSION_MAJOR}
+    VERSION ${SMAMID_SOVERSION}.${PROJECT_VERSION_MINOR}.${PROJECT_VERSION_PATCH}
+    SOVERSION ${SMAMID_SOVERSION}
     EXPORT_NAME smamid)
-target_link_libraries(smamid PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
+# The warnings as this target's own flags, not a link to smamid_warnings: a
+# static library's private links are exported (as an empty $<LINK_ONLY:>).
+target_compile_options(smamid PRIVATE $<TARGET_PROPERTY:smamid_warnings,INTERFACE_COMPILE_OPTIONS>)
 # ISO C99 as declared (the policy range of the top CMakeLists.txt makes
 # C_EXTENSIONS OFF put -std=c99 on the line), and no fused multiply-adds:
 # the double-precision fit must round the same on every target.
 target_compile_options(smamid PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
-
-# The shared library of a distribution's package (libsmamid1): the same
-# sources as a position-independent library with a soname, exporting the
-# public smamid_* names only (libsmamid.map), never the internal smamid__*.
-# Programs and find_package consumers keep the static library.
-# SMAMID_SOVERSION is the ABI's: raised when a public struct or function
-# changes incompatibly (the package is then libsmamid<N>).
-set(SMAMID_SOVERSION 1)
-if(SMAMID_BUILD_SHARED)
-    add_library(smamid_shared SHARED $<TARGET_PROPERTY:smamid,SOURCES>)
-    target_include_directories(smamid_shared PRIVATE ${PROJECT_SOURCE_DIR}/include
-                               ${PROJECT_BINARY_DIR}/include)
-    target_compile_definitions(smamid_shared PRIVATE
-                               $<TARGET_PROPERTY:smamid,COMPILE_DEFINITIONS>)
-    target_compile_options(smamid_shared PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
-    set_target_properties(smamid_shared PROPERTIES
-        OUTPUT_NAME smamid
-        C_STANDARD 99
-        C_STANDARD_REQUIRED ON
-        C_EXTENSIONS OFF
-        VERSION ${SMAMID_SOVERSION}.${PROJECT_VERSION_MINOR}.${PROJECT_VERSION_PATCH}
-        SOVERSION ${SMAMID_SOVERSION}
-        LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/libsmamid.map)
-    target_link_options(smamid_shared PRIVATE
+# Shared (BUILD_SHARED_LIBS=ON, a distribution's package): the public
+# smamid_* names only (libsmamid.map), never the internal smamid__*, and
+# nothing left undefined.
+get_target_property(smamid_kind smamid TYPE)
+if(smamid_kind STREQUAL "SHARED_LIBRARY")
+    set_target_properties(smamid PROPERTIES LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/libsmamid.map)
+    target_link_options(smamid PRIVATE
                         -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/libsmamid.map
                         -Wl,--no-undefined)
-    target_link_libraries(smamid_shared PRIVATE $<BUILD_INTERFACE:smamid_warnings>
-                          $<$<BOOL:${SMAMID_HOST_FIT}>:m>)
-    install(TARGETS smamid_shared LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endif()
 
 # --- install: headers, library, CMake package, pkg-config -------------------

@@ -9,6 +9,15 @@ add_test(NAME install_consumer
         -DGENERATOR=${CMAKE_GENERATOR}
         -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
 set_tests_properties(install_consumer PROPERTIES LABELS "install" TIMEOUT 300)
+# the same with the library shared, as the packages build it (one target)
+add_test(NAME install_consumer_shared
+    COMMAND ${CMAKE_COMMAND}
+        -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+        -DSHARED=ON
+        -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_consumer_shared
+        -DGENERATOR=${CMAKE_GENERATOR}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
+set_tests_properties(install_consumer_shared PROPERTIES LABELS "install" TIMEOUT 300)
 endif()
 
 # The simulated unit on a real pseudo-terminal line, read with libmodbus and mbpoll.

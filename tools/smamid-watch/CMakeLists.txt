@@ -4,7 +4,6 @@ find_package(OpenSSL REQUIRED)
 find_package(eclipse-paho-mqtt-c REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 add_executable(smamid-watch smamid_watch.c)
-set_target_properties(smamid-watch PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
 target_link_libraries(smamid-watch PRIVATE smamid_host eclipse-paho-mqtt-c::paho-mqtt3as PkgConfig::CJSON
     $<BUILD_INTERFACE:smamid_warnings>)
 

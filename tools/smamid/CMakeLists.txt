@@ -2,8 +2,7 @@
 # It needs the host library and nothing of the gateway: no MQTT, no SQLite.
 add_executable(smamid-tool smamid_tool.c tool_analyze.c tool_calibrate.c tool_read.c
     tool_field.c tool_record.c tool_scan.c tool_series.c tool_still.c)
-set_target_properties(smamid-tool PROPERTIES OUTPUT_NAME smamid
-    RUNTIME_OUTPUT_DIRECTORY ${SMAMID_BIN_DIR})
+set_target_properties(smamid-tool PROPERTIES OUTPUT_NAME smamid)
 target_link_libraries(smamid-tool PRIVATE smamid_host $<BUILD_INTERFACE:smamid_warnings>)
 
 install(TARGETS smamid-tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
