@@ -455,125 +455,169 @@ static int plot(const struct analysis *a, const struct tool_series *r, const cha
     return TOOL_OK;
 }
 
+static const struct host_opt analyze_opts[] = {
+    {'e', "expected", "A:B:S",
+     "imposed zenith angles (gon) of the plateaus, in\n"
+     "order: change j is A - angle j"},
+    {'t', "expected-tilt", "A:B:S", "imposed tilt angles: change j is angle j - A"},
+    {'m', "method", "LIST",
+     "x (eq.6), z (eq.8), biaxial (eq.9), triaxial, y\n"
+     "(default x,z,biaxial,triaxial)"},
+    {'o', "plot", "OUT.svg", "the figures for a report, drawn by gnuplot:\n"
+                             "SVG, or PNG for a name ending in .png"},
+    {'s', "min-still-s", "S", "shortest plateau (default 5)"},
+    {'k', "still-k", "K",
+     "a plateau's variance stays under K x the\n"
+     "sensor's own noise (default 6)"},
+    {'c', "cal", "FILE", "apply this calibration file first"},
+    {'N', "noise-mg", "N",
+     "the part's noise per sample, mg (or \"X Y Z\"):\n"
+     "plateau means below a count of noise are\n"
+     "de-quantized and their σ holds\n"
+     "(docs/calibration.md, Uncertainty)"},
+    HOST_OPT_HELP,
+    HOST_OPT_END};
+
+/* What analyze's options say */
+struct analyze_args {
+    struct tool_still_cfg still;
+    const char *plot_out, *cal_path;
+    int noise_given;
+};
+
+/* One option: TOOL_OK, or an exit status (the help printed: TOOL_OK with
+ * *done set). */
+static int analyze_option(struct analyze_args *o, struct analysis *a, int opt, int *done)
+{
+    switch (opt) {
+    case 'c':
+        o->cal_path = optarg;
+        return TOOL_OK;
+    case 'N':
+        if (host_parse_noise(optarg, a->noise_ug_q8) != 0) {
+            fprintf(stderr,
+                    "smamid analyze: --noise-mg %s: mg per sample, one number or "
+                    "\"X Y Z\", each 0 to 1000\n",
+                    optarg);
+            return TOOL_USAGE;
+        }
+        o->noise_given = 1;
+        return TOOL_OK;
+    case 'e':
+    case 't':
+        return parse_expected(optarg, opt == 'e', a) != 0 ? TOOL_USAGE : TOOL_OK;
+    case 'm':
+        return parse_methods(optarg, a) != 0 ? TOOL_USAGE : TOOL_OK;
+    case 'o':
+        o->plot_out = optarg;
+        if (plot_format(o->plot_out) < 0) {
+            fprintf(stderr, "smamid analyze: --plot %s: a name ending in .svg or .png, "
+                    "without quotes or backslashes\n", o->plot_out);
+            return TOOL_USAGE;
+        }
+        return TOOL_OK;
+    case 's':
+    case 'k':
+        return tool_still_option("smamid analyze", &o->still,
+                                 opt == 'k' ? "still-k" : "min-still-s", optarg) != 0
+                   ? TOOL_USAGE
+                   : TOOL_OK;
+    case 'h':
+        host_usage(stdout,
+                   "usage: smamid analyze FILE.csv [--expected 300:284:-1] [--method x,z,...]\n"
+                   "                      [--plot OUT.svg]\n"
+                   "The paper's variometric analysis of a recording (smamid record, or\n"
+                   "another logger's file: docs/recording-csv.md): finds the still plateaus,\n"
+                   "averages them, and computes the change of tilt of each against the first\n"
+                   "by each method, with its predicted uncertainty (and each plateau's own\n"
+                   "tri-axial pitch, as smamid read shows it live). Times come from t_s or\n"
+                   "seq; lost samples are reported.\n\n",
+                   analyze_opts, NULL);
+        *done = 1;
+        return TOOL_OK;
+    default:
+        fprintf(stderr, "smamid analyze: see smamid analyze --help\n");
+        return TOOL_USAGE;
+    }
+}
+
+/* The recording, calibrated with --cal's file when given: TOOL_OK or
+ * TOOL_USAGE said (nothing left to free). */
+static int load_recording(const char *path, const char *cal_path, struct tool_series *rec,
+                          struct analysis *a)
+{
+    struct smamid_cal cal;
+    char err[512];
+    int rc;
+
+    if (tool_series_read(path, rec, err, sizeof(err)) != 0) {
+        fprintf(stderr, "smamid analyze: %s\n", err);
+        return TOOL_USAGE;
+    }
+    tool_series_report("smamid analyze", path, rec);
+    if (cal_path == NULL)
+        return TOOL_OK;
+    if (host_calfile_load(cal_path, &cal, err, sizeof(err)) != 0) {
+        fprintf(stderr, "smamid analyze: %s\n", err);
+        tool_series_free(rec);
+        return TOOL_USAGE;
+    }
+    rc = tool_series_calibrate(rec, &cal);
+    if (rc != SMAMID_OK) {
+        fprintf(stderr, "smamid analyze: %s: %s\n", cal_path, smamid_strerror(rc));
+        tool_series_free(rec);
+        return TOOL_USAGE;
+    }
+    printf("calibrated with %s\n", cal_path);
+    a->calibrated = 1;
+    return TOOL_OK;
+}
+
+/* A single still stretch is a reading to check (a calibration on a level
+ * table); with imposed angles to compare, still no result. */
+static int one_plateau(struct analysis *a, const struct tool_series *rec,
+                       const struct tool_still_info *info, const struct analyze_args *o,
+                       const char *path)
+{
+    noise_of(a, rec, info, o->noise_given);
+    single(a, rec);
+    if (o->plot_out != NULL)
+        fprintf(stderr, "smamid analyze: --plot %s: one plateau, no change to draw: "
+                        "nothing written\n", o->plot_out);
+    if (a->nexp > 0) {
+        fprintf(stderr, "smamid analyze: %s: only one plateau of %.1f s: nothing to compare "
+                        "with --expected\n",
+                path, o->still.min_s);
+        return TOOL_NO_RESULT;
+    }
+    return TOOL_OK;
+}
+
 int tool_analyze(int argc, char **argv)
 {
-    static const struct host_opt opts[] = {
-        {'e', "expected", "A:B:S",
-         "imposed zenith angles (gon) of the plateaus, in\n"
-         "order: change j is A - angle j"},
-        {'t', "expected-tilt", "A:B:S", "imposed tilt angles: change j is angle j - A"},
-        {'m', "method", "LIST",
-         "x (eq.6), z (eq.8), biaxial (eq.9), triaxial, y\n"
-         "(default x,z,biaxial,triaxial)"},
-        {'o', "plot", "OUT.svg", "the figures for a report, drawn by gnuplot:\n"
-                                 "SVG, or PNG for a name ending in .png"},
-        {'s', "min-still-s", "S", "shortest plateau (default 5)"},
-        {'k', "still-k", "K",
-         "a plateau's variance stays under K x the\n"
-         "sensor's own noise (default 6)"},
-        {'c', "cal", "FILE", "apply this calibration file first"},
-        {'N', "noise-mg", "N",
-         "the part's noise per sample, mg (or \"X Y Z\"):\n"
-         "plateau means below a count of noise are\n"
-         "de-quantized and their σ holds\n"
-         "(docs/calibration.md, Uncertainty)"},
-        HOST_OPT_HELP,
-        HOST_OPT_END};
     static struct host_getopt g;
     static struct analysis a;
-    struct tool_still_cfg still = {TOOL_STILL_K_DEFAULT, 5};
+    struct analyze_args o = {{TOOL_STILL_K_DEFAULT, 5}, NULL, NULL, 0};
     struct tool_still_info info;
     struct tool_series rec;
-    const char *plot_out = NULL, *cal_path = NULL;
-    char err[512];
-    int c, rc, ex = TOOL_OK, noise_given = 0;
+    const char *path;
+    int opt, rc, ex = TOOL_OK, done = 0;
 
     memset(&a, 0, sizeof(a));
     parse_methods("x,z,biaxial,triaxial", &a);
-    while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
-        switch (c) {
-        case 'c':
-            cal_path = optarg;
-            break;
-        case 'N':
-            if (host_parse_noise(optarg, a.noise_ug_q8) != 0) {
-                fprintf(stderr,
-                        "smamid analyze: --noise-mg %s: mg per sample, one number or "
-                        "\"X Y Z\", each 0 to 1000\n",
-                        optarg);
-                return TOOL_USAGE;
-            }
-            noise_given = 1;
-            break;
-        case 'e':
-        case 't':
-            if (parse_expected(optarg, c == 'e', &a) != 0)
-                return TOOL_USAGE;
-            break;
-        case 'm':
-            if (parse_methods(optarg, &a) != 0)
-                return TOOL_USAGE;
-            break;
-        case 'o':
-            plot_out = optarg;
-            if (plot_format(plot_out) < 0) {
-                fprintf(stderr, "smamid analyze: --plot %s: a name ending in .svg or .png, "
-                        "without quotes or backslashes\n", plot_out);
-                return TOOL_USAGE;
-            }
-            break;
-        case 's':
-        case 'k':
-            if (tool_still_option("smamid analyze", &still, c == 'k' ? "still-k" : "min-still-s",
-                                  optarg) != 0)
-                return TOOL_USAGE;
-            break;
-        case 'h':
-            host_usage(stdout,
-                       "usage: smamid analyze FILE.csv [--expected 300:284:-1] [--method x,z,...]\n"
-                       "                      [--plot OUT.svg]\n"
-                       "The paper's variometric analysis of a recording (smamid record, or\n"
-                       "another logger's file: docs/recording-csv.md): finds the still plateaus,\n"
-                       "averages them, and computes the change of tilt of each against the first\n"
-                       "by each method, with its predicted uncertainty (and each plateau's own\n"
-                       "tri-axial pitch, as smamid read shows it live). Times come from t_s or\n"
-                       "seq; lost samples are reported.\n\n",
-                       opts, NULL);
-            return TOOL_OK;
-        default:
-            fprintf(stderr, "smamid analyze: see smamid analyze --help\n");
-            return TOOL_USAGE;
-        }
-    }
+    while ((opt = host_getopt(&g, analyze_opts, argc, argv)) != -1)
+        if ((ex = analyze_option(&o, &a, opt, &done)) != TOOL_OK || done)
+            return ex;
     if (optind != argc - 1) {
         fprintf(stderr, "smamid analyze: one recording (FILE.csv) is required\n");
         return TOOL_USAGE;
     }
-    if (tool_series_read(argv[optind], &rec, err, sizeof(err)) != 0) {
-        fprintf(stderr, "smamid analyze: %s\n", err);
-        return TOOL_USAGE;
-    }
-    tool_series_report("smamid analyze", argv[optind], &rec);
-    if (cal_path != NULL) {
-        struct smamid_cal cal;
-
-        if (host_calfile_load(cal_path, &cal, err, sizeof(err)) != 0) {
-            fprintf(stderr, "smamid analyze: %s\n", err);
-            tool_series_free(&rec);
-            return TOOL_USAGE;
-        }
-        rc = tool_series_calibrate(&rec, &cal);
-        if (rc != SMAMID_OK) {
-            fprintf(stderr, "smamid analyze: %s: %s\n", cal_path, smamid_strerror(rc));
-            tool_series_free(&rec);
-            return TOOL_USAGE;
-        }
-        printf("calibrated with %s\n", cal_path);
-        a.calibrated = 1;
-    }
-    rc = tool_still_find(&rec, &still, a.iv, MAX_PLATEAUS, &a.n, &info);
+    path = argv[optind];
+    if ((ex = load_recording(path, o.cal_path, &rec, &a)) != TOOL_OK)
+        return ex;
+    rc = tool_still_find(&rec, &o.still, a.iv, MAX_PLATEAUS, &a.n, &info);
     if (rc != SMAMID_OK) {
-        fprintf(stderr, "smamid analyze: %s: %s\n", argv[optind],
+        fprintf(stderr, "smamid analyze: %s: %s\n", path,
                 rc == SMAMID_ETOOFEW ? "too short to find plateaus (under 3 s)"
                                      : smamid_strerror(rc));
         tool_series_free(&rec);
@@ -583,38 +627,26 @@ int tool_analyze(int argc, char **argv)
         fprintf(stderr, "smamid analyze: %zu plateaus: the first %d analysed\n", info.found,
                 MAX_PLATEAUS);
     if (a.n == 1) {
-        /* a single still stretch is a reading to check (a calibration on a
-         * level table); with imposed angles to compare, still no result */
-        noise_of(&a, &rec, &info, noise_given);
-        single(&a, &rec);
+        ex = one_plateau(&a, &rec, &info, &o, path);
         tool_series_free(&rec);
-        if (plot_out != NULL)
-            fprintf(stderr, "smamid analyze: --plot %s: one plateau, no change to draw: "
-                            "nothing written\n", plot_out);
-        if (a.nexp > 0) {
-            fprintf(stderr, "smamid analyze: %s: only one plateau of %.1f s: nothing to compare "
-                            "with --expected\n",
-                    argv[optind], still.min_s);
-            return TOOL_NO_RESULT;
-        }
-        return TOOL_OK;
+        return ex;
     }
     if (a.n < 2) {
-        fprintf(stderr, "smamid analyze: %s: no plateau of %.1f s: nothing to compare\n",
-                argv[optind], still.min_s);
-        tool_still_explain("smamid analyze", argv[optind], &still, &info);
+        fprintf(stderr, "smamid analyze: %s: no plateau of %.1f s: nothing to compare\n", path,
+                o.still.min_s);
+        tool_still_explain("smamid analyze", path, &o.still, &info);
         tool_series_free(&rec);
         return TOOL_NO_RESULT;
     }
     printf("%zu plateaus (noise %.3f / %.3f / %.3f mg, still under %.3f mg per axis)\n\n", a.n,
            info.noise_ug[0] / 1000, info.noise_ug[1] / 1000, info.noise_ug[2] / 1000,
            info.thr_std_ug / 1000);
-    noise_of(&a, &rec, &info, noise_given);
+    noise_of(&a, &rec, &info, o.noise_given);
     compute(&a, &rec);
     print_table(&a, &rec);
     summary(&a);
-    if (plot_out != NULL)
-        ex = plot(&a, &rec, argv[optind], plot_out);
+    if (o.plot_out != NULL)
+        ex = plot(&a, &rec, path, o.plot_out);
     tool_series_free(&rec);
     return ex;
 }

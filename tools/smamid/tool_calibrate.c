@@ -824,162 +824,179 @@ static int thermal(int n, char **paths, const char *out)
     return TOOL_OK;
 }
 
+static const struct host_opt calibrate_opts[] = {
+    {'o', "output", "FILE", "the calibration file to write"},
+    TOOL_BUS_OPTS,
+    {'s', "seconds", "S", "per face (default 900)"},
+    {'w', "write-unit", NULL, "also store it in the unit (applied and saved)"},
+    {'S', "save-csv", "FILE", "keep the faces' samples (for --from-csv)"},
+    {'F', "from-csv", "FILE",
+     "the same on a recording (the longest still stretch\n"
+     "of each face), without prompts"},
+    {'m', "min-still-s", "S",
+     "shortest still stretch of a recording (default 5;\n"
+     "multi-position 1)"},
+    TOOL_STILL_K_OPT,
+    {'t', "temp-c", "T",
+     "the session's temperature when the recording has\n"
+     "none (default 20)"},
+    {'B', "temp-band-c", "B",
+     "the calibration holds over the test temperature +- B\n"
+     "(default 10; the gateway flags readings outside it)"},
+    {'R', "temp-range-c", "LO,HI", "the range it holds over, declared instead"},
+    {'X', "cross-from", "FILE",
+     "six-position: keep the cross-axis terms of this\n"
+     "multi-position calibration of the same unit"},
+    HOST_OPT_HELP,
+    HOST_OPT_END};
+
+static const char calibrate_head[] =
+    "usage: smamid calibrate six-position --port DEV --unit N -o UNIT.cal\n"
+    "              [--seconds S] [--write-unit] [--save-csv FILE.csv]\n"
+    "       smamid calibrate six-position --from-csv FILE.csv -o UNIT.cal\n"
+    "       smamid calibrate multi-position --from-csv FILE.csv -o UNIT.cal\n"
+    "       smamid calibrate thermal A.cal B.cal ... -o UNIT.cal\n"
+    "       smamid calibrate field [--unit NAME] [--days D] RESULTS.csv\n\n"
+    "six-position: the guided IEEE 517 test. It names the face to turn up, waits\n"
+    "for Enter and for the unit to be still, records each face (the paper: 15 min;\n"
+    "shorter allowed), rejects a face that moved or is the wrong way up, then\n"
+    "prints bias, scale factor and noise per axis and |g| on every face, and\n"
+    "writes the calibration file (docs/calibration-file.md).\n"
+    "multi-position: the still orientations of a recording, 9-parameter fit.\n"
+    "thermal: calibrations made at different temperatures -> thermal terms.\n"
+    "field: the gateway's in-place thermal fit on a centre export (--help there).\n\n";
+
+/* What calibrate's options say */
+struct cal_args {
+    const char *out, *csv, *save;
+    double seconds;
+    int write_unit;
+    struct cal_opts o;
+};
+
+/* One option: TOOL_OK, or TOOL_USAGE said. */
+static int calibrate_option(struct cal_args *a, int opt)
+{
+    switch (opt) {
+    case 'o':
+        a->out = optarg;
+        return TOOL_OK;
+    case 'F':
+        a->csv = optarg;
+        return TOOL_OK;
+    case 'S':
+        a->save = optarg;
+        return TOOL_OK;
+    case 'w':
+        a->write_unit = 1;
+        return TOOL_OK;
+    case 's':
+        if (host_parse_double(optarg, 2, 86400, &a->seconds) != 0) {
+            fprintf(stderr, "smamid calibrate: --seconds %s: 2..86400\n", optarg);
+            return TOOL_USAGE;
+        }
+        return TOOL_OK;
+    case 'm':
+    case 'k':
+        if (tool_still_option("smamid calibrate", &a->o.still,
+                              opt == 'k' ? "still-k" : "min-still-s", optarg) != 0)
+            return TOOL_USAGE;
+        return TOOL_OK;
+    case 't':
+        if (host_parse_double(optarg, -100, 200, &a->o.temp_c) != 0) {
+            fprintf(stderr, "smamid calibrate: --temp-c %s: -100..200 °C\n", optarg);
+            return TOOL_USAGE;
+        }
+        return TOOL_OK;
+    case 'B':
+        /* a band under half a degree is a range of about one point: every
+         * later reading would be flagged clamped (set_range) */
+        if (host_parse_double(optarg, 0.5, 200, &a->o.band_c) != 0) {
+            fprintf(stderr,
+                    "smamid calibrate: --temp-band-c %s: 0.5..200 °C (a narrower band "
+                    "flags every later reading as outside the calibration; give "
+                    "--temp-range-c LO,HI for a declared range)\n",
+                    optarg);
+            return TOOL_USAGE;
+        }
+        return TOOL_OK;
+    case 'X':
+        a->o.cross_from = optarg;
+        return TOOL_OK;
+    case 'R': {
+        char tail;
+
+        if (sscanf(optarg, "%lf,%lf%c", &a->o.range_c[0], &a->o.range_c[1], &tail) != 2 ||
+            !(a->o.range_c[0] <= a->o.range_c[1]) || a->o.range_c[0] < -100 ||
+            a->o.range_c[1] > 200) {
+            fprintf(stderr, "smamid calibrate: --temp-range-c %s: LO,HI in °C, e.g. "
+                            "-10,40\n", optarg);
+            return TOOL_USAGE;
+        }
+        a->o.have_range = 1;
+        return TOOL_OK;
+    }
+    default:
+        fprintf(stderr, "smamid calibrate: see smamid calibrate --help\n");
+        return TOOL_USAGE;
+    }
+}
+
 int tool_calibrate(int argc, char **argv)
 {
-    static const struct host_opt opts[] = {
-        {'o', "output", "FILE", "the calibration file to write"},
-        TOOL_BUS_OPTS,
-        {'s', "seconds", "S", "per face (default 900)"},
-        {'w', "write-unit", NULL, "also store it in the unit (applied and saved)"},
-        {'S', "save-csv", "FILE", "keep the faces' samples (for --from-csv)"},
-        {'F', "from-csv", "FILE",
-         "the same on a recording (the longest still stretch\n"
-         "of each face), without prompts"},
-        {'m', "min-still-s", "S",
-         "shortest still stretch of a recording (default 5;\n"
-         "multi-position 1)"},
-        TOOL_STILL_K_OPT,
-        {'t', "temp-c", "T",
-         "the session's temperature when the recording has\n"
-         "none (default 20)"},
-        {'B', "temp-band-c", "B",
-         "the calibration holds over the test temperature +- B\n"
-         "(default 10; the gateway flags readings outside it)"},
-        {'R', "temp-range-c", "LO,HI", "the range it holds over, declared instead"},
-        {'X', "cross-from", "FILE",
-         "six-position: keep the cross-axis terms of this\n"
-         "multi-position calibration of the same unit"},
-        HOST_OPT_HELP,
-        HOST_OPT_END};
     static struct host_getopt g;
     struct tool_bus b;
-    const char *kind = argc > 1 ? argv[1] : "", *out = NULL, *csv = NULL, *save = NULL;
-    double seconds = 900;
+    const char *kind = argc > 1 ? argv[1] : "";
     /* imu_tk keeps stretches of 1 s for its many orientations; a face of the
      * six-position test is held far longer */
-    struct cal_opts o = {{TOOL_STILL_K_DEFAULT, strcmp(kind, "multi-position") == 0 ? 1 : 5},
-                         20, 10, 0, {0, 0}, NULL};
-    int c, write_unit = 0;
+    struct cal_args a = {NULL, NULL, NULL, 900, 0,
+                         {{TOOL_STILL_K_DEFAULT, strcmp(kind, "multi-position") == 0 ? 1 : 5},
+                          20, 10, 0, {0, 0}, NULL}};
+    int opt;
 
     tool_bus_defaults(&b);
     if (strcmp(kind, "field") == 0)
         return tool_calibrate_field(argc - 1, argv + 1);
     if (strcmp(kind, "six-position") != 0 && strcmp(kind, "multi-position") != 0 &&
         strcmp(kind, "thermal") != 0) {
-        static const char head[] =
-            "usage: smamid calibrate six-position --port DEV --unit N -o UNIT.cal\n"
-            "              [--seconds S] [--write-unit] [--save-csv FILE.csv]\n"
-            "       smamid calibrate six-position --from-csv FILE.csv -o UNIT.cal\n"
-            "       smamid calibrate multi-position --from-csv FILE.csv -o UNIT.cal\n"
-            "       smamid calibrate thermal A.cal B.cal ... -o UNIT.cal\n"
-            "       smamid calibrate field [--unit NAME] [--days D] RESULTS.csv\n\n"
-            "six-position: the guided IEEE 517 test. It names the face to turn up, waits\n"
-            "for Enter and for the unit to be still, records each face (the paper: 15 min;\n"
-            "shorter allowed), rejects a face that moved or is the wrong way up, then\n"
-            "prints bias, scale factor and noise per axis and |g| on every face, and\n"
-            "writes the calibration file (docs/calibration-file.md).\n"
-            "multi-position: the still orientations of a recording, 9-parameter fit.\n"
-            "thermal: calibrations made at different temperatures -> thermal terms.\n"
-            "field: the gateway's in-place thermal fit on a centre export (--help there).\n\n";
-
         if (strcmp(kind, "--help") == 0 || strcmp(kind, "-h") == 0) {
-            host_usage(stdout, head, opts, NULL);
+            host_usage(stdout, calibrate_head, calibrate_opts, NULL);
             return TOOL_OK;
         }
-        host_usage(stderr, head, opts, NULL);
+        host_usage(stderr, calibrate_head, calibrate_opts, NULL);
         return TOOL_USAGE;
     }
     argc--;
     argv++;
-    while ((c = tool_getopt(&g, opts, &b, argc, argv)) != -1) {
-        switch (c) {
-        case 'o':
-            out = optarg;
-            break;
-        case 'F':
-            csv = optarg;
-            break;
-        case 'S':
-            save = optarg;
-            break;
-        case 'w':
-            write_unit = 1;
-            break;
-        case 's':
-            if (host_parse_double(optarg, 2, 86400, &seconds) != 0) {
-                fprintf(stderr, "smamid calibrate: --seconds %s: 2..86400\n", optarg);
-                return TOOL_USAGE;
-            }
-            break;
-        case 'm':
-        case 'k':
-            if (tool_still_option("smamid calibrate", &o.still,
-                                  c == 'k' ? "still-k" : "min-still-s", optarg) != 0)
-                return TOOL_USAGE;
-            break;
-        case 't':
-            if (host_parse_double(optarg, -100, 200, &o.temp_c) != 0) {
-                fprintf(stderr, "smamid calibrate: --temp-c %s: -100..200 °C\n", optarg);
-                return TOOL_USAGE;
-            }
-            break;
-        case 'B':
-            /* a band under half a degree is a range of about one point: every
-             * later reading would be flagged clamped (set_range) */
-            if (host_parse_double(optarg, 0.5, 200, &o.band_c) != 0) {
-                fprintf(stderr,
-                        "smamid calibrate: --temp-band-c %s: 0.5..200 °C (a narrower band "
-                        "flags every later reading as outside the calibration; give "
-                        "--temp-range-c LO,HI for a declared range)\n",
-                        optarg);
-                return TOOL_USAGE;
-            }
-            break;
-        case 'X':
-            o.cross_from = optarg;
-            break;
-        case 'R': {
-            char tail;
-
-            if (sscanf(optarg, "%lf,%lf%c", &o.range_c[0], &o.range_c[1], &tail) != 2 ||
-                !(o.range_c[0] <= o.range_c[1]) || o.range_c[0] < -100 || o.range_c[1] > 200) {
-                fprintf(stderr, "smamid calibrate: --temp-range-c %s: LO,HI in °C, e.g. "
-                                "-10,40\n", optarg);
-                return TOOL_USAGE;
-            }
-            o.have_range = 1;
-            break;
-        }
-        case 'h':
+    while ((opt = tool_getopt(&g, calibrate_opts, &b, argc, argv)) != -1) {
+        if (opt == 'h')
             return tool_calibrate(2, (char *[]){"calibrate", "--help", NULL});
-        default:
-            fprintf(stderr, "smamid calibrate: see smamid calibrate --help\n");
+        if (calibrate_option(&a, opt) != TOOL_OK)
             return TOOL_USAGE;
-        }
     }
-    if (out == NULL) {
+    if (a.out == NULL) {
         fprintf(stderr, "smamid calibrate: -o FILE is required\n");
         return TOOL_USAGE;
     }
     if (strcmp(kind, "thermal") == 0)
-        return thermal(argc - optind, argv + optind, out);
+        return thermal(argc - optind, argv + optind, a.out);
     if (optind != argc) {
         fprintf(stderr, "smamid calibrate: unexpected %s\n", argv[optind]);
         return TOOL_USAGE;
     }
     if (strcmp(kind, "multi-position") == 0) {
-        if (csv == NULL) {
+        if (a.csv == NULL) {
             fprintf(stderr, "smamid calibrate multi-position: --from-csv FILE is required "
                             "(record one with smamid record)\n");
             return TOOL_USAGE;
         }
-        return multipos(csv, out, &o);
+        return multipos(a.csv, a.out, &a.o);
     }
-    if (csv != NULL)
-        return sixpos_from_csv(csv, out, &o);
+    if (a.csv != NULL)
+        return sixpos_from_csv(a.csv, a.out, &a.o);
     if (b.unit == 0) {
         fprintf(stderr, "smamid calibrate six-position: --port and --unit, or --from-csv\n");
         return TOOL_USAGE;
     }
-    return sixpos_live(&b, out, seconds, write_unit, save, &o);
+    return sixpos_live(&b, a.out, a.seconds, a.write_unit, a.save, &a.o);
 }

@@ -89,23 +89,15 @@ struct opts {
     double days, min_range_c, max_trend;
 };
 
-static int fit_file(const char *path, const struct opts *o)
+/* The header line's columns: TOOL_OK, or TOOL_USAGE said. */
+static int header_columns(FILE *f, const char *path, int col[C_N])
 {
-    FILE *f = fopen(path, "r");
-    char line[4096], *fld[MAX_COLS], first_unit[128] = "";
-    int col[C_N], nf, i, lineno = 1, fits = 0, periods = 0, rows = 0;
-    double t0 = NAN, last_t = -INFINITY, fit_end = NAN;
-    static struct host_thermal th;
-    struct daily before = {0}, after = {0};
+    char line[4096], *fld[MAX_COLS];
+    int nf, i;
 
-    if (f == NULL) {
-        fprintf(stderr, "smamid calibrate field: %s: %s\n", path, strerror(errno));
-        return TOOL_USAGE;
-    }
     if (fgets(line, sizeof(line), f) == NULL || (nf = split(line, fld, MAX_COLS)) < 0) {
         fprintf(stderr, "smamid calibrate field: %s: no header line (an export of "
                         "smamid-centre export results)\n", path);
-        fclose(f);
         return TOOL_USAGE;
     }
     for (i = 0; i < C_N; i++) {
@@ -119,54 +111,114 @@ static int fit_file(const char *path, const struct opts *o)
             fprintf(stderr, "smamid calibrate field: %s:1: no column %s (an export of "
                             "smamid-centre export results has unit, time_ms, temperature_c and "
                             "change_gon)\n", path, col_name[i]);
-            fclose(f);
             return TOOL_USAGE;
         }
+    }
+    return TOOL_OK;
+}
+
+/* One row of the export: 1 a result with a change (time, temperature and
+ * the change before any fit), 0 one to pass over (another unit, one before
+ * the baseline), -1 an error said. The first unit met is the one fitted
+ * unless --unit names it. */
+static int read_row(char *line, const char *path, int lineno, const int col[C_N],
+                    const struct opts *o, char first_unit[128], double *t_ms, double *temp,
+                    double *change)
+{
+    char *fld[MAX_COLS];
+    int which = col[C_CHANGE_RAW] >= 0 ? C_CHANGE_RAW : C_CHANGE, nf, i, rc;
+
+    nf = split(line, fld, MAX_COLS);
+    if (nf < 0) {
+        fprintf(stderr, "smamid calibrate field: %s:%d: a quoted field: not an export of "
+                        "smamid-centre\n", path, lineno);
+        return -1;
+    }
+    for (i = 0; i < C_N; i++)
+        if (col[i] >= nf) {
+            fprintf(stderr, "smamid calibrate field: %s:%d: %d fields, the header has more\n",
+                    path, lineno, nf);
+            return -1;
+        }
+    if (o->unit != NULL ? strcmp(fld[col[C_UNIT]], o->unit) != 0
+                        : (first_unit[0] != '\0' && strcmp(fld[col[C_UNIT]], first_unit) != 0)) {
+        if (o->unit != NULL)
+            return 0;
+        fprintf(stderr, "smamid calibrate field: %s:%d: unit %s after unit %s: say which "
+                        "with --unit NAME\n", path, lineno, fld[col[C_UNIT]], first_unit);
+        return -1;
+    }
+    if (first_unit[0] == '\0')
+        snprintf(first_unit, 128, "%s", fld[col[C_UNIT]]);
+    /* a result before the unit's baseline has no change: it teaches nothing */
+    rc = number(fld[col[which]], change);
+    if (rc == 0 && which == C_CHANGE_RAW)
+        rc = number(fld[col[C_CHANGE]], change);
+    if (rc == 0)
+        return 0;
+    if (rc < 0 || number(fld[col[C_TIME_MS]], t_ms) != 1 || number(fld[col[C_TEMP]], temp) != 1) {
+        fprintf(stderr, "smamid calibrate field: %s:%d: time_ms, temperature_c and %s must "
+                        "be numbers\n", path, lineno, col_name[which]);
+        return -1;
+    }
+    return 1;
+}
+
+/* What the rows gave: the fit, or why none; and the daily amplitude of the
+ * change after it, as measured and as compensated. */
+static int fit_summary(const char *unit, int rows, double last_t, int raw, int fits, int periods,
+                       double fit_end, const struct daily *before, const struct daily *after)
+{
+    printf("unit %s: %d results with a change over %.2f days (%s)\n", unit[0] ? unit : "-",
+           rows, rows ? last_t / DAY_S : 0,
+           raw ? "change_raw_gon: the change before any fit the gateway made"
+               : "change_gon: as the gateway published it");
+    if (fits == 0) {
+        printf("no fit: %s\n",
+               periods == 0 ? "the results span less than one learning period (--days)"
+                            : "every period was refused (above)");
+        return TOOL_NO_RESULT;
+    }
+    if (last_t - fit_end >= 2 * DAY_S)
+        printf("after the fit, %.2f days: daily amplitude of the change %.4f gon as measured, "
+               "%.4f compensated (ratio %.3f)\n", (last_t - fit_end) / DAY_S,
+               daily_amplitude(before), daily_amplitude(after),
+               daily_amplitude(before) > 0 ? daily_amplitude(after) / daily_amplitude(before)
+                                           : 0);
+    else
+        printf("after the fit: under two days of results, no daily amplitude\n");
+    return TOOL_OK;
+}
+
+static int fit_file(const char *path, const struct opts *o)
+{
+    FILE *f = fopen(path, "r");
+    char line[4096], first_unit[128] = "";
+    int col[C_N], lineno = 1, fits = 0, periods = 0, rows = 0, got;
+    double t0 = NAN, last_t = -INFINITY, fit_end = NAN;
+    static struct host_thermal th;
+    struct daily before = {0}, after = {0};
+
+    if (f == NULL) {
+        fprintf(stderr, "smamid calibrate field: %s: %s\n", path, strerror(errno));
+        return TOOL_USAGE;
+    }
+    if (header_columns(f, path, col) != TOOL_OK) {
+        fclose(f);
+        return TOOL_USAGE;
     }
     host_thermal_start(&th, o->days * DAY_S, o->min_range_c, o->max_trend);
     while (fgets(line, sizeof(line), f) != NULL) {
         double t_ms, temp, change, raw[2] = {0, 0}, comp[2], t_s;
-        int which = col[C_CHANGE_RAW] >= 0 ? C_CHANGE_RAW : C_CHANGE, rc;
 
         lineno++;
-        nf = split(line, fld, MAX_COLS);
-        if (nf < 0) {
-            fprintf(stderr, "smamid calibrate field: %s:%d: a quoted field: not an export of "
-                            "smamid-centre\n", path, lineno);
+        got = read_row(line, path, lineno, col, o, first_unit, &t_ms, &temp, &change);
+        if (got < 0) {
             fclose(f);
             return TOOL_USAGE;
         }
-        for (i = 0; i < C_N; i++)
-            if (col[i] >= nf) {
-                fprintf(stderr, "smamid calibrate field: %s:%d: %d fields, the header has more\n",
-                        path, lineno, nf);
-                fclose(f);
-                return TOOL_USAGE;
-            }
-        if (o->unit != NULL ? strcmp(fld[col[C_UNIT]], o->unit) != 0
-                            : (first_unit[0] != '\0' && strcmp(fld[col[C_UNIT]], first_unit) != 0)) {
-            if (o->unit != NULL)
-                continue;
-            fprintf(stderr, "smamid calibrate field: %s:%d: unit %s after unit %s: say which "
-                            "with --unit NAME\n", path, lineno, fld[col[C_UNIT]], first_unit);
-            fclose(f);
-            return TOOL_USAGE;
-        }
-        if (first_unit[0] == '\0')
-            snprintf(first_unit, sizeof(first_unit), "%s", fld[col[C_UNIT]]);
-        /* a result before the unit's baseline has no change: it teaches nothing */
-        rc = number(fld[col[which]], &change);
-        if (rc == 0 && which == C_CHANGE_RAW)
-            rc = number(fld[col[C_CHANGE]], &change);
-        if (rc == 0)
+        if (got == 0)
             continue;
-        if (rc < 0 || number(fld[col[C_TIME_MS]], &t_ms) != 1 ||
-            number(fld[col[C_TEMP]], &temp) != 1) {
-            fprintf(stderr, "smamid calibrate field: %s:%d: time_ms, temperature_c and %s must "
-                            "be numbers\n", path, lineno, col_name[which]);
-            fclose(f);
-            return TOOL_USAGE;
-        }
         if (isnan(t0))
             t0 = t_ms;
         t_s = (t_ms - t0) / 1000;
@@ -202,25 +254,8 @@ static int fit_file(const char *path, const struct opts *o)
         }
     }
     fclose(f);
-    printf("unit %s: %d results with a change over %.2f days (%s)\n",
-           first_unit[0] ? first_unit : "-", rows, rows ? last_t / DAY_S : 0,
-           col[C_CHANGE_RAW] >= 0 ? "change_raw_gon: the change before any fit the gateway made"
-                                  : "change_gon: as the gateway published it");
-    if (fits == 0) {
-        printf("no fit: %s\n",
-               periods == 0 ? "the results span less than one learning period (--days)"
-                            : "every period was refused (above)");
-        return TOOL_NO_RESULT;
-    }
-    if (last_t - fit_end >= 2 * DAY_S)
-        printf("after the fit, %.2f days: daily amplitude of the change %.4f gon as measured, "
-               "%.4f compensated (ratio %.3f)\n", (last_t - fit_end) / DAY_S,
-               daily_amplitude(&before), daily_amplitude(&after),
-               daily_amplitude(&before) > 0
-                   ? daily_amplitude(&after) / daily_amplitude(&before) : 0);
-    else
-        printf("after the fit: under two days of results, no daily amplitude\n");
-    return TOOL_OK;
+    return fit_summary(first_unit, rows, last_t, col[C_CHANGE_RAW] >= 0, fits, periods, fit_end,
+                       &before, &after);
 }
 
 /* optarg as a number within [lo, hi], or said by the option's name */

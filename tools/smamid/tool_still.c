@@ -99,79 +99,84 @@ static int cmp_double(const void *a, const void *b)
 }
 
 /* The reference still period and the threshold from it (Q16, µg²). */
-static int threshold(const struct tool_series *s, uint32_t w, const struct tool_still_cfg *cfg,
-                     struct tool_still_info *info, uint64_t *ret_q16)
+/* Each block of w samples: its norm of variances (HUGE_VAL for one that
+ * moves), the same sorted, its mean, and how far a next block's mean may sit
+ * and still hold the same one. */
+struct blocks {
+    size_t nb, nmoving;
+    double *norm, *sorted, (*mean)[3], (*lim)[3];
+    double moving_dv[3]; /* the moving blocks' step variances, summed */
+};
+
+static void blocks_free(struct blocks *k)
 {
-    size_t nb = s->n / w, b, lead = 0, quiet = 0;
-    double *norm = malloc((nb ? nb : 1) * sizeof(*norm)), *sorted = malloc((nb ? nb : 1) *
-                                                                           sizeof(*sorted));
-    double(*bmean)[3] = malloc((nb ? nb : 1) * sizeof(*bmean));
-    double(*blim)[3] = malloc((nb ? nb : 1) * sizeof(*blim));
-    double lead_sum[3] = {0, 0, 0};
-    double floor_norm, qnorm = 0, var[3], mean[3], median = -1, moving_dv[3] = {0, 0, 0};
-    size_t nmoving = 0;
-    struct smamid_stats ref[3];
-    uint64_t thr = 0;
+    free(k->norm);
+    free(k->sorted);
+    free(k->mean);
+    free(k->lim);
+}
+
+static int blocks_measure(const struct tool_series *s, uint32_t w, struct blocks *k)
+{
+    size_t b, n;
     int i;
 
-    if (norm == NULL || sorted == NULL || bmean == NULL || blim == NULL) {
-        free(norm);
-        free(sorted);
-        free(bmean);
-        free(blim);
+    memset(k, 0, sizeof(*k));
+    k->nb = s->n / w;
+    n = k->nb ? k->nb : 1;
+    k->norm = malloc(n * sizeof(*k->norm));
+    k->sorted = malloc(n * sizeof(*k->sorted));
+    k->mean = malloc(n * sizeof(*k->mean));
+    k->lim = malloc(n * sizeof(*k->lim));
+    if (k->norm == NULL || k->sorted == NULL || k->mean == NULL || k->lim == NULL) {
+        blocks_free(k);
         return SMAMID_ENOSPACE;
     }
-    for (b = 0; b < nb; b++) {
-        double dv[3];
+    for (b = 0; b < k->nb; b++) {
+        double dv[3], var[3];
         int moving = 0;
 
-        norm[b] = sorted[b] = tool_block_stats(s->ug + b * w, w, bmean[b], var, NULL);
+        k->norm[b] = k->sorted[b] = tool_block_stats(s->ug + b * w, w, k->mean[b], var, NULL);
         step_var(s->ug + b * w, w, dv);
         for (i = 0; i < 3; i++) {
-            blim[b][i] = 6 * sqrt(2.0) * sqrt(var[i] / w) + s->step_ug[i];
+            k->lim[b][i] = 6 * sqrt(2.0) * sqrt(var[i] / w) + s->step_ug[i];
             /* a count's rounding on both sides: a constant reading is not motion */
             moving |= var[i] > MOTION_RATIO * dv[i] + s->step_ug[i] * s->step_ug[i] / 6;
         }
         if (moving) {
-            norm[b] = sorted[b] = HUGE_VAL; /* never a still-like block */
-            nmoving++;
+            k->norm[b] = k->sorted[b] = HUGE_VAL; /* never a still-like block */
+            k->nmoving++;
             for (i = 0; i < 3; i++)
-                moving_dv[i] += dv[i];
+                k->moving_dv[i] += dv[i];
         }
     }
-    /* one count's quantization noise, step²/12 per axis: a still unit whose
-     * noise is far below one count reads a constant, variance 0 */
-    for (i = 0; i < 3; i++)
-        qnorm += pow(s->step_ug[i] * s->step_ug[i] / 12, 2);
-    qnorm = sqrt(qnorm);
-    qsort(sorted, nb, sizeof(*sorted), cmp_double);
-    if (nb > 0 && nmoving == nb) {
-        /* it moves throughout: nothing is still, whatever its noise (the
-         * steps' scatter says that noise, for the message) */
-        for (i = 0; i < 3; i++)
-            info->noise_ug[i] = sqrt(moving_dv[i] / (double)nmoving);
-        info->no_reference = 1;
-        info->always_moving = 1;
-        free(norm);
-        free(sorted);
-        free(bmean);
-        free(blim);
-        *ret_q16 = 1;
-        return SMAMID_OK;
-    }
-    /* the quietest tenth of the blocks that do not move */
-    floor_norm = sorted[(nb - nmoving) / 10] > qnorm ? sorted[(nb - nmoving) / 10] : qnorm;
-    /* the still start: quiet seconds that also hold one mean (a small first
-     * turn of a noisy part is quiet too, and would count its step as noise) */
-    while (lead < nb && norm[lead] <= STILL_LIKE * floor_norm) {
+    qsort(k->sorted, k->nb, sizeof(*k->sorted), cmp_double);
+    return SMAMID_OK;
+}
+
+/* The reference still period's statistics: the still start (quiet blocks
+ * that also hold one mean) when long enough, else the median still-like
+ * block. */
+static void reference(const struct tool_series *s, uint32_t w, const struct blocks *k,
+                      double floor_norm, struct tool_still_info *info, double var[3],
+                      struct smamid_stats ref[3])
+{
+    double lead_sum[3] = {0, 0, 0}, mean[3], median;
+    size_t lead = 0, quiet = 0, b;
+    int i;
+
+    /* a small first turn of a noisy part is quiet too, and would count its
+     * step as noise: the start must hold one mean as well */
+    while (lead < k->nb && k->norm[lead] <= STILL_LIKE * floor_norm) {
         int same = 1;
 
         for (i = 0; i < 3; i++)
-            same &= lead == 0 || fabs(bmean[lead][i] - lead_sum[i] / (double)lead) <= blim[lead][i];
+            same &= lead == 0 ||
+                    fabs(k->mean[lead][i] - lead_sum[i] / (double)lead) <= k->lim[lead][i];
         if (!same)
             break;
         for (i = 0; i < 3; i++)
-            lead_sum[i] += bmean[lead][i];
+            lead_sum[i] += k->mean[lead][i];
         lead++;
     }
     info->ref_s = 0;
@@ -182,17 +187,51 @@ static int threshold(const struct tool_series *s, uint32_t w, const struct tool_
         m = m < cap ? m : cap;
         tool_block_stats(s->ug, m, mean, var, ref);
         info->ref_s = s->t_s[m - 1] - s->t_s[0];
-    } else {
-        /* no still start: the median of the still-like blocks, a robust estimate
-         * that motion (the upper part of the distribution) does not move */
-        for (b = 0; b < nb; b++)
-            if (sorted[b] <= STILL_LIKE * floor_norm)
-                quiet = b;
-        median = sorted[quiet / 2];
-        for (b = 0; b < nb && norm[b] != median; b++)
-            ;
-        tool_block_stats(s->ug + b * w, w, mean, var, ref);
+        return;
     }
+    /* no still start: the median of the still-like blocks, a robust estimate
+     * that motion (the upper part of the distribution) does not move */
+    for (b = 0; b < k->nb; b++)
+        if (k->sorted[b] <= STILL_LIKE * floor_norm)
+            quiet = b;
+    median = k->sorted[quiet / 2];
+    for (b = 0; b < k->nb && k->norm[b] != median; b++)
+        ;
+    tool_block_stats(s->ug + b * w, w, mean, var, ref);
+}
+
+static int threshold(const struct tool_series *s, uint32_t w, const struct tool_still_cfg *cfg,
+                     struct tool_still_info *info, uint64_t *ret_q16)
+{
+    struct blocks k;
+    double floor_norm, qnorm = 0, var[3];
+    struct smamid_stats ref[3];
+    uint64_t thr = 0;
+    int i, rc;
+
+    if ((rc = blocks_measure(s, w, &k)) != SMAMID_OK)
+        return rc;
+    /* one count's quantization noise, step²/12 per axis: a still unit whose
+     * noise is far below one count reads a constant, variance 0 */
+    for (i = 0; i < 3; i++)
+        qnorm += pow(s->step_ug[i] * s->step_ug[i] / 12, 2);
+    qnorm = sqrt(qnorm);
+    if (k.nb > 0 && k.nmoving == k.nb) {
+        /* it moves throughout: nothing is still, whatever its noise (the
+         * steps' scatter says that noise, for the message) */
+        for (i = 0; i < 3; i++)
+            info->noise_ug[i] = sqrt(k.moving_dv[i] / (double)k.nmoving);
+        info->no_reference = 1;
+        info->always_moving = 1;
+        blocks_free(&k);
+        *ret_q16 = 1;
+        return SMAMID_OK;
+    }
+    /* the quietest tenth of the blocks that do not move */
+    floor_norm = k.sorted[(k.nb - k.nmoving) / 10] > qnorm ? k.sorted[(k.nb - k.nmoving) / 10]
+                                                           : qnorm;
+    reference(s, w, &k, floor_norm, info, var, ref);
+    blocks_free(&k);
     for (i = 0; i < 3; i++) {
         info->noise_ug[i] = sqrt(var[i]);
         if (info->ref_s == 0 && info->noise_ug[i] > MAX_NOISE_UG)
@@ -210,10 +249,6 @@ static int threshold(const struct tool_series *s, uint32_t w, const struct tool_
     if (thr == 0)
         thr = 1; /* data in g that never change: anything that moves is not still */
     info->thr_std_ug = sqrt((double)thr / 65536.0 / sqrt(3.0));
-    free(norm);
-    free(sorted);
-    free(bmean);
-    free(blim);
     *ret_q16 = thr;
     return SMAMID_OK;
 }
