@@ -192,29 +192,102 @@ static int add_thermal(cJSON *o, const struct gw_unit_rt *u, const struct gw_til
     return 1;
 }
 
+/* A baseline reset asked by a command, or another physical unit under the
+ * name (gw_poll.c, said there): either way a new reference, whose heat is
+ * learnt again from it. */
+static void take_resets(struct gw_bus_rt *bus, struct gw_unit_rt *u)
+{
+    if (atomic_exchange(&u->reset_baseline, 0)) { /* a second command meanwhile is not lost */
+        u->persist.base.have = 0;
+        gw_thermal_start(u, bus->store, 1);
+        host_log(LOG_NOTICE, "unit %s: baseline reset on command (thermal fit learnt again)",
+                 u->ucfg->name);
+    }
+    if (u->other_unit) {
+        u->other_unit = 0;
+        u->persist.base.have = 0;
+        gw_thermal_start(u, bus->store, 1);
+    }
+}
+
+/* The declared noise against what the still windows show: a verdict that
+ * changes is said and published in the unit's status. */
+static void check_noise(struct gw_bus_rt *bus, struct gw_unit_rt *u,
+                        const struct smamid_reg_window *w, const struct gw_tilt *t, int64_t now_ms)
+{
+    const struct gw_unit_cfg *c = u->ucfg;
+    const struct gw_noise_check *k = &u->noise_check;
+    int i;
+
+    if (!t->still) {
+        u->noise_check.have_prev = 0; /* the next window's neighbour moved */
+        return;
+    }
+    if (!gw_noise_check_update(&u->noise_check, c->noise_ug_q8, u->conv, w))
+        return;
+    for (i = 0; i < 3; i++)
+        if (k->verdict[i] == SMAMID_NOISE_MORE || k->verdict[i] == SMAMID_NOISE_LESS)
+            host_log(LOG_WARNING,
+                     "unit %s: %c noise declared %.3f mg, its windows show %.3f mg: "
+                     "%s is used (noise_mg in its [unit] section)",
+                     c->name, 'x' + i, c->noise_ug_q8[i] / 256e3, k->seen_ug_q8[i] / 256e3,
+                     k->verdict[i] == SMAMID_NOISE_MORE ? "the larger, what they show,"
+                                                         : "the larger, the declared,");
+    gw_status_store(bus, u, now_ms);
+}
+
+/* The tilt message of docs/schemas/tilt.schema.json (its alarm part from the
+ * unit's alarms, which see the window here): NULL when out of memory. */
+static char *tilt_json(struct gw_unit_rt *u, const struct smamid_reg_window *w,
+                       const struct gw_tilt *t, uint64_t seq, int64_t now_ms)
+{
+    int64_t mean_ug[3], std_g_e14[3];
+    cJSON *o, *q;
+    char *json;
+    int i;
+
+    for (i = 0; i < 3; i++) {
+        mean_ug[i] = t->acc.ug[i];
+        /* µg / 256 in g: 1 / 256 is 390625e-8 exactly, so 14 places hold it */
+        std_g_e14[i] = (int64_t)w->std_ug_q8[i] * 390625;
+    }
+    o = gw_json_head("smamid/v1/tilt", u, now_ms);
+    if (o == NULL || !gw_json_int(o, "seq", (int64_t)seq) ||
+        !gw_json_int(o, "unit_window_seq", w->seq) || !add_vec(o, "acc_g", mean_ug, 6) ||
+        !add_vec(o, "std_g", std_g_e14, 14) || !gw_json_int(o, "samples", w->count) ||
+        !gw_json_fixed(o, "temperature_c", w->temp_mdegc, 3) ||
+        !cJSON_AddStringToObject(o, "method", host_method_name(t->method)) ||
+        !add_angle(o, "angle", t->angle_ugon, t->sigma_shown_ugon) ||
+        (t->have_change ? !add_angle(o, "change", t->change_ugon, t->sigma_change_ugon)
+                        : !cJSON_AddNullToObject(o, "change")) ||
+        !add_thermal(o, u, t) || !add_noise(o, u)) {
+        cJSON_Delete(o);
+        return NULL;
+    }
+    q = cJSON_AddObjectToObject(o, "quality");
+    cJSON_AddBoolToObject(q, "still", t->still);
+    cJSON_AddBoolToObject(q, "saturated", (w->flags & SMAMID_WIN_SATURATED) != 0);
+    cJSON_AddBoolToObject(q, "calibrated", u->ucfg->has_cal || (w->flags & SMAMID_WIN_CALIBRATED));
+    cJSON_AddBoolToObject(q, "temp_clamped", t->temp_clamped);
+    gw_json_int(q, "missed_windows", (int64_t)u->missed_windows);
+    gw_json_fixed(o, "unit_uptime_s", w->end_uptime_ms, 3);
+    gw_alarm_window(u, &t->obs, o);
+    json = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    return json;
+}
+
 int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_window *w,
                     int64_t now_ms)
 {
     const struct gw_unit_cfg *c = u->ucfg;
     struct gw_tilt t;
+    struct gw_baseline base_before;
     uint64_t seq;
-    int64_t mean_ug[3], std_g_e14[3];
     char tp[256], *json;
-    cJSON *o, *q;
-    int i, rc;
+    int rc;
 
-    if (atomic_exchange(&u->reset_baseline, 0)) { /* a second command meanwhile is not lost */
-        u->persist.base.have = 0;
-        /* a new reference: its heat is learnt again from it */
-        gw_thermal_start(u, bus->store, 1);
-        host_log(LOG_NOTICE, "unit %s: baseline reset on command (thermal fit learnt again)",
-                 c->name);
-    }
-    if (u->other_unit) { /* another physical unit (gw_poll.c): as a reset, said there */
-        u->other_unit = 0;
-        u->persist.base.have = 0;
-        gw_thermal_start(u, bus->store, 1);
-    }
+    take_resets(bus, u);
     rc = gw_pipeline_window(c, u->noise_check.used_ug_q8, &u->persist.base, u->conv, w, &t);
     if (!t.have_acc) {
         host_log(LOG_ERR, "unit %s: calibration cannot be applied", c->name);
@@ -234,64 +307,26 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
             gw_status_store(bus, u, now_ms);
         return -1;
     }
-    if (!t.still)
-        u->noise_check.have_prev = 0; /* the next window's neighbour moved */
-    else if (gw_noise_check_update(&u->noise_check, c->noise_ug_q8, u->conv, w)) {
-        const struct gw_noise_check *k = &u->noise_check;
-
-        for (i = 0; i < 3; i++)
-            if (k->verdict[i] == SMAMID_NOISE_MORE || k->verdict[i] == SMAMID_NOISE_LESS)
-                host_log(LOG_WARNING,
-                         "unit %s: %c noise declared %.3f mg, its windows show %.3f mg: "
-                         "%s is used (noise_mg in its [unit] section)",
-                         c->name, 'x' + i, c->noise_ug_q8[i] / 256e3, k->seen_ug_q8[i] / 256e3,
-                         k->verdict[i] == SMAMID_NOISE_MORE ? "the larger, what they show,"
-                                                             : "the larger, the declared,");
-        gw_status_store(bus, u, now_ms);
-    }
-    if (t.new_baseline) {
+    check_noise(bus, u, w, &t, now_ms);
+    /* a baseline is the first still window whose result was stored: taken
+     * back below when the put fails */
+    base_before = u->persist.base;
+    if (t.new_baseline)
         gw_baseline_take(&t, &u->persist.base);
-        host_log(LOG_INFO, "unit %s: baseline from window %u", c->name, w->seq);
-    }
     {
         int refit = thermal(u, w, &t);
         int64_t t_ms = gw_unit_clock_window(&u->noise_clock, u->restarts, w->end_uptime_ms);
 
         gw_pipeline_noise(&u->noise, t_ms, refit, &t);
     }
-    for (i = 0; i < 3; i++) {
-        mean_ug[i] = t.acc.ug[i];
-        /* µg / 256 in g: 1 / 256 is 390625e-8 exactly, so 14 places hold it */
-        std_g_e14[i] = (int64_t)w->std_ug_q8[i] * 390625;
-    }
-
     /* the next sequence number is taken only if the message is stored */
     seq = u->persist.seq + 1;
-    o = gw_json_head("smamid/v1/tilt", u, now_ms);
-    if (o == NULL || !gw_json_int(o, "seq", (int64_t)seq) ||
-        !gw_json_int(o, "unit_window_seq", w->seq) || !add_vec(o, "acc_g", mean_ug, 6) ||
-        !add_vec(o, "std_g", std_g_e14, 14) || !gw_json_int(o, "samples", w->count) ||
-        !gw_json_fixed(o, "temperature_c", w->temp_mdegc, 3) ||
-        !cJSON_AddStringToObject(o, "method", host_method_name(t.method)) ||
-        !add_angle(o, "angle", t.angle_ugon, t.sigma_shown_ugon) ||
-        (t.have_change ? !add_angle(o, "change", t.change_ugon, t.sigma_change_ugon)
-                       : !cJSON_AddNullToObject(o, "change")) ||
-        !add_thermal(o, u, &t) || !add_noise(o, u)) {
-        cJSON_Delete(o);
+    json = tilt_json(u, w, &t, seq, now_ms);
+    if (json == NULL) {
+        host_log(LOG_ERR, "unit %s: window %u: out of memory for its result", c->name, w->seq);
+        u->persist.base = base_before;
         return -1;
     }
-    q = cJSON_AddObjectToObject(o, "quality");
-    cJSON_AddBoolToObject(q, "still", t.still);
-    cJSON_AddBoolToObject(q, "saturated", (w->flags & SMAMID_WIN_SATURATED) != 0);
-    cJSON_AddBoolToObject(q, "calibrated", u->ucfg->has_cal || (w->flags & SMAMID_WIN_CALIBRATED));
-    cJSON_AddBoolToObject(q, "temp_clamped", t.temp_clamped);
-    gw_json_int(q, "missed_windows", (int64_t)u->missed_windows);
-    gw_json_fixed(o, "unit_uptime_s", w->end_uptime_ms, 3);
-    gw_alarm_window(u, &t.obs, o);
-    json = cJSON_PrintUnformatted(o);
-    cJSON_Delete(o);
-    if (json == NULL)
-        return -1;
     topic(u->cfg, c->name, "tilt", tp, sizeof(tp));
     u->persist.seq = seq;
     /* the learned noise with the unit's state once an hour: kilobytes */
@@ -305,8 +340,13 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     if (rc == 0 && u->persist.noise != NULL)
         u->noise_saved_ms = now_ms;
     u->persist.noise = NULL;
-    if (rc != 0)
-        u->persist.seq = seq - 1; /* not stored: the number is used again */
+    if (rc != 0) {
+        /* not stored: the number is used again, the baseline not taken */
+        u->persist.seq = seq - 1;
+        u->persist.base = base_before;
+        host_log(LOG_ERR, "unit %s: the result of window %u is lost (the store said why)%s",
+                 c->name, w->seq, t.new_baseline ? ": its baseline is taken again" : "");
+    }
     free(json);
     if (gw_alarm_commit(bus, u, now_ms))
         gw_status_store(bus, u, now_ms);
