@@ -146,12 +146,129 @@ struct marks {
     int ngaps;
 };
 
+/* A series' rows in bins of per (all of them when per is 1): each bin's
+ * time and value means weighted by the results it holds, and its band's
+ * ends. */
+struct bins {
+    double *t, *v, *lo, *hi, *n;
+    int drawn, per;
+};
+
+static void bins_free(struct bins *b)
+{
+    free(b->t);
+    free(b->v);
+    free(b->lo);
+    free(b->hi);
+    free(b->n);
+}
+
+/* 0, or -1 out of memory (nothing to free) */
+static int bins_fill(const struct series *s, int n, struct bins *b)
+{
+    int rows = PQntuples(s->r), i, drawn = 0;
+    size_t nb;
+
+    b->per = (n + MAX_DRAWN - 1) / MAX_DRAWN;
+    nb = (size_t)(n / b->per + 2);
+    b->t = calloc(nb, sizeof(double));
+    b->v = calloc(nb, sizeof(double));
+    b->lo = calloc(nb, sizeof(double));
+    b->hi = calloc(nb, sizeof(double));
+    b->n = calloc(nb, sizeof(double));
+    if (b->t == NULL || b->v == NULL || b->lo == NULL || b->hi == NULL || b->n == NULL) {
+        bins_free(b);
+        return -1;
+    }
+    for (i = 0; i < rows; i++) {
+        double v = num(s->r, i, s->vc), sg = s->sc >= 0 ? num(s->r, i, s->sc) : 0;
+        double lo = s->loc >= 0 ? num(s->r, i, s->loc) : NAN;
+        double hi = s->hic >= 0 ? num(s->r, i, s->hic) : NAN;
+        double w = s->wc >= 0 ? num(s->r, i, s->wc) : 1;
+        int k;
+
+        if (isnan(v) || !(w > 0))
+            continue;
+        if (isnan(sg))
+            sg = 0;
+        k = drawn / b->per;
+        if (b->n[k] == 0) {
+            b->lo[k] = INFINITY;
+            b->hi[k] = -INFINITY;
+        }
+        b->t[k] += w * num(s->r, i, s->tc);
+        b->v[k] += w * v;
+        b->lo[k] = fmin(b->lo[k], isnan(lo) ? v - 2 * sg : lo);
+        b->hi[k] = fmax(b->hi[k], isnan(hi) ? v + 2 * sg : hi);
+        b->n[k] += w;
+        drawn++;
+    }
+    b->drawn = (drawn + b->per - 1) / b->per;
+    for (i = 0; i < b->drawn; i++) {
+        b->t[i] /= b->n[i];
+        b->v[i] /= b->n[i];
+    }
+    return 0;
+}
+
+/* The value axis: the bins' bands with 5 % about them, or a little about a
+ * constant. */
+static void value_range(struct axis *a, const struct bins *b)
+{
+    int i;
+
+    for (i = 0; i < b->drawn; i++) {
+        a->lo = fmin(a->lo, b->lo[i]);
+        a->hi = fmax(a->hi, b->hi[i]);
+    }
+    if (!(a->hi - a->lo > 1e-9 * fmax(1, fabs(a->hi)))) {
+        double d = fmax(1e-3, fabs(a->hi) * 1e-3);
+
+        a->lo -= d;
+        a->hi += d;
+    } else {
+        double pad = (a->hi - a->lo) * 0.05;
+
+        a->lo -= pad;
+        a->hi += pad;
+    }
+}
+
+/* Grey where no result is, a line at each alarm event in the range. */
+static void draw_marks(FILE *o, const struct axis *a, const struct marks *m, double t0,
+                       double t1)
+{
+    int i;
+
+    for (i = 0; i < m->ngaps; i++) {
+        double x0 = px(a, fmax(m->gap[i][0], t0)), x1 = px(a, fmin(m->gap[i][1], t1));
+
+        fprintf(o, "<rect class=\"gap\" x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\">"
+                   "<title>no result</title></rect>\n",
+                x0, MT, fmax(x1 - x0, 1), H - MT - MB);
+    }
+    for (i = 0; m->ev != NULL && i < PQntuples(m->ev); i++) {
+        double t = num(m->ev, i, 0), x = px(a, t);
+        int raise = strcmp(PQgetvalue(m->ev, i, 2), "raise") == 0;
+
+        if (t < t0 || t > t1)
+            continue;
+        fprintf(o, "<line class=\"event %s\" x1=\"%.1f\" x2=\"%.1f\" y1=\"%.1f\" y2=\"%.1f\">"
+                   "<title>", raise ? "raise" : "clear", x, x, MT, H - MB);
+        esc(o, PQgetvalue(m->ev, i, 1));
+        fprintf(o, " %s to ", PQgetvalue(m->ev, i, 2));
+        esc(o, PQgetvalue(m->ev, i, 4));
+        fputs("</title></line>\n", o);
+    }
+}
+
 static void plot(FILE *o, const char *unit_name, const struct series *s, const struct marks *m,
                  double t0, double t1)
 {
-    int rows = PQntuples(s->r), i, n = 0, drawn = 0, per;
+    int rows = PQntuples(s->r), i, n = 0;
     struct axis a = {t0, t1, INFINITY, -INFINITY};
-    double *bt, *bv, *blo, *bhi, *bn, results = 0;
+    struct bins b;
+    double results = 0;
 
     for (i = 0; i < rows; i++)
         if (!PQgetisnull(s->r, i, s->vc)) {
@@ -167,107 +284,39 @@ static void plot(FILE *o, const char *unit_name, const struct series *s, const s
                 s->name, W, ML, s->name);
         return;
     }
-    per = (n + MAX_DRAWN - 1) / MAX_DRAWN;
-    bt = calloc((size_t)(n / per + 2), sizeof(double));
-    bv = calloc((size_t)(n / per + 2), sizeof(double));
-    blo = calloc((size_t)(n / per + 2), sizeof(double));
-    bhi = calloc((size_t)(n / per + 2), sizeof(double));
-    bn = calloc((size_t)(n / per + 2), sizeof(double));
-    if (bt == NULL || bv == NULL || blo == NULL || bhi == NULL || bn == NULL) {
+    if (bins_fill(s, n, &b) != 0) {
         fprintf(o, "<p>out of memory for %s</p></figure>\n", s->name);
-        goto out;
+        return;
     }
-    for (i = 0; i < rows; i++) {
-        double v = num(s->r, i, s->vc), sg = s->sc >= 0 ? num(s->r, i, s->sc) : 0;
-        double lo = s->loc >= 0 ? num(s->r, i, s->loc) : NAN;
-        double hi = s->hic >= 0 ? num(s->r, i, s->hic) : NAN;
-        double w = s->wc >= 0 ? num(s->r, i, s->wc) : 1;
-        int b;
-
-        if (isnan(v) || !(w > 0))
-            continue;
-        if (isnan(sg))
-            sg = 0;
-        b = drawn / per;
-        if (bn[b] == 0) {
-            blo[b] = INFINITY;
-            bhi[b] = -INFINITY;
-        }
-        bt[b] += w * num(s->r, i, s->tc);
-        bv[b] += w * v;
-        blo[b] = fmin(blo[b], isnan(lo) ? v - 2 * sg : lo);
-        bhi[b] = fmax(bhi[b], isnan(hi) ? v + 2 * sg : hi);
-        bn[b] += w;
-        drawn++;
-    }
-    drawn = (drawn + per - 1) / per;
-    for (i = 0; i < drawn; i++) {
-        bt[i] /= bn[i];
-        bv[i] /= bn[i];
-        a.lo = fmin(a.lo, blo[i]);
-        a.hi = fmax(a.hi, bhi[i]);
-    }
-    if (!(a.hi - a.lo > 1e-9 * fmax(1, fabs(a.hi)))) {
-        double d = fmax(1e-3, fabs(a.hi) * 1e-3);
-
-        a.lo -= d;
-        a.hi += d;
-    } else {
-        double pad = (a.hi - a.lo) * 0.05;
-
-        a.lo -= pad;
-        a.hi += pad;
-    }
+    value_range(&a, &b);
     fprintf(o, "<svg class=\"plot\" data-unit=\"");
     esc(o, unit_name);
     fprintf(o, "\" data-quantity=\"%s\" data-rows=\"%d\" data-drawn=\"%d\" width=\"%.0f\" "
                "height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
-            s->name, (int)results, drawn, W, H, W, H);
+            s->name, (int)results, b.drawn, W, H, W, H);
     axes(o, &a, s->unit);
-    for (i = 0; i < m->ngaps; i++) {
-        double x0 = px(&a, fmax(m->gap[i][0], t0)), x1 = px(&a, fmin(m->gap[i][1], t1));
-
-        fprintf(o, "<rect class=\"gap\" x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\">"
-                   "<title>no result</title></rect>\n",
-                x0, MT, fmax(x1 - x0, 1), H - MT - MB);
-    }
-    if (s->sc >= 0 || s->loc >= 0 || per > 1) {
+    draw_marks(o, &a, &(struct marks){NULL, m->gap, m->ngaps}, t0, t1);
+    if (s->sc >= 0 || s->loc >= 0 || b.per > 1) {
         /* the band: up along the upper edge, back along the lower */
         fputs("<polygon class=\"band\" points=\"", o);
-        for (i = 0; i < drawn; i++)
-            fprintf(o, "%.1f,%.1f ", px(&a, bt[i]), py(&a, bhi[i]));
-        for (i = drawn - 1; i >= 0; i--)
-            fprintf(o, "%.1f,%.1f ", px(&a, bt[i]), py(&a, blo[i]));
+        for (i = 0; i < b.drawn; i++)
+            fprintf(o, "%.1f,%.1f ", px(&a, b.t[i]), py(&a, b.hi[i]));
+        for (i = b.drawn - 1; i >= 0; i--)
+            fprintf(o, "%.1f,%.1f ", px(&a, b.t[i]), py(&a, b.lo[i]));
         fputs("\"/>\n", o);
     }
-    fprintf(o, "<polyline class=\"series\" data-points=\"%d\" points=\"", drawn);
-    for (i = 0; i < drawn; i++)
-        fprintf(o, "%s%.1f,%.1f", i ? " " : "", px(&a, bt[i]), py(&a, bv[i]));
+    fprintf(o, "<polyline class=\"series\" data-points=\"%d\" points=\"", b.drawn);
+    for (i = 0; i < b.drawn; i++)
+        fprintf(o, "%s%.1f,%.1f", i ? " " : "", px(&a, b.t[i]), py(&a, b.v[i]));
     fputs("\"/>\n", o);
-    for (i = 0; m->ev != NULL && i < PQntuples(m->ev); i++) {
-        double t = num(m->ev, i, 0), x = px(&a, t);
-        int raise = strcmp(PQgetvalue(m->ev, i, 2), "raise") == 0;
-
-        if (t < t0 || t > t1)
-            continue;
-        fprintf(o, "<line class=\"event %s\" x1=\"%.1f\" x2=\"%.1f\" y1=\"%.1f\" y2=\"%.1f\">"
-                   "<title>", raise ? "raise" : "clear", x, x, MT, H - MB);
-        esc(o, PQgetvalue(m->ev, i, 1));
-        fprintf(o, " %s to ", PQgetvalue(m->ev, i, 2));
-        esc(o, PQgetvalue(m->ev, i, 4));
-        fputs("</title></line>\n", o);
-    }
+    /* the events over the series and its band */
+    draw_marks(o, &a, &(struct marks){m->ev, NULL, 0}, t0, t1);
     fputs("</svg>", o);
-    if (per > 1)
+    if (b.per > 1)
         fprintf(o, "<p class=\"note\">%d results drawn as the means of %d bins of %d (the band "
-                   "their range)</p>", n, drawn, per);
+                   "their range)</p>", n, b.drawn, b.per);
     fputs("</figure>\n", o);
-out:
-    free(bt);
-    free(bv);
-    free(blo);
-    free(bhi);
-    free(bn);
+    bins_free(&b);
 }
 
 /* --- where the units are ------------------------------------------------------ */
@@ -275,6 +324,86 @@ out:
 #define PW 480.0 /* the plan and a profile: a square-ish figure each */
 #define PH 360.0
 #define PM 36.0
+
+/* A unit's place in metres: the site's grid (east, north), or WGS84 as
+ * metres, equirectangular about the units' mean latitude (a site is small). */
+static void place_xy(const PGresult *r, int i, int grid, double lat0, double *x, double *y)
+{
+    *x = grid ? num(r, i, 1) : num(r, i, 4) * 111320 * cos(lat0 * 3.14159265358979 / 180);
+    *y = grid ? num(r, i, 2) : num(r, i, 3) * 110540;
+}
+
+/* The plan's extents (x0 > x1: no unit has a position) and the longest
+ * displacement, mm. */
+struct extent {
+    double x0, x1, y0, y1, dmax;
+};
+
+static void plan_extent(const PGresult *r, int grid, double lat0, struct extent *e)
+{
+    int i;
+
+    e->x0 = e->y0 = INFINITY;
+    e->x1 = e->y1 = -INFINITY;
+    e->dmax = 0;
+    for (i = 0; i < PQntuples(r); i++) {
+        double x, y;
+
+        place_xy(r, i, grid, lat0, &x, &y);
+        if (isnan(x) || isnan(y))
+            continue;
+        e->x0 = fmin(e->x0, x);
+        e->x1 = fmax(e->x1, x);
+        e->y0 = fmin(e->y0, y);
+        e->y1 = fmax(e->y1, y);
+        if (!isnan(num(r, i, 5)))
+            e->dmax = fmax(e->dmax, hypot(num(r, i, 5), num(r, i, 6)));
+    }
+}
+
+/* The plan itself: each unit placed, its arrow scaled so the longest is
+ * 60 px. Returns how many arrows were drawn. */
+static int plan_svg(FILE *o, const PGresult *r, int grid, double lat0, const struct extent *e)
+{
+    double span = fmax(fmax(e->x1 - e->x0, e->y1 - e->y0), 1), s = (fmin(PW, PH) - 2 * PM) / span;
+    double cx = (e->x0 + e->x1) / 2, cy = (e->y0 + e->y1) / 2;
+    double k = e->dmax > 0 ? 60 / e->dmax : 0; /* px per mm */
+    int i, drawn = 0;
+
+    fprintf(o, "<svg class=\"plan\" width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">"
+               "<rect class=\"frame\" x=\"0.5\" y=\"0.5\" width=\"%.0f\" height=\"%.0f\"/>"
+               "<text x=\"%.0f\" y=\"14\" text-anchor=\"middle\">N</text>\n",
+            PW, PH, PW, PH, PW - 1, PH - 1, PW - 14);
+    for (i = 0; i < PQntuples(r); i++) {
+        double x, y, sx, sy, dn = num(r, i, 5), de = num(r, i, 6);
+
+        place_xy(r, i, grid, lat0, &x, &y);
+        if (isnan(x) || isnan(y))
+            continue;
+        sx = PW / 2 + (x - cx) * s;
+        sy = PH / 2 - (y - cy) * s;
+        fprintf(o, "<g class=\"place\" data-unit=\"");
+        esc(o, PQgetvalue(r, i, 0));
+        fprintf(o, "\"><circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\"/>"
+                   "<text x=\"%.1f\" y=\"%.1f\">", sx, sy, sx + 6, sy - 6);
+        esc(o, PQgetvalue(r, i, 0));
+        fputs("</text>", o);
+        if (!isnan(dn)) {
+            fprintf(o, "<line class=\"arrow\" x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\""
+                       " data-north-mm=\"%.3f\" data-east-mm=\"%.3f\"><title>%.2f mm ± %.2f"
+                       "</title></line>", sx, sy, sx + de * k, sy - dn * k, dn, de,
+                    hypot(dn, de), num(r, i, 7));
+            drawn++;
+        }
+        fputs("</g>\n", o);
+    }
+    if (e->dmax > 0)
+        fprintf(o, "<line class=\"arrow\" x1=\"12\" y1=\"%.0f\" x2=\"72\" y2=\"%.0f\"/>"
+                   "<text x=\"12\" y=\"%.0f\">%.3g mm</text>\n", PH - 12, PH - 12, PH - 18,
+                e->dmax);
+    fputs("</svg>\n", o);
+    return drawn;
+}
 
 /* The site plan: each unit at its place (the site's grid where units have
  * one, else WGS84 as metres about their mean), an arrow of its last
@@ -284,8 +413,9 @@ static int site_plan(FILE *o, PGconn *c, const char *site, double t1, char *err,
     char b[32];
     const char *p[2] = {site, b};
     PGresult *r;
-    int i, rows, grid = 0, drawn = 0, nlat = 0;
-    double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY, dmax = 0, k, lat0 = 0;
+    int i, rows, grid = 0, drawn, nlat = 0;
+    double lat0 = 0;
+    struct extent e;
 
     /* up to and including the range's last result (to_timestamp of ms is exact to 1 µs) */
     snprintf(b, sizeof(b), "%.0f", t1 + 1);
@@ -310,68 +440,16 @@ static int site_plan(FILE *o, PGconn *c, const char *site, double t1, char *err,
         }
     }
     lat0 = nlat > 0 ? lat0 / nlat : 0;
-    for (i = 0; i < rows; i++) {
-        /* WGS84 as metres: equirectangular about the units' mean latitude (a site is small) */
-        double x = grid ? num(r, i, 1) : num(r, i, 4) * 111320 * cos(lat0 * 3.14159265358979 / 180);
-        double y = grid ? num(r, i, 2) : num(r, i, 3) * 110540;
-
-        if (isnan(x) || isnan(y))
-            continue;
-        x0 = fmin(x0, x);
-        x1 = fmax(x1, x);
-        y0 = fmin(y0, y);
-        y1 = fmax(y1, y);
-        if (!isnan(num(r, i, 5)))
-            dmax = fmax(dmax, hypot(num(r, i, 5), num(r, i, 6)));
-    }
+    plan_extent(r, grid, lat0, &e);
     fprintf(o, "<h2>Where the units are</h2><p>Each unit's last displacement of its top, "
                "Δ = L sin θ (its lever L, its change θ), north up%s.</p>\n",
             grid ? ", on the site's grid" : " (WGS84, as metres)");
-    if (!(x1 >= x0)) {
+    if (!(e.x1 >= e.x0)) {
         fputs("<p>No unit has a position.</p>\n", o);
         PQclear(r);
         return 0;
     }
-    {
-        double span = fmax(fmax(x1 - x0, y1 - y0), 1), s = (fmin(PW, PH) - 2 * PM) / span;
-        double cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
-
-        k = dmax > 0 ? 60 / dmax : 0; /* px per mm */
-        fprintf(o, "<svg class=\"plan\" width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">"
-                   "<rect class=\"frame\" x=\"0.5\" y=\"0.5\" width=\"%.0f\" height=\"%.0f\"/>"
-                   "<text x=\"%.0f\" y=\"14\" text-anchor=\"middle\">N</text>\n",
-                PW, PH, PW, PH, PW - 1, PH - 1, PW - 14);
-        for (i = 0; i < rows; i++) {
-            double x = grid ? num(r, i, 1)
-                            : num(r, i, 4) * 111320 * cos(lat0 * 3.14159265358979 / 180);
-            double y = grid ? num(r, i, 2) : num(r, i, 3) * 110540;
-            double sx, sy, dn = num(r, i, 5), de = num(r, i, 6);
-
-            if (isnan(x) || isnan(y))
-                continue;
-            sx = PW / 2 + (x - cx) * s;
-            sy = PH / 2 - (y - cy) * s;
-            fprintf(o, "<g class=\"place\" data-unit=\"");
-            esc(o, PQgetvalue(r, i, 0));
-            fprintf(o, "\"><circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\"/>"
-                       "<text x=\"%.1f\" y=\"%.1f\">", sx, sy, sx + 6, sy - 6);
-            esc(o, PQgetvalue(r, i, 0));
-            fputs("</text>", o);
-            if (!isnan(dn)) {
-                fprintf(o, "<line class=\"arrow\" x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\""
-                           " data-north-mm=\"%.3f\" data-east-mm=\"%.3f\"><title>%.2f mm ± %.2f"
-                           "</title></line>", sx, sy, sx + de * k, sy - dn * k, dn, de,
-                        hypot(dn, de), num(r, i, 7));
-                drawn++;
-            }
-            fputs("</g>\n", o);
-        }
-        if (dmax > 0)
-            fprintf(o, "<line class=\"arrow\" x1=\"12\" y1=\"%.0f\" x2=\"72\" y2=\"%.0f\"/>"
-                       "<text x=\"12\" y=\"%.0f\">%.3g mm</text>\n", PH - 12, PH - 12, PH - 18,
-                    dmax);
-        fputs("</svg>\n", o);
-    }
+    drawn = plan_svg(o, r, grid, lat0, &e);
     if (drawn < rows) {
         int first = 1;
 
@@ -544,14 +622,96 @@ static const char *state_class(const char *state)
 #define ROLLUP_FROM 50000
 
 /* One unit's section; returns 0, or -1 with err. */
+/* The gaps: a seq missing between two rows, from the one before to the
+ * one after; from the rollups, an hour whose seq range holds more than its
+ * results, and between two hours a seq missing, each as its hours. NULL
+ * (no gap drawn) when out of memory. */
+static double (*gaps_of(PGresult *rows, int rollup, int *ngaps))[2]
+{
+    double (*gaps)[2] = calloc(2 * (size_t)PQntuples(rows) + 1, sizeof(*gaps));
+    int i;
+
+    *ngaps = 0;
+    for (i = 0; gaps != NULL && i < PQntuples(rows); i++) {
+        if (rollup && num(rows, i, 2) - num(rows, i, 1) + 1 > num(rows, i, 3)) {
+            gaps[*ngaps][0] = num(rows, i, 0) - 1800000;
+            gaps[*ngaps][1] = num(rows, i, 0) + 1800000;
+            (*ngaps)++;
+        }
+        if (i > 0 && num(rows, i, 1) - num(rows, i - 1, rollup ? 2 : 1) > 1) {
+            gaps[*ngaps][0] = num(rows, i - 1, 0);
+            gaps[*ngaps][1] = num(rows, i, 0);
+            (*ngaps)++;
+        }
+    }
+    return gaps;
+}
+
+/* The unit's four figures: from its rows, or from its hourly rollups */
+static void unit_plots(FILE *o, const char *unit, PGresult *rows, int rollup,
+                       const struct marks *m, double t0, double t1)
+{
+    const struct series raw[] = {
+        {rows, 0, 2, 3, -1, -1, -1, "change", "gon", "Change since the baseline (gon), ±2σ"},
+        {rows, 0, 4, 5, -1, -1, -1, "angle", "gon", "Tilt (gon), ±2σ"},
+        {rows, 0, 6, 7, -1, -1, -1, "velocity", "gon/h", "Velocity (gon/h), ±2σ"},
+        {rows, 0, 8, -1, -1, -1, -1, "temperature", "°C", "Temperature (°C)"},
+    };
+    const struct series hours[] = {
+        {rows, 0, 4, -1, 5, 6, 7, "change", "gon",
+         "Change since the baseline (gon): hourly means, the band from the least − 2σ to "
+         "the greatest + 2σ"},
+        {rows, 0, 8, -1, 9, 10, 11, "angle", "gon",
+         "Tilt (gon): hourly means, the band from the least − 2σ to the greatest + 2σ"},
+        {rows, 0, 12, -1, 13, 14, 15, "velocity", "gon/h",
+         "Velocity (gon/h): hourly means, the band from the least − 2σ to the "
+         "greatest + 2σ"},
+        {rows, 0, 16, -1, 17, 18, 19, "temperature", "°C",
+         "Temperature (°C): hourly means, the band from the least to the greatest"},
+    };
+
+    int i;
+
+    for (i = 0; i < 4; i++)
+        plot(o, unit, rollup ? &hours[i] : &raw[i], m, t0, t1);
+}
+
+static void event_table(FILE *o, PGresult *ev)
+{
+    int i;
+
+    if (PQntuples(ev) == 0)
+        return;
+    fputs("<table><tr><th class=\"l\">time (UTC)</th><th class=\"l\">quantity</th>"
+          "<th class=\"l\">event</th><th>value</th><th>threshold</th></tr>\n", o);
+    for (i = 0; i < PQntuples(ev); i++) {
+        char when[32];
+
+        utc(when, sizeof(when), num(ev, i, 0), "%Y-%m-%d %H:%M:%S");
+        fprintf(o, "<tr class=\"lvl%s\"><td class=\"l\">%s</td><td class=\"l\">",
+                PQgetvalue(ev, i, 3), when);
+        esc(o, PQgetvalue(ev, i, 1));
+        fprintf(o, "</td><td class=\"l\">%s to ", PQgetvalue(ev, i, 2));
+        esc(o, PQgetvalue(ev, i, 4));
+        fputs("</td><td>", o);
+        esc(o, PQgetvalue(ev, i, 5));
+        fputs(" ", o);
+        esc(o, PQgetvalue(ev, i, 7));
+        fputs("</td><td>", o);
+        esc(o, PQgetvalue(ev, i, 6));
+        fputs("</td></tr>\n", o);
+    }
+    fputs("</table>\n", o);
+}
+
 static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, double t0,
                         double t1, char *err, size_t n)
 {
     char a[32], b[32];
     const char *p[4] = {site, unit, a, b};
     PGresult *rows, *ev;
-    double (*gaps)[2] = NULL;
-    int ngaps = 0, i;
+    double (*gaps)[2];
+    int ngaps, rollup;
     struct marks m;
     static const char *const cols =
         "SELECT time_ms, seq, change_gon, sigma_change_gon, angle_gon, sigma_gon,"
@@ -573,7 +733,6 @@ static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, 
         " velocity_sum / nullif(velocity_n, 0), velocity_lo, velocity_hi, velocity_n,"
         " temperature_sum / nullif(temperature_n, 0), temperature_min, temperature_max,"
         " temperature_n" HOURS_IN_RANGE " ORDER BY hour";
-    int rollup;
     double results;
 
     snprintf(a, sizeof(a), "%.0f", t0);
@@ -595,22 +754,7 @@ static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, 
         PQclear(rows);
         return -1;
     }
-    /* the gaps: a seq missing between two rows, from the one before to the
-     * one after; from the rollups, an hour whose seq range holds more than
-     * its results, and between two hours a seq missing, each as its hours */
-    gaps = calloc(2 * (size_t)PQntuples(rows) + 1, sizeof(*gaps));
-    for (i = 0; gaps != NULL && i < PQntuples(rows); i++) {
-        if (rollup && num(rows, i, 2) - num(rows, i, 1) + 1 > num(rows, i, 3)) {
-            gaps[ngaps][0] = num(rows, i, 0) - 1800000;
-            gaps[ngaps][1] = num(rows, i, 0) + 1800000;
-            ngaps++;
-        }
-        if (i > 0 && num(rows, i, 1) - num(rows, i - 1, rollup ? 2 : 1) > 1) {
-            gaps[ngaps][0] = num(rows, i - 1, 0);
-            gaps[ngaps][1] = num(rows, i, 0);
-            ngaps++;
-        }
-    }
+    gaps = gaps_of(rows, rollup, &ngaps);
     m.ev = ev;
     m.gap = (const double(*)[2])gaps;
     m.ngaps = ngaps;
@@ -625,51 +769,8 @@ static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, 
     else
         fprintf(o, "</h2><p>%d results, %d gaps, %d alarm events in the range.</p>\n",
                 PQntuples(rows), ngaps, PQntuples(ev));
-    {
-        const struct series raw[] = {
-            {rows, 0, 2, 3, -1, -1, -1, "change", "gon", "Change since the baseline (gon), ±2σ"},
-            {rows, 0, 4, 5, -1, -1, -1, "angle", "gon", "Tilt (gon), ±2σ"},
-            {rows, 0, 6, 7, -1, -1, -1, "velocity", "gon/h", "Velocity (gon/h), ±2σ"},
-            {rows, 0, 8, -1, -1, -1, -1, "temperature", "°C", "Temperature (°C)"},
-        };
-        const struct series hours[] = {
-            {rows, 0, 4, -1, 5, 6, 7, "change", "gon",
-             "Change since the baseline (gon): hourly means, the band from the least − 2σ to "
-             "the greatest + 2σ"},
-            {rows, 0, 8, -1, 9, 10, 11, "angle", "gon",
-             "Tilt (gon): hourly means, the band from the least − 2σ to the greatest + 2σ"},
-            {rows, 0, 12, -1, 13, 14, 15, "velocity", "gon/h",
-             "Velocity (gon/h): hourly means, the band from the least − 2σ to the "
-             "greatest + 2σ"},
-            {rows, 0, 16, -1, 17, 18, 19, "temperature", "°C",
-             "Temperature (°C): hourly means, the band from the least to the greatest"},
-        };
-
-        for (i = 0; i < 4; i++)
-            plot(o, unit, rollup ? &hours[i] : &raw[i], &m, t0, t1);
-    }
-    if (PQntuples(ev) > 0) {
-        fputs("<table><tr><th class=\"l\">time (UTC)</th><th class=\"l\">quantity</th>"
-              "<th class=\"l\">event</th><th>value</th><th>threshold</th></tr>\n", o);
-        for (i = 0; i < PQntuples(ev); i++) {
-            char when[32];
-
-            utc(when, sizeof(when), num(ev, i, 0), "%Y-%m-%d %H:%M:%S");
-            fprintf(o, "<tr class=\"lvl%s\"><td class=\"l\">%s</td><td class=\"l\">",
-                    PQgetvalue(ev, i, 3), when);
-            esc(o, PQgetvalue(ev, i, 1));
-            fprintf(o, "</td><td class=\"l\">%s to ", PQgetvalue(ev, i, 2));
-            esc(o, PQgetvalue(ev, i, 4));
-            fputs("</td><td>", o);
-            esc(o, PQgetvalue(ev, i, 5));
-            fputs(" ", o);
-            esc(o, PQgetvalue(ev, i, 7));
-            fputs("</td><td>", o);
-            esc(o, PQgetvalue(ev, i, 6));
-            fputs("</td></tr>\n", o);
-        }
-        fputs("</table>\n", o);
-    }
+    unit_plots(o, unit, rows, rollup, &m, t0, t1);
+    event_table(o, ev);
     fputs("</section>\n", o);
     free(gaps);
     PQclear(rows);
@@ -677,23 +778,16 @@ static int unit_section(FILE *o, PGconn *c, const char *site, const char *unit, 
     return 0;
 }
 
-long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, char *err,
-               size_t n)
+/* The range: as asked, or the site's first and last result in it (each
+ * unit's by two probes of (site, unit, time): a scan of the site's rows for
+ * them took seconds at a million rows); one result or none, a day about it
+ * or about now. 0, or -1 with err set. */
+static int report_span(PGconn *c, const struct ct_report_req *r, double *t0, double *t1,
+                       char *err, size_t n)
 {
-    int bad_time, i;
-    PGconn *c = ct_connect_query(conninfo, r->from, r->to, err, n, &bad_time);
     const char *p[3] = {r->site, r->from, r->to};
-    PGresult *span = NULL, *units = NULL, *gws = NULL;
-    double t0, t1;
-    char from[32], to[32], now[32];
-    long drawn = -1;
+    PGresult *span;
 
-    if (c == NULL)
-        return bad_time ? -2 : -1;
-    /* the range: as asked, or the site's data */
-    /* the first and last result of the site in the range, each unit's by
-     * two probes of (site, unit, time): a scan of the site's rows for them
-     * took seconds a million rows */
     span = query(c, "SELECT coalesce(extract(epoch FROM $2::timestamptz) * 1000, min(f)),"
                     " coalesce(extract(epoch FROM $3::timestamptz) * 1000, max(l))"
                     /* the units of the rollups, and those with a status: a
@@ -711,86 +805,81 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
                     "   ORDER BY time DESC LIMIT 1) l) x",
                  3, p, err, n);
     if (span == NULL)
-        goto done;
-    t0 = num(span, 0, 0);
-    t1 = num(span, 0, 1);
-    if (isnan(t0) || isnan(t1) || !(t1 > t0)) {
-        /* one result, or none: a range of a day about it, or about now */
-        double mid = isnan(t0) ? (double)time(NULL) * 1000 : t0;
+        return -1;
+    *t0 = num(span, 0, 0);
+    *t1 = num(span, 0, 1);
+    PQclear(span);
+    if (isnan(*t0) || isnan(*t1) || !(*t1 > *t0)) {
+        double mid = isnan(*t0) ? (double)time(NULL) * 1000 : *t0;
 
-        t0 = mid - 43200000.0;
-        t1 = mid + 43200000.0;
+        *t0 = mid - 43200000.0;
+        *t1 = mid + 43200000.0;
     }
-    {
-        char a[32], b[32];
-        const char *q[3] = {r->site, a, b};
+    return 0;
+}
 
-        snprintf(a, sizeof(a), "%.0f", t0);
-        snprintf(b, sizeof(b), "%.0f", t1);
-        /* each unit of the site with results in the range or a status, with its state now */
-        units = query(c,
-                      /* the units from the rollups (a unit with results in the
-                       * range has its hours there, a pass later) and the
-                       * statuses. Each unit's count and seq span from its
-                       * hourly rollups for the whole hours in the range that
-                       * a rollup pass has surely seen (ended 10 minutes before
-                       * its last: ct_db_rollup's slack), and from its rows for
-                       * the rest, the range's two ends: exact, and a unit-year
-                       * at one result a second is 8 760 rollup rows and at
-                       * most a few hours of its own, not 31 million */
-                      "WITH u AS (SELECT DISTINCT unit FROM results_hourly WHERE site = $1"
-                      "  AND hour >= date_trunc('hour', to_timestamp($2::bigint / 1000.0), 'UTC')"
-                      "  AND hour <= to_timestamp($3::bigint / 1000.0)"
-                      "  UNION SELECT unit FROM unit_status WHERE site = $1),"
-                      " b AS (SELECT t0, t1, a, greatest(a, date_trunc('hour', least(t1,"
-                      "   (SELECT value::timestamptz FROM settings WHERE key = 'rollup_at')"
-                      "   - interval '10 minutes'), 'UTC')) AS z"
-                      "  FROM (SELECT to_timestamp($2::bigint / 1000.0) AS t0,"
-                      "   to_timestamp($3::bigint / 1000.0) AS t1, date_trunc('hour',"
-                      "   to_timestamp($2::bigint / 1000.0) + interval '1 hour'"
-                      "   - interval '1 microsecond', 'UTC') AS a) x)"
-                      " SELECT u.unit, coalesce(h.state, 'no status'), coalesce(h.gateway, ''),"
-                      "  coalesce(w.n, 0) + e1.n + e2.n,"
-                      "  greatest(w.hi, e1.hi, e2.hi) - least(w.lo, e1.lo, e2.lo) + 1,"
-                      "  l.time_ms, l.change_gon, l.sigma_change_gon, l.alarm_level,"
-                      "  coalesce(a.name, 'level ' || l.alarm_level, '')"
-                      " FROM u CROSS JOIN b"
-                      " CROSS JOIN LATERAL (SELECT sum(n) AS n, min(seq_min) AS lo,"
-                      "  max(seq_max) AS hi FROM results_hourly r WHERE r.site = $1"
-                      "  AND r.unit = u.unit AND r.hour >= b.a"
-                      "  AND r.hour + interval '1 hour' <= b.z) w"
-                      " CROSS JOIN LATERAL (SELECT count(*) AS n, min(seq) AS lo, max(seq) AS hi"
-                      "  FROM results r WHERE r.site = $1 AND r.unit = u.unit"
-                      "  AND r.time >= b.t0 AND r.time < b.a AND r.time <= b.t1) e1"
-                      " CROSS JOIN LATERAL (SELECT count(*) AS n, min(seq) AS lo, max(seq) AS hi"
-                      "  FROM results r WHERE r.site = $1 AND r.unit = u.unit"
-                      "  AND r.time >= b.z AND r.time <= b.t1) e2"
-                      " LEFT JOIN unit_health h ON h.site = $1 AND h.unit = u.unit"
-                      " LEFT JOIN LATERAL (SELECT * FROM results r WHERE r.site = $1"
-                      "  AND r.unit = u.unit ORDER BY r.seq DESC LIMIT 1) l ON true"
-                      " LEFT JOIN alarm_state a ON a.site = $1 AND a.unit = u.unit"
-                      " ORDER BY u.unit",
-                      3, q, err, n);
-        if (units == NULL)
-            goto done;
-        gws = query(c, "SELECT gateway, state, to_char(last_seen AT TIME ZONE 'UTC',"
-                       " 'YYYY-MM-DD HH24:MI:SS') FROM gateway_health WHERE site = $1"
-                       " ORDER BY gateway", 1, q, err, n);
-        if (gws == NULL)
-            goto done;
-    }
-    utc(from, sizeof(from), t0, "%Y-%m-%d %H:%M:%S");
-    utc(to, sizeof(to), t1, "%Y-%m-%d %H:%M:%S");
-    utc(now, sizeof(now), (double)time(NULL) * 1000, "%Y-%m-%d %H:%M:%S");
-    fputs("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-          "<meta name=\"generator\" content=\"smamid-centre report\"><title>smamid: ", out);
-    esc(out, r->site);
-    fprintf(out, " %s to %s UTC</title><style>%s</style></head><body>\n<h1>Site ", from, to,
-            style);
-    esc(out, r->site);
-    fprintf(out, "</h1><p>%s to %s (UTC), made %s UTC from the centre's database. Bands are "
-                 "±2σ; grey: no result (a gap in the sequence); red and green lines: alarm "
-                 "levels raised and cleared.</p>\n", from, to, now);
+/* Each unit of the site with results in the range or a status, with its
+ * state now, its count and seq span in the range, its last result and its
+ * alarm: NULL with err set when the query fails. */
+static PGresult *unit_rows(PGconn *c, const char *site, double t0, double t1, char *err,
+                           size_t n)
+{
+    char a[32], b[32];
+    const char *q[3] = {site, a, b};
+    PGresult *units;
+
+    snprintf(a, sizeof(a), "%.0f", t0);
+    snprintf(b, sizeof(b), "%.0f", t1);
+    units = query(c,
+                  /* the units from the rollups (a unit with results in the
+                   * range has its hours there, a pass later) and the
+                   * statuses. Each unit's count and seq span from its
+                   * hourly rollups for the whole hours in the range that
+                   * a rollup pass has surely seen (ended 10 minutes before
+                   * its last: ct_db_rollup's slack), and from its rows for
+                   * the rest, the range's two ends: exact, and a unit-year
+                   * at one result a second is 8 760 rollup rows and at
+                   * most a few hours of its own, not 31 million */
+                  "WITH u AS (SELECT DISTINCT unit FROM results_hourly WHERE site = $1"
+                  "  AND hour >= date_trunc('hour', to_timestamp($2::bigint / 1000.0), 'UTC')"
+                  "  AND hour <= to_timestamp($3::bigint / 1000.0)"
+                  "  UNION SELECT unit FROM unit_status WHERE site = $1),"
+                  " b AS (SELECT t0, t1, a, greatest(a, date_trunc('hour', least(t1,"
+                  "   (SELECT value::timestamptz FROM settings WHERE key = 'rollup_at')"
+                  "   - interval '10 minutes'), 'UTC')) AS z"
+                  "  FROM (SELECT to_timestamp($2::bigint / 1000.0) AS t0,"
+                  "   to_timestamp($3::bigint / 1000.0) AS t1, date_trunc('hour',"
+                  "   to_timestamp($2::bigint / 1000.0) + interval '1 hour'"
+                  "   - interval '1 microsecond', 'UTC') AS a) x)"
+                  " SELECT u.unit, coalesce(h.state, 'no status'), coalesce(h.gateway, ''),"
+                  "  coalesce(w.n, 0) + e1.n + e2.n,"
+                  "  greatest(w.hi, e1.hi, e2.hi) - least(w.lo, e1.lo, e2.lo) + 1,"
+                  "  l.time_ms, l.change_gon, l.sigma_change_gon, l.alarm_level,"
+                  "  coalesce(a.name, 'level ' || l.alarm_level, '')"
+                  " FROM u CROSS JOIN b"
+                  " CROSS JOIN LATERAL (SELECT sum(n) AS n, min(seq_min) AS lo,"
+                  "  max(seq_max) AS hi FROM results_hourly r WHERE r.site = $1"
+                  "  AND r.unit = u.unit AND r.hour >= b.a"
+                  "  AND r.hour + interval '1 hour' <= b.z) w"
+                  " CROSS JOIN LATERAL (SELECT count(*) AS n, min(seq) AS lo, max(seq) AS hi"
+                  "  FROM results r WHERE r.site = $1 AND r.unit = u.unit"
+                  "  AND r.time >= b.t0 AND r.time < b.a AND r.time <= b.t1) e1"
+                  " CROSS JOIN LATERAL (SELECT count(*) AS n, min(seq) AS lo, max(seq) AS hi"
+                  "  FROM results r WHERE r.site = $1 AND r.unit = u.unit"
+                  "  AND r.time >= b.z AND r.time <= b.t1) e2"
+                  " LEFT JOIN unit_health h ON h.site = $1 AND h.unit = u.unit"
+                  " LEFT JOIN LATERAL (SELECT * FROM results r WHERE r.site = $1"
+                  "  AND r.unit = u.unit ORDER BY r.seq DESC LIMIT 1) l ON true"
+                  " LEFT JOIN alarm_state a ON a.site = $1 AND a.unit = u.unit"
+                  " ORDER BY u.unit",
+                  3, q, err, n);
+    return units;
+}
+
+static void gateway_table(FILE *out, PGresult *gws)
+{
+    int i;
+
     fputs("<h2>Gateways</h2><table><tr><th class=\"l\">gateway</th><th class=\"l\">state</th>"
           "<th class=\"l\">last heard (UTC)</th></tr>\n", out);
     for (i = 0; i < PQntuples(gws); i++) {
@@ -802,6 +891,12 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
         esc(out, PQgetvalue(gws, i, 2));
         fputs("</td></tr>\n", out);
     }
+}
+
+static void unit_table(FILE *out, PGresult *units)
+{
+    int i;
+
     fputs("</table>\n<h2>Units</h2><table><tr><th class=\"l\">unit</th><th class=\"l\">state"
           "</th><th class=\"l\">gateway</th><th class=\"l\">last result (UTC)</th>"
           "<th>change, gon</th><th>±2σ</th><th class=\"l\">alarm</th><th>results</th>"
@@ -835,6 +930,41 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
             fputs("</td><td>0</td><td>-</td></tr>\n", out);
     }
     fputs("</table>\n", out);
+}
+
+long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, char *err,
+               size_t n)
+{
+    int bad_time, i;
+    PGconn *c = ct_connect_query(conninfo, r->from, r->to, err, n, &bad_time);
+    const char *q[1] = {r->site};
+    PGresult *units = NULL, *gws = NULL;
+    double t0, t1;
+    char from[32], to[32], now[32];
+    long drawn = -1;
+
+    if (c == NULL)
+        return bad_time ? -2 : -1;
+    if (report_span(c, r, &t0, &t1, err, n) != 0 ||
+        (units = unit_rows(c, r->site, t0, t1, err, n)) == NULL ||
+        (gws = query(c, "SELECT gateway, state, to_char(last_seen AT TIME ZONE 'UTC',"
+                        " 'YYYY-MM-DD HH24:MI:SS') FROM gateway_health WHERE site = $1"
+                        " ORDER BY gateway", 1, q, err, n)) == NULL)
+        goto done;
+    utc(from, sizeof(from), t0, "%Y-%m-%d %H:%M:%S");
+    utc(to, sizeof(to), t1, "%Y-%m-%d %H:%M:%S");
+    utc(now, sizeof(now), (double)time(NULL) * 1000, "%Y-%m-%d %H:%M:%S");
+    fputs("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+          "<meta name=\"generator\" content=\"smamid-centre report\"><title>smamid: ", out);
+    esc(out, r->site);
+    fprintf(out, " %s to %s UTC</title><style>%s</style></head><body>\n<h1>Site ", from, to,
+            style);
+    esc(out, r->site);
+    fprintf(out, "</h1><p>%s to %s (UTC), made %s UTC from the centre's database. Bands are "
+                 "±2σ; grey: no result (a gap in the sequence); red and green lines: alarm "
+                 "levels raised and cleared.</p>\n", from, to, now);
+    gateway_table(out, gws);
+    unit_table(out, units);
     if (rejected(out, c, r->site, err, n) != 0 || site_plan(out, c, r->site, t1, err, n) != 0 ||
         chains(out, c, r->site, t0, t1, err, n) != 0)
         goto done;
@@ -844,7 +974,6 @@ long ct_report(const char *conninfo, const struct ct_report_req *r, FILE *out, c
     fputs("</body></html>\n", out);
     drawn = PQntuples(units);
 done:
-    PQclear(span);
     PQclear(units);
     PQclear(gws);
     PQfinish(c);
