@@ -248,91 +248,64 @@ int ct_journal_append(struct ct_journal *j, int64_t arrival_ms, const char *topi
     return rc;
 }
 
-int ct_journal_read(struct ct_journal *j, uint64_t from, uint64_t limit, int cut,
-                    int (*fn)(void *ctx, const struct ct_journal_rec *r), void *ctx, char *err,
+enum { REC_READ, REC_END, REC_TORN, REC_ERROR };
+
+/* The record at off, before limit: REC_READ (r filled, its payload copied
+ * NUL-terminated into *buf for its reader, libpq or cJSON), REC_END (the
+ * zeros ahead of the records, ct_journal_append), REC_TORN (a record cut
+ * or corrupt) or REC_ERROR (errno). */
+static int read_record(struct ct_journal *j, struct window *w, uint64_t off, uint64_t limit,
+                       char **buf, size_t *cap, struct ct_journal_rec *r)
+{
+    const unsigned char *p = window_at(j->fd, w, off, 8);
+    uint32_t blen;
+    size_t tlen;
+
+    if (p == NULL)
+        return errno == 0 ? REC_TORN : REC_ERROR;
+    blen = get_u32(p);
+    if (blen == 0 && get_u32(p + 4) == 0)
+        return REC_END;
+    if (blen < 11 || blen > CT_JOURNAL_MAX_BODY || off + 8 + blen > limit)
+        return REC_TORN;
+    p = window_at(j->fd, w, off, 8 + (size_t)blen);
+    if (p == NULL)
+        return errno == 0 ? REC_TORN : REC_ERROR;
+    tlen = (size_t)p[16] | (size_t)p[17] << 8;
+    if (smamid_crc32(p + 8, blen) != get_u32(p + 4) || 10 + tlen + 1 > blen ||
+        p[18 + tlen] != '\0')
+        return REC_TORN;
+    r->payload_len = blen - 10 - tlen - 1;
+    if (*cap < r->payload_len + 1) {
+        char *b = realloc(*buf, r->payload_len + 1);
+
+        if (b == NULL) {
+            errno = ENOMEM;
+            return REC_ERROR;
+        }
+        *buf = b;
+        *cap = r->payload_len + 1;
+    }
+    memcpy(*buf, p + 18 + tlen + 1, r->payload_len);
+    (*buf)[r->payload_len] = '\0';
+    r->arrival_ms = (int64_t)get_u64(p + 8);
+    r->topic = (const char *)p + 18;
+    r->payload = *buf;
+    r->end = off + 8 + blen;
+    return REC_READ;
+}
+
+/* Where a read that was not stopped by its callback ended, at off (torn:
+ * at a record cut or corrupt). With cut, that is the journal's end, a torn
+ * tail cut off: 1 (said in err); without, a torn record is the disk's
+ * fault, -1. */
+static int read_end(struct ct_journal *j, uint64_t off, int torn, int cut, off_t size, char *err,
                     size_t n)
 {
-    struct window w = {NULL, 0, 0, 0};
-    struct stat st;
-    uint64_t off = from < CT_JOURNAL_HEADER ? CT_JOURNAL_HEADER : from;
-    char *payload = NULL;
-    size_t payload_cap = 0;
-    int torn = 0, rc = 0;
-
-    if (fstat(j->fd, &st) != 0) {
-        snprintf(err, n, "journal %s: %s", j->path, strerror(errno));
-        return -1;
-    }
-    if (limit > (uint64_t)st.st_size)
-        limit = (uint64_t)st.st_size;
-    while (off < limit) {
-        struct ct_journal_rec r;
-        const unsigned char *p = window_at(j->fd, &w, off, 8);
-        uint32_t blen;
-        size_t tlen;
-
-        if (p == NULL) {
-            torn = errno == 0;
-            if (!torn)
-                rc = -1;
-            break;
-        }
-        blen = get_u32(p);
-        if (blen == 0 && get_u32(p + 4) == 0)
-            break; /* the zeros ahead of the records (ct_journal_append): the end */
-        if (blen < 11 || blen > CT_JOURNAL_MAX_BODY || off + 8 + blen > limit) {
-            torn = 1;
-            break;
-        }
-        p = window_at(j->fd, &w, off, 8 + (size_t)blen);
-        if (p == NULL) {
-            torn = errno == 0;
-            if (!torn)
-                rc = -1;
-            break;
-        }
-        tlen = (size_t)p[16] | (size_t)p[17] << 8;
-        if (smamid_crc32(p + 8, blen) != get_u32(p + 4) || 10 + tlen + 1 > blen ||
-            p[18 + tlen] != '\0') {
-            torn = 1;
-            break;
-        }
-        /* the payload NUL-terminated for its reader (libpq, cJSON) */
-        r.payload_len = blen - 10 - tlen - 1;
-        if (payload_cap < r.payload_len + 1) {
-            char *b = realloc(payload, r.payload_len + 1);
-
-            if (b == NULL) {
-                errno = ENOMEM;
-                rc = -1;
-                break;
-            }
-            payload = b;
-            payload_cap = r.payload_len + 1;
-        }
-        memcpy(payload, p + 18 + tlen + 1, r.payload_len);
-        payload[r.payload_len] = '\0';
-        r.arrival_ms = (int64_t)get_u64(p + 8);
-        r.topic = (const char *)p + 18;
-        r.payload = payload;
-        r.end = off + 8 + blen;
-        off = r.end;
-        if (fn != NULL && fn(ctx, &r) != 0) {
-            free(w.buf);
-            free(payload);
-            return 0;
-        }
-    }
-    free(w.buf);
-    free(payload);
-    if (rc < 0) {
-        snprintf(err, n, "journal %s: %s", j->path, strerror(errno));
-        return -1;
-    }
     if (!torn) {
         if (cut) {
             j->end = off;
-            j->alloc = (uint64_t)st.st_size;
+            j->alloc = (uint64_t)size;
         }
         return 0;
     }
@@ -343,13 +316,52 @@ int ct_journal_read(struct ct_journal *j, uint64_t from, uint64_t limit, int cut
         return -1;
     }
     snprintf(err, n, "journal %s: cut back from %lld to %llu bytes (a record a crash cut before "
-             "it was acknowledged)", j->path, (long long)st.st_size, (unsigned long long)off);
+             "it was acknowledged)", j->path, (long long)size, (unsigned long long)off);
     if (ftruncate(j->fd, (off_t)off) != 0 || fdatasync(j->fd) != 0) {
         snprintf(err, n, "journal %s: %s", j->path, strerror(errno));
         return -1;
     }
     j->end = j->alloc = off;
     return 1;
+}
+
+int ct_journal_read(struct ct_journal *j, uint64_t from, uint64_t limit, int cut,
+                    int (*fn)(void *ctx, const struct ct_journal_rec *r), void *ctx, char *err,
+                    size_t n)
+{
+    struct window w = {NULL, 0, 0, 0};
+    struct stat st;
+    uint64_t off = from < CT_JOURNAL_HEADER ? CT_JOURNAL_HEADER : from;
+    char *payload = NULL;
+    size_t payload_cap = 0;
+    int got = REC_END;
+
+    if (fstat(j->fd, &st) != 0) {
+        snprintf(err, n, "journal %s: %s", j->path, strerror(errno));
+        return -1;
+    }
+    if (limit > (uint64_t)st.st_size)
+        limit = (uint64_t)st.st_size;
+    while (off < limit) {
+        struct ct_journal_rec r;
+
+        got = read_record(j, &w, off, limit, &payload, &payload_cap, &r);
+        if (got != REC_READ)
+            break;
+        off = r.end;
+        if (fn != NULL && fn(ctx, &r) != 0) {
+            free(w.buf);
+            free(payload);
+            return 0;
+        }
+    }
+    free(w.buf);
+    free(payload);
+    if (got == REC_ERROR) {
+        snprintf(err, n, "journal %s: %s", j->path, strerror(errno));
+        return -1;
+    }
+    return read_end(j, off, got == REC_TORN, cut, st.st_size, err, n);
 }
 
 int ct_journal_restart(struct ct_journal *j, char *err, size_t n)
