@@ -5,26 +5,30 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "smamid/error.h"
+
 int gw_average_add(struct gw_average *a, const struct smamid_reg_window *w)
 {
     int i;
 
     if (a->n == 0) {
         a->count = 0;
-        a->temp = 0;
+        a->temp_sum = 0;
         a->flags = 0;
         a->halves_lost = 0;
         a->first_seq = w->seq;
-        memset(a->sum, 0, sizeof(a->sum));
-        memset(a->sumsq, 0, sizeof(a->sumsq));
+        for (i = 0; i < 3; i++)
+            smamid_stats_reset(&a->axis[i]);
     }
+    if (w->count == 0 || (uint64_t)a->count + w->count > SMAMID_STATS_MAX_COUNT)
+        return -1; /* nothing to merge, or 2^31 samples: the window is left out */
     for (i = 0; i < 3; i++) {
-        double m = w->mean_ug[i], s = w->std_ug_q8[i] / 256.0;
+        struct smamid_stats one;
 
-        a->sum[i] += m * w->count;
-        a->sumsq[i] += (w->count - 1.0) * s * s + w->count * m * m;
+        smamid_stats_of_window(w->count, w->mean_ug[i], w->std_ug_q8[i], &one);
+        smamid_stats_merge(&a->axis[i], &one);
     }
-    a->temp += (double)w->temp_mdegc * w->count;
+    a->temp_sum += (int64_t)w->temp_mdegc * w->count;
     a->count += w->count;
     a->flags |= w->flags;
     if (!(w->flags & SMAMID_WIN_HALVES) || a->n >= GW_AVERAGE_HALVES_MAX)
@@ -110,16 +114,22 @@ int gw_average_take(struct gw_average *a, const struct smamid_reg_window *last,
 
     if (a->n == 0)
         return -1;
+    if (a->count == 0) { /* every window was left out */
+        a->n = 0;
+        return -1;
+    }
     *out = *last;
     for (i = 0; i < 3; i++) {
-        double mean = a->sum[i] / a->count;
-        double var = a->count > 1 ? (a->sumsq[i] - a->count * mean * mean) / (a->count - 1) : 0;
+        struct smamid_stats_result r;
 
-        out->mean_ug[i] = round_sat(mean);
-        out->std_ug_q8[i] = (uint32_t)lround(sqrt(var > 0 ? var : 0) * 256);
+        smamid_stats_get(&a->axis[i], &r); /* count > 0: it cannot fail */
+        out->mean_ug[i] = r.mean_ug;
+        out->std_ug_q8[i] = r.std_ug_q8;
     }
     out->count = a->count;
-    out->temp_mdegc = round_sat(a->temp / a->count);
+    /* to the nearest m°C, halves away from zero */
+    out->temp_mdegc = (int32_t)((a->temp_sum + (a->temp_sum < 0 ? -1 : 1) * (int64_t)(a->count / 2)) /
+                                (int64_t)a->count);
     out->flags = a->flags & (uint16_t)~SMAMID_WIN_HALVES;
     memset(out->half_diff_ug, 0, sizeof(out->half_diff_ug));
     if (merged_halves(a, out->half_diff_ug))

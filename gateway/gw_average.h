@@ -10,6 +10,7 @@
 #include <stdint.h>
 
 #include "smamid/regmap.h"
+#include "smamid/stats.h"
 
 /* Windows whose counts and halves a merge keeps to find its own halves: more
  * (a publish interval of over an hour of one-second windows) and the merge is
@@ -25,7 +26,11 @@ struct gw_average_part {
 
 struct gw_average {
     unsigned n;                  /* windows merged so far */
-    double sum[3], sumsq[3], temp;
+    /* per axis the library's exact accumulator of the windows' samples
+     * (smamid_stats_of_window, smamid_stats_merge): a day of a 1 g axis in
+     * double sums 10^18 µg² and loses a part's variance to cancellation */
+    struct smamid_stats axis[3];
+    int64_t temp_sum; /* Σ temperature·count, m°C */
     uint32_t count, first_seq;
     uint16_t flags;              /* the windows' flags, or'ed */
     int halves_lost;             /* a window without its halves, or too many */
@@ -34,7 +39,8 @@ struct gw_average {
 };
 
 /* Add one window. 0, or -1 when out of memory (then the merge goes on
- * without its halves). */
+ * without its halves), or when the window has no sample or would take the
+ * merge past SMAMID_STATS_MAX_COUNT samples (then it is left out). */
 int gw_average_add(struct gw_average *a, const struct smamid_reg_window *w);
 
 /* The merge of the windows added since the last take, as one window whose

@@ -135,6 +135,29 @@ void smamid__stats_moments3(const struct smamid_stats *st, int64_t *ret_mean_q16
     *ret_var_q16 = (q.lo << 16) + qq.lo;
 }
 
+int smamid_stats_of_window(uint32_t count, int32_t mean_ug, uint32_t std_ug_q8,
+                           struct smamid_stats *st)
+{
+    struct smamid_u128 sq;
+    uint64_t rem;
+
+    if (st == NULL)
+        return SMAMID_ENULL;
+    if (count == 0 || count > SMAMID_STATS_MAX_COUNT)
+        return SMAMID_EINVAL;
+    /* about its own mean: Σ(x − x̄) = 0 and Σ(x − x̄)² = (n − 1)·s², s² in
+     * Q16 (std in Q8): (n − 1)·q < 2^63, times q < 2^95; rounded to µg² */
+    sq = smamid__u128_mul64((uint64_t)(count - 1) * std_ug_q8, std_ug_q8);
+    sq = smamid__u128_add(sq, smamid__u128_mul64(1, 32768));
+    sq = smamid__u128_div64(sq, 65536, &rem);
+    st->count = count;
+    st->shift_ug = mean_ug;
+    st->sum_ug = 0;
+    st->sumsq_hi = sq.hi;
+    st->sumsq_lo = sq.lo;
+    return SMAMID_OK;
+}
+
 int smamid_stats_get(const struct smamid_stats *st, struct smamid_stats_result *ret)
 {
     struct smamid_stats_result r;

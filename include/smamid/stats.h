@@ -57,6 +57,19 @@ int smamid_stats_add(struct smamid_stats *st, int32_t x_ug);
 int smamid_stats_merge(struct smamid_stats *a, const struct smamid_stats *b);
 
 /**
+ * @brief The accumulator of a window known only by what it reported (a
+ *        master merging windows into one, as the gateway's average does):
+ *        count samples of mean mean_ug and sample standard deviation
+ *        std_ug_q8 (n − 1, Q24.8). Merged with smamid_stats_merge, windows
+ *        pool exactly in integers (no cancellation of Σx² against n·x̄², as
+ *        in double, where a day of a 1 g axis holds 10^18 µg²); what is lost
+ *        is only what the reports rounded.
+ * @return 0, SMAMID_ENULL or SMAMID_EINVAL (count 0 or over SMAMID_STATS_MAX_COUNT)
+ */
+int smamid_stats_of_window(uint32_t count, int32_t mean_ug, uint32_t std_ug_q8,
+                           struct smamid_stats *st);
+
+/**
  * @brief Mean, standard deviation and standard error of the mean.
  * @param[out] ret written only on success. With one sample the deviations are 0.
  * @return 0, SMAMID_ENULL or SMAMID_ETOOFEW (no sample)

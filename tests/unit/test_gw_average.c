@@ -216,12 +216,45 @@ static void too_many_windows(void **state)
     gw_average_free(&a);
 }
 
+/* A day of 1-s windows on a 1 g axis (publish_interval_s = 86400): 86 400
+ * windows of 40 samples, constant within each (a quiet part on one code),
+ * their means 20 µg apart in turn. The pooled spread is exactly
+ * s² = N·10² / (N − 1) (every sample 10 µg from the mean 10^6), s·256 =
+ * 2560.0004: within the rounding of one Q8 unit. Pooled in double, Σx² of
+ * 3.5·10^18 µg² cancels against N·x̄² and gave 2577.8 (0.07 µg, 0.7 % off;
+ * 5 % over a week). Temperatures pool exactly too. */
+static void a_day_of_windows_on_a_1_g_axis(void **state)
+{
+    struct gw_average a = {0};
+    struct smamid_reg_window w, out;
+    uint32_t k, windows = 86400;
+    long double n = 40.0L * windows;
+
+    (void)state;
+    memset(&w, 0, sizeof(w));
+    w.count = 40;
+    for (k = 0; k < windows; k++) {
+        w.mean_ug[2] = k % 2 ? 1000010 : 999990;
+        w.temp_mdegc = k % 2 ? 20001 : 20000;
+        assert_int_equal(gw_average_add(&a, &w), 0);
+    }
+    assert_int_equal(gw_average_take(&a, &w, &out), 0);
+    assert_int_equal(out.count, 40u * windows);
+    assert_int_equal(out.mean_ug[2], 1000000);
+    assert_int_equal(out.std_ug_q8[2], (uint32_t)(sqrtl(n * 100 / (n - 1)) * 256 + 0.5L));
+    assert_int_equal(out.mean_ug[0], 0);
+    assert_int_equal(out.std_ug_q8[0], 0);
+    assert_int_equal(out.temp_mdegc, 20001); /* 20000.5 to the nearest, away from zero */
+    gw_average_free(&a);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(even_count_of_windows), cmocka_unit_test(odd_count_of_windows),
         cmocka_unit_test(one_window),            cmocka_unit_test(uneven_windows),
         cmocka_unit_test(a_window_without_halves), cmocka_unit_test(too_many_windows),
+        cmocka_unit_test(a_day_of_windows_on_a_1_g_axis),
     };
 
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -182,6 +182,60 @@ static void test_stats_merge_equals_single_pass(void **state)
     assert_int_equal(ra.mean_ug, rb.mean_ug);
 }
 
+/* A window known by its report (count, mean, std) stands for its samples:
+ * the report read back is the report (std to its Q8 unit), and windows so
+ * pooled give the pooled mean and spread of all their samples, against a
+ * two-pass long-double reference of the samples themselves: the mean within
+ * half a µg (each report rounds its mean), the spread within 0.02 µg (each
+ * rounds s to 1/256 µg and its mean to 1 µg, whose square moves s² by
+ * under 1/12 µg² over the pool). Windows of 40 near 1 g and -1 g. */
+static void test_stats_of_window_pools_the_samples(void **state)
+{
+    static int32_t x[40 * 500];
+    struct smamid_stats pool, one, w;
+    struct smamid_stats_result r, back;
+    long double mean, var;
+    uint32_t s = 7;
+    int k, i;
+
+    (void)state;
+    smamid_stats_reset(&pool);
+    for (k = 0; k < 500; k++) {
+        int32_t level = (k % 3 ? 1000000 : -1000000) + (int32_t)(lcg(&s) % 4001u) - 2000;
+
+        smamid_stats_reset(&w);
+        for (i = 0; i < 40; i++) {
+            x[k * 40 + i] = level + (int32_t)(lcg(&s) % 301u) - 150;
+            smamid_stats_add(&w, x[k * 40 + i]);
+        }
+        assert_int_equal(smamid_stats_get(&w, &r), 0);
+        assert_int_equal(smamid_stats_of_window(r.count, r.mean_ug, r.std_ug_q8, &one), 0);
+        assert_int_equal(smamid_stats_get(&one, &back), 0);
+        assert_int_equal(back.count, r.count);
+        assert_int_equal(back.mean_ug, r.mean_ug);
+        assert_true(back.std_ug_q8 + 1 >= r.std_ug_q8 && back.std_ug_q8 <= r.std_ug_q8 + 1);
+        assert_int_equal(smamid_stats_merge(&pool, &one), 0);
+    }
+    reference(x, 40 * 500, &mean, &var);
+    assert_int_equal(smamid_stats_get(&pool, &r), 0);
+    assert_int_equal(r.count, 40 * 500);
+    assert_true(fabsl(r.mean_ug - mean) <= 0.5L + 0.5L); /* the reports' and the result's */
+    assert_true(fabsl(r.std_ug_q8 / 256.0L - sqrtl(var)) <= 0.02L);
+    /* a window of one sample has no spread; none, or too many, is refused */
+    assert_int_equal(smamid_stats_of_window(1, -5, 0, &one), 0);
+    assert_int_equal(smamid_stats_get(&one, &back), 0);
+    assert_int_equal(back.mean_ug, -5);
+    assert_int_equal(back.std_ug_q8, 0);
+    assert_int_equal(smamid_stats_of_window(0, 0, 0, &one), SMAMID_EINVAL);
+    assert_int_equal(smamid_stats_of_window(SMAMID_STATS_MAX_COUNT + 1u, 0, 0, &one),
+                     SMAMID_EINVAL);
+    assert_int_equal(smamid_stats_of_window(1, 0, 0, NULL), SMAMID_ENULL);
+    /* the largest window and spread the registers can say: no overflow */
+    assert_int_equal(smamid_stats_of_window(65535, 0, UINT32_MAX, &one), 0);
+    assert_int_equal(smamid_stats_get(&one, &back), 0);
+    assert_int_equal(back.std_ug_q8, UINT32_MAX);
+}
+
 /* The quantization-aware σ of a mean, by its limits: no step is s/√n; a
  * constant window is q/√12 whatever n; noise far above a count is s/√n. */
 static void test_sem_quantized_limits(void **state)
@@ -333,6 +387,7 @@ int main(void)
         cmocka_unit_test(test_stats_2pow24_samples_at_int32_extremes),
         cmocka_unit_test(test_stats_mean_keeps_sub_lsb_precision),
         cmocka_unit_test(test_stats_merge_equals_single_pass),
+        cmocka_unit_test(test_stats_of_window_pools_the_samples),
         cmocka_unit_test(test_sem_quantized_limits),
         cmocka_unit_test(test_sem_quantized_covers_the_truth),
         cmocka_unit_test(test_stats_half_diff),
