@@ -135,7 +135,7 @@ static void unit_failed(struct gw_bus_rt *bus, struct gw_unit_rt *u, const char 
     set_status(bus, u, GW_UNIT_OFFLINE, reason);
 }
 
-static struct gw_unit_rt *unit_at(struct gw_bus_rt *bus, int address)
+static struct gw_unit_rt *unit_at(const struct gw_bus_rt *bus, int address)
 {
     int i;
 
@@ -166,46 +166,67 @@ static void describe(enum host_io_result r, const struct host_io_info *in, int d
         snprintf(why, n, "%s", host_io_name(r));
 }
 
-/* The line time the last exchange lost to someone other than the unit asked,
- * put down to them: bytes after another's reply (they trail it), or another
- * unit's whole reply (a late one: that unit timed out just before). The
- * asked unit is not blamed for that; it is asked again. 1 when the reply was
- * another's late one, else 0. */
-static int blame_others(struct gw_bus_rt *bus, const struct gw_unit_rt *asked,
-                        const struct host_io_info *in)
+int gw_blame(const struct gw_bus_rt *bus, const struct gw_unit_rt *asked,
+             const struct host_io_info *in, struct gw_blame *b)
 {
     struct gw_unit_rt *o;
 
+    memset(b, 0, sizeof(*b));
     if (in->stray > 0 && (o = unit_at(bus, in->stray_after)) != NULL) {
-        o->stray_bytes += in->stray;
-        o->line_busy_s += in->stray_s;
+        b->stray_unit = o;
+        b->stray = in->stray;
+        b->stray_s = in->stray_s;
         /* a few bytes after a reply cost next to nothing; a unit that goes on
          * talking (50 ms is 50 characters at 9600 baud) is held off */
-        if (in->stray_s > 0.05)
-            hold_off(o, in->stray_s);
+        b->hold_stray = in->stray_s > 0.05;
+        b->drips = in->talker == o->ucfg->address;
+    }
+    if (in->other >= 0 && (o = unit_at(bus, in->other)) != NULL && o != asked && o->timed_out) {
+        b->late_unit = o;
+        b->late_s = in->line_s;
+        return 1;
+    }
+    return 0;
+}
+
+/* The line time the last exchange lost to someone other than the unit asked,
+ * put down to them (gw_blame): bytes after another's reply (they trail it),
+ * or another unit's whole reply (a late one: that unit timed out just
+ * before). The asked unit is not blamed for that; it is asked again. 1 when
+ * the reply was another's late one, else 0. */
+static int blame_others(struct gw_bus_rt *bus, const struct gw_unit_rt *asked,
+                        const struct host_io_info *in)
+{
+    struct gw_blame b;
+    struct gw_unit_rt *o;
+    int late = gw_blame(bus, asked, in, &b);
+
+    if ((o = b.stray_unit) != NULL) {
+        o->stray_bytes += b.stray;
+        o->line_busy_s += b.stray_s;
+        if (b.hold_stray)
+            hold_off(o, b.stray_s);
         if (!o->stray_told)
             host_log(LOG_WARNING,
                      "unit %s (bus %s, address %d): %u bytes after its reply%s, "
                      "dropped (said once; counted in stray_bytes)",
-                     o->ucfg->name, bus->bcfg->name, o->ucfg->address, in->stray,
-                     in->talker == o->ucfg->address ? ", which it had stopped short: it drips"
-                                                    : "");
+                     o->ucfg->name, bus->bcfg->name, o->ucfg->address, b.stray,
+                     b.drips ? ", which it had stopped short: it drips" : "");
         o->stray_told = 1;
     }
-    if (in->other >= 0 && (o = unit_at(bus, in->other)) != NULL && o != asked && o->timed_out) {
+    if ((o = b.late_unit) != NULL) {
         char why[160];
 
-        o->line_busy_s += in->line_s;
+        o->line_busy_s += b.late_s;
         snprintf(why, sizeof(why), "late: replied during %s's request; raise response_timeout_ms",
                  asked->ucfg->name);
         /* the failure its timeout counted, now understood: beyond that
          * timeout it cost the whole of this exchange */
-        hold_off(o, in->line_s);
+        hold_off(o, b.late_s);
         o->timed_out = 0;
         set_status(bus, o, GW_UNIT_OFFLINE, why);
-        return 1;
     }
-    return 0;
+    return late;
 }
 
 /* Ask a unit for n input registers from start: at most one retry, and not

@@ -178,6 +178,8 @@ if(SMAMID_BUILD_GATEWAY)
     smamid_lib_test(gw_config smamid_gw)
     smamid_lib_test(gw_window smamid_gw)
     smamid_lib_test(gw_average smamid_gw)
+    smamid_lib_test(gw_command smamid_gw)
+    smamid_lib_test(gw_blame smamid_gw)
     if(TARGET smamid_centre)
         add_executable(test_ct_ingest test_ct_ingest.c)
         target_link_libraries(test_ct_ingest PRIVATE smamid_centre PkgConfig::CMOCKA
