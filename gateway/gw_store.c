@@ -17,20 +17,6 @@
 #include "host_clock.h"
 #include "host_log.h"
 
-/* How many messages any handle has stored: the publisher looks at the outbox
- * only when this moves (or a PUBACK frees room), not on every tick. */
-static pthread_mutex_t puts_lock = PTHREAD_MUTEX_INITIALIZER;
-static unsigned long stored_total;
-
-unsigned long gw_store_puts(void)
-{
-    unsigned long n;
-
-    pthread_mutex_lock(&puts_lock);
-    n = stored_total;
-    pthread_mutex_unlock(&puts_lock);
-    return n;
-}
 
 /* One gw_store_put_many call kept for the next flush, with copies of what it
  * points to (the caller's buffers are gone by then). */
@@ -58,7 +44,12 @@ struct pending {
 
 struct gw_store {
     sqlite3 *db;
+    char path[600];
     int64_t max_mb;
+    /* told each time this handle stores messages (gw_store_on_stored): the
+     * listener of the handle it was attached to */
+    void (*notify)(void *ctx, unsigned long n);
+    void *notify_ctx;
     char err[256]; /* SQLite's words for the last failure, taken before a reset clears them */
     int errcode; /* SQLite's primary result code of that failure */
     int batching, flush_failing, refusing;
@@ -267,6 +258,7 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
         return -1;
     }
     s->max_mb = max_mb;
+    snprintf(s->path, sizeof(s->path), "%s", path);
     s->tail = &s->head;
     snprintf(s->room, sizeof(s->room), "%s-room", path);
     if (open_db(path, &s->db) != SQLITE_OK || (first && !healthy(s->db))) {
@@ -383,10 +375,14 @@ int64_t gw_store_boot(struct gw_store *s, int64_t now_ms)
     return boot;
 }
 
-int gw_store_attach(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
+int gw_store_attach(const struct gw_store *first, struct gw_store **ret, char *err,
                     size_t errlen)
 {
-    return store_open(path, max_mb, 0, ret, err, errlen);
+    if (store_open(first->path, first->max_mb, 0, ret, err, errlen) != 0)
+        return -1;
+    (*ret)->notify = first->notify;
+    (*ret)->notify_ctx = first->notify_ctx;
+    return 0;
 }
 
 void gw_store_close(struct gw_store *s)
@@ -527,25 +523,16 @@ static int put_body(struct gw_store *s, const struct gw_put *msgs, int n, const 
     return ok && (unit == NULL || put_unit(s, unit, state));
 }
 
-static void (*stored_notify)(void);
-
-void gw_store_on_stored(void (*notify)(void))
+void gw_store_on_stored(struct gw_store *s, void (*notify)(void *ctx, unsigned long n), void *ctx)
 {
-    pthread_mutex_lock(&puts_lock);
-    stored_notify = notify;
-    pthread_mutex_unlock(&puts_lock);
+    s->notify = notify;
+    s->notify_ctx = ctx;
 }
 
-static void count_stored(unsigned long n)
+static void count_stored(struct gw_store *s, unsigned long n)
 {
-    void (*notify)(void);
-
-    pthread_mutex_lock(&puts_lock);
-    stored_total += n;
-    notify = stored_notify;
-    pthread_mutex_unlock(&puts_lock);
-    if (n > 0 && notify != NULL)
-        notify(); /* the publisher sends it now, not at its next look */
+    if (n > 0 && s->notify != NULL)
+        s->notify(s->notify_ctx, n); /* the publisher sends it now, not at its next look */
 }
 
 /* What a pending call is worth keeping: the most precious of its messages'
@@ -868,7 +855,7 @@ int gw_store_flush(struct gw_store *s)
                      s->pending_bytes, s->err);
         s->flush_failing = 1;
         s->pending_since = host_mono(); /* gw_store_flush_due: not again at once */
-        count_stored(n); /* the chunks that went in are news for the publisher */
+        count_stored(s, n); /* the chunks that went in are news for the publisher */
         return -1;
     }
     if (s->flush_failing || s->refusing) {
@@ -882,7 +869,7 @@ int gw_store_flush(struct gw_store *s)
     }
     s->flush_failing = 0;
     s->refusing = 0;
-    count_stored(n);
+    count_stored(s, n);
     return 0;
 }
 
@@ -937,7 +924,7 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
                  n > 0 ? msgs[0].topic : unit, s->err);
         return -1;
     }
-    count_stored((unsigned long)n);
+    count_stored(s, (unsigned long)n);
     return 0;
 }
 

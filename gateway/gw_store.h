@@ -69,9 +69,10 @@ int gw_store_schema_version(void);
  * renamed aside (path.corrupt-TIMESTAMP), reported, and a new one created. */
 int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
                   size_t errlen);
-/* Another handle on a store this process has opened with gw_store_open (a
- * bus's, the deletes'): the same, without reading the whole file again. */
-int gw_store_attach(const char *path, int64_t max_mb, struct gw_store **ret, char *err,
+/* Another handle on the file of first, opened with gw_store_open (a bus's,
+ * the deletes'): the same, without reading the whole file again, and
+ * telling first's listener (gw_store_on_stored) of what it stores. */
+int gw_store_attach(const struct gw_store *first, struct gw_store **ret, char *err,
                     size_t errlen);
 /* SQLite's words for the store's last failure ("no error" when none). */
 /* This start's incarnation number, kept in the file: the wall clock in ms,
@@ -110,11 +111,10 @@ int gw_store_lazy_commits(struct gw_store *s);
 /* A full disk at this many pages of the file (SQLite's max_page_count), for
  * tests of what a full disk does; 0 or -1. */
 int gw_store_limit_pages(struct gw_store *s, int64_t pages);
-/* Messages stored so far by every handle of this process (at the flush, for
- * a batching handle). */
-unsigned long gw_store_puts(void);
-/* Call notify (from the storing thread) each time messages are stored. */
-void gw_store_on_stored(void (*notify)(void));
+/* Call notify(ctx, n) from the storing thread each time this handle stores
+ * n messages (a batching handle: at its flush). Handles attached to it later
+ * (gw_store_attach) tell the same listener. */
+void gw_store_on_stored(struct gw_store *s, void (*notify)(void *ctx, unsigned long n), void *ctx);
 int gw_store_unit_load(struct gw_store *s, const char *unit, struct gw_unit_persist *st);
 /* The unit's learned noise as last written, into buf: its length (0: none
  * kept, or longer than len), or -1. */

@@ -98,7 +98,7 @@ struct daemon {
     int64_t cursor_alarm, cursor_live, cursor_old;
     unsigned generation;
     int64_t boot_ms; /* this run's incarnation (gw_store_boot) */
-    unsigned long seen_puts; /* gw_store_puts() when the outbox was last looked at */
+    atomic_int stored; /* a handle stored messages since the last look (on_stored) */
     double last_look;
     int delivered; /* a broker acknowledged a message in this run: the clock may be trusted */
     int blocked; /* the last look stopped at MAX_INFLIGHT: a PUBACK makes room for more */
@@ -184,7 +184,7 @@ static int start_polling(struct daemon *d)
         if (bus->nunits == 0)
             continue;
         /* each thread its own SQLite connection on the same file */
-        if (gw_store_attach(d->cfg->store_path, d->cfg->store_max_mb, &bus->store, err,
+        if (gw_store_attach(d->store, &bus->store, err,
                             sizeof(err)) != 0) {
             host_log(LOG_ERR, "%s", err);
             return -1;
@@ -447,12 +447,23 @@ static void handle_command(struct daemon *d, const char *text)
     cJSON_free(event);
 }
 
+/* A handle stored messages (from the storing thread): the publisher looks
+ * at the outbox now, not at its next second. */
+static void on_stored(void *ctx, unsigned long n)
+{
+    struct daemon *d = ctx;
+
+    (void)n;
+    atomic_store(&d->stored, 1);
+    gw_wake();
+}
+
 static void publisher_step(struct daemon *d)
 {
     unsigned gen;
+    int stored;
     char cmd[512];
     int acked = handle_acks(d);
-    unsigned long puts = gw_store_puts();
 
     /* what the main thread's own puts left in memory on a full disk */
     gw_store_flush_due(d->store, 1.0);
@@ -501,8 +512,9 @@ static void publisher_step(struct daemon *d)
     /* look at the outbox when something was stored, when PUBACKs made room for
      * what did not fit in flight, and once a second in any case (a send that
      * failed quietly): each look is three queries */
-    if (puts != d->seen_puts || (acked > 0 && d->blocked) || host_mono() - d->last_look >= 1.0) {
-        d->seen_puts = puts;
+    /* taken before the look: what is stored after it is news for the next */
+    stored = atomic_exchange(&d->stored, 0);
+    if (stored || (acked > 0 && d->blocked) || host_mono() - d->last_look >= 1.0) {
         d->last_look = host_mono();
         publish_some(d);
     }
@@ -660,11 +672,14 @@ static int gateway_open(struct daemon *d)
         host_log(LOG_ERR, "cannot set up the wake-ups: %s", strerror(errno));
         return 1;
     }
-    gw_store_on_stored(gw_wake);
     if (gw_store_open(d->cfg->store_path, d->cfg->store_max_mb, &d->store, err, sizeof(err)) !=
-            0 ||
-        gw_store_attach(d->cfg->store_path, d->cfg->store_max_mb, &d->acks, err, sizeof(err)) !=
-            0) {
+        0) {
+        host_log(LOG_ERR, "%s", err);
+        return 1;
+    }
+    /* every handle attached to it (the deletes', each bus's) tells the same */
+    gw_store_on_stored(d->store, on_stored, d);
+    if (gw_store_attach(d->store, &d->acks, err, sizeof(err)) != 0) {
         host_log(LOG_ERR, "%s", err);
         gw_store_close(d->store);
         return 1;

@@ -414,20 +414,28 @@ static void test_store_versioned_step_that_fails_is_an_error(void **state)
     gw_store_close(s);
 }
 
+/* What a handle's listener is told: messages stored, summed */
+static void count_told(void *ctx, unsigned long n)
+{
+    *(unsigned long *)ctx += n;
+}
+
 /* A poll thread's handle keeps its puts until the end of the cycle and
  * writes them in one transaction: another handle (the publisher's) sees
- * nothing before the flush and all of it, in order, after. */
+ * nothing before the flush and all of it, in order, after; its listener is
+ * told of the five at the flush, once. */
 static void test_store_batch_writes_a_cycle_at_once(void **state)
 {
     struct gw_store *s = fresh_store(), *pub = open_store(100);
     struct gw_unit_persist st = {7, {1, {{1, 2, 3}, {4, 5, 6}, {7, 8, 9}}}, 0, {0}}, back;
     struct gw_msg m[10];
-    unsigned long before = gw_store_puts();
+    unsigned long told = 0;
     char topic[64], payload[64], *big;
     size_t big_len = (size_t)1 << 20;
     int i, n;
 
     (void)state;
+    gw_store_on_stored(s, count_told, &told);
     gw_store_batch(s);
     for (i = 0; i < 3; i++) {
         /* the caller's buffers are reused at once: the store keeps copies */
@@ -447,10 +455,10 @@ static void test_store_batch_writes_a_cycle_at_once(void **state)
     assert_int_equal(gw_store_count(pub), 0);
     assert_int_equal(gw_store_unit_load(pub, "U", &back), 0);
     assert_int_equal(back.seq, 0);
-    assert_int_equal(gw_store_puts(), before);
+    assert_int_equal(told, 0);
 
     assert_int_equal(gw_store_flush(s), 0);
-    assert_int_equal(gw_store_puts(), before + 5);
+    assert_int_equal(told, 5);
     /* the newer retained state superseded the older one within the batch too */
     n = gw_store_fetch(pub, 0, 0, m, 10);
     assert_int_equal(n, 4);
