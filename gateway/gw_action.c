@@ -43,39 +43,43 @@ struct child {
     char unit[GW_ACTION_UNIT_MAX], program[GW_ACTION_MAX_LEN];
 };
 
-static struct {
+struct gw_actions {
     pthread_t thread;
-    int running, stop;
+    pthread_mutex_t lock;
+    pthread_cond_t wake;
+    int stop;
     struct job queue[QUEUE_MAX];
     int head, n;
-} R;
-static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
-static pthread_cond_t wake = PTHREAD_COND_INITIALIZER;
+};
 
-void gw_action_submit(const char *action, double timeout_s, const char *unit, const char *json)
+void gw_action_submit(struct gw_actions *R, const char *action, double timeout_s,
+                      const char *unit, const char *json)
 {
     struct job *j;
 
-    pthread_mutex_lock(&lock);
-    if (!R.running || R.n == QUEUE_MAX) {
-        pthread_mutex_unlock(&lock);
-        host_log(LOG_ERR, "unit %s: alarm action not run: %s", unit,
-                 R.running ? "64 actions already waiting" : "actions are not running");
+    if (R == NULL) {
+        host_log(LOG_ERR, "unit %s: alarm action not run: actions are not running", unit);
         return;
     }
-    j = &R.queue[(R.head + R.n) % QUEUE_MAX];
+    pthread_mutex_lock(&R->lock);
+    if (R->n == QUEUE_MAX) {
+        pthread_mutex_unlock(&R->lock);
+        host_log(LOG_ERR, "unit %s: alarm action not run: 64 actions already waiting", unit);
+        return;
+    }
+    j = &R->queue[(R->head + R->n) % QUEUE_MAX];
     snprintf(j->action, sizeof(j->action), "%s", action);
     snprintf(j->unit, sizeof(j->unit), "%s", unit);
     j->json = strdup(json);
     j->timeout_s = timeout_s;
     if (j->json == NULL) {
-        pthread_mutex_unlock(&lock);
+        pthread_mutex_unlock(&R->lock);
         host_log(LOG_ERR, "unit %s: alarm action not run: out of memory", unit);
         return;
     }
-    R.n++;
-    pthread_cond_signal(&wake);
-    pthread_mutex_unlock(&lock);
+    R->n++;
+    pthread_cond_signal(&R->wake);
+    pthread_mutex_unlock(&R->lock);
 }
 
 /* Start one: 0 with *c filled, or -1 (reported). */
@@ -176,27 +180,27 @@ static int reap(struct child *c)
 
 static void *runner(void *arg)
 {
+    struct gw_actions *R = arg;
     struct child kids[RUNNING_MAX];
     int nk = 0, i;
 
-    (void)arg;
     for (;;) {
         struct job j;
         int have = 0;
 
-        pthread_mutex_lock(&lock);
-        while (R.n == 0 && nk == 0 && !R.stop)
-            pthread_cond_wait(&wake, &lock);
-        if (R.n > 0 && nk < RUNNING_MAX) {
-            j = R.queue[R.head];
-            R.head = (R.head + 1) % QUEUE_MAX;
-            R.n--;
+        pthread_mutex_lock(&R->lock);
+        while (R->n == 0 && nk == 0 && !R->stop)
+            pthread_cond_wait(&R->wake, &R->lock);
+        if (R->n > 0 && nk < RUNNING_MAX) {
+            j = R->queue[R->head];
+            R->head = (R->head + 1) % QUEUE_MAX;
+            R->n--;
             have = 1;
-        } else if (R.stop && R.n == 0 && nk == 0) {
-            pthread_mutex_unlock(&lock);
+        } else if (R->stop && R->n == 0 && nk == 0) {
+            pthread_mutex_unlock(&R->lock);
             return NULL;
         }
-        pthread_mutex_unlock(&lock);
+        pthread_mutex_unlock(&R->lock);
         if (have) {
             if (spawn(&j, &kids[nk]) == 0)
                 nk++;
@@ -217,33 +221,38 @@ static void *runner(void *arg)
     }
 }
 
-int gw_action_start(void)
+struct gw_actions *gw_action_start(void)
 {
-    pthread_mutex_lock(&lock);
-    R.stop = 0;
-    R.running = 1;
-    pthread_mutex_unlock(&lock);
-    if (pthread_create(&R.thread, NULL, runner, NULL) != 0) {
-        R.running = 0;
-        host_log(LOG_ERR, "alarm actions: cannot start their thread");
-        return -1;
+    struct gw_actions *R = calloc(1, sizeof(*R));
+
+    if (R == NULL || pthread_mutex_init(&R->lock, NULL) != 0) {
+        free(R);
+        host_log(LOG_ERR, "alarm actions: out of memory");
+        return NULL;
     }
-    return 0;
+    pthread_cond_init(&R->wake, NULL);
+    if (pthread_create(&R->thread, NULL, runner, R) != 0) {
+        host_log(LOG_ERR, "alarm actions: cannot start their thread");
+        pthread_cond_destroy(&R->wake);
+        pthread_mutex_destroy(&R->lock);
+        free(R);
+        return NULL;
+    }
+    return R;
 }
 
-/* Lets the queued and running actions finish (each within its timeout). */
-void gw_action_stop(void)
+void gw_action_stop(struct gw_actions *R)
 {
-    pthread_mutex_lock(&lock);
-    if (!R.running) {
-        pthread_mutex_unlock(&lock);
+    if (R == NULL)
         return;
-    }
-    R.stop = 1;
-    R.running = 0;
-    pthread_cond_signal(&wake);
-    pthread_mutex_unlock(&lock);
-    pthread_join(R.thread, NULL);
+    pthread_mutex_lock(&R->lock);
+    R->stop = 1;
+    pthread_cond_signal(&R->wake);
+    pthread_mutex_unlock(&R->lock);
+    pthread_join(R->thread, NULL);
+    pthread_cond_destroy(&R->wake);
+    pthread_mutex_destroy(&R->lock);
+    free(R);
 }
 
 int gw_action_argv(const char *action, char *buf, size_t buflen, char **argv, int max)

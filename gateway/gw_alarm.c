@@ -445,7 +445,8 @@ int gw_alarm_commit(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
                  gw_json_format_fixed(value, ev->value, quantity[ev->quantity].decimals),
                  quantity[ev->quantity].units, stored ? "" : " (NOT STORED: the event is lost)");
         if (wants_action(u->cfg, ev) && json[i] != NULL)
-            gw_action_submit(u->cfg->action, u->cfg->action_timeout_s, u->ucfg->name, json[i]);
+            gw_action_submit(bus->actions, u->cfg->action, u->cfg->action_timeout_s,
+                             u->ucfg->name, json[i]);
     }
     for (i = 0; i <= n; i++)
         free(json[i]);

@@ -15,6 +15,8 @@
 #include "gw_store.h"
 #include "host_thermal.h"
 
+struct gw_actions;
+
 enum gw_unit_status { GW_UNIT_UNKNOWN, GW_UNIT_ONLINE, GW_UNIT_OFFLINE, GW_UNIT_FAULT };
 
 struct gw_unit_rt {
@@ -77,6 +79,7 @@ struct gw_bus_rt {
     pthread_t thread;
     struct gw_stop *stop; /* set by the main thread: the poll thread ends */
     struct gw_store *store;
+    struct gw_actions *actions; /* the alarm actions' runner (gw_action.h): the daemon's */
     /* for systemd's watchdog (smamid_gateway.c): the host_mono time, in ms,
      * by which the poll thread promises to be back at the top of its loop
      * (its next wake, plus the longest a cycle of its units may take); and

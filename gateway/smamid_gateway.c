@@ -92,6 +92,7 @@ struct daemon {
      * power cut costs at most sending some messages again */
     struct gw_store *acks;
     struct gw_mqtt *mqtt;
+    struct gw_actions *actions; /* the alarm actions' runner, handed to each bus */
     char status_topic[256], command_topic[256];
     struct inflight fl[MAX_INFLIGHT];
     int nfl;
@@ -181,6 +182,7 @@ static int start_polling(struct daemon *d)
         bus->cfg = d->cfg;
         bus->bcfg = &d->cfg->bus[b];
         bus->stop = &d->poll_stop;
+        bus->actions = d->actions;
         if (bus->nunits == 0)
             continue;
         /* each thread its own SQLite connection on the same file */
@@ -700,9 +702,9 @@ static int gateway_open(struct daemon *d)
              "outbox %s (%lld waiting)",
              GW_VERSION, d->cfg->site, d->cfg->id, d->cfg->nunits, d->cfg->nbus,
              d->cfg->store_path, (long long)gw_store_count(d->store));
-    if (gw_action_start() != 0 || start_polling(d) != 0) {
+    if ((d->actions = gw_action_start()) == NULL || start_polling(d) != 0) {
         stop_polling(d);
-        gw_action_stop();
+        gw_action_stop(d->actions);
         return 1;
     }
     d->nt.watchdog_s = host_watchdog_s();
@@ -791,7 +793,7 @@ static void gateway_close(struct daemon *d)
         gw_wake_wait(0.1); /* a PUBACK wakes it sooner */
     }
     flush_deletes(d);
-    gw_action_stop();
+    gw_action_stop(d->actions);
     host_log(LOG_NOTICE, "stopped with %lld message(s) kept in the outbox",
              (long long)gw_store_count(d->store));
     gw_mqtt_connected(d->mqtt, &gen);
