@@ -7,7 +7,11 @@ include(GNUInstallDirs)
 option(SMAMID_BUILD_TESTS "Build the cmocka tests" ON)
 option(SMAMID_BUILD_BENCH "Build the benchmark programs" ON)
 option(SMAMID_BUILD_EXAMPLES "Build the example programs" ON)
+# One switch per program family (as Mosquitto's WITH_*): each builds its
+# programs and what they share (host/) and needs only its own libraries.
 option(SMAMID_BUILD_GATEWAY "Build smamid-gateway (needs libmodbus, paho-mqtt-c, SQLite, inih, cJSON)" ON)
+option(SMAMID_BUILD_TOOLS "Build the field tools smamid and smamid-watch (need libmodbus, inih; smamid-watch also paho-mqtt-c, cJSON)" ON)
+option(SMAMID_BUILD_SIM "Build smamid-unit-sim, the simulated unit the demo and the end-to-end tests run against (needs libmodbus, inih)" ON)
 # The multi-position fit uses double; bare-metal builds leave it out so the
 # library never needs soft-float helpers on a part without an FPU.
 option(SMAMID_HOST_FIT "Build the host-only multi-position fit (needs double)" ON)
@@ -25,6 +29,9 @@ else()
 endif()
 option(SMAMID_BUILD_CENTRE "Build smamid-centre, the monitoring centre's ingest (needs libpq)"
        ${SMAMID_CENTRE_DEFAULT})
+# the daemons' (gateway, centre) systemd units
+set(SMAMID_SYSTEMD_UNIT_DIR lib/systemd/system CACHE STRING
+    "Where the systemd units go (relative to the prefix, or absolute: /lib/systemd/system)")
 # Limits that size the library's public structs (written into smamid/version.h)
 set(SMAMID_ALARM_MAX_LEVELS 4 CACHE STRING "Alarm levels per quantity (1..15)")
 set(SMAMID_SERIES_MAX_POINTS 4096 CACHE STRING "Points of the longest alarm series (3..65535)")
@@ -38,6 +45,9 @@ if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_NAME STREQUAL "Generic")
     set(SMAMID_BUILD_BENCH OFF CACHE BOOL "" FORCE)
     set(SMAMID_BUILD_EXAMPLES OFF CACHE BOOL "" FORCE)
     set(SMAMID_BUILD_GATEWAY OFF CACHE BOOL "" FORCE)
+    set(SMAMID_BUILD_TOOLS OFF CACHE BOOL "" FORCE)
+    set(SMAMID_BUILD_SIM OFF CACHE BOOL "" FORCE)
+    set(SMAMID_BUILD_CENTRE OFF CACHE BOOL "" FORCE)
 endif()
 if(CMAKE_CROSSCOMPILING AND SMAMID_CROSS_TRIPLE AND SMAMID_BUILD_GATEWAY)
     include(cmake/cross-libraries.cmake)
@@ -67,30 +77,35 @@ endif()
 add_subdirectory(libsmamid)
 
 # The Linux programs: what they share (host/), the daemon (gateway/), the
-# field tools (tools/) and the simulated unit (examples/unit-sim) that the
+# field tools (tools/) and the simulated unit (tools/smamid-unit-sim) that the
 # end-to-end tests and the demo drive. Each program's folder includes only
 # host/ and the library; host/ includes only the library.
 # Every program lands in one folder of the build tree, whichever folder of the
 # source holds it: BUILD/bin/smamid-gateway, BUILD/bin/smamid, ... (the tests
 # and benchmarks below keep theirs beside their sources' build folders).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
-if(SMAMID_BUILD_GATEWAY OR SMAMID_BUILD_EXAMPLES)
+if(SMAMID_BUILD_GATEWAY OR SMAMID_BUILD_TOOLS OR SMAMID_BUILD_SIM OR SMAMID_BUILD_CENTRE)
     add_subdirectory(host)
 endif()
 if(SMAMID_BUILD_GATEWAY)
     add_subdirectory(gateway)
+endif()
+if(SMAMID_BUILD_TOOLS)
     add_subdirectory(tools)
 endif()
-if(SMAMID_BUILD_GATEWAY AND SMAMID_BUILD_CENTRE)
+if(SMAMID_BUILD_CENTRE)
     add_subdirectory(centre)
 endif()
-# The unit firmware: for the simulated unit, and cross-built for the parts.
-# The simulated unit comes with the gateway as well as with the examples: it
-# is what the demo, the benchmark and every end-to-end test run against.
-if(SMAMID_BUILD_GATEWAY OR SMAMID_BUILD_EXAMPLES OR (CMAKE_CROSSCOMPILING AND SMAMID_ARM_CPU))
+# The unit firmware: for the simulated unit and the open-field benchmark, and
+# cross-built for the parts.
+if(SMAMID_BUILD_SIM OR SMAMID_BUILD_GATEWAY OR SMAMID_BUILD_EXAMPLES OR
+   (CMAKE_CROSSCOMPILING AND SMAMID_ARM_CPU))
     add_subdirectory(examples/unit-firmware)
 endif()
-if(SMAMID_BUILD_GATEWAY OR SMAMID_BUILD_EXAMPLES)
+if(SMAMID_BUILD_SIM)
+    add_subdirectory(tools/smamid-unit-sim)
+endif()
+if(SMAMID_BUILD_EXAMPLES)
     add_subdirectory(examples)
 endif()
 unset(CMAKE_RUNTIME_OUTPUT_DIRECTORY)

@@ -56,7 +56,7 @@ static struct {
 } opt = {600, 40, 1, 60, 20, 12, 0.25, 1, "examples/open-field.ini", 7, 0, 0};
 
 /* The gateway's configuration of one unit, by the gateway's own loader: the
- * shipped [alarms] as they stand, one unit as examples/gateway.ini's FU28
+ * shipped [alarms] as they stand, one unit as gateway/gateway.ini's FU28
  * (mounting z+, method auto, axis x) with the part's noise declared. */
 static struct gw_config cfg;
 
@@ -384,7 +384,7 @@ static void usage(void)
            "  -S N     the seed (default 1)\n"
            "  -f DAYS  the in-place thermal fit's learning period (default 7; 0: none)\n"
            "  -R S     the velocity's window instead of [alarms] rate_window_s (default 0:\n"
-           "           as in the file; examples/gateway.ini's 30 min is meant for a result\n"
+           "           as in the file; gateway/gateway.ini's 30 min is meant for a result\n"
            "           a second, -R 86400 gives its units a day)\n"
            "  -v       each stable unit's drawing and outcome on stderr\n"
            "Diagnostics on stderr: FIELD_WHY=1 each false rise and each creeping unit's\n"

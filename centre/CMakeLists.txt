@@ -22,7 +22,7 @@ target_link_libraries(smamid-centre PRIVATE smamid_centre eclipse-paho-mqtt-c::p
 install(TARGETS smamid-centre RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-centre.8 DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)
 install(FILES smamid-centre.service DESTINATION ${SMAMID_SYSTEMD_UNIT_DIR})
-install(FILES ${PROJECT_SOURCE_DIR}/examples/centre.ini DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/smamid)
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/centre.ini DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/smamid)
 # Grafana: the dashboard where the provisioning file (dashboards.yaml) looks,
 # the provisioning files as examples (docs/centre.md, Grafana)
 install(FILES grafana/smamid-site.json DESTINATION ${CMAKE_INSTALL_DATADIR}/smamid/grafana)

@@ -1,14 +1,4 @@
-if(SMAMID_BUILD_EXAMPLES)
-    add_executable(smamid-variometric-demo variometric_demo.c)
-    target_link_libraries(smamid-variometric-demo PRIVATE smamid::smamid m
-                          $<BUILD_INTERFACE:smamid_warnings>)
-endif()
-
-# The simulated unit is a Linux program: the unit firmware (unit-firmware/) on
-# simulated physics and faults; the host library gives it the line-numbered
-# scenario reader, the clock and libmodbus.
-add_executable(smamid-unit-sim unit-sim/main.c unit-sim/scenario.c unit-sim/unit.c)
-target_link_libraries(smamid-unit-sim PRIVATE smamid_unit_firmware smamid_host
+# The variometric demo: the paper's analysis on the library alone.
+add_executable(smamid-variometric-demo variometric_demo.c)
+target_link_libraries(smamid-variometric-demo PRIVATE smamid::smamid m
                       $<BUILD_INTERFACE:smamid_warnings>)
-install(TARGETS smamid-unit-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES ${PROJECT_SOURCE_DIR}/docs/man/smamid-unit-sim.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)

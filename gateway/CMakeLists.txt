@@ -35,10 +35,8 @@ install(FILES ${PROJECT_SOURCE_DIR}/docs/man/gateway.ini.5
 # What a site needs besides the program: the service (its sandbox is
 # ctest systemd_unit's), a commented configuration to start from (a
 # conffile in the Debian package), the schemas of what it publishes.
-set(SMAMID_SYSTEMD_UNIT_DIR lib/systemd/system CACHE STRING
-    "Where the systemd unit goes (relative to the prefix, or absolute: /lib/systemd/system)")
 install(FILES smamid-gateway.service DESTINATION ${SMAMID_SYSTEMD_UNIT_DIR})
-install(FILES ${PROJECT_SOURCE_DIR}/examples/gateway.ini
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/gateway.ini
         DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/smamid)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/schemas/
         DESTINATION ${CMAKE_INSTALL_DATADIR}/smamid/schemas FILES_MATCHING PATTERN "*.json")

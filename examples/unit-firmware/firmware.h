@@ -4,7 +4,7 @@
  * image and the commands of docs/register-map.md out. C99, integers only, no
  * malloc, no I/O, no clock of its own (the caller gives the uptime): what a
  * vendor copies onto a Cortex-M0+ beside its sensor and RS485 drivers. The
- * simulated unit (examples/unit-sim) runs exactly this on simulated physics. */
+ * simulated unit (tools/smamid-unit-sim) runs exactly this on simulated physics. */
 #ifndef SMAMID_UNIT_FIRMWARE_H
 #define SMAMID_UNIT_FIRMWARE_H
 

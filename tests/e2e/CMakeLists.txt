@@ -1,6 +1,8 @@
 # The gateway end to end: Mosquitto, socat, the simulated units, the gateway and
 # mosquitto_sub, orchestrated by Python (Debian's /usr/bin/python3, stdlib only).
-if(SMAMID_BUILD_GATEWAY AND TARGET smamid-unit-sim)
+# the whole system: the gateway, the simulated units and the field tools
+if(TARGET smamid-gateway AND TARGET smamid-unit-sim AND TARGET smamid-tool AND
+   TARGET smamid-watch)
     foreach(case BadConfigs Operation Idle Baseline Polling Raw Links Paper Durability Faults
                  Implausible Hostile SlowDrip FullDisk Restarts DeclaredNoise Notify
                  OtherUnit)

@@ -540,7 +540,7 @@ class Config(unittest.TestCase):
             self.assertEqual(pg.psql("SELECT count(*) FROM results"), [["0"]])
             # the commented example is a valid configuration (its database aside)
             example = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
-                                   "examples", "centre.ini")
+                                   "centre", "centre.ini")
             with open(example) as f:
                 text = f.read().replace("conninfo = dbname=smamid", f"conninfo = {pg.conninfo()}")
             self.assertIn(pg.conninfo(), text)

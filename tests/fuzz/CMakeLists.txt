@@ -23,8 +23,8 @@ smamid_fuzz(recording ${PROJECT_SOURCE_DIR}/tools/smamid/tool_series.c
 target_include_directories(fuzz_recording PRIVATE ${PROJECT_SOURCE_DIR}/tools/smamid)
 target_link_libraries(fuzz_recording PRIVATE smamid_host)
 
-smamid_fuzz(scenario ${PROJECT_SOURCE_DIR}/examples/unit-sim/scenario.c)
-target_include_directories(fuzz_scenario PRIVATE ${PROJECT_SOURCE_DIR}/examples/unit-sim)
+smamid_fuzz(scenario ${PROJECT_SOURCE_DIR}/tools/smamid-unit-sim/scenario.c)
+target_include_directories(fuzz_scenario PRIVATE ${PROJECT_SOURCE_DIR}/tools/smamid-unit-sim)
 target_link_libraries(fuzz_scenario PRIVATE smamid_host)
 
 smamid_fuzz(reply)

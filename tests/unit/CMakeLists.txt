@@ -180,19 +180,11 @@ if(SMAMID_BUILD_GATEWAY)
     smamid_lib_test(gw_average smamid_gw)
     smamid_lib_test(gw_command smamid_gw)
     smamid_lib_test(gw_blame smamid_gw)
-    if(TARGET smamid_centre)
-        add_executable(test_ct_ingest test_ct_ingest.c)
-        target_link_libraries(test_ct_ingest PRIVATE smamid_centre PkgConfig::CMOCKA
-                              $<BUILD_INTERFACE:smamid_warnings>)
-        add_test(NAME ct_ingest COMMAND test_ct_ingest)
-        set_tests_properties(ct_ingest PROPERTIES LABELS "unit" TIMEOUT 60)
-        add_executable(test_ct_journal test_ct_journal.c)
-        target_link_libraries(test_ct_journal PRIVATE smamid_centre PkgConfig::CMOCKA
-                              $<BUILD_INTERFACE:smamid_warnings>)
-        add_test(NAME ct_journal COMMAND test_ct_journal)
-        set_tests_properties(ct_journal PROPERTIES LABELS "unit" TIMEOUT 60)
-    endif()
     smamid_lib_test(gw_json smamid_gw)
+endif()
+if(TARGET smamid_centre)
+    smamid_lib_test(ct_ingest smamid_centre)
+    smamid_lib_test(ct_journal smamid_centre)
 endif()
 
 

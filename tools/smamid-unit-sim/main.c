@@ -203,28 +203,105 @@ static unsigned write_values(const uint8_t *req, int fc, unsigned count, uint16_
     return k;
 }
 
-static void handle(struct bus *b, const uint8_t *req, int len)
+/* A write to every unit, never answered */
+static void handle_broadcast(struct bus *b, const uint8_t *req, double t)
 {
-    int addr = req[0], fc = req[1], restart = 0, rc;
+    int fc = req[1], restart = 0, i;
     unsigned start = ((unsigned)req[2] << 8) | req[3];
     unsigned count = ((unsigned)req[4] << 8) | req[5];
+
+    if (fc != 6 && fc != 16)
+        return;
+    for (i = 0; i < b->nunits; i++) {
+        uint16_t v[123];
+        unsigned n = write_values(req, fc, count, v);
+
+        if (unit_write(&b->unit[i], start, v, n, t, &restart) == 0 && restart)
+            unit_restart(&b->unit[i], t);
+    }
+}
+
+/* A read of input (4) or holding (3) registers, inside one block (a block
+ * is one consistent snapshot), faulty when a fault says so */
+static void handle_read(struct bus *b, struct sim_unit *u, const uint8_t *req, int len, double t)
+{
+    int fc = req[1];
+    unsigned start = ((unsigned)req[2] << 8) | req[3];
+    unsigned count = ((unsigned)req[4] << 8) | req[5];
+    const uint16_t *regs;
+
+    if (count < 1 || count > 125) {
+        reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE);
+        return;
+    }
+    if (fc == 4 ? !(in_block(start, count, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT) ||
+                    in_block(start, count, SMAMID_IREG_WINDOW, unit_window_regs(u)) ||
+                    in_block(start, count, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT))
+                : !(in_block(start, count, SMAMID_HREG_CONFIG, SMAMID_HREG_CONFIG_COUNT + 1) ||
+                    in_block(start, count, SMAMID_HREG_CAL, SMAMID_HREG_CAL_COUNT))) {
+        reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS);
+        return;
+    }
+    if (fc == 4) {
+        unit_inputs(u, t, b->map->tab_input_registers);
+        regs = b->map->tab_input_registers + start;
+    } else {
+        unit_holding(u, b->map->tab_registers);
+        regs = b->map->tab_registers + start;
+    }
+    if (scenario_fault(u->spec, FAULT_CRC, t) != NULL ||
+        scenario_fault(u->spec, FAULT_WRONG_ADDRESS, t) != NULL ||
+        scenario_fault(u->spec, FAULT_WRONG_COUNT, t) != NULL ||
+        scenario_fault(u->spec, FAULT_TRAILING, t) != NULL ||
+        scenario_fault(u->spec, FAULT_DRIP, t) != NULL ||
+        scenario_fault(u->spec, FAULT_GARBAGE, t) != NULL) {
+        logmsg(b, "unit %d: faulty reply", req[0]);
+        reply_faulty_read(b, u, t, req, len, regs, count);
+        return;
+    }
+    wire_wait(b, len, 5 + 2 * (int)count);
+    modbus_reply(b->ctx, req, len, b->map);
+}
+
+/* A write of one (6) or several (16) holding registers, echoed */
+static void handle_write(struct bus *b, struct sim_unit *u, const uint8_t *req, int len, double t)
+{
+    int fc = req[1], restart = 0, rc;
+    unsigned start = ((unsigned)req[2] << 8) | req[3];
+    unsigned count = ((unsigned)req[4] << 8) | req[5];
+    uint16_t v[123];
+    unsigned n;
+
+    if (fc == 16 && (count < 1 || count > 123 || req[6] != 2 * count)) {
+        reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE);
+        return;
+    }
+    n = write_values(req, fc, count, v);
+    rc = unit_write(u, start, v, n, t, &restart);
+    if (rc != 0) {
+        logmsg(b, "unit %d: write of %u at %u refused (exception %d)", req[0], n, start, rc);
+        reply_exception(b, req, len, rc);
+        return;
+    }
+    unit_holding(u, b->map->tab_registers);
+    wire_wait(b, len, 8);
+    /* libmodbus writes the same values into the map and sends the echo */
+    modbus_reply(b->ctx, req, len, b->map);
+    if (restart) {
+        logmsg(b, "unit %d: restarting", req[0]);
+        unit_restart(u, t);
+    }
+}
+
+static void handle(struct bus *b, const uint8_t *req, int len)
+{
+    int addr = req[0], fc = req[1];
     double t = sim_time(b);
-    const struct fault *late;
+    const struct fault *late, *ex;
     struct sim_unit *u;
-    int i;
 
     if (addr == MODBUS_BROADCAST_ADDRESS) {
-        /* broadcast writes reach every unit and are never answered */
-        for (i = 0; i < b->nunits; i++) {
-            uint16_t v[123];
-            unsigned n;
-
-            if (fc != 6 && fc != 16)
-                return;
-            n = write_values(req, fc, count, v);
-            if (unit_write(&b->unit[i], start, v, n, t, &restart) == 0 && restart)
-                unit_restart(&b->unit[i], t);
-        }
+        handle_broadcast(b, req, t);
         return;
     }
     u = unit_at(b, addr);
@@ -236,89 +313,22 @@ static void handle(struct bus *b, const uint8_t *req, int len)
         return;
     }
     modbus_set_slave(b->ctx, addr);
-    {
-        const struct fault *ex = scenario_fault(u->spec, FAULT_EXCEPTION, t);
-
-        if (ex != NULL) {
-            logmsg(b, "unit %d: exception %d", addr, (int)ex->param);
-            reply_exception(b, req, len, (int)ex->param);
-            return;
-        }
+    if ((ex = scenario_fault(u->spec, FAULT_EXCEPTION, t)) != NULL) {
+        logmsg(b, "unit %d: exception %d", addr, (int)ex->param);
+        reply_exception(b, req, len, (int)ex->param);
+        return;
     }
     late = scenario_fault(u->spec, FAULT_LATE, t);
     if (late != NULL) {
         logmsg(b, "unit %d: replying %d ms late", addr, (int)late->param);
         sleep_s(late->param / 1000);
     }
-
-    switch (fc) {
-    case 3:
-    case 4: {
-        const uint16_t *regs;
-
-        if (count < 1 || count > 125) {
-            reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE);
-            return;
-        }
-        /* a read must stay inside one block: a block is one consistent snapshot */
-        if (fc == 4 ? !(in_block(start, count, SMAMID_IREG_IDENTITY, SMAMID_IREG_IDENTITY_COUNT) ||
-                        in_block(start, count, SMAMID_IREG_WINDOW, unit_window_regs(u)) ||
-                        in_block(start, count, SMAMID_IREG_RING, SMAMID_IREG_RING_COUNT))
-                    : !(in_block(start, count, SMAMID_HREG_CONFIG, SMAMID_HREG_CONFIG_COUNT + 1) ||
-                        in_block(start, count, SMAMID_HREG_CAL, SMAMID_HREG_CAL_COUNT))) {
-            reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS);
-            return;
-        }
-        if (fc == 4) {
-            unit_inputs(u, t, b->map->tab_input_registers);
-            regs = b->map->tab_input_registers + start;
-        } else {
-            unit_holding(u, b->map->tab_registers);
-            regs = b->map->tab_registers + start;
-        }
-        if (scenario_fault(u->spec, FAULT_CRC, t) != NULL ||
-            scenario_fault(u->spec, FAULT_WRONG_ADDRESS, t) != NULL ||
-            scenario_fault(u->spec, FAULT_WRONG_COUNT, t) != NULL ||
-            scenario_fault(u->spec, FAULT_TRAILING, t) != NULL ||
-            scenario_fault(u->spec, FAULT_DRIP, t) != NULL ||
-            scenario_fault(u->spec, FAULT_GARBAGE, t) != NULL) {
-            logmsg(b, "unit %d: faulty reply", addr);
-            reply_faulty_read(b, u, t, req, len, regs, count);
-            return;
-        }
-        wire_wait(b, len, 5 + 2 * (int)count);
-        modbus_reply(b->ctx, req, len, b->map);
-        return;
-    }
-    case 6:
-    case 16: {
-        uint16_t v[123];
-        unsigned n;
-
-        if (fc == 16 && (count < 1 || count > 123 || req[6] != 2 * count)) {
-            reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE);
-            return;
-        }
-        n = write_values(req, fc, count, v);
-        rc = unit_write(u, start, v, n, t, &restart);
-        if (rc != 0) {
-            logmsg(b, "unit %d: write of %u at %u refused (exception %d)", addr, n, start, rc);
-            reply_exception(b, req, len, rc);
-            return;
-        }
-        unit_holding(u, b->map->tab_registers);
-        wire_wait(b, len, 8);
-        /* libmodbus writes the same values into the map and sends the echo */
-        modbus_reply(b->ctx, req, len, b->map);
-        if (restart) {
-            logmsg(b, "unit %d: restarting", addr);
-            unit_restart(u, t);
-        }
-        return;
-    }
-    default:
+    if (fc == 3 || fc == 4)
+        handle_read(b, u, req, len, t);
+    else if (fc == 6 || fc == 16)
+        handle_write(b, u, req, len, t);
+    else
         reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
-    }
 }
 
 /* Expected length of the request in buf, 0 if not known yet, -1 for a
@@ -474,49 +484,45 @@ static const struct host_opt opts[] = {
     HOST_OPT_HELP,
     HOST_OPT_END};
 
-int main(int argc, char **argv)
+/* The command line: -1 to go on, else the exit status. */
+static int parse_args(int argc, char **argv, struct bus *b, const char **device,
+                      const char **control, char *parity, int *check)
 {
     static struct host_getopt g;
-    static struct bus b;
-    const char *device = NULL, *control = NULL;
-    char parity = 'E', err[512];
-    int c, check = 0, i;
+    int c;
 
-    b.baud = 19200;
-    b.factor = 1;
-    host_precise_timers(); /* the wire's time, not the wire's time and 50 µs */
     while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
         switch (c) {
         case 'C':
-            control = optarg;
+            *control = optarg;
             break;
         case 'd':
-            device = optarg;
+            *device = optarg;
             break;
         case 'b':
-            if (host_parse_baud(optarg, &b.baud) != 0) {
+            if (host_parse_baud(optarg, &b->baud) != 0) {
                 fprintf(stderr, "smamid-unit-sim: --baud %s: " HOST_BAUDS_ALLOWED "\n", optarg);
                 return 2;
             }
             break;
         case 'p':
-            if (host_parse_parity(optarg, &parity) != 0) {
+            if (host_parse_parity(optarg, parity) != 0) {
                 fprintf(stderr, "smamid-unit-sim: --parity %s: " HOST_PARITY_ALLOWED "\n", optarg);
                 return 2;
             }
             break;
         case 't':
-            if (host_parse_double(optarg, 0.01, 10000, &b.factor) != 0) {
+            if (host_parse_double(optarg, 0.01, 10000, &b->factor) != 0) {
                 fprintf(stderr, "smamid-unit-sim: --time-factor %s: expected 0.01..10000\n",
                         optarg);
                 return 2;
             }
             break;
         case 'c':
-            check = 1;
+            *check = 1;
             break;
         case 'v':
-            b.verbose = 1;
+            b->verbose = 1;
             break;
         case 'h':
             host_usage(stdout,
@@ -536,6 +542,46 @@ int main(int argc, char **argv)
                 argc - optind);
         return 2;
     }
+    return -1;
+}
+
+/* The line (libmodbus's RTU context on the device), the register map and
+ * the control FIFO: 0, or 1 said. */
+static int bus_open(struct bus *b, const char *device, const char *control, char parity)
+{
+    b->control_fd = -1;
+    /* read and write: the FIFO never reports end of file when a writer leaves */
+    if (control != NULL && (b->control_fd = open(control, O_RDWR | O_NONBLOCK)) < 0) {
+        fprintf(stderr, "smamid-unit-sim: --control %s: %s\n", control, strerror(errno));
+        return 1;
+    }
+    b->ctx = modbus_new_rtu(device, b->baud, parity, 8, parity == 'N' ? 2 : 1);
+    if (b->ctx == NULL || modbus_connect(b->ctx) != 0) {
+        fprintf(stderr, "smamid-unit-sim: %s: %s\n", device, modbus_strerror(errno));
+        return 1;
+    }
+    b->fd = modbus_get_socket(b->ctx);
+    b->map = modbus_mapping_new(0, 0, SIM_HREG_SIZE, SIM_IREG_SIZE);
+    if (b->map == NULL) {
+        fprintf(stderr, "smamid-unit-sim: %s\n", modbus_strerror(errno));
+        return 1;
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    static struct bus b;
+    static const int sigs[] = {SIGINT, SIGTERM, 0};
+    const char *device = NULL, *control = NULL;
+    char parity = 'E', err[512];
+    int check = 0, i, rc;
+
+    b.baud = 19200;
+    b.factor = 1;
+    host_precise_timers(); /* the wire's time, not the wire's time and 50 µs */
+    if ((rc = parse_args(argc, argv, &b, &device, &control, &parity, &check)) >= 0)
+        return rc;
     if (scenario_load(argv[optind], &b.sc, err, sizeof(err)) != 0) {
         fprintf(stderr, "smamid-unit-sim: %s\n", err);
         return 2;
@@ -548,30 +594,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "smamid-unit-sim: --device is required\n");
         return 2;
     }
-
-    b.control_fd = -1;
-    /* read and write: the FIFO never reports end of file when a writer leaves */
-    if (control != NULL && (b.control_fd = open(control, O_RDWR | O_NONBLOCK)) < 0) {
-        fprintf(stderr, "smamid-unit-sim: --control %s: %s\n", control, strerror(errno));
+    if (bus_open(&b, device, control, parity) != 0)
         return 1;
-    }
-    b.ctx = modbus_new_rtu(device, b.baud, parity, 8, parity == 'N' ? 2 : 1);
-    if (b.ctx == NULL || modbus_connect(b.ctx) != 0) {
-        fprintf(stderr, "smamid-unit-sim: %s: %s\n", device, modbus_strerror(errno));
-        return 1;
-    }
-    b.fd = modbus_get_socket(b.ctx);
-    b.map = modbus_mapping_new(0, 0, SIM_HREG_SIZE, SIM_IREG_SIZE);
-    if (b.map == NULL) {
-        fprintf(stderr, "smamid-unit-sim: %s\n", modbus_strerror(errno));
-        return 1;
-    }
-    {
-        static const int sigs[] = {SIGINT, SIGTERM, 0};
-
-        host_catch_signals(on_signal, sigs);
-    }
-
+    host_catch_signals(on_signal, sigs);
     b.t0 = host_mono();
     b.nunits = b.sc.nunits;
     for (i = 0; i < b.nunits; i++)
@@ -581,7 +606,6 @@ int main(int argc, char **argv)
     serve(&b);
     fprintf(stderr, "smamid-unit-sim: wire: %llu bytes received, %llu bytes sent, %llu replies\n",
             b.bytes_in, b.bytes_out, b.replies);
-
     modbus_mapping_free(b.map);
     modbus_close(b.ctx);
     modbus_free(b.ctx);
