@@ -200,7 +200,7 @@ static int has_units(sqlite3 *db)
 
 /* The steps after the file's version, in one transaction with the new
  * version: a gateway killed in the middle leaves the file as it was. */
-static int migrate(struct gw_store *s, const char *path, char *err, size_t errlen)
+static int migrate(struct gw_store *s, const char *path, int first, char *err, size_t errlen)
 {
     int from, i;
     char *msg = NULL, sql[40];
@@ -210,7 +210,7 @@ static int migrate(struct gw_store *s, const char *path, char *err, size_t errle
         return -1;
     }
     from = schema_version(s->db);
-    if (from > STORE_VERSION)
+    if (from > STORE_VERSION && first) /* said once, not by every handle of the gateway */
         host_log(LOG_WARNING,
                  "store %s has schema version %d, this gateway knows %d (a downgrade?): "
                  "running on it, the newer columns left as they are",
@@ -293,7 +293,7 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
         gw_store_close(s);
         return -1;
     }
-    if (migrate(s, path, err, errlen) != 0) {
+    if (migrate(s, path, first, err, errlen) != 0) {
         gw_store_close(s);
         return -1;
     }
