@@ -186,15 +186,19 @@ static void test_stats_merge_equals_single_pass(void **state)
  * the report read back is the report (std to its Q8 unit), and windows so
  * pooled give the pooled mean and spread of all their samples, against a
  * two-pass long-double reference of the samples themselves: the mean within
- * half a µg (each report rounds its mean), the spread within 0.02 µg (each
- * rounds s to 1/256 µg and its mean to 1 µg, whose square moves s² by
- * under 1/12 µg² over the pool). Windows of 40 near 1 g and -1 g. */
+ * half a µg (each report rounds its mean) and the result's own half. The
+ * spread within what the reports' rounding can move it, bounded from the
+ * samples: a mean off by δ ≤ ½ µg moves n(m − M)² by at most
+ * n(2|m − M|δ + δ²), an s cut to its 1/256 µg below moves (n − 1)s² by at
+ * most (n − 1)(2s/256 + 1/256²); a pooled sum of squares off by ΔSS moves s
+ * by ΔSS / (N − 1) / 2s, and the result is cut to 1/256 µg. Windows of 40
+ * near 1 g and -1 g: the means' term dominates (about 0.5 µg). */
 static void test_stats_of_window_pools_the_samples(void **state)
 {
     static int32_t x[40 * 500];
     struct smamid_stats pool, one, w;
     struct smamid_stats_result r, back;
-    long double mean, var;
+    long double mean, var, wmean[500], wsd[500], dss = 0, bound;
     uint32_t s = 7;
     int k, i;
 
@@ -209,6 +213,8 @@ static void test_stats_of_window_pools_the_samples(void **state)
             smamid_stats_add(&w, x[k * 40 + i]);
         }
         assert_int_equal(smamid_stats_get(&w, &r), 0);
+        reference(x + k * 40, 40, &wmean[k], &wsd[k]);
+        wsd[k] = sqrtl(wsd[k]);
         assert_int_equal(smamid_stats_of_window(r.count, r.mean_ug, r.std_ug_q8, &one), 0);
         assert_int_equal(smamid_stats_get(&one, &back), 0);
         assert_int_equal(back.count, r.count);
@@ -220,7 +226,12 @@ static void test_stats_of_window_pools_the_samples(void **state)
     assert_int_equal(smamid_stats_get(&pool, &r), 0);
     assert_int_equal(r.count, 40 * 500);
     assert_true(fabsl(r.mean_ug - mean) <= 0.5L + 0.5L); /* the reports' and the result's */
-    assert_true(fabsl(r.std_ug_q8 / 256.0L - sqrtl(var)) <= 0.02L);
+    for (k = 0; k < 500; k++)
+        dss += 40 * (2 * fabsl(wmean[k] - mean) * 0.5L + 0.25L) +
+               39 * (2 * wsd[k] / 256 + 1.0L / 65536);
+    bound = dss / (40 * 500 - 1) / (2 * sqrtl(var)) + 1.0L / 256;
+    assert_true(bound < 1); /* the layout keeps it small against the spread of 1 g */
+    assert_true(fabsl(r.std_ug_q8 / 256.0L - sqrtl(var)) <= bound);
     /* a window of one sample has no spread; none, or too many, is refused */
     assert_int_equal(smamid_stats_of_window(1, -5, 0, &one), 0);
     assert_int_equal(smamid_stats_get(&one, &back), 0);
