@@ -61,6 +61,7 @@ struct gw_store {
      * there is none, so nothing delivered could go and nothing new come in */
     char room[620];
     int room_told;
+    int64_t page_ceiling; /* gw_store_limit_pages: 0 when none */
     struct pending *head, **tail;
     size_t pending_bytes;
     double pending_since; /* host_mono() of the oldest pending call */
@@ -452,6 +453,66 @@ static int commit(struct gw_store *s)
     return step_done(s, s->commit) ? 0 : -1;
 }
 
+/* Free bytes of the disk under the store, -1 when unknown. */
+static int64_t disk_free(const struct gw_store *s)
+{
+    struct statvfs fs;
+    char dir[620], *slash;
+
+    snprintf(dir, sizeof(dir), "%s", s->path);
+    slash = strrchr(dir, '/');
+    if (slash == NULL)
+        snprintf(dir, sizeof(dir), ".");
+    else
+        slash[slash == dir ? 1 : 0] = '\0';
+    if (statvfs(dir, &fs) != 0)
+        return -1;
+    return (int64_t)fs.f_bavail * (int64_t)fs.f_frsize;
+}
+
+static int64_t scalar(struct gw_store *s, const char *sql);
+
+/* What a write transaction may grow the file by. Pages added past the
+ * file's end sit in the WAL until a checkpoint writes them into the file,
+ * which must then grow: on a disk that cannot take it the checkpoint fails,
+ * the WAL can never be reset, and no delete, no write can ever be made
+ * again (seen in CI: a megabyte freed on a full disk, the backlog committed
+ * into it, the outbox stuck full for good). So the file grows only by what
+ * the disk holds twice (the WAL's copy, then the file's) beside what the
+ * checkpoints not yet made will add, keeping GROWTH_MARGIN for the WAL's
+ * frames of pages rewritten in place; past that, writes go into free pages
+ * and a full disk is met as the cap is (relieve). Under BEGIN IMMEDIATE:
+ * no other handle moves the page count meanwhile. */
+#define GROWTH_MARGIN ((int64_t)2 * (int64_t)WRITE_CHUNK)
+static void growth_limit(struct gw_store *s)
+{
+    int64_t page = scalar(s, "PRAGMA page_size"), pages = scalar(s, "PRAGMA page_count");
+    int64_t free_b = disk_free(s), limit, unwritten;
+    struct stat st;
+    char sql[64];
+
+    if (page <= 0 || pages < 0 || free_b < 0 || stat(s->path, &st) != 0)
+        return; /* not known: SQLite's own limit, as before */
+    unwritten = pages - (int64_t)st.st_size / page; /* pages only the WAL has */
+    if (unwritten < 0)
+        unwritten = 0;
+    limit = pages + (free_b - GROWTH_MARGIN - unwritten * page) / (2 * page);
+    if (limit < pages)
+        limit = pages;
+    if (s->page_ceiling > 0 && limit > s->page_ceiling)
+        limit = s->page_ceiling;
+    snprintf(sql, sizeof(sql), "PRAGMA max_page_count = %lld", (long long)limit);
+    sqlite3_exec(s->db, sql, NULL, NULL, NULL);
+}
+
+static int begin_write(struct gw_store *s)
+{
+    if (begin(s) != 0)
+        return -1;
+    growth_limit(s);
+    return 0;
+}
+
 const char *gw_store_error(const struct gw_store *s)
 {
     return s->err[0] ? s->err : "no error";
@@ -691,7 +752,7 @@ static int write_pending(struct gw_store *s, unsigned long *n)
         struct pending *p, *stop;
         size_t bytes = 0;
         unsigned long k = 0;
-        int ok = begin(s) == 0;
+        int ok = begin_write(s) == 0;
 
         for (p = s->head; p != NULL && ok && bytes < WRITE_CHUNK; p = p->next) {
             ok = put_body(s, p->msgs, p->n, p->unit, &p->state);
@@ -736,25 +797,28 @@ static int room_release(struct gw_store *s)
     return 1;
 }
 
+/* Write the WAL into the file and give the WAL's space back. A checkpoint
+ * that must grow the file (pages committed past its end while the disk had
+ * room, which another program then took) fails on a full disk, and then so
+ * does every write and delete: the room kept for deletes is given to it. */
+static void checkpoint_truncate(struct gw_store *s)
+{
+    if (sqlite3_exec(s->db, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL) == SQLITE_FULL &&
+        room_release(s))
+        sqlite3_exec(s->db, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL);
+}
+
 /* Hold the room again once the disk has `times` times it free: allocated
  * blocks (posix_fallocate), not a sparse file, or it holds nothing. */
 static void room_keep(struct gw_store *s, int times)
 {
-    int64_t want = room_bytes(s);
-    struct statvfs fs;
+    int64_t want = room_bytes(s), free_b = disk_free(s);
     struct stat st;
-    char dir[620], *slash;
     int fd, rc;
 
     if (stat(s->room, &st) == 0 && st.st_size >= want)
         return;
-    snprintf(dir, sizeof(dir), "%s", s->room);
-    slash = strrchr(dir, '/');
-    if (slash == NULL)
-        snprintf(dir, sizeof(dir), ".");
-    else
-        slash[slash == dir ? 1 : 0] = '\0';
-    if (statvfs(dir, &fs) != 0 || (int64_t)fs.f_bavail * (int64_t)fs.f_frsize < times * want)
+    if (free_b < 0 || free_b < times * want)
         return;
     fd = open(s->room, O_WRONLY | O_CREAT | O_CLOEXEC, 0600);
     if (fd < 0)
@@ -807,7 +871,7 @@ static int relieve(struct gw_store *s, unsigned long *n)
     sqlite3_exec(s->db, "PRAGMA wal_checkpoint(RESTART)", NULL, NULL, NULL);
     rc = write_pending(s, n);
     if (rc != 0 && s->errcode == SQLITE_FULL) {
-        sqlite3_exec(s->db, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL);
+        checkpoint_truncate(s);
         rc = write_pending(s, n);
     }
     while (rc != 0 && s->errcode == SQLITE_FULL && kind >= GW_KIND_RESULT &&
@@ -822,7 +886,7 @@ static int relieve(struct gw_store *s, unsigned long *n)
         }
         gone[kind] += d;
         bites++;
-        sqlite3_exec(s->db, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL);
+        checkpoint_truncate(s);
         rc = write_pending(s, n);
     }
     /* said the first time and every 100th, not at every cycle of a small disk */
@@ -889,6 +953,7 @@ int gw_store_limit_pages(struct gw_store *s, int64_t pages)
 {
     char sql[64];
 
+    s->page_ceiling = pages; /* growth_limit keeps to it */
     snprintf(sql, sizeof(sql), "PRAGMA max_page_count = %lld", (long long)pages);
     return exec(s, sql);
 }
@@ -905,7 +970,7 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
             s->pending_since = host_mono();
         return enqueue(s, msgs, n, unit, state);
     }
-    if (begin(s) != 0) {
+    if (begin_write(s) != 0) {
         host_log(LOG_ERR, "store: begin: %s", s->err);
         return -1;
     }
@@ -1091,7 +1156,7 @@ int gw_store_delete(struct gw_store *s, const int64_t *ids, int n)
      * space back and try once more */
     if (s->errcode != SQLITE_FULL)
         return -1;
-    sqlite3_exec(s->db, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL);
+    checkpoint_truncate(s);
     if (delete_ids(s, ids, n) == 0)
         return 0;
     /* the room kept for this (room_keep), and once more */
@@ -1142,7 +1207,7 @@ static void pages_keep(struct gw_store *s)
         return;
     snprintf(sql, sizeof(sql), "INSERT INTO reserve VALUES(zeroblob(%lld))",
              (long long)(want - have));
-    if (exec(s, "BEGIN IMMEDIATE") != 0 || exec(s, "CREATE TABLE IF NOT EXISTS reserve(b BLOB)") ||
+    if (begin_write(s) != 0 || exec(s, "CREATE TABLE IF NOT EXISTS reserve(b BLOB)") ||
         exec(s, sql) != 0 || exec(s, "DELETE FROM reserve") != 0 || exec(s, "COMMIT") != 0) {
         sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
         if (!s->reserve_told)

@@ -11,6 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <dirent.h>
+#include <sys/mount.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <cmocka.h>
 #include <sqlite3.h>
@@ -762,6 +764,97 @@ static void test_store_keeps_the_learned_noise(void **state)
     gw_store_close(s);
 }
 
+
+/* Fill a file until the disk refuses, then give `back` bytes of it back. */
+static void fill_disk(const char *file, long back)
+{
+    static char block[65536];
+    FILE *f = fopen(file, "wb");
+    long size = 0;
+
+    assert_non_null(f);
+    setvbuf(f, NULL, _IONBF, 0);
+    while (fwrite(block, 1, sizeof(block), f) == sizeof(block))
+        size += (long)sizeof(block);
+    fclose(f); /* what a short write left in it is counted by truncate's size */
+    assert_int_equal(truncate(file, size - back), 0);
+}
+
+/* A real full disk (a tmpfs; needs root, as CI runs), the one the gateway
+ * meets when another file filled it and then gave a megabyte back, less
+ * than the backlog waiting in memory (tests/e2e: FullDisk, its backlog
+ * test, which met this in CI). The backlog goes into the freed megabyte;
+ * what is delivered must then still be deletable and the rest written: a
+ * transaction that grew the file past what its checkpoint could then write
+ * left the WAL unresettable on the refilled disk, every delete and write
+ * failing for good. Every result and alarm arrives; raw may be dropped. */
+static void test_store_backlog_refilling_a_freed_disk(void **state)
+{
+    char disk[160], store[200], filler[200], raw[8000];
+    struct gw_store *s = NULL;
+    char err[256];
+    long results = 0, alarms = 0;
+    int i, round, rc = -1;
+
+    (void)state;
+    snprintf(disk, sizeof(disk), "%s/disk", dir);
+    assert_int_equal(mkdir(disk, 0700), 0);
+    if (mount("smamid-test", disk, "tmpfs", 0, "size=8m") != 0) {
+        print_message("cannot mount a tmpfs (not root?): skipped\n");
+        rmdir(disk);
+        skip();
+    }
+    snprintf(store, sizeof(store), "%s/outbox.sqlite", disk);
+    snprintf(filler, sizeof(filler), "%s/filler", disk);
+    /* a cap of 2 MB: a reserve of 512 kB in the file, 256 kB for deletes */
+    assert_int_equal(gw_store_open(store, 2, &s, err, sizeof(err)), 0);
+    gw_store_keep_reserve(s);
+    fill_disk(filler, 1L << 20);
+    /* 3 MB made meanwhile: 300 raw of 8 kB, 200 results, 10 alarms */
+    memset(raw, 'r', sizeof(raw));
+    gw_store_batch(s);
+    for (i = 0; i < 300; i++) {
+        assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", raw, sizeof(raw), 1, 0, i, NULL, NULL),
+                         0);
+        if (i % 3 == 0)
+            assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", raw, 2000, 1, 0, i, NULL, NULL),
+                             0);
+        if (i % 30 == 0)
+            assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "a", raw, 500, 1, 0, i, NULL, NULL), 0);
+    }
+    /* the publisher's rounds: deliver what is stored, write what waits */
+    for (round = 0; round < 100; round++) {
+        struct gw_msg m[64];
+        int n, k;
+
+        while ((n = gw_store_fetch(s, 0, 0, m, 64)) > 0) {
+            int64_t ids[64];
+
+            for (k = 0; k < n; k++) {
+                results += m[k].kind == GW_KIND_RESULT;
+                alarms += m[k].kind == GW_KIND_ALARM;
+                ids[k] = m[k].id;
+                free(m[k].payload);
+            }
+            if (gw_store_delete(s, ids, n) != 0)
+                break;
+        }
+        if (n > 0)
+            continue; /* a delete failed: the next round tries again */
+        if (rc == 0) /* the last flush wrote all that waited; it is delivered */
+            break;
+        rc = gw_store_flush(s);
+    }
+    print_message("after %d round(s): flush %d, %lld left, %ld results and %ld alarms delivered\n",
+                  round, rc, (long long)gw_store_count(s), results, alarms);
+    gw_store_close(s);
+    umount(disk);
+    rmdir(disk);
+    assert_true(round < 100);
+    assert_int_equal(results, 100);
+    assert_int_equal(alarms, 10);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -781,6 +874,7 @@ int main(void)
         cmocka_unit_test(test_store_cap_above_2_gb),
         cmocka_unit_test(test_store_full_disk_drops_raw_first),
         cmocka_unit_test(test_store_memory_keeps_alarms_while_the_file_refuses),
+        cmocka_unit_test(test_store_backlog_refilling_a_freed_disk),
     };
 
     return cmocka_run_group_tests(tests, setup, teardown);
