@@ -24,6 +24,7 @@ struct gw_unit_rt {
     const struct gw_unit_cfg *ucfg;
     enum gw_unit_status status;
     char reason[96];
+    int status_unsaved; /* its last status could not be stored: again next cycle */
     unsigned long requests, timeouts, crc_errors, exceptions, other_errors;
     unsigned long windows, missed_windows, restarts;
     int failures;

@@ -92,7 +92,7 @@ static void set_status(struct gw_bus_rt *bus, struct gw_unit_rt *u, enum gw_unit
                  reason);
     u->status = s;
     snprintf(u->reason, sizeof(u->reason), "%s", reason);
-    gw_status_store(bus, u, host_now_ms());
+    (void)gw_status_store(bus, u, host_now_ms()); /* said, and kept for the next cycle */
 }
 
 static void count_failure(struct gw_unit_rt *u, enum host_io_result r)
@@ -431,7 +431,7 @@ static void poll_unit(struct gw_bus_rt *bus, struct host_port *port, struct gw_u
     u->have_last = 1;
     u->windows++;
     if (average(u, &w, &merged))
-        gw_result_store(bus, u, &merged, host_now_ms());
+        (void)gw_result_store(bus, u, &merged, host_now_ms()); /* what was lost is said */
 }
 
 /* The raw ring, where configured: one 125-register read; the same samples
@@ -449,7 +449,8 @@ static void poll_raw(struct gw_bus_rt *bus, struct host_port *port, struct gw_un
         HOST_IO_OK)
         return;
     if (smamid_reg_ring_decode(regs, SMAMID_IREG_RING_COUNT, &h, samples) == SMAMID_OK)
-        gw_raw_store(bus, u, &h, (const int16_t(*)[3])samples, host_now_ms());
+        /* one not stored is read again next cycle */
+        (void)gw_raw_store(bus, u, &h, (const int16_t(*)[3])samples, host_now_ms());
 }
 
 void *gw_poll_thread(void *arg)
@@ -489,14 +490,17 @@ void *gw_poll_thread(void *arg)
         for (i = 0; i < bus->nunits && !stopping(bus) && !port_failed; i++) {
             struct gw_unit_rt *u = bus->units[i];
 
+            /* a status not stored (said where it failed) is stored again */
+            if (u->status_unsaved)
+                (void)gw_status_store(bus, u, host_now_ms());
             if (host_mono() < u->next_try) {
                 if (gw_alarm_no_data(bus, u, host_now_ms()))
-                    gw_status_store(bus, u, host_now_ms());
+                    (void)gw_status_store(bus, u, host_now_ms());
                 continue;
             }
             poll_unit(bus, port, u, &port_failed);
             if (u->status != GW_UNIT_ONLINE && gw_alarm_no_data(bus, u, host_now_ms()))
-                gw_status_store(bus, u, host_now_ms());
+                (void)gw_status_store(bus, u, host_now_ms());
             if (u->ucfg->raw && u->status == GW_UNIT_ONLINE && !port_failed)
                 poll_raw(bus, port, u, &port_failed);
             /* a result waits at most [store] commit_wait_ms for the rest of the cycle */

@@ -233,7 +233,7 @@ static void check_noise(struct gw_bus_rt *bus, struct gw_unit_rt *u,
                      c->name, 'x' + i, c->noise_ug_q8[i] / 256e3, k->seen_ug_q8[i] / 256e3,
                      k->verdict[i] == SMAMID_NOISE_MORE ? "the larger, what they show,"
                                                          : "the larger, the declared,");
-    gw_status_store(bus, u, now_ms);
+    (void)gw_status_store(bus, u, now_ms);
 }
 
 /* The tilt message of docs/schemas/tilt.schema.json (its alarm part from the
@@ -304,7 +304,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
             gw_alarm_window(u, &t.obs, none);
         cJSON_Delete(none);
         if (gw_alarm_commit(bus, u, now_ms))
-            gw_status_store(bus, u, now_ms);
+            (void)gw_status_store(bus, u, now_ms);
         return -1;
     }
     check_noise(bus, u, w, &t, now_ms);
@@ -349,7 +349,7 @@ int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct sm
     }
     free(json);
     if (gw_alarm_commit(bus, u, now_ms))
-        gw_status_store(bus, u, now_ms);
+        (void)gw_status_store(bus, u, now_ms);
     return rc;
 }
 
@@ -357,6 +357,7 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smami
                  const int16_t (*samples)[3], int64_t now_ms)
 {
     uint32_t first = h->first_seq, skip = 0, i;
+    unsigned long lost = 0;
     char tp[256], *json;
     cJSON *o, *arr;
     int rc;
@@ -374,16 +375,16 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smami
             if (first <= u->next_raw_seq)
                 skip = u->next_raw_seq - first; /* already stored */
             else
-                u->raw_lost += first - u->next_raw_seq; /* gone before we asked */
+                lost = first - u->next_raw_seq; /* gone before we asked */
         }
     }
     o = gw_json_head("smamid/v1/raw", u, now_ms);
     if (o == NULL)
-        return -1;
+        goto no_memory;
     gw_json_int(o, "first_seq", first + skip);
     gw_json_int(o, "count", h->count - skip);
     gw_json_fixed(o, "temperature_c", h->temp_mdegc, 3);
-    gw_json_int(o, "lost_samples", (int64_t)u->raw_lost);
+    gw_json_int(o, "lost_samples", (int64_t)(u->raw_lost + lost));
     arr = cJSON_AddArrayToObject(o, "counts");
     for (i = skip; i < h->count; i++) {
         const int v[3] = {samples[i][0], samples[i][1], samples[i][2]};
@@ -393,16 +394,23 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smami
     json = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
     if (json == NULL)
-        return -1;
+        goto no_memory;
     topic(u->cfg, u->ucfg->name, "raw", tp, sizeof(tp));
+    /* the store says why it fails; nothing is taken then, and the ring,
+     * read again next cycle, gives the same samples */
     rc = gw_store_put(bus->store, GW_KIND_RAW, tp, json, strlen(json), u->cfg->qos, 0, now_ms,
                       NULL, NULL);
     free(json);
     if (rc == 0) {
         u->next_raw_seq = first + h->count;
         u->have_raw = 1;
+        u->raw_lost += lost;
     }
     return rc;
+no_memory:
+    host_log(LOG_ERR, "unit %s: out of memory for its raw samples (asked again next cycle)",
+             u->ucfg->name);
+    return -1;
 }
 
 /* The part's noise per axis, mg, as declared (null: unknown), as its still
@@ -443,8 +451,12 @@ int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
     cJSON *o = gw_json_head("smamid/v1/unit-status", u, now_ms), *cnt;
     int rc;
 
-    if (o == NULL)
+    u->status_unsaved = 1; /* until it is stored */
+    if (o == NULL) {
+        host_log(LOG_ERR, "unit %s: out of memory for its status (tried again next cycle)",
+                 u->ucfg->name);
         return -1;
+    }
     cJSON_AddStringToObject(o, "bus", bus->bcfg->name);
     gw_json_int(o, "address", u->ucfg->address);
     cJSON_AddStringToObject(o, "status", st[u->status]);
@@ -464,10 +476,16 @@ int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
     gw_alarm_status(u, o);
     json = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
-    if (json == NULL)
+    if (json == NULL) {
+        host_log(LOG_ERR, "unit %s: out of memory for its status (tried again next cycle)",
+                 u->ucfg->name);
         return -1;
+    }
     topic(u->cfg, u->ucfg->name, "status", tp, sizeof(tp));
+    /* the store says why it fails */
     rc = gw_store_put(bus->store, GW_KIND_STATUS, tp, json, strlen(json), 1, 1, now_ms, NULL, NULL);
     free(json);
+    if (rc == 0)
+        u->status_unsaved = 0;
     return rc;
 }

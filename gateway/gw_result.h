@@ -11,11 +11,16 @@ struct gw_unit_rt;
 struct smamid_reg_window;
 struct smamid_reg_ring_header;
 
-/* Build and store the tilt result of a window; 0 or -1. */
+/* The gateway's rule for a failure: the function that meets it says why in
+ * the log, where it knows why, and returns -1 (0 when done); its caller only
+ * decides what happens next, and says nothing again.
+ *
+ * Build and store the tilt result of a window; 0 or -1 (the result is lost,
+ * its sequence number and baseline are not taken). */
 int gw_result_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, const struct smamid_reg_window *w,
                     int64_t now_ms);
 /* Store the raw samples of a ring read not stored before (de-duplicated by
- * sample sequence number). */
+ * sample sequence number); 0 or -1 (they are asked for again next cycle). */
 int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u,
                  const struct smamid_reg_ring_header *h, const int16_t (*samples)[3],
                  int64_t now_ms);
@@ -24,7 +29,10 @@ int gw_raw_store(struct gw_bus_rt *bus, struct gw_unit_rt *u,
  * Its learned noise too, from store (NULL: none). */
 struct gw_store;
 void gw_thermal_start(struct gw_unit_rt *u, struct gw_store *store, int forget);
-/* Store the unit's retained status message. */
+/* Store the unit's retained status message. One that cannot be (no memory,
+ * a store that fails) is said in the log and marked (u->status_unsaved): the
+ * poller stores it again next cycle, as a centre would otherwise keep the
+ * status before for good. */
 int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
 
 #endif

@@ -260,7 +260,8 @@ int host_name_ok(const char *s)
     return 1;
 }
 
-static const char *const yesno[] = {"no", "yes", NULL};
+/* true/false as well: both are written in the field (an index's low bit is the value) */
+static const char *const yesno[] = {"no", "yes", "false", "true", NULL};
 static const char *const log_levels[] = {"error", "warning", "notice", "info", "debug", NULL};
 
 static int bad(struct host_ini *ini, const struct host_key *k, const char *section,
@@ -270,11 +271,10 @@ static int bad(struct host_ini *ini, const struct host_key *k, const char *secti
 
     if (k->allowed != NULL) {
         snprintf(allowed, sizeof(allowed), "%s", k->allowed);
-    } else if (k->type == HOST_KEY_WORD || k->type == HOST_KEY_YESNO ||
-               k->type == HOST_KEY_LOG_LEVEL) {
-        const char *const *w = k->type == HOST_KEY_YESNO       ? yesno
-                               : k->type == HOST_KEY_LOG_LEVEL ? log_levels
-                                                               : k->words;
+    } else if (k->type == HOST_KEY_YESNO) {
+        snprintf(allowed, sizeof(allowed), "yes or no (or true, false)");
+    } else if (k->type == HOST_KEY_WORD || k->type == HOST_KEY_LOG_LEVEL) {
+        const char *const *w = k->type == HOST_KEY_LOG_LEVEL ? log_levels : k->words;
         size_t len = 0;
 
         allowed[0] = '\0';
@@ -342,7 +342,9 @@ int host_ini_key(struct host_ini *ini, const struct host_key *keys, size_t n, vo
         for (j = 0; w[j] != NULL; j++)
             if (strcmp(value, w[j]) == 0) {
                 /* the words are syslog's levels in order, from LOG_ERR */
-                *(int *)(void *)f = k->type == HOST_KEY_LOG_LEVEL ? LOG_ERR + j : j;
+                *(int *)(void *)f = k->type == HOST_KEY_LOG_LEVEL ? LOG_ERR + j
+                                    : k->type == HOST_KEY_YESNO   ? j & 1
+                                                                  : j;
                 return 1;
             }
         return bad(ini, k, section, value);

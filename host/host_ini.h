@@ -50,7 +50,7 @@ enum host_key_type {
     HOST_KEY_DOUBLE,    /* double in [lo, hi] */
     HOST_KEY_TEXT,      /* char[size]: 1..size-1 characters */
     HOST_KEY_NAME,      /* char[size]: the same, of host_name_ok()'s characters only */
-    HOST_KEY_YESNO,     /* int: yes 1, no 0 */
+    HOST_KEY_YESNO,     /* int: yes (or true) 1, no (or false) 0: every boolean key */
     HOST_KEY_WORD,      /* int: the index of the value in words (NULL-terminated) */
     HOST_KEY_LOG_LEVEL, /* int: error, warning, notice, info, debug as syslog's LOG_ERR.. */
     HOST_KEY_FUNC       /* func handles it (a key that is more than a value) */

@@ -88,18 +88,6 @@ static int key_password(struct host_ini *ini, void *base, const char *section, c
     return host_ini_fail(ini, "[%s] %s: not in the config file; use password_file", section, name);
 }
 
-/* true/false as well as yes/no: written both ways in the field */
-static int key_insecure(struct host_ini *ini, void *base, const char *section, const char *name,
-                        const char *value)
-{
-    int yes = strcmp(value, "true") == 0 || strcmp(value, "yes") == 0;
-
-    if (!yes && strcmp(value, "false") != 0 && strcmp(value, "no") != 0)
-        return host_ini_fail(ini, "[%s] %s = %s: true or false", section, name, value);
-    ((struct host_mqtt_auth *)base)->allow_insecure_credentials = yes;
-    return 1;
-}
-
 static const struct host_key auth_keys[] = {
     {"ca_file", HOST_KEY_FUNC, AUTH(ca_file), 0, 0, NULL, key_ca_file, NULL},
     {"cert_file", HOST_KEY_TEXT, AUTH(cert_file), 0, 0, NULL, NULL, NULL},
@@ -107,8 +95,8 @@ static const struct host_key auth_keys[] = {
     {"username", HOST_KEY_TEXT, AUTH(username), 0, 0, NULL, NULL, NULL},
     {"password_file", HOST_KEY_FUNC, AUTH(password_file), 0, 0, NULL, key_password_file, NULL},
     {"password", HOST_KEY_FUNC, 0, 0, 0, 0, NULL, key_password, NULL},
-    {"allow_insecure_credentials", HOST_KEY_FUNC, AUTH(allow_insecure_credentials), 0, 0, NULL,
-     key_insecure, NULL},
+    {"allow_insecure_credentials", HOST_KEY_YESNO, AUTH(allow_insecure_credentials), 0, 0, NULL,
+     NULL, NULL},
 };
 
 int host_mqtt_auth_key(struct host_ini *ini, struct host_mqtt_auth *a, const char *section,

@@ -98,6 +98,26 @@ static void test_every_type(void **state)
     assert_int_equal(c.steps, 3); /* a repeatable key, given three times */
 }
 
+/* One rule for every boolean key: yes/no, and true/false as written in the field. */
+static void test_booleans_one_rule(void **state)
+{
+    static const struct {
+        const char *value;
+        int want;
+    } words[] = {{"yes", 1}, {"no", 0}, {"true", 1}, {"false", 0}};
+    size_t k;
+
+    (void)state;
+    for (k = 0; k < sizeof(words) / sizeof(words[0]); k++) {
+        struct conf c;
+        char text[64], err[512] = "";
+
+        snprintf(text, sizeof(text), "[s]\non = %s\n", words[k].value);
+        assert_int_equal(parse(text, &c, err, sizeof(err)), 0);
+        assert_int_equal(c.on, words[k].want);
+    }
+}
+
 static void test_errors_say_where_and_what(void **state)
 {
     static const struct {
@@ -107,7 +127,7 @@ static void test_errors_say_where_and_what(void **state)
         {"[s]\ncount = 7.5\n", ":2: [s] count = 7.5: an integer 0..10"},
         {"[s]\nratio = 2\n", ":2: [s] ratio = 2: 0..1"},
         {"[s]\nname = a/b\n", ":2: [s] name = a/b: 1..15 letters, digits, '-', '_' and '.' only"},
-        {"[s]\non = maybe\n", ":2: [s] on = maybe: no or yes"},
+        {"[s]\non = maybe\n", ":2: [s] on = maybe: yes or no (or true, false)"},
         {"[s]\nmode = medium\n", ":2: [s] mode = medium: slow or fast"},
         {"[s]\nlevel = loud\n", ":2: [s] level = loud: error, warning, notice, info or debug"},
         {"[s]\ntext = 0123456789012345678901234567890123\n", ":2: [s] text = "},
@@ -187,6 +207,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_every_type),
+        cmocka_unit_test(test_booleans_one_rule),
         cmocka_unit_test(test_errors_say_where_and_what),
         cmocka_unit_test(test_only_regular_small_files),
         cmocka_unit_test(test_numbers),
