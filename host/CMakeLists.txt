@@ -9,7 +9,8 @@ pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
 pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
 
 add_library(smamid_host STATIC host_calfile.c host_clock.c host_ini.c host_log.c host_modbus.c
-    host_field.c host_mqtt_auth.c host_notify.c host_opt.c host_signal.c host_thermal.c host_window.c)
+    host_field.c host_mqtt_auth.c host_notify.c host_opt.c host_rtu.c host_signal.c host_thermal.c
+    host_window.c)
 target_include_directories(smamid_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # 64-bit file sizes and times on 32-bit Linux too (armhf: the store passes
 # 2 GB, and a 32-bit time_t ends in 2038). PUBLIC: every file that shares a

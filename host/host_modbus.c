@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* The RS485 line, through libmodbus for the port and the requests. Replies
- * are read here, not with modbus_receive_confirmation(): libmodbus resets its
+ * are read and framed here (host_rtu.h), not with
+ * modbus_receive_confirmation(): libmodbus resets its
  * byte timeout at every byte (a unit dripping a byte every 100 ms holds the
  * master for seconds) and, when a reply is wrong, says neither which unit sent
  * it nor how much of it came. The poll loop needs both to put the line time a
@@ -19,7 +20,7 @@
 #include <unistd.h>
 
 #include "host_clock.h"
-#include "smamid/crc.h"
+#include "host_rtu.h"
 
 /* The longest a line may stay busy after a failure before we give up waiting
  * for it to fall quiet and ask anyway. */
@@ -153,7 +154,7 @@ int host_parse_parity(const char *s, char *ret_parity)
 struct host_port *host_port_open(const struct host_bus_cfg *b, char *err, size_t errlen)
 {
     struct host_port *p = calloc(1, sizeof(*p));
-    double char3_5_s;
+    double silence_s;
 
     if (p == NULL) {
         snprintf(err, errlen, "out of memory");
@@ -180,10 +181,9 @@ struct host_port *host_port_open(const struct host_bus_cfg *b, char *err, size_t
     p->fd = modbus_get_socket(p->ctx);
     p->baud = b->baud;
     p->timeout_ms = b->response_timeout_ms;
-    /* Modbus RTU: a frame ends after 3.5 characters of silence (1.75 ms above
-     * 19200 baud, the serial-line spec's fixed value) */
-    char3_5_s = b->baud > 19200 ? 1.75e-3 : 3.5 * 11.0 / b->baud;
-    p->quiet_s = b->frame_delay_ms / 1e3 > char3_5_s ? b->frame_delay_ms / 1e3 : char3_5_s;
+    /* a frame ends after 3.5 characters of silence; frame_delay_ms may ask for more */
+    silence_s = host_rtu_silence_s(b->baud);
+    p->quiet_s = b->frame_delay_ms / 1e3 > silence_s ? b->frame_delay_ms / 1e3 : silence_s;
     p->prev_addr = -1;
     p->talker = -1;
     p->timed_out = -1;
@@ -207,26 +207,10 @@ void host_port_close(struct host_port *p)
     free(p);
 }
 
-/* The length of the frame whose first len bytes are in f, for a request of
- * function fn; 0 while not known; -1 for a function byte no reply to fn has
- * (not a frame: garbage). */
-static int frame_need(const uint8_t *f, int len, int fn)
-{
-    if (len < 2)
-        return 0;
-    if (f[1] == (fn | 0x80))
-        return 5;
-    if (f[1] != fn)
-        return -1;
-    if (fn == 3 || fn == 4)
-        return len < 3 ? 0 : 5 + f[2];
-    return 8; /* 16: the echo of address and count */
-}
-
 enum host_io_result host_reply_check(const uint8_t *req, int nregs, const uint8_t *rsp, int len,
                                      uint16_t *regs, int *detail, int *other)
 {
-    int fn = req[1], need = frame_need(rsp, len, fn), i;
+    int fn = req[1], need = host_rtu_reply_length(rsp, len, fn), i;
 
     *other = -1;
     if (len == 0)
@@ -235,8 +219,7 @@ enum host_io_result host_reply_check(const uint8_t *req, int nregs, const uint8_
         return HOST_IO_PROTOCOL; /* no reply to this request starts so: noise, or another's */
     if (need == 0 || len < need)
         return HOST_IO_INCOMPLETE;
-    if (smamid_crc16_modbus(rsp, (size_t)need - 2) !=
-        (uint16_t)(rsp[need - 2] | rsp[need - 1] << 8))
+    if (!host_rtu_crc_ok(rsp, need))
         return HOST_IO_CRC;
     if (rsp[0] != req[0]) {
         *other = rsp[0]; /* a whole, good frame from another unit: its late reply */
@@ -305,7 +288,7 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
         *detail = errno;
         return HOST_IO_PORT;
     }
-    in->allowed_s = (p->timeout_ms + (double)(req_len + 2 + want) * 11 * 1000 / p->baud) / 1e3;
+    in->allowed_s = p->timeout_ms / 1e3 + host_rtu_chars_s(p->baud, req_len + 2 + want);
     deadline = t0 + in->allowed_s;
     for (;;) {
         struct pollfd pf = {p->fd, POLLIN, 0};
@@ -335,7 +318,7 @@ static enum host_io_result exchange(struct host_port *p, const uint8_t *req, int
             return HOST_IO_PORT;
         }
         len += (int)got;
-        need = frame_need(rsp, len, fn);
+        need = host_rtu_reply_length(rsp, len, fn);
         if (need < 0 || (need > 0 && len >= need))
             break;
     }

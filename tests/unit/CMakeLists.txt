@@ -253,6 +253,7 @@ if(TARGET smamid_host)
     smamid_lib_test(host_calfile smamid_host)
     smamid_lib_test(host_ini smamid_host)
     smamid_lib_test(host_opt smamid_host)
+    smamid_lib_test(host_rtu smamid_host)
     # the port's reading of replies, on a real pseudo-terminal
     find_package(Threads REQUIRED)
     add_executable(test_host_modbus test_host_modbus.c)

@@ -23,6 +23,7 @@
 #include "host_ini.h"
 #include "host_modbus.h"
 #include "host_opt.h"
+#include "host_rtu.h"
 #include "host_signal.h"
 #include "scenario.h"
 #include "unit.h"
@@ -88,11 +89,9 @@ static void logmsg(const struct bus *b, const char *fmt, ...)
  * behaves like one. The silence after the reply is the master's to keep. */
 static void wire_wait(struct bus *b, int req_len, int rsp_len)
 {
-    double ch = 11.0 / b->baud, gap = b->baud > 19200 ? 1.75e-3 : 3.5 * ch;
-
     b->bytes_out += (unsigned long long)rsp_len;
     b->replies++;
-    sleep_s((req_len + rsp_len) * ch + gap);
+    sleep_s(host_rtu_chars_s(b->baud, req_len + rsp_len) + host_rtu_silence_s(b->baud));
 }
 
 static struct sim_unit *unit_at(struct bus *b, int addr)
@@ -169,7 +168,6 @@ static void reply_faulty_read(struct bus *b, const struct sim_unit *u, double t,
 {
     uint8_t rsp[5 + 2 * 125];
     unsigned i, n = 0;
-    uint16_t crc;
 
     if (scenario_fault(u->spec, FAULT_WRONG_COUNT, t) != NULL && count > 1)
         count--;
@@ -181,11 +179,11 @@ static void reply_faulty_read(struct bus *b, const struct sim_unit *u, double t,
         rsp[n++] = (uint8_t)(regs[i] >> 8);
         rsp[n++] = (uint8_t)regs[i];
     }
-    crc = smamid_crc16_modbus(rsp, n);
-    if (scenario_fault(u->spec, FAULT_CRC, t) != NULL)
-        crc ^= 0xFFFFu;
-    rsp[n++] = (uint8_t)crc;
-    rsp[n++] = (uint8_t)(crc >> 8);
+    n = (unsigned)host_rtu_seal(rsp, (int)n);
+    if (scenario_fault(u->spec, FAULT_CRC, t) != NULL) {
+        rsp[n - 2] ^= 0xFFu;
+        rsp[n - 1] ^= 0xFFu;
+    }
     wire_wait(b, len, (int)n);
     send_reply(b, u, t, rsp, n);
 }
@@ -331,31 +329,6 @@ static void handle(struct bus *b, const uint8_t *req, int len)
         reply_exception(b, req, len, MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
 }
 
-/* Expected length of the request in buf, 0 if not known yet, -1 for a
- * function this unit does not implement (its frame ends at the next gap). */
-static int frame_length(const uint8_t *buf, int len)
-{
-    if (len < 2)
-        return 0;
-    switch (buf[1]) {
-    case 3:
-    case 4:
-    case 6:
-        return 8;
-    case 16:
-        return len < 7 ? 0 : 9 + buf[6];
-    default:
-        return -1;
-    }
-}
-
-static int crc_ok(const uint8_t *f, int n)
-{
-    uint16_t crc = smamid_crc16_modbus(f, (size_t)(n - 2));
-
-    return f[n - 2] == (uint8_t)crc && f[n - 1] == (uint8_t)(crc >> 8);
-}
-
 /* The control FIFO: a test (or a person) turns a unit by hand, as an
  * operator turns a real one during a six-position test. One command a line:
  *   turn ADDRESS PITCH_GON ROLL_GON */
@@ -397,14 +370,15 @@ static void control_read(struct bus *b)
         b->control_len = 0; /* a line too long: dropped */
 }
 
-/* Read frames ourselves rather than with modbus_receive(): libmodbus's RTU
- * slave drops a request for another address and can then take the next
- * frame for the wrong one, and we answer for several addresses. */
+/* Read and frame requests ourselves (host_rtu.h) rather than with
+ * modbus_receive(): libmodbus's RTU slave drops a request for another
+ * address and can then take the next frame for the wrong one, and we answer
+ * for several addresses. */
 static void serve(struct bus *b)
 {
     uint8_t buf[512];
     int len = 0, i;
-    double last_byte = 0, gap = b->baud > 19200 ? 1.75e-3 : 3.5 * 11.0 / b->baud;
+    double last_byte = 0, gap = host_rtu_silence_s(b->baud);
 
     while (!stop_requested) {
         fd_set rd;
@@ -438,7 +412,7 @@ static void serve(struct bus *b)
             }
         }
         while (len > 0) {
-            int need = frame_length(buf, len);
+            int need = host_rtu_request_length(buf, len);
 
             if (need == 0 || (need > 0 && len < need)) {
                 if (host_mono() - last_byte > gap + 0.05) {
@@ -451,12 +425,12 @@ static void serve(struct bus *b)
                 /* unknown function: the frame is whatever came before the gap */
                 if (host_mono() - last_byte <= gap + 0.01)
                     break;
-                if (len >= 4 && crc_ok(buf, len) && unit_at(b, buf[0]) != NULL)
+                if (len >= 4 && host_rtu_crc_ok(buf, len) && unit_at(b, buf[0]) != NULL)
                     reply_exception(b, buf, len, MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
                 len = 0;
                 break;
             }
-            if (crc_ok(buf, need)) {
+            if (host_rtu_crc_ok(buf, need)) {
                 handle(b, buf, need);
                 memmove(buf, buf + need, (size_t)(len - need));
                 len -= need;
