@@ -13,7 +13,8 @@ pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 
 # Everything but main, so the tests and the fuzzers can link the same code.
 add_library(smamid_gw STATIC
-    gw_action.c gw_alarm.c gw_average.c gw_command.c gw_config.c gw_json.c gw_mqtt.c gw_pipeline.c gw_poll.c gw_result.c
+    gw_action.c gw_alarm.c gw_average.c gw_command.c gw_config.c gw_json.c gw_mqtt.c gw_pending.c
+    gw_pipeline.c gw_poll.c gw_result.c
     gw_store.c gw_wake.c)
 target_include_directories(smamid_gw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(smamid_gw PRIVATE

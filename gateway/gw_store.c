@@ -14,24 +14,14 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "gw_pending.h"
 #include "host_clock.h"
 #include "host_log.h"
 
 
-/* One gw_store_put_many call kept for the next flush, with copies of what it
- * points to (the caller's buffers are gone by then). */
-struct pending {
-    struct pending *next;
-    size_t bytes; /* what it counts in pending_bytes */
-    int n;
-    struct gw_put *msgs;
-    char *unit; /* NULL: no unit state */
-    struct gw_unit_persist state;
-};
-
 /* A cycle's puts are written together once they exceed this, and at most
  * PENDING_MAX wait in memory while the file cannot be written: beyond it
- * room is made by priority (make_room), and a put that finds none fails
+ * room is made by priority (gw_pending.h), and a put that finds none fails
  * (its caller goes on without it). While writing fails, only the end of a
  * cycle tries again: a retry per put would rewrite megabytes for every
  * message. */
@@ -53,7 +43,6 @@ struct gw_store {
     char err[256]; /* SQLite's words for the last failure, taken before a reset clears them */
     int errcode; /* SQLite's primary result code of that failure */
     int batching, flush_failing, refusing;
-    unsigned long dropped[GW_KIND_RAW + 1]; /* messages dropped from memory, by kind */
     unsigned long reliefs;                  /* full disks met (relieve) */
     int reserve_told;
     /* a file beside the store that holds disk room for deletes (room_keep):
@@ -61,9 +50,7 @@ struct gw_store {
      * there is none, so nothing delivered could go and nothing new come in */
     char room[620];
     int room_told;
-    int64_t page_ceiling; /* gw_store_limit_pages: 0 when none */
-    struct pending *head, **tail;
-    size_t pending_bytes;
+    struct gw_pending q; /* what waits in memory for the next flush */
     double pending_since; /* host_mono() of the oldest pending call */
     sqlite3_stmt *put, *supersede, *fetch_live, *fetch_old, *fetch_alarm, *del, *unit_put,
         *unit_get, *begin, *commit, *begin_read, *noise_put, *noise_get;
@@ -260,7 +247,7 @@ static int store_open(const char *path, int64_t max_mb, int first, struct gw_sto
     }
     s->max_mb = max_mb;
     snprintf(s->path, sizeof(s->path), "%s", path);
-    s->tail = &s->head;
+    gw_pending_init(&s->q, PENDING_MAX);
     snprintf(s->room, sizeof(s->room), "%s-room", path);
     if (open_db(path, &s->db) != SQLITE_OK || (first && !healthy(s->db))) {
         char aside[600];
@@ -392,13 +379,8 @@ void gw_store_close(struct gw_store *s)
         return;
     if (gw_store_flush(s) != 0)
         host_log(LOG_ERR, "store: %zu bytes of messages lost at close, the file refused them: %s",
-                 s->pending_bytes, s->err);
-    while (s->head != NULL) {
-        struct pending *p = s->head;
-
-        s->head = p->next;
-        free(p);
-    }
+                 s->q.bytes, s->err);
+    gw_pending_take(&s->q, NULL);
     sqlite3_finalize(s->put);
     sqlite3_finalize(s->supersede);
     sqlite3_finalize(s->fetch_alarm);
@@ -499,10 +481,27 @@ static void growth_limit(struct gw_store *s)
     limit = pages + (free_b - GROWTH_MARGIN - unwritten * page) / (2 * page);
     if (limit < pages)
         limit = pages;
-    if (s->page_ceiling > 0 && limit > s->page_ceiling)
-        limit = s->page_ceiling;
     snprintf(sql, sizeof(sql), "PRAGMA max_page_count = %lld", (long long)limit);
     sqlite3_exec(s->db, sql, NULL, NULL, NULL);
+}
+
+static int64_t room_bytes(const struct gw_store *s);
+
+/* Bound what the file still owes the disk: growth committed in the WAL and
+ * not yet in the file needs that room again at its checkpoint, which a
+ * program filling the disk meanwhile takes (a real full disk, test_gw_store).
+ * Written into the file once it passes half the room kept for deletes, which
+ * then covers the rest (checkpoint_truncate). Only while the file grows: at
+ * its cap the pages are reused and nothing is owed. */
+static void bound_unwritten(struct gw_store *s)
+{
+    int64_t page = scalar(s, "PRAGMA page_size"), pages = scalar(s, "PRAGMA page_count");
+    struct stat st;
+
+    if (page <= 0 || pages < 0 || stat(s->path, &st) != 0)
+        return;
+    if (pages * page - (int64_t)st.st_size > room_bytes(s) / 2)
+        sqlite3_exec(s->db, "PRAGMA wal_checkpoint(PASSIVE)", NULL, NULL, NULL);
 }
 
 static int begin_write(struct gw_store *s)
@@ -596,147 +595,24 @@ static void count_stored(struct gw_store *s, unsigned long n)
         s->notify(s->notify_ctx, n); /* the publisher sends it now, not at its next look */
 }
 
-/* What a pending call is worth keeping: the most precious of its messages'
- * kinds (alarms first, raw last); a call with unit state only, like an alarm. */
-static int rank_of(const struct pending *p)
-{
-    int r = p->n > 0 ? GW_KIND_RAW : GW_KIND_ALARM, i;
-
-    for (i = 0; i < p->n; i++)
-        if (p->msgs[i].kind < r)
-            r = p->msgs[i].kind;
-    return r;
-}
-
-static size_t pending_size(const struct gw_put *msgs, int n, const char *unit)
-{
-    size_t bytes = sizeof(struct pending) + (size_t)n * sizeof(struct gw_put);
-    int i;
-
-    for (i = 0; i < n; i++)
-        bytes += strlen(msgs[i].topic) + 1 + msgs[i].len;
-    if (unit != NULL)
-        bytes += strlen(unit) + 1;
-    return bytes;
-}
-
-/* Drop what waits in memory to fit `bytes` more beside PENDING_MAX, by the
- * cap's policy (docs/gateway.md, Durability): raw first, then status, then
- * results, oldest first, and only what is worth less than or as much as the
- * newcomer (of rank `rank`); alarms never. A dropped call's unit state is
- * kept (a later one supersedes it). 0 when it fits, else -1. */
-static int make_room(struct gw_store *s, size_t bytes, int rank)
-{
-    int r;
-
-    for (r = GW_KIND_RAW; r >= GW_KIND_RESULT && r >= rank; r--) {
-        struct pending **pp = &s->head, *p;
-
-        while ((p = *pp) != NULL && s->pending_bytes + bytes > PENDING_MAX) {
-            struct pending *keep = NULL;
-            size_t was = p->bytes;
-
-            if (rank_of(p) != r) {
-                pp = &p->next;
-                continue;
-            }
-            if (p->unit != NULL) {
-                keep = malloc(sizeof(*keep) + strlen(p->unit) + 1);
-                if (keep == NULL) {
-                    pp = &p->next;
-                    continue;
-                }
-                keep->n = 0;
-                keep->msgs = (struct gw_put *)(keep + 1);
-                keep->unit = strcpy((char *)(keep + 1), p->unit);
-                keep->state = p->state;
-                keep->state.noise = NULL; /* it went with p: written again later */
-                keep->next = p->next;
-                keep->bytes = pending_size(NULL, 0, keep->unit);
-                s->pending_bytes += keep->bytes;
-            }
-            {
-                int i;
-
-                for (i = 0; i < p->n; i++)
-                    s->dropped[p->msgs[i].kind]++;
-            }
-            *pp = keep != NULL ? keep : p->next;
-            if (keep != NULL)
-                pp = &keep->next;
-            s->pending_bytes -= was;
-            free(p);
-        }
-        s->tail = &s->head;
-        while (*s->tail != NULL)
-            s->tail = &(*s->tail)->next;
-        if (s->pending_bytes + bytes <= PENDING_MAX)
-            return 0;
-    }
-    return s->pending_bytes + bytes <= PENDING_MAX ? 0 : -1;
-}
-
-/* Copy one call into a single allocation: the entry, its messages, then
- * their topics and payloads and the unit name. */
+/* Keep a call in memory for the next flush; one that would pass
+ * PENDING_FLUSH writes what waits first. */
 static int enqueue(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
                    const struct gw_unit_persist *state)
 {
-    size_t bytes = pending_size(msgs, n, unit), noise_len = 0;
-    struct pending *p;
-    char *at;
-    int i, rank = GW_KIND_RAW;
+    size_t bytes = gw_pending_size(msgs, n, unit, state);
 
-    if (unit != NULL && state->noise != NULL)
-        noise_len = state->noise_len;
-    bytes += noise_len;
-
-    for (i = 0; i < n; i++)
-        if (msgs[i].kind < rank)
-            rank = msgs[i].kind;
-    if (s->pending_bytes + bytes > PENDING_FLUSH && !s->flush_failing)
+    if (s->q.bytes + bytes > PENDING_FLUSH && !s->flush_failing)
         gw_store_flush(s);
-    if (s->pending_bytes + bytes > PENDING_MAX) {
-        if (!s->refusing)
-            host_log(LOG_ERR,
-                     "store: %zu bytes wait to be written: dropping raw first, then "
-                     "status, then the oldest results, never alarms, until the store "
-                     "can be written",
-                     s->pending_bytes);
+    if (s->q.bytes + bytes > s->q.max && !s->refusing) {
+        host_log(LOG_ERR,
+                 "store: %zu bytes wait to be written: dropping raw first, then "
+                 "status, then the oldest results, never alarms, until the store "
+                 "can be written",
+                 s->q.bytes);
         s->refusing = 1;
-        if (make_room(s, bytes, n > 0 ? rank : GW_KIND_ALARM) != 0)
-            return -1;
     }
-    p = malloc(bytes);
-    if (p == NULL) {
-        host_log(LOG_ERR, "store: out of memory for %d message(s)", n);
-        return -1;
-    }
-    p->next = NULL;
-    p->bytes = bytes;
-    p->n = n;
-    p->msgs = (struct gw_put *)(p + 1);
-    at = (char *)(p->msgs + n);
-    for (i = 0; i < n; i++) {
-        size_t tl = strlen(msgs[i].topic) + 1;
-
-        p->msgs[i] = msgs[i];
-        p->msgs[i].topic = memcpy(at, msgs[i].topic, tl);
-        at += tl;
-        p->msgs[i].payload = msgs[i].len > 0 ? memcpy(at, msgs[i].payload, msgs[i].len) : at;
-        at += msgs[i].len;
-    }
-    p->unit = NULL;
-    if (unit != NULL) {
-        p->unit = strcpy(at, unit);
-        at += strlen(unit) + 1;
-        p->state = *state;
-        if (noise_len > 0)
-            p->state.noise = memcpy(at, state->noise, noise_len);
-    }
-    *s->tail = p;
-    s->tail = &p->next;
-    s->pending_bytes += bytes;
-    return 0;
+    return gw_pending_add(&s->q, msgs, n, unit, state);
 }
 
 void gw_store_batch(struct gw_store *s)
@@ -748,13 +624,13 @@ void gw_store_batch(struct gw_store *s)
  * written leaves memory (added to *n) even when a later chunk fails. */
 static int write_pending(struct gw_store *s, unsigned long *n)
 {
-    while (s->head != NULL) {
-        struct pending *p, *stop;
+    while (s->q.head != NULL) {
+        struct gw_pending_call *p;
         size_t bytes = 0;
         unsigned long k = 0;
         int ok = begin_write(s) == 0;
 
-        for (p = s->head; p != NULL && ok && bytes < WRITE_CHUNK; p = p->next) {
+        for (p = s->q.head; p != NULL && ok && bytes < WRITE_CHUNK; p = p->next) {
             ok = put_body(s, p->msgs, p->n, p->unit, &p->state);
             k += (unsigned long)p->n;
             bytes += p->bytes;
@@ -763,15 +639,9 @@ static int write_pending(struct gw_store *s, unsigned long *n)
             sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL); /* keeps s->err */
             return -1;
         }
-        for (stop = p; s->head != stop;) {
-            p = s->head;
-            s->head = p->next;
-            s->pending_bytes -= p->bytes;
-            free(p);
-        }
-        if (s->head == NULL)
-            s->tail = &s->head;
+        gw_pending_take(&s->q, p);
         *n += k;
+        bound_unwritten(s);
     }
     return 0;
 }
@@ -904,7 +774,7 @@ int gw_store_flush(struct gw_store *s)
 {
     unsigned long n = 0;
 
-    if (s->head == NULL)
+    if (s->q.head == NULL)
         return 0;
     /* Back from a full disk: the room for deletes is taken before the
      * backlog, which would fill what the disk gave back and leave no delete
@@ -916,20 +786,20 @@ int gw_store_flush(struct gw_store *s)
         /* kept for the next flush; said once until a flush works again */
         if (!s->flush_failing)
             host_log(LOG_ERR, "store: cannot write %zu bytes of messages: %s (kept, retrying)",
-                     s->pending_bytes, s->err);
+                     s->q.bytes, s->err);
         s->flush_failing = 1;
         s->pending_since = host_mono(); /* gw_store_flush_due: not again at once */
         count_stored(s, n); /* the chunks that went in are news for the publisher */
         return -1;
     }
     if (s->flush_failing || s->refusing) {
-        unsigned long *d = s->dropped;
+        unsigned long *d = s->q.dropped;
 
         host_log(LOG_NOTICE,
                  "store: writing again (%lu message(s) kept meanwhile; dropped "
                  "from memory: %lu raw, %lu status, %lu results, %lu alarms)",
                  n, d[GW_KIND_RAW], d[GW_KIND_STATUS], d[GW_KIND_RESULT], d[GW_KIND_ALARM]);
-        memset(s->dropped, 0, sizeof(s->dropped));
+        memset(s->q.dropped, 0, sizeof(s->q.dropped));
     }
     s->flush_failing = 0;
     s->refusing = 0;
@@ -939,7 +809,7 @@ int gw_store_flush(struct gw_store *s)
 
 int gw_store_flush_due(struct gw_store *s, double max_wait_s)
 {
-    if (s->head == NULL || host_mono() - s->pending_since < max_wait_s)
+    if (s->q.head == NULL || host_mono() - s->pending_since < max_wait_s)
         return 0;
     return gw_store_flush(s);
 }
@@ -949,24 +819,15 @@ int gw_store_lazy_commits(struct gw_store *s)
     return exec(s, "PRAGMA synchronous=NORMAL");
 }
 
-int gw_store_limit_pages(struct gw_store *s, int64_t pages)
-{
-    char sql[64];
-
-    s->page_ceiling = pages; /* growth_limit keeps to it */
-    snprintf(sql, sizeof(sql), "PRAGMA max_page_count = %lld", (long long)pages);
-    return exec(s, sql);
-}
-
 int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, const char *unit,
                       const struct gw_unit_persist *state)
 {
     /* an unbatched handle writes at once, after what waits from a full disk
      * (a retained status written before an older one would be superseded) */
-    if (!s->batching && s->head != NULL)
+    if (!s->batching && s->q.head != NULL)
         gw_store_flush(s);
-    if (s->batching || s->head != NULL) {
-        if (s->head == NULL)
+    if (s->batching || s->q.head != NULL) {
+        if (s->q.head == NULL)
             s->pending_since = host_mono();
         return enqueue(s, msgs, n, unit, state);
     }
@@ -989,6 +850,7 @@ int gw_store_put_many(struct gw_store *s, const struct gw_put *msgs, int n, cons
                  n > 0 ? msgs[0].topic : unit, s->err);
         return -1;
     }
+    bound_unwritten(s);
     count_stored(s, (unsigned long)n);
     return 0;
 }

@@ -108,9 +108,6 @@ int gw_store_flush_due(struct gw_store *s, double max_wait_s);
  * synchronous=NORMAL): for deleting delivered messages, where a power cut
  * costs at most sending some again. 0 or -1. */
 int gw_store_lazy_commits(struct gw_store *s);
-/* A full disk at this many pages of the file (SQLite's max_page_count), for
- * tests of what a full disk does; 0 or -1. */
-int gw_store_limit_pages(struct gw_store *s, int64_t pages);
 /* Call notify(ctx, n) from the storing thread each time this handle stores
  * n messages (a batching handle: at its flush). Handles attached to it later
  * (gw_store_attach) tell the same listener. */

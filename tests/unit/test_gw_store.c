@@ -38,6 +38,8 @@ static int teardown(void **state)
     char cmd[160];
 
     (void)state;
+    snprintf(cmd, sizeof(cmd), "%s/disk", dir);
+    umount2(cmd, MNT_DETACH); /* a full-disk test that failed left its tmpfs */
     snprintf(cmd, sizeof(cmd), "rm -rf %s", dir);
     return system(cmd) == 0 ? 0 : -1;
 }
@@ -628,41 +630,82 @@ static long count_kind(struct gw_store *pub, int kind)
     return total;
 }
 
-/* A full disk (SQLite's SQLITE_FULL, here from max_page_count: the file may
- * not grow). First the file's reserve takes what comes (free pages kept
- * while the disk had room); once that is used up, the disk is met as the
- * cap is: stored raw makes room and the cycle is written; alarms and
- * results are all kept (issue 11, point 1). */
+/* Fill a file until the disk refuses, then give `back` bytes of it back. */
+static void fill_disk(const char *file, long back)
+{
+    static char block[65536];
+    FILE *f = fopen(file, "wb");
+    long size = 0;
+
+    assert_non_null(f);
+    setvbuf(f, NULL, _IONBF, 0);
+    while (fwrite(block, 1, sizeof(block), f) == sizeof(block))
+        size += (long)sizeof(block);
+    fclose(f); /* what a short write left in it is counted by truncate's size */
+    assert_int_equal(truncate(file, size - back), 0);
+}
+
+/* A tmpfs of `size` at DIR/disk (needs root, as CI runs; the test is
+ * skipped without), the store's path on it in store. */
+static void mount_disk(char *disk, size_t n, const char *size, char *store, size_t sn)
+{
+    char opt[32];
+
+    snprintf(disk, n, "%s/disk", dir);
+    assert_int_equal(mkdir(disk, 0700), 0);
+    snprintf(opt, sizeof(opt), "size=%s", size);
+    if (mount("smamid-test", disk, "tmpfs", 0, opt) != 0) {
+        print_message("cannot mount a tmpfs (not root?): skipped\n");
+        rmdir(disk);
+        skip();
+    }
+    snprintf(store, sn, "%s/outbox.sqlite", disk);
+}
+
+static void unmount_disk(const char *disk)
+{
+    assert_int_equal(umount(disk), 0);
+    assert_int_equal(rmdir(disk), 0);
+}
+
+/* A full disk: another file took all of it. First the file's reserve takes
+ * what comes (free pages kept while the disk had room); once that is used
+ * up, the disk is met as the cap is: stored raw makes room and the cycle is
+ * written; alarms and results are all kept (issue 11, point 1). */
 static void test_store_full_disk_drops_raw_first(void **state)
 {
-    struct gw_store *s, *pub;
-    char raw[8000];
+    char disk[160], store[200], filler[200], raw[8000], err[256];
+    struct gw_store *s = NULL, *pub = NULL;
     int i;
 
     (void)state;
-    remove_store();
-    s = open_store(1); /* a 1 MB cap: a reserve of 256 kB */
-    pub = open_store(1);
+    mount_disk(disk, sizeof(disk), "8m", store, sizeof(store));
+    snprintf(filler, sizeof(filler), "%s/filler", disk);
+    /* a 1 MB cap: a reserve of 256 kB in the file */
+    assert_int_equal(gw_store_open(store, 1, &s, err, sizeof(err)), 0);
+    assert_int_equal(gw_store_open(store, 1, &pub, err, sizeof(err)), 0);
+    gw_store_keep_reserve(s);
     memset(raw, 'r', sizeof(raw));
     /* the disk full at once: the reserve takes a cycle of 100 kB */
-    assert_int_equal(gw_store_limit_pages(s, 1), 0);
+    fill_disk(filler, 0);
     gw_store_batch(s);
     for (i = 0; i < 100; i++)
-        put(s, GW_KIND_RESULT, i, 1000);
+        assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", raw, 1000, 1, 0, i, NULL, NULL), 0);
     assert_int_equal(gw_store_flush(s), 0);
     assert_int_equal(count_kind(pub, GW_KIND_RESULT), 100);
-    /* a bigger file, then full again, with the reserve gone */
-    assert_int_equal(gw_store_limit_pages(s, 1000000), 0);
+    /* room again: 320 kB of raw and an alarm; then full again, the reserve gone */
+    assert_int_equal(unlink(filler), 0);
     for (i = 0; i < 40; i++)
         assert_int_equal(gw_store_put(s, GW_KIND_RAW, "r", raw, sizeof(raw), 1, 0, 200 + i, NULL,
                                       NULL),
                          0);
-    put(s, GW_KIND_ALARM, 300, 300);
+    assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "a", raw, 300, 1, 0, 300, NULL, NULL), 0);
     assert_int_equal(gw_store_flush(s), 0);
-    assert_int_equal(gw_store_limit_pages(s, 1), 0);
+    fill_disk(filler, 0);
     for (i = 0; i < 120; i++)
-        put(s, GW_KIND_RESULT, 400 + i, 1000);
-    put(s, GW_KIND_ALARM, 600, 300);
+        assert_int_equal(gw_store_put(s, GW_KIND_RESULT, "t", raw, 1000, 1, 0, 400 + i, NULL, NULL),
+                         0);
+    assert_int_equal(gw_store_put(s, GW_KIND_ALARM, "a", raw, 300, 1, 0, 600, NULL, NULL), 0);
     assert_int_equal(gw_store_flush(s), 0);
     print_message("after a full disk: %ld raw, %ld results, %ld alarms stored\n",
                   count_kind(pub, GW_KIND_RAW), count_kind(pub, GW_KIND_RESULT),
@@ -672,6 +715,7 @@ static void test_store_full_disk_drops_raw_first(void **state)
     assert_int_equal(count_kind(pub, GW_KIND_ALARM), 2);
     gw_store_close(s);
     gw_store_close(pub);
+    unmount_disk(disk);
 }
 
 /* While the file takes nothing at all, what waits in memory (16 MB at most)
@@ -765,21 +809,6 @@ static void test_store_keeps_the_learned_noise(void **state)
 }
 
 
-/* Fill a file until the disk refuses, then give `back` bytes of it back. */
-static void fill_disk(const char *file, long back)
-{
-    static char block[65536];
-    FILE *f = fopen(file, "wb");
-    long size = 0;
-
-    assert_non_null(f);
-    setvbuf(f, NULL, _IONBF, 0);
-    while (fwrite(block, 1, sizeof(block), f) == sizeof(block))
-        size += (long)sizeof(block);
-    fclose(f); /* what a short write left in it is counted by truncate's size */
-    assert_int_equal(truncate(file, size - back), 0);
-}
-
 /* A real full disk (a tmpfs; needs root, as CI runs), the one the gateway
  * meets when another file filled it and then gave a megabyte back, less
  * than the backlog waiting in memory (tests/e2e: FullDisk, its backlog
@@ -797,14 +826,7 @@ static void test_store_backlog_refilling_a_freed_disk(void **state)
     int i, round, rc = -1;
 
     (void)state;
-    snprintf(disk, sizeof(disk), "%s/disk", dir);
-    assert_int_equal(mkdir(disk, 0700), 0);
-    if (mount("smamid-test", disk, "tmpfs", 0, "size=8m") != 0) {
-        print_message("cannot mount a tmpfs (not root?): skipped\n");
-        rmdir(disk);
-        skip();
-    }
-    snprintf(store, sizeof(store), "%s/outbox.sqlite", disk);
+    mount_disk(disk, sizeof(disk), "8m", store, sizeof(store));
     snprintf(filler, sizeof(filler), "%s/filler", disk);
     /* a cap of 2 MB: a reserve of 512 kB in the file, 256 kB for deletes */
     assert_int_equal(gw_store_open(store, 2, &s, err, sizeof(err)), 0);
@@ -848,8 +870,7 @@ static void test_store_backlog_refilling_a_freed_disk(void **state)
     print_message("after %d round(s): flush %d, %lld left, %ld results and %ld alarms delivered\n",
                   round, rc, (long long)gw_store_count(s), results, alarms);
     gw_store_close(s);
-    umount(disk);
-    rmdir(disk);
+    unmount_disk(disk);
     assert_true(round < 100);
     assert_int_equal(results, 100);
     assert_int_equal(alarms, 10);
