@@ -19,8 +19,8 @@ if(SMAMID_BUILD_GATEWAY)
     add_executable(smamid-gateway-floor gateway_floor.c)
     pkg_check_modules(FLOOR_CJSON REQUIRED IMPORTED_TARGET libcjson)
     pkg_check_modules(FLOOR_SQLITE REQUIRED IMPORTED_TARGET sqlite3)
-    target_link_libraries(smamid-gateway-floor PRIVATE smamid_host PkgConfig::FLOOR_CJSON
-                          PkgConfig::FLOOR_SQLITE ${SMAMID_PAHO_3A}
+    target_link_libraries(smamid-gateway-floor PRIVATE smamid_host_mqtt PkgConfig::FLOOR_CJSON
+                          PkgConfig::FLOOR_SQLITE
                           $<BUILD_INTERFACE:smamid_warnings>)
     set_target_properties(smamid-gateway-floor PROPERTIES RUNTIME_OUTPUT_DIRECTORY
                           ${PROJECT_BINARY_DIR}/bin)

@@ -19,7 +19,6 @@
  * system, getrusage) over the run as % of one core. Their sum is a floor
  * under the gateway's CPU: no store, no calibration, no JSON, no alarms. */
 #define _POSIX_C_SOURCE 200809L
-#include <MQTTAsync.h>
 #include <cjson/cJSON.h>
 #include <modbus.h>
 #include <sqlite3.h>
@@ -32,6 +31,7 @@
 
 #include "host_clock.h"
 #include "host_modbus.h"
+#include "host_mqtt.h"
 #include "smamid/regmap.h"
 
 static double cpu_s(void)
@@ -97,6 +97,8 @@ static int modbus_floor(const char *dev, int baud, int units, int seconds)
 }
 
 static atomic_long acked;
+/* the gateway's client, loaded as it loads it (host_mqtt.h) */
+static const struct host_paho *paho;
 
 static void on_delivered(void *ctx, MQTTAsync_token token)
 {
@@ -109,29 +111,33 @@ static int on_arrived(void *ctx, char *topic, int len, MQTTAsync_message *m)
 {
     (void)ctx;
     (void)len;
-    MQTTAsync_freeMessage(&m);
-    MQTTAsync_free(topic);
+    paho->freeMessage(&m);
+    paho->free(topic);
     return 1;
 }
 
 static int mqtt_connect(MQTTAsync *c, const char *host, const char *port)
 {
     MQTTAsync_connectOptions co = MQTTAsync_connectOptions_initializer;
-    char uri[256];
+    char uri[256], err[300];
     int i;
 
     snprintf(uri, sizeof(uri), "tcp://%s:%s", host, port);
-    if (MQTTAsync_create(c, uri, "smamid-floor", MQTTCLIENT_PERSISTENCE_NONE, NULL) !=
+    if (paho == NULL && (paho = host_paho_load(uri, err, sizeof(err))) == NULL) {
+        fprintf(stderr, "smamid-gateway-floor: %s\n", err);
+        return -1;
+    }
+    if (paho->create(c, uri, "smamid-floor", MQTTCLIENT_PERSISTENCE_NONE, NULL) !=
             MQTTASYNC_SUCCESS ||
-        MQTTAsync_setCallbacks(*c, NULL, NULL, on_arrived, on_delivered) != MQTTASYNC_SUCCESS)
+        paho->setCallbacks(*c, NULL, NULL, on_arrived, on_delivered) != MQTTASYNC_SUCCESS)
         return -1;
     co.keepAliveInterval = 30;
     co.cleansession = 1;
-    if (MQTTAsync_connect(*c, &co) != MQTTASYNC_SUCCESS)
+    if (paho->connect(*c, &co) != MQTTASYNC_SUCCESS)
         return -1;
-    for (i = 0; i < 100 && !MQTTAsync_isConnected(*c); i++)
+    for (i = 0; i < 100 && !paho->isConnected(*c); i++)
         sleep_until(host_mono() + 0.05);
-    if (!MQTTAsync_isConnected(*c)) {
+    if (!paho->isConnected(*c)) {
         fprintf(stderr, "smamid-gateway-floor: no connection to %s\n", uri);
         return -1;
     }
@@ -170,7 +176,7 @@ static int mqtt_floor(const char *host, const char *port, int rate, int seconds)
         for (k = 0; k < rate; k++) {
             MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
 
-            if (MQTTAsync_send(c, "smamid/v1/floor/gw/u/tilt", (int)sizeof(payload), payload, 1, 0,
+            if (paho->send(c, "smamid/v1/floor/gw/u/tilt", (int)sizeof(payload), payload, 1, 0,
                                &ro) == MQTTASYNC_SUCCESS)
                 sent++;
         }
@@ -178,8 +184,8 @@ static int mqtt_floor(const char *host, const char *port, int rate, int seconds)
         sleep_until(next);
     }
     report("mqtt", c0, t0, wait_acked(sent), (long)seconds * rate);
-    MQTTAsync_disconnect(c, NULL);
-    MQTTAsync_destroy(&c);
+    paho->disconnect(c, NULL);
+    paho->destroy(&c);
     return atomic_load(&acked) == sent ? 0 : 1;
 }
 
@@ -217,7 +223,7 @@ static int libraries_floor(const char *host, const char *port, const char *dir)
     cJSON_AddNumberToObject(o, "seq", 1);
     text = cJSON_PrintUnformatted(o);
     ok = ok && text != NULL && mb != NULL && mqtt_connect(&c, host, port) == 0 &&
-         MQTTAsync_send(c, "smamid/v1/floor/gw/u/tilt", (int)strlen(text), text, 1, 0, &ro) ==
+         paho->send(c, "smamid/v1/floor/gw/u/tilt", (int)strlen(text), text, 1, 0, &ro) ==
              MQTTASYNC_SUCCESS &&
          wait_acked(1) == 1;
     if (ok)
@@ -225,8 +231,8 @@ static int libraries_floor(const char *host, const char *port, const char *dir)
     else
         fprintf(stderr, "smamid-gateway-floor: a library failed (%s)\n", sqlite3_errmsg(db));
     if (ok) {
-        MQTTAsync_disconnect(c, NULL);
-        MQTTAsync_destroy(&c);
+        paho->disconnect(c, NULL);
+        paho->destroy(&c);
     }
     cJSON_free(text);
     cJSON_Delete(o);

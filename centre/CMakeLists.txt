@@ -2,9 +2,6 @@
 # (libpq). Its checks and its configuration are a library, for the tests.
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
-# paho's exported SSL target names OpenSSL::SSL without finding it: find it first.
-find_package(OpenSSL REQUIRED)
-find_package(eclipse-paho-mqtt-c REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
@@ -15,8 +12,9 @@ target_link_libraries(smamid_centre PUBLIC smamid_host PkgConfig::CJSON PkgConfi
     PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
 
 add_executable(smamid-centre smamid_centre.c)
-# the TLS-capable client: a centre's broker is often another machine's
-target_link_libraries(smamid-centre PRIVATE smamid_centre eclipse-paho-mqtt-c::paho-mqtt3as
+# the client loaded at start (host_mqtt.h): the TLS build for a TLS URI,
+# as a centre's broker is often another machine's
+target_link_libraries(smamid-centre PRIVATE smamid_centre smamid_host_mqtt
     Threads::Threads $<BUILD_INTERFACE:smamid_warnings>)
 
 install(TARGETS smamid-centre RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -22,7 +22,6 @@
  * would take minutes to drain.
  */
 #define _POSIX_C_SOURCE 200809L
-#include <MQTTAsync.h>
 #include <cjson/cJSON.h>
 #include <dirent.h>
 #include <errno.h>
@@ -43,7 +42,7 @@
 #include "ct_ingest.h"
 #include "host_clock.h"
 #include "host_log.h"
-#include "host_mqtt_auth.h"
+#include "host_mqtt.h"
 #include "host_opt.h"
 #include "host_signal.h"
 #include "smamid/version.h"
@@ -78,13 +77,14 @@ struct centre {
     struct ct_db *db;     /* used by paho's thread only, once running */
     struct ct_db *report; /* the main thread's, for the status topic */
     char status_topic[128];
+    const struct host_paho *paho; /* the client library (host_mqtt.h) */
     MQTTAsync client;
     char filter[512];
     atomic_int connecting, ever; /* ever: paho reconnects by itself from then on */
     atomic_ulong stored, duplicates, rejected, ignored, waits;
     char password[256];       /* [mqtt] password_file's, read at start */
     char conninfo_shown[512]; /* the database, for the log: no password */
-    MQTTAsync_SSLOptions ssl;
+    struct host_mqtt_conn conn; /* paho reads it again at each reconnect */
     struct journal_state J;
 };
 
@@ -171,8 +171,8 @@ static int on_message_direct(void *ctx, char *topic, int topic_len, MQTTAsync_me
                  CT_DB_DOWN);
     }
     tally_add(c, &t);
-    MQTTAsync_freeMessage(&msg);
-    MQTTAsync_free(topic);
+    c->paho->freeMessage(&msg);
+    c->paho->free(topic);
     return 1;
 }
 
@@ -250,8 +250,8 @@ static int on_message_journal(void *ctx, char *topic, int topic_len, MQTTAsync_m
     c->J.end = end;
     pthread_cond_signal(&c->J.more);
     pthread_mutex_unlock(&c->J.mu);
-    MQTTAsync_freeMessage(&msg);
-    MQTTAsync_free(topic);
+    c->paho->freeMessage(&msg);
+    c->paho->free(topic);
     return 1;
 }
 
@@ -529,7 +529,7 @@ static void on_connected(void *ctx, char *cause)
     ro.context = c;
     ro.onSuccess = on_subscribed;
     ro.onFailure = on_subscribe_failed;
-    if (MQTTAsync_subscribe(c->client, c->filter, 1, &ro) != MQTTASYNC_SUCCESS)
+    if (c->paho->subscribe(c->client, c->filter, 1, &ro) != MQTTASYNC_SUCCESS)
         host_log(LOG_ERR, "cannot subscribe to %s", c->filter);
 }
 
@@ -565,31 +565,21 @@ static void on_connect_ok(void *ctx, MQTTAsync_successData *resp)
 
 static int start_connect(struct centre *c)
 {
-    MQTTAsync_connectOptions co = MQTTAsync_connectOptions_initializer;
+    MQTTAsync_connectOptions *co = &c->conn.co;
 
-    co.keepAliveInterval = c->cfg->keepalive_s;
-    co.cleansession = 0; /* the broker keeps the session while the ingest is away */
-    co.automaticReconnect = 1;
+    host_mqtt_conn_init(&c->conn, c->cfg->mqtt_uri, &c->cfg->auth, c->password,
+                        c->cfg->keepalive_s);
+    co->cleansession = 0; /* the broker keeps the session while the ingest is away */
+    co->automaticReconnect = 1;
     /* a broker back after an outage is found within 4 s: the queue it kept
      * for the session starts draining then, not a long backoff later */
-    co.minRetryInterval = 1;
-    co.maxRetryInterval = 4;
-    co.context = c;
-    co.onSuccess = on_connect_ok;
-    co.onFailure = on_connect_failed;
-    co.username = c->cfg->auth.username[0] ? c->cfg->auth.username : NULL;
-    co.password = c->password[0] ? c->password : NULL;
-    if (host_mqtt_uri_scheme(c->cfg->mqtt_uri) == 2) {
-        /* the broker's certificate verified against ca_file, its name too */
-        c->ssl.trustStore = c->cfg->auth.ca_file;
-        c->ssl.keyStore = c->cfg->auth.cert_file[0] ? c->cfg->auth.cert_file : NULL;
-        c->ssl.privateKey = c->cfg->auth.key_file[0] ? c->cfg->auth.key_file : NULL;
-        c->ssl.enableServerCertAuth = 1;
-        c->ssl.verify = 1;
-        co.ssl = &c->ssl;
-    }
+    co->minRetryInterval = 1;
+    co->maxRetryInterval = 4;
+    co->context = c;
+    co->onSuccess = on_connect_ok;
+    co->onFailure = on_connect_failed;
     atomic_store(&c->connecting, 1);
-    return MQTTAsync_connect(c->client, &co);
+    return c->paho->connect(c->client, co);
 }
 
 /* smamid-centre/ID/status, retained: the ingest's counters, the database's
@@ -621,7 +611,7 @@ static void publish_status(struct centre *c)
     msg.payloadlen = (int)strlen(text);
     msg.qos = 1;
     msg.retained = 1;
-    if (MQTTAsync_sendMessage(c->client, c->status_topic, &msg, NULL) != MQTTASYNC_SUCCESS)
+    if (c->paho->sendMessage(c->client, c->status_topic, &msg, NULL) != MQTTASYNC_SUCCESS)
         host_log(LOG_WARNING, "status not sent to %s", c->status_topic);
     cJSON_free(text);
 }
@@ -907,13 +897,17 @@ static int centre_open(struct centre *c, const char *path, int check)
     /* paho's own persistence (files under state_dir) keeps only a message
      * declined at a stop during a database outage, for the next start (the
      * directory's name is only read: paho's parameter is not const) */
-    rc = MQTTAsync_create(&c->client, c->cfg->mqtt_uri, c->cfg->client_id,
-                          MQTTCLIENT_PERSISTENCE_DEFAULT, (char *)c->cfg->state_dir);
+    if ((c->paho = host_paho_load(c->cfg->mqtt_uri, err, sizeof(err))) == NULL) {
+        host_log(LOG_ERR, "MQTT client for %s: %s", c->cfg->mqtt_uri, err);
+        return 1;
+    }
+    rc = c->paho->create(&c->client, c->cfg->mqtt_uri, c->cfg->client_id,
+                         MQTTCLIENT_PERSISTENCE_DEFAULT, (char *)c->cfg->state_dir);
     if (rc != MQTTASYNC_SUCCESS ||
-        MQTTAsync_setCallbacks(c->client, c, on_lost,
+        c->paho->setCallbacks(c->client, c, on_lost,
                                c->cfg->journal ? on_message_journal : on_message_direct,
                                NULL) != MQTTASYNC_SUCCESS ||
-        MQTTAsync_setConnected(c->client, c, on_connected) != MQTTASYNC_SUCCESS) {
+        c->paho->setConnected(c->client, c, on_connected) != MQTTASYNC_SUCCESS) {
         host_log(LOG_ERR, "MQTT client for %s: code %d", c->cfg->mqtt_uri, rc);
         return 1;
     }
@@ -945,7 +939,7 @@ static void centre_loop(struct centre *c)
             if (start_connect(c) != MQTTASYNC_SUCCESS)
                 atomic_store(&c->connecting, 0);
         }
-        if (MQTTAsync_isConnected(c->client) && host_mono() >= next_status) {
+        if (c->paho->isConnected(c->client) && host_mono() >= next_status) {
             publish_status(c);
             next_status = host_mono() + c->cfg->status_interval_s;
         }
@@ -976,10 +970,10 @@ static void centre_close(struct centre *c)
         MQTTAsync_disconnectOptions dopt = MQTTAsync_disconnectOptions_initializer;
 
         dopt.timeout = 2000;
-        MQTTAsync_disconnect(c->client, &dopt);
+        c->paho->disconnect(c->client, &dopt);
         sleep(1);
     }
-    MQTTAsync_destroy(&c->client);
+    c->paho->destroy(&c->client);
     journal_stop(c);
     ct_db_close(c->db);
     ct_db_close(c->report);
@@ -989,7 +983,6 @@ int main(int argc, char **argv)
 {
     static struct ct_config cfg;
     static struct centre centre = {
-        .ssl = MQTTAsync_SSLOptions_initializer,
         .J = {.mu = PTHREAD_MUTEX_INITIALIZER, .more = PTHREAD_COND_INITIALIZER,
               .room = PTHREAD_COND_INITIALIZER}};
     const char *path = "/etc/smamid/centre.ini";

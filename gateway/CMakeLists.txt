@@ -1,13 +1,5 @@
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
-# paho's exported SSL target names OpenSSL::SSL without finding it: find it first.
-find_package(OpenSSL REQUIRED)
-find_package(eclipse-paho-mqtt-c REQUIRED)
-# The MQTT client is loaded at start (gw_mqtt.c: the TLS build of paho only
-# for a TLS URI), so the gateway takes paho's header, not its library. Both
-# libraries must be installed: libpaho-mqtt1.3 has them.
-find_library(SMAMID_PAHO_3A paho-mqtt3a REQUIRED)
-find_library(SMAMID_PAHO_3AS paho-mqtt3as REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 
@@ -17,10 +9,8 @@ add_library(smamid_gw STATIC
     gw_pipeline.c gw_poll.c gw_result.c
     gw_store.c gw_wake.c)
 target_include_directories(smamid_gw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_include_directories(smamid_gw PRIVATE
-    $<TARGET_PROPERTY:eclipse-paho-mqtt-c::paho-mqtt3a,INTERFACE_INCLUDE_DIRECTORIES>)
-target_link_libraries(smamid_gw PUBLIC smamid_host PkgConfig::CJSON PkgConfig::SQLITE
-    Threads::Threads ${CMAKE_DL_LIBS}
+target_link_libraries(smamid_gw PUBLIC smamid_host smamid_host_mqtt PkgConfig::CJSON
+    PkgConfig::SQLITE Threads::Threads
     PRIVATE $<BUILD_INTERFACE:smamid_warnings>)
 
 add_executable(smamid-gateway smamid_gateway.c)

@@ -1,9 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 #define _POSIX_C_SOURCE 200809L
+#define _DEFAULT_SOURCE /* explicit_bzero */
 #include "gw_mqtt.h"
 
-#include <MQTTAsync.h>
-#include <dlfcn.h>
 #include <stddef.h>
 #include <pthread.h>
 #include <stdlib.h>
@@ -12,7 +11,7 @@
 
 #include "host_clock.h"
 #include "host_log.h"
-#include "host_mqtt_auth.h"
+#include "host_mqtt.h"
 
 #define ACKQ 4096
 #define ACK_TELL 16 /* PUBACKs waiting that wake the main thread: a quarter of its window */
@@ -26,9 +25,12 @@ struct pub {
 struct gw_mqtt {
     MQTTAsync client;
     struct gw_mqtt_cfg cfg;
-    MQTTAsync_connectOptions opts;
+    /* the client reads these at each reconnect: its own copies, so the
+     * caller's configuration may be reloaded or freed at any time */
+    struct host_mqtt_auth auth;
+    char password[256];
+    struct host_mqtt_conn conn;
     MQTTAsync_willOptions will;
-    MQTTAsync_SSLOptions ssl;
     pthread_mutex_t lock;
     int connected, connecting;
     double retry_at, retry_s; /* our own backoff: 1 s doubling to 30 s */
@@ -49,64 +51,8 @@ static void schedule_retry(struct gw_mqtt *m)
     m->retry_s = m->retry_s * 2 > 30 ? 30 : m->retry_s * 2;
 }
 
-/* paho-mqtt-c comes in two builds with one API: libpaho-mqtt3as with
- * OpenSSL, libpaho-mqtt3a without. Linking the TLS one costs every gateway
- * libssl and libcrypto (3.4 MB of its 8.7 MB RSS) though most talk plain TCP
- * to a broker beside them; so the client is loaded at start, the TLS build
- * only for an ssl:// or mqtts:// URI. The pointers take the header's types. */
-static struct {
-    void *lib;
-    __typeof__(MQTTAsync_connect) *connect;
-    __typeof__(MQTTAsync_createWithOptions) *createWithOptions;
-    __typeof__(MQTTAsync_destroy) *destroy;
-    __typeof__(MQTTAsync_disconnect) *disconnect;
-    __typeof__(MQTTAsync_free) *free;
-    __typeof__(MQTTAsync_freeMessage) *freeMessage;
-    __typeof__(MQTTAsync_isConnected) *isConnected;
-    __typeof__(MQTTAsync_send) *send;
-    __typeof__(MQTTAsync_setCallbacks) *setCallbacks;
-    __typeof__(MQTTAsync_strerror) *strerror;
-    __typeof__(MQTTAsync_subscribe) *subscribe;
-    __typeof__(MQTTAsync_waitForCompletion) *waitForCompletion;
-} paho;
-
-static int paho_load(int tls)
-{
-    static const struct {
-        const char *name;
-        size_t off;
-    } fns[] = {
-#define FN(n) {"MQTTAsync_" #n, offsetof(__typeof__(paho), n)}
-        FN(connect),     FN(createWithOptions), FN(destroy), FN(disconnect),
-        FN(free),        FN(freeMessage),       FN(isConnected), FN(send),
-        FN(setCallbacks), FN(strerror),        FN(subscribe), FN(waitForCompletion),
-#undef FN
-    };
-    const char *so = tls ? "libpaho-mqtt3as.so.1" : "libpaho-mqtt3a.so.1";
-    size_t i;
-
-    if (paho.lib != NULL)
-        return 0; /* once per process: the URI cannot change without a restart */
-    paho.lib = dlopen(so, RTLD_NOW | RTLD_LOCAL);
-    if (paho.lib == NULL) {
-        host_log(LOG_ERR, "mqtt: cannot load %s: %s", so, dlerror());
-        return -1;
-    }
-    for (i = 0; i < sizeof(fns) / sizeof(fns[0]); i++) {
-        void *f = dlsym(paho.lib, fns[i].name);
-
-        if (f == NULL) {
-            host_log(LOG_ERR, "mqtt: %s has no %s", so, fns[i].name);
-            dlclose(paho.lib);
-            paho.lib = NULL;
-            return -1;
-        }
-        /* POSIX: a function's address through void * (dlsym's own idiom) */
-        memcpy((char *)&paho + fns[i].off, &f, sizeof(f));
-    }
-    host_log(LOG_INFO, "mqtt: client %s", so);
-    return 0;
-}
+/* paho, loaded at start (host_mqtt.h: the TLS build only for a TLS URI) */
+static const struct host_paho *paho;
 
 /* News for the main thread: it sleeps until there is some (gw_wake.h). */
 static void tell(const struct gw_mqtt *m)
@@ -129,7 +75,7 @@ static void on_connected(void *context, MQTTAsync_successData *resp)
     pthread_mutex_unlock(&m->lock);
     host_log(LOG_NOTICE, "mqtt: connected to %s", m->cfg.uri);
     if (m->cfg.command_topic != NULL)
-        paho.subscribe(m->client, m->cfg.command_topic, 1, &ro);
+        paho->subscribe(m->client, m->cfg.command_topic, 1, &ro);
     tell(m);
 }
 
@@ -160,15 +106,10 @@ static int on_message(void *context, char *topic, int topic_len, MQTTAsync_messa
         host_log(LOG_WARNING, "mqtt: command on %s dropped (too long or too many)", topic);
     }
     pthread_mutex_unlock(&m->lock);
-    paho.freeMessage(&msg);
-    paho.free(topic);
+    paho->freeMessage(&msg);
+    paho->free(topic);
     tell(m);
     return 1;
-}
-
-static int is_tls(const char *uri)
-{
-    return host_mqtt_uri_scheme(uri) == 2;
 }
 
 static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
@@ -181,8 +122,8 @@ static void on_connect_failure(void *context, MQTTAsync_failureData *resp)
     schedule_retry(m);
     pthread_mutex_unlock(&m->lock);
     host_log(LOG_WARNING, "mqtt: cannot connect to %s: %s (again in %.0f s)%s", m->cfg.uri,
-             resp && resp->message ? resp->message : paho.strerror(resp ? resp->code : -1), in,
-             host_mqtt_connect_hint(m->cfg.uri, m->cfg.cert_file, resp ? resp->code : -1));
+             resp && resp->message ? resp->message : paho->strerror(resp ? resp->code : -1), in,
+             host_mqtt_connect_hint(m->cfg.uri, m->auth.cert_file, resp ? resp->code : -1));
     tell(m);
 }
 
@@ -221,9 +162,7 @@ static void on_pub_fail(void *context, MQTTAsync_failureData *resp)
  * caller's configuration may be reloaded or freed at any time. */
 static const char **strings_of(struct gw_mqtt_cfg *c, int i)
 {
-    const char **f[] = {&c->uri,          &c->client_id,    &c->username, &c->password,
-                        &c->ca_file,      &c->cert_file,    &c->key_file, &c->will_topic,
-                        &c->command_topic};
+    const char **f[] = {&c->uri, &c->client_id, &c->will_topic, &c->command_topic};
 
     return i < (int)(sizeof(f) / sizeof(f[0])) ? f[i] : NULL;
 }
@@ -259,9 +198,8 @@ int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
 {
     struct gw_mqtt *m = calloc(1, sizeof(*m));
     MQTTAsync_createOptions co = MQTTAsync_createOptions_initializer;
-    MQTTAsync_connectOptions opts = MQTTAsync_connectOptions_initializer;
     MQTTAsync_willOptions will = MQTTAsync_willOptions_initializer;
-    MQTTAsync_SSLOptions ssl = MQTTAsync_SSLOptions_initializer;
+    char err[300];
     int rc;
 
     if (m == NULL)
@@ -272,52 +210,46 @@ int gw_mqtt_start(const struct gw_mqtt_cfg *cfg, struct gw_mqtt **ret)
         free(m);
         return -1;
     }
-    cfg = &m->cfg; /* from here on, only the copies */
-    if (paho_load(is_tls(cfg->uri)) != 0) {
+    if (cfg->auth != NULL)
+        m->auth = *cfg->auth;
+    snprintf(m->password, sizeof(m->password), "%s", cfg->password ? cfg->password : "");
+    m->cfg.auth = NULL; /* the copies only, from here on */
+    m->cfg.password = NULL;
+    cfg = &m->cfg;
+    if ((paho = host_paho_load(cfg->uri, err, sizeof(err))) == NULL) {
+        host_log(LOG_ERR, "mqtt: %s", err);
         free_strings(&m->cfg);
         free(m);
         return -1;
     }
+    host_log(LOG_INFO, "mqtt: client %s", paho->name);
     pthread_mutex_init(&m->lock, NULL);
     /* The outbox is the persistence: paho's own file store has no fsync and
      * drops in-flight QoS 1 messages on a clean session. */
     co.sendWhileDisconnected = 0;
-    rc = paho.createWithOptions(&m->client, cfg->uri, cfg->client_id,
+    rc = paho->createWithOptions(&m->client, cfg->uri, cfg->client_id,
                                      MQTTCLIENT_PERSISTENCE_NONE, NULL, &co);
     if (rc != MQTTASYNC_SUCCESS) {
-        host_log(LOG_ERR, "mqtt: %s: %s", cfg->uri, paho.strerror(rc));
+        host_log(LOG_ERR, "mqtt: %s: %s", cfg->uri, paho->strerror(rc));
         free_strings(&m->cfg);
         pthread_mutex_destroy(&m->lock);
         free(m);
         return -1;
     }
-    paho.setCallbacks(m->client, m, on_lost, on_message, NULL);
+    paho->setCallbacks(m->client, m, on_lost, on_message, NULL);
 
-    m->opts = opts;
+    host_mqtt_conn_init(&m->conn, cfg->uri, &m->auth, m->password, cfg->keepalive_s);
     m->will = will;
-    m->ssl = ssl;
     /* Reconnecting is ours (gw_mqtt_tick): paho's automatic reconnect was seen
      * to wait far longer than its retry interval after a broker restart. */
-    m->opts.keepAliveInterval = cfg->keepalive_s;
-    m->opts.cleansession = 1;
-    m->opts.automaticReconnect = 0;
-    m->opts.connectTimeout = 10;
-    m->opts.onSuccess = on_connected;
-    m->opts.onFailure = on_connect_failure;
-    m->opts.context = m;
-    m->opts.username = cfg->username;
-    m->opts.password = cfg->password;
+    m->conn.co.cleansession = 1;
+    m->conn.co.automaticReconnect = 0;
+    m->conn.co.onSuccess = on_connected;
+    m->conn.co.onFailure = on_connect_failure;
+    m->conn.co.context = m;
     m->will.topicName = cfg->will_topic;
     m->will.retained = 1;
     m->will.qos = 1;
-    if (is_tls(cfg->uri)) {
-        m->ssl.trustStore = cfg->ca_file;
-        m->ssl.keyStore = cfg->cert_file;
-        m->ssl.privateKey = cfg->key_file;
-        m->ssl.enableServerCertAuth = 1;
-        m->ssl.verify = 1;
-        m->opts.ssl = &m->ssl;
-    }
     m->retry_s = 1;
     m->retry_at = 0;
     *ret = m;
@@ -358,10 +290,10 @@ void gw_mqtt_tick(struct gw_mqtt *m)
         m->will_payload = will;
     }
     m->will.message = m->will_payload;
-    m->opts.will = m->will_payload != NULL ? &m->will : NULL;
-    rc = paho.connect(m->client, &m->opts);
+    m->conn.co.will = m->will_payload != NULL ? &m->will : NULL;
+    rc = paho->connect(m->client, &m->conn.co);
     if (rc != MQTTASYNC_SUCCESS) {
-        host_log(LOG_WARNING, "mqtt: connect %s: %s", m->cfg.uri, paho.strerror(rc));
+        host_log(LOG_WARNING, "mqtt: connect %s: %s", m->cfg.uri, paho->strerror(rc));
         pthread_mutex_lock(&m->lock);
         schedule_retry(m);
         pthread_mutex_unlock(&m->lock);
@@ -385,9 +317,9 @@ int gw_mqtt_publish(struct gw_mqtt *m, const char *topic, const char *payload, s
     ro.onSuccess = on_pub_ok;
     ro.onFailure = on_pub_fail;
     ro.context = p;
-    rc = paho.send(m->client, topic, (int)len, payload, qos, retain, &ro);
+    rc = paho->send(m->client, topic, (int)len, payload, qos, retain, &ro);
     if (rc != MQTTASYNC_SUCCESS) {
-        host_log(LOG_DEBUG, "mqtt: send %s: %s", topic, paho.strerror(rc));
+        host_log(LOG_DEBUG, "mqtt: send %s: %s", topic, paho->strerror(rc));
         free(p);
         return -1;
     }
@@ -418,7 +350,7 @@ int gw_mqtt_connected(struct gw_mqtt *m, unsigned *generation)
     pthread_mutex_unlock(&m->lock);
     /* Never call into paho holding our lock: paho calls our callbacks holding
      * its own, and the two orders would deadlock. */
-    return c && paho.isConnected(m->client);
+    return c && paho->isConnected(m->client);
 }
 
 void gw_mqtt_reconnect(struct gw_mqtt *m)
@@ -427,7 +359,7 @@ void gw_mqtt_reconnect(struct gw_mqtt *m)
 
     host_log(LOG_WARNING, "mqtt: no acknowledgement for too long: reconnecting");
     d.timeout = 0;
-    paho.disconnect(m->client, &d);
+    paho->disconnect(m->client, &d);
     pthread_mutex_lock(&m->lock);
     m->connected = 0;
     m->connecting = 0;
@@ -461,22 +393,23 @@ void gw_mqtt_stop(struct gw_mqtt *m, const char *offline_payload)
         MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
         MQTTAsync_token tok;
 
-        if (paho.send(m->client, m->cfg.will_topic, (int)strlen(offline_payload),
+        if (paho->send(m->client, m->cfg.will_topic, (int)strlen(offline_payload),
                            offline_payload, 1, 1, &ro) == MQTTASYNC_SUCCESS) {
             tok = ro.token;
-            paho.waitForCompletion(m->client, tok, 2000);
+            paho->waitForCompletion(m->client, tok, 2000);
         }
     }
     d.timeout = 2000;
-    paho.disconnect(m->client, &d);
-    for (i = 0; i < 40 && paho.isConnected(m->client); i++) {
+    paho->disconnect(m->client, &d);
+    for (i = 0; i < 40 && paho->isConnected(m->client); i++) {
         struct timespec ts = {0, 50000000};
 
         nanosleep(&ts, NULL);
     }
-    paho.destroy(&m->client);
+    paho->destroy(&m->client);
     pthread_mutex_destroy(&m->lock);
     free_strings(&m->cfg);
     free(m->will_payload);
+    explicit_bzero(m->password, sizeof(m->password));
     free(m);
 }

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
-/* paho-mqtt-c (async API) behind one small interface: connect with a last
- * will, reconnect with backoff, publish, and report PUBACKs by message id. */
+/* The gateway's broker client over host_mqtt.h (paho-mqtt-c's async API):
+ * connect with a last will, reconnect with backoff, publish, and report
+ * PUBACKs by message id. */
 #ifndef GW_MQTT_H
 #define GW_MQTT_H
 
@@ -8,11 +9,12 @@
 #include <stdint.h>
 
 struct gw_mqtt;
+struct host_mqtt_auth;
 
 struct gw_mqtt_cfg {
     const char *uri, *client_id;
-    const char *username, *password; /* password read from a file, never logged */
-    const char *ca_file, *cert_file, *key_file;
+    const struct host_mqtt_auth *auth; /* the login and TLS ([mqtt]); NULL: none */
+    const char *password;              /* read from its file, never logged; NULL: none */
     int keepalive_s;
     const char *will_topic; /* the last will's, retained */
     /* The last will of one connection: called before each attempt with the

@@ -5,6 +5,7 @@
  * every result to MQTT through a durable SQLite outbox. docs/gateway.md.
  */
 #define _POSIX_C_SOURCE 200809L
+#define _DEFAULT_SOURCE /* explicit_bzero */
 #include <cjson/cJSON.h>
 #include <errno.h>
 #include <sys/stat.h>
@@ -639,11 +640,8 @@ static int mqtt_open(struct daemon *d)
     memset(&mc, 0, sizeof(mc));
     mc.uri = d->cfg->mqtt_uri;
     mc.client_id = d->cfg->client_id;
-    mc.username = d->cfg->auth.username[0] ? d->cfg->auth.username : NULL;
-    mc.password = password[0] ? password : NULL;
-    mc.ca_file = d->cfg->auth.ca_file[0] ? d->cfg->auth.ca_file : NULL;
-    mc.cert_file = d->cfg->auth.cert_file[0] ? d->cfg->auth.cert_file : NULL;
-    mc.key_file = d->cfg->auth.key_file[0] ? d->cfg->auth.key_file : NULL;
+    mc.auth = &d->cfg->auth;
+    mc.password = password;
     mc.keepalive_s = d->cfg->keepalive_s;
     mc.will_topic = d->status_topic;
     mc.will = will_json;
@@ -657,7 +655,7 @@ static int mqtt_open(struct daemon *d)
         host_log(LOG_INFO, "commands off: [mqtt] commands = yes takes them from %s",
                  d->command_topic);
     rc = gw_mqtt_start(&mc, &d->mqtt) != 0;
-    memset(password, 0, sizeof(password));
+    explicit_bzero(password, sizeof(password)); /* not elided as a dead store may be */
     return rc;
 }
 

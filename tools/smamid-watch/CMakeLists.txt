@@ -1,10 +1,9 @@
-# Live tilts from a broker on a terminal: paho and cJSON only.
+# Live tilts from a broker on a terminal: paho (loaded at start, host_mqtt.h)
+# and cJSON only.
 find_package(PkgConfig REQUIRED)
-find_package(OpenSSL REQUIRED)
-find_package(eclipse-paho-mqtt-c REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 add_executable(smamid-watch smamid_watch.c)
-target_link_libraries(smamid-watch PRIVATE smamid_host eclipse-paho-mqtt-c::paho-mqtt3as PkgConfig::CJSON
+target_link_libraries(smamid-watch PRIVATE smamid_host_mqtt PkgConfig::CJSON
     $<BUILD_INTERFACE:smamid_warnings>)
 
 install(TARGETS smamid-watch RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

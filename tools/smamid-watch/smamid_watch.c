@@ -5,15 +5,21 @@
  *   smamid-watch [-u tcp://127.0.0.1:1883] [-s SITE]
  */
 #define _POSIX_C_SOURCE 200809L
-#include <MQTTAsync.h>
 #include <cjson/cJSON.h>
 #include <signal.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
 
+#include "host_mqtt.h"
 #include "host_opt.h"
 #include "host_signal.h"
+
+/* The client, given to paho's callbacks. */
+struct watch {
+    const struct host_paho *paho;
+    MQTTAsync client;
+};
 
 static volatile sig_atomic_t stop;
 static char tilt_filter[256], alarm_filter[256];
@@ -62,8 +68,8 @@ static int on_message(void *ctx, char *topic, int topic_len, MQTTAsync_message *
     const cJSON *method = cJSON_GetObjectItemCaseSensitive(o, "method");
     const cJSON *time = cJSON_GetObjectItemCaseSensitive(o, "time");
     size_t tl = strlen(topic);
+    const struct watch *w = ctx;
 
-    (void)ctx;
     (void)topic_len;
     if (cJSON_IsString(unit) && tl > 12 && strcmp(topic + tl - 12, "/alarm/event") == 0) {
         print_alarm(o);
@@ -76,20 +82,20 @@ static int on_message(void *ctx, char *topic, int topic_len, MQTTAsync_message *
         fflush(stdout);
     }
     cJSON_Delete(o);
-    MQTTAsync_freeMessage(&m);
-    MQTTAsync_free(topic);
+    w->paho->freeMessage(&m);
+    w->paho->free(topic);
     return 1;
 }
 
 static void on_connected(void *ctx, char *cause)
 {
-    MQTTAsync client = ctx;
+    const struct watch *w = ctx;
     MQTTAsync_responseOptions ro = MQTTAsync_responseOptions_initializer;
     char *const filters[2] = {tilt_filter, alarm_filter};
     int qos[2] = {1, 1};
 
     (void)cause;
-    MQTTAsync_subscribeMany(client, 2, filters, qos, &ro);
+    w->paho->subscribeMany(w->client, 2, filters, qos, &ro);
 }
 
 static const struct host_opt opts[] = {
@@ -102,9 +108,9 @@ int main(int argc, char **argv)
 {
     static struct host_getopt g;
     const char *uri = "tcp://127.0.0.1:1883", *site = "+";
-    MQTTAsync client;
-    MQTTAsync_connectOptions co = MQTTAsync_connectOptions_initializer;
-    char id[64];
+    static struct watch w;
+    static struct host_mqtt_conn conn; /* read again at each reconnect */
+    char id[64], err[300];
     int c;
 
     while ((c = host_getopt(&g, opts, argc, argv)) != -1) {
@@ -125,13 +131,22 @@ int main(int argc, char **argv)
     snprintf(tilt_filter, sizeof(tilt_filter), "smamid/v1/%s/+/tilt", site);
     snprintf(alarm_filter, sizeof(alarm_filter), "smamid/v1/%s/+/alarm/event", site);
     snprintf(id, sizeof(id), "smamid-watch-%ld", (long)time(NULL));
-    if (MQTTAsync_create(&client, uri, id, MQTTCLIENT_PERSISTENCE_NONE, NULL) != MQTTASYNC_SUCCESS)
+    if ((w.paho = host_paho_load(uri, err, sizeof(err))) == NULL) {
+        fprintf(stderr, "smamid-watch: %s\n", err);
         return 1;
-    MQTTAsync_setCallbacks(client, client, NULL, on_message, NULL);
-    MQTTAsync_setConnected(client, client, on_connected);
-    co.automaticReconnect = 1;
-    co.keepAliveInterval = 20;
-    if (MQTTAsync_connect(client, &co) != MQTTASYNC_SUCCESS) {
+    }
+    if (w.paho->create(&w.client, uri, id, MQTTCLIENT_PERSISTENCE_NONE, NULL) !=
+        MQTTASYNC_SUCCESS) {
+        fprintf(stderr, "smamid-watch: %s: not a broker's URI\n", uri);
+        return 1;
+    }
+    w.paho->setCallbacks(w.client, &w, NULL, on_message, NULL);
+    w.paho->setConnected(w.client, &w, on_connected);
+    /* no login; over ssl:// the broker's certificate is verified against
+     * the system's CAs */
+    host_mqtt_conn_init(&conn, uri, NULL, NULL, 20);
+    conn.co.automaticReconnect = 1;
+    if (w.paho->connect(w.client, &conn.co) != MQTTASYNC_SUCCESS) {
         fprintf(stderr, "smamid-watch: cannot connect to %s\n", uri);
         return 1;
     }
@@ -145,6 +160,6 @@ int main(int argc, char **argv)
 
         nanosleep(&ts, NULL);
     }
-    MQTTAsync_destroy(&client);
+    w.paho->destroy(&w.client);
     return 0;
 }
