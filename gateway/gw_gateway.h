@@ -1,6 +1,17 @@
 /* SPDX-License-Identifier: MIT */
 /* The running gateway's state: per bus, and per unit (owned by its bus's
- * poll thread). Types only: each module declares its functions itself. */
+ * poll thread). Types only: each module declares its functions itself.
+ *
+ * One rule for failures in the gateway: a function returns 0 when done and
+ * -1 when not (a count or a pointer where it gives one, NULL or -1 for
+ * none), and the words of a failure are said once, by whoever knows why:
+ * - the function that meets it logs it, and its caller only decides what
+ *   happens next (gw_result_store, gw_status_store, gw_raw_store, ...);
+ * - where the caller decides where the words go, it passes err, errlen:
+ *   a file's check or an open (stderr for --check-config, the log on a
+ *   reload: gw_config_load, gw_store_open);
+ * - a store handle keeps SQLite's words of its last failure
+ *   (gw_store_error) for the caller that adds what it was doing. */
 #ifndef GW_GATEWAY_H
 #define GW_GATEWAY_H
 

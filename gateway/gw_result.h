@@ -11,9 +11,8 @@ struct gw_unit_rt;
 struct smamid_reg_window;
 struct smamid_reg_ring_header;
 
-/* The gateway's rule for a failure: the function that meets it says why in
- * the log, where it knows why, and returns -1 (0 when done); its caller only
- * decides what happens next, and says nothing again.
+/* Each says its failures in the log (the rule: gw_gateway.h); the poller
+ * only goes on.
  *
  * Build and store the tilt result of a window; 0 or -1 (the result is lost,
  * its sequence number and baseline are not taken). */

@@ -74,11 +74,11 @@ int gw_store_open(const char *path, int64_t max_mb, struct gw_store **ret, char 
  * telling first's listener (gw_store_on_stored) of what it stores. */
 int gw_store_attach(const struct gw_store *first, struct gw_store **ret, char *err,
                     size_t errlen);
-/* SQLite's words for the store's last failure ("no error" when none). */
 /* This start's incarnation number, kept in the file: the wall clock in ms,
  * or one more than the last start's when the clock is behind it, so it
  * only grows while the outbox lives. Called once, at the start. */
 int64_t gw_store_boot(struct gw_store *s, int64_t now_ms);
+/* SQLite's words for the store's last failure ("no error" when none). */
 const char *gw_store_error(const struct gw_store *s);
 void gw_store_close(struct gw_store *s);
 
