@@ -120,6 +120,12 @@ static void sqlite_memory_once(void)
     sqlite3_config(SQLITE_CONFIG_LOOKASIDE, 128, 32);
 }
 
+/* The WAL's frames between two automatic checkpoints (4 kB pages: 2 MB);
+ * the disk kept free beyond the file's growth, which the WAL may take
+ * before a checkpoint writes the growth into the file (growth_limit). */
+#define WAL_CHECKPOINT_PAGES "512"
+#define GROWTH_MARGIN ((int64_t)4 << 20)
+
 static int open_db(const char *path, sqlite3 **db)
 {
     static pthread_once_t once = PTHREAD_ONCE_INIT;
@@ -137,6 +143,9 @@ static int open_db(const char *path, sqlite3 **db)
          * at the ends of the outbox (the newest rows, the oldest unsent):
          * 256 kB holds those paths many times over. */
         sqlite3_exec(*db, "PRAGMA cache_size = -256", NULL, NULL, NULL);
+        /* a checkpoint every 2 MB of WAL, not SQLite's 4 MB: what the WAL
+         * may take of the disk between two is within GROWTH_MARGIN */
+        sqlite3_exec(*db, "PRAGMA wal_autocheckpoint = " WAL_CHECKPOINT_PAGES, NULL, NULL, NULL);
     }
     return rc;
 }
@@ -459,13 +468,14 @@ static int64_t scalar(struct gw_store *s, const char *sql);
  * which must then grow: on a disk that cannot take it the checkpoint fails,
  * the WAL can never be reset, and no delete, no write can ever be made
  * again (seen in CI: a megabyte freed on a full disk, the backlog committed
- * into it, the outbox stuck full for good). So the file grows only by what
- * the disk holds twice (the WAL's copy, then the file's) beside what the
- * checkpoints not yet made will add, keeping GROWTH_MARGIN for the WAL's
- * frames of pages rewritten in place; past that, writes go into free pages
- * and a full disk is met as the cap is (relieve). Under BEGIN IMMEDIATE:
- * no other handle moves the page count meanwhile. */
-#define GROWTH_MARGIN ((int64_t)2 * (int64_t)WRITE_CHUNK)
+ * into it, the outbox stuck full for good; and on armhf, the deletes' WAL
+ * taking the last 900 kB before 23 pages of growth were checkpointed). So
+ * the file grows only while the disk keeps GROWTH_MARGIN free (what the WAL
+ * may take before the next checkpoint) beside what the growth needs twice
+ * (the WAL's copy, then the file's) and what the checkpoints not yet made
+ * will add. A disk tighter than that takes writes in free pages only, and a
+ * full disk is met as the cap is (relieve). Under BEGIN IMMEDIATE: no other
+ * handle moves the page count meanwhile. */
 static void growth_limit(struct gw_store *s)
 {
     int64_t page = scalar(s, "PRAGMA page_size"), pages = scalar(s, "PRAGMA page_count");
