@@ -35,7 +35,8 @@ struct gw_unit_rt {
     const struct gw_unit_cfg *ucfg;
     enum gw_unit_status status;
     char reason[96];
-    int status_unsaved; /* its last status could not be stored: again next cycle */
+    int status_unsaved;       /* its last status could not be stored: tried again */
+    double status_retry_at;   /* not before this (host_mono): a failing store logs each try */
     unsigned long requests, timeouts, crc_errors, exceptions, other_errors;
     unsigned long windows, missed_windows, restarts;
     int failures;

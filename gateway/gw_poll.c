@@ -490,8 +490,9 @@ void *gw_poll_thread(void *arg)
         for (i = 0; i < bus->nunits && !stopping(bus) && !port_failed; i++) {
             struct gw_unit_rt *u = bus->units[i];
 
-            /* a status not stored (said where it failed) is stored again */
-            if (u->status_unsaved)
+            /* a status not stored (said where it failed) is stored again, every
+             * 10 s at most: a store that fails hard logs each refusal */
+            if (u->status_unsaved && host_mono() >= u->status_retry_at)
                 (void)gw_status_store(bus, u, host_now_ms());
             if (host_mono() < u->next_try) {
                 if (gw_alarm_no_data(bus, u, host_now_ms()))

@@ -451,7 +451,8 @@ int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms)
     cJSON *o = gw_json_head("smamid/v1/unit-status", u, now_ms), *cnt;
     int rc;
 
-    u->status_unsaved = 1; /* until it is stored */
+    u->status_unsaved = 1; /* until it is stored; tried again in 10 s at the soonest */
+    u->status_retry_at = host_mono() + 10;
     if (o == NULL) {
         host_log(LOG_ERR, "unit %s: out of memory for its status (tried again next cycle)",
                  u->ucfg->name);

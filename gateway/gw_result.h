@@ -30,8 +30,8 @@ struct gw_store;
 void gw_thermal_start(struct gw_unit_rt *u, struct gw_store *store, int forget);
 /* Store the unit's retained status message. One that cannot be (no memory,
  * a store that fails) is said in the log and marked (u->status_unsaved): the
- * poller stores it again next cycle, as a centre would otherwise keep the
- * status before for good. */
+ * poller stores it again 10 s later at the soonest, as a centre would
+ * otherwise keep the status before for good. */
 int gw_status_store(struct gw_bus_rt *bus, struct gw_unit_rt *u, int64_t now_ms);
 
 #endif
